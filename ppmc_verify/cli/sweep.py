@@ -1,0 +1,5 @@
+"""`ppmc-verify sweep`."""
+
+from __future__ import annotations
+
+from ._app import app  # noqa: F401

@@ -1,0 +1,293 @@
+"""Gain sets: loading, validation and normalisation (design.md, "Gain-set file").
+
+A gain set is a TOML file with the tables ``plant``, ``controller``,
+``performance``, ``disturbance`` and ``reference`` (all required) and the
+optional tables ``initial``, ``ppc`` and ``implementation`` whose defaults are
+stated below.  Numbers may be arithmetic strings on ``pi``; they are evaluated
+by :mod:`ppmc_verify.safe_expr`, never by ``eval``.  Every violated rule is a
+:class:`~ppmc_verify.errors.GainSetError` whose one-line message names the key,
+the value and the rule.
+
+The embedded default (:func:`default_gainset`) is the paper's PMSM experiment
+of Section IV with Case I's performance functions.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Any, Literal, Union
+
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
+
+from .errors import ExpressionError, GainSetError
+from .safe_expr import evaluate_number, parse_expression
+
+
+def _number(value: Any) -> Any:
+    # Strings are arithmetic; booleans are not numbers (pydantic would coerce them).
+    if isinstance(value, bool):
+        raise ValueError("must be a number, not a boolean")
+    if isinstance(value, str):
+        try:
+            return evaluate_number(value, where="value")
+        except ExpressionError as exc:
+            raise ValueError(str(exc).split(": ", 1)[-1]) from None
+    return value
+
+
+Num = Annotated[float, BeforeValidator(_number), Field(allow_inf_nan=False)]
+Pos = Annotated[float, BeforeValidator(_number), Field(gt=0, allow_inf_nan=False)]
+NonNeg = Annotated[float, BeforeValidator(_number), Field(ge=0, allow_inf_nan=False)]
+
+_CONFIG = ConfigDict(extra="forbid", frozen=True, strict=False, allow_inf_nan=False)
+
+
+class _Section(BaseModel):
+    model_config = _CONFIG
+
+
+class PmsmPlant(_Section):
+    """PMSM (30): J dw/dt = -B w + 1.5 n_p psi_f i_q - T_L [SI units]."""
+
+    model: Literal["pmsm"] = "pmsm"
+    J: Pos
+    B: NonNeg
+    n_p: Pos
+    psi_f: Pos
+    inertia_error: Annotated[float, BeforeValidator(_number), Field(gt=-1, lt=10, allow_inf_nan=False)] = 0.0
+    i_max: Pos
+
+    @property
+    def b(self) -> float:
+        """Control gain b = 1.5 n_p psi_f / J of (4) [rad/s^2 per A], nominal."""
+        return 1.5 * self.n_p * self.psi_f / self.J
+
+    @property
+    def friction(self) -> float:
+        """Viscous coefficient B/J [1/s]: g(xi1, xi2) = -(B/J) xi2 (nominal)."""
+        return self.B / self.J
+
+    @property
+    def u_max(self) -> float:
+        return self.i_max
+
+
+class GenericPlant(_Section):
+    """Generic plant (4): xi2' = g(xi1, xi2) + b u + d, g a safe expression."""
+
+    model: Literal["generic"]
+    b: Pos
+    g: str = "0"
+    u_max: Pos | None = None
+
+    @model_validator(mode="after")
+    def _check_g(self) -> "GenericPlant":
+        try:
+            parse_expression(self.g, variables=("xi1", "xi2"), where="plant.g")
+        except ExpressionError as exc:
+            raise ValueError(str(exc)) from None
+        return self
+
+
+class Controller(_Section):
+    """Gains of the baseline (22), the PP-CBFs (13), the observer (8) and the DSP rate."""
+
+    k1: Pos
+    k2: Pos
+    l1: Pos
+    l2: Pos
+    L: Pos
+    sample_rate: Pos = 1000.0
+
+
+class PerformanceFunction(_Section):
+    """p(t) = p0 exp(-a t) + p_inf, eq. (7), with p0 > p_inf > 0 and a > 0 [rad, 1/s]."""
+
+    p0: Pos
+    p_inf: Pos
+    a: Pos
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "PerformanceFunction":
+        if not self.p0 > self.p_inf:
+            raise ValueError(f"p0 = {self.p0:g} must be greater than p_inf = {self.p_inf:g} (rule p0 > p_inf > 0 of (7))")
+        return self
+
+
+class Performance(_Section):
+    p1: PerformanceFunction
+    p2: PerformanceFunction
+
+
+class Disturbance(_Section):
+    """Assumption 1: |d| <= delta0 [rad/s^2], |d'| <= delta1 [rad/s^3]."""
+
+    delta0: Pos
+    delta1: NonNeg
+
+
+class Reference(_Section):
+    """theta_d(t) = amplitude cos(omega t) [rad, rad/s]."""
+
+    amplitude: Num
+    omega: NonNeg
+
+
+class Initial(_Section):
+    """Initial plant state used by the initial-condition check of Theorem 1."""
+
+    theta: Num = 0.0
+    omega: Num = 0.0
+
+
+class Ppc(_Section):
+    """Gains k, lambda of the classic PPC (31); the paper uses 65 and 65."""
+
+    k: Pos = 65.0
+    lam: Pos = Field(default=65.0, alias="lambda")
+
+    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True, allow_inf_nan=False)
+
+
+class Implementation(_Section):
+    """The implementation choices the paper leaves open (design.md note 12), with defaults."""
+
+    observer_current: Literal["saturated", "commanded"] = "saturated"
+    current_bound_in_qp: bool = False
+    delay_samples: Literal[0, 1] = 0
+    velocity: Literal["exact", "backward_difference", "encoder"] = "exact"
+    encoder_lines: Annotated[int, Field(gt=0)] = 2500
+    infeasible_fallback: Literal["midpoint", "baseline", "c1", "c2"] = "midpoint"
+
+
+class GainSet(_Section):
+    """A complete, validated gain set (frozen)."""
+
+    name: Annotated[str, Field(min_length=1, max_length=200)]
+    plant: Annotated[Union[PmsmPlant, GenericPlant], Field(discriminator="model")]
+    controller: Controller
+    performance: Performance
+    disturbance: Disturbance
+    reference: Reference
+    initial: Initial = Initial()
+    ppc: Ppc = Ppc()
+    implementation: Implementation = Implementation()
+
+    def normalised(self) -> dict[str, Any]:
+        """The gain set as plain data with the TOML's keys, numbers evaluated."""
+        return self.model_dump(mode="json", by_alias=True)
+
+    def sha256(self) -> str:
+        """SHA-256 of the canonical JSON of :meth:`normalised` (sorted keys)."""
+        return gainset_sha256(self.normalised())
+
+    def with_updates(self, **changes: Any) -> "GainSet":
+        """A new validated gain set with dotted-key changes, e.g. ``{"controller.k1": 900}``."""
+        data = self.normalised()
+        for dotted, value in changes.items():
+            node = data
+            *path, last = dotted.split(".")
+            for key in path:
+                node = node[key]
+            node[last] = value
+        return gainset_from_dict(data)
+
+
+def gainset_sha256(normalised: dict[str, Any]) -> str:
+    """SHA-256 of canonical JSON (sorted keys, no spaces, floats by repr)."""
+    text = json.dumps(normalised, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def _format_error(exc: ValidationError, source: str) -> str:
+    err = exc.errors(include_url=False)[0]
+    loc = ".".join(str(p) for p in err["loc"] if not (isinstance(p, str) and p in ("pmsm", "generic")))
+    msg = err["msg"]
+    if msg.startswith("Value error, "):
+        msg = msg[len("Value error, ") :]
+    kind = err["type"]
+    if kind == "extra_forbidden":
+        return f"{source}: unknown key '{loc}' (value {err['input']!r}); allowed keys are those of design.md's gain-set format"
+    if kind == "missing":
+        return f"{source}: missing key '{loc}': {msg.lower()}"
+    value = err.get("input")
+    if isinstance(value, dict):
+        return f"{source}: {loc}: {msg}"
+    return f"{source}: {loc} = {value!r}: {msg}"
+
+
+def gainset_from_dict(data: dict[str, Any], *, source: str = "gain set") -> GainSet:
+    """Validate plain data (as parsed from TOML) into a :class:`GainSet`."""
+    if not isinstance(data, dict):
+        raise GainSetError(f"{source}: top level must be a table")
+    try:
+        return GainSet.model_validate(data)
+    except ValidationError as exc:
+        raise GainSetError(_format_error(exc, source)) from None
+
+
+def loads_gainset(text: str, *, source: str = "gain set") -> GainSet:
+    """Parse TOML text into a validated :class:`GainSet`."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise GainSetError(f"{source}: not valid TOML ({exc})") from None
+    return gainset_from_dict(data, source=source)
+
+
+def load_gainset(path: str | Path | None = None) -> GainSet:
+    """Load a gain set from ``path``; ``None`` gives the embedded default."""
+    if path is None:
+        return default_gainset()
+    p = Path(path)
+    try:
+        raw = p.read_bytes()
+    except FileNotFoundError:
+        raise GainSetError(f"gain set file '{p}' does not exist") from None
+    except IsADirectoryError:
+        raise GainSetError(f"gain set file '{p}' is a directory, not a TOML file") from None
+    except OSError as exc:
+        raise GainSetError(f"gain set file '{p}' cannot be read ({exc.strerror})") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise GainSetError(f"{p}: not a UTF-8 TOML file") from None
+    return loads_gainset(text, source=str(p))
+
+
+def default_gainset_text() -> str:
+    """The TOML text of the embedded default (the paper's PMSM experiment)."""
+    return resources.files("ppmc_verify").joinpath("data/paper-pmsm.toml").read_text(encoding="utf-8")
+
+
+def default_gainset() -> GainSet:
+    """The paper's PMSM experiment of Section IV with Case I's performance functions."""
+    return loads_gainset(default_gainset_text(), source="embedded default")
+
+
+__all__ = [
+    "GainSet",
+    "PmsmPlant",
+    "GenericPlant",
+    "Controller",
+    "PerformanceFunction",
+    "Performance",
+    "Disturbance",
+    "Reference",
+    "Initial",
+    "Ppc",
+    "Implementation",
+    "load_gainset",
+    "loads_gainset",
+    "gainset_from_dict",
+    "default_gainset",
+    "default_gainset_text",
+    "gainset_sha256",
+]
+
+_ = math  # math kept for downstream numeric helpers
