@@ -1,0 +1,1229 @@
+"""Gain-space sweeps: certification maps over a grid or a random sample of gain sets.
+
+A sweep varies any subset of the numeric keys of a gain set (k1, k2, l1, l2, L
+of (8), (13), (22); delta0, delta1 of Assumption 1; p0, p_inf, a of the
+performance functions (7); plant and implementation keys) -- and, for
+simulations, the parameters of the load scenario -- and evaluates at every
+point what the spec asks for:
+
+* ``conditions`` -- the Theorem 1/2 verdicts and margins ((17), sigma-sum,
+  initial condition, (28), m) through the vectorised
+  :func:`ppmc_verify.conditions.check_conditions_batch`;
+* ``lmi`` -- LMI certification of (29) with the exact check (one compiled
+  cvxpy problem per worker process);
+* ``simulation`` -- the metrics of :func:`ppmc_verify.simulate.simulate`.
+
+Determinism
+-----------
+Points are generated from the spec alone: the grid axes form a Cartesian
+product (in the spec's order, the last axis fastest), each grid point is
+repeated ``samples`` times when random axes exist, and point ``id`` draws its
+random values from ``numpy.random.SeedSequence(seed, spawn_key=(id,))``.  The
+result of a point therefore never depends on which worker computed it or when.
+Work is cut into fixed blocks of ``chunk_size`` consecutive ids.
+
+Resumable output
+----------------
+The output CSV is also the journal: its first line records the SHA-256 of
+the spec and the base gain set, then each finished block is appended with its
+point ids, flushed and ``fsync``-ed.  Restarted with the same output, a sweep
+reads what is there (dropping a torn last line), skips the ids already
+present and computes only the rest; a file of a different spec is refused.
+When every point is present the file is rewritten atomically in id order, so
+an interrupted-and-resumed sweep ends with byte-for-byte the same table as an
+uninterrupted one.
+
+Spec file (TOML)
+----------------
+::
+
+    name = "k1-l1"                      # optional, default: the file's stem
+    compute = ["conditions", "lmi"]     # any of conditions | lmi | simulation
+    seed = 2026                         # master seed (random axes), default 0
+    samples = 64                        # draws per grid point; needed iff random axes
+    chunk_size = 16                     # optional: points per task
+
+    [axes]                              # dotted gain-set keys; k1 k2 l1 l2 L delta0
+    k1 = { linspace = [400, 3200, 8] }  #   delta1 and p1.p0 ... are short forms
+    l1 = { logspace = [500, 8000, 5] }  # geometric spacing between the VALUES given
+    delta0 = { list = [4000, "8000"] }  # explicit values (arithmetic on pi allowed)
+    "plant.inertia_error" = { uniform = [-0.3, 0.3] }
+    "performance.p1.a" = { loguniform = [1, 20] }
+    "implementation.velocity" = { choice = ["exact", "encoder"] }
+
+    [maps]                              # heatmaps over two axes (optional)
+    x = "k1"
+    y = "l1"
+    formats = ["png", "svg"]
+
+    [simulation]                        # options of the simulation evaluator
+    case = "I"
+    controller = "ppmc"
+
+Every rule violated is an :class:`~ppmc_verify.errors.InputError` with a
+one-line message naming the key, the value and the rule.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import itertools
+import json
+import math
+import os
+import time
+import tomllib
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import ExpressionError, GainSetError, InputError, PpmcError
+from .gainset import GainSet, default_gainset
+from .safe_expr import evaluate_number
+
+SWEEP_FORMAT = "ppmc-verify/sweep"
+SWEEP_FORMAT_VERSION = 1
+
+COMPUTE_KINDS = ("conditions", "lmi", "simulation")
+GRID_KINDS = ("linspace", "logspace", "list")
+RANDOM_KINDS = ("uniform", "loguniform", "choice")
+
+#: Short axis names for the keys the issue names; anything else is written dotted.
+AXIS_ALIASES: dict[str, str] = {
+    "k1": "controller.k1",
+    "k2": "controller.k2",
+    "l1": "controller.l1",
+    "l2": "controller.l2",
+    "L": "controller.L",
+    "sample_rate": "controller.sample_rate",
+    "delta0": "disturbance.delta0",
+    "delta1": "disturbance.delta1",
+    "inertia_error": "plant.inertia_error",
+    "velocity": "implementation.velocity",
+    **{f"p{i}.{k}": f"performance.p{i}.{k}" for i in (1, 2) for k in ("p0", "p_inf", "a")},
+}
+
+#: Axes that are not gain-set keys but parameters of the simulated load scenario.
+SCENARIO_AXES: dict[str, str] = {
+    "scenario.load_amplitude": "amplitude A of the load T_L = offset + A sin(2 pi f t) [N m] (default 0.05)",
+    "scenario.load_frequency": "frequency f of that load [Hz] (default 1)",
+    "scenario.load_offset": "constant part of that load [N m] (default 0.1)",
+    "scenario.theta0": "initial rotor angle theta(0) of the simulation [rad]",
+    "scenario.omega0": "initial speed omega(0) of the simulation [rad/s]",
+}
+#: Defaults of the sinusoidal load when only some of its parameters are swept (Case I's load).
+LOAD_DEFAULTS = {"load_amplitude": 0.05, "load_frequency": 1.0, "load_offset": 0.1}
+
+STATUS_OK, STATUS_INVALID, STATUS_ERROR = "ok", "invalid", "error"
+BASE_COLUMNS = ("point_id", "status", "message")
+
+_SPEC_KEYS = {"name", "compute", "seed", "samples", "chunk_size", "axes", "maps", "simulation", "lmi", "campaign"}
+
+
+# --------------------------------------------------------------------------- spec
+
+
+@dataclass(frozen=True, kw_only=True)
+class Axis:
+    """One swept key.
+
+    ``kind`` is a grid kind (``linspace``, ``logspace``, ``list``) whose
+    ``values`` are fixed, or a random kind (``uniform``, ``loguniform``,
+    ``choice``) drawn per point from ``low``/``high`` or ``values``.
+    """
+
+    key: str
+    kind: str
+    values: tuple[Any, ...] = ()
+    low: float | None = None
+    high: float | None = None
+
+    @property
+    def is_grid(self) -> bool:
+        return self.kind in GRID_KINDS
+
+    @property
+    def is_scenario(self) -> bool:
+        return self.key.startswith("scenario.")
+
+    def as_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"key": self.key, "kind": self.kind}
+        if self.values:
+            out["values"] = list(self.values)
+        if self.low is not None:
+            out["low"], out["high"] = self.low, self.high
+        return out
+
+
+@dataclass(frozen=True, kw_only=True)
+class MapSpec:
+    """Which two axes the heatmaps are drawn over and in which formats."""
+
+    x: str
+    y: str
+    formats: tuple[str, ...] = ("png",)
+
+
+@dataclass(frozen=True, kw_only=True)
+class SweepSpec:
+    """A validated sweep spec (see the module docstring for the TOML form)."""
+
+    name: str
+    compute: tuple[str, ...]
+    axes: tuple[Axis, ...]
+    seed: int = 0
+    samples: int = 1
+    chunk_size: int | None = None
+    maps: MapSpec | None = None
+    simulation: Mapping[str, Any] = field(default_factory=dict)
+    lmi: Mapping[str, Any] = field(default_factory=dict)
+    campaign: Mapping[str, Any] | None = None
+
+    @property
+    def keys(self) -> tuple[str, ...]:
+        return tuple(a.key for a in self.axes)
+
+    @property
+    def grid_axes(self) -> tuple[Axis, ...]:
+        return tuple(a for a in self.axes if a.is_grid)
+
+    @property
+    def random_axes(self) -> tuple[Axis, ...]:
+        return tuple(a for a in self.axes if not a.is_grid)
+
+    @property
+    def n_points(self) -> int:
+        n = 1
+        for a in self.grid_axes:
+            n *= len(a.values)
+        return n * (self.samples if self.random_axes else 1)
+
+    @property
+    def block_size(self) -> int:
+        if self.chunk_size is not None:
+            return self.chunk_size
+        # Conditions alone are one vectorised numpy pass: big blocks.  LMIs cost ~0.1 s each.
+        if "lmi" in self.compute:
+            return 4
+        if "simulation" in self.compute:
+            return 8
+        return 256
+
+    def as_dict(self) -> dict[str, Any]:
+        """Canonical plain data (what the spec hash is computed from)."""
+        return {
+            "name": self.name,
+            "compute": list(self.compute),
+            "axes": [a.as_dict() for a in self.axes],
+            "seed": self.seed,
+            "samples": self.samples,
+            "chunk_size": self.block_size,
+            "maps": None if self.maps is None else {"x": self.maps.x, "y": self.maps.y, "formats": list(self.maps.formats)},
+            "simulation": dict(self.simulation),
+            "lmi": dict(self.lmi),
+            "campaign": None if self.campaign is None else dict(self.campaign),
+        }
+
+    def sha256(self, gainset: GainSet | None = None) -> str:
+        """SHA-256 of the canonical spec and (if given) the base gain set's hash.
+
+        ``maps`` is left out: redrawing maps over other axes must not invalidate results.
+        """
+        data = self.as_dict()
+        data.pop("maps")
+        data["format"] = [SWEEP_FORMAT, SWEEP_FORMAT_VERSION]
+        data["gainset_sha256"] = None if gainset is None else gainset.sha256()
+        text = json.dumps(data, sort_keys=True, separators=(",", ":"), allow_nan=False)
+        return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _leaf(data: Mapping[str, Any], dotted: str) -> tuple[bool, Any]:
+    node: Any = data
+    for part in dotted.split("."):
+        if not isinstance(node, Mapping) or part not in node:
+            return False, None
+        node = node[part]
+    return (not isinstance(node, Mapping)), node
+
+
+def _number(value: Any, where: str, rule: str = "must be a finite number") -> float:
+    if isinstance(value, bool):
+        raise InputError(f"{where} = {value!r}: {rule}, not a boolean")
+    if isinstance(value, str):
+        try:
+            return float(evaluate_number(value, where=where))
+        except ExpressionError as exc:
+            raise InputError(str(exc)) from None
+    if not isinstance(value, (int, float)):
+        raise InputError(f"{where} = {value!r}: {rule}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise InputError(f"{where} = {value!r}: {rule}")
+    return v
+
+
+def _int(value: Any, where: str, *, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise InputError(f"{where} = {value!r}: must be an integer >= {minimum}")
+    return int(value)
+
+
+def _parse_axis(key: str, raw: Any, base: Mapping[str, Any], source: str) -> Axis:
+    where = f"{source}: axes.{key}"
+    full = AXIS_ALIASES.get(key, key)
+    if full.startswith("scenario."):
+        if full not in SCENARIO_AXES:
+            raise InputError(f"{where}: unknown scenario axis; allowed: {', '.join(SCENARIO_AXES)}")
+        kind_of_value: type = float
+    else:
+        is_leaf, current = _leaf(base, full)
+        if not is_leaf:
+            raise InputError(
+                f"{where}: '{full}' is not a key of the gain set (write dotted keys such as controller.k1, "
+                f"performance.p1.a, or the short forms {', '.join(list(AXIS_ALIASES)[:8])}, ...)"
+            )
+        if full == "name":
+            raise InputError(f"{where}: the gain-set name cannot be swept")
+        kind_of_value = str if isinstance(current, str) else (bool if isinstance(current, bool) else float)
+    if not isinstance(raw, Mapping) or len(raw) != 1:
+        raise InputError(
+            f"{where} = {raw!r}: must be a table with exactly one of "
+            f"{', '.join(GRID_KINDS + RANDOM_KINDS)} (e.g. {{ linspace = [400, 3200, 8] }})"
+        )
+    (kind, arg), = raw.items()
+    where_k = f"{where}.{kind}"
+    if kind not in GRID_KINDS + RANDOM_KINDS:
+        raise InputError(f"{where}: unknown axis kind '{kind}'; allowed: {', '.join(GRID_KINDS + RANDOM_KINDS)}")
+    if kind_of_value is not float and kind not in ("list", "choice"):
+        raise InputError(f"{where_k}: '{full}' takes {kind_of_value.__name__} values; use list or choice")
+    if not isinstance(arg, list):
+        raise InputError(f"{where_k} = {arg!r}: must be an array")
+    if kind in ("linspace", "logspace"):
+        if len(arg) != 3:
+            raise InputError(f"{where_k} = {arg!r}: must be [start, stop, num]")
+        lo, hi = _number(arg[0], f"{where_k}[0]"), _number(arg[1], f"{where_k}[1]")
+        num = _int(arg[2], f"{where_k}[2] (num)", minimum=1)
+        if kind == "logspace":
+            if lo <= 0 or hi <= 0:
+                raise InputError(f"{where_k} = {arg!r}: logspace needs start > 0 and stop > 0 (values, not exponents)")
+            vals = np.geomspace(lo, hi, num)
+        else:
+            vals = np.linspace(lo, hi, num)
+        if num >= 2 and lo == hi:
+            raise InputError(f"{where_k} = {arg!r}: start equals stop; use list = [{lo!r}] for one value")
+        return Axis(key=full, kind=kind, values=tuple(float(v) for v in vals))
+    if kind in ("list", "choice"):
+        if not arg:
+            raise InputError(f"{where_k} = []: must list at least one value")
+        if kind_of_value is float:
+            vals = tuple(_number(v, f"{where_k}[{j}]") for j, v in enumerate(arg))
+        else:
+            for j, v in enumerate(arg):
+                if not isinstance(v, kind_of_value):
+                    raise InputError(f"{where_k}[{j}] = {v!r}: '{full}' takes {kind_of_value.__name__} values")
+            vals = tuple(arg)
+        if len(set(vals)) != len(vals):
+            raise InputError(f"{where_k} = {arg!r}: values must be distinct")
+        return Axis(key=full, kind=kind, values=vals)
+    # uniform / loguniform
+    if len(arg) != 2:
+        raise InputError(f"{where_k} = {arg!r}: must be [low, high]")
+    lo, hi = _number(arg[0], f"{where_k}[0]"), _number(arg[1], f"{where_k}[1]")
+    if not lo < hi:
+        raise InputError(f"{where_k} = {arg!r}: needs low < high")
+    if kind == "loguniform" and lo <= 0:
+        raise InputError(f"{where_k} = {arg!r}: loguniform needs low > 0")
+    return Axis(key=full, kind=kind, low=lo, high=hi)
+
+
+def sweep_spec_from_dict(
+    data: Mapping[str, Any], *, source: str = "sweep spec", default_name: str = "sweep", gainset: GainSet | None = None
+) -> SweepSpec:
+    """Validate plain data (parsed TOML) into a :class:`SweepSpec`.
+
+    Axis keys are checked against ``gainset`` (default: the embedded one).
+    """
+    if not isinstance(data, Mapping):
+        raise InputError(f"{source}: top level must be a table")
+    for k in data:
+        if k not in _SPEC_KEYS:
+            raise InputError(f"{source}: unknown key '{k}' (value {data[k]!r}); allowed: {', '.join(sorted(_SPEC_KEYS))}")
+    name = data.get("name", default_name)
+    if not isinstance(name, str) or not name or len(name) > 200 or any(c in name for c in "/\\\n"):
+        raise InputError(f"{source}: name = {name!r}: must be a non-empty string without / or newlines")
+    compute_raw = data.get("compute", ["conditions"])
+    if isinstance(compute_raw, str):
+        compute_raw = [compute_raw]
+    if not isinstance(compute_raw, list) or not compute_raw:
+        raise InputError(f"{source}: compute = {compute_raw!r}: must be a non-empty array of {', '.join(COMPUTE_KINDS)}")
+    for c in compute_raw:
+        if c not in COMPUTE_KINDS:
+            raise InputError(f"{source}: compute = {compute_raw!r}: '{c}' is not one of {', '.join(COMPUTE_KINDS)}")
+    if len(set(compute_raw)) != len(compute_raw):
+        raise InputError(f"{source}: compute = {compute_raw!r}: entries must be distinct")
+    compute = tuple(c for c in COMPUTE_KINDS if c in compute_raw)  # canonical order
+    seed = data.get("seed", 0)
+    seed = _int(seed, f"{source}: seed", minimum=0)
+    base = (gainset or default_gainset()).normalised()
+    axes_raw = data.get("axes")
+    if not isinstance(axes_raw, Mapping) or not axes_raw:
+        raise InputError(f"{source}: axes: missing or empty; give at least one axis, e.g. k1 = {{ linspace = [400, 3200, 8] }}")
+    axes = tuple(_parse_axis(k, v, base, source) for k, v in axes_raw.items())
+    seen: set[str] = set()
+    for a in axes:
+        if a.key in seen:
+            raise InputError(f"{source}: axes: '{a.key}' appears twice (once as a short form?)")
+        seen.add(a.key)
+    has_random = any(not a.is_grid for a in axes)
+    if has_random:
+        if "samples" not in data:
+            raise InputError(f"{source}: samples: missing; random axes ({', '.join(a.key for a in axes if not a.is_grid)}) need a number of samples")
+        samples = _int(data["samples"], f"{source}: samples", minimum=1)
+    else:
+        if "samples" in data:
+            raise InputError(f"{source}: samples = {data['samples']!r}: only meaningful with random axes (uniform, loguniform, choice)")
+        samples = 1
+    if any(a.is_scenario for a in axes) and "simulation" not in compute:
+        raise InputError(f"{source}: axes: scenario.* axes only act on simulations; add \"simulation\" to compute")
+    chunk = data.get("chunk_size")
+    if chunk is not None:
+        chunk = _int(chunk, f"{source}: chunk_size", minimum=1)
+    maps = None
+    if "maps" in data:
+        m = data["maps"]
+        if not isinstance(m, Mapping):
+            raise InputError(f"{source}: maps = {m!r}: must be a table with x and y")
+        for k in m:
+            if k not in ("x", "y", "formats"):
+                raise InputError(f"{source}: maps: unknown key '{k}'; allowed: x, y, formats")
+        keys = [a.key for a in axes]
+        xy = []
+        for k in ("x", "y"):
+            v = m.get(k)
+            full = AXIS_ALIASES.get(v, v) if isinstance(v, str) else v
+            if full not in keys:
+                raise InputError(f"{source}: maps.{k} = {v!r}: must be one of the axes ({', '.join(keys)})")
+            xy.append(full)
+        if xy[0] == xy[1]:
+            raise InputError(f"{source}: maps: x and y are both '{xy[0]}'; choose two different axes")
+        formats = m.get("formats", ["png"])
+        if isinstance(formats, str):
+            formats = [formats]
+        if not isinstance(formats, list) or not formats or any(f not in ("png", "svg", "pdf") for f in formats):
+            raise InputError(f"{source}: maps.formats = {formats!r}: must be an array of png, svg, pdf")
+        maps = MapSpec(x=xy[0], y=xy[1], formats=tuple(formats))
+    simulation = _options(data.get("simulation", {}), f"{source}: simulation", {"case", "controller", "continuous", "duration"})
+    if "simulation" in data and "simulation" not in compute and data.get("campaign") is None:
+        raise InputError(f"{source}: simulation: options given but \"simulation\" is not in compute")
+    lmi = _options(data.get("lmi", {}), f"{source}: lmi", {"variant", "multipliers", "exact_check"})
+    campaign = None
+    if "campaign" in data:
+        campaign = _options(data["campaign"], f"{source}: campaign", {"metric", "threshold", "confidence", "method"})
+        if "simulation" not in compute:
+            raise InputError(f"{source}: campaign: a robustness campaign needs \"simulation\" in compute")
+        conf = campaign.get("confidence", 0.95)
+        if isinstance(conf, bool) or not isinstance(conf, (int, float)) or not 0 < conf < 1:
+            raise InputError(f"{source}: campaign.confidence = {conf!r}: must be a number in (0, 1)")
+        method = campaign.get("method", "exact")
+        if method not in ("exact", "wilson"):
+            raise InputError(f"{source}: campaign.method = {method!r}: must be 'exact' (Clopper-Pearson) or 'wilson'")
+        thr = campaign.get("threshold", 0.0)
+        if isinstance(thr, bool) or not isinstance(thr, (int, float)) or not math.isfinite(thr):
+            raise InputError(f"{source}: campaign.threshold = {thr!r}: must be a finite number")
+    return SweepSpec(
+        name=name,
+        compute=compute,
+        axes=axes,
+        seed=seed,
+        samples=samples,
+        chunk_size=chunk,
+        maps=maps,
+        simulation=simulation,
+        lmi=lmi,
+        campaign=campaign,
+    )
+
+
+def _options(raw: Any, where: str, allowed: set[str]) -> dict[str, Any]:
+    if not isinstance(raw, Mapping):
+        raise InputError(f"{where} = {raw!r}: must be a table")
+    for k, v in raw.items():
+        if k not in allowed:
+            raise InputError(f"{where}: unknown key '{k}' (value {v!r}); allowed: {', '.join(sorted(allowed))}")
+        if isinstance(v, float) and not math.isfinite(v):
+            raise InputError(f"{where}.{k} = {v!r}: must be finite")
+    return dict(sorted(raw.items()))
+
+
+def loads_sweep_spec(text: str, *, source: str = "sweep spec", default_name: str = "sweep", gainset: GainSet | None = None) -> SweepSpec:
+    """Parse TOML text into a :class:`SweepSpec`."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{source}: not valid TOML ({exc})") from None
+    return sweep_spec_from_dict(data, source=source, default_name=default_name, gainset=gainset)
+
+
+def load_sweep_spec(path: str | Path, *, gainset: GainSet | None = None) -> SweepSpec:
+    """Load and validate a sweep spec file."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(f"sweep spec '{p}' does not exist") from None
+    except IsADirectoryError:
+        raise InputError(f"sweep spec '{p}' is a directory, not a TOML file") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{p}: not a UTF-8 TOML file") from None
+    except OSError as exc:
+        raise InputError(f"sweep spec '{p}' cannot be read ({exc.strerror})") from None
+    return loads_sweep_spec(text, source=str(p), default_name=p.stem, gainset=gainset)
+
+
+# --------------------------------------------------------------------------- points
+
+
+@dataclass(frozen=True)
+class Point:
+    """One point of a sweep: its id and the value of every axis (spec order)."""
+
+    id: int
+    values: tuple[Any, ...]
+
+
+def point_seed(master_seed: int, point_id: int) -> np.random.SeedSequence:
+    """The seed of point ``point_id``: ``SeedSequence(master_seed, spawn_key=(point_id,))``.
+
+    It depends only on the master seed and the id -- never on the worker or the order.
+    """
+    return np.random.SeedSequence(master_seed, spawn_key=(point_id,))
+
+
+def point_values(spec: SweepSpec, point_id: int) -> tuple[Any, ...]:
+    """The axis values of point ``point_id`` (grid index and random draws)."""
+    if not 0 <= point_id < spec.n_points:
+        raise IndexError(f"point id {point_id} outside 0..{spec.n_points - 1}")
+    grid = spec.grid_axes
+    n_random = len(spec.random_axes)
+    grid_index = point_id // spec.samples if n_random else point_id
+    # Unravel in C order: the last grid axis varies fastest (itertools.product order).
+    gvals: list[Any] = []
+    rem = grid_index
+    for a in reversed(grid):
+        rem, j = divmod(rem, len(a.values))
+        gvals.append(a.values[j])
+    gvals.reverse()
+    rvals: list[Any] = []
+    if n_random:
+        rng = np.random.default_rng(point_seed(spec.seed, point_id))
+        for a in spec.random_axes:
+            if a.kind == "uniform":
+                rvals.append(float(rng.uniform(a.low, a.high)))
+            elif a.kind == "loguniform":
+                rvals.append(float(math.exp(rng.uniform(math.log(a.low), math.log(a.high)))))
+            else:  # choice
+                rvals.append(a.values[int(rng.integers(len(a.values)))])
+    gi, ri = iter(gvals), iter(rvals)
+    return tuple(next(gi) if a.is_grid else next(ri) for a in spec.axes)
+
+
+def generate_points(spec: SweepSpec) -> list[Point]:
+    """All points of ``spec`` in id order."""
+    return [Point(i, point_values(spec, i)) for i in range(spec.n_points)]
+
+
+def point_gainset(base: GainSet, spec: SweepSpec, point: Point) -> GainSet:
+    """The gain set of a point (scenario axes are not gain-set keys and are left out).
+
+    Raises
+    ------
+    GainSetError
+        If the changed gain set breaks a rule (e.g. p0 <= p_inf).
+    """
+    changes = {k: v for k, v in zip(spec.keys, point.values) if not k.startswith("scenario.")}
+    return base.with_updates(**changes) if changes else base
+
+
+def scenario_values(spec: SweepSpec, point: Point) -> dict[str, float]:
+    """The scenario-axis values of a point, without the ``scenario.`` prefix."""
+    return {k.split(".", 1)[1]: v for k, v in zip(spec.keys, point.values) if k.startswith("scenario.")}
+
+
+# --------------------------------------------------------------------------- evaluators
+
+
+@dataclass(frozen=True)
+class Evaluator:
+    """A per-point computation.
+
+    ``evaluate(gainsets, spec, points)`` returns one row dict per point with the
+    keys of ``columns`` (missing keys are written empty).  ``map_columns``
+    lists ``(column, kind)`` with kind ``"margin"`` (heatmap, worst value over
+    the other axes) or ``"flag"`` (region map: true only if true for every
+    value of the other axes).
+    """
+
+    name: str
+    columns: tuple[str, ...]
+    evaluate: Callable[[Sequence[GainSet], SweepSpec, Sequence[Point]], list[dict[str, Any]]]
+    map_columns: tuple[tuple[str, str], ...] = ()
+
+
+def _evaluator_factories() -> dict[str, Callable[[SweepSpec], Evaluator]]:
+    return {"conditions": conditions_evaluator, "lmi": lmi_evaluator, "simulation": simulation_evaluator}
+
+
+#: Registry of evaluator factories; tests may wrap entries (e.g. to count calls).
+EVALUATORS: dict[str, Callable[[SweepSpec], Evaluator]] = {}
+
+
+def get_evaluator(kind: str, spec: SweepSpec) -> Evaluator:
+    """The evaluator for ``kind`` (one of :data:`COMPUTE_KINDS`) under ``spec``."""
+    if not EVALUATORS:
+        EVALUATORS.update(_evaluator_factories())
+    return EVALUATORS[kind](spec)
+
+
+def columns_of(spec: SweepSpec) -> tuple[str, ...]:
+    """The CSV columns of a sweep: id, axes, status, message, then each evaluator's columns."""
+    cols: list[str] = ["point_id", *spec.keys, "status", "message"]
+    for kind in spec.compute:
+        cols.extend(get_evaluator(kind, spec).columns)
+    return tuple(cols)
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, (bool, np.bool_)):
+        return "true" if v else "false"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        f = float(v)
+        if math.isnan(f):
+            return "nan"
+        return repr(f)
+    s = str(getattr(v, "value", v)) if not isinstance(v, str) else v
+    return s.replace("\r", " ").replace("\n", " ")
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return (type(exc).__name__ + ": " + (text[0] if text else "")) if not isinstance(exc, PpmcError) else (text[0] if text else type(exc).__name__)
+
+
+@dataclass(frozen=True)
+class ChunkTask:
+    """A block of points to evaluate (picklable; sent to workers)."""
+
+    spec: SweepSpec
+    gainset: dict[str, Any]
+    points: tuple[Point, ...]
+    columns: tuple[str, ...]
+
+
+_GAINSET_CACHE: dict[str, GainSet] = {}
+
+
+def _base_gainset(data: dict[str, Any]) -> GainSet:
+    from .gainset import gainset_from_dict, gainset_sha256
+
+    key = gainset_sha256(data)
+    gs = _GAINSET_CACHE.get(key)
+    if gs is None:
+        gs = _GAINSET_CACHE[key] = gainset_from_dict(data, source="sweep base gain set")
+    return gs
+
+
+def evaluate_chunk(task: ChunkTask) -> list[list[str]]:
+    """Evaluate a block of points; one CSV row (list of strings) per point, in id order.
+
+    A point whose gain set breaks a rule gets status ``invalid``; an
+    evaluator error on one point gets status ``error`` with the message --
+    neither stops the sweep.
+    """
+    spec = task.spec
+    base = _base_gainset(task.gainset)
+    rows: dict[int, dict[str, Any]] = {}
+    valid: list[tuple[Point, GainSet]] = []
+    for p in task.points:
+        row: dict[str, Any] = {"point_id": p.id, "status": STATUS_OK, "message": ""}
+        row.update(dict(zip(spec.keys, p.values)))
+        rows[p.id] = row
+        try:
+            valid.append((p, point_gainset(base, spec, p)))
+        except GainSetError as exc:
+            row["status"], row["message"] = STATUS_INVALID, _one_line(exc)
+    for kind in spec.compute:
+        ev = get_evaluator(kind, spec)
+        live = [(p, g) for p, g in valid if rows[p.id]["status"] == STATUS_OK]
+        if not live:
+            continue
+        try:
+            results = ev.evaluate([g for _, g in live], spec, [p for p, _ in live])
+            pairs = list(zip(live, results, strict=True))
+        except Exception as exc:  # noqa: BLE001 - a batch failure: retry point by point to isolate it
+            pairs = []
+            for p, g in live:
+                try:
+                    pairs.append(((p, g), ev.evaluate([g], spec, [p])[0]))
+                except Exception as exc1:  # noqa: BLE001 - recorded in the table, never silently dropped
+                    rows[p.id]["status"], rows[p.id]["message"] = STATUS_ERROR, f"{kind}: {_one_line(exc1)}"
+            if len(live) == 1 and not pairs:
+                _ = exc
+        for (p, _), res in pairs:
+            rows[p.id].update(res)
+    return [[_fmt(rows[p.id].get(c)) for c in task.columns] for p in sorted(task.points, key=lambda q: q.id)]
+
+
+# The stage evaluators themselves (conditions, lmi, simulation) live at the end of the module.
+
+
+# --------------------------------------------------------------------------- journal / table
+
+
+def _header_line(spec_hash: str, spec: SweepSpec) -> str:
+    return f"# {SWEEP_FORMAT} version={SWEEP_FORMAT_VERSION} spec_sha256={spec_hash} name={spec.name} points={spec.n_points}\n"
+
+
+def _parse_header(line: str) -> dict[str, str]:
+    if not line.startswith(f"# {SWEEP_FORMAT} "):
+        return {}
+    out = {}
+    for tok in line[2:].split()[1:]:
+        if "=" in tok:
+            k, v = tok.split("=", 1)
+            out[k] = v
+    return out
+
+
+@dataclass
+class _Existing:
+    header: dict[str, str]
+    columns: tuple[str, ...]
+    rows: dict[int, list[str]]
+    good_bytes: int
+    sorted_complete: bool
+
+
+def _read_existing(path: Path) -> _Existing | None:
+    """Parse a (possibly torn) sweep file; ``None`` if it does not exist or is empty."""
+    if not path.exists() or path.stat().st_size == 0:
+        return None
+    raw = path.read_bytes()
+    # A torn last line (killed mid-write) is dropped; everything before the last newline stands.
+    cut = raw.rfind(b"\n") + 1
+    text = raw[:cut].decode("utf-8", errors="replace")
+    lines = text.splitlines(keepends=True)
+    if not lines:
+        return _Existing({}, (), {}, 0, False)
+    header = _parse_header(lines[0])
+    if not header:
+        return _Existing({}, (), {}, cut, False)
+    if len(lines) < 2:
+        return _Existing(header, (), {}, cut, False)
+    columns = tuple(next(csv.reader([lines[1]])))
+    rows: dict[int, list[str]] = {}
+    order: list[int] = []
+    for ln in lines[2:]:
+        fields = next(csv.reader([ln]), None)
+        if not fields or len(fields) != len(columns):
+            continue
+        try:
+            pid = int(fields[0])
+        except ValueError:
+            continue
+        if pid not in rows:
+            rows[pid] = fields
+            order.append(pid)
+    return _Existing(header, columns, rows, cut, order == sorted(order))
+
+
+def _csv_text(rows: Iterable[Sequence[str]]) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    for r in rows:
+        w.writerow(r)
+    return buf.getvalue()
+
+
+@dataclass(frozen=True)
+class SweepTable:
+    """A sweep table read back from CSV: columns and typed values (floats, bools, strings)."""
+
+    columns: tuple[str, ...]
+    rows: tuple[tuple[Any, ...], ...]
+
+    def column(self, name: str) -> list[Any]:
+        j = self.columns.index(name)
+        return [r[j] for r in self.rows]
+
+    def as_dicts(self) -> list[dict[str, Any]]:
+        return [dict(zip(self.columns, r)) for r in self.rows]
+
+    def array(self, name: str) -> np.ndarray:
+        """A numeric column as floats (empty / non-numeric -> NaN, true/false -> 1/0)."""
+        out = []
+        for v in self.column(name):
+            if isinstance(v, bool):
+                out.append(float(v))
+            elif isinstance(v, (int, float)):
+                out.append(float(v))
+            else:
+                out.append(math.nan)
+        return np.array(out, dtype=float)
+
+
+def _typed(s: str) -> Any:
+    if s == "":
+        return None
+    if s == "true":
+        return True
+    if s == "false":
+        return False
+    try:
+        return int(s)
+    except ValueError:
+        pass
+    try:
+        return float(s)
+    except ValueError:
+        return s
+
+
+def read_sweep_table(path: str | Path) -> SweepTable:
+    """Read a sweep CSV (finished or partial) into a :class:`SweepTable`."""
+    ex = _read_existing(Path(path))
+    if ex is None or not ex.header:
+        raise InputError(f"'{path}' is not a ppmc-verify sweep table (first line must be '# {SWEEP_FORMAT} ...')")
+    ids = sorted(ex.rows)
+    return SweepTable(ex.columns, tuple(tuple(_typed(x) for x in ex.rows[i]) for i in ids))
+
+
+# --------------------------------------------------------------------------- run
+
+
+@dataclass(frozen=True, kw_only=True)
+class SweepResult:
+    """Outcome of :func:`run_sweep` (scipy-style ``success`` / ``status`` / ``message``)."""
+
+    spec: SweepSpec
+    path: Path | None
+    spec_sha256: str
+    gainset_name: str
+    columns: tuple[str, ...]
+    n_points: int
+    n_computed: int
+    n_resumed: int
+    n_ok: int
+    n_invalid: int
+    n_error: int
+    elapsed: float
+    executor: str
+    complete: bool
+    table: SweepTable
+
+    @property
+    def status(self) -> str:
+        return "complete" if self.complete else "interrupted"
+
+    @property
+    def success(self) -> bool:
+        return self.complete
+
+    @property
+    def message(self) -> str:
+        msg = (
+            f"{self.n_points} points ({self.n_resumed} from the existing file, {self.n_computed} computed): "
+            f"{self.n_ok} ok, {self.n_invalid} invalid gain sets, {self.n_error} evaluation errors"
+        )
+        if self.elapsed > 0 and self.n_computed:
+            msg += f"; {self.n_computed / self.elapsed:.3g} points/s on {self.executor}"
+        return msg
+
+    @property
+    def points_per_second(self) -> float:
+        return self.n_computed / self.elapsed if self.elapsed > 0 else math.nan
+
+    def summary(self) -> dict[str, Any]:
+        """Plain data for ``--json``."""
+        return {
+            "name": self.spec.name,
+            "status": self.status,
+            "message": self.message,
+            "output": None if self.path is None else str(self.path),
+            "spec_sha256": self.spec_sha256,
+            "gainset": self.gainset_name,
+            "compute": list(self.spec.compute),
+            "axes": [a.as_dict() for a in self.spec.axes],
+            "seed": self.spec.seed,
+            "n_points": self.n_points,
+            "n_computed": self.n_computed,
+            "n_resumed": self.n_resumed,
+            "n_ok": self.n_ok,
+            "n_invalid": self.n_invalid,
+            "n_error": self.n_error,
+            "elapsed_s": self.elapsed,
+            "points_per_second": self.points_per_second,
+            "executor": self.executor,
+            "columns": list(self.columns),
+        }
+
+
+def prepare_output(path: Path, spec: SweepSpec, spec_hash: str, *, resume: bool, force: bool) -> _Existing | None:
+    """Decide what to do with an existing output before any work.
+
+    Returns the parsed file when resuming, ``None`` when starting afresh.
+
+    Raises
+    ------
+    InputError
+        If the file belongs to another spec / gain set (and not ``force``), is not
+        a sweep table, or exists while ``resume`` is false and ``force`` is false.
+    """
+    if path.is_dir():
+        raise InputError(f"--out '{path}' is a directory; give a file name")
+    ex = _read_existing(path)
+    if ex is None or force:
+        return None
+    if not resume:
+        raise InputError(f"--out '{path}' exists; pass --resume to continue it or --force to replace it")
+    if not ex.header:
+        raise InputError(f"--out '{path}' exists and is not a ppmc-verify sweep table; pass --force to replace it")
+    if ex.header.get("spec_sha256") != spec_hash:
+        raise InputError(
+            f"--out '{path}' was written by another spec or gain set (spec_sha256 {ex.header.get('spec_sha256', '?')[:12]}... "
+            f"!= {spec_hash[:12]}...); refusing to mix results: use another --out or --force"
+        )
+    return ex
+
+
+def run_sweep(
+    spec: SweepSpec,
+    gainset: GainSet | None = None,
+    *,
+    out: str | Path | None = None,
+    executor: Any = None,
+    resume: bool = True,
+    force: bool = False,
+    progress: Callable[[int], None] | None = None,
+    on_block: Callable[[int, int], None] | None = None,
+) -> SweepResult:
+    """Run a sweep, appending finished blocks to ``out`` and resuming from it.
+
+    Parameters
+    ----------
+    spec
+        The validated spec (:func:`load_sweep_spec`).
+    gainset
+        The base gain set every point modifies (default: the embedded one).
+    out
+        Output CSV; ``None`` keeps the table in memory only (no resume).
+        A ``.parquet`` name writes Parquet at the end (needs pyarrow), with
+        the CSV journal beside it as ``NAME.parquet.partial.csv``.
+    executor
+        :mod:`ppmc_verify.executors` object; default: in-process serial.
+    resume, force
+        With an existing ``out`` of the same spec: continue it (``resume``),
+        or start over (``force``).  A file of another spec is refused unless
+        ``force``.
+    progress
+        Called with the number of points finished, after each block.
+    on_block
+        Called with ``(points_done, n_points)`` after each block is on disk
+        (tests use it to interrupt a sweep).
+
+    Returns
+    -------
+    SweepResult
+        ``complete`` is true when every point is in the table.
+    """
+    from .executors import SerialExecutor
+
+    gs = gainset or default_gainset()
+    spec_hash = spec.sha256(gs)
+    columns = columns_of(spec)
+    executor = executor or SerialExecutor()
+    final_path = Path(out) if out is not None else None
+    parquet = final_path is not None and final_path.suffix.lower() == ".parquet"
+    if parquet:
+        try:
+            import pyarrow  # noqa: F401
+        except ImportError:
+            raise InputError(f"--out '{final_path}': Parquet output needs pyarrow (pip install pyarrow); use a .csv name") from None
+    journal = final_path.with_name(final_path.name + ".partial.csv") if parquet and final_path else final_path
+
+    done: dict[int, list[str]] = {}
+    fh = None
+    if journal is not None:
+        if parquet and final_path is not None and final_path.exists() and not force:
+            raise InputError(f"--out '{final_path}' exists; pass --force to replace it")
+        ex = prepare_output(journal, spec, spec_hash, resume=resume, force=force)
+        if ex is not None and ex.columns and ex.columns != columns:
+            raise InputError(f"--out '{journal}': its columns differ from this version's; use another --out or --force")
+        journal.parent.mkdir(parents=True, exist_ok=True)
+        if ex is None or not ex.columns:
+            fh = open(journal, "w", encoding="utf-8", newline="")
+            fh.write(_header_line(spec_hash, spec))
+            fh.write(_csv_text([columns]))
+        else:
+            done = {i: r for i, r in ex.rows.items() if 0 <= i < spec.n_points}
+            fh = open(journal, "r+", encoding="utf-8", newline="")
+            fh.seek(ex.good_bytes)
+            fh.truncate()
+        fh.flush()
+        os.fsync(fh.fileno())
+    n_resumed = len(done)
+
+    todo_blocks: list[tuple[Point, ...]] = []
+    bs = spec.block_size
+    for start in range(0, spec.n_points, bs):
+        ids = [i for i in range(start, min(start + bs, spec.n_points)) if i not in done]
+        if ids:
+            todo_blocks.append(tuple(Point(i, point_values(spec, i)) for i in ids))
+    tasks = (ChunkTask(spec=spec, gainset=gs.normalised(), points=b, columns=columns) for b in todo_blocks)
+
+    t0 = time.perf_counter()
+    n_computed = 0
+    complete = False
+    try:
+        if progress and n_resumed:
+            progress(n_resumed)
+        for rows in executor.imap_unordered(evaluate_chunk, tasks):
+            if fh is not None:
+                fh.write(_csv_text(rows))
+                fh.flush()
+                os.fsync(fh.fileno())
+            for r in rows:
+                done[int(r[0])] = r
+            n_computed += len(rows)
+            if progress:
+                progress(len(rows))
+            if on_block:
+                on_block(len(done), spec.n_points)
+        complete = len(done) == spec.n_points
+    finally:
+        if fh is not None:
+            fh.close()
+    elapsed = time.perf_counter() - t0
+
+    ordered = [done[i] for i in sorted(done)]
+    if complete and journal is not None and final_path is not None:
+        text = _header_line(spec_hash, spec) + _csv_text([columns]) + _csv_text(ordered)
+        if parquet:
+            _write_parquet(final_path, columns, ordered)
+            journal.unlink(missing_ok=True)
+        elif journal.read_text(encoding="utf-8") != text:
+            from .fileio import atomic_write
+
+            atomic_write(journal, text, force=True)
+    status_j = columns.index("status")
+    statuses = [r[status_j] for r in ordered]
+    table = SweepTable(columns, tuple(tuple(_typed(x) for x in r) for r in ordered))
+    return SweepResult(
+        spec=spec,
+        path=final_path,
+        spec_sha256=spec_hash,
+        gainset_name=gs.name,
+        columns=columns,
+        n_points=spec.n_points,
+        n_computed=n_computed,
+        n_resumed=n_resumed,
+        n_ok=statuses.count(STATUS_OK),
+        n_invalid=statuses.count(STATUS_INVALID),
+        n_error=statuses.count(STATUS_ERROR),
+        elapsed=elapsed,
+        executor=getattr(executor, "description", type(executor).__name__),
+        complete=complete,
+        table=table,
+    )
+
+
+# --------------------------------------------------------------------------- maps
+
+
+def _map_grid(table: SweepTable, spec: SweepSpec, col: str, kind: str) -> tuple[list[Any], list[Any], np.ndarray]:
+    """Values over (x, y): the worst over the other axes (min margin; flag true only if all true)."""
+    assert spec.maps is not None
+    ax = {a.key: a for a in spec.axes}
+    xs, ys = list(ax[spec.maps.x].values), list(ax[spec.maps.y].values)
+    z = np.full((len(ys), len(xs)), np.nan)
+    xcol, ycol, scol = table.column(spec.maps.x), table.column(spec.maps.y), table.column("status")
+    vals = table.array(col)
+    for xv, yv, st, v in zip(xcol, ycol, scol, vals):
+        if st != STATUS_OK or math.isnan(v):
+            continue
+        i, j = xs.index(xv), ys.index(yv)
+        cur = z[j, i]
+        z[j, i] = v if math.isnan(cur) else min(cur, v)
+    return xs, ys, z
+
+
+def _tick(v: Any) -> str:
+    return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+
+def write_maps(
+    table: SweepTable, spec: SweepSpec, directory: str | Path, *, force: bool = False, formats: Sequence[str] | None = None
+) -> list[Path]:
+    """Heatmaps of margins and maps of the certified region over ``spec.maps`` (x, y).
+
+    Over a grid, each cell shows the worst case over the other axes: the
+    smallest margin, and "holds" only when it holds for every value of the
+    other axes (grey: no valid point).  With a random x or y axis the points
+    are scattered instead.  One file per mapped column and format, named
+    ``NAME-COLUMN.FORMAT``.
+
+    Raises
+    ------
+    InputError
+        If the spec has no ``[maps]`` table, or a file exists and not ``force``.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import ListedColormap, SymLogNorm, TwoSlopeNorm
+
+    from .fileio import atomic_write, check_writable
+
+    if spec.maps is None:
+        raise InputError(f"sweep spec '{spec.name}': maps need a [maps] table with x and y axes")
+    directory = Path(directory)
+    if directory.exists() and not directory.is_dir():
+        raise InputError(f"--maps '{directory}' exists and is not a directory")
+    fmts = tuple(formats or spec.maps.formats)
+    targets: list[tuple[str, str]] = []
+    for kind in spec.compute:
+        targets.extend(get_evaluator(kind, spec).map_columns)
+    targets = [(c, k) for c, k in targets if c in table.columns]
+    paths = [directory / f"{spec.name}-{c.replace('.', '_')}.{f}" for c, _ in targets for f in fmts]
+    check_writable(paths, force=force)
+    ax_by_key = {a.key: a for a in spec.axes}
+    gridded = ax_by_key[spec.maps.x].is_grid and ax_by_key[spec.maps.y].is_grid
+    written: list[Path] = []
+    for col, kind in targets:
+        fig, axp = plt.subplots(figsize=(6.4, 4.8), constrained_layout=True)
+        if gridded:
+            xs, ys, z = _map_grid(table, spec, col, kind)
+            if kind == "flag":
+                cmap = ListedColormap(["#c0392b", "#27ae60"]).with_extremes(bad="#bbbbbb")
+                im = axp.imshow(np.ma.masked_invalid(z), origin="lower", aspect="auto", cmap=cmap, vmin=0, vmax=1)
+                cb = fig.colorbar(im, ax=axp, ticks=[0.25, 0.75])
+                cb.ax.set_yticklabels(["no", "yes"])
+            else:
+                finite = z[np.isfinite(z)]
+                norm: Any = None
+                if finite.size:
+                    lo, hi = float(finite.min()), float(finite.max())
+                    nz = np.abs(finite[finite != 0])
+                    if nz.size and nz.max() / max(nz.min(), 1e-300) > 1e3:
+                        norm = SymLogNorm(linthresh=float(nz.min()), vmin=min(lo, -hi if lo < 0 else lo), vmax=hi, base=10)
+                    elif lo < 0 < hi:
+                        norm = TwoSlopeNorm(vmin=lo, vcenter=0.0, vmax=hi)
+                cmap = matplotlib.colormaps["RdYlGn"].with_extremes(bad="#bbbbbb")
+                im = axp.imshow(np.ma.masked_invalid(z), origin="lower", aspect="auto", cmap=cmap, norm=norm)
+                fig.colorbar(im, ax=axp, label=col)
+                if finite.size and finite.min() < 0 < finite.max() and min(z.shape) >= 2:
+                    axp.contour(np.arange(len(xs)), np.arange(len(ys)), np.nan_to_num(z, nan=-np.inf), levels=[0.0], colors="k", linewidths=1.2)
+                if z.size <= 144:
+                    for (j, i), v in np.ndenumerate(z):
+                        if math.isfinite(v):
+                            axp.text(i, j, f"{v:.3g}", ha="center", va="center", fontsize=7)
+            step_x = max(1, len(xs) // 10)
+            step_y = max(1, len(ys) // 10)
+            axp.set_xticks(range(0, len(xs), step_x), [_tick(v) for v in xs[::step_x]], rotation=45)
+            axp.set_yticks(range(0, len(ys), step_y), [_tick(v) for v in ys[::step_y]])
+        else:
+            st = np.array([s == STATUS_OK for s in table.column("status")])
+            xv = np.array([v if isinstance(v, (int, float)) else np.nan for v in table.column(spec.maps.x)], dtype=float)
+            yv = np.array([v if isinstance(v, (int, float)) else np.nan for v in table.column(spec.maps.y)], dtype=float)
+            zv = table.array(col)
+            ok = st & np.isfinite(zv)
+            if kind == "flag":
+                axp.scatter(xv[ok & (zv > 0.5)], yv[ok & (zv > 0.5)], c="#27ae60", s=14, label="yes")
+                axp.scatter(xv[ok & (zv <= 0.5)], yv[ok & (zv <= 0.5)], c="#c0392b", s=14, marker="x", label="no")
+                axp.legend(loc="best")
+            else:
+                sc = axp.scatter(xv[ok], yv[ok], c=zv[ok], cmap="RdYlGn", s=14)
+                fig.colorbar(sc, ax=axp, label=col)
+            axp.scatter(xv[~ok], yv[~ok], c="#bbbbbb", s=8, label="invalid / error")
+        others = [a.key for a in spec.axes if a.key not in (spec.maps.x, spec.maps.y)]
+        title = f"{spec.name}: {col}"
+        if others and gridded:
+            title += "\n(worst case over " + ", ".join(others) + ")"
+        axp.set_title(title, fontsize=10)
+        axp.set_xlabel(spec.maps.x)
+        axp.set_ylabel(spec.maps.y)
+        for f in fmts:
+            buf = io.BytesIO()
+            fig.savefig(buf, format=f, dpi=120, metadata={"Date": None} if f == "svg" else None)
+            p = directory / f"{spec.name}-{col.replace('.', '_')}.{f}"
+            atomic_write(p, buf.getvalue(), force=True)
+            written.append(p)
+        plt.close(fig)
+    return written
+
+
+# --------------------------------------------------------------------------- stage evaluators
+
+
+def _missing_stage(kind: str, module: str, exc: BaseException) -> InputError:
+    return InputError(f"compute = {kind!r}: the stage ppmc_verify.{module} is not available ({_one_line(exc)})")
+
+
+def conditions_evaluator(spec: SweepSpec) -> Evaluator:
+    raise _missing_stage("conditions", "conditions", ImportError("not yet implemented"))
+
+
+def lmi_evaluator(spec: SweepSpec) -> Evaluator:
+    raise _missing_stage("lmi", "lmi", ImportError("not yet implemented"))
+
+
+def simulation_evaluator(spec: SweepSpec) -> Evaluator:
+    raise _missing_stage("simulation", "simulate", ImportError("not yet implemented"))
+
+
+def _write_parquet(path: Path, columns: Sequence[str], rows: Sequence[Sequence[str]]) -> None:  # pragma: no cover - needs pyarrow
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    data = {c: [_typed(r[j]) for r in rows] for j, c in enumerate(columns)}
+    tmp = path.with_name(f".{path.name}.tmp")
+    pq.write_table(pa.table(data), tmp)
+    os.replace(tmp, path)
+
+
+__all__ = [
+    "Axis",
+    "MapSpec",
+    "SweepSpec",
+    "Point",
+    "Evaluator",
+    "EVALUATORS",
+    "SweepResult",
+    "SweepTable",
+    "ChunkTask",
+    "load_sweep_spec",
+    "loads_sweep_spec",
+    "sweep_spec_from_dict",
+    "generate_points",
+    "point_values",
+    "point_seed",
+    "point_gainset",
+    "scenario_values",
+    "columns_of",
+    "evaluate_chunk",
+    "run_sweep",
+    "read_sweep_table",
+    "get_evaluator",
+    "write_maps",
+]
+
+_ = itertools

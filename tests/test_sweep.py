@@ -1,0 +1,381 @@
+"""Sweeps: spec validation, deterministic points, executors, resumable output, maps, CLI.
+
+The machinery tests use a cheap arithmetic evaluator (``_toy``) whose result is
+a closed-form function of the point's gain set, so every expected value is
+computed independently here.  The stage tests (conditions, lmi, simulation)
+compare the sweep table with the stage APIs called point by point.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from ppmc_verify import sweep as S
+from ppmc_verify.cli import app
+from ppmc_verify.errors import InputError
+from ppmc_verify.executors import LocalExecutor, SerialExecutor
+from ppmc_verify.gainset import default_gainset
+
+GRID_SPEC = """
+name = "toy"
+compute = ["conditions"]
+chunk_size = 3
+[axes]
+k1 = { linspace = [400, 3200, 5] }
+l1 = { logspace = [500, 8000, 3] }
+"performance.p1.p_inf" = { list = [0.1, 7.0] }
+[maps]
+x = "k1"
+y = "l1"
+"""
+
+RANDOM_SPEC = """
+name = "toy-random"
+compute = ["conditions"]
+seed = 11
+samples = 4
+chunk_size = 5
+[axes]
+l2 = { list = [30, 50] }
+"plant.inertia_error" = { uniform = [-0.3, 0.3] }
+"performance.p1.a" = { loguniform = [1, 20] }
+velocity = { choice = ["exact", "encoder", "backward_difference"] }
+"""
+
+CALLS: list[int] = []
+
+
+def _toy_value(gs) -> tuple[float, bool]:
+    c = gs.controller
+    m = c.l1 * c.l2 - c.k1 + 1e3 * gs.plant.inertia_error + gs.performance.p1.a
+    return m, m > 0
+
+
+def _toy(spec: S.SweepSpec) -> S.Evaluator:
+    def evaluate(gainsets, spec, points):
+        CALLS.extend(p.id for p in points)
+        return [dict(zip(("toy.margin", "toy.holds"), _toy_value(g))) for g in gainsets]
+
+    return S.Evaluator("conditions", ("toy.margin", "toy.holds"), evaluate, (("toy.margin", "margin"), ("toy.holds", "flag")))
+
+
+@pytest.fixture
+def toy(monkeypatch):
+    monkeypatch.setitem(S.EVALUATORS, "conditions", _toy)
+    # get_evaluator fills the registry lazily; make sure the other entries exist too.
+    for k, f in S._evaluator_factories().items():
+        if k != "conditions":
+            monkeypatch.setitem(S.EVALUATORS, k, f)
+    CALLS.clear()
+    yield CALLS
+
+
+def _rows(path: Path) -> list[list[str]]:
+    lines = path.read_text().splitlines()
+    assert lines[0].startswith("# ppmc-verify/sweep ")
+    return list(csv.reader(lines[1:]))
+
+
+# ------------------------------------------------------------------ spec validation
+
+
+@pytest.mark.parametrize(
+    "text, needle",
+    [
+        ("compute = ['conditions']\n[axes]\nk9 = { linspace = [1, 2, 3] }", "axes.k9"),
+        ("compute = ['conditions']\n[axes]\nk1 = { linspace = [1, 2] }", "[start, stop, num]"),
+        ("compute = ['conditions']\n[axes]\nk1 = { linspace = [1, 2, 0] }", "integer >= 1"),
+        ("compute = ['conditions']\n[axes]\nk1 = { logspace = [0, 2, 3] }", "start > 0"),
+        ("compute = ['conditions']\n[axes]\nk1 = { uniform = [5, 1] }", "low < high"),
+        ("compute = ['conditions']\n[axes]\nk1 = { uniform = [1, 5] }", "samples: missing"),
+        ("compute = ['conditions']\n[axes]\nk1 = { gauss = [1, 5] }", "unknown axis kind 'gauss'"),
+        ("compute = ['conditions']\n[axes]\nk1 = { list = [1, 'nan'] }", "axes.k1.list[1]"),
+        ("compute = ['conditions']\n[axes]\nk1 = { list = ['__import__(\"os\")'] }", "axes.k1.list[0]"),
+        ("compute = ['certify']\n[axes]\nk1 = { list = [1] }", "'certify' is not one of"),
+        ("compute = ['conditions']\nbogus = 1\n[axes]\nk1 = { list = [1] }", "unknown key 'bogus'"),
+        ("compute = ['conditions']\n[axes]\nvelocity = { linspace = [1, 2, 3] }", "takes str values"),
+        ("compute = ['conditions']\n[axes]\n'scenario.load_amplitude' = { list = [1] }", "add \"simulation\""),
+        ("compute = ['conditions']\n[axes]\nk1 = { list = [1, 2] }\n[maps]\nx = 'k1'\ny = 'l2'", "maps.y = 'l2'"),
+        ("compute = ['conditions']\nseed = -1\n[axes]\nk1 = { list = [1] }", "seed = -1"),
+        ("compute = ['conditions']\n[axes]\nk1 = { list = [1] }\nk2 = 3", "axes.k2 = 3"),
+        ("compute = ['conditions'\n", "not valid TOML"),
+    ],
+)
+def test_bad_spec_one_line_error(text, needle):
+    with pytest.raises(InputError) as exc:
+        S.loads_sweep_spec(text, source="spec.toml")
+    msg = str(exc.value)
+    assert needle in msg and "\n" not in msg and msg.startswith("spec.toml")
+
+
+def test_aliases_and_values():
+    spec = S.loads_sweep_spec(GRID_SPEC)
+    assert spec.keys == ("controller.k1", "controller.l1", "performance.p1.p_inf")
+    # logspace takes values (geometric spacing), not numpy's exponents
+    assert spec.axes[1].values == pytest.approx((500.0, 2000.0, 8000.0))
+    assert spec.n_points == 5 * 3 * 2
+    assert S.loads_sweep_spec('compute="conditions"\n[axes]\nk1 = { list = ["2*pi"] }').axes[0].values == (2 * math.pi,)
+
+
+# ------------------------------------------------------------------ points
+
+
+def test_grid_points_are_the_cartesian_product():
+    spec = S.loads_sweep_spec(GRID_SPEC)
+    import itertools
+
+    expected = list(itertools.product(*(a.values for a in spec.axes)))
+    assert [p.values for p in S.generate_points(spec)] == expected
+
+
+def test_random_points_depend_only_on_seed_and_id():
+    spec = S.loads_sweep_spec(RANDOM_SPEC)
+    pts = S.generate_points(spec)
+    assert len(pts) == 2 * 4
+    # independent of how many points there are: a larger sample keeps the first ids' draws
+    bigger = S.loads_sweep_spec(RANDOM_SPEC.replace("samples = 4", "samples = 9"))
+    # (ids map to grid points differently with another sample count; compare the same id/grid point)
+    assert S.point_values(bigger, 0) == pts[0].values
+    for p in pts:
+        rng = np.random.default_rng(np.random.SeedSequence(11, spawn_key=(p.id,)))
+        ie = rng.uniform(-0.3, 0.3)
+        a = math.exp(rng.uniform(math.log(1), math.log(20)))
+        vel = ("exact", "encoder", "backward_difference")[int(rng.integers(3))]
+        assert p.values == ((30.0, 50.0)[p.id // 4], ie, a, vel)
+    other = S.loads_sweep_spec(RANDOM_SPEC.replace("seed = 11", "seed = 12"))
+    assert S.point_values(other, 3) != pts[3].values
+
+
+# ------------------------------------------------------------------ run, executors, resume
+
+
+def _expected_toy_rows(spec):
+    gs = default_gainset()
+    out = {}
+    for p in S.generate_points(spec):
+        try:
+            g = S.point_gainset(gs, spec, p)
+        except Exception:
+            out[p.id] = ("invalid", None, None)
+            continue
+        m, h = _toy_value(g)
+        out[p.id] = ("ok", m, h)
+    return out
+
+
+def test_serial_run_matches_independent_computation(toy, tmp_path):
+    spec = S.loads_sweep_spec(GRID_SPEC)
+    res = S.run_sweep(spec, out=tmp_path / "t.csv")
+    assert res.complete and res.n_computed == spec.n_points
+    assert sorted(toy) == list(range(0, 30, 2))  # the 15 valid points, each once
+    exp = _expected_toy_rows(spec)
+    for row in res.table.as_dicts():
+        st, m, h = exp[row["point_id"]]
+        assert row["status"] == st
+        if st == "ok":
+            assert row["toy.margin"] == m and row["toy.holds"] is h  # repr round-trips exactly
+    assert res.n_invalid == 15  # p_inf = 7 > p0 = 2 pi breaks (7)
+    assert "p0" in res.table.as_dicts()[1]["message"]
+
+
+def test_local_process_pool_equals_serial(toy, tmp_path):
+    spec = S.loads_sweep_spec(RANDOM_SPEC)
+    S.run_sweep(spec, out=tmp_path / "a.csv")
+    with LocalExecutor(2) as ex:
+        S.run_sweep(spec, out=tmp_path / "b.csv", executor=ex)
+    assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()
+
+
+def test_dask_local_cluster_equals_local_run(toy, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    from ppmc_verify.executors import DaskExecutor
+
+    spec = S.loads_sweep_spec(RANDOM_SPEC)
+    S.run_sweep(spec, out=tmp_path / "local.csv", executor=SerialExecutor())
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=False, host="127.0.0.1", protocol="tcp", dashboard_address=None
+    ) as cluster:
+        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+        with DaskExecutor(cluster.scheduler_address) as ex:
+            assert ex.workers == 2
+            S.run_sweep(spec, out=tmp_path / "dask.csv", executor=ex)
+    assert (tmp_path / "local.csv").read_bytes() == (tmp_path / "dask.csv").read_bytes()
+
+
+class _Stop(Exception):
+    pass
+
+
+def test_interrupted_sweep_resumes_without_recomputing(toy, tmp_path):
+    spec = S.loads_sweep_spec(GRID_SPEC)
+    ref = tmp_path / "ref.csv"
+    S.run_sweep(spec, out=ref)
+    toy.clear()
+
+    out = tmp_path / "run.csv"
+
+    def stop_after_4_blocks(done, total):
+        if done >= 12:
+            raise _Stop
+
+    with pytest.raises(_Stop):
+        S.run_sweep(spec, out=out, on_block=stop_after_4_blocks)
+    first = sorted(toy)
+    partial = _rows(out)[1:]
+    on_disk = sorted(int(r[0]) for r in partial)
+    assert on_disk == list(range(12))  # every finished block is on disk ...
+    assert first == [i for i in on_disk if i % 2 == 0]  # ... and every evaluated point in it
+    # (the odd ids have p_inf = 7 > p0: invalid, never evaluated)
+    toy.clear()
+    res = S.run_sweep(spec, out=out)
+    assert res.complete and res.n_resumed == 12 and res.n_computed == spec.n_points - 12
+    assert not set(toy) & set(first)  # nothing computed twice
+    assert out.read_bytes() == ref.read_bytes()
+    # a third run has nothing left to do and leaves the file as it is
+    toy.clear()
+    res3 = S.run_sweep(spec, out=out)
+    assert toy == [] and res3.n_computed == 0 and out.read_bytes() == ref.read_bytes()
+
+
+def test_torn_last_line_is_dropped_and_recomputed(toy, tmp_path):
+    spec = S.loads_sweep_spec(GRID_SPEC)
+    ref = tmp_path / "ref.csv"
+    S.run_sweep(spec, out=ref)
+    text = ref.read_text()
+    out = tmp_path / "torn.csv"
+    # keep the header + 7 rows and half of the 8th (a kill in the middle of a write)
+    lines = text.splitlines(keepends=True)
+    out.write_text("".join(lines[:9]) + lines[9][:10])
+    res = S.run_sweep(spec, out=out)
+    assert res.n_resumed == 7 and out.read_bytes() == ref.read_bytes()
+
+
+def test_killed_subprocess_resumes(tmp_path):
+    """SIGKILL a sweep in another process mid-run; the resumed run loses and repeats nothing."""
+    out = tmp_path / "killed.csv"
+    spec_path = tmp_path / "spec.toml"
+    spec_path.write_text(GRID_SPEC.replace("chunk_size = 3", "chunk_size = 1"))
+    script = textwrap.dedent(
+        f"""
+        import sys, time
+        sys.path.insert(0, {str(Path(__file__).parent)!r})
+        import test_sweep as T
+        from ppmc_verify import sweep as S
+        def slow(spec):
+            ev = T._toy(spec)
+            def evaluate(g, s, p):
+                time.sleep(0.05)
+                return ev.evaluate(g, s, p)
+            return S.Evaluator(ev.name, ev.columns, evaluate, ev.map_columns)
+        S.EVALUATORS.update(S._evaluator_factories()); S.EVALUATORS["conditions"] = slow
+        S.run_sweep(S.load_sweep_spec({str(spec_path)!r}), out={str(out)!r})
+        """
+    )
+    proc = subprocess.Popen([sys.executable, "-c", script])
+    deadline = time.time() + 30
+    while time.time() < deadline:
+        if out.exists() and out.read_text().count("\n") >= 2 + 8:
+            break
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    ids_before = set(S._read_existing(out).rows)  # complete lines only (a torn one is dropped)
+    assert 8 <= len(ids_before) < 30
+    import test_sweep as T  # the same module object the fixture patches
+
+    S.EVALUATORS.update(S._evaluator_factories())
+    saved = S.EVALUATORS["conditions"]
+    S.EVALUATORS["conditions"] = T._toy
+    T.CALLS.clear()
+    try:
+        spec = S.load_sweep_spec(spec_path)
+        res = S.run_sweep(spec, out=out)
+        recomputed = set(T.CALLS)
+        ref = S.run_sweep(spec, out=tmp_path / "ref.csv")
+    finally:
+        S.EVALUATORS["conditions"] = saved
+    assert res.complete and res.n_resumed == len(ids_before) and not recomputed & ids_before
+    assert out.read_bytes() == (tmp_path / "ref.csv").read_bytes()
+
+
+def test_other_spec_is_refused_and_force_restarts(toy, tmp_path):
+    spec = S.loads_sweep_spec(GRID_SPEC)
+    out = tmp_path / "t.csv"
+    S.run_sweep(spec, out=out)
+    other = S.loads_sweep_spec(GRID_SPEC.replace("[400, 3200, 5]", "[400, 3200, 4]"))
+    with pytest.raises(InputError, match="another spec"):
+        S.run_sweep(other, out=out)
+    with pytest.raises(InputError, match="another spec"):  # another base gain set too
+        S.run_sweep(spec, default_gainset().with_updates(**{"controller.k2": 81}), out=out)
+    res = S.run_sweep(other, out=out, force=True)
+    assert res.n_resumed == 0 and res.n_points == 4 * 3 * 2
+    (tmp_path / "junk.csv").write_text("a,b\n1,2\n")
+    with pytest.raises(InputError, match="not a ppmc-verify sweep table"):
+        S.run_sweep(spec, out=tmp_path / "junk.csv")
+
+
+def test_maps_written(toy, tmp_path):
+    spec = S.loads_sweep_spec(GRID_SPEC)
+    res = S.run_sweep(spec, out=tmp_path / "t.csv")
+    paths = S.write_maps(res.table, spec, tmp_path / "maps", formats=["png", "svg"])
+    assert {p.name for p in paths} == {"toy-toy_margin.png", "toy-toy_margin.svg", "toy-toy_holds.png", "toy-toy_holds.svg"}
+    assert all(p.stat().st_size > 1000 for p in paths)
+    assert paths[0].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with pytest.raises(InputError, match="exists"):
+        S.write_maps(res.table, spec, tmp_path / "maps", formats=["png"])
+    # the map's cell is the worst case over the other axis (p_inf): here only p_inf = 0.1 is valid
+    xs, ys, z = S._map_grid(res.table, spec, "toy.margin", "margin")
+    gs = default_gainset()
+    for i, k1 in enumerate(xs):
+        for j, l1 in enumerate(ys):
+            g = gs.with_updates(**{"controller.k1": k1, "controller.l1": l1})
+            assert z[j, i] == _toy_value(g)[0]
+
+
+# ------------------------------------------------------------------ CLI
+
+
+def test_cli_bad_spec_exit_2(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("compute = ['conditions']\n[axes]\nk1 = { linspace = [1, 2] }\n")
+    r = CliRunner().invoke(app, ["sweep", str(bad), "--out", str(tmp_path / "o.csv")])
+    assert r.exit_code == 2
+    assert r.stderr.count("\n") == 1 and "axes.k1.linspace" in r.stderr
+    r = CliRunner().invoke(app, ["sweep", str(tmp_path / "missing.toml")])
+    assert r.exit_code == 2 and "does not exist" in r.stderr
+    r = CliRunner().invoke(app, ["sweep"])
+    assert r.exit_code == 2 and "SPEC: missing" in r.stderr
+    r = CliRunner().invoke(app, ["sweep", str(bad), "--workers", "0"])
+    assert r.exit_code == 2
+
+
+def test_cli_run_resume_and_json(toy, tmp_path):
+    spec_path = tmp_path / "s.toml"
+    spec_path.write_text(GRID_SPEC)
+    out = tmp_path / "o.csv"
+    r = CliRunner().invoke(app, ["sweep", str(spec_path), "--out", str(out), "--workers", "1", "--json", "--maps", str(tmp_path / "m")])
+    assert r.exit_code == 0, r.stderr
+    import json
+
+    data = json.loads(r.stdout)
+    assert data["n_points"] == 30 and data["n_computed"] == 30 and data["status"] == "complete"
+    assert len(data["maps"]) == 2
+    r = CliRunner().invoke(app, ["sweep", str(spec_path), "--out", str(out), "--workers", "1", "--json"])
+    assert r.exit_code == 0 and json.loads(r.stdout)["n_resumed"] == 30
+    r = CliRunner().invoke(app, ["sweep", str(spec_path), "--out", str(out), "--workers", "1", "--no-resume"])
+    assert r.exit_code == 2 and "--resume" in r.stderr
+
+
+_ = os
