@@ -1,5 +1,57 @@
-"""`ppmc-verify report`."""
+"""`ppmc-verify report [GAINSET] [--html FILE] [--pdf FILE] [--force] [--json]`: the main job.
+
+Runs the whole pipeline and writes a self-contained HTML report and a PDF of the
+same content (defaults reports/<name>.html and reports/<name>.pdf).  Existing
+files are refused before any work unless --force.  Exit 0 when every verdict
+holds, 1 when some verdict fails or is not established, 2 on bad input.
+"""
 
 from __future__ import annotations
 
-from ._app import app  # noqa: F401
+import sys
+from pathlib import Path
+
+import typer
+
+from ._app import EXIT_FAIL, EXIT_OK, FORCE_OPT, GAINSET_ARG, JSON_OPT, app, console, edge, load, print_json, progress, show_progress
+
+
+@app.command("report")
+@edge
+def report(
+    gainset: Path = GAINSET_ARG,
+    html: Path = typer.Option(None, "--html", help="HTML output file; default reports/<name>.html.", show_default=False),
+    pdf: Path = typer.Option(None, "--pdf", help="PDF output file; default reports/<name>.pdf.", show_default=False),
+    no_pdf: bool = typer.Option(False, "--no-pdf", help="Write only the HTML."),
+    force: bool = FORCE_OPT,
+    json_output: bool = JSON_OPT,
+) -> None:
+    """The whole pipeline into one verification report (HTML and PDF)."""
+    from ..fileio import check_writable
+    from ..report import build_report, default_paths, write_report
+    from ..report.build import STAGE_NAMES
+
+    gs = load(gainset)
+    d_html, d_pdf = default_paths(gs.name)
+    out_html = html or d_html
+    out_pdf = None if no_pdf else (pdf or d_pdf)
+    # Refuse before the long work, not after it.
+    check_writable([p for p in (out_html, out_pdf) if p is not None], force=force)
+    command = " ".join(["ppmc-verify", *sys.argv[1:]])
+    with progress(show_progress(json_output), "building report", total=len(STAGE_NAMES) + 1) as advance:
+        model = build_report(gs, command=command, source=str(gainset) if gainset else None, progress=lambda _name: advance(1))
+        written_html, written_pdf = write_report(model, html=out_html, pdf=out_pdf, force=force)
+        advance(1)
+    if json_output:
+        data = model.to_dict()
+        data["html"] = str(written_html) if written_html else None
+        data["pdf"] = str(written_pdf) if written_pdf else None
+        print_json(data)
+    else:
+        for v in model.verdicts:
+            console.print(f"{v.name:<12} {v.status.value:<16} {v.reason}", markup=False, soft_wrap=True)
+        console.print(f"overall: {model.status.value}", markup=False)
+        for p in (written_html, written_pdf):
+            if p is not None:
+                console.print(f"wrote {p}", markup=False)
+    raise typer.Exit(EXIT_OK if model.success else EXIT_FAIL)

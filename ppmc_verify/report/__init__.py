@@ -1,0 +1,63 @@
+"""The verification report (issue 6): the whole pipeline into one HTML and one PDF.
+
+Public surface::
+
+    build_report(gainset, *, duration_scale=1.0, ...) -> ReportModel
+    render_html(model) -> str
+    render_pdf(model) -> bytes
+    write_report(model, html=..., pdf=..., force=...) -> (html_path, pdf_path)
+
+The report presents the results of the earlier stages; it decides nothing.  A
+stage that is missing or fails yields an explicit section and a *not
+established* verdict (see :mod:`ppmc_verify.report.build`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .build import (
+    SECTION_IDS,
+    VERDICT_NAMES,
+    ReportModel,
+    Section,
+    StageRecord,
+    VerdictEntry,
+    build_report,
+)
+from .render import render_html, render_pdf
+
+
+def default_paths(name: str, directory: str | Path = "reports") -> tuple[Path, Path]:
+    """reports/<name>.html and reports/<name>.pdf, with the name made safe for a file name."""
+    safe = "".join(c if (c.isalnum() or c in "-_.") else "_" for c in name).strip("._") or "report"
+    d = Path(directory)
+    return d / f"{safe}.html", d / f"{safe}.pdf"
+
+
+def write_report(
+    model: ReportModel, *, html: str | Path | None, pdf: str | Path | None, force: bool = False
+) -> tuple[Path | None, Path | None]:
+    """Render and write the HTML and/or PDF atomically; an existing file needs ``force``."""
+    from ..fileio import atomic_write, check_writable
+
+    check_writable([p for p in (html, pdf) if p is not None], force=force)
+    text = render_html(model)
+    out_html = atomic_write(html, text, force=force) if html is not None else None
+    out_pdf = atomic_write(pdf, render_pdf(model, text), force=force) if pdf is not None else None
+    return out_html, out_pdf
+
+
+__all__ = [
+    "ReportModel",
+    "SECTION_IDS",
+    "Section",
+    "StageRecord",
+    "VERDICT_NAMES",
+    "VerdictEntry",
+    "build_report",
+    "default_paths",
+    "render_html",
+    "render_pdf",
+    "write_report",
+]

@@ -1,0 +1,867 @@
+"""Assemble the verification report: run every pipeline stage, collect a :class:`ReportModel`.
+
+The report stage only *presents* results of the earlier stages (conditions,
+derivation, LMI certificate and exact check, simulation, sampled-data analysis,
+certificate validation); it decides nothing itself.  Each stage is run through
+:func:`_run_stage`, which records its wall time and turns a missing module or an
+exception into an explicit "not available" / "failed" section -- a section is
+never silently empty, and the verdict box then says *not established* with the
+reason.
+
+The :class:`ReportModel` is a tree of small frozen dataclasses (verdict
+entries, sections made of blocks) rendered by :mod:`ppmc_verify.report.render`
+to HTML and PDF; nothing here knows about HTML.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import importlib
+import math
+import platform
+import sys
+import time
+import traceback
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+from ..gainset import GainSet, load_gainset
+from ..model import ExpSum, Model, build_model
+from ..status import Status, combine
+from . import figures as F
+
+# --------------------------------------------------------------------------- the report model
+
+
+@dataclass(frozen=True, kw_only=True)
+class VerdictEntry:
+    """One line of the verdict box: what, the verdict, a one-line reason and the margin."""
+
+    name: str
+    status: Status
+    reason: str
+    margin: str = ""
+
+
+@dataclass(frozen=True, kw_only=True)
+class Paragraph:
+    """Text; ``kind`` selects the style: plain text, a note, a warning or an unavailability notice."""
+
+    text: str
+    kind: Literal["text", "note", "warning", "unavailable"] = "text"
+    block: str = "paragraph"
+
+
+@dataclass(frozen=True, kw_only=True)
+class Table:
+    """A table of strings; ``status_column`` marks a column holding verdict words (styled)."""
+
+    columns: tuple[str, ...]
+    rows: tuple[tuple[str, ...], ...]
+    caption: str = ""
+    status_column: int | None = None
+    block: str = "table"
+
+
+@dataclass(frozen=True, kw_only=True)
+class FigureBlock:
+    """A figure as inline SVG produced by :mod:`.figures` (trusted markup, never user text)."""
+
+    id: str
+    svg: str
+    caption: str
+    block: str = "figure"
+
+
+@dataclass(frozen=True, kw_only=True)
+class MathLine:
+    """One displayed formula: a label and its rendered SVG (matplotlib mathtext)."""
+
+    label: str
+    svg: str
+    note: str = ""
+
+
+@dataclass(frozen=True, kw_only=True)
+class MathMatrix:
+    """A displayed matrix ``name = [cells]``; every cell a rendered SVG."""
+
+    label: str
+    name_svg: str
+    cells: tuple[tuple[str, ...], ...]
+    note: str = ""
+
+
+@dataclass(frozen=True, kw_only=True)
+class MathBlock:
+    """A sequence of displayed formulas and matrices."""
+
+    items: tuple[MathLine | MathMatrix, ...]
+    caption: str = ""
+    block: str = "math"
+
+
+@dataclass(frozen=True, kw_only=True)
+class KeyValues:
+    """A definition list of (key, value) pairs."""
+
+    items: tuple[tuple[str, str], ...]
+    block: str = "keyvalues"
+
+
+Block = Paragraph | Table | FigureBlock | MathBlock | KeyValues
+
+
+@dataclass(frozen=True, kw_only=True)
+class Section:
+    """A report section; ``available`` false when its stage is missing or failed (the text says why)."""
+
+    id: str
+    title: str
+    blocks: tuple[Block, ...]
+    available: bool = True
+    status: Status | None = None
+
+
+@dataclass(frozen=True, kw_only=True)
+class StageRecord:
+    """How a pipeline stage went while the report was built."""
+
+    name: str
+    outcome: Literal["ok", "unavailable", "failed"]
+    seconds: float
+    message: str = ""
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReportModel:
+    """The whole verification report, ready to render (HTML and PDF show the same content)."""
+
+    title: str
+    gainset_name: str
+    gainset_sha256: str
+    verdicts: tuple[VerdictEntry, ...]
+    sections: tuple[Section, ...]
+    stages: tuple[StageRecord, ...]
+    generated: str
+    command: str
+    versions: tuple[tuple[str, str], ...]
+    duration_scale: float = 1.0
+
+    @property
+    def status(self) -> Status:
+        """HOLDS only if every verdict holds."""
+        return combine([v.status for v in self.verdicts])
+
+    @property
+    def success(self) -> bool:
+        return self.status is Status.HOLDS
+
+    def verdict(self, name: str) -> VerdictEntry:
+        for v in self.verdicts:
+            if v.name == name:
+                return v
+        raise KeyError(name)
+
+    def section(self, id: str) -> Section:
+        for s in self.sections:
+            if s.id == id:
+                return s
+        raise KeyError(id)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Verdicts and stage records as plain data (for ``--json``)."""
+        return {
+            "gainset": self.gainset_name,
+            "gainset_sha256": self.gainset_sha256,
+            "verdict": self.status.value,
+            "verdicts": [
+                {"name": v.name, "status": v.status.value, "holds": v.status is Status.HOLDS, "reason": v.reason, "margin": v.margin}
+                for v in self.verdicts
+            ],
+            "stages": [{"name": s.name, "outcome": s.outcome, "seconds": s.seconds, "message": s.message} for s in self.stages],
+            "duration_scale": self.duration_scale,
+        }
+
+
+# Section ids in the order of issue 6 (the template renders them in this order).
+SECTION_IDS = (
+    "gainset",
+    "interpretations",
+    "derivation",
+    "conditions",
+    "certificate",
+    "phase-plane",
+    "cases",
+    "sampled-data",
+    "reproducibility",
+)
+VERDICT_NAMES = ("Theorem 1", "Theorem 2", "Certificate", "Simulation")
+
+# --------------------------------------------------------------------------- helpers
+
+
+def fmt(x: Any, digits: int = 4) -> str:
+    """Format a number for a table: ``—`` for None/NaN, ±inf spelled out."""
+    if x is None:
+        return "—"
+    if isinstance(x, (bool, np.bool_)):
+        return "yes" if x else "no"
+    if isinstance(x, (int, np.integer)):
+        return str(int(x))
+    if isinstance(x, (float, np.floating)):
+        xf = float(x)
+        if math.isnan(xf):
+            return "—"
+        if math.isinf(xf):
+            return "∞" if xf > 0 else "−∞"
+        return f"{xf:.{digits}g}"
+    return str(x)
+
+
+def status_of(obj: Any) -> Status:
+    """The :class:`Status` of a stage result (``status`` attribute, a string, or a bool)."""
+    if isinstance(obj, Status):
+        return obj
+    s = getattr(obj, "status", obj)
+    if isinstance(s, Status):
+        return s
+    if isinstance(s, bool):
+        return Status.HOLDS if s else Status.FAILS
+    if isinstance(s, str):
+        for st in Status:
+            if s.lower() in (st.value, st.name.lower()):
+                return st
+        if s.lower() in ("optimal", "valid", "ok", "feasible", "certified"):
+            return Status.HOLDS
+        if s.lower() in ("invalid", "infeasible", "fails", "failed"):
+            return Status.FAILS
+    if hasattr(obj, "success"):
+        return Status.HOLDS if bool(obj.success) else Status.FAILS
+    return Status.NOT_ESTABLISHED
+
+
+def _get(obj: Any, *names: str, default: Any = None) -> Any:
+    """First attribute or mapping key of ``obj`` among ``names`` (stage interfaces vary a little)."""
+    for n in names:
+        if isinstance(obj, dict) and n in obj:
+            return obj[n]
+        if hasattr(obj, n):
+            return getattr(obj, n)
+    return default
+
+
+class StageUnavailable(Exception):
+    """A stage's module has not landed (or lacks the function the report needs)."""
+
+
+def _import(modname: str, *attrs: str) -> Any:
+    """Import ``ppmc_verify.<modname>`` and check it has ``attrs``; else :class:`StageUnavailable`."""
+    full = f"ppmc_verify.{modname}"
+    try:
+        mod = importlib.import_module(full)
+    except ModuleNotFoundError as exc:
+        if exc.name and (exc.name == full or full.startswith(exc.name + ".") or exc.name.startswith(full)):
+            raise StageUnavailable(f"module {full} is not part of this installation") from None
+        raise
+    missing = [a for a in attrs if not hasattr(mod, a)]
+    if missing:
+        raise StageUnavailable(f"module {full} does not provide {', '.join(missing)}")
+    return mod
+
+
+def _unavailable_section(id: str, title: str, record: StageRecord, extra: Sequence[Block] = ()) -> Section:
+    word = "not available" if record.outcome == "unavailable" else "failed"
+    return Section(
+        id=id,
+        title=title,
+        available=False,
+        status=Status.NOT_ESTABLISHED,
+        blocks=(Paragraph(kind="unavailable", text=f"Stage '{record.name}' {word}: {record.message}. "
+                          "Nothing in this section is established."), *extra),
+    )
+
+
+# --------------------------------------------------------------------------- build context
+
+
+@dataclass
+class _Ctx:
+    """Mutable scratch space while building; the result is the frozen :class:`ReportModel`."""
+
+    gs: GainSet
+    model: Model
+    duration_scale: float
+    advance: Callable[[str], None]
+    stages: list[StageRecord] = field(default_factory=list)
+    results: dict[str, Any] = field(default_factory=dict)
+
+    def run(self, name: str, fn: Callable[[], Any]) -> tuple[Any, StageRecord]:
+        """Run one stage; return (result or None, record). Never raises for stage errors."""
+        t0 = time.perf_counter()
+        try:
+            out = fn()
+            rec = StageRecord(name=name, outcome="ok", seconds=time.perf_counter() - t0)
+        except StageUnavailable as exc:
+            out, rec = None, StageRecord(name=name, outcome="unavailable", seconds=time.perf_counter() - t0, message=str(exc))
+        except Exception as exc:  # a failed stage becomes a stated failure in the report, never a crash
+            tb = traceback.extract_tb(exc.__traceback__)
+            where = f" (at {tb[-1].filename.rsplit('/', 1)[-1]}:{tb[-1].lineno})" if tb else ""
+            out = None
+            rec = StageRecord(
+                name=name, outcome="failed", seconds=time.perf_counter() - t0, message=f"{type(exc).__name__}: {exc}{where}"
+            )
+        self.stages.append(rec)
+        self.results[name] = out
+        self.advance(name)
+        return out, rec
+
+
+# --------------------------------------------------------------------------- stages
+
+STAGE_NAMES = ("conditions", "derivation", "closed loop", "certificate", "simulation", "sampled data", "validation", "figures")
+
+
+def _stage_conditions(ctx: _Ctx) -> Any:
+    mod = _import("conditions", "check_conditions")
+    return mod.check_conditions(ctx.model)
+
+
+def _stage_derivation(ctx: _Ctx) -> Any:
+    mod = _import("derivation", "derive")
+    return mod.derive()
+
+
+def _stage_closed_loop(ctx: _Ctx) -> Any:
+    mod = _import("closedloop", "closed_loop")
+    return mod.closed_loop(ctx.model)
+
+
+def _stage_certificate(ctx: _Ctx) -> Any:
+    _import("lmi", "certify_variants")
+    _import("certificate")
+    _import("checker")
+    raise StageUnavailable("certificate integration pending")
+
+
+def _stage_simulation(ctx: _Ctx) -> Any:
+    _import("simulate", "simulate")
+    _import("scenarios")
+    raise StageUnavailable("simulation integration pending")
+
+
+def _stage_sampled(ctx: _Ctx) -> Any:
+    _import("sampled")
+    raise StageUnavailable("sampled-data integration pending")
+
+
+def _stage_validation(ctx: _Ctx) -> Any:
+    _import("validate", "validate_certificate")
+    raise StageUnavailable("validation integration pending")
+
+
+# --------------------------------------------------------------------------- sections
+
+
+def _gainset_section(gs: GainSet, source: str) -> Section:
+    rows: list[tuple[str, str]] = []
+
+    def walk(prefix: str, node: Any) -> None:
+        if isinstance(node, dict):
+            for k, v in node.items():
+                walk(f"{prefix}.{k}" if prefix else k, v)
+        else:
+            rows.append((prefix, fmt(node, 8) if isinstance(node, float) else str(node)))
+
+    walk("", gs.normalised())
+    m = build_model(gs)
+    derived = [
+        ("b = 1.5 n_p ψ_f / J (nominal) [rad/s² per A]", fmt(m.b, 8)),
+        ("E_1 = [l1 l2 − k1, l1 + l2 − k2]", f"[{fmt(m.E1[0], 8)}, {fmt(m.E1[1], 8)}]"),
+        ("ε(∞) = δ1 / L [rad/s²]", fmt(m.eps.limit, 8)),
+        ("x(0) = [e(0), ė(0)] [rad, rad/s]", f"[{fmt(m.x0[0], 6)}, {fmt(m.x0[1], 6)}]"),
+    ]
+    return Section(
+        id="gainset",
+        title="Gain set",
+        blocks=(
+            KeyValues(items=(("name", gs.name), ("source", source), ("SHA-256 of the normalised gain set", gs.sha256()))),
+            Table(columns=("key", "value"), rows=tuple(rows), caption="The normalised gain set (numbers evaluated, defaults filled in)."),
+            Table(columns=("derived quantity", "value"), rows=tuple(derived), caption="Quantities the theory uses, from the gain set."),
+        ),
+    )
+
+
+def _condition_lhs(model: Model, i: int, which: str) -> ExpSum:
+    p = model.performance(i)
+    if which == "17":
+        return model.l1 * model.l2 * p.p + (model.l1 + model.l2) * p.dp + p.ddp
+    return model.k1 * p.p + model.k2 * p.dp + p.ddp
+
+
+def _local_m(model: Model) -> tuple[float, np.ndarray]:
+    # Only used to draw (28) when the conditions stage is missing; the verdict never uses it.
+    from scipy.linalg import solve_continuous_lyapunov
+
+    G = np.array([[0.0, 1.0], [-model.l1 * model.l2, -(model.l1 + model.l2)]])
+    P_G = solve_continuous_lyapunov(G.T, -np.eye(2))
+    return 4.0 * float(np.max(np.linalg.eigvalsh(P_G))) * float(np.linalg.norm(model.E1)), P_G
+
+
+def _condition_rows(cond: Any) -> list[Any]:
+    rows = _get(cond, "rows", "conditions", default=None)
+    if rows is None and hasattr(cond, "to_dict"):
+        rows = cond.to_dict().get("conditions", [])
+    return list(rows or [])
+
+
+def _row_field(row: Any, name: str) -> Any:
+    return _get(row, name)
+
+
+def _row_status(row: Any) -> Status:
+    st = _get(row, "status")
+    if st is not None:
+        return status_of(st)
+    h = _get(row, "holds")
+    return Status.HOLDS if h else Status.FAILS
+
+
+def _worst_t(cond: Any, eq: str, i: int | None) -> float | None:
+    for r in _condition_rows(cond) if cond is not None else []:
+        if _row_field(r, "equation") == eq and _row_field(r, "i") == i:
+            w = _row_field(r, "worst_t")
+            return None if w is None else float(w)
+    return None
+
+
+def _conditions_section(ctx: _Ctx, rec: StageRecord) -> tuple[Section, Any]:
+    model = ctx.model
+    cond = ctx.results.get("conditions")
+    m_val = _get(cond, "m") if cond is not None else None
+    m_note = ""
+    if m_val is None:
+        m_val, _ = _local_m(model)
+        m_note = " (m computed by the report only to draw the curve; the conditions stage is unavailable)"
+    m_val = float(m_val)
+    rates = [model.p1.a, model.p2.a, model.L]
+    t = F._time_grid(rates)
+    curves = []
+    for i in (1, 2):
+        lhs = _condition_lhs(model, i, "17")
+        curves.append(F.ConditionCurves(
+            label=f"(17), i = {i}: $l_1 l_2 p_{i} + (l_1+l_2)\\dot p_{i} + \\ddot p_{i} \\geq \\epsilon$",
+            t=t, lhs=lhs(t), rhs=model.eps(t), lhs_label=f"left side, i = {i}", rhs_label=r"$\epsilon(t)$ (11)",
+            worst_t=_worst_t(cond, "(17)", i)))
+    ssum = model.sigma1 + model.sigma2
+    curves.append(F.ConditionCurves(
+        label=r"exact QP feasibility (note 1): $\sigma_1(t) + \sigma_2(t) \geq 0$",
+        t=t, lhs=ssum(t), rhs=np.zeros_like(t), lhs_label=r"$\sigma_1+\sigma_2$", rhs_label="0",
+        worst_t=_worst_t(cond, "sigma-sum", None)))
+    for i in (1, 2):
+        lhs = _condition_lhs(model, i, "28")
+        curves.append(F.ConditionCurves(
+            label=f"(28), i = {i}: $k_1 p_{i} + k_2 \\dot p_{i} + \\ddot p_{i} > (1+m)\\epsilon$, m = {m_val:.4g}",
+            t=t, lhs=lhs(t), rhs=(1.0 + m_val) * model.eps(t), lhs_label=f"left side, i = {i}",
+            rhs_label=r"$(1+m)\,\epsilon(t)$", worst_t=_worst_t(cond, "(28)", i)))
+    fig = FigureBlock(
+        id="fig-conditions",
+        svg=F.conditions_figure(curves),
+        caption="Both sides of (17), σ1 + σ2 and (28) against t (log time axis; the plotted samples only illustrate — "
+        "the verdicts are decided exactly over [0, ∞) by the conditions stage)" + m_note + ".",
+    )
+    blocks: list[Block] = []
+    status: Status | None = None
+    if cond is None:
+        blocks.append(Paragraph(kind="unavailable", text=f"The conditions stage {'is not available' if rec.outcome == 'unavailable' else 'failed'}: "
+                                f"{rec.message}. The curves below are drawn from the model's exact exponential sums, "
+                                "but no verdict on (17), σ1 + σ2 ≥ 0, the initial condition or (28) is established."))
+        blocks.append(fig)
+        return Section(id="conditions", title="Conditions over t (Theorems 1 and 2)", blocks=tuple(blocks),
+                       available=False, status=Status.NOT_ESTABLISHED), None
+    rows = []
+    for r in _condition_rows(cond):
+        rows.append((
+            str(_row_field(r, "equation")),
+            fmt(_row_field(r, "i")),
+            _row_status(r).value,
+            fmt(_row_field(r, "worst_t")),
+            fmt(_row_field(r, "value"), 6),
+            fmt(_row_field(r, "required"), 6),
+            fmt(_row_field(r, "margin"), 6),
+            fmt(_row_field(r, "relative_margin"), 4),
+            str(_row_field(r, "detail") or ""),
+        ))
+    blocks.append(Table(
+        columns=("condition", "i", "verdict", "worst t [s]", "value", "required", "margin", "relative margin", "detail"),
+        rows=tuple(rows), status_column=2,
+        caption="Each 'for all t ≥ 0' condition decided exactly on [0, ∞) (design.md note 2)."))
+    P_G = _get(cond, "P_G")
+    kv = [("m (smallest admissible, note 3)", fmt(m_val, 8))]
+    if P_G is not None:
+        P = np.asarray(P_G, dtype=float)
+        kv.append(("P_G (Gᵀ P_G + P_G G = −I)", "[" + "; ".join(", ".join(fmt(v, 6) for v in row) for row in P) + "]"))
+    blocks.append(KeyValues(items=tuple(kv)))
+    blocks.append(fig)
+    status = combine([_row_status(r) for r in _condition_rows(cond)])
+    return Section(id="conditions", title="Conditions over t (Theorems 1 and 2)", blocks=tuple(blocks), status=status), cond
+
+
+def _derivation_section(ctx: _Ctx) -> Section:
+    rec = _record(ctx, "derivation")
+    der = ctx.results.get("derivation")
+    if der is None:
+        return _unavailable_section("derivation", "Derivation of the closed loop (KKT of the QP (21))", rec)
+    return _derivation_content(ctx, der)
+
+
+def _derivation_content(ctx: _Ctx, der: Any) -> Section:
+    return Section(id="derivation", title="Derivation of the closed loop (KKT of the QP (21))",
+                   blocks=(Paragraph(text=f"Derivation object: {type(der).__name__}"),))
+
+
+def _certificate_section(ctx: _Ctx) -> Section:
+    rec = _record(ctx, "certificate")
+    if ctx.results.get("certificate") is None:
+        return _unavailable_section("certificate", "Certificate for (29)", rec)
+    return Section(id="certificate", title="Certificate for (29)", blocks=())
+
+
+def _phase_plane_section(ctx: _Ctx) -> Section:
+    model = ctx.model
+    notes: list[Block] = []
+    s1 = float(model.sigma1.limit)
+    s2 = float(model.sigma2.limit)
+    p1 = model.p1.p_inf
+    p2 = model.p2.p_inf
+    E1 = model.E1
+    E2 = -E1
+    half = 3.0 * max(p1, p2)
+    # x2 scale: where the switching lines cross the window, bounded by the envelope speed scale l1 * p.
+    x2h = max(abs(E1[0]) * half / max(abs(E1[1]), 1e-12), model.l1 * max(p1, p2)) * 1.2
+    x2h = min(x2h, 50 * model.l1 * max(p1, p2))
+    traj: tuple[np.ndarray, ...] = ()
+    cl = ctx.results.get("closed loop")
+    if cl is None:
+        notes.append(Paragraph(kind="unavailable", text=f"No trajectories: the closed-loop stage is {_record(ctx, 'closed loop').outcome} "
+                               f"({_record(ctx, 'closed loop').message})."))
+    notes.append(Paragraph(kind="unavailable", text="No level sets of V: no certificate is available."))
+    data = F.PhasePlaneData(E1=E1, E2=E2, sigma1=s1, sigma2=s2, p1=p1, p2=p2, x1_range=(-half, half), x2_range=(-x2h, x2h),
+                            trajectories=traj)
+    fig = FigureBlock(id="fig-phase-plane", svg=F.phase_plane_figure(data),
+                        caption="Phase plane of the error state with constant performance functions (t → ∞), like Fig. 6: "
+                        "regions Ω0, Ω1, Ω2 of (25), switching surfaces, envelope.")
+    return Section(id="phase-plane", title="Phase plane (like Fig. 6)", blocks=(fig, *notes))
+
+
+def _cases_section(ctx: _Ctx) -> Section:
+    rec = _record(ctx, "simulation")
+    if ctx.results.get("simulation") is None:
+        return _unavailable_section("cases", "Simulation of Cases I–III (like Figs. 3–5)", rec)
+    return Section(id="cases", title="Simulation of Cases I–III (like Figs. 3–5)", blocks=())
+
+
+def _sampled_section(ctx: _Ctx) -> Section:
+    rec = _record(ctx, "sampled data")
+    if ctx.results.get("sampled data") is None:
+        return _unavailable_section("sampled-data", "Sampled-data analysis (note 9)", rec)
+    return Section(id="sampled-data", title="Sampled-data analysis (note 9)", blocks=())
+
+
+def _record(ctx: _Ctx, name: str) -> StageRecord:
+    for r in ctx.stages:
+        if r.name == name:
+            return r
+    return StageRecord(name=name, outcome="unavailable", seconds=0.0, message="stage was not run")
+
+
+def _interpretations_section(ctx: _Ctx) -> Section:
+    notes = _interpretation_notes(ctx)
+    rows = tuple((str(n), title, text) for n, title, text in notes)
+    return Section(
+        id="interpretations",
+        title="Interpretations used (design.md notes 1–12)",
+        blocks=(
+            Paragraph(text="The paper leaves these points to the reader; only the notes that applied to this build are listed, "
+                      "each with the interpretation chosen."),
+            Table(columns=("note", "topic", "interpretation used"), rows=rows),
+        ),
+    )
+
+
+def _interpretation_notes(ctx: _Ctx) -> list[tuple[int, str, str]]:
+    out: list[tuple[int, str, str]] = []
+    ok = {r.name for r in ctx.stages if r.outcome == "ok"}
+    impl = ctx.gs.implementation
+    if "conditions" in ok:
+        out.append((1, "Feasibility of the QP",
+                    "Both the sufficient per-constraint condition (17) and the exact condition σ1(t) + σ2(t) ≥ 0 are reported; "
+                    f"when the QP is infeasible the simulated controller applies the fallback '{impl.infeasible_fallback}'."))
+        out.append((2, "'For all t ≥ 0'",
+                    "Each condition is a sum of exponentials in t and is decided exactly over [0, ∞) (not on a time grid); the worst t and margin are reported."))
+        out.append((3, "Theorem 2's m", "The smallest admissible m = 4 λmax(P_G) ‖E_1‖ is used, with P_G from Gᵀ P_G + P_G G = −I."))
+    if ctx.model.degenerate:
+        out.append((8, "Remark 1 (degenerate gains)", "k1 = l1 l2 or k2 = l1 + l2 makes an entry of E_i zero; detected for this gain set."))
+    if "simulation" in ok or "sampled data" in ok:
+        out.append((12, "Choices the paper leaves open",
+                     f"observer fed the {impl.observer_current} current; current bound in the QP: {'yes' if impl.current_bound_in_qp else 'no'}; "
+                     f"computation delay {impl.delay_samples} sample(s); velocity measurement '{impl.velocity}'"
+                     + (f" ({impl.encoder_lines} lines ×4)" if impl.velocity == "encoder" else "") + "."))
+    out.sort(key=lambda r: r[0])
+    return out
+
+
+def _verdicts(ctx: _Ctx, cond_section: Section) -> list[VerdictEntry]:
+    cond = ctx.results.get("conditions")
+    out: list[VerdictEntry] = []
+    if cond is None:
+        reason = f"conditions stage {_record(ctx, 'conditions').outcome}: {_record(ctx, 'conditions').message}"
+        out.append(VerdictEntry(name="Theorem 1", status=Status.NOT_ESTABLISHED, reason=reason))
+        t2 = VerdictEntry(name="Theorem 2", status=Status.NOT_ESTABLISHED, reason=reason)
+    else:
+        out.append(_theorem1_verdict(cond))
+        t2 = _theorem2_verdict(ctx, cond)
+    out.append(t2)
+    out.append(_certificate_verdict(ctx))
+    out.append(_simulation_verdict(ctx))
+    return out
+
+
+def _rows_for(cond: Any, *eqs: str) -> list[Any]:
+    return [r for r in _condition_rows(cond) if _row_field(r, "equation") in eqs]
+
+
+def _worst_row(rows: Sequence[Any]) -> Any:
+    def key(r: Any) -> tuple[int, float]:
+        st = _row_status(r)
+        rel = _row_field(r, "relative_margin")
+        mar = _row_field(r, "margin")
+        v = rel if rel is not None else mar
+        v = float(v) if v is not None and np.isfinite(v) else math.inf
+        return (0 if st is Status.FAILS else 1 if st is not Status.HOLDS else 2, v)
+
+    return min(rows, key=key) if rows else None
+
+
+def _row_summary(r: Any) -> str:
+    eq = _row_field(r, "equation")
+    i = _row_field(r, "i")
+    return f"{eq}{'' if i is None else f', i = {i}'}"
+
+
+def _margin_text(r: Any) -> str:
+    if r is None:
+        return ""
+    mar = _row_field(r, "margin")
+    rel = _row_field(r, "relative_margin")
+    wt = _row_field(r, "worst_t")
+    parts = [f"margin {fmt(mar, 4)}"]
+    if rel is not None:
+        parts.append(f"relative {fmt(rel, 3)}")
+    if wt is not None:
+        parts.append(f"at t = {fmt(wt, 4)} s")
+    return f"{_row_summary(r)}: " + ", ".join(parts)
+
+
+def _theorem1_verdict(cond: Any) -> VerdictEntry:
+    rows = _rows_for(cond, "(17)")
+    init = _rows_for(cond, "initial")
+    st17 = combine([_row_status(r) for r in rows])
+    worst = _worst_row(rows)
+    if st17 is not Status.HOLDS:
+        bad = [r for r in rows if _row_status(r) is not Status.HOLDS]
+        reason = "(17) fails for " + ", ".join(f"i = {_row_field(r, 'i')}" for r in bad) + "; " + (str(_row_field(bad[0], "detail") or ""))
+        return VerdictEntry(name="Theorem 1", status=st17, reason=reason.rstrip("; "), margin=_margin_text(_worst_row(bad)))
+    sti = combine([_row_status(r) for r in init]) if init else Status.NOT_ESTABLISHED
+    if sti is Status.HOLDS:
+        return VerdictEntry(name="Theorem 1", status=Status.HOLDS,
+                            reason="(17) holds for i = 1, 2 on [0, ∞) and the initial state lies in C̄: the envelope is forward invariant.",
+                            margin=_margin_text(worst))
+    detail = "; ".join(str(_row_field(r, "detail") or "") for r in init if _row_status(r) is not Status.HOLDS)
+    return VerdictEntry(name="Theorem 1", status=Status.NOT_ESTABLISHED if not init else Status.FAILS,
+                        reason="(17) holds for i = 1, 2, but the initial-condition requirement of Theorem 1 does not: "
+                        + (detail or "x(0) is outside C̄ (only Theorem 2 covers this case)"),
+                        margin=_margin_text(worst))
+
+
+def _theorem2_verdict(ctx: _Ctx, cond: Any) -> VerdictEntry:
+    rows = _rows_for(cond, "(28)")
+    st28 = combine([_row_status(r) for r in rows])
+    worst = _worst_row(rows)
+    cert_v = _certificate_verdict(ctx)
+    if st28 is Status.FAILS:
+        bad = [r for r in rows if _row_status(r) is Status.FAILS]
+        return VerdictEntry(name="Theorem 2", status=Status.FAILS,
+                            reason="(28) fails for " + ", ".join(f"i = {_row_field(r, 'i')}" for r in bad)
+                            + f" with m = {fmt(_get(cond, 'm'), 4)}; certificate for (29): {cert_v.status.value}.",
+                            margin=_margin_text(_worst_row(bad)))
+    if cert_v.status is not Status.HOLDS:
+        return VerdictEntry(name="Theorem 2", status=Status.NOT_ESTABLISHED if cert_v.status is not Status.FAILS else Status.FAILS,
+                            reason=f"(28) {st28.value}; the LMIs (29) are not certified: {cert_v.reason}", margin=_margin_text(worst))
+    if st28 is Status.HOLDS:
+        return VerdictEntry(name="Theorem 2", status=Status.HOLDS,
+                            reason="(28) holds for i = 1, 2 on [0, ∞) and the LMIs (29) have an exactly checked certificate.",
+                            margin=_margin_text(worst))
+    return VerdictEntry(name="Theorem 2", status=Status.NOT_ESTABLISHED, reason=f"(28): {st28.value}", margin=_margin_text(worst))
+
+
+def _certificate_verdict(ctx: _Ctx) -> VerdictEntry:
+    rec = _record(ctx, "certificate")
+    if ctx.results.get("certificate") is None:
+        return VerdictEntry(name="Certificate", status=Status.NOT_ESTABLISHED, reason=f"certificate stage {rec.outcome}: {rec.message}")
+    return VerdictEntry(name="Certificate", status=Status.NOT_ESTABLISHED, reason="pending")
+
+
+def _simulation_verdict(ctx: _Ctx) -> VerdictEntry:
+    rec = _record(ctx, "simulation")
+    if ctx.results.get("simulation") is None:
+        return VerdictEntry(name="Simulation", status=Status.NOT_ESTABLISHED, reason=f"simulation stage {rec.outcome}: {rec.message}")
+    return VerdictEntry(name="Simulation", status=Status.NOT_ESTABLISHED, reason="pending")
+
+
+def _assemble(ctx: _Ctx, source: str) -> tuple[list[Section], list[VerdictEntry]]:
+    cond_section, _ = _conditions_section(ctx, _record(ctx, "conditions"))
+    sections = [
+        _gainset_section(ctx.gs, source),
+        _interpretations_section(ctx),
+        _derivation_section(ctx),
+        cond_section,
+        _certificate_section(ctx),
+        _phase_plane_section(ctx),
+        _cases_section(ctx),
+        _sampled_section(ctx),
+    ]
+    return sections, _verdicts(ctx, cond_section)
+
+
+def _reproducibility_section(ctx: _Ctx, command: str, generated: str, versions: Sequence[tuple[str, str]]) -> Section:
+    stage_rows = tuple((s.name, s.outcome, f"{s.seconds:.2f}", s.message) for s in ctx.stages)
+    return Section(
+        id="reproducibility",
+        title="Reproducibility",
+        blocks=(
+            KeyValues(items=(
+                ("command line", command),
+                ("date (UTC)", generated),
+                ("gain set", ctx.gs.name),
+                ("gain-set SHA-256", ctx.gs.sha256()),
+                ("simulation duration scale", fmt(ctx.duration_scale)),
+                ("python", sys.version.split()[0]),
+                ("platform", platform.platform()),
+            )),
+            Table(columns=("package", "version"), rows=tuple(versions), caption="Tool and dependency versions."),
+            Table(columns=("stage", "outcome", "time [s]", "message"), rows=stage_rows, caption="Pipeline stages of this build."),
+        ),
+    )
+
+
+def _versions() -> tuple[tuple[str, str], ...]:
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = []
+    for pkg in ("ppmc-verify", "numpy", "scipy", "sympy", "cvxpy", "clarabel", "control", "pydantic", "matplotlib", "jinja2", "weasyprint"):
+        try:
+            out.append((pkg, version(pkg)))
+        except PackageNotFoundError:
+            out.append((pkg, "not installed"))
+    return tuple(out)
+
+
+# --------------------------------------------------------------------------- entry point
+
+
+def build_report(
+    gainset: GainSet | str | None = None,
+    *,
+    duration_scale: float = 1.0,
+    command: str | None = None,
+    source: str | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> ReportModel:
+    """Run the whole pipeline on ``gainset`` and assemble the report.
+
+    Parameters
+    ----------
+    gainset
+        A :class:`GainSet`, a path to a gain-set TOML file, or None for the
+        embedded default (the paper's PMSM experiment).
+    duration_scale
+        Factor on every scenario's duration (1.0 = the paper's durations); the
+        tests use a reduced value to stay fast.  Recorded in the report.
+    command
+        The command line to record (default: ``sys.argv``).
+    source
+        Where the gain set came from (file name), for the report.
+    progress
+        Called with each stage's name when it finishes (the CLI's progress bar).
+
+    Returns
+    -------
+    ReportModel
+        Never raises for a failed stage: the failure is a section and a
+        *not established* verdict.  Raises :class:`~ppmc_verify.errors.InputError`
+        for a bad gain set or option.
+    """
+    from ..errors import InputError
+
+    if not (isinstance(duration_scale, (int, float)) and math.isfinite(duration_scale) and 0 < duration_scale <= 1.0):
+        raise InputError(f"duration_scale = {duration_scale!r}: must be a number in (0, 1]")
+    if gainset is None or isinstance(gainset, str):
+        src = source or (gainset if isinstance(gainset, str) else "embedded default (the paper's PMSM experiment)")
+        gs = load_gainset(gainset)
+    else:
+        gs = gainset
+        src = source or "GainSet object"
+    model = build_model(gs)
+    ctx = _Ctx(gs=gs, model=model, duration_scale=float(duration_scale), advance=progress or (lambda name: None))
+
+    cond_result, cond_rec = ctx.run("conditions", lambda: _stage_conditions(ctx))
+    ctx.run("derivation", lambda: _stage_derivation(ctx))
+    ctx.run("closed loop", lambda: _stage_closed_loop(ctx))
+    ctx.run("certificate", lambda: _stage_certificate(ctx))
+    ctx.run("simulation", lambda: _stage_simulation(ctx))
+    ctx.run("sampled data", lambda: _stage_sampled(ctx))
+    ctx.run("validation", lambda: _stage_validation(ctx))
+
+    t0 = time.perf_counter()
+    sections, verdicts = _assemble(ctx, src)
+    generated = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M:%S UTC")
+    cmd = command if command is not None else "build_report(...) (library call: " + " ".join(sys.argv) + ")"
+    versions = _versions()
+    ctx.stages.append(StageRecord(name="figures and sections", outcome="ok", seconds=time.perf_counter() - t0))
+    ctx.advance("figures")
+    sections = tuple(s for s in sections) + (_reproducibility_section(ctx, cmd, generated, versions),)
+    return ReportModel(
+        title=f"Verification report: {gs.name}",
+        gainset_name=gs.name,
+        gainset_sha256=gs.sha256(),
+        verdicts=tuple(verdicts),
+        sections=sections,
+        stages=tuple(ctx.stages),
+        generated=generated,
+        command=cmd,
+        versions=versions,
+        duration_scale=float(duration_scale),
+    )
+
+
+__all__ = [
+    "Block",
+    "FigureBlock",
+    "KeyValues",
+    "MathBlock",
+    "MathLine",
+    "MathMatrix",
+    "Paragraph",
+    "ReportModel",
+    "SECTION_IDS",
+    "Section",
+    "StageRecord",
+    "Table",
+    "VERDICT_NAMES",
+    "VerdictEntry",
+    "build_report",
+]
