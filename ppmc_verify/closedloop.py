@@ -144,6 +144,46 @@ class ClosedLoop:
         """The numeric matrices under their paper names (the ``derive --format json`` contract)."""
         return {k: getattr(self, k) for k in ("A", "G", "A_bar", "G_bar", "F0", "F1", "F2", "E1", "E2", "E_bar1", "E_bar2")}
 
+    def to_dict(self) -> dict[str, Any]:
+        """The ``derive --format json`` document (design.md contract).
+
+        Top level: the numeric matrices under their paper names (nested lists), ``symbolic``
+        (the derived forms as strings), ``checks`` (name, equation, passed, detail), the
+        interpretation used, Remark 1's status and the differences from the print.
+        """
+        D = self.derivation
+        gs = self.model.gainset
+        doc: dict[str, Any] = {
+            "gainset": self.model.name,
+            "gainset_sha256": gs.sha256() if gs is not None else None,
+            "status": D.status.value,
+            "message": D.message,
+            "interpretation": self.interpretation,
+            "augmented_coordinates": AUGMENTED_CONVENTION,
+        }
+        doc.update({k: v.tolist() for k, v in self.matrices().items()})
+        doc.update(
+            {
+                "gains": dict(zip(("k1", "k2", "l1", "l2", "b"), self._gains)),
+                "sigma1": str(self.sigma(1)),
+                "sigma2": str(self.sigma(2)),
+                "degenerate": self.degenerate,
+                "degenerate_description": self.degenerate_description,
+                "infeasible_fallback": self.fallback,
+                "symbolic": D.symbolic_forms(),
+                "checks": [c.to_dict() for c in D.checks],
+                "all_checks_passed": D.all_passed,
+                "remark1": [
+                    {"case": c.name, "condition": c.condition, "E1": str(c.E1.tolist()), "E2": str(c.E2.tolist()),
+                     "regions": c.description}
+                    for c in D.remark1
+                ],
+                "printed_differences": list(D.printed_differences),
+                "derivation_seconds": D.seconds,
+            }
+        )
+        return doc
+
     # ---- the law --------------------------------------------------------------------------
 
     def law(

@@ -47,6 +47,7 @@ __all__ = [
     "Derivation",
     "Remark1Case",
     "derive",
+    "kkt_checks",
     "LAW_ARGS",
     "GAIN_ARGS",
     "INTERPRETATION",
@@ -69,6 +70,13 @@ p2, dp2, ddp2, dddp2 = sp.symbols("p2 dp2 ddp2 dddp2", real=True)
 eps, deps = sp.symbols("epsilon depsilon", real=True)
 lam1, lam2 = sp.symbols("lambda1 lambda2", real=True)
 xb3 = sp.Symbol("xbar3", real=True)
+
+_LATEX_NAMES = {
+    d_hat: r"\hat{d}", e_d: "e_d", eps: r"\epsilon", deps: r"\dot{\epsilon}", lam1: r"\lambda_1",
+    lam2: r"\lambda_2", xb3: r"\bar{x}_3",
+    p1: "p_1", dp1: r"\dot{p}_1", ddp1: r"\ddot{p}_1", dddp1: r"\dddot{p}_1",
+    p2: "p_2", dp2: r"\dot{p}_2", ddp2: r"\ddot{p}_2", dddp2: r"\dddot{p}_2",
+}
 
 #: positional arguments of every generated law function, in this order.
 LAW_ARGS: tuple[str, ...] = ("x1", "x2", "f", "d_hat", "p1", "dp1", "ddp1", "p2", "dp2", "ddp2", "epsilon")
@@ -130,6 +138,8 @@ class Derivation:
     lagrangian : (23) with multipliers ``lambda1, lambda2``.
     solutions : mode -> (u, lambda1, lambda2) from the KKT system of its active set;
         mode 0: none active, 1: C1, 2: C2 (the three branches of (24)).
+    constraints : (alpha_1 + beta_1 u, alpha_2 + beta_2 u), C1 and C2 of (21) read ``>= 0``.
+    stationarity : dL/du of (23).
     u_lo, u_hi : the bounds of (18) on u: ``u_lo <= u <= u_hi`` is C1 and C2.
     switching : (s_1, s_2), s_i = E_i^T x + sigma_i, the constraint values at u = v (25).
     sigma : (sigma_1, sigma_2) of (25); ``sigma_sum = sigma_1 + sigma_2``.
@@ -149,6 +159,8 @@ class Derivation:
     v: sp.Expr
     lagrangian: sp.Expr
     solutions: dict[int, tuple[sp.Expr, sp.Expr, sp.Expr]]
+    constraints: tuple[sp.Expr, sp.Expr]
+    stationarity: sp.Expr
     u_lo: sp.Expr
     u_hi: sp.Expr
     switching: tuple[sp.Expr, sp.Expr]
@@ -217,8 +229,8 @@ class Derivation:
             "lambda2_Omega2": str(self.solutions[2][2]),
             "u_lo": str(self.u_lo),
             "u_hi": str(self.u_hi),
-            "s1": "E1^T x + sigma1",
-            "s2": "E2^T x + sigma2",
+            "s1": f"E1^T x + sigma1 = {self.switching[0]}",
+            "s2": f"E2^T x + sigma2 = {self.switching[1]}",
             "sigma1": str(self.sigma[0]),
             "sigma2": str(self.sigma[1]),
             "sigma_sum": str(self.sigma_sum),
@@ -253,7 +265,7 @@ class Derivation:
         for j in range(3):
             items[rf"\mathbf{{a}}_{j}"] = self.a[j]
             items[rf"\delta_{j}"] = self.delta[j]
-        return {k: sp.latex(v) for k, v in items.items()}
+        return {k: sp.latex(v, symbol_names=_LATEX_NAMES) for k, v in items.items()}
 
 
 # -- helpers ---------------------------------------------------------------------------------
@@ -276,6 +288,75 @@ def _time_to_symbols(expr: sp.Expr, funcs: dict[str, Any]) -> sp.Expr:
     }
     expr = expr.subs(sub)
     return expr.subs({X1: x1, X2: x2, P1: p1, P2: p2, EPS: eps, D: d})
+
+
+def _region_variables(s1: sp.Expr, sigma_sum: sp.Expr) -> tuple[Callable[[sp.Expr], sp.Expr], dict[int, dict[Any, Any]]]:
+    """Change of variables for the sign proofs.
+
+    ``ddp1`` is eliminated in favour of the symbol ``s1`` (the switching function) and
+    ``ddp2`` in favour of ``Sigma = sigma1 + sigma2`` -- valid for every gain set, degenerate
+    ones included (each is affine in p_i'' with coefficient 1).  Inside region j the pair
+    (s1, Sigma) is then written with nonnegative symbols a, c:
+    Omega0: s1 = a, s2 = c; Omega1: s1 = -a, Sigma = c; Omega2: s2 = -a, Sigma = c.
+    """
+    S1, SIGMA = sp.symbols("s1 Sigma", real=True)
+    ddp1_of_s1 = sp.solve(sp.Eq(s1, S1), ddp1)[0]
+    ddp2_of_sigma = sp.solve(sp.Eq(sigma_sum.subs(ddp1, ddp1_of_s1), SIGMA), ddp2)[0]
+
+    def in_s(expr: sp.Expr) -> sp.Expr:
+        # sequentially: Sigma contains ddp1
+        return sp.cancel(sp.expand(sp.sympify(expr).subs(ddp1, ddp1_of_s1).subs(ddp2, ddp2_of_sigma)))
+
+    a_, c_ = sp.symbols("a c", nonnegative=True)
+    region_param = {0: {S1: a_, SIGMA: a_ + c_}, 1: {S1: -a_, SIGMA: c_}, 2: {S1: c_ + a_, SIGMA: c_}}
+    return in_s, region_param
+
+
+def _kkt_region_checks(
+    mode: int, u_m: sp.Expr, l1_m: sp.Expr, l2_m: sp.Expr, *, stat: sp.Expr, cons: tuple[sp.Expr, sp.Expr],
+    s1: sp.Expr, sigma_sum: sp.Expr,
+) -> list[DerivationCheck]:
+    """Prove that (u, lambda1, lambda2) satisfies the KKT conditions of (21) throughout region ``mode`` of (25)."""
+    in_s, region_param = _region_variables(s1, sigma_sum)
+    par = region_param[mode]
+    name = f"Omega{mode}"
+    out = []
+    st = stat.subs({u: u_m, lam1: l1_m, lam2: l2_m})
+    out.append(DerivationCheck(
+        name=f"kkt-stationarity-{name}", equation="(23),(24)", passed=_is_zero(st),
+        detail=f"dL/du = 0 at the {name} solution of (24)" if _is_zero(st) else f"dL/du = {sp.simplify(st)}",
+    ))
+    prim = [sp.simplify(in_s(cons[i].subs(u, u_m)).subs(par)) for i in range(2)]
+    out.append(DerivationCheck(
+        name=f"kkt-primal-{name}", equation="(21),(25)", passed=all(q.is_nonnegative is True for q in prim),
+        detail=f"C1, C2 at the {name} solution, throughout {name} with sigma1 + sigma2 >= 0: "
+        f"{[str(q) for q in prim]} (a, c >= 0)",
+    ))
+    dual = [sp.simplify(in_s(q).subs(par)) for q in (l1_m, l2_m)]
+    out.append(DerivationCheck(
+        name=f"kkt-dual-{name}", equation="(23),(25)", passed=all(q.is_nonnegative is True for q in dual),
+        detail=f"lambda1, lambda2 throughout {name}: {[str(q) for q in dual]} (a, c >= 0, b > 0)",
+    ))
+    cs = [l1_m * cons[0].subs(u, u_m), l2_m * cons[1].subs(u, u_m)]
+    out.append(DerivationCheck(
+        name=f"kkt-complementary-{name}", equation="(23)", passed=all(_is_zero(q) for q in cs),
+        detail=f"lambda_i (alpha_i + beta_i u) = 0 in {name}",
+    ))
+    return out
+
+
+def kkt_checks(mode: int, u_candidate: sp.Expr, lambda1: sp.Expr, lambda2: sp.Expr) -> list[DerivationCheck]:
+    """Prove (or refute) that a candidate (u, lambda1, lambda2) solves the KKT system of (21) on region ``mode``.
+
+    The candidate is a sympy expression in the symbols of this module (``x1, x2, f, d_hat,
+    p1, dp1, ddp1, ..., k1, k2, l1, l2, b``).  Used by :func:`derive` on its own solutions;
+    public so that a wrong candidate can be shown to fail.
+    """
+    D = derive()
+    return _kkt_region_checks(
+        mode, sp.sympify(u_candidate), sp.sympify(lambda1), sp.sympify(lambda2), stat=D.stationarity,
+        cons=D.constraints, s1=D.switching[0], sigma_sum=D.sigma_sum,
+    )
 
 
 # -- the derivation --------------------------------------------------------------------------
@@ -400,48 +481,14 @@ def derive() -> Derivation:
         "(independently of x, f, d_hat)",
     )
 
-    # --- sign proofs, region by region (change of variables valid for all gains) ---
-    S1, SIG1, SIGMA = sp.symbols("s1 sigma1 Sigma", real=True)
-    ddp1_of_s1 = sp.solve(sp.Eq(s1, S1), ddp1)[0]
-    ddp2_of_sigma = sp.solve(sp.Eq(sigma_sum.subs(ddp1, ddp1_of_s1), SIGMA), ddp2)[0]
-
-    def in_s(expr: sp.Expr) -> sp.Expr:
-        """expr with ddp1 -> s1, then ddp2 -> Sigma (sequentially: Sigma contains ddp1)."""
-        return sp.cancel(sp.expand(sp.sympify(expr).subs(ddp1, ddp1_of_s1).subs(ddp2, ddp2_of_sigma)))
-
-    a_, c_ = sp.symbols("a c", nonnegative=True)
-    region_param = {
-        # Omega0: s1 = a >= 0, s2 = Sigma - s1 = c >= 0
-        0: {S1: a_, SIGMA: a_ + c_},
-        # Omega1: s1 = -a <= 0, Sigma = c >= 0 (s2 = c + a >= 0 follows)
-        1: {S1: -a_, SIGMA: c_},
-        # Omega2: s2 = -a <= 0, Sigma = c >= 0, so s1 = Sigma - s2 = c + a
-        2: {S1: c_ + a_, SIGMA: c_},
-    }
+    # --- KKT in each region: sign proofs by a change of variables valid for all gains ---
     check(
-        "s1-plus-s2-is-sigma-sum", "(25)", _is_zero(in_s(s1 + s2) - SIGMA) and _is_zero(s1 + s2 - sigma_sum),
+        "s1-plus-s2-is-sigma-sum", "(25)", _is_zero(s1 + s2 - sigma_sum),
         "s1 + s2 = sigma1 + sigma2 identically in x (E_2 = -E_1)",
     )
     for mode, (u_m, l1_m, l2_m) in solutions.items():
-        par = region_param[mode]
-        name = f"Omega{mode}"
-        st = stat.subs({u: u_m, lam1: l1_m, lam2: l2_m})
-        check(f"kkt-stationarity-{name}", "(23),(24)", _is_zero(st), f"dL/du = 0 at the {name} solution of (24)")
-        prim = [in_s(cons[i].subs(u, u_m)).subs(par) for i in range(2)]
-        prim_ok = all(sp.simplify(q).is_nonnegative is True for q in prim)
-        check(
-            f"kkt-primal-{name}", "(21),(25)", prim_ok,
-            f"C1, C2 at the {name} solution, in region {name} with sigma1 + sigma2 >= 0: "
-            f"{[str(sp.simplify(q)) for q in prim]} (a, c >= 0)",
-        )
-        dual = [in_s(l1_m).subs(par), in_s(l2_m).subs(par)]
-        dual_ok = all(sp.simplify(q).is_nonnegative is True for q in dual)
-        check(
-            f"kkt-dual-{name}", "(23),(25)", dual_ok,
-            f"lambda1, lambda2 in {name}: {[str(sp.simplify(q)) for q in dual]} (a, c >= 0, b > 0)",
-        )
-        cs = [l1_m * cons[0].subs(u, u_m), l2_m * cons[1].subs(u, u_m)]
-        check(f"kkt-complementary-{name}", "(23)", all(_is_zero(q) for q in cs), f"lambda_i (alpha_i + beta_i u) = 0 in {name}")
+        checks.extend(_kkt_region_checks(mode, u_m, l1_m, l2_m, stat=stat, cons=cons, s1=s1, sigma_sum=sigma_sum))
+    in_s, region_param = _region_variables(s1, sigma_sum)
 
     # cover: outside Omega0 u Omega1 u Omega2 only if s1 < 0 and s2 < 0, then Sigma = s1 + s2 < 0.
     ap, cp = sp.symbols("a_p c_p", positive=True)
@@ -656,7 +703,7 @@ def derive() -> Derivation:
 
     return Derivation(
         alpha=(alpha1, alpha2), beta=(beta1, beta2), v=v, lagrangian=lag, solutions=solutions,
-        u_lo=u_lo, u_hi=u_hi, switching=(s1, s2), sigma=(sig1, sig2), sigma_sum=sigma_sum,
+        constraints=cons, stationarity=stat, u_lo=u_lo, u_hi=u_hi, switching=(s1, s2), sigma=(sig1, sig2), sigma_sum=sigma_sum,
         E1=E1, E2=E2, A=A, G=G, a=tuple(a_modes),  # type: ignore[arg-type]
         A_bar=A_bar, G_bar=G_bar, delta=(d0, d1_, d2_), F0=F0, F1=F1, F2=F2, E_bar1=E_bar1, E_bar2=E_bar2,
         checks=tuple(checks), remark1=tuple(remark), printed_differences=tuple(printed_diffs),
