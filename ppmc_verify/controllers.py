@@ -1,0 +1,221 @@
+"""The controllers of Section IV as the DSP runs them: observer (8), baseline (22), PPMC-QP (21), PPC (31).
+
+All controllers are evaluated on the *measured* error state (design.md note 12) and
+return the q-axis current reference i_q* = u [A].  Time functions (p_i and its
+derivatives, theta_d and its derivatives) are evaluated with ``math`` from the
+model's exact exponential sums, so one call costs microseconds.
+
+Disturbance observer (8), discretised
+-------------------------------------
+(8) is equivalent to the first-order filter d_hat' = L (d - d_hat) of the lumped
+disturbance (subtract L x2' = L (f + b u + d) from z').  At the DSP rate with
+L h = 1.2 (L = 1200, h = 1 ms) the discretisation matters:
+
+* **used** -- exact discretisation of that filter for d constant over a sample
+  period, with the period's mean of d obtained from the velocity increment::
+
+      d_hat_k = phi d_hat_{k-1} + (1 - phi) [ (x2_k - x2_{k-1})/h - (f_{k-1} + f_k)/2 - b u_{k-1} ],
+      phi = exp(-L h)
+
+  (u_{k-1} the current over the last period: applied or commanded, option
+  ``observer_current``).  Its pole e^{-Lh} = 0.30 is the sampled pole of (9); it is
+  unbiased for a constant d.
+* forward Euler of (8) gives the same form with phi = 1 - L h = -0.2 (unbiased, but
+  a sign-alternating pole, unstable for L h > 2);
+* exact ZOH of (8) *treating x2 as a held input* gives gain L h = 1.2 instead of
+  1 - e^{-Lh} = 0.70 on the velocity increment: a constant d is estimated with
+  the bias factor L h / (1 - e^{-L h}) = 1.72.  Wrong at L h = 1.2, so not used.
+
+d_hat(0) = 0 as in the paper (z(0) = -L x2(0)).  The continuous-time mode
+integrates (8) itself.
+
+PPMC
+----
+The law is the symbolic KKT solution of (21) from :mod:`ppmc_verify.closedloop`
+(``closed_loop(model).law``); no QP is solved per step and the closed form is not
+retyped here.  With ``current_bound_in_qp`` the bound |u| <= i_max is passed to it.
+
+PPC (31)
+--------
+The law and its derivatives are those re-derived by :mod:`ppmc_verify.ppc_derivation`
+(the print has a typo, reported there).  eta is defined only for -p1 < x1 < p2.
+**When x1 leaves (-p1, p2) the PPC holds its last valid command** (zero-order hold
+continues, as a DSP whose log() returns NaN would keep the output register); it
+resumes as soon as x1 is back inside.  The first such instant is reported as
+``ill_defined_at``.  If x(0) is outside the envelope the PPC is not applicable
+(the paper's Case II); the run is still made with the hold rule (command 0).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+from .model import ExpSum, Model
+
+
+def scalar_expsum(e: ExpSum) -> Callable[[float], float]:
+    """A fast scalar evaluator of an exponential sum (same terms, ``math.exp``)."""
+    terms = tuple(e.terms)
+    if len(terms) == 2:
+        (c0, r0), (c1, r1) = terms
+        return lambda t: c0 * math.exp(-r0 * t) + c1 * math.exp(-r1 * t)
+    return lambda t: sum(c * math.exp(-r * t) for c, r in terms)
+
+
+@dataclass(frozen=True)
+class TimeFunctions:
+    """Scalar p_i, p_i', p_i'' and theta_d, theta_d', theta_d'' of a model."""
+
+    p1: Callable[[float], float]
+    dp1: Callable[[float], float]
+    ddp1: Callable[[float], float]
+    p2: Callable[[float], float]
+    dp2: Callable[[float], float]
+    ddp2: Callable[[float], float]
+    amplitude: float
+    omega: float
+
+    @classmethod
+    def of(cls, model: Model) -> "TimeFunctions":
+        f = scalar_expsum
+        return cls(f(model.p1.p), f(model.p1.dp), f(model.p1.ddp), f(model.p2.p), f(model.p2.dp),
+                   f(model.p2.ddp), model.reference.amplitude, model.reference.omega)
+
+    def reference(self, t: float) -> tuple[float, float, float]:
+        """theta_d, theta_d', theta_d'' at t [rad, rad/s, rad/s^2]."""
+        A, w = self.amplitude, self.omega
+        c, s = math.cos(w * t), math.sin(w * t)
+        return A * c, -A * w * s, -A * w * w * c
+
+
+class DiscreteObserver:
+    """The sampled disturbance observer (module docstring): d_hat at each sample [rad/s^2]."""
+
+    def __init__(self, L: float, h: float, b: float) -> None:
+        self.phi = math.exp(-L * h)
+        self.h = h
+        self.b = b
+        self.d_hat = 0.0
+        self._prev: tuple[float, float, float] | None = None  # x2, f, u of the previous sample
+
+    def update(self, x2: float, f: float) -> float:
+        """Advance to the current sample with the measured x2 and f; returns d_hat."""
+        if self._prev is not None:
+            x2p, fp, up = self._prev
+            mean_d = (x2 - x2p) / self.h - 0.5 * (f + fp) - self.b * up
+            self.d_hat = self.phi * self.d_hat + (1.0 - self.phi) * mean_d
+        self._x2, self._f = x2, f
+        return self.d_hat
+
+    def hold(self, u: float) -> None:
+        """Record the current that the plant sees (or is commanded) over the coming period."""
+        self._prev = (self._x2, self._f, u)
+
+
+def observer_rhs(L: float, z: float, x2: float, f: float, b: float, u: float) -> float:
+    """z' of (8): -L (f + b u + z + L x2)."""
+    return -L * (f + b * u + z + L * x2)
+
+
+class Controller:
+    """Interface: ``command(t, x1, x2, f, d_hat) -> (u [A], mode, feasible)``."""
+
+    name = "?"
+
+    def command(self, t: float, x1: float, x2: float, f: float, d_hat: float) -> tuple[float, int, bool]:
+        raise NotImplementedError
+
+
+class Baseline(Controller):
+    """v = -(1/b) [k1 x1 + k2 x2 + f + d_hat], eq. (22)."""
+
+    name = "baseline"
+
+    def __init__(self, model: Model) -> None:
+        self.k1, self.k2, self.b = model.k1, model.k2, model.b
+
+    def command(self, t, x1, x2, f, d_hat):
+        return -(self.k1 * x1 + self.k2 * x2 + f + d_hat) / self.b, 0, True
+
+
+class Ppmc(Controller):
+    """The PPMC-QP (21) through the derived closed-form KKT law (closedloop.closed_loop(model).law).
+
+    mode 0: no constraint active (u = v); 1: C1 active; 2: C2 active.
+    """
+
+    name = "ppmc"
+
+    def __init__(self, model: Model, *, u_bound: float | None = None) -> None:
+        from .closedloop import closed_loop  # the derivation stage's law
+
+        self.loop = closed_loop(model)
+        self.u_bound = u_bound
+        self._law = self.loop.law
+
+    def command(self, t, x1, x2, f, d_hat):
+        out = self._law(t, x1, x2, f, d_hat, u_bound=self.u_bound)
+        return float(out.u), int(out.mode), bool(out.feasible)
+
+
+class Ppc(Controller):
+    """The classic PPC (31) with sympy-derived derivatives; holds its last valid command when ill-defined.
+
+    ``variant = "derived"`` (default) uses the re-derived law, ``"printed"`` the paper's
+    print (with its '-2 a1 x1 x2' term) -- for comparison only.
+    mode is 0 while eta is defined, -1 when x1 is outside (-p1, p2).
+    """
+
+    name = "ppc"
+
+    def __init__(self, model: Model, *, k: float, lam: float, variant: str = "derived") -> None:
+        from .ppc_derivation import ppc_functions
+
+        if variant not in ("derived", "printed"):
+            raise ValueError(f"ppc variant = {variant!r}: must be 'derived' or 'printed'")
+        fns = ppc_functions("math")
+        self._u = fns["u"] if variant == "derived" else fns["u_printed"]
+        self.tf = TimeFunctions.of(model)
+        self.b, self.k, self.lam = model.b, k, lam
+        self.last_valid = 0.0
+        self.ill_defined_at: float | None = None
+
+    def command(self, t, x1, x2, f, d_hat):
+        tf = self.tf
+        P1, P2 = tf.p1(t), tf.p2(t)
+        if not (-P1 < x1 < P2):
+            if self.ill_defined_at is None:
+                self.ill_defined_at = t
+            return self.last_valid, -1, False
+        u = self._u(x1, x2, P1, tf.dp1(t), tf.ddp1(t), P2, tf.dp2(t), tf.ddp2(t), f, d_hat, self.b, self.k, self.lam)
+        self.last_valid = u
+        return u, 0, True
+
+
+def make_controller(name: str, model: Model, *, u_bound: float | None = None, ppc_k: float = 65.0,
+                    ppc_lambda: float = 65.0, ppc_variant: str = "derived") -> Controller:
+    """A fresh controller instance (PPC keeps state) by name."""
+    if name == "baseline":
+        return Baseline(model)
+    if name == "ppmc":
+        return Ppmc(model, u_bound=u_bound)
+    if name == "ppc":
+        return Ppc(model, k=ppc_k, lam=ppc_lambda, variant=ppc_variant)
+    raise ValueError(f"controller = {name!r}: must be one of baseline, ppmc, ppc")
+
+
+__all__ = [
+    "Controller",
+    "Baseline",
+    "Ppmc",
+    "Ppc",
+    "DiscreteObserver",
+    "observer_rhs",
+    "TimeFunctions",
+    "scalar_expsum",
+    "make_controller",
+]
+
+_ = (Any, field)

@@ -1,0 +1,267 @@
+"""Simulation scenarios: the paper's Cases I-III (Section IV-C) and user scenarios from TOML.
+
+A scenario fixes what the gain set does not: the load torque T_L(t) [N m] (piecewise,
+each segment a safe expression of absolute time ``t``), the initial plant state
+theta(0), omega(0) [rad, rad/s], the duration [s] and optionally performance
+functions that override the gain set's (Case II).
+
+Built-in cases (reference theta_d = 1.5 pi cos(pi t / 2) comes from the gain set)::
+
+    I    T_L = 0.1 + 0.05 sin(2 pi t); p_i of the gain set (paper: 2pi e^-6t + 0.1,
+         0.4pi e^-6t + 0.1); 10 s
+    II   T_L = 0.1 + 0.15 sin(2 pi t); p1 = p2 = 0.4 pi e^-6t + 0.1; 10 s.
+         x1(0) = -1.5 pi < -p1(0): outside the envelope, the PPC (31) is not applicable
+    III  T_L = 0.05 + 0.15 sin(3pi/2 t - pi/2), switched at t = 10 s to
+         -0.05 - 0.05 cos(3pi/2 t); p_i as Case I; 20 s
+
+All three start at theta(0) = 0, omega(0) = 0 (so e(0) = -1.5 pi).  The durations are
+this tool's choice (the paper's figures show ~10 s and ~20 s).
+
+TOML format of a user scenario::
+
+    name = "heavy-load"
+    duration = 10.0                 # s
+    [initial]                       # optional, default 0, 0
+    theta = 0.0
+    omega = 0.0
+    [[load]]                        # one or more segments, increasing `from`
+    from = 0.0                      # s; the first segment must start at 0
+    torque = "0.1 + 0.05*sin(2*pi*t)"
+    [[load]]
+    from = 10.0
+    torque = "-0.05"
+    [performance]                   # optional: same form as the gain set's
+    p1 = { p0 = "0.4*pi", p_inf = 0.1, a = 6 }
+    p2 = { p0 = "0.4*pi", p_inf = 0.1, a = 6 }
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from .errors import ExpressionError, InputError
+from .gainset import GainSet, Num, Performance as PerformanceTable, Pos, _format_error
+from .safe_expr import Expression, parse_expression
+
+
+class ScenarioError(InputError):
+    """A scenario file that is unreadable or violates a rule (message names key, value, rule)."""
+
+
+_CONFIG = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False, populate_by_name=True)
+
+
+class _LoadSegment(BaseModel):
+    model_config = _CONFIG
+    start: Annotated[float, Field(alias="from", ge=0, allow_inf_nan=False)]
+    torque: str | float
+
+
+class _Initial(BaseModel):
+    model_config = _CONFIG
+    theta: Num = 0.0
+    omega: Num = 0.0
+
+
+class _ScenarioTable(BaseModel):
+    model_config = _CONFIG
+    name: Annotated[str, Field(min_length=1, max_length=200)]
+    duration: Annotated[Pos, Field(le=3600.0)]
+    initial: _Initial = _Initial()
+    load: Annotated[list[_LoadSegment], Field(min_length=1)]
+    performance: PerformanceTable | None = None
+
+    @model_validator(mode="after")
+    def _segments(self) -> "_ScenarioTable":
+        if self.load[0].start != 0.0:
+            raise ValueError(f"load[0].from = {self.load[0].start!r}: the first load segment must start at 0")
+        for i in range(1, len(self.load)):
+            if not self.load[i].start > self.load[i - 1].start:
+                raise ValueError(
+                    f"load[{i}].from = {self.load[i].start!r}: segments must start at strictly increasing times"
+                )
+        return self
+
+
+@dataclass(frozen=True, kw_only=True)
+class LoadProfile:
+    """Piecewise load torque T_L(t) [N m]; segment j holds for starts[j] <= t < starts[j+1]."""
+
+    starts: tuple[float, ...]
+    texts: tuple[str, ...]
+
+    def __post_init__(self) -> None:
+        exprs = tuple(parse_expression(str(s), variables=("t",), where=f"load[{j}].torque")
+                      for j, s in enumerate(self.texts))
+        object.__setattr__(self, "_exprs", exprs)
+
+    def __call__(self, t: np.ndarray | float, left: bool = False) -> np.ndarray:
+        """T_L at ``t``; ``left=True`` gives the left limit at a segment start."""
+        tt = np.asarray(t, dtype=float)
+        idx = np.searchsorted(np.asarray(self.starts), tt, side="left" if left else "right") - 1
+        idx = np.clip(idx, 0, len(self.starts) - 1)
+        out = np.zeros(tt.shape)
+        for j, ex in enumerate(self._exprs):  # type: ignore[attr-defined]
+            mask = idx == j
+            if np.any(mask):
+                val = np.broadcast_to(np.asarray(ex(t=tt[mask]), dtype=float), tt[mask].shape)
+                out[mask] = val
+        if not np.all(np.isfinite(out)):
+            bad = tt[~np.isfinite(out)][0]
+            raise ScenarioError(f"load torque is not finite at t = {bad:g} s (check the expression)")
+        return out
+
+    @property
+    def switch_times(self) -> tuple[float, ...]:
+        return self.starts[1:]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scenario:
+    """A simulation scenario (frozen).  ``performance`` overrides the gain set's when set."""
+
+    name: str
+    duration: float
+    load: LoadProfile
+    theta0: float = 0.0
+    omega0: float = 0.0
+    performance: dict[str, dict[str, float]] | None = None
+    description: str = ""
+
+    def gainset_for(self, gs: GainSet) -> GainSet:
+        """The gain set the controller uses in this scenario (initial state, p_i overridden)."""
+        changes: dict[str, Any] = {"initial.theta": self.theta0, "initial.omega": self.omega0}
+        if self.performance is not None:
+            changes["performance.p1"] = dict(self.performance["p1"])
+            changes["performance.p2"] = dict(self.performance["p2"])
+        return gs.with_updates(**changes)
+
+    def load_extrema(self, n: int = 20001) -> tuple[float, float]:
+        """(max|T_L|, max|T_L'|) on a dense grid [N m, N m/s] (T_L' by differences, jumps excluded)."""
+        t = np.linspace(0.0, self.duration, n)
+        T = self.load(t)
+        dT = np.diff(T) / np.diff(t)
+        # a jump between two grid points is not a derivative; drop the intervals that contain one
+        for s in self.load.switch_times:
+            dT[(t[:-1] < s) & (t[1:] >= s)] = 0.0
+        return float(np.max(np.abs(T))), float(np.max(np.abs(dT))) if dT.size else 0.0
+
+
+_PI = math.pi
+_CASE_II_P = {"p0": 0.4 * _PI, "p_inf": 0.1, "a": 6.0}
+
+BUILTIN_CASES: dict[str, Scenario] = {
+    "I": Scenario(
+        name="I",
+        duration=10.0,
+        load=LoadProfile(starts=(0.0,), texts=("0.1 + 0.05*sin(2*pi*t)",)),
+        description="Case I (prescribed performance tracking): T_L = 0.1 + 0.05 sin(2 pi t) N m",
+    ),
+    "II": Scenario(
+        name="II",
+        duration=10.0,
+        load=LoadProfile(starts=(0.0,), texts=("0.1 + 0.15*sin(2*pi*t)",)),
+        performance={"p1": dict(_CASE_II_P), "p2": dict(_CASE_II_P)},
+        description="Case II (nonlocal initial error): p1 = p2 = 0.4 pi e^-6t + 0.1, T_L = 0.1 + 0.15 sin(2 pi t) N m",
+    ),
+    "III": Scenario(
+        name="III",
+        duration=20.0,
+        load=LoadProfile(
+            starts=(0.0, 10.0),
+            texts=("0.05 + 0.15*sin(3*pi/2*t - pi/2)", "-0.05 - 0.05*cos(3*pi/2*t)"),
+        ),
+        description="Case III (sudden load change): T_L = 0.05 + 0.15 sin(3pi/2 t - pi/2), "
+        "-0.05 - 0.05 cos(3pi/2 t) from t = 10 s",
+    ),
+}
+
+
+def builtin_case(name: str) -> Scenario:
+    """Case ``"I"``, ``"II"`` or ``"III"`` of Section IV-C."""
+    key = str(name).upper()
+    if key not in BUILTIN_CASES:
+        raise ScenarioError(f"case = {name!r}: must be one of I, II, III or a scenario TOML file")
+    return BUILTIN_CASES[key]
+
+
+def scenario_from_dict(data: dict[str, Any], *, source: str = "scenario") -> Scenario:
+    """Validate plain data (parsed TOML) into a :class:`Scenario`."""
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{source}: top level must be a table")
+    try:
+        table = _ScenarioTable.model_validate(data)
+    except ValidationError as exc:
+        raise ScenarioError(_format_error(exc, source).replace(f"{source}: : ", f"{source}: ")) from None
+    texts = []
+    for j, seg in enumerate(table.load):
+        text = seg.torque if isinstance(seg.torque, str) else repr(float(seg.torque))
+        try:
+            parse_expression(text, variables=("t",), where=f"{source}: load[{j}].torque")
+        except ExpressionError as exc:
+            raise ScenarioError(str(exc)) from None
+        texts.append(text)
+    perf = None
+    if table.performance is not None:
+        perf = {k: getattr(table.performance, k).model_dump() for k in ("p1", "p2")}
+    return Scenario(
+        name=table.name,
+        duration=table.duration,
+        load=LoadProfile(starts=tuple(s.start for s in table.load), texts=tuple(texts)),
+        theta0=table.initial.theta,
+        omega0=table.initial.omega,
+        performance=perf,
+        description=f"user scenario from {source}",
+    )
+
+
+def loads_scenario(text: str, *, source: str = "scenario") -> Scenario:
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{source}: not valid TOML ({exc})") from None
+    return scenario_from_dict(data, source=source)
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Load a user scenario TOML file (format in the module docstring)."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ScenarioError(f"scenario file '{p}' does not exist") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"scenario file '{p}' cannot be read ({exc})") from None
+    return loads_scenario(text, source=str(p))
+
+
+def resolve_scenario(spec: str | Path | Scenario) -> Scenario:
+    """A built-in case name (I, II, III), a TOML path, or a Scenario."""
+    if isinstance(spec, Scenario):
+        return spec
+    if isinstance(spec, str) and spec.upper() in BUILTIN_CASES:
+        return BUILTIN_CASES[spec.upper()]
+    p = Path(spec)
+    if p.suffix.lower() == ".toml" or p.exists():
+        return load_scenario(p)
+    raise ScenarioError(f"case = {str(spec)!r}: must be one of I, II, III or a scenario TOML file")
+
+
+__all__ = [
+    "Scenario",
+    "LoadProfile",
+    "ScenarioError",
+    "BUILTIN_CASES",
+    "builtin_case",
+    "scenario_from_dict",
+    "loads_scenario",
+    "load_scenario",
+    "resolve_scenario",
+]

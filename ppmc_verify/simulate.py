@@ -1,0 +1,521 @@
+"""Sampled-data (and continuous-time) simulation of the PMSM (30) under baseline, PPMC and PPC.
+
+Timeline of one DSP period k (sample rate f_s, h = 1/f_s), the default::
+
+    measure theta_k (exact or encoder-quantised), velocity (exact / backward difference)
+    -> error x1, x2 and f = -(B/J) w_meas - theta_d''        (nominal model, (5))
+    -> observer update d_hat_k                              (controllers.DiscreteObserver)
+    -> command u_k = i_q*                                    (22), (21) or (31)
+    -> applied over [t_k, t_k+1): sat(u_k) (delay 0) or sat(u_{k-1}) (delay 1)
+    -> plant (30) with J_true, RK4 substeps                  (plant.sample_plant)
+
+``continuous=True`` instead evaluates the controller inside the RK4 integrator at
+every stage (no ZOH, no delay, exact velocity, observer (8) integrated as a state)
+to isolate the sampled-data effects.  Traces are recorded at the sample instants.
+
+Metrics (``Metrics``)
+---------------------
+* violation_fraction / max_violation: samples with e outside [-p1, p2] and the worst
+  distance outside [rad], counted from the first entry into the envelope (from t = 0 if
+  x(0) is inside; over the whole run if it never enters);
+* entry_time: first sample inside the envelope when x(0) is outside (null otherwise);
+* steady state: t >= t_ss = max(5 / min(a1, a2), entry_time + 1 s): max_abs_error_ss,
+  rms_error_ss [rad];
+* max_current = max |i_q*| [A], saturated_fraction (|i_q*| > i_max);
+* active_fraction (PPMC: mode 1 or 2), ill_defined_at (PPC), max_abs_d, max_abs_d_dot
+  (backward differences over a sample, so current steps count) against delta0, delta1 and
+  the a-priori bound of the scenario's load and the inertia mismatch;
+* diverged: a non-finite state or |e| > 1e3 rad or |w| > 1e5 rad/s (the run stops there).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .controllers import DiscreteObserver, TimeFunctions, make_controller, observer_rhs
+from .errors import InputError
+from .gainset import GainSet
+from .model import Model, build_model
+from .plant import PmsmPlantParameters, sample_plant
+from .scenarios import Scenario, resolve_scenario
+
+CONTROLLERS = ("baseline", "ppmc", "ppc")
+DIVERGENCE_E = 1e3
+DIVERGENCE_W = 1e5
+
+
+@dataclass(frozen=True, kw_only=True)
+class SimulationOptions:
+    """Implementation choices (design.md note 12); ``None`` fields take the gain set's [implementation]."""
+
+    continuous: bool = False
+    substeps: int = 10
+    observer_current: str | None = None
+    current_bound_in_qp: bool | None = None
+    delay_samples: int | None = None
+    velocity: str | None = None
+    encoder_lines: int | None = None
+    ppc_variant: str = "derived"
+    duration: float | None = None
+
+    def resolved(self, gs: GainSet) -> "SimulationOptions":
+        imp = gs.implementation
+        opts = SimulationOptions(
+            continuous=self.continuous,
+            substeps=self.substeps,
+            observer_current=imp.observer_current if self.observer_current is None else self.observer_current,
+            current_bound_in_qp=imp.current_bound_in_qp if self.current_bound_in_qp is None else self.current_bound_in_qp,
+            delay_samples=imp.delay_samples if self.delay_samples is None else self.delay_samples,
+            velocity=imp.velocity if self.velocity is None else self.velocity,
+            encoder_lines=imp.encoder_lines if self.encoder_lines is None else self.encoder_lines,
+            ppc_variant=self.ppc_variant,
+            duration=self.duration,
+        )
+        if opts.observer_current not in ("saturated", "commanded"):
+            raise InputError(f"observer_current = {opts.observer_current!r}: must be 'saturated' or 'commanded'")
+        if opts.delay_samples not in (0, 1):
+            raise InputError(f"delay_samples = {opts.delay_samples!r}: must be 0 or 1")
+        if opts.velocity not in ("exact", "backward_difference", "encoder"):
+            raise InputError(f"velocity = {opts.velocity!r}: must be exact, backward_difference or encoder")
+        if not (isinstance(opts.substeps, int) and opts.substeps >= 1):
+            raise InputError(f"substeps = {opts.substeps!r}: must be an integer >= 1")
+        if opts.duration is not None and not (opts.duration > 0 and math.isfinite(opts.duration)):
+            raise InputError(f"duration = {opts.duration!r}: must be finite and > 0")
+        return opts
+
+
+@dataclass(frozen=True, kw_only=True)
+class Metrics:
+    """Per-run metrics (module docstring; design.md simulate JSON contract)."""
+
+    violation_fraction: float
+    max_violation: float
+    entry_time: float | None
+    starts_inside: bool
+    max_abs_error_ss: float
+    rms_error_ss: float
+    t_ss: float
+    max_current: float
+    saturated_fraction: float
+    active_fraction: float | None
+    active1_fraction: float | None
+    active2_fraction: float | None
+    infeasible_fraction: float | None
+    ill_defined_at: float | None
+    max_abs_d: float
+    max_abs_d_dot: float
+    max_abs_d_dot_smooth: float
+    delta0: float
+    delta1: float
+    d_within_delta0: bool
+    d_dot_within_delta1: bool
+    d_bound_apriori: float
+    d_dot_bound_apriori: float
+    diverged: bool
+    diverged_at: float | None
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+@dataclass(frozen=True, kw_only=True)
+class SimulationResult:
+    """One run: traces at the sample instants (numpy arrays, length n+1) and metrics."""
+
+    case: str
+    controller: str
+    continuous: bool
+    applicable: bool
+    message: str
+    options: dict[str, Any]
+    t: np.ndarray
+    theta: np.ndarray
+    omega: np.ndarray
+    e: np.ndarray
+    e_dot: np.ndarray
+    u_cmd: np.ndarray
+    u_applied: np.ndarray
+    d: np.ndarray
+    d_hat: np.ndarray
+    d_dot: np.ndarray
+    mode: np.ndarray
+    p1: np.ndarray
+    p2: np.ndarray
+    feasible: np.ndarray
+    T_L: np.ndarray
+    metrics: Metrics
+    interpretation: tuple[str, ...] = field(default=())
+
+    TRACE_NAMES = ("t", "theta", "omega", "e", "e_dot", "u_cmd", "u_applied", "d", "d_hat", "d_dot", "mode",
+                   "p1", "p2", "feasible", "T_L")
+
+    def traces(self) -> dict[str, np.ndarray]:
+        return {k: getattr(self, k) for k in self.TRACE_NAMES}
+
+    def to_dict(self) -> dict[str, Any]:
+        """The run as in the simulate JSON contract (no traces)."""
+        return {
+            "case": self.case,
+            "controller": self.controller,
+            "continuous": self.continuous,
+            "applicable": self.applicable,
+            "message": self.message,
+            "options": dict(self.options),
+            "metrics": self.metrics.to_dict(),
+        }
+
+
+def _case_name(scn: Scenario) -> str:
+    return scn.name
+
+
+def model_for(gs: GainSet, scenario: Scenario) -> Model:
+    """The controller's model in a scenario: the gain set with the scenario's x(0) and p_i."""
+    return build_model(scenario.gainset_for(gs))
+
+
+def simulate(
+    gainset: GainSet,
+    scenario: Scenario | str = "I",
+    controller: str = "ppmc",
+    *,
+    continuous: bool = False,
+    options: SimulationOptions | None = None,
+    **overrides: Any,
+) -> SimulationResult:
+    """Simulate the PMSM (30) under ``controller`` in ``scenario``.
+
+    Parameters
+    ----------
+    gainset
+        The gain set (nominal plant, gains, implementation defaults).
+    scenario
+        A :class:`Scenario`, ``"I" | "II" | "III"`` or a TOML path.
+    controller
+        ``"baseline"`` (22), ``"ppmc"`` (21) or ``"ppc"`` (31).
+    continuous
+        Evaluate the controller inside the integrator (no ZOH).
+    options, **overrides
+        :class:`SimulationOptions` fields (``substeps``, ``observer_current``,
+        ``current_bound_in_qp``, ``delay_samples``, ``velocity``, ``encoder_lines``,
+        ``ppc_variant``, ``duration``).
+    """
+    if controller not in CONTROLLERS:
+        raise InputError(f"controller = {controller!r}: must be one of {', '.join(CONTROLLERS)}")
+    scn = resolve_scenario(scenario)
+    base = options or SimulationOptions()
+    if overrides:
+        unknown = set(overrides) - set(SimulationOptions.__dataclass_fields__)
+        if unknown:
+            raise InputError(f"simulate option {sorted(unknown)[0]!r} is unknown")
+        base = SimulationOptions(**{**asdict(base), **overrides})
+    if continuous:
+        base = SimulationOptions(**{**asdict(base), "continuous": True})
+    opts = base.resolved(gainset)
+    gs = scn.gainset_for(gainset)
+    model = build_model(gs)
+    params = PmsmPlantParameters.from_gainset(gs)
+    duration = opts.duration if opts.duration is not None else scn.duration
+    fs = gs.controller.sample_rate
+    h = 1.0 / fs
+    n = int(round(duration * fs))
+    if n < 2:
+        raise InputError(f"duration = {duration!r} s: shorter than two sample periods at {fs:g} Hz")
+    t = np.arange(n + 1) * h
+    u_bound = params.i_max if opts.current_bound_in_qp else None
+    ctrl = make_controller(controller, model, u_bound=u_bound, ppc_k=gs.ppc.k, ppc_lambda=gs.ppc.lam,
+                           ppc_variant=opts.ppc_variant)
+    if opts.continuous:
+        raw = _run_continuous(model, params, scn, ctrl, t, h, opts)
+    else:
+        raw = _run_sampled(model, params, scn, ctrl, t, h, opts)
+    return _finish(gs, model, params, scn, controller, ctrl, opts, t, h, raw)
+
+
+def _run_sampled(model, params, scn, ctrl, t, h, opts) -> dict[str, np.ndarray]:
+    n = len(t) - 1
+    sp = sample_plant(params, scn.load, t[:-1], h, opts.substeps)
+    P = sp.Phi.tolist()
+    G = sp.Gamma.tolist()
+    F = sp.F.tolist()
+    p00, p01, p10, p11 = P[0][0], P[0][1], P[1][0], P[1][1]
+    g0, g1 = G
+    A, w = model.reference.amplitude, model.reference.omega
+    ref0 = (A * np.cos(w * t)).tolist()
+    ref1 = (-A * w * np.sin(w * t)).tolist()
+    ref2 = (-A * w * w * np.cos(w * t)).tolist()
+    fr, b = params.friction, params.b
+    obs = DiscreteObserver(model.L, h, b)
+    imax = params.i_max
+    sat_obs = opts.observer_current == "saturated"
+    delay = opts.delay_samples == 1
+    vel = opts.velocity
+    q = 2.0 * math.pi / (4.0 * opts.encoder_lines) if vel == "encoder" else 0.0
+    cmd = ctrl.command
+    th, om = scn.theta0, scn.omega0
+    theta = [math.nan] * (n + 1)
+    omega = [math.nan] * (n + 1)
+    ucmd = [math.nan] * (n + 1)
+    uapp = [math.nan] * (n + 1)
+    dhat = [math.nan] * (n + 1)
+    mode = [0] * (n + 1)
+    feas = [True] * (n + 1)
+    th_meas_prev = None
+    prev_cmd = 0.0
+    diverged_at = None
+    for k in range(n + 1):
+        theta[k] = th
+        omega[k] = om
+        tk = t[k]
+        if not (abs(th - ref0[k]) < DIVERGENCE_E and abs(om) < DIVERGENCE_W):  # also catches NaN
+            diverged_at = tk
+            break
+        if vel == "encoder":
+            thm = math.floor(th / q) * q
+        else:
+            thm = th
+        if vel == "exact":
+            omm = om
+        else:
+            omm = om if th_meas_prev is None else (thm - th_meas_prev) / h
+            # at k = 0 the previous position is not measured: take the known initial velocity
+        th_meas_prev = thm
+        x1 = thm - ref0[k]
+        x2 = omm - ref1[k]
+        f = -fr * omm - ref2[k]
+        dh = obs.update(x2, f)
+        u, md, ok = cmd(tk, x1, x2, f, dh)
+        u_act = prev_cmd if delay else u
+        prev_cmd = u
+        i_app = imax if u_act > imax else (-imax if u_act < -imax else u_act)
+        obs.hold(i_app if sat_obs else u_act)
+        ucmd[k], uapp[k], dhat[k], mode[k], feas[k] = u, i_app, dh, md, ok
+        if k < n:
+            Fk = F[k]
+            th, om = p00 * th + p01 * om + g0 * i_app + Fk[0], p10 * th + p11 * om + g1 * i_app + Fk[1]
+    return {
+        "theta": np.array(theta), "omega": np.array(omega), "u_cmd": np.array(ucmd), "u_applied": np.array(uapp),
+        "d_hat": np.array(dhat), "mode": np.array(mode), "feasible": np.array(feas), "diverged_at": diverged_at,
+    }
+
+
+def _run_continuous(model, params, scn, ctrl, t, h, opts) -> dict[str, np.ndarray]:
+    n = len(t) - 1
+    S = opts.substeps
+    hs = h / S
+    tf = TimeFunctions.of(model)
+    fr, b, L = params.friction, params.b, model.L
+    frt, bt, iJ = params.friction_true, params.b_true, 1.0 / params.J_true
+    imax = params.i_max
+    sat_obs = opts.observer_current == "saturated"
+    # load at the RK4 nodes: start (right limit), middle, end (left limit) of each substep
+    ts = (np.arange(n * S) * hs).reshape(n, S)
+    w0 = scn.load(ts, False).tolist()
+    wm = scn.load(ts + 0.5 * hs, False).tolist()
+    w1 = scn.load(ts + hs, True).tolist()
+    cmd = ctrl.command
+
+    def control(tt, th, om, z):
+        rd0, rd1, rd2 = tf.reference(tt)
+        x1, x2 = th - rd0, om - rd1
+        f = -fr * om - rd2
+        dh = z + L * x2
+        u, md, ok = cmd(tt, x1, x2, f, dh)
+        i_app = imax if u > imax else (-imax if u < -imax else u)
+        return x2, f, dh, u, i_app, md, ok
+
+    def rhs(tt, th, om, z, TL):
+        x2, f, dh, u, i_app, _, _ = control(tt, th, om, z)
+        return om, -frt * om + bt * i_app - iJ * TL, observer_rhs(L, z, x2, f, b, i_app if sat_obs else u)
+
+    th, om = scn.theta0, scn.omega0
+    z = -L * (om - tf.reference(0.0)[1])  # d_hat(0) = 0
+    theta = [math.nan] * (n + 1)
+    omega = [math.nan] * (n + 1)
+    ucmd = [math.nan] * (n + 1)
+    uapp = [math.nan] * (n + 1)
+    dhat = [math.nan] * (n + 1)
+    mode = [0] * (n + 1)
+    feas = [True] * (n + 1)
+    diverged_at = None
+    for k in range(n + 1):
+        tk = t[k]
+        theta[k], omega[k] = th, om
+        rd0 = tf.reference(tk)[0]
+        if not (abs(th - rd0) < DIVERGENCE_E and abs(om) < DIVERGENCE_W and math.isfinite(z)):
+            diverged_at = tk
+            break
+        _, _, dh, u, i_app, md, ok = control(tk, th, om, z)
+        ucmd[k], uapp[k], dhat[k], mode[k], feas[k] = u, i_app, dh, md, ok
+        if k == n:
+            break
+        W0, WM, W1 = w0[k], wm[k], w1[k]
+        for j in range(S):
+            tj = tk + j * hs
+            a1, b1, c1 = rhs(tj, th, om, z, W0[j])
+            a2, b2, c2 = rhs(tj + 0.5 * hs, th + 0.5 * hs * a1, om + 0.5 * hs * b1, z + 0.5 * hs * c1, WM[j])
+            a3, b3, c3 = rhs(tj + 0.5 * hs, th + 0.5 * hs * a2, om + 0.5 * hs * b2, z + 0.5 * hs * c2, WM[j])
+            a4, b4, c4 = rhs(tj + hs, th + hs * a3, om + hs * b3, z + hs * c3, W1[j])
+            th += hs / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
+            om += hs / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4)
+            z += hs / 6.0 * (c1 + 2 * c2 + 2 * c3 + c4)
+    return {
+        "theta": np.array(theta), "omega": np.array(omega), "u_cmd": np.array(ucmd), "u_applied": np.array(uapp),
+        "d_hat": np.array(dhat), "mode": np.array(mode), "feasible": np.array(feas), "diverged_at": diverged_at,
+    }
+
+
+def apriori_disturbance_bound(gs: GainSet, scenario: Scenario) -> tuple[float, float]:
+    """(delta0, delta1) candidates from the scenario's load and the inertia mismatch (plant.disturbance_bound).
+
+    Speeds are bounded by w_max = 2 max|theta_d'| and max|w'| by 2 max|theta_d''| (assumed,
+    stated); the current-rate term of d' has no a-priori bound under ZOH and is excluded.
+    """
+    params = PmsmPlantParameters.from_gainset(gs)
+    T_max, dT_max = scenario.load_extrema()
+    A, w = abs(gs.reference.amplitude), gs.reference.omega
+    return params.disturbance_bound(T_max=T_max, dT_max=dT_max, w_max=2 * A * w, dw_max=2 * A * w * w)
+
+
+def _finish(gs, model, params, scn, controller, ctrl, opts, t, h, raw) -> SimulationResult:
+    theta, omega = raw["theta"], raw["omega"]
+    ref = model.reference
+    e = theta - ref(t)
+    e_dot = omega - ref(t, 1)
+    p1 = model.p1.p(t)
+    p2 = model.p2.p(t)
+    T_L = scn.load(t, False)
+    u_app = raw["u_applied"]
+    d = params.lumped_disturbance(omega, u_app, T_L)
+    d_dot = np.full_like(d, np.nan)
+    d_dot[1:] = np.diff(d) / h
+    # the smooth part of d' (no current steps): friction mismatch and load rate, for information
+    d_smooth = params.lumped_disturbance(omega, 0.0, T_L)
+    d_dot_smooth = np.full_like(d, np.nan)
+    d_dot_smooth[1:] = np.diff(d_smooth) / h
+    for s in scn.load.switch_times:
+        d_dot_smooth[(t > s - 1e-12) & (t - h < s - 1e-12)] = np.nan
+    valid = np.isfinite(theta)
+    diverged_at = raw["diverged_at"]
+    metrics = compute_metrics(
+        model=model, t=t, e=e, p1=p1, p2=p2, u_cmd=raw["u_cmd"], mode=raw["mode"], feasible=raw["feasible"],
+        d=d, d_dot=d_dot, d_dot_smooth=d_dot_smooth, i_max=params.i_max, controller=controller,
+        ill_defined_at=getattr(ctrl, "ill_defined_at", None), diverged_at=diverged_at, valid=valid,
+        apriori=apriori_disturbance_bound(gs, scn),
+    )
+    x0 = model.x0
+    inside0 = -p1[0] < x0[0] < p2[0]
+    applicable, message = True, "ok"
+    if controller == "ppc" and not inside0:
+        applicable = False
+        message = (f"the PPC (31) is not applicable: e(0) = {x0[0]:.4g} rad is outside (-p1(0), p2(0)) = "
+                   f"({-p1[0]:.4g}, {p2[0]:.4g}); run made with the hold-last-command rule (command 0)")
+    elif diverged_at is not None:
+        message = f"diverged at t = {diverged_at:.4g} s"
+    interp = [
+        "plant: PMSM (30) with J_true = (1 + inertia_error) J, ideal current loop, i_q* saturated at +-i_max",
+        f"integration: RK4, {opts.substeps} substeps per sample" + (" (controller inside the integrator)" if opts.continuous else " (ZOH)"),
+        "observer: exact discretisation of d_hat' = L (d - d_hat) with the period's mean of d from the velocity increment"
+        if not opts.continuous else "observer: (8) integrated in continuous time",
+        "d: lumped disturbance of the nominal model with the applied current; d_dot: backward difference per sample",
+    ]
+    if controller == "ppc":
+        interp.append("PPC: re-derived (31) (the print's '-2 a1 x1 x2' read as '-2 a2 x1 x2'); holds the last valid "
+                      "command while x1 is outside (-p1, p2)" if opts.ppc_variant == "derived" else
+                      "PPC: the printed (31) as is (comparison variant)")
+    optd = {k: v for k, v in asdict(opts).items() if k != "duration"}
+    optd["duration"] = float(t[-1])
+    return SimulationResult(
+        case=_case_name(scn), controller=controller, continuous=opts.continuous, applicable=applicable,
+        message=message, options=optd, t=t, theta=theta, omega=omega, e=e, e_dot=e_dot, u_cmd=raw["u_cmd"],
+        u_applied=u_app, d=d, d_hat=raw["d_hat"], d_dot=d_dot, mode=raw["mode"], p1=p1, p2=p2,
+        feasible=raw["feasible"], T_L=T_L, metrics=metrics, interpretation=tuple(interp),
+    )
+
+
+def _nanmax(x: np.ndarray) -> float:
+    x = x[np.isfinite(x)]
+    return float(np.max(x)) if x.size else math.nan
+
+
+def compute_metrics(*, model: Model, t, e, p1, p2, u_cmd, mode, feasible, d, d_dot, d_dot_smooth, i_max, controller,
+                    ill_defined_at, diverged_at, valid, apriori) -> Metrics:
+    """The metrics of one run (definitions in the module docstring)."""
+    v = valid & np.isfinite(e)
+    outside = np.maximum(np.maximum(-p1 - e, e - p2), 0.0)
+    inside = (outside == 0.0) & v
+    starts_inside = bool(inside[0])
+    if starts_inside:
+        entry_time, first = None, 0
+    else:
+        idx = np.flatnonzero(inside)
+        entry_time = float(t[idx[0]]) if idx.size else None
+        first = int(idx[0]) if idx.size else 0
+    window = v.copy()
+    window[:first] = False
+    nwin = max(int(window.sum()), 1)
+    violation_fraction = float(np.sum((outside > 0) & window) / nwin)
+    max_violation = float(np.max(outside[window])) if window.any() else math.nan
+    a = min(model.p1.a, model.p2.a)
+    t_ss = 5.0 / a
+    if entry_time is not None:
+        t_ss = max(t_ss, entry_time + 1.0)
+    ss = v & (t >= t_ss)
+    err = np.abs(e[ss])
+    max_abs_error_ss = float(np.max(err)) if err.size else math.nan
+    rms_error_ss = float(np.sqrt(np.mean(err**2))) if err.size else math.nan
+    uc = u_cmd[v]
+    nv = max(int(v.sum()), 1)
+    if controller == "ppmc":
+        m = mode[v]
+        active = float(np.sum(m != 0) / nv)
+        a1f, a2f = float(np.sum(m == 1) / nv), float(np.sum(m == 2) / nv)
+        infeas = float(np.sum(~feasible[v]) / nv)
+    else:
+        active = a1f = a2f = infeas = None
+    mad = _nanmax(np.abs(d[v]))
+    madd = _nanmax(np.abs(d_dot[v]))
+    madd_s = _nanmax(np.abs(d_dot_smooth[v]))
+    return Metrics(
+        violation_fraction=violation_fraction,
+        max_violation=max_violation,
+        entry_time=entry_time,
+        starts_inside=starts_inside,
+        max_abs_error_ss=max_abs_error_ss,
+        rms_error_ss=rms_error_ss,
+        t_ss=float(t_ss),
+        max_current=float(np.max(np.abs(uc))) if uc.size else math.nan,
+        saturated_fraction=float(np.sum(np.abs(uc) > i_max) / nv),
+        active_fraction=active,
+        active1_fraction=a1f,
+        active2_fraction=a2f,
+        infeasible_fraction=infeas,
+        ill_defined_at=None if ill_defined_at is None else float(ill_defined_at),
+        max_abs_d=mad,
+        max_abs_d_dot=madd,
+        max_abs_d_dot_smooth=madd_s,
+        delta0=model.delta0,
+        delta1=model.delta1,
+        d_within_delta0=bool(mad <= model.delta0),
+        d_dot_within_delta1=bool(madd <= model.delta1),
+        d_bound_apriori=float(apriori[0]),
+        d_dot_bound_apriori=float(apriori[1]),
+        diverged=diverged_at is not None,
+        diverged_at=None if diverged_at is None else float(diverged_at),
+    )
+
+
+__all__ = [
+    "simulate",
+    "SimulationOptions",
+    "SimulationResult",
+    "Metrics",
+    "compute_metrics",
+    "apriori_disturbance_bound",
+    "model_for",
+    "CONTROLLERS",
+]

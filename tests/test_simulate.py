@@ -1,0 +1,135 @@
+"""Simulation: scenarios, metrics, sampled vs continuous, the paper's cases."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ppmc_verify.errors import InputError
+from ppmc_verify.gainset import default_gainset
+from ppmc_verify.model import build_model
+from ppmc_verify.scenarios import ScenarioError, builtin_case, load_scenario, loads_scenario
+from ppmc_verify.simulate import compute_metrics, simulate
+
+GS = default_gainset()
+
+
+def test_case_iii_load_switch_at_10s() -> None:
+    r = simulate(GS, "III", "baseline", duration=10.5)
+    k = int(np.argmin(np.abs(r.t - 10.0)))
+    assert r.t[k] == pytest.approx(10.0)
+    before = 0.05 + 0.15 * math.sin(3 * math.pi / 2 * r.t[k - 1] - math.pi / 2)
+    assert r.T_L[k - 1] == pytest.approx(before)
+    assert r.T_L[k] == pytest.approx(-0.05 - 0.05 * math.cos(3 * math.pi / 2 * 10.0), abs=1e-12)
+    # the jump of d at the switch is the jump of -T_L/J_true (0.2 N m), the largest step of the run
+    J_true = 0.9 * GS.plant.J
+    jumps = np.abs(np.diff(r.d))
+    assert int(np.argmax(jumps)) == k - 1
+    assert np.diff(r.d)[k - 1] == pytest.approx(0.2 / J_true, rel=0.05)
+
+
+def test_case_ii_starts_outside_and_ppc_is_not_applicable() -> None:
+    r = simulate(GS, "II", "ppc", duration=1.0)
+    assert not r.applicable and "not applicable" in r.message
+    assert r.metrics.ill_defined_at == 0.0
+    assert not r.metrics.starts_inside
+    b = simulate(GS, "II", "baseline", duration=3.0)
+    assert not b.metrics.starts_inside and b.metrics.entry_time is not None
+    assert b.e[0] == pytest.approx(-1.5 * math.pi)
+
+
+def test_case_ii_uses_its_performance_functions() -> None:
+    r = simulate(GS, "II", "baseline", duration=0.5)
+    np.testing.assert_allclose(r.p1, 0.4 * math.pi * np.exp(-6 * r.t) + 0.1)
+    np.testing.assert_allclose(r.p2, r.p1)
+
+
+def test_sampled_approaches_continuous_as_sample_rate_grows() -> None:
+    # the same controller at 20 kHz ZOH and in continuous time: trajectories nearly coincide
+    gs = GS.with_updates(**{"controller.sample_rate": 20000})
+    a = simulate(gs, "I", "baseline", duration=1.0, substeps=2)
+    c = simulate(gs, "I", "baseline", duration=1.0, continuous=True, substeps=2)
+    slow = simulate(GS, "I", "baseline", duration=1.0)
+    err_fast = np.max(np.abs(a.e - c.e))
+    err_slow = np.max(np.abs(slow.e - np.interp(slow.t, c.t, c.e)))
+    assert err_fast < 0.1 * err_slow
+    assert err_fast < 2e-3
+
+
+def test_metrics_on_a_handmade_trace() -> None:
+    m = build_model(GS)
+    t = np.arange(11) * 0.5
+    p1 = np.full(11, 1.0)
+    p2 = np.full(11, 0.5)
+    e = np.array([-2.0, -1.5, 0.0, 0.6, 0.0, 0.0, 0.1, -0.2, 0.0, 0.0, 0.0])
+    zeros = np.zeros(11)
+    met = compute_metrics(model=m, t=t, e=e, p1=p1, p2=p2, u_cmd=np.linspace(-12, 1, 11), mode=np.zeros(11, int),
+                          feasible=np.ones(11, bool), d=zeros, d_dot=zeros, d_dot_smooth=zeros, i_max=10.0,
+                          controller="baseline", ill_defined_at=None, diverged_at=None, valid=np.ones(11, bool),
+                          apriori=(1.0, 2.0))
+    assert not met.starts_inside and met.entry_time == 1.0
+    # from entry (index 2) on: 9 samples, one (0.6 > 0.5) outside by 0.1
+    assert met.violation_fraction == pytest.approx(1 / 9)
+    assert met.max_violation == pytest.approx(0.1)
+    assert met.t_ss == pytest.approx(2.0)  # max(5/6, entry + 1)
+    ss = np.abs(e[t >= 2.0])
+    assert met.max_abs_error_ss == pytest.approx(0.2)
+    assert met.rms_error_ss == pytest.approx(np.sqrt(np.mean(ss**2)))
+    assert met.max_current == 12.0 and met.saturated_fraction == pytest.approx(2 / 11)
+
+
+def test_options_are_validated() -> None:
+    with pytest.raises(InputError, match="velocity"):
+        simulate(GS, "I", "baseline", velocity="radar")
+    with pytest.raises(InputError, match="controller"):
+        simulate(GS, "I", "lqr")
+    with pytest.raises(InputError, match="unknown"):
+        simulate(GS, "I", "baseline", nonsense=1)
+
+
+def test_implementation_choices_change_the_run() -> None:
+    gs = GS.with_updates(**{"plant.i_max": 2.0})  # so that the current saturates and the observer choice matters
+    ref = simulate(gs, "I", "baseline", duration=2.0)
+    assert ref.metrics.saturated_fraction > 0
+    for kw in ({"velocity": "encoder"}, {"velocity": "backward_difference"}, {"delay_samples": 1},
+               {"observer_current": "commanded"}):
+        r = simulate(gs, "I", "baseline", duration=2.0, **kw)
+        assert np.max(np.abs(r.e - ref.e)) > 1e-6, kw
+        assert not r.metrics.diverged
+
+
+def test_user_scenario_toml(tmp_path) -> None:
+    p = tmp_path / "s.toml"
+    p.write_text('name = "step"\nduration = 1.0\n[initial]\ntheta = "-0.5*pi"\n[[load]]\nfrom = 0\ntorque = 0.1\n'
+                 '[[load]]\nfrom = 0.5\ntorque = "-0.1 + 0*t"\n')
+    s = load_scenario(p)
+    assert s.theta0 == pytest.approx(-0.5 * math.pi)
+    np.testing.assert_allclose(s.load(np.array([0.0, 0.4999, 0.5, 0.9])), [0.1, 0.1, -0.1, -0.1])
+    r = simulate(GS, s, "baseline")
+    assert r.case == "step" and r.t[-1] == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize(
+    "text, needle",
+    [
+        ('name = "x"\nduration = 1\n[[load]]\nfrom = 1\ntorque = "t"\n', "must start at 0"),
+        ('name = "x"\nduration = 1\n[[load]]\nfrom = 0\ntorque = "__import__(1)"\n', "load[0].torque"),
+        ('name = "x"\nduration = 0\n[[load]]\nfrom = 0\ntorque = "t"\n', "duration = 0"),
+        ('name = "x"\nduration = 1\nloud = 3\n[[load]]\nfrom = 0\ntorque = "t"\n', "unknown key 'loud'"),
+        ('name = "x"\nduration = 1\n[[load]]\nfrom = 0\ntorque = "t"\n[[load]]\nfrom = 0\ntorque = "1"\n',
+         "strictly increasing"),
+    ],
+)
+def test_bad_scenarios_give_one_line_errors(text, needle) -> None:
+    with pytest.raises(ScenarioError) as exc:
+        loads_scenario(text)
+    assert needle in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_builtin_cases() -> None:
+    assert builtin_case("i").duration == 10.0 and builtin_case("III").duration == 20.0
+    assert builtin_case("III").load.switch_times == (10.0,)
+    with pytest.raises(ScenarioError):
+        builtin_case("IV")
