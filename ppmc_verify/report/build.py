@@ -518,9 +518,108 @@ def _derivation_section(ctx: _Ctx) -> Section:
     return _derivation_content(ctx, der)
 
 
+_TEX_NAMES = {
+    "dp1": r"\dot{p}_1", "ddp1": r"\ddot{p}_1", "dddp1": r"\dddot{p}_1",
+    "dp2": r"\dot{p}_2", "ddp2": r"\ddot{p}_2", "dddp2": r"\dddot{p}_2",
+    "d_hat": r"\hat{d}", "epsilon": r"\epsilon", "depsilon": r"\dot{\epsilon}",
+    "lambda1": r"\lambda_1", "lambda2": r"\lambda_2", "xbar3": r"\bar{x}_3", "e_d": "e_d",
+}
+
+
+def _tex(expr: Any) -> str:
+    """sympy -> LaTeX with the paper's symbols (dot accents, hats)."""
+    import sympy as sp
+
+    names = {sym: _TEX_NAMES[sym.name] for sym in getattr(expr, "free_symbols", ()) if sym.name in _TEX_NAMES}
+    return sp.latex(expr, symbol_names=names)
+
+
+def _math_or_text(tex: str, fallback: str, fontsize: float = 10.5) -> tuple[str, str]:
+    """(svg, note): rendered mathtext, or a plain-text fallback when mathtext cannot parse it."""
+    try:
+        return F.math_svg(tex, fontsize), ""
+    except Exception:  # mathtext is a LaTeX subset; say so rather than drop the formula
+        from markupsafe import escape
+
+        return f'<code class="math-fallback">{escape(fallback)}</code>', "(shown as text: not expressible in mathtext)"
+
+
+def _math_line(label: str, lhs_tex: str, expr: Any, note: str = "") -> MathLine:
+    svg, fb = _math_or_text(f"{lhs_tex} = {_tex(expr)}", f"{lhs_tex} = {expr}")
+    return MathLine(label=label, svg=svg, note=" ".join(x for x in (note, fb) if x))
+
+
+def _math_matrix(label: str, name_tex: str, M: Any, note: str = "") -> MathMatrix:
+    rows = []
+    for r in range(M.shape[0]):
+        rows.append(tuple(_math_or_text(_tex(M[r, c]), str(M[r, c]), 10.0)[0] for c in range(M.shape[1])))
+    name_svg, _ = _math_or_text(f"{name_tex} =", name_tex)
+    return MathMatrix(label=label, name_svg=name_svg, cells=tuple(rows), note=note)
+
+
 def _derivation_content(ctx: _Ctx, der: Any) -> Section:
-    return Section(id="derivation", title="Derivation of the closed loop (KKT of the QP (21))",
-                   blocks=(Paragraph(text=f"Derivation object: {type(der).__name__}"),))
+    import sympy as sp
+
+    blocks: list[Block] = []
+    status = status_of(der)
+    blocks.append(Paragraph(text="Derived with sympy from the error model (5), the observer (8), the PP-CBFs (12)–(16) and the QP (21) "
+                            "— not transcribed from the paper. " + str(_get(der, "message", default=""))
+                            + f" (derivation time {fmt(_get(der, 'seconds', default=None), 3)} s)."))
+    interp = _get(der, "interpretation")
+    if interp:
+        blocks.append(Paragraph(kind="note", text="Interpretation: " + str(interp)))
+    sol = der.solutions
+    lines: list[MathLine | MathMatrix] = [
+        _math_line("(16)", r"\alpha_1", der.alpha[0], "β₁ = " + str(der.beta[0])),
+        _math_line("(16)", r"\alpha_2", der.alpha[1], "β₂ = " + str(der.beta[1])),
+        _math_line("(22)", "v", der.v),
+        _math_line("(23)", r"\mathcal{L}", der.lagrangian),
+        _math_line("(24), Ω0", r"u^*|_{\Omega_0}", sol[0][0]),
+        _math_line("(24), Ω1", r"u^*|_{\Omega_1}", sol[1][0], "λ₁ = " + str(sol[1][1])),
+        _math_line("(24), Ω2", r"u^*|_{\Omega_2}", sol[2][0], "λ₂ = " + str(sol[2][2])),
+        _math_line("(25)", r"\sigma_1", der.sigma[0]),
+        _math_line("(25)", r"\sigma_2", der.sigma[1]),
+    ]
+    blocks.append(MathBlock(caption="The derived law and its ingredients (symbols: p_i and derivatives, ε of (11), d̂ of (8)).",
+                            items=tuple(lines)))
+    mats: list[MathLine | MathMatrix] = []
+    for name, tex, label in (
+        ("E1", r"\mathbf{E}_1", "(25)"), ("E2", r"\mathbf{E}_2", "(25)"), ("A", r"\mathbf{A}", "(26)"), ("G", r"\mathbf{G}", "(26)"),
+        ("A_bar", r"\bar{\mathbf{A}}", "(27)"), ("G_bar", r"\bar{\mathbf{G}}", "(27)"), ("F0", r"\mathbf{F}_0", "Thm 2"),
+        ("F1", r"\mathbf{F}_1", "Thm 2 (note 5)"), ("F2", r"\mathbf{F}_2", "Thm 2 (note 5)"),
+        ("E_bar1", r"\bar{\mathbf{E}}_1", "(29b)"), ("E_bar2", r"\bar{\mathbf{E}}_2", "(29b)"),
+    ):
+        mats.append(_math_matrix(label, tex, getattr(der, name)))
+    for j in range(3):
+        mats.append(_math_matrix("(26)", rf"\mathbf{{a}}_{j}", der.a[j]))
+    for j in range(3):
+        mats.append(_math_matrix("(27)", rf"\delta_{j}", der.delta[j]))
+    blocks.append(MathBlock(caption="Closed loop (26), augmented system (27) and the matrices of Theorem 2, symbolic.", items=tuple(mats)))
+    cl = ctx.results.get("closed loop")
+    if cl is not None:
+        num_rows = []
+        for name in ("A", "G", "A_bar", "G_bar", "F0", "F1", "F2", "E1", "E2", "E_bar1", "E_bar2"):
+            M = np.atleast_2d(np.asarray(getattr(cl, name), dtype=float))
+            num_rows.append((name, "[" + "; ".join(", ".join(fmt(v, 8) for v in row) for row in M) + "]"))
+        blocks.append(Table(columns=("matrix", "value for this gain set (rows separated by ';')"), rows=tuple(num_rows),
+                            caption="The same matrices evaluated at the gain set (closed-loop stage, generated from the derivation)."))
+        if getattr(cl, "degenerate", False):
+            blocks.append(Paragraph(kind="warning", text="Remark 1 (degenerate gains): " + str(cl.degenerate_description)))
+    else:
+        rec = _record(ctx, "closed loop")
+        blocks.append(Paragraph(kind="unavailable", text=f"Numeric matrices not available: closed-loop stage {rec.outcome} ({rec.message})."))
+    checks = tuple((c.name, c.equation, c.status.value, c.detail) for c in der.checks)
+    blocks.append(Table(columns=("proof", "equation", "verdict", "what was shown"), rows=checks, status_column=2,
+                        caption=f"The claims about (23)–(27) proved with sympy ({len(checks)} checks)."))
+    diffs = tuple(_get(der, "printed_differences", default=()) or ())
+    if diffs:
+        blocks.append(Table(columns=("difference between the derived forms and the paper's print",), rows=tuple((d,) for d in diffs)))
+    r1 = tuple(_get(der, "remark1", default=()) or ())
+    if r1:
+        blocks.append(Table(columns=("Remark 1 case", "E_1", "regions"),
+                            rows=tuple((c.name, str(list(c.E1)), c.description) for c in r1),
+                            caption="Degenerate gains of Remark 1 (k1 = l1 l2 or k2 = l1 + l2) and the regions they give."))
+    return Section(id="derivation", title="Derivation of the closed loop (KKT of the QP (21))", blocks=tuple(blocks), status=status)
 
 
 def _certificate_section(ctx: _Ctx) -> Section:
