@@ -1,0 +1,148 @@
+"""LMI synthesis (29): the three PPMC variants, scaling identities, status table, DPP reuse."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from ppmc_verify import lmi
+from ppmc_verify.gainset import default_gainset
+from ppmc_verify.model import build_model
+from ppmc_verify.status import Status
+
+warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+
+
+@pytest.fixture(scope="module")
+def model():
+    return build_model(default_gainset())
+
+
+@pytest.fixture(scope="module")
+def results(model):
+    return lmi.certify_variants(model)
+
+
+def test_literal_is_structurally_infeasible_along_e3(model, results) -> None:
+    r = results["literal"]
+    assert r.status is Status.FAILS
+    sd = r.structural_direction
+    assert sd is not None and sd["mode"] == "Omega0"
+    v = np.array([float(eval_frac(x)) for x in sd["xbar"]])
+    # independent: F0 v = 0 for the derivation's F0, and v is e3 up to scale
+    F0 = lmi.ppmc_pwa(model, "literal").modes[0].F
+    assert np.allclose(F0 @ v, 0.0)
+    assert np.allclose(np.cross(v, [0, 0, 1]), 0.0) and v[2] != 0
+
+
+def test_restricted_pd_is_structurally_infeasible_along_kernel_of_G_bar(model, results) -> None:
+    r = results["restricted-pd"]
+    assert r.status is Status.FAILS
+    sd = r.structural_direction
+    assert sd["lmi"].startswith("decrease[Omega")
+    v = np.array([float(eval_frac(x)) for x in sd["xbar"]])
+    G_bar = lmi.ppmc_pwa(model, "restricted-pd").modes[1].A
+    assert np.allclose(G_bar @ v, 0.0, atol=1e-9 * np.abs(v).max())
+    r_expected = np.array([1.0, 0.0, model.l1 * model.l2])  # hand-derived kernel of G_bar
+    assert np.allclose(np.cross(v / np.abs(v).max(), r_expected / np.abs(r_expected).max()), 0.0)
+
+
+def eval_frac(s: str):
+    from fractions import Fraction
+
+    return Fraction(s)
+
+
+def _region_samples(E: np.ndarray, n: int, rng: np.random.Generator, count: int = 4000) -> np.ndarray:
+    x = rng.normal(size=(count * 4, n)) * rng.choice([1e-3, 1.0, 1e3, 1e5], size=(count * 4, 1))
+    if E.size:
+        x = x[np.all(x @ E.T >= 0, axis=1)]
+    return x[:count]
+
+
+@pytest.mark.parametrize("variant", ["restricted-jr", "common"])
+def test_certificate_holds_on_samples(model, results, variant) -> None:
+    """Independent reference: V > 0 and dV/dt < 0 at random points of every region (float)."""
+    r = results[variant]
+    assert r.status is Status.HOLDS, r.message
+    assert r.solver["status"] == "optimal"
+    pwa = r.system
+    T = r.variables["T"]
+    rng = np.random.default_rng(0)
+    for m in pwa.modes:
+        xs = _region_samples(m.E, m.basis.shape[1], rng) if m.S is not None else _region_samples(m.E, pwa.n, rng)
+        xbar = xs @ m.basis.T if m.S is not None else xs
+        fx = xbar @ m.F.T
+        V = np.einsum("ij,jk,ik->i", fx, T, fx)
+        Vdot = 2 * np.einsum("ij,jk,ik->i", fx, T, (xbar @ m.A.T) @ m.F.T)
+        scale = np.einsum("ij,ij->i", xbar, xbar)
+        assert np.all(V > 0), m.name
+        assert np.all(Vdot < 0), m.name
+        assert np.all(V / scale > 0)
+
+
+def test_jr_needs_the_off_diagonal_multiplier(model, results) -> None:
+    """E_bar_1 r = [k1, -l1 l2] (hand-derived): only an off-diagonal entry can make (E r)^T U (E r) < 0."""
+    r = results["restricted-jr"]
+    U1 = r.variables["U1"]
+    Er = np.array([model.k1, -model.l1 * model.l2])
+    assert Er @ U1 @ Er < 0
+    assert U1[0, 1] > 0
+
+
+def test_scaling_is_a_congruence(model) -> None:
+    """The scaled decrease LMI equals D (A^T P + P A) D / w exactly for any T (identity test)."""
+    pwa = lmi.ppmc_pwa(model, "restricted-jr")
+    sc = lmi.choose_scaling(pwa)
+    smodes, _ = lmi._scaled(pwa, sc)
+    rng = np.random.default_rng(1)
+    Tt = rng.normal(size=(3, 3))
+    Tt = Tt + Tt.T
+    R = np.diag(2.0 ** np.array(sc.F_rows))
+    D = np.diag(2.0 ** np.array(sc.state))
+    w = 2.0**sc.time
+    T = R @ Tt @ R
+    m, s = pwa.modes[1], smodes[1]
+    P, Ps = m.F.T @ T @ m.F, s["F"].T @ Tt @ s["F"]
+    assert np.allclose(Ps, D @ P @ D, rtol=1e-12, atol=1e-12 * np.abs(Ps).max())
+    lhs = s["A"].T @ Ps + Ps @ s["A"]
+    rhs = D @ (m.A.T @ P + P @ m.A) @ D / w
+    assert np.allclose(lhs, rhs, rtol=1e-10, atol=1e-10 * np.abs(lhs).max())
+    # and the scaled problem is well conditioned: entries within 2^-8 .. 2^8
+    nz = np.concatenate([np.abs(x[x != 0]) for md in smodes for x in (md["A"], md["F"])])
+    assert nz.max() / nz.min() < 2**12
+
+
+def test_unscaled_problem_is_worse_or_fails(model) -> None:
+    """Without scaling the paper's gains (1e5 next to 1) do not give a certified 'optimal' point."""
+    r = lmi.synthesize_ppmc(model, "restricted-jr", scale=False)
+    scaled = lmi.synthesize_ppmc(model, "restricted-jr")
+    assert scaled.status is Status.HOLDS
+    assert r.status is not Status.HOLDS or r.solver["max_margin_scaled"] < scaled.solver["max_margin_scaled"]
+
+
+def test_status_table_only_optimal_is_usable() -> None:
+    usable = [k for k, (ok, _) in lmi.SOLVER_STATUS.items() if ok]
+    assert usable == ["optimal"]
+    assert lmi.SOLVER_STATUS["optimal_inaccurate"][0] is False
+
+
+def test_dpp_problem_is_reused(model) -> None:
+    lmi.synthesize_ppmc(model, "restricted-jr")
+    n_before = len(lmi._CACHE)
+    gs2 = default_gainset().with_updates(**{"controller.k1": 900.0, "controller.k2": 60.0})
+    r2 = lmi.synthesize_ppmc(build_model(gs2), "restricted-jr")
+    assert len(lmi._CACHE) == n_before  # same structure -> same compiled problem
+    assert all(p.p1.is_dpp() and p.p2.is_dpp() for p in lmi._CACHE.values())
+    assert r2.status in (Status.HOLDS, Status.FAILS, Status.NOT_ESTABLISHED)
+
+
+def test_condition_rows_contract(model, results) -> None:
+    rows = lmi.lmi_condition_rows(model, results)
+    assert {r["variant"] for r in rows} == set(lmi.VARIANTS)
+    for r in rows:
+        assert set(r) >= {"equation", "i", "holds", "worst_t", "value", "required", "margin", "detail"}
+        assert r["equation"] == "(29)" and r["i"] is None and r["worst_t"] is None
+    assert [r["holds"] for r in rows if r["variant"] == "literal"] == [False]
