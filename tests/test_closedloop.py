@@ -59,9 +59,15 @@ def solve_batch_qp(alpha1, beta1, alpha2, beta2, v, u_bound=None):
     prob.solve(solver=cp.OSQP, eps_abs=1e-12, eps_rel=1e-12, polishing=True, max_iter=200_000)
     if prob.status != cp.OPTIMAL:
         return None, None, None, prob.status, s
-    if prob.solver_stats.extra_stats.info.status_polish != 1:
-        return None, None, None, "polish failed", s
     u = v + s * w.value
+    if prob.solver_stats.extra_stats.info.status_polish != 1:
+        # OSQP skips polishing when it detects no active constraint; accept only if none is near-active
+        ww = w.value
+        slack = [alpha1 / (beta1 * s) + v / s + ww, -(alpha2 / (beta2 * s) + v / s) - ww]
+        if u_bound is not None:
+            slack += [ww - (-u_bound - v) / s, (u_bound - v) / s - ww]
+        if min(float(r.min()) for r in slack) < 1e-6:
+            return None, None, None, "polish failed", s
     return u, np.asarray(c1.dual_value), np.asarray(c2.dual_value), prob.status, s
 
 
@@ -225,3 +231,90 @@ def test_pwa_round_trip_and_structure() -> None:
             dF = p.modes[i].F - p.modes[j].F
             null = np.linalg.svd(bd.h[None, :])[2][1:].T  # basis of {h^T xbar = 0}
             assert np.abs(dF @ null).max() <= 1e-9 * np.abs(dF).max()
+
+
+def test_pwa_dynamics_reproduce_error_model(gainsets) -> None:
+    """xbar' = M_j xbar + delta_j (from the exported PWA) equals (5) with u* substituted; third row = -/+ sigma_i'."""
+    rng = np.random.default_rng(11)
+    for gs in gainsets[:3]:
+        cl = closed_loop(build_model(gs))
+        p = pwa_from_dict(json.loads(cl.pwa("literal").to_json()))
+        t, x1, x2, f, d_hat = sample_states(cl, rng, 3000)
+        out = cl.law(t, x1, x2, f, d_hat)
+        keep = out.feasible
+        t, x1, x2, f, d_hat = (a[keep] for a in (t, x1, x2, f, d_hat))
+        mode = out.mode[keep]
+        u = out.u[keep]
+        d = d_hat + rng.normal(0, cl.model.delta0, t.size)
+        m = cl.model
+        xdot_direct = np.stack([x2, f + m.b * u + d], axis=-1)  # (5)
+        h = 1e-6
+        for j in (0, 1, 2):
+            sel = mode == j
+            assert sel.sum() > 50, f"mode {j} barely sampled"
+            xb = cl.xbar(j, t[sel], x1[sel], x2[sel])
+            xbdot = xb @ p.modes[j].A.T + cl.delta(j, t[sel], (d - d_hat)[sel])
+            scale = np.maximum(1.0, np.abs(xdot_direct[sel]).max(axis=1, keepdims=True))
+            assert np.all(np.abs(xbdot[:, :2] - xdot_direct[sel]) <= 1e-9 * scale * (1 + np.abs(xb).max()))
+            # third coordinate: d/dt of 0, -sigma1(t), sigma2(t), by central differences
+            third = {0: lambda s: 0 * s, 1: lambda s: -m.sigma(1)(s), 2: lambda s: m.sigma(2)(s)}[j]
+            fd = (third(t[sel] + h) - third(t[sel] - h)) / (2 * h)
+            np.testing.assert_allclose(xbdot[:, 2], fd, rtol=1e-5, atol=1e-6 * (1 + np.abs(fd).max()))
+            # V's F-rows: first row of F_j xbar_j is b u* + f + d_hat (continuity of V <=> continuity of u*)
+            Fx = xb @ p.modes[j].F.T
+            np.testing.assert_allclose(Fx[:, 0], m.b * u[sel] + f[sel] + d_hat[sel], rtol=1e-9, atol=1e-7 * m.b)
+            if j:
+                # region rows E_bar_j xbar_j >= 0 where sigma_j >= 0; boundary h_j^T xbar_j = s_j
+                sig_ok = m.sigma(j)(t[sel]) >= 0
+                Ex = xb @ p.modes[j].E.T
+                assert np.all(Ex[sig_ok] >= -1e-9 * np.abs(xb[sig_ok]).max())
+                s_j = (out.s1 if j == 1 else out.s2)[keep][sel]
+                np.testing.assert_allclose(xb @ p.boundaries[j - 1].h, s_j, rtol=1e-9, atol=1e-9 * np.abs(s_j).max())
+
+
+def test_nondegenerate_default_and_degenerate_gains() -> None:
+    cl = closed_loop(build_model(default_gainset()))
+    assert not cl.degenerate and cl.degenerate_description is None
+    gs = default_gainset()
+    l1, l2 = gs.controller.l1, gs.controller.l2
+    one = closed_loop(build_model(gs.with_updates(**{"controller.k1": l1 * l2})))
+    assert one.degenerate and "k1 = l1 l2" in one.degenerate_description
+    assert one.E1[0] == 0 and one.E1[1] != 0
+    two = closed_loop(build_model(gs.with_updates(**{"controller.k2": l1 + l2})))
+    assert two.degenerate and "k2 = l1 + l2" in two.degenerate_description and two.E1[1] == 0
+    both = closed_loop(build_model(gs.with_updates(**{"controller.k1": l1 * l2, "controller.k2": l1 + l2})))
+    assert both.degenerate and "time alone" in both.degenerate_description
+    np.testing.assert_array_equal(both.E1, 0)
+    np.testing.assert_array_equal(both.A, both.G)
+    # E = 0: the mode depends on t only; still equal to the generic QP
+    rng = np.random.default_rng(5)
+    for cl_d in (one, two, both):
+        n = 2000
+        t = np.repeat(rng.uniform(0, 2, 20), n // 20)
+        x1, x2 = rng.normal(0, 3, n), rng.normal(0, 50, n)
+        f, d_hat = rng.normal(0, 1e3, n), rng.normal(0, 1e3, n)
+        out = cl_d.law(t, x1, x2, f, d_hat)
+        a1, b1, a2, b2, v = paper_qp_data(cl_d.model, t, x1, x2, f, d_hat)
+        ok = out.feasible
+        u_ref, _, _, status, s = solve_batch_qp(a1[ok], b1, a2[ok], b2, v[ok])
+        assert status == cp.OPTIMAL
+        assert np.all(np.abs(out.u[ok] - u_ref) <= 1e-6 * s)
+        if cl_d is both:
+            assert np.all(out.mode.reshape(20, -1) == out.mode.reshape(20, -1)[:, :1])
+
+
+def test_bad_arguments_raise_input_errors() -> None:
+    from ppmc_verify.errors import InputError
+
+    cl = closed_loop(build_model(default_gainset()))
+    with pytest.raises(InputError, match="variant"):
+        cl.pwa("nonsense")
+    with pytest.raises(InputError, match="fallback"):
+        cl.law(0.0, 0.0, 0.0, 0.0, 0.0, fallback="nonsense")
+    with pytest.raises(InputError, match="u_bound"):
+        cl.law(0.0, 0.0, 0.0, 0.0, 0.0, u_bound=-1.0)
+
+
+def test_fallback_from_gainset() -> None:
+    gs = default_gainset().with_updates(**{"implementation.infeasible_fallback": "c2"})
+    assert closed_loop(build_model(gs)).fallback == "c2"
