@@ -141,23 +141,62 @@ class Baseline(Controller):
 
 
 class Ppmc(Controller):
-    """The PPMC-QP (21) through the derived closed-form KKT law (closedloop.closed_loop(model).law).
+    """The PPMC-QP (21) through the derived closed-form KKT law of :mod:`ppmc_verify.closedloop`.
 
     mode 0: no constraint active (u = v); 1: C1 active; 2: C2 active.
+
+    Speed: ``ClosedLoop.law`` is vectorised numpy (~0.3 ms per scalar call).  Per sample
+    this controller evaluates the *same generated functions* (``derivation.numeric``:
+    s1, s2, u0, u1, u2, sigma_sum) on Python floats and applies the law's region rule
+    (Omega1 = {s1 < 0}, Omega2 = {s2 < 0}); every sample that is not the plain feasible
+    case -- sigma1 + sigma2 < 0 (fallback) or, with a current bound, |u| >= u_bound -- is
+    handed to ``ClosedLoop.law`` itself.  ``exact_law=True`` sends every sample there
+    (tests compare both along whole runs).
     """
 
     name = "ppmc"
 
-    def __init__(self, model: Model, *, u_bound: float | None = None) -> None:
+    def __init__(self, model: Model, *, u_bound: float | None = None, exact_law: bool = False) -> None:
         from .closedloop import closed_loop  # the derivation stage's law
+        from .derivation import GAIN_ARGS, LAW_ARGS
 
+        if LAW_ARGS != ("x1", "x2", "f", "d_hat", "p1", "dp1", "ddp1", "p2", "dp2", "ddp2", "epsilon") or \
+                GAIN_ARGS != ("k1", "k2", "l1", "l2", "b"):  # pragma: no cover - interface guard
+            raise RuntimeError(f"derivation argument order changed: {LAW_ARGS} + {GAIN_ARGS}")
         self.loop = closed_loop(model)
         self.u_bound = u_bound
-        self._law = self.loop.law
+        self.exact_law = exact_law
+        D = self.loop.derivation
+        self._f = {n: D.numeric(n) for n in ("s1", "s2", "u0", "u1", "u2", "sigma_sum")}
+        self._gains = (model.k1, model.k2, model.l1, model.l2, model.b)
+        self.tf = TimeFunctions.of(model)
+        self._eps = scalar_expsum(model.eps)
+        self.delegated = 0
+
+    def _exact(self, t, x1, x2, f, d_hat):
+        out = self.loop.law(t, x1, x2, f, d_hat, u_bound=self.u_bound)
+        return float(out.u), int(out.mode), bool(out.feasible)
 
     def command(self, t, x1, x2, f, d_hat):
-        out = self._law(t, x1, x2, f, d_hat, u_bound=self.u_bound)
-        return float(out.u), int(out.mode), bool(out.feasible)
+        if self.exact_law:
+            return self._exact(t, x1, x2, f, d_hat)
+        tf = self.tf
+        a = (x1, x2, f, d_hat, tf.p1(t), tf.dp1(t), tf.ddp1(t), tf.p2(t), tf.dp2(t), tf.ddp2(t), self._eps(t),
+             *self._gains)
+        F = self._f
+        if F["sigma_sum"](*a) < 0:
+            self.delegated += 1
+            return self._exact(t, x1, x2, f, d_hat)
+        if F["s1"](*a) < 0:
+            u, mode = F["u1"](*a), 1
+        elif F["s2"](*a) < 0:
+            u, mode = F["u2"](*a), 2
+        else:
+            u, mode = F["u0"](*a), 0
+        if self.u_bound is not None and not abs(u) < self.u_bound:
+            self.delegated += 1
+            return self._exact(t, x1, x2, f, d_hat)
+        return float(u), mode, True
 
 
 class Ppc(Controller):
@@ -195,12 +234,12 @@ class Ppc(Controller):
 
 
 def make_controller(name: str, model: Model, *, u_bound: float | None = None, ppc_k: float = 65.0,
-                    ppc_lambda: float = 65.0, ppc_variant: str = "derived") -> Controller:
+                    ppc_lambda: float = 65.0, ppc_variant: str = "derived", exact_law: bool = False) -> Controller:
     """A fresh controller instance (PPC keeps state) by name."""
     if name == "baseline":
         return Baseline(model)
     if name == "ppmc":
-        return Ppmc(model, u_bound=u_bound)
+        return Ppmc(model, u_bound=u_bound, exact_law=exact_law)
     if name == "ppc":
         return Ppc(model, k=ppc_k, lam=ppc_lambda, variant=ppc_variant)
     raise ValueError(f"controller = {name!r}: must be one of baseline, ppmc, ppc")

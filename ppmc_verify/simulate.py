@@ -60,6 +60,7 @@ class SimulationOptions:
     velocity: str | None = None
     encoder_lines: int | None = None
     ppc_variant: str = "derived"
+    exact_law: bool = False
     duration: float | None = None
 
     def resolved(self, gs: GainSet) -> "SimulationOptions":
@@ -73,6 +74,7 @@ class SimulationOptions:
             velocity=imp.velocity if self.velocity is None else self.velocity,
             encoder_lines=imp.encoder_lines if self.encoder_lines is None else self.encoder_lines,
             ppc_variant=self.ppc_variant,
+            exact_law=self.exact_law,
             duration=self.duration,
         )
         if opts.observer_current not in ("saturated", "commanded"):
@@ -228,7 +230,7 @@ def simulate(
     t = np.arange(n + 1) * h
     u_bound = params.i_max if opts.current_bound_in_qp else None
     ctrl = make_controller(controller, model, u_bound=u_bound, ppc_k=gs.ppc.k, ppc_lambda=gs.ppc.lam,
-                           ppc_variant=opts.ppc_variant)
+                           ppc_variant=opts.ppc_variant, exact_law=opts.exact_law)
     if opts.continuous:
         raw = _run_continuous(model, params, scn, ctrl, t, h, opts)
     else:
@@ -372,13 +374,16 @@ def _run_continuous(model, params, scn, ctrl, t, h, opts) -> dict[str, np.ndarra
 def apriori_disturbance_bound(gs: GainSet, scenario: Scenario) -> tuple[float, float]:
     """(delta0, delta1) candidates from the scenario's load and the inertia mismatch (plant.disturbance_bound).
 
-    Speeds are bounded by w_max = 2 max|theta_d'| and max|w'| by 2 max|theta_d''| (assumed,
-    stated); the current-rate term of d' has no a-priori bound under ZOH and is excluded.
+    The speed is bounded by the assumption w_max = 2 max|theta_d'| (stated; the friction terms are
+    small for the PMSM), the acceleration physically by |w'| <= (B w_max + K_t i_max + max|T_L|)/J_true.
+    The current-rate term of d' has no a-priori bound under ZOH and is excluded.
     """
     params = PmsmPlantParameters.from_gainset(gs)
     T_max, dT_max = scenario.load_extrema()
     A, w = abs(gs.reference.amplitude), gs.reference.omega
-    return params.disturbance_bound(T_max=T_max, dT_max=dT_max, w_max=2 * A * w, dw_max=2 * A * w * w)
+    w_max = 2 * A * w
+    dw_max = (params.B * w_max + params.K_t * params.i_max + T_max) / params.J_true
+    return params.disturbance_bound(T_max=T_max, dT_max=dT_max, w_max=w_max, dw_max=dw_max)
 
 
 def _finish(gs, model, params, scn, controller, ctrl, opts, t, h, raw) -> SimulationResult:

@@ -11,7 +11,7 @@ from ppmc_verify.errors import InputError
 from ppmc_verify.gainset import default_gainset
 from ppmc_verify.model import build_model
 from ppmc_verify.scenarios import ScenarioError, builtin_case, load_scenario, loads_scenario
-from ppmc_verify.simulate import compute_metrics, simulate
+from ppmc_verify.simulate import compute_metrics, model_for, simulate
 
 GS = default_gainset()
 
@@ -133,3 +133,71 @@ def test_builtin_cases() -> None:
     assert builtin_case("III").load.switch_times == (10.0,)
     with pytest.raises(ScenarioError):
         builtin_case("IV")
+
+
+# ---- PPMC: the closed-form law along whole runs ---------------------------------------------------
+
+TIGHT = GS.with_updates(**{"performance.p1.p_inf": 0.01, "performance.p2.p_inf": 0.01})  # constraints often active
+
+
+def _law_inputs(gs, case, r):
+    m = model_for(gs, builtin_case(case))  # the scenario's p_i (Case II overrides them)
+    f = -(gs.plant.B / gs.plant.J) * r.omega - m.reference(r.t, 2)
+    return m, (r.t, r.e, r.e_dot, f, r.d_hat)
+
+
+def test_ppmc_controller_equals_closedloop_law_along_runs() -> None:
+    # replay each recorded run's law inputs through ClosedLoop.law (vectorised, one call)
+    from ppmc_verify.closedloop import closed_loop
+
+    for gs, case, dur, kw in ((GS, "II", 10.0, {}), (TIGHT, "III", 2.0, {}), (TIGHT, "III", 2.0, {"current_bound_in_qp": True})):
+        r = simulate(gs, case, "ppmc", duration=dur, **kw)
+        m, args = _law_inputs(gs, case, r)
+        out = closed_loop(m).law(*args, u_bound=gs.plant.i_max if kw else None)
+        np.testing.assert_allclose(r.u_cmd, out.u, rtol=1e-12, atol=1e-10)
+        assert np.mean(r.mode == out.mode) > 0.999  # may differ only on the switching surface (u continuous)
+        assert np.any(r.mode != 0)
+    # and a closed-loop run through ClosedLoop.law itself stays close to the fast path
+    fast = simulate(GS, "II", "ppmc", duration=2.0)
+    ref = simulate(GS, "II", "ppmc", duration=2.0, exact_law=True)
+    np.testing.assert_allclose(fast.e, ref.e, atol=1e-9)
+
+
+def test_ppmc_law_equals_per_step_qp_along_a_run() -> None:
+    cp = pytest.importorskip("cvxpy")
+    r = simulate(TIGHT, "III", "ppmc", duration=1.2)
+    m = build_model(TIGHT)
+    assert np.sum(r.mode != 0) > 50
+    # the QP (21) with (16) and (22) written from the paper, solved per step
+    b, k1, k2, l1, l2 = m.b, m.k1, m.k2, m.l1, m.l2
+    t = r.t
+    P1, DP1, DDP1 = m.p1.p(t), m.p1.dp(t), m.p1.ddp(t)
+    P2, DP2, DDP2 = m.p2.p(t), m.p2.dp(t), m.p2.ddp(t)
+    eps = m.eps(t)
+    x1, x2 = r.e, r.e_dot
+    f = -(TIGHT.plant.B / TIGHT.plant.J) * r.omega - m.reference(t, 2)
+    dh = r.d_hat
+    h1, dh1, h2, dh2 = x1 + P1, x2 + DP1, P2 - x1, DP2 - x2
+    alpha1 = f + (l1 + l2) * dh1 + l1 * l2 * h1 + DDP1 + dh - eps
+    alpha2 = -f + (l1 + l2) * dh2 + l1 * l2 * h2 + DDP2 - dh - eps
+    v = -(k1 * x1 + k2 * x2 + f + dh) / b
+    u = cp.Variable()
+    pv, pa1, pa2 = cp.Parameter(), cp.Parameter(), cp.Parameter()
+    # C1, C2 divided by b > 0 (same feasible set, better scaled data for the solver)
+    prob = cp.Problem(cp.Minimize(0.5 * cp.square(u - pv)), [pa1 / b + u >= 0, pa2 / b - u >= 0])
+    worst = 0.0
+    for k in range(0, len(t), 3):
+        pv.value, pa1.value, pa2.value = v[k], alpha1[k], alpha2[k]
+        prob.solve(solver=cp.CLARABEL, tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10)
+        assert prob.status == cp.OPTIMAL
+        worst = max(worst, abs(u.value - r.u_cmd[k]) / max(1.0, abs(r.u_cmd[k])))
+    assert worst < 2e-5  # interior-point accuracy; the closed form is exact
+
+
+def test_case_ii_ppmc_enters_and_stays() -> None:
+    r = simulate(GS, "II", "ppmc")
+    met = r.metrics
+    assert not met.starts_inside and met.entry_time is not None and met.entry_time < 0.5
+    assert met.violation_fraction == 0.0
+    assert met.active_fraction > 0
+    assert not met.diverged
