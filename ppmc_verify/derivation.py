@@ -278,6 +278,22 @@ def _is_zero(expr: Any) -> bool:
     return sp.cancel(sp.expand(expr)) == 0
 
 
+def _solve_linear(lhs: sp.Expr, rhs: sp.Expr, var: sp.Symbol) -> sp.Expr:
+    """The solution of the equation lhs = rhs, affine in ``var`` with a nonzero coefficient."""
+    e = sp.expand(lhs - rhs)
+    coef = e.coeff(var)
+    if coef == 0 or sp.expand(e - coef * var).has(var):
+        raise ValueError(f"{lhs} = {rhs} is not affine in {var}")  # a bug, not a verdict
+    return sp.cancel(-(e - coef * var) / coef)
+
+
+def _simp(expr: Any) -> Any:
+    """Canonical form of a rational expression (everything here is rational in the symbols)."""
+    if isinstance(expr, sp.MatrixBase):
+        return expr.applyfunc(_simp)
+    return sp.factor_terms(sp.cancel(sp.expand(expr)))
+
+
 def _time_to_symbols(expr: sp.Expr, funcs: dict[str, Any]) -> sp.Expr:
     """Replace x_i(t), p_i(t), eps(t), d(t) and their derivatives by plain symbols."""
     X1, X2, P1, P2, EPS, D = (funcs[k] for k in ("x1", "x2", "p1", "p2", "eps", "d"))
@@ -300,8 +316,8 @@ def _region_variables(s1: sp.Expr, sigma_sum: sp.Expr) -> tuple[Callable[[sp.Exp
     Omega0: s1 = a, s2 = c; Omega1: s1 = -a, Sigma = c; Omega2: s2 = -a, Sigma = c.
     """
     S1, SIGMA = sp.symbols("s1 Sigma", real=True)
-    ddp1_of_s1 = sp.solve(sp.Eq(s1, S1), ddp1)[0]
-    ddp2_of_sigma = sp.solve(sp.Eq(sigma_sum.subs(ddp1, ddp1_of_s1), SIGMA), ddp2)[0]
+    ddp1_of_s1 = _solve_linear(s1, S1, ddp1)
+    ddp2_of_sigma = _solve_linear(sigma_sum.subs(ddp1, ddp1_of_s1), SIGMA, ddp2)
 
     def in_s(expr: sp.Expr) -> sp.Expr:
         # sequentially: Sigma contains ddp1
@@ -314,25 +330,25 @@ def _region_variables(s1: sp.Expr, sigma_sum: sp.Expr) -> tuple[Callable[[sp.Exp
 
 def _kkt_region_checks(
     mode: int, u_m: sp.Expr, l1_m: sp.Expr, l2_m: sp.Expr, *, stat: sp.Expr, cons: tuple[sp.Expr, sp.Expr],
-    s1: sp.Expr, sigma_sum: sp.Expr,
+    s1: sp.Expr, sigma_sum: sp.Expr, region_vars: Any = None,
 ) -> list[DerivationCheck]:
     """Prove that (u, lambda1, lambda2) satisfies the KKT conditions of (21) throughout region ``mode`` of (25)."""
-    in_s, region_param = _region_variables(s1, sigma_sum)
+    in_s, region_param = region_vars if region_vars is not None else _region_variables(s1, sigma_sum)
     par = region_param[mode]
     name = f"Omega{mode}"
     out = []
     st = stat.subs({u: u_m, lam1: l1_m, lam2: l2_m})
     out.append(DerivationCheck(
         name=f"kkt-stationarity-{name}", equation="(23),(24)", passed=_is_zero(st),
-        detail=f"dL/du = 0 at the {name} solution of (24)" if _is_zero(st) else f"dL/du = {sp.simplify(st)}",
+        detail=f"dL/du = 0 at the {name} solution of (24)" if _is_zero(st) else f"dL/du = {_simp(st)}",
     ))
-    prim = [sp.simplify(in_s(cons[i].subs(u, u_m)).subs(par)) for i in range(2)]
+    prim = [_simp(in_s(cons[i].subs(u, u_m)).subs(par)) for i in range(2)]
     out.append(DerivationCheck(
         name=f"kkt-primal-{name}", equation="(21),(25)", passed=all(q.is_nonnegative is True for q in prim),
         detail=f"C1, C2 at the {name} solution, throughout {name} with sigma1 + sigma2 >= 0: "
         f"{[str(q) for q in prim]} (a, c >= 0)",
     ))
-    dual = [sp.simplify(in_s(q).subs(par)) for q in (l1_m, l2_m)]
+    dual = [_simp(in_s(q).subs(par)) for q in (l1_m, l2_m)]
     out.append(DerivationCheck(
         name=f"kkt-dual-{name}", equation="(23),(25)", passed=all(q.is_nonnegative is True for q in dual),
         detail=f"lambda1, lambda2 throughout {name}: {[str(q) for q in dual]} (a, c >= 0, b > 0)",
@@ -455,13 +471,12 @@ def derive() -> Derivation:
     solutions: dict[int, tuple[sp.Expr, sp.Expr, sp.Expr]] = {}
     for mode, active in ((0, ()), (1, (0,)), (2, (1,))):
         eqs = [stat] + [cons[i] for i in active] + [(lam1, lam2)[j] for j in range(2) if j not in active]
-        sol = sp.solve(eqs, [u, lam1, lam2], dict=True)
-        if len(sol) != 1:
-            raise RuntimeError(f"KKT system of mode {mode} has {len(sol)} solutions")  # a bug, not a verdict
-        s = sol[0]
-        solutions[mode] = (sp.simplify(s[u]), sp.simplify(s[lam1]), sp.simplify(s[lam2]))
+        sol = list(sp.linsolve(eqs, [u, lam1, lam2]))
+        if len(sol) != 1 or any(sp.sympify(c).free_symbols & {u, lam1, lam2} for c in sol[0]):
+            raise RuntimeError(f"KKT system of mode {mode} has no unique solution: {sol}")  # a bug, not a verdict
+        solutions[mode] = tuple(sp.cancel(c) for c in sol[0])  # type: ignore[assignment]
     # both active: stationarity only fixes lambda1 - lambda2; the two constraints fix u twice.
-    u_both = sp.solve(cons[0], u)[0]
+    u_both = _solve_linear(cons[0], 0, u)
     both_residual = sp.expand(cons[1].subs(u, u_both))
     check(
         "both-active-only-if-sigma-sum-zero", "(21),(25)", _is_zero(both_residual - sigma_sum),
@@ -469,8 +484,8 @@ def derive() -> Derivation:
         "at sigma1 + sigma2 = 0 the feasible set is the single point u_lo = u_hi",
     )
 
-    u_lo = sp.simplify(-alpha1 / beta1)
-    u_hi = sp.simplify(-alpha2 / beta2)
+    u_lo = sp.cancel(-alpha1 / beta1)
+    u_hi = sp.cancel(-alpha2 / beta2)
     check(
         "bounds-(18)", "(18)", _is_zero(beta1 - b) and _is_zero(beta2 + b),
         "beta1 = b > 0, beta2 = -b: C1 <=> u >= u_lo = -alpha1/b, C2 <=> u <= u_hi = alpha2/b",
@@ -486,9 +501,12 @@ def derive() -> Derivation:
         "s1-plus-s2-is-sigma-sum", "(25)", _is_zero(s1 + s2 - sigma_sum),
         "s1 + s2 = sigma1 + sigma2 identically in x (E_2 = -E_1)",
     )
+    region_vars = _region_variables(s1, sigma_sum)
+    in_s, region_param = region_vars
     for mode, (u_m, l1_m, l2_m) in solutions.items():
-        checks.extend(_kkt_region_checks(mode, u_m, l1_m, l2_m, stat=stat, cons=cons, s1=s1, sigma_sum=sigma_sum))
-    in_s, region_param = _region_variables(s1, sigma_sum)
+        checks.extend(_kkt_region_checks(
+            mode, u_m, l1_m, l2_m, stat=stat, cons=cons, s1=s1, sigma_sum=sigma_sum, region_vars=region_vars,
+        ))
 
     # cover: outside Omega0 u Omega1 u Omega2 only if s1 < 0 and s2 < 0, then Sigma = s1 + s2 < 0.
     ap, cp = sp.symbols("a_p c_p", positive=True)
@@ -501,14 +519,14 @@ def derive() -> Derivation:
     # with sigma1 + sigma2 >= 0, s1 <= 0 implies s2 >= 0: the KKT regions equal (25)
     check(
         "kkt-regions-equal-(25)", "(25)",
-        sp.simplify(in_s(s2).subs(region_param[1])).is_nonnegative is True
-        and sp.simplify(in_s(s1).subs(region_param[2])).is_nonnegative is True,
+        _simp(in_s(s2).subs(region_param[1])).is_nonnegative is True
+        and _simp(in_s(s1).subs(region_param[2])).is_nonnegative is True,
         "Omega1 = {s1 <= 0} and Omega2 = {s2 <= 0} when sigma1 + sigma2 >= 0: the second inequality of (25) is implied",
     )
     check(
         "law-continuous", "(24)",
-        _is_zero((solutions[1][0] - solutions[0][0]).subs(ddp1, sp.solve(sp.Eq(s1, 0), ddp1)[0]))
-        and _is_zero((solutions[2][0] - solutions[0][0]).subs(ddp2, sp.solve(sp.Eq(s2, 0), ddp2)[0])),
+        _is_zero((solutions[1][0] - solutions[0][0]).subs(ddp1, _solve_linear(s1, 0, ddp1)))
+        and _is_zero((solutions[2][0] - solutions[0][0]).subs(ddp2, _solve_linear(s2, 0, ddp2))),
         "u*|Omega_i = v on s_i = 0: the law (24) is continuous across the switching surfaces",
     )
 
@@ -538,8 +556,8 @@ def derive() -> Derivation:
     aug = {}
     for mode, third, dthird, sig_sub in (
         (0, sp.Integer(0), sp.Integer(0), {}),
-        (1, -sig1, -dsig1, {ddp1: sp.solve(sp.Eq(-sig1, xb3), ddp1)[0]}),
-        (2, sig2, dsig2, {ddp2: sp.solve(sp.Eq(sig2, xb3), ddp2)[0]}),
+        (1, -sig1, -dsig1, {ddp1: _solve_linear(-sig1, xb3, ddp1)}),
+        (2, sig2, dsig2, {ddp2: _solve_linear(sig2, xb3, ddp2)}),
     ):
         top = sp.expand((A_modes[mode] * xvec + a_modes[mode]).subs(sig_sub))
         # the third row is the exogenous sigma_i'(t): it enters delta_i, not the matrix
@@ -608,7 +626,7 @@ def derive() -> Derivation:
     printed_diffs: list[str] = []
 
     def compare(name: str, eq: str, derived: Any, printed: Any, *, note: str = "") -> None:
-        diff = sp.simplify(sp.expand(derived - printed))
+        diff = _simp(derived - printed)
         same = _is_zero(diff)
         detail = f"derived equals print{(' ' + note) if note else ''}" if same else f"derived - printed = {diff}"
         check(f"matches-print-{name}", eq, same, detail)
@@ -642,8 +660,8 @@ def derive() -> Derivation:
     compare("E_bar2", "Thm 2", E_bar2, sp.Matrix([[-(k1 - l1 * l2), -(k2 - l1 - l2), -1], [0, 0, 1]]))
     # the print as typed (l2 + l2): expected to differ; recorded as a difference, not a failed check
     F_typo = sp.Matrix([[-l1 * l2, -(l2 + l2), 1], [1, 0, 0], [0, 1, 0]])
-    typo_diff = sp.simplify(F1 - F_typo)
-    cont_typo = sp.simplify(sp.expand(F0 * xbar0 - F_typo * xbar1 - sp.Matrix([s1, 0, 0])))
+    typo_diff = _simp(F1 - F_typo)
+    cont_typo = _simp(F0 * xbar0 - F_typo * xbar1 - sp.Matrix([s1, 0, 0]))
     printed_diffs.append(
         f"F_i as printed (l^T = [l1 l2, l2 + l2]): derived - printed = {typo_diff.tolist()}; "
         f"with the printed F_i, F0 xbar_0 - F_i xbar_1 - [s1,0,0]^T = {cont_typo.tolist()} (V would be "
