@@ -73,6 +73,7 @@ import itertools
 import json
 import math
 import os
+import threading
 import time
 import tomllib
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -316,7 +317,8 @@ def _parse_axis(key: str, raw: Any, base: Mapping[str, Any], source: str) -> Axi
             vals = np.linspace(lo, hi, num)
         if num >= 2 and lo == hi:
             raise InputError(f"{where_k} = {arg!r}: start equals stop; use list = [{lo!r}] for one value")
-        return Axis(key=full, kind=kind, values=tuple(float(v) for v in vals))
+        # 12 significant digits: 2000 rather than 2000.0000000000002 from geomspace's rounding
+        return Axis(key=full, kind=kind, values=tuple(float(f"{v:.12g}") for v in vals))
     if kind in ("list", "choice"):
         if not arg:
             raise InputError(f"{where_k} = []: must list at least one value")
@@ -420,7 +422,7 @@ def sweep_spec_from_dict(
     simulation = _options(data.get("simulation", {}), f"{source}: simulation", {"case", "controller", "continuous", "duration"})
     if "simulation" in data and "simulation" not in compute and data.get("campaign") is None:
         raise InputError(f"{source}: simulation: options given but \"simulation\" is not in compute")
-    lmi = _options(data.get("lmi", {}), f"{source}: lmi", {"variant", "multipliers", "exact_check"})
+    lmi = _options(data.get("lmi", {}), f"{source}: lmi", {"variants", "diagnose"})
     campaign = None
     if "campaign" in data:
         campaign = _options(data["campaign"], f"{source}: campaign", {"metric", "threshold", "confidence", "method"})
@@ -563,9 +565,10 @@ class Evaluator:
 
     ``evaluate(gainsets, spec, points)`` returns one row dict per point with the
     keys of ``columns`` (missing keys are written empty).  ``map_columns``
-    lists ``(column, kind)`` with kind ``"margin"`` (heatmap, worst value over
-    the other axes) or ``"flag"`` (region map: true only if true for every
-    value of the other axes).
+    lists ``(column, kind)`` with kind ``"margin"`` (heatmap of the worst =
+    smallest value over the other axes), ``"excess"`` (heatmap of the worst =
+    largest value, e.g. a violation) or ``"flag"`` (region map: true only if
+    true for every value of the other axes).
     """
 
     name: str
@@ -1061,7 +1064,8 @@ def _map_grid(table: SweepTable, spec: SweepSpec, col: str, kind: str) -> tuple[
             continue
         i, j = xs.index(xv), ys.index(yv)
         cur = z[j, i]
-        z[j, i] = v if math.isnan(cur) else min(cur, v)
+        worse = max if kind == "excess" else min  # flags: min of 1/0 is "true for all"
+        z[j, i] = v if math.isnan(cur) else worse(cur, v)
     return xs, ys, z
 
 
@@ -1075,8 +1079,8 @@ def write_maps(
     """Heatmaps of margins and maps of the certified region over ``spec.maps`` (x, y).
 
     Over a grid, each cell shows the worst case over the other axes: the
-    smallest margin, and "holds" only when it holds for every value of the
-    other axes (grey: no valid point).  With a random x or y axis the points
+    smallest margin (the largest violation), and "holds" only when it holds
+    for every value of the other axes (grey: no valid point).  With a random x or y axis the points
     are scattered instead.  One file per mapped column and format, named
     ``NAME-COLUMN.FORMAT``.
 
@@ -1121,13 +1125,14 @@ def write_maps(
                 finite = z[np.isfinite(z)]
                 norm: Any = None
                 if finite.size:
-                    lo, hi = float(finite.min()), float(finite.max())
+                    # Symmetric about 0 so the colour's side says the sign (red: violated / negative margin).
+                    vlim = float(np.max(np.abs(finite))) or 1.0
                     nz = np.abs(finite[finite != 0])
-                    if nz.size and nz.max() / max(nz.min(), 1e-300) > 1e3:
-                        norm = SymLogNorm(linthresh=float(nz.min()), vmin=min(lo, -hi if lo < 0 else lo), vmax=hi, base=10)
-                    elif lo < 0 < hi:
-                        norm = TwoSlopeNorm(vmin=lo, vcenter=0.0, vmax=hi)
-                cmap = matplotlib.colormaps["RdYlGn"].with_extremes(bad="#bbbbbb")
+                    if nz.size and vlim / float(nz.min()) > 1e3:
+                        norm = SymLogNorm(linthresh=float(nz.min()), vmin=-vlim, vmax=vlim, base=10)
+                    else:
+                        norm = TwoSlopeNorm(vmin=-vlim, vcenter=0.0, vmax=vlim)
+                cmap = matplotlib.colormaps["RdYlGn_r" if kind == "excess" else "RdYlGn"].with_extremes(bad="#bbbbbb")
                 im = axp.imshow(np.ma.masked_invalid(z), origin="lower", aspect="auto", cmap=cmap, norm=norm)
                 fig.colorbar(im, ax=axp, label=col)
                 if finite.size and finite.min() < 0 < finite.max() and min(z.shape) >= 2:
@@ -1151,7 +1156,9 @@ def write_maps(
                 axp.scatter(xv[ok & (zv <= 0.5)], yv[ok & (zv <= 0.5)], c="#c0392b", s=14, marker="x", label="no")
                 axp.legend(loc="best")
             else:
-                sc = axp.scatter(xv[ok], yv[ok], c=zv[ok], cmap="RdYlGn", s=14)
+                vlim = float(np.max(np.abs(zv[ok]))) if ok.any() else 1.0
+                sc = axp.scatter(xv[ok], yv[ok], c=zv[ok], cmap="RdYlGn_r" if kind == "excess" else "RdYlGn",
+                                 norm=TwoSlopeNorm(vmin=-(vlim or 1.0), vcenter=0.0, vmax=vlim or 1.0), s=14)
                 fig.colorbar(sc, ax=axp, label=col)
             axp.scatter(xv[~ok], yv[~ok], c="#bbbbbb", s=8, label="invalid / error")
         others = [a.key for a in spec.axes if a.key not in (spec.maps.x, spec.maps.y)]
@@ -1178,16 +1185,229 @@ def _missing_stage(kind: str, module: str, exc: BaseException) -> InputError:
     return InputError(f"compute = {kind!r}: the stage ppmc_verify.{module} is not available ({_one_line(exc)})")
 
 
+COND_KEYS = ("17_1", "17_2", "sigma", "28_1", "28_2")
+"""Conditions of :func:`ppmc_verify.conditions.check_conditions_batch`: (17) i=1,2, sigma-sum, (28) i=1,2."""
+
+_COND_EQ = {"17_1": ("(17)", 1), "17_2": ("(17)", 2), "sigma": ("sigma-sum", None), "28_1": ("(28)", 1), "28_2": ("(28)", 2)}
+
+
 def conditions_evaluator(spec: SweepSpec) -> Evaluator:
-    raise _missing_stage("conditions", "conditions", ImportError("not yet implemented"))
+    """Theorem 1/2 verdicts and margins, vectorised over the block (one numpy pass).
+
+    Columns: ``cond.holds`` (all five conditions hold), ``cond.theorem1``
+    ((17) and sigma-sum), ``cond.m`` (smallest admissible m of (28)), and per
+    condition c in :data:`COND_KEYS`: ``cond.status_c`` (holds / fails / not
+    established -- within rounding of 0), ``cond.margin_c`` (inf over t >= 0
+    of lhs - rhs), ``cond.worst_t_c`` [s] (inf: the limit t -> inf).  The
+    initial-condition rows of :func:`~ppmc_verify.conditions.check_conditions`
+    are not part of the batch path (they do not enter the verdict).
+    """
+    try:
+        from .conditions import batch_params, check_conditions_batch
+    except ImportError as exc:  # pragma: no cover - the stage is part of the package
+        raise _missing_stage("conditions", "conditions", exc) from None
+    cols = ["cond.holds", "cond.theorem1", "cond.m"]
+    for c in COND_KEYS:
+        cols += [f"cond.status_{c}", f"cond.margin_{c}", f"cond.worst_t_{c}"]
+
+    def evaluate(gainsets: Sequence[GainSet], spec: SweepSpec, points: Sequence[Point]) -> list[dict[str, Any]]:
+        out = check_conditions_batch(batch_params(gainsets))
+        rows = []
+        for j in range(len(gainsets)):
+            row: dict[str, Any] = {
+                "cond.holds": bool(out["holds"][j]),
+                "cond.theorem1": bool(out["theorem1"][j]),
+                "cond.m": float(out["m"][j]),
+            }
+            for c in COND_KEYS:
+                h, f = bool(out[f"holds_{c}"][j]), bool(out[f"fails_{c}"][j])
+                row[f"cond.status_{c}"] = "holds" if h else ("fails" if f else "not established")
+                row[f"cond.margin_{c}"] = float(out[f"margin_{c}"][j])
+                row[f"cond.worst_t_{c}"] = float(out[f"worst_t_{c}"][j])
+            rows.append(row)
+        return rows
+
+    maps = tuple((f"cond.margin_{c}", "margin") for c in COND_KEYS) + (("cond.theorem1", "flag"), ("cond.holds", "flag"))
+    return Evaluator("conditions", tuple(cols), evaluate, maps)
+
+
+LMI_DEFAULT_VARIANTS = ("restricted-jr", "restricted-pd")
+
+
+def _lmi_variants(spec: SweepSpec) -> tuple[str, ...]:
+    from .lmi import VARIANTS
+
+    raw = spec.lmi.get("variants", list(LMI_DEFAULT_VARIANTS))
+    if isinstance(raw, str):
+        raw = [raw]
+    if not isinstance(raw, list) or not raw or any(v not in VARIANTS for v in raw) or len(set(raw)) != len(raw):
+        raise InputError(f"lmi.variants = {raw!r}: must be a non-empty array of distinct entries of {', '.join(VARIANTS)}")
+    return tuple(raw)
+
+
+def _fresh_solver_state() -> None:
+    """Drop Clarabel's cached solver objects, keeping the compiled (DPP) cvxpy problems.
+
+    cvxpy re-uses a Clarabel solver through ``update`` when ``warm_start`` is on
+    (its default); the answer then depends on what the process solved before
+    (observed: ``optimal`` from a fresh solver, ``optimal_inaccurate`` after
+    another variant).  Clearing the per-problem solver cache makes every point's
+    result a function of the point alone -- the condition for sweep tables that do
+    not depend on the worker or the order -- while the expensive compilation
+    (seconds) is still done once per process.
+    """
+    from . import lmi
+
+    for prob in getattr(lmi, "_CACHE", {}).values():
+        for attr in ("p1", "p2"):
+            cache = getattr(getattr(prob, attr, None), "_solver_cache", None)
+            if isinstance(cache, dict):
+                cache.clear()
+
+
+_LMI_LOCK = threading.Lock()
 
 
 def lmi_evaluator(spec: SweepSpec) -> Evaluator:
-    raise _missing_stage("lmi", "lmi", ImportError("not yet implemented"))
+    """LMI certification of (29) per point, each certificate re-checked exactly.
+
+    Uses :func:`ppmc_verify.lmi.synthesize_ppmc` for each variant of
+    ``[lmi].variants`` (default restricted-jr, restricted-pd; also literal,
+    common); the compiled cvxpy problem of a structure is built once per worker
+    process and re-used.  ``[lmi].diagnose = true`` also searches infeasibility
+    evidence (slower; turns "not established" into "fails" where it finds it).
+
+    Columns: ``lmi.certified`` (some variant HOLDS: a certificate found *and*
+    passed the exact rational check), ``lmi.variant`` (the first such), and per
+    variant v ``lmi.status_v``, ``lmi.margin_v`` (the smallest stated margin of a
+    certificate; otherwise the solver's best margin, not a certificate).
+    """
+    try:
+        from .lmi import synthesize_ppmc
+        from .model import build_model
+    except ImportError as exc:  # pragma: no cover
+        raise _missing_stage("lmi", "lmi", exc) from None
+    variants = _lmi_variants(spec)
+    diagnose = spec.lmi.get("diagnose", False)
+    if not isinstance(diagnose, bool):
+        raise InputError(f"lmi.diagnose = {diagnose!r}: must be true or false")
+    cols = ["lmi.certified", "lmi.variant"]
+    for v in variants:
+        cols += [f"lmi.status_{v}", f"lmi.margin_{v}"]
+
+    def evaluate(gainsets: Sequence[GainSet], spec: SweepSpec, points: Sequence[Point]) -> list[dict[str, Any]]:
+        import warnings
+
+        rows = []
+        for gs in gainsets:
+            model = build_model(gs)
+            row: dict[str, Any] = {"lmi.certified": False, "lmi.variant": ""}
+            for v in variants:
+                # The compiled problems are shared by the threads of a process (Dask workers with
+                # several threads): cvxpy Parameters are not thread-safe, so one solve at a time.
+                with _LMI_LOCK, warnings.catch_warnings():
+                    warnings.simplefilter("ignore")  # cvxpy's "inaccurate" warning: the status says it
+                    _fresh_solver_state()
+                    res = synthesize_ppmc(model, v, diagnose=diagnose)
+                row[f"lmi.status_{v}"] = res.status.value
+                row[f"lmi.margin_{v}"] = res.margin
+                if res.success and not row["lmi.certified"]:
+                    row["lmi.certified"], row["lmi.variant"] = True, v
+            rows.append(row)
+        return rows
+
+    maps = (("lmi.certified", "flag"),) + tuple((f"lmi.margin_{v}", "margin") for v in variants)
+    return Evaluator("lmi", tuple(cols), evaluate, maps)
+
+
+SIM_METRICS = (
+    "violation_fraction",
+    "max_violation",
+    "entry_time",
+    "max_abs_error_ss",
+    "rms_error_ss",
+    "max_current",
+    "saturated_fraction",
+    "active_fraction",
+    "infeasible_fraction",
+    "max_abs_d",
+    "max_abs_d_dot",
+    "d_within_delta0",
+    "d_dot_within_delta1",
+    "diverged",
+)
+
+
+def point_scenario(spec: SweepSpec, point: Point) -> Any:
+    """The scenario of a point: ``[simulation].case`` with the scenario axes applied.
+
+    A swept load replaces the case's load torque by
+    ``T_L = offset + A sin(2 pi f t)`` [N m] (unswept parameters take
+    :data:`LOAD_DEFAULTS`, Case I's load); ``theta0``/``omega0`` replace the
+    initial state; ``[simulation].duration`` the duration.
+    """
+    import dataclasses
+
+    from .scenarios import LoadProfile, resolve_scenario
+
+    scn = resolve_scenario(str(spec.simulation.get("case", "I")))
+    sv = scenario_values(spec, point)
+    changes: dict[str, Any] = {}
+    if any(k in sv for k in LOAD_DEFAULTS):
+        par = {k: float(sv.get(k, d)) for k, d in LOAD_DEFAULTS.items()}
+        text = f"{par['load_offset']!r} + {par['load_amplitude']!r}*sin(2*pi*{par['load_frequency']!r}*t)"
+        changes["load"] = LoadProfile(starts=(0.0,), texts=(text,))
+        changes["name"] = f"{scn.name}+sine-load"
+    if "theta0" in sv:
+        changes["theta0"] = float(sv["theta0"])
+    if "omega0" in sv:
+        changes["omega0"] = float(sv["omega0"])
+    return dataclasses.replace(scn, **changes) if changes else scn
 
 
 def simulation_evaluator(spec: SweepSpec) -> Evaluator:
-    raise _missing_stage("simulation", "simulate", ImportError("not yet implemented"))
+    """Simulation metrics per point (:func:`ppmc_verify.simulate.simulate`).
+
+    ``[simulation]``: ``case`` (I, II, III or a scenario TOML; default I),
+    ``controller`` (ppmc | baseline | ppc; default ppmc), ``continuous``
+    (default false: sampled data at the gain set's rate), ``duration`` [s]
+    (default: the scenario's).  Measurement effects come from the point's gain
+    set (``implementation.velocity``, ``implementation.encoder_lines``), the
+    inertia mismatch from ``plant.inertia_error``.  Columns ``sim.<metric>``
+    for the metrics in :data:`SIM_METRICS` and ``sim.applicable``.
+    """
+    try:
+        from .simulate import CONTROLLERS, simulate
+    except ImportError as exc:  # pragma: no cover
+        raise _missing_stage("simulation", "simulate", exc) from None
+    opt = spec.simulation
+    controller = opt.get("controller", "ppmc")
+    if controller not in CONTROLLERS:
+        raise InputError(f"simulation.controller = {controller!r}: must be one of {', '.join(CONTROLLERS)}")
+    continuous = opt.get("continuous", False)
+    if not isinstance(continuous, bool):
+        raise InputError(f"simulation.continuous = {continuous!r}: must be true or false")
+    duration = opt.get("duration")
+    if duration is not None and (isinstance(duration, bool) or not isinstance(duration, (int, float)) or not 0 < duration <= 3600):
+        raise InputError(f"simulation.duration = {duration!r}: must be a number of seconds in (0, 3600]")
+    case = opt.get("case", "I")
+    if not isinstance(case, str):
+        raise InputError(f"simulation.case = {case!r}: must be I, II, III or a scenario TOML file")
+    cols = ("sim.applicable",) + tuple(f"sim.{m}" for m in SIM_METRICS)
+
+    def evaluate(gainsets: Sequence[GainSet], spec: SweepSpec, points: Sequence[Point]) -> list[dict[str, Any]]:
+        rows = []
+        for gs, p in zip(gainsets, points, strict=True):
+            res = simulate(gs, point_scenario(spec, p), controller, continuous=continuous,
+                           **({"duration": float(duration)} if duration is not None else {}))
+            md = res.metrics.to_dict()
+            row = {f"sim.{m}": md.get(m) for m in SIM_METRICS}
+            row["sim.applicable"] = res.applicable
+            rows.append(row)
+        return rows
+
+    maps = (("sim.max_violation", "excess"), ("sim.rms_error_ss", "excess"))
+    return Evaluator("simulation", cols, evaluate, maps)
 
 
 def _write_parquet(path: Path, columns: Sequence[str], rows: Sequence[Sequence[str]]) -> None:  # pragma: no cover - needs pyarrow

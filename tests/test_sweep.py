@@ -379,3 +379,162 @@ def test_cli_run_resume_and_json(toy, tmp_path):
 
 
 _ = os
+
+
+# ------------------------------------------------------------------ the stages, point by point
+
+STAGE_GRID = """
+name = "stage"
+compute = ["conditions"]
+[axes]
+k1 = { list = [400, 1600, 2500] }
+l1 = { logspace = [500, 8000, 3] }
+delta0 = { list = [100, 8000] }
+"performance.p2.a" = { list = [1.0, 6.0] }
+"""
+
+
+def test_conditions_sweep_equals_check_conditions(tmp_path):
+    conditions = pytest.importorskip("ppmc_verify.conditions")
+    from ppmc_verify.status import Status
+
+    spec = S.loads_sweep_spec(STAGE_GRID)
+    res = S.run_sweep(spec, out=tmp_path / "c.csv")
+    assert res.complete and res.n_ok == spec.n_points == 36
+    gs = default_gainset()
+    word = {Status.HOLDS: "holds", Status.FAILS: "fails", Status.NOT_ESTABLISHED: "not established"}
+    n_hold = {"holds": 0, "fails": 0}
+    for row in res.table.as_dicts():
+        p = S.Point(row["point_id"], tuple(row[k] for k in spec.keys))
+        rep = conditions.check_conditions(S.point_gainset(gs, spec, p), fixes=False)  # the scalar, root-isolation path
+        assert row["cond.m"] == pytest.approx(rep.m, rel=1e-12)
+        for c, (eq, i) in S._COND_EQ.items():
+            r = rep.row(eq, i)
+            assert row[f"cond.status_{c}"] == word[r.status], (row["point_id"], c)
+            assert row[f"cond.margin_{c}"] == pytest.approx(r.margin, rel=1e-9, abs=1e-9 * abs(r.required or 1.0))
+            n_hold["holds" if r.holds else "fails"] += 1
+        in_verdict = [r for r in rep.rows if r.in_verdict]
+        assert row["cond.holds"] is all(r.holds for r in in_verdict)
+    assert n_hold["holds"] > 0 and n_hold["fails"] > 0  # the grid crosses the boundary
+
+
+def test_conditions_block_size_does_not_change_results(tmp_path):
+    pytest.importorskip("ppmc_verify.conditions")
+    a = S.loads_sweep_spec(STAGE_GRID)
+    b = S.loads_sweep_spec(STAGE_GRID + "\n")
+    object.__setattr__(b, "chunk_size", 1)  # one point per numpy pass
+    ra = S.run_sweep(a, out=None)
+    rb = S.run_sweep(b, out=None)
+    assert ra.table == rb.table
+
+
+LMI_GRID = """
+name = "lmi"
+compute = ["conditions", "lmi"]
+chunk_size = 2
+[axes]
+k1 = { list = [900, 1600] }
+l2 = { list = [30, 50] }
+[lmi]
+variants = ["restricted-jr", "restricted-pd", "common"]
+"""
+
+
+def test_lmi_sweep_equals_synthesize_per_point_and_dask_equals_local(tmp_path):
+    lmi = pytest.importorskip("ppmc_verify.lmi")
+    distributed = pytest.importorskip("distributed")
+    import warnings
+
+    from ppmc_verify.executors import DaskExecutor
+    from ppmc_verify.model import build_model
+
+    spec = S.loads_sweep_spec(LMI_GRID)
+    with LocalExecutor(2) as ex:
+        res = S.run_sweep(spec, out=tmp_path / "local.csv", executor=ex)
+    assert res.complete and res.n_error == 0
+    gs = default_gainset()
+    for row in res.table.as_dicts():
+        p = S.Point(row["point_id"], tuple(row[k] for k in spec.keys))
+        model = build_model(S.point_gainset(gs, spec, p))
+        first = ""
+        for v in ("restricted-jr", "restricted-pd", "common"):
+            lmi._CACHE.clear()  # a fresh compiled problem: the reference shares nothing with the sweep
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                ref = lmi.synthesize_ppmc(model, v, diagnose=False)
+            assert row[f"lmi.status_{v}"] == ref.status.value, (row["point_id"], v)
+            assert row[f"lmi.margin_{v}"] == pytest.approx(ref.margin, rel=1e-6) if ref.margin is not None else row[f"lmi.margin_{v}"] is None
+            if ref.success and not first:
+                first = v
+        assert row["lmi.certified"] is bool(first) and row["lmi.variant"] == (first or None)
+    assert any(r["lmi.certified"] for r in res.table.as_dicts())
+    # the same sweep on a 2-worker Dask cluster on loopback (threads share one process: the lock holds)
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=False, host="127.0.0.1", protocol="tcp", dashboard_address=None
+    ) as cluster:
+        with DaskExecutor(cluster.scheduler_address) as ex:
+            S.run_sweep(spec, out=tmp_path / "dask.csv", executor=ex)
+    assert (tmp_path / "local.csv").read_bytes() == (tmp_path / "dask.csv").read_bytes()
+
+
+SIM_GRID = """
+name = "sim"
+compute = ["simulation"]
+[axes]
+"plant.inertia_error" = { list = [-0.3, 0.3] }
+"scenario.load_amplitude" = { list = [0.05, 0.6] }
+[simulation]
+case = "I"
+duration = 1.0
+"""
+
+
+def test_simulation_sweep_equals_simulate_per_point(tmp_path):
+    simulate_mod = pytest.importorskip("ppmc_verify.simulate")
+    from ppmc_verify.scenarios import BUILTIN_CASES, LoadProfile
+    import dataclasses
+
+    spec = S.loads_sweep_spec(SIM_GRID)
+    res = S.run_sweep(spec, out=tmp_path / "s.csv")
+    assert res.complete and res.n_ok == 4
+    gs = default_gainset()
+    for row in res.table.as_dicts():
+        g = gs.with_updates(**{"plant.inertia_error": row["plant.inertia_error"]})
+        A = row["scenario.load_amplitude"]
+        scn = dataclasses.replace(BUILTIN_CASES["I"], load=LoadProfile(starts=(0.0,), texts=(f"0.1 + {A}*sin(2*pi*t)",)))
+        ref = simulate_mod.simulate(g, scn, "ppmc", duration=1.0).metrics
+        for m in ("violation_fraction", "max_violation", "max_current", "max_abs_d", "rms_error_ss"):
+            assert row[f"sim.{m}"] == pytest.approx(getattr(ref, m), rel=1e-12, abs=1e-15), m
+        assert row["sim.diverged"] is ref.diverged
+
+
+def test_real_conditions_sweep_interrupted_and_resumed(monkeypatch, tmp_path):
+    pytest.importorskip("ppmc_verify.conditions")
+    calls: list[int] = []
+
+    def counting(spec):
+        ev = S.conditions_evaluator(spec)
+
+        def evaluate(g, s, p):
+            calls.extend(q.id for q in p)
+            return ev.evaluate(g, s, p)
+
+        return S.Evaluator(ev.name, ev.columns, evaluate, ev.map_columns)
+
+    monkeypatch.setitem(S.EVALUATORS, "conditions", counting)
+    spec = S.loads_sweep_spec(STAGE_GRID.replace('compute = ["conditions"]', 'compute = ["conditions"]\nchunk_size = 5'))
+    ref = S.run_sweep(spec, out=tmp_path / "ref.csv")
+    calls.clear()
+
+    def stop(done, total):
+        if done >= 15:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        S.run_sweep(spec, out=tmp_path / "run.csv", on_block=stop)
+    assert sorted(calls) == list(range(15))
+    calls.clear()
+    res = S.run_sweep(spec, out=tmp_path / "run.csv")
+    assert sorted(calls) == list(range(15, 36)) and res.n_resumed == 15
+    assert (tmp_path / "run.csv").read_bytes() == (tmp_path / "ref.csv").read_bytes()
+    assert res.table == ref.table
