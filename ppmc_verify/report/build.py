@@ -347,10 +347,36 @@ def _stage_certificate(ctx: _Ctx) -> Any:
     raise StageUnavailable("certificate integration pending")
 
 
+CASES = ("I", "II", "III")
+CONTROLLERS = ("baseline", "ppmc", "ppc")
+
+
+@dataclass(frozen=True, kw_only=True)
+class CaseRuns:
+    """The runs of one scenario: controller -> SimulationResult, or the error message of a failed run."""
+
+    case: str
+    scenario: Any
+    runs: dict[str, Any]
+    errors: dict[str, str]
+
+
 def _stage_simulation(ctx: _Ctx) -> Any:
-    _import("simulate", "simulate")
-    _import("scenarios")
-    raise StageUnavailable("simulation integration pending")
+    sim = _import("simulate", "simulate")
+    scen = _import("scenarios", "builtin_case")
+    out: dict[str, CaseRuns] = {}
+    for case in CASES:
+        scn = scen.builtin_case(case)
+        duration = scn.duration * ctx.duration_scale
+        runs: dict[str, Any] = {}
+        errors: dict[str, str] = {}
+        for ctrl in CONTROLLERS:
+            try:
+                runs[ctrl] = sim.simulate(ctx.gs, scn, ctrl, duration=duration)
+            except Exception as exc:  # one failed run is reported in its case, the others still shown
+                errors[ctrl] = f"{type(exc).__name__}: {exc}"
+        out[case] = CaseRuns(case=case, scenario=scn, runs=runs, errors=errors)
+    return out
 
 
 def _stage_sampled(ctx: _Ctx) -> Any:
@@ -629,38 +655,200 @@ def _certificate_section(ctx: _Ctx) -> Section:
     return Section(id="certificate", title="Certificate for (29)", blocks=())
 
 
-def _phase_plane_section(ctx: _Ctx) -> Section:
+T_CONST = 1.0e3
+"""[s] the time at which Fig. 6's 'constant performance functions' are taken (exp(-a t) underflows to 0)."""
+
+
+def _phase_trajectories(cl: Any, starts: np.ndarray, t_end: float, dt: float) -> tuple[np.ndarray, ...]:
+    """Trajectories of the closed loop (26) with e_d = 0, f = 0 and frozen t (Fig. 6a), RK4 on the derived law."""
+    b = float(cl.model.b)
+
+    def rhs(x: np.ndarray) -> np.ndarray:
+        out = cl.law(T_CONST, x[:, 0], x[:, 1], 0.0, 0.0)
+        return np.stack([x[:, 1], b * out.u], axis=1)
+
+    x = starts.astype(float).copy()
+    n = int(math.ceil(t_end / dt))
+    path = np.empty((n + 1, *x.shape))
+    path[0] = x
+    for k in range(n):
+        k1 = rhs(x)
+        k2 = rhs(x + 0.5 * dt * k1)
+        k3 = rhs(x + 0.5 * dt * k2)
+        k4 = rhs(x + dt * k3)
+        x = x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        path[k + 1] = x
+    return tuple(path[:, j, :] for j in range(x.shape[0]))
+
+
+def _phase_plane_section(ctx: _Ctx, cert_info: Any = None) -> Section:
     model = ctx.model
     notes: list[Block] = []
     s1 = float(model.sigma1.limit)
     s2 = float(model.sigma2.limit)
     p1 = model.p1.p_inf
     p2 = model.p2.p_inf
-    E1 = model.E1
+    E1 = np.asarray(model.E1, dtype=float)
     E2 = -E1
     half = 3.0 * max(p1, p2)
-    # x2 scale: where the switching lines cross the window, bounded by the envelope speed scale l1 * p.
-    x2h = max(abs(E1[0]) * half / max(abs(E1[1]), 1e-12), model.l1 * max(p1, p2)) * 1.2
-    x2h = min(x2h, 50 * model.l1 * max(p1, p2))
+    if abs(E1[1]) > 0:
+        x2h = 2.5 * (abs(E1[0]) * half + max(abs(s1), abs(s2))) / abs(E1[1])
+    else:
+        x2h = model.l1 * max(p1, p2)
     traj: tuple[np.ndarray, ...] = ()
     cl = ctx.results.get("closed loop")
     if cl is None:
-        notes.append(Paragraph(kind="unavailable", text=f"No trajectories: the closed-loop stage is {_record(ctx, 'closed loop').outcome} "
-                               f"({_record(ctx, 'closed loop').message})."))
-    notes.append(Paragraph(kind="unavailable", text="No level sets of V: no certificate is available."))
+        rec = _record(ctx, "closed loop")
+        notes.append(Paragraph(kind="unavailable", text=f"No trajectories: the closed-loop stage is {rec.outcome} ({rec.message})."))
+    else:
+        starts = np.array([[sx * half * 0.95, sy * x2h * 0.9] for sx in (-1, -0.5, 0.5, 1) for sy in (-1, 1)]
+                          + [[-0.95 * half, 0.0], [0.95 * half, 0.0]])
+        # Slowest closed-loop time constant of A and G sets the horizon; the step resolves the fastest.
+        eig = np.concatenate([np.linalg.eigvals(cl.A), np.linalg.eigvals(cl.G)])
+        re = np.abs(eig.real[eig.real < 0])
+        t_end = min(6.0 / re.min(), 2.0) if re.size else 0.5
+        dt = min(0.4 / re.max(), t_end / 200) if re.size else t_end / 2000  # RK4 is stable to 2.8/lambda
+        try:
+            traj = _phase_trajectories(cl, starts, t_end, dt)
+        except Exception as exc:
+            notes.append(Paragraph(kind="warning", text=f"Trajectories could not be computed: {type(exc).__name__}: {exc}"))
+    level = None
+    level_values: tuple[float, ...] = ()
+    level_label = ""
+    if cert_info is not None and cert_info.get("V") is not None:
+        Vfun = cert_info["V"]
+        gx = np.linspace(-half, half, 161)
+        gy = np.linspace(-x2h, x2h, 161)
+        GX, GY = np.meshgrid(gx, gy)
+        try:
+            GV = Vfun(GX, GY)
+            finite = GV[np.isfinite(GV)]
+            if finite.size:
+                qs = np.quantile(finite, [0.02, 0.08, 0.2, 0.4, 0.7])
+                level_values = tuple(sorted(set(float(q) for q in qs if q > 0)))
+                level = (GX, GY, GV)
+                level_label = "level sets of the certificate's V (36)"
+        except Exception as exc:
+            notes.append(Paragraph(kind="warning", text=f"Level sets of V could not be evaluated: {type(exc).__name__}: {exc}"))
+    else:
+        why = cert_info.get("why") if isinstance(cert_info, dict) else None
+        notes.append(Paragraph(kind="unavailable", text="No level sets of V: " + (why or "no certificate is available") + "."))
     data = F.PhasePlaneData(E1=E1, E2=E2, sigma1=s1, sigma2=s2, p1=p1, p2=p2, x1_range=(-half, half), x2_range=(-x2h, x2h),
-                            trajectories=traj)
+                            trajectories=traj, level_grid=level, level_values=level_values, level_label=level_label)
     fig = FigureBlock(id="fig-phase-plane", svg=F.phase_plane_figure(data),
-                        caption="Phase plane of the error state with constant performance functions (t → ∞), like Fig. 6: "
-                        "regions Ω0, Ω1, Ω2 of (25), switching surfaces, envelope.")
+                      caption="Phase plane of the error state with constant performance functions (t → ∞: p_i = p_i,∞, ε = δ1/L), "
+                      f"like Fig. 6: regions Ω0, Ω1, Ω2 of (25), the switching surfaces E_iᵀx + σ_i = 0 (σ1 = {fmt(s1)}, σ2 = {fmt(s2)}), "
+                      "the envelope −p1 ≤ x1 ≤ p2"
+                      + (", trajectories of the derived closed loop with e_d = 0" if traj else "")
+                      + (", level sets of the certificate's V" if level_values else "") + ".")
     return Section(id="phase-plane", title="Phase plane (like Fig. 6)", blocks=(fig, *notes))
+
+
+def _envelope_clearance(r: Any) -> float | None:
+    """min over samples (after entry into the envelope) of min(e + p1, p2 - e) [rad]; < 0 is a violation."""
+    e, p1, p2, t = (np.asarray(getattr(r, k), dtype=float) for k in ("e", "p1", "p2", "t"))
+    if e.size == 0 or not np.isfinite(e).any():
+        return None
+    m = r.metrics
+    start = 0.0 if m.starts_inside else (m.entry_time if m.entry_time is not None else math.inf)
+    sel = t >= start
+    if not sel.any():
+        return None
+    c = np.minimum(e[sel] + p1[sel], p2[sel] - e[sel])
+    return float(np.nanmin(c))
+
+
+_METRIC_COLUMNS = (
+    ("violation_fraction", "violation fraction", 4),
+    ("max_violation", "max violation [rad]", 4),
+    ("entry_time", "entry time [s]", 4),
+    ("max_abs_error_ss", "max |e| steady [rad]", 4),
+    ("rms_error_ss", "RMS e steady [rad]", 4),
+    ("max_current", "max |i_q*| [A]", 4),
+    ("saturated_fraction", "saturated fraction", 3),
+    ("active_fraction", "C1/C2 active fraction", 3),
+    ("ill_defined_at", "PPC ill-defined at [s]", 4),
+    ("max_abs_d", "max |d| [rad/s²]", 4),
+    ("max_abs_d_dot", "max |ḋ| [rad/s³]", 4),
+    ("diverged", "diverged", 3),
+)
+
+
+def _case_block(ctx: _Ctx, cr: CaseRuns) -> list[Block]:
+    blocks: list[Block] = []
+    scn = cr.scenario
+    desc = _get(scn, "description", default="") or f"Case {cr.case}"
+    dur = float(_get(scn, "duration", default=math.nan)) * ctx.duration_scale
+    blocks.append(Paragraph(kind="text", text=f"Case {cr.case}: {desc}. Duration {fmt(dur)} s"
+                            + (f" (scaled by {fmt(ctx.duration_scale)} from {fmt(_get(scn, 'duration'))} s)" if ctx.duration_scale != 1.0 else "")
+                            + "; sampled-data controller at the DSP rate with ZOH; plant with the true inertia."))
+    traces = []
+    for ctrl in CONTROLLERS:
+        r = cr.runs.get(ctrl)
+        if r is None:
+            continue
+        if not r.applicable:
+            continue
+        omega_ref = ctx.model.reference(r.t, 1)
+        traces.append(F.Trace(controller=ctrl, t=r.t, e=r.e, omega=r.omega, u_cmd=r.u_cmd, p1=r.p1, p2=r.p2, omega_ref=omega_ref))
+    if traces:
+        switches = tuple(getattr(getattr(scn, "load", None), "switch_times", ()) or ())
+        sw = next((x for x in switches if x > 0 and x <= dur), None)
+        i_max = getattr(ctx.gs.plant, "i_max", None)
+        blocks.append(FigureBlock(id=f"fig-case-{cr.case}", svg=F.case_figure(traces, i_max=i_max, load_switch=sw),
+                                  caption=f"Case {cr.case} (like Fig. {3 + CASES.index(cr.case) if cr.case in CASES else '?'}): (a) tracking error "
+                                  "with the envelope −p1 ≤ e ≤ p2, (b) angular velocity, (c) q-axis current reference; "
+                                  + ", ".join(F.LABELS[t.controller] for t in traces) + " overlaid"
+                                  + ("; dash-dotted line: load switch" if sw is not None else "") + "."))
+    rows = []
+    for ctrl in CONTROLLERS:
+        r = cr.runs.get(ctrl)
+        if r is None:
+            rows.append((F.LABELS[ctrl], "run failed", *(["—"] * (len(_METRIC_COLUMNS) + 1))))
+            continue
+        m = r.metrics
+        if not r.applicable:
+            rows.append((F.LABELS[ctrl], "not applicable", *(["—"] * (len(_METRIC_COLUMNS) + 1))))
+            continue
+        rows.append((F.LABELS[ctrl], "ok", fmt(_envelope_clearance(r), 4), *(fmt(getattr(m, k, None), d) for k, _, d in _METRIC_COLUMNS)))
+    blocks.append(Table(columns=("controller", "run", "min envelope clearance [rad]", *(lab for _, lab, _ in _METRIC_COLUMNS)), rows=tuple(rows),
+                        caption=f"Case {cr.case} metrics (clearance = min over t after entry of min(e + p1, p2 − e); negative = outside)."))
+    notes = []
+    for ctrl in CONTROLLERS:
+        r = cr.runs.get(ctrl)
+        if r is not None and (not r.applicable or (r.message and r.message != "ok")):
+            notes.append(f"{F.LABELS[ctrl]}: {r.message}")
+        if ctrl in cr.errors:
+            notes.append(f"{F.LABELS[ctrl]}: run failed — {cr.errors[ctrl]}")
+    for n in notes:
+        blocks.append(Paragraph(kind="note", text=n))
+    r = cr.runs.get("ppmc")
+    if r is not None:
+        m = r.metrics
+        blocks.append(Paragraph(kind="text" if (m.d_within_delta0 and m.d_dot_within_delta1) else "warning",
+                                text=f"Assumption 1 in this run (note 10): max |d| = {fmt(m.max_abs_d)} vs δ0 = {fmt(m.delta0)} "
+                                f"({'within' if m.d_within_delta0 else 'EXCEEDED'}); max |ḋ| = {fmt(m.max_abs_d_dot)} vs δ1 = {fmt(m.delta1)} "
+                                f"({'within' if m.d_dot_within_delta1 else 'EXCEEDED'}); a-priori bounds from the load profile and "
+                                f"the inertia mismatch: |d| ≤ {fmt(m.d_bound_apriori)}, |ḋ| ≤ {fmt(m.d_dot_bound_apriori)}."))
+    return blocks
 
 
 def _cases_section(ctx: _Ctx) -> Section:
     rec = _record(ctx, "simulation")
-    if ctx.results.get("simulation") is None:
-        return _unavailable_section("cases", "Simulation of Cases I–III (like Figs. 3–5)", rec)
-    return Section(id="cases", title="Simulation of Cases I–III (like Figs. 3–5)", blocks=())
+    sim = ctx.results.get("simulation")
+    title = "Simulation of Cases I–III (like Figs. 3–5)"
+    if sim is None:
+        return _unavailable_section("cases", title, rec)
+    blocks: list[Block] = []
+    interp = None
+    for cr in sim.values():
+        for r in cr.runs.values():
+            interp = interp or tuple(getattr(r, "interpretation", ()) or ())
+    if interp:
+        blocks.append(Paragraph(kind="note", text="Simulation interpretation: " + " ".join(interp)))
+    for cr in sim.values():
+        blocks.extend(_case_block(ctx, cr))
+    return Section(id="cases", title=title, blocks=tuple(blocks), status=_simulation_verdict(ctx).status)
 
 
 def _sampled_section(ctx: _Ctx) -> Section:
@@ -761,7 +949,7 @@ def _margin_text(r: Any) -> str:
     if rel is not None:
         parts.append(f"relative {fmt(rel, 3)}")
     if wt is not None:
-        parts.append(f"at t = {fmt(wt, 4)} s")
+        parts.append("as t → ∞" if math.isinf(float(wt)) else f"at t = {fmt(wt, 4)} s")
     return f"{_row_summary(r)}: " + ", ".join(parts)
 
 
@@ -815,10 +1003,53 @@ def _certificate_verdict(ctx: _Ctx) -> VerdictEntry:
 
 
 def _simulation_verdict(ctx: _Ctx) -> VerdictEntry:
+    """The PPMC in Cases I-III: no divergence; envelope entered and kept (after entry); certificate validation if any."""
     rec = _record(ctx, "simulation")
-    if ctx.results.get("simulation") is None:
+    sim = ctx.results.get("simulation")
+    if sim is None:
         return VerdictEntry(name="Simulation", status=Status.NOT_ESTABLISHED, reason=f"simulation stage {rec.outcome}: {rec.message}")
-    return VerdictEntry(name="Simulation", status=Status.NOT_ESTABLISHED, reason="pending")
+    problems: list[str] = []
+    missing: list[str] = []
+    worst: tuple[float, str] | None = None
+    assumption: list[str] = []
+    for case, cr in sim.items():
+        r = cr.runs.get("ppmc")
+        if r is None:
+            missing.append(f"Case {case}: {cr.errors.get('ppmc', 'no run')}")
+            continue
+        m = r.metrics
+        if m.diverged:
+            problems.append(f"Case {case}: diverged at t = {fmt(m.diverged_at)} s")
+        elif m.entry_time is None and not m.starts_inside:
+            problems.append(f"Case {case}: never entered the envelope")
+        elif m.violation_fraction > 0:
+            problems.append(f"Case {case}: left the envelope ({fmt(m.violation_fraction, 3)} of samples, worst {fmt(m.max_violation, 3)} rad)")
+        c = _envelope_clearance(r)
+        if c is not None and (worst is None or c < worst[0]):
+            worst = (c, case)
+        if not (m.d_within_delta0 and m.d_dot_within_delta1):
+            assumption.append(case)
+    margin = f"min envelope clearance {fmt(worst[0], 4)} rad (Case {worst[1]})" if worst else ""
+    a_note = (f" Assumption 1 (|d| ≤ δ0, |ḋ| ≤ δ1) was exceeded in Case(s) {', '.join(assumption)}." if assumption else "")
+    val = _validation_status(ctx)
+    if problems:
+        return VerdictEntry(name="Simulation", status=Status.FAILS, reason="PPMC: " + "; ".join(problems) + "." + a_note, margin=margin)
+    if missing:
+        return VerdictEntry(name="Simulation", status=Status.NOT_ESTABLISHED, reason="PPMC runs missing: " + "; ".join(missing), margin=margin)
+    if val is not None and val[0] is not Status.HOLDS:
+        return VerdictEntry(name="Simulation", status=val[0], reason="PPMC kept the envelope in Cases I–III, but certificate validation: " + val[1] + a_note, margin=margin)
+    extra = f" Certificate validation: {val[1]}" if val is not None else ""
+    return VerdictEntry(name="Simulation", status=Status.HOLDS,
+                        reason="PPMC in Cases I–III (sampled-data, true inertia, saturation): no divergence, envelope entered and never left after entry."
+                        + a_note + extra, margin=margin)
+
+
+def _validation_status(ctx: _Ctx) -> tuple[Status, str] | None:
+    """(status, message) of certificate validation by simulation, or None when it did not run."""
+    v = ctx.results.get("validation")
+    if v is None:
+        return None
+    return status_of(v), str(_get(v, "message", default=""))
 
 
 def _assemble(ctx: _Ctx, source: str) -> tuple[list[Section], list[VerdictEntry]]:

@@ -232,7 +232,7 @@ def phase_plane_figure(d: PhasePlaneData) -> str:
         handles.append(Line2D([], [], color="k", lw=0.8, label="trajectories of (26), $e_d = 0$"))
     if np.any(region == 3):
         handles.append(Patch(color="#444444", label="QP (21) infeasible"))
-    ax.legend(handles=handles, loc="upper right", fontsize=7, framealpha=0.85)
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=3, fontsize=7, frameon=False)
     ax.grid(False)
     return figure_to_svg(fig)
 
@@ -316,7 +316,7 @@ def case_figure(traces: Sequence[Trace], *, i_max: float | None = None, load_swi
     ax_e.set_title("(a) tracking error and envelope", loc="left")
     ax_w.set_title("(b) angular velocity", loc="left")
     ax_i.set_title("(c) q-axis current reference", loc="left")
-    ax_e.legend(loc="upper right", frameon=False, ncol=2)
+    fig.legend(*ax_e.get_legend_handles_labels(), loc="outside upper center", ncol=4, frameon=False)
     return figure_to_svg(fig)
 
 
