@@ -318,3 +318,19 @@ def test_bad_arguments_raise_input_errors() -> None:
 def test_fallback_from_gainset() -> None:
     gs = default_gainset().with_updates(**{"implementation.infeasible_fallback": "c2"})
     assert closed_loop(build_model(gs)).fallback == "c2"
+
+
+def test_docs_example_is_the_export() -> None:
+    """docs/pwa-format.md's example loads and equals the export of the paper's gain set."""
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "pwa-format.md").read_text()
+    block = text.split("```json", 1)[1].split("```", 1)[0]
+    doc = pwa_from_dict(json.loads(block))
+    ref = closed_loop(build_model(default_gainset())).pwa("restricted")
+    for a, b in zip(doc.modes, ref.modes):
+        for key in ("A", "F", "E"):
+            np.testing.assert_array_equal(getattr(a, key), getattr(b, key))
+    for a, b in zip(doc.boundaries, ref.boundaries):
+        assert a.modes == b.modes
+        np.testing.assert_array_equal(a.h, b.h)
