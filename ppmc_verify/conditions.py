@@ -57,7 +57,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.optimize import brentq
 
 from .errors import SolverError
 from .gainset import GainSet
@@ -169,6 +168,8 @@ def exp_roots(f: ExpSum) -> tuple[float, ...]:
             if _sign(c0) == _sign(glo):
                 continue
             hi = _upper_bracket(g, lo)
+        from scipy.optimize import brentq  # local: keeps `import ppmc_verify.cli` light
+
         out.append(float(brentq(g, lo, hi, xtol=1e-300, rtol=4.0 * _EPS, maxiter=400)))
     return tuple(sorted(set(out)))
 
@@ -479,15 +480,15 @@ def _spec(model: Model, key: tuple[str, int | None], m: float) -> _Spec:
     eq, i = key
     if eq == "(17)":
         assert i is not None
-        return _Spec(eq, i, f"sigma_{i}(t) >= 0 (QP constraint C{i}, sufficient)", _lhs17(model, i), model.eps, False)
+        return _Spec(eq, i, f"sigma_{i} >= 0 (C{i}, sufficient)", _lhs17(model, i), model.eps, False)
     if eq == "sigma-sum":
         return _Spec(
-            eq, None, "sigma_1(t) + sigma_2(t) >= 0 (QP feasibility, exact)",
+            eq, None, "sigma_1 + sigma_2 >= 0 (QP feasible, exact)",
             _lhs17(model, 1) + _lhs17(model, 2), 2.0 * model.eps, False,
         )
     if eq == "(28)":
         assert i is not None
-        return _Spec(eq, i, f"k1 p_{i} + k2 p_{i}' + p_{i}'' > (1+m) eps (Theorem 2)", _lhs28(model, i), (1.0 + m) * model.eps, True)
+        return _Spec(eq, i, f"k1 p_{i} + k2 p_{i}' + p_{i}'' > (1+m) eps", _lhs28(model, i), (1.0 + m) * model.eps, True)
     raise KeyError(key)  # pragma: no cover
 
 
@@ -654,7 +655,7 @@ def _initial_rows(model: Model) -> tuple[ConditionResult, ...]:
         status = Status.HOLDS if v > 0.0 else Status.FAILS
         rows.append(
             ConditionResult(
-                equation="initial", i=i, name=f"{name} > 0 (eq. {'(12)' if name[0] == 'h' else '(13)'})",
+                equation="initial", i=i, name=f"{name} > 0",
                 status=status, worst_t=0.0, value=v, required=0.0, margin=v, relative_margin=None, strict=True,
                 in_verdict=False, detail=f"{name} = {v:.6g} at x(0) = ({model.x0[0]:.6g}, {model.x0[1]:.6g}); {note}",
             )

@@ -1,5 +1,90 @@
-"""`ppmc-verify check`."""
+"""`ppmc-verify check`: the Theorem 1/2 gain conditions as a verdict table.
+
+The command only presents :func:`ppmc_verify.conditions.check_conditions`; any rows
+of the report are rendered (later stages append e.g. the LMI rows "(29)").
+Exit code 0 when every condition in the verdict holds, 1 otherwise, 2 on bad input.
+"""
 
 from __future__ import annotations
 
-from ._app import app  # noqa: F401
+import math
+from pathlib import Path
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from ..conditions import ConditionResult, ConditionsReport, check_conditions
+from ..model import build_model
+from ..status import Status
+from ._app import EXIT_FAIL, EXIT_OK, GAINSET_ARG, JSON_OPT, app, console, edge, load, print_json
+
+_STYLE = {Status.HOLDS: "green", Status.FAILS: "red", Status.NOT_ESTABLISHED: "yellow", Status.SKIPPED: "dim"}
+
+
+def _num(x: float | None) -> str:
+    if x is None:
+        return "-"
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    return f"{x:.5g}"
+
+
+def _verdict_cell(row: ConditionResult) -> str:
+    text = row.status.value
+    if not row.in_verdict:
+        text += "*"
+    return f"[{_STYLE.get(row.status, '')}]{text}[/]"
+
+
+def render_report(report: ConditionsReport, out: Console | None = None) -> None:
+    """Render any :class:`ConditionsReport` (whatever rows it carries) as a Rich table."""
+    out = out or console
+    if not out.is_terminal:
+        # piped output has no terminal width: give the table room instead of 80 columns
+        out = Console(file=out.file, width=max(out.width, 132), highlight=False)
+    table = Table(title=f"Gain conditions of Theorems 1-2 -- {report.gainset}", show_lines=False)
+    for col, justify in (
+        ("condition", "left"), ("equation", "left"), ("i", "right"), ("worst t [s]", "right"), ("value", "right"),
+        ("required", "right"), ("margin", "right"), ("verdict", "left"),
+    ):
+        table.add_column(col, justify=justify, overflow="fold")  # type: ignore[arg-type]
+    for r in report.rows:
+        table.add_row(
+            r.name or r.equation, r.equation, "-" if r.i is None else str(r.i), _num(r.worst_t), _num(r.value),
+            _num(r.required), _num(r.margin), _verdict_cell(r),
+        )
+    out.print(table)
+    if any(not r.in_verdict for r in report.rows):
+        out.print("* not counted in the verdict (a property of the initial state, not of the gains)")
+    out.print("worst t = inf: the infimum is the limit as t -> inf (approached, not attained)")
+    out.print(f"m (smallest admissible, Theorem 2) = {report.m:.6g};  lambda_max(P_G) = {report.lambda_max_P_G:.6g}")
+    x0 = report.x0
+    if report.x0_in_C_bar:
+        out.print(f"x(0) = ({x0[0]:.6g}, {x0[1]:.6g}) lies in C-bar: Theorem 1 applies from the initial state.")
+    else:
+        out.print(
+            f"[yellow]x(0) = ({x0[0]:.6g}, {x0[1]:.6g}) lies OUTSIDE C-bar: Theorem 1 does not apply from this "
+            "initial state; only Theorem 2 (finite-time entry) covers it.[/]"
+        )
+    for r in report.rows:
+        if r.status is Status.FAILS and r.in_verdict:
+            label = r.equation + (f" i={r.i}" if r.i is not None else "")
+            out.print(f"[red]{label}[/]: {r.detail}", markup=True, highlight=False, soft_wrap=True)
+    out.print("Interpretation:")
+    for note in report.interpretation:
+        out.print(f"  - {note}", markup=False, soft_wrap=True)
+    style = "green" if report.success else "red"
+    out.print(f"[bold {style}]verdict: {report.verdict}[/] -- {report.message}", soft_wrap=True)
+
+
+@app.command()
+@edge
+def check(gainset: Path | None = GAINSET_ARG, json_output: bool = JSON_OPT) -> None:
+    """Theorem 1/2 gain conditions: (17), sigma1+sigma2 >= 0, initial state, (28); exit 0 all hold, 1 some fail."""
+    report = check_conditions(build_model(load(gainset)))
+    if json_output:
+        print_json(report.to_dict())
+    else:
+        render_report(report)
+    raise typer.Exit(EXIT_OK if report.success else EXIT_FAIL)
