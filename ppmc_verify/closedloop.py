@@ -325,15 +325,25 @@ class ClosedLoop:
         )
 
 
+#: |E_1 entry| at or below this fraction of the terms it is the difference of counts as zero
+#: (k1 = l1 l2 typed in decimal rarely rounds to an exact floating-point equality).
+DEGENERATE_RTOL = 1e-12
+
+
 def _remark1(E1: np.ndarray, model: Model) -> tuple[bool, str | None]:
-    """Remark 1: exact zero entries of E_1 (k1 = l1 l2 and/or k2 = l1 + l2)."""
-    z0, z1 = bool(E1[0] == 0.0), bool(E1[1] == 0.0)
+    """Remark 1: zero entries of E_1 (k1 = l1 l2 and/or k2 = l1 + l2), exactly or within rounding."""
+    z0 = abs(E1[0]) <= DEGENERATE_RTOL * max(abs(model.k1), abs(model.l1 * model.l2))
+    z1 = abs(E1[1]) <= DEGENERATE_RTOL * max(abs(model.k2), abs(model.l1 + model.l2))
     if not (z0 or z1):
         return False, None
     D = derive()
-    case = {(True, False): 0, (False, True): 1, (True, True): 2}[(z0, z1)]
+    case = {(True, False): 0, (False, True): 1, (True, True): 2}[(bool(z0), bool(z1))]
     c = D.remark1[case]
-    return True, f"{c.name} (k1 = {model.k1:g}, l1 l2 = {model.l1 * model.l2:g}, k2 = {model.k2:g}, l1 + l2 = {model.l1 + model.l2:g}): {c.description}"
+    exact = (not z0 or E1[0] == 0.0) and (not z1 or E1[1] == 0.0)
+    return True, (
+        f"{c.name}{'' if exact else ' (within rounding)'} (k1 = {model.k1:g}, l1 l2 = {model.l1 * model.l2:g}, "
+        f"k2 = {model.k2:g}, l1 + l2 = {model.l1 + model.l2:g}): {c.description}"
+    )
 
 
 def closed_loop(model: Model) -> ClosedLoop:

@@ -334,3 +334,10 @@ def test_docs_example_is_the_export() -> None:
     for a, b in zip(doc.boundaries, ref.boundaries):
         assert a.modes == b.modes
         np.testing.assert_array_equal(a.h, b.h)
+
+
+def test_degenerate_within_rounding() -> None:
+    """k1 = l1 l2 typed in decimals (0.1 * 0.7 != 0.07 in floating point) is still Remark 1."""
+    gs = default_gainset().with_updates(**{"controller.l1": 0.1, "controller.l2": 0.7, "controller.k1": 0.07})
+    cl = closed_loop(build_model(gs))
+    assert 0.1 * 0.7 != 0.07 and cl.degenerate and "within rounding" in cl.degenerate_description
