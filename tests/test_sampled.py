@@ -1,0 +1,86 @@
+"""Sampled-data analysis: the ZOH map vs python-control, a hand-derived case, and simulated growth."""
+
+from __future__ import annotations
+
+import math
+
+import control
+import numpy as np
+import pytest
+
+from ppmc_verify.gainset import default_gainset
+from ppmc_verify.sampled import LoopSpec, critical_period, loop_matrix, loop_specs, sampled_data_analysis, spectral_radius, zoh_plant
+from ppmc_verify.scenarios import LoadProfile, Scenario
+from ppmc_verify.simulate import simulate
+
+GS = default_gainset()
+H = 1e-3
+
+
+def test_zoh_plant_equals_python_control_c2d() -> None:
+    beta, b = 45.1, 3125.0
+    sysd = control.c2d(control.ss([[0, 1], [0, -beta]], [[0], [b]], np.eye(2), np.zeros((2, 1))), H, "zoh")
+    Phi, Gam = zoh_plant(beta, b, H)
+    np.testing.assert_allclose(Phi, sysd.A, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(Gam, np.asarray(sysd.B).ravel(), rtol=1e-12)
+
+
+def test_ideal_loop_eigenvalues_equal_c2d_state_feedback() -> None:
+    # ideal configuration = ZOH plant with u = -(K1 x1 + (K2 - beta) x2)/b (f compensates the nominal friction)
+    for K1, K2 in ((1600.0, 80.0), (1e5, 2050.0)):
+        spec = loop_specs(GS, K1, K2)["ideal"]
+        sysd = control.c2d(control.ss([[0, 1], [0, -spec.beta]], [[0], [spec.b]], np.eye(2), np.zeros((2, 1))), H)
+        K = np.array([[K1, K2 - spec.beta]]) / spec.b
+        ref = np.max(np.abs(np.linalg.eigvals(sysd.A - sysd.B @ K)))
+        assert spectral_radius(spec, H) == pytest.approx(ref, rel=1e-10)
+
+
+def test_double_integrator_by_hand() -> None:
+    # beta = 0: characteristic polynomial z^2 - (2 - K1 h^2/2 - K2 h) z + (1 - K2 h + K1 h^2/2)
+    K1, K2, b = 1e5, 2050.0, 2812.5
+    spec = LoopSpec(K1=K1, K2=K2, b=b, beta=0.0, b_true=b, beta_true=0.0, L=None)
+    roots = np.roots([1.0, -(2 - K1 * H**2 / 2 - K2 * H), 1 - K2 * H + K1 * H**2 / 2])
+    assert spectral_radius(spec, H) == pytest.approx(np.max(np.abs(roots)), rel=1e-12)
+    assert spectral_radius(spec, H) == pytest.approx(1.0513, abs=1e-3)  # the team lead's estimate
+
+
+def _growth(gs, K1, K2, n0, n1, block):
+    g = gs.with_updates(**{"controller.k1": K1, "controller.k2": K2, "plant.i_max": 1e12, "reference.amplitude": 0.0})
+    scn = Scenario(name="free", duration=(n1 + 1) * H, load=LoadProfile(starts=(0.0,), texts=("0",)), theta0=1e-9)
+    r = simulate(g, scn, "baseline")
+    assert not r.metrics.diverged
+    x = np.abs(r.e) + np.abs(r.e_dot) * H
+    # mean per-sample growth between two blocks (robust to the phase of complex pairs)
+    first, last = np.max(x[n0:n0 + block]), np.max(x[n1 - block + 1:n1 + 1])
+    return (last / first) ** (1.0 / (n1 - n0 - block + 1))
+
+
+@pytest.mark.parametrize("velocity, delay", [("exact", 0), ("backward_difference", 0), ("exact", 1)])
+def test_spectral_radius_matches_long_simulation_growth(velocity, delay) -> None:
+    # the simulator (an independent implementation of the same loop) grows / decays like rho^k
+    for K1, K2, n0, n1, block in ((1e5, 2050.0, 10, 60, 8), (1600.0, 80.0, 100, 900, 60)):
+        gs = GS.with_updates(**{"implementation.velocity": velocity, "implementation.delay_samples": delay})
+        rho = spectral_radius(loop_specs(gs, K1, K2)["full"], H)
+        g = _growth(gs, K1, K2, n0, n1, block)
+        assert g == pytest.approx(rho, rel=0.01), (K1, K2, velocity, g, rho)
+
+
+def test_critical_period_is_the_stability_edge() -> None:
+    spec = loop_specs(GS, 1e5, 2050.0)["ideal"]
+    hc = critical_period(spec)
+    assert hc is not None and 0.9e-3 < hc < 1.0e-3
+    assert spectral_radius(spec, hc * 0.999) < 1.0 < spectral_radius(spec, hc * 1.001)
+    assert all(spectral_radius(spec, h) < 1 for h in np.linspace(1e-6, hc * 0.999, 50))
+
+
+def test_paper_gain_set_verdict() -> None:
+    r = sampled_data_analysis(GS)
+    assert r.row("baseline").stable and not r.row("active").stable
+    assert r.status.value == "fails" and "active" in r.message
+    d = r.to_dict()
+    assert d["active_spectral_radius"] > 1 > d["baseline_spectral_radius"]
+
+
+def test_loop_matrix_state_order() -> None:
+    M = loop_matrix(loop_specs(GS, 1600, 80)["full"], H)
+    assert M.shape == (7, 7) and math.isfinite(M.sum())
