@@ -199,7 +199,7 @@ SECTION_IDS = (
     "sampled-data",
     "reproducibility",
 )
-VERDICT_NAMES = ("Theorem 1", "Theorem 2", "Certificate", "Simulation")
+VERDICT_NAMES = ("Theorem 1", "Theorem 2", "Certificate", "Simulation", "Sampled data")
 
 # --------------------------------------------------------------------------- helpers
 
@@ -341,10 +341,10 @@ def _stage_closed_loop(ctx: _Ctx) -> Any:
 
 
 def _stage_certificate(ctx: _Ctx) -> Any:
+    mod = _import("certificate", "certify", "lyapunov_value")
     _import("lmi", "certify_variants")
-    _import("certificate")
-    _import("checker")
-    raise StageUnavailable("certificate integration pending")
+    _import("checker", "check_certificate")
+    return mod.certify(ctx.gs)
 
 
 CASES = ("I", "II", "III")
@@ -380,8 +380,8 @@ def _stage_simulation(ctx: _Ctx) -> Any:
 
 
 def _stage_sampled(ctx: _Ctx) -> Any:
-    _import("sampled")
-    raise StageUnavailable("sampled-data integration pending")
+    mod = _import("sampled", "sampled_data_analysis")
+    return mod.sampled_data_analysis(ctx.gs)
 
 
 def _stage_validation(ctx: _Ctx) -> Any:
@@ -648,11 +648,109 @@ def _derivation_content(ctx: _Ctx, der: Any) -> Section:
     return Section(id="derivation", title="Derivation of the closed loop (KKT of the QP (21))", blocks=tuple(blocks), status=status)
 
 
+def certificate_json(ctx_or_outcome: Any) -> str | None:
+    """The certificate file text of a certify outcome (None when there is no certificate)."""
+    cert = _get(ctx_or_outcome, "certificate")
+    return None if cert is None else cert.to_json()
+
+
+def _lmi_block_eigs(cert: Any) -> dict[str, float]:
+    """Smallest eigenvalue (float) of every LMI block of the certificate, re-derived by the checker's own code."""
+    from .. import checker as ck
+
+    sysx = cert.system()
+    V = cert.exact_variables()
+    U = {j: V[f"U{j}"] for j, m in enumerate(sysx.modes) if m.E and f"U{j}" in V}
+    W = {j: V[f"W{j}"] for j, m in enumerate(sysx.modes) if m.E and f"W{j}" in V}
+    blocks = ck.lmi_matrices(sysx, V["T"], U, W)
+    out = {}
+    for name, M in blocks.items():
+        A = np.array([[float(x) for x in r] for r in M], dtype=float)
+        out[name] = float(np.linalg.eigvalsh(0.5 * (A + A.T))[0]) if A.size else math.nan
+    return out
+
+
 def _certificate_section(ctx: _Ctx) -> Section:
+    import hashlib
+
     rec = _record(ctx, "certificate")
-    if ctx.results.get("certificate") is None:
-        return _unavailable_section("certificate", "Certificate for (29)", rec)
-    return Section(id="certificate", title="Certificate for (29)", blocks=())
+    title = "Certificate for (29)"
+    out = ctx.results.get("certificate")
+    if out is None:
+        return _unavailable_section("certificate", title, rec)
+    blocks: list[Block] = [Paragraph(text=str(out.message))]
+    rows = []
+    for v, r in out.results.items():
+        reason = r.message
+        sd = r.structural_direction
+        if sd:
+            reason += f" — structural direction v = [{', '.join(sd.get('v', []))}] in {sd.get('lmi')} (found as {sd.get('found_as')})"
+        rows.append((v, r.multipliers, r.status.value, fmt(r.margin, 4), reason))
+    blocks.append(Table(columns=("variant", "multipliers", "verdict", "normalised margin", "outcome"), rows=tuple(rows), status_column=2,
+                        caption="Every variant of (29) tried (design.md notes 4, 6, 7): literal as printed, Ω0 restricted to R²×{0} "
+                        "with positive-definite or Johansson–Rantzer multipliers, and one common quadratic V as the baseline."))
+    cert = out.certificate
+    if cert is not None:
+        d = cert.data
+        text = cert.to_json()
+        sha = hashlib.sha256(text.encode("utf-8")).hexdigest()
+        common = out.results.get("common")
+        needed = ("not needed: a common quadratic V also certifies this gain set" if common is not None and common.success
+                  else "needed: no common quadratic V was found")
+        sc = d.get("scaling") or {}
+        kv = [
+            ("variant", f"{d.get('variant')} ({d.get('multipliers')} multipliers)"),
+            ("interpretation", str(d.get("interpretation", ""))),
+            ("piecewise form", needed),
+            ("scaling", f"{sc.get('kind', '')}: time × {sc.get('time_scale')}, state diag({', '.join(sc.get('state', []))}), "
+                        f"F rows diag({', '.join(sc.get('F_rows', []))})" if sc else "none"),
+            ("solver", ", ".join(f"{k} {v}" for k, v in (d.get("solver") or {}).items() if k in ("name", "version", "status", "time", "via"))),
+            ("normalised margin (scaled problem)", fmt(d.get("normalised_margin"), 4)),
+            ("certificate file", ctx.results.get("_certificate_file") or "not written (library call without a file name)"),
+            ("certificate SHA-256 (of the file's bytes)", sha),
+            ("gain-set SHA-256 in the certificate", str(d.get("gainset_sha256"))),
+        ]
+        blocks.append(KeyValues(items=tuple(kv)))
+        try:
+            eigs = _lmi_block_eigs(cert)
+        except Exception as exc:
+            eigs = {}
+            blocks.append(Paragraph(kind="warning", text=f"Eigenvalues of the LMI blocks could not be computed: {type(exc).__name__}: {exc}"))
+        margins = d.get("margins") or {}
+        names = list(dict.fromkeys([*margins.keys(), *eigs.keys()]))
+        erows = []
+        for n in names:
+            mg = margins.get(n)
+            mgf = float(__import__("fractions").Fraction(mg)) if mg is not None else None
+            ev = eigs.get(n)
+            erows.append((n, str(mg) if mg is not None else "—", fmt(mgf, 4), fmt(ev, 6),
+                          fmt(ev / mgf, 4) if (ev is not None and mgf) else "—"))
+        blocks.append(Table(columns=("LMI block", "stated margin (exact)", "margin", "λmin of the block", "λmin / margin"), rows=tuple(erows),
+                            caption="Eigenvalue margins of every LMI, original coordinates: each block must be ≥ its stated margin × I "
+                            "(strict inequalities as margins, note 7)."))
+        chk = out.check
+        if chk is not None:
+            blocks.append(Paragraph(kind="text" if chk.success else "warning",
+                                    text=f"Exact check of the written certificate (checker, rational arithmetic, no solver): {chk.status} — {chk.message}"))
+            blocks.append(Table(columns=("check", "verdict", "detail"), status_column=1,
+                                rows=tuple((c.name, "holds" if c.passed else "fails", c.detail) for c in chk.checks)))
+        ub = d.get("ultimate_bound") or {}
+        if "e_bound_rad" in ub:
+            blocks.append(KeyValues(items=(
+                ("ultimate bound on |e| (certificate)", f"{fmt(ub['e_bound_rad'], 4)} rad for ε∞ = {fmt(ub.get('eps_inf'))} rad/s²"),
+                ("Appendix's own bound (39)", f"{fmt(ub.get('appendix_e_bound_rad'), 4)} rad"),
+                ("sublevel set", f"V ≤ {fmt(ub.get('level'), 4)}"),
+                ("method", str(ub.get("method", ""))),
+            )))
+        elif ub:
+            blocks.append(Paragraph(kind="warning", text=f"Ultimate bound: {ub.get('error', ub)}"))
+        c28 = d.get("condition_28") or {}
+        if c28.get("evaluated"):
+            blocks.append(Paragraph(kind="note", text=f"The certificate covers (29) only; condition (28) "
+                                    f"{'holds' if c28.get('holds') else 'does NOT hold'} (m = {fmt(c28.get('m'))}). {c28.get('note', '')}"))
+    elif out.check is not None:
+        blocks.append(Paragraph(kind="warning", text=f"Exact check: {out.check.status} — {out.check.message}"))
+    return Section(id="certificate", title=title, blocks=tuple(blocks), status=status_of(out))
 
 
 T_CONST = 1.0e3
@@ -853,9 +951,50 @@ def _cases_section(ctx: _Ctx) -> Section:
 
 def _sampled_section(ctx: _Ctx) -> Section:
     rec = _record(ctx, "sampled data")
-    if ctx.results.get("sampled data") is None:
-        return _unavailable_section("sampled-data", "Sampled-data analysis (note 9)", rec)
-    return Section(id="sampled-data", title="Sampled-data analysis (note 9)", blocks=())
+    title = "Sampled-data analysis (note 9)"
+    res = ctx.results.get("sampled data")
+    if res is None:
+        return _unavailable_section("sampled-data", title, rec)
+    blocks: list[Block] = [Paragraph(kind="text" if res.status is Status.HOLDS else "warning",
+                                     text=f"Verdict: {res.status.value} — {res.message}.")]
+    h = float(res.sample_period)
+    rows = []
+    for r in res.rows:
+        hc = r.critical_period
+        rows.append((r.mode, f"K1 = {fmt(r.K1)}, K2 = {fmt(r.K2)}", r.configuration, fmt(r.spectral_radius, 5),
+                     "holds" if r.stable else "fails", fmt(hc, 4), fmt(1.0 / hc if hc else None, 4)))
+    blocks.append(Table(columns=("mode", "gains", "configuration", "spectral radius", "stable (ρ < 1)", "critical period [s]", "critical rate [Hz]"),
+                        rows=tuple(rows), status_column=4,
+                        caption=f"ZOH-discretised closed loop of each PPMC mode at h = {fmt(h)} s ({fmt(1 / h)} Hz); configurations are cumulative "
+                        "(ideal → inertia mismatch → observer → velocity measurement → computation delay)."))
+    cont = getattr(res, "continuous_stable", {}) or {}
+    if cont:
+        blocks.append(Paragraph(text="Continuous-time (no ZOH) stability of each mode's homogeneous loop: "
+                                + ", ".join(f"{k}: {'stable' if v else 'unstable'}" for k, v in cont.items()) + "."))
+    for line in getattr(res, "interpretation", ()) or ():
+        blocks.append(Paragraph(kind="note", text=str(line)))
+    sim = ctx.results.get("simulation")
+    if sim is not None:
+        act = []
+        for case, cr in sim.items():
+            r = cr.runs.get("ppmc")
+            if r is not None and r.metrics.active_fraction is not None:
+                act.append(f"Case {case}: {fmt(r.metrics.active_fraction, 3)}")
+        if act:
+            blocks.append(Paragraph(text="Fraction of samples with C1 or C2 active in the sampled-data simulation (where the active "
+                                    "mode's discrete loop governs): " + "; ".join(act) + "."))
+    return Section(id="sampled-data", title=title, blocks=tuple(blocks), status=res.status)
+
+
+def _sampled_verdict(ctx: _Ctx) -> VerdictEntry:
+    rec = _record(ctx, "sampled data")
+    res = ctx.results.get("sampled data")
+    if res is None:
+        return VerdictEntry(name="Sampled data", status=Status.NOT_ESTABLISHED, reason=f"sampled-data stage {rec.outcome}: {rec.message}")
+    full = [r for r in res.rows if r.configuration == "full"]
+    worst = max(full, key=lambda r: r.spectral_radius) if full else None
+    margin = f"max spectral radius {fmt(worst.spectral_radius, 4)} ({worst.mode} mode)" if worst else ""
+    return VerdictEntry(name="Sampled data", status=res.status, reason=str(res.message), margin=margin)
 
 
 def _record(ctx: _Ctx, name: str) -> StageRecord:
@@ -914,6 +1053,7 @@ def _verdicts(ctx: _Ctx, cond_section: Section) -> list[VerdictEntry]:
     out.append(t2)
     out.append(_certificate_verdict(ctx))
     out.append(_simulation_verdict(ctx))
+    out.append(_sampled_verdict(ctx))
     return out
 
 
@@ -997,9 +1137,23 @@ def _theorem2_verdict(ctx: _Ctx, cond: Any) -> VerdictEntry:
 
 def _certificate_verdict(ctx: _Ctx) -> VerdictEntry:
     rec = _record(ctx, "certificate")
-    if ctx.results.get("certificate") is None:
+    out = ctx.results.get("certificate")
+    if out is None:
         return VerdictEntry(name="Certificate", status=Status.NOT_ESTABLISHED, reason=f"certificate stage {rec.outcome}: {rec.message}")
-    return VerdictEntry(name="Certificate", status=Status.NOT_ESTABLISHED, reason="pending")
+    st = status_of(out)
+    margin = ""
+    cert = out.certificate
+    if cert is not None:
+        ub = cert.data.get("ultimate_bound") or {}
+        margin = f"normalised margin {fmt(cert.data.get('normalised_margin'), 3)}"
+        if "e_bound_rad" in ub:
+            margin += f"; ultimate bound |e| ≤ {fmt(ub['e_bound_rad'], 3)} rad"
+    if st is Status.HOLDS and out.check is not None and out.check.success:
+        reason = f"LMIs (29) certified ({out.variant}) and the written certificate passed the exact rational check."
+    else:
+        reason = str(out.message)
+    return VerdictEntry(name="Certificate", status=st if (st is not Status.HOLDS or (out.check is not None and out.check.success)) else Status.NOT_ESTABLISHED,
+                        reason=reason, margin=margin)
 
 
 def _simulation_verdict(ctx: _Ctx) -> VerdictEntry:
@@ -1052,6 +1206,25 @@ def _validation_status(ctx: _Ctx) -> tuple[Status, str] | None:
     return status_of(v), str(_get(v, "message", default=""))
 
 
+def _cert_info(ctx: _Ctx) -> dict[str, Any]:
+    out = ctx.results.get("certificate")
+    if out is None or out.certificate is None:
+        why = "no certificate is available" if out is None else f"no certificate ({out.message})"
+        return {"V": None, "why": why}
+    from ..certificate import lyapunov_value
+
+    cert = out.certificate
+    s1 = float(ctx.model.sigma1.limit)
+    s2 = float(ctx.model.sigma2.limit)
+
+    def V(GX: np.ndarray, GY: np.ndarray) -> np.ndarray:
+        X = np.column_stack([GX.ravel(), GY.ravel()])
+        val, _ = lyapunov_value(cert, X, s1, s2)
+        return np.asarray(val, dtype=float).reshape(GX.shape)
+
+    return {"V": V}
+
+
 def _assemble(ctx: _Ctx, source: str) -> tuple[list[Section], list[VerdictEntry]]:
     cond_section, _ = _conditions_section(ctx, _record(ctx, "conditions"))
     sections = [
@@ -1060,7 +1233,7 @@ def _assemble(ctx: _Ctx, source: str) -> tuple[list[Section], list[VerdictEntry]
         _derivation_section(ctx),
         cond_section,
         _certificate_section(ctx),
-        _phase_plane_section(ctx),
+        _phase_plane_section(ctx, _cert_info(ctx)),
         _cases_section(ctx),
         _sampled_section(ctx),
     ]
