@@ -496,7 +496,7 @@ def synthesize(
             j = names.index(k[len("decrease["):-1])
             factor = w / float(np.max(cols[j] ** 2))
         else:  # pd[U j] / pd[W j]
-            j = int(k[5:-1])
+            j = int(k[4:-1])
             q2 = float(np.min((2.0 ** np.array(sc.E_rows[j], dtype=float)) ** 2))
             factor = q2 * (w if k[3] == "U" else 1.0)
         margins[k] = _margin_down(0.9 * lam * factor)

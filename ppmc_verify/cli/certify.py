@@ -1,5 +1,131 @@
-"""`ppmc-verify certify`."""
+"""`ppmc-verify certify` (synthesise and export a certificate of (29)) and `ppmc-verify check-cert` (exact check)."""
 
 from __future__ import annotations
 
-from ._app import app  # noqa: F401
+from enum import Enum
+from pathlib import Path
+
+import typer
+from rich.table import Table
+
+from ..checker import check_file
+from ..fileio import check_writable
+from ..pwa import load_pwa
+from ._app import EXIT_FAIL, EXIT_INPUT, EXIT_OK, FORCE_OPT, GAINSET_ARG, JSON_OPT, app, console, edge, load, print_json
+
+
+class CertVariant(str, Enum):
+    auto = "auto"
+    restricted_jr = "restricted-jr"
+    restricted_pd = "restricted-pd"
+    literal = "literal"
+    common = "common"
+    nonneg = "nonneg"
+    pd = "pd"
+
+
+def _default_output(name: str) -> Path:
+    safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in name)
+    return Path("certificates") / f"{safe}.json"
+
+
+@app.command()
+@edge
+def certify(
+    gainset: Path | None = GAINSET_ARG,
+    output: Path | None = typer.Option(None, "-o", "--output", help="Certificate file; default certificates/<name>.json."),
+    variant: CertVariant = typer.Option(
+        CertVariant.auto, "--variant",
+        help="restricted-jr | restricted-pd | literal | common | auto (first certified of restricted-jr, "
+        "restricted-pd, literal, common); with --pwa: nonneg | pd | common | auto.",
+    ),
+    pwa: Path | None = typer.Option(None, "--pwa", help="Certify a PWA system from a ppmc-verify/pwa JSON file instead."),
+    mat: bool = typer.Option(False, "--mat", help="Also write a MATLAB .mat next to the JSON (scipy.io.savemat)."),
+    force: bool = FORCE_OPT,
+    json_output: bool = JSON_OPT,
+) -> None:
+    """Synthesise a piecewise quadratic Lyapunov function (29), export it, and check it exactly.
+
+    Exit 0: certified (found and passed the exact check); 1: not certified; 2: bad input.
+    """
+    from ..certificate import certify as run, write_mat
+
+    if pwa is not None and gainset is not None:
+        raise typer.BadParameter("give either a GAINSET or --pwa, not both")
+    system = load_pwa(pwa) if pwa is not None else None
+    gs = None if system is not None else load(gainset)
+    name = system.name if system is not None else gs.name
+    out = output if output is not None else _default_output(name)
+    mat_path = out.with_suffix(".mat")
+    check_writable([out] + ([mat_path] if mat else []), force=force)  # refuse before any work
+    outcome = run(gs, variant=variant.value, pwa=system)
+    written = []
+    if outcome.certificate is not None and outcome.success:
+        written.append(str(outcome.certificate.write(out, force=force)))
+        if mat:
+            written.append(str(write_mat(outcome.certificate, mat_path, force=force)))
+    if json_output:
+        print_json({
+            "certified": outcome.success,
+            "status": outcome.status.value,
+            "message": outcome.message,
+            "variant": outcome.variant,
+            "files": written,
+            "variants": {v: {"status": r.status.value, "message": r.message, "margin": r.margin,
+                             "structural_direction": r.structural_direction}
+                         for v, r in outcome.results.items()},
+            "check": outcome.check.to_dict() if outcome.check is not None else None,
+            "ultimate_bound": None if outcome.certificate is None else outcome.certificate.data.get("ultimate_bound"),
+            "condition_28": None if outcome.certificate is None else outcome.certificate.data.get("condition_28"),
+        })
+        raise typer.Exit(EXIT_OK if outcome.success else EXIT_FAIL)
+    table = Table(title=f"LMI (29) synthesis for {name}")
+    for col in ("variant", "status", "margin", "detail"):
+        table.add_column(col, overflow="fold")
+    for v, r in outcome.results.items():
+        table.add_row(v, r.status.value, "" if r.margin is None else f"{r.margin:.3g}", r.message)
+    console.print(table)
+    console.print(outcome.message, markup=False)
+    if outcome.certificate is not None and outcome.success:
+        ub = outcome.certificate.data.get("ultimate_bound") or {}
+        if "e_bound_rad" in ub:
+            console.print(f"ultimate bound |e| <= {ub['e_bound_rad']:.4g} rad (Appendix's own bound: "
+                          f"{ub['appendix_e_bound_rad']:.4g} rad) for eps_inf = {ub['eps_inf']:.4g} rad/s^2", markup=False)
+        c28 = outcome.certificate.data.get("condition_28") or {}
+        if c28.get("evaluated"):
+            console.print(f"condition (28): {'holds' if c28['holds'] else 'FAILS'} -- the certificate covers (29) only; "
+                          "Theorem 2 also needs (28)", markup=False)
+        for f in written:
+            console.print(f"wrote {f}", markup=False)
+    raise typer.Exit(EXIT_OK if outcome.success else EXIT_FAIL)
+
+
+@app.command("check-cert")
+def check_cert(
+    file: Path = typer.Argument(..., help="Certificate JSON file.", show_default=False),
+    json_output: bool = JSON_OPT,
+) -> None:
+    """Exact, independent check of a certificate (no solver; matrices re-derived from the file).
+
+    Exit 0: valid; 1: invalid (names the first failing inequality); 2: unreadable or malformed.
+    """
+    from ..errors import PpmcError
+
+    try:
+        res = check_file(file)
+    except PpmcError as exc:
+        if json_output:
+            print_json({"valid": False, "status": "malformed", "message": str(exc)})
+        else:
+            from ._app import err_console
+
+            err_console.print(f"error: {exc}", markup=False, soft_wrap=True)
+        raise typer.Exit(EXIT_INPUT) from None
+    if json_output:
+        print_json(res.to_dict())
+        raise typer.Exit(EXIT_OK if res.success else EXIT_FAIL)
+    for c in res.checks:
+        mark = "ok  " if c.passed else "FAIL"
+        console.print(f"{mark} {c.name}: {c.detail}", markup=False, soft_wrap=True)
+    console.print(res.message, markup=False, soft_wrap=True)
+    raise typer.Exit(EXIT_OK if res.success else EXIT_FAIL)
