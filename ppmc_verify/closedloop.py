@@ -127,9 +127,24 @@ class ClosedLoop:
 
     # ---- time functions ------------------------------------------------------------------
 
-    def _time_args(self, t: np.ndarray) -> tuple[np.ndarray, ...]:
+    def __post_init__(self) -> None:
+        # p_i, p_i', p_i'', eps as one coefficient matrix over the distinct rates: one exp per rate
         m = self.model
-        return (m.p1.p(t), m.p1.dp(t), m.p1.ddp(t), m.p2.p(t), m.p2.dp(t), m.p2.ddp(t), m.eps(t))
+        sums = (m.p1.p, m.p1.dp, m.p1.ddp, m.p2.p, m.p2.dp, m.p2.ddp, m.eps)
+        rates = sorted({r for s in sums for _, r in s.terms})
+        coefs = np.zeros((len(sums), len(rates)))
+        for i, s in enumerate(sums):
+            for c, r in s.terms:
+                coefs[i, rates.index(r)] += c
+        object.__setattr__(self, "_tf_rates", np.array(rates, dtype=float))
+        object.__setattr__(self, "_tf_coefs", coefs)
+
+    def _time_args(self, t: np.ndarray) -> tuple[np.ndarray, ...]:
+        """(p1, p1', p1'', p2, p2', p2'', eps) at t, exactly the ExpSums of the model."""
+        tt = np.asarray(t, dtype=float)
+        ex = np.exp(np.multiply.outer(-self._tf_rates, tt.ravel()))  # type: ignore[attr-defined]  (K, N)
+        vals = self._tf_coefs @ ex  # type: ignore[attr-defined]  (7, N), rows contiguous
+        return tuple(row.reshape(tt.shape) for row in vals)
 
     @property
     def _gains(self) -> tuple[float, ...]:
@@ -219,19 +234,19 @@ class ClosedLoop:
             raise InputError(f"u_bound = {u_bound!r}: must be a finite number > 0")
         tt, X1, X2, FF, DH = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (t, x1, x2, f, d_hat)))
         args = (X1, X2, FF, DH, *self._time_args(tt), *self._gains)
-        D = self.derivation
         shape = tt.shape
+        vals = self.derivation.numeric("law")(*args)  # the fused generated function, LAW_OUTPUTS order
 
-        def ev(name: str) -> np.ndarray:
-            return np.broadcast_to(np.asarray(D.numeric(name)(*args), dtype=float), shape)
+        def full(a: Any) -> np.ndarray:
+            a = np.asarray(a, dtype=float)
+            return a if a.shape == shape else np.broadcast_to(a, shape)
 
-        v, u_lo, u_hi = ev("v"), ev("u_lo"), ev("u_hi")
-        s1, s2, ssum = ev("s1"), ev("s2"), ev("sigma_sum")
+        v, u_lo, u_hi, s1, s2, ssum, u0, u1, u2 = (full(a) for a in vals)
         # regions (25) from the KKT solution: Omega1 = {s1 < 0}, Omega2 = {s2 < 0} when feasible
         in1 = s1 < 0
         in2 = (s2 < 0) & ~in1
         feasible_qp = ssum >= 0
-        u = np.where(in1, ev("u1"), np.where(in2, ev("u2"), ev("u0")))
+        u = np.where(in1, u1, np.where(in2, u2, u0))
         mode = np.where(in1, 1, np.where(in2, 2, 0)).astype(np.int8)
         # infeasible points: the documented fallback
         if fb == "midpoint":

@@ -49,6 +49,7 @@ __all__ = [
     "derive",
     "kkt_checks",
     "LAW_ARGS",
+    "LAW_OUTPUTS",
     "GAIN_ARGS",
     "INTERPRETATION",
 ]
@@ -82,6 +83,8 @@ _LATEX_NAMES = {
 LAW_ARGS: tuple[str, ...] = ("x1", "x2", "f", "d_hat", "p1", "dp1", "ddp1", "p2", "dp2", "ddp2", "epsilon")
 #: gain arguments appended after :data:`LAW_ARGS`.
 GAIN_ARGS: tuple[str, ...] = ("k1", "k2", "l1", "l2", "b")
+#: outputs, in this order, of the fused generated function ``numeric("law")``.
+LAW_OUTPUTS: tuple[str, ...] = ("v", "u_lo", "u_hi", "s1", "s2", "sigma_sum", "u0", "u1", "u2")
 _LAW_SYMS = (x1, x2, f, d_hat, p1, dp1, ddp1, p2, dp2, ddp2, eps)
 _GAIN_SYMS = (k1, k2, l1, l2, b)
 
@@ -204,8 +207,8 @@ class Derivation:
     def numeric(self, name: str) -> Callable[..., Any]:
         """A generated numpy function (sympy ``lambdify``) of the derived expression ``name``.
 
-        Law functions (``v, u_lo, u_hi, u0, u1, u2, s1, s2, sigma1, sigma2, sigma_sum``)
-        take ``*LAW_ARGS, *GAIN_ARGS``; matrix functions (``A, G, A_bar, G_bar, F0, F1, F2,
+        Law functions (``v, u_lo, u_hi, u0, u1, u2, s1, s2, sigma1, sigma2, sigma_sum``, and
+        ``law`` returning the tuple :data:`LAW_OUTPUTS`) take ``*LAW_ARGS, *GAIN_ARGS``; matrix functions (``A, G, A_bar, G_bar, F0, F1, F2,
         E1, E2, E_bar1, E_bar2``) take ``*GAIN_ARGS``.
         """
         try:
@@ -713,6 +716,10 @@ def derive() -> Derivation:
     }
     for name, expr in law_exprs.items():
         numeric[name] = sp.lambdify(_LAW_SYMS + _GAIN_SYMS, expr, modules="numpy", cse=True)
+    # all law quantities in one generated function (shared subexpressions computed once)
+    numeric["law"] = sp.lambdify(
+        _LAW_SYMS + _GAIN_SYMS, tuple(law_exprs[k] for k in LAW_OUTPUTS), modules="numpy", cse=True
+    )
     for name, M in (
         ("A", A), ("G", G), ("A_bar", A_bar), ("G_bar", G_bar), ("F0", F0), ("F1", F1), ("F2", F2),
         ("E1", E1), ("E2", E2), ("E_bar1", E_bar1), ("E_bar2", E_bar2),
