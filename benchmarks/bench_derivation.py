@@ -65,6 +65,11 @@ def bench_law(n_states: int, n_qp: int) -> dict[str, float]:
         out = cl.law(t, x1, x2, f, d_hat)
         times.append(time.perf_counter() - t0)
     law_rate = n_states / min(times)
+    n_scalar = 2000
+    t0 = time.perf_counter()
+    for k in range(n_scalar):
+        cl.law(float(t[k]), float(x1[k]), float(x2[k]), float(f[k]), float(d_hat[k]))
+    scalar_s = (time.perf_counter() - t0) / n_scalar
 
     # naive reference: one generic QP per state, parametrised so that only the solve repeats
     uu = cp.Variable()
@@ -84,10 +89,12 @@ def bench_law(n_states: int, n_qp: int) -> dict[str, float]:
         results[solver] = {"states_per_s": rate, "max_rel_diff": worst}
     return {
         "law_states_per_s": law_rate,
+        "law_scalar_call_s": scalar_s,
         "n_states": n_states,
         "qp": results,
         "ratio_vs_osqp": law_rate / results["OSQP"]["states_per_s"],
         "ratio_vs_clarabel": law_rate / results["CLARABEL"]["states_per_s"],
+        "scalar_ratio_vs_osqp": 1.0 / (scalar_s * results["OSQP"]["states_per_s"]),
     }
 
 
@@ -108,6 +115,8 @@ def main() -> None:
         print(f"per-state generic QP ({name}, parametrised cvxpy): {r['states_per_s']:.3g} states/s, "
               f"max rel. difference from the law {r['max_rel_diff']:.1e}")
     print(f"ratio law / per-state QP: {law['ratio_vs_osqp']:.3g}x (OSQP), {law['ratio_vs_clarabel']:.3g}x (Clarabel)")
+    print(f"law, one scalar state per call: {law['law_scalar_call_s'] * 1e6:.1f} us; "
+          f"ratio vs per-state OSQP solve: {law['scalar_ratio_vs_osqp']:.3g}x")
 
 
 if __name__ == "__main__":
