@@ -95,7 +95,7 @@ def spectral_radius(spec: LoopSpec, h: float) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(loop_matrix(spec, h)))))
 
 
-def critical_period(spec: LoopSpec, *, h_min: float = 1e-6, h_max: float = 0.1, grid: int = 400,
+def critical_period(spec: LoopSpec, *, h_min: float = 1e-6, h_max: float = 0.1, grid: int = 120,
                     rtol: float = 1e-6) -> float | None:
     """Largest h with spectral radius < 1 on all of (0, h] (grid + bisection); None if stable up to h_max."""
     hs = np.geomspace(h_min, h_max, grid)

@@ -524,3 +524,56 @@ __all__ = [
     "model_for",
     "CONTROLLERS",
 ]
+
+
+@dataclass(frozen=True, kw_only=True)
+class CaseRuns:
+    """Several runs and the sampled-data analysis: what ``ppmc-verify simulate`` presents."""
+
+    gainset: str
+    runs: tuple[SimulationResult, ...]
+    sampled_data: Any  # sampled.SampledDataResult
+    ppc_derivation: dict[str, Any]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``simulate --json`` document (design.md contract)."""
+        return {
+            "gainset": self.gainset,
+            "runs": [r.to_dict() for r in self.runs],
+            "sampled_data": self.sampled_data.to_dict(),
+            "ppc_derivation": self.ppc_derivation,
+        }
+
+
+def run_cases(
+    gainset: GainSet,
+    cases: "list[str | Scenario] | tuple[str | Scenario, ...]" = ("I", "II", "III"),
+    controllers: "list[str] | tuple[str, ...]" = CONTROLLERS,
+    *,
+    continuous: bool = False,
+    progress: Any = None,
+    **options: Any,
+) -> CaseRuns:
+    """Run every (case, controller) pair and the sampled-data analysis of ``gainset``.
+
+    ``progress(n)`` is called after each run (for a progress bar).
+    """
+    from .ppc_derivation import ppc_derivation_report
+    from .sampled import sampled_data_analysis
+
+    scns = [resolve_scenario(c) for c in cases]
+    for c in controllers:
+        if c not in CONTROLLERS:
+            raise InputError(f"controller = {c!r}: must be one of {', '.join(CONTROLLERS)} or all")
+    runs = []
+    for scn in scns:
+        for c in controllers:
+            runs.append(simulate(gainset, scn, c, continuous=continuous, **options))
+            if progress is not None:
+                progress(1)
+    ppc = ppc_derivation_report() if "ppc" in controllers else {}
+    return CaseRuns(gainset=gainset.name, runs=tuple(runs), sampled_data=sampled_data_analysis(gainset),
+                    ppc_derivation=ppc)
+
+
+__all__ += ["CaseRuns", "run_cases"]

@@ -201,3 +201,60 @@ def test_case_ii_ppmc_enters_and_stays() -> None:
     assert met.violation_fraction == 0.0
     assert met.active_fraction > 0
     assert not met.diverged
+
+
+# ---- CLI ----------------------------------------------------------------------------------------------
+
+def test_cli_json_contract_and_traces(tmp_path) -> None:
+    import json
+
+    from typer.testing import CliRunner
+
+    from ppmc_verify.cli import app
+
+    runner = CliRunner()
+    res = runner.invoke(app, ["simulate", "--case", "II", "--controller", "baseline", "--json", "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)
+    run = doc["runs"][0]
+    assert run["case"] == "II" and run["controller"] == "baseline" and run["continuous"] is False
+    for key in ("violation_fraction", "max_violation", "entry_time", "max_abs_error_ss", "rms_error_ss", "max_current",
+                "saturated_fraction", "active_fraction", "ill_defined_at", "max_abs_d", "max_abs_d_dot", "diverged"):
+        assert key in run["metrics"]
+    assert doc["sampled_data"]["active_spectral_radius"] > 1
+    assert "baseline_spectral_radius" in doc["sampled_data"]
+    csv = tmp_path / "case-II_baseline.csv"
+    data = np.loadtxt(csv, delimiter=",", skiprows=1)
+    assert data.shape == (10001, 15)
+    assert csv.read_text().startswith("t [s],theta [rad]")
+    # an existing trace is not replaced without --force
+    res2 = runner.invoke(app, ["simulate", "--case", "II", "--controller", "baseline", "--out", str(tmp_path)])
+    assert res2.exit_code == 2 and "--force" in res2.output
+    res3 = runner.invoke(app, ["simulate", "--case", "II", "--controller", "baseline", "--out", str(tmp_path),
+                               "--force", "--format", "npz"])
+    assert res3.exit_code == 0
+    assert np.load(tmp_path / "case-II_baseline.npz")["e"].shape == (10001,)
+
+
+def test_cli_bad_input_exits_2(tmp_path) -> None:
+    from typer.testing import CliRunner
+
+    from ppmc_verify.cli import app
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "b"\nduration = 1\n[[load]]\nfrom = 0\ntorque = "open(1)"\n')
+    for args in (["--case", "IV"], ["--controller", "lqr"], ["--case", str(bad)], ["--format", "xls"]):
+        res = CliRunner().invoke(app, ["simulate", *args])
+        assert res.exit_code == 2, (args, res.output)
+        assert "Traceback" not in res.output
+
+
+def test_example_scenarios_load() -> None:
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
+    files = sorted(root.glob("*.toml"))
+    assert files
+    for f in files:
+        s = load_scenario(f)
+        assert s.duration > 0

@@ -1,5 +1,129 @@
-"""`ppmc-verify simulate`."""
+"""`ppmc-verify simulate`: PMSM runs of Cases I-III (or a scenario file), metrics, traces, sampled-data radii.
+
+Presents :func:`ppmc_verify.simulate.run_cases`.  Traces go to ``--out DIR`` as one
+CSV (header row, SI units) or NPZ per run, named ``case-<case>_<controller>[_continuous]``.
+Exit code 0, or 2 on bad input (including an existing trace file without --force).
+"""
 
 from __future__ import annotations
 
-from ._app import app  # noqa: F401
+import io
+import math
+from pathlib import Path
+
+import numpy as np
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from ..errors import InputError
+from ..fileio import atomic_write, check_writable
+from ..simulate import CONTROLLERS, CaseRuns, SimulationResult, run_cases
+from ._app import EXIT_OK, FORCE_OPT, GAINSET_ARG, JSON_OPT, app, console, edge, load, print_json, progress, show_progress
+
+_UNITS = {"t": "s", "theta": "rad", "omega": "rad/s", "e": "rad", "e_dot": "rad/s", "u_cmd": "A", "u_applied": "A",
+          "d": "rad/s^2", "d_hat": "rad/s^2", "d_dot": "rad/s^3", "mode": "-", "p1": "rad", "p2": "rad",
+          "feasible": "-", "T_L": "N m"}
+
+
+def trace_filename(run: SimulationResult, fmt: str) -> str:
+    safe = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in run.case)
+    return f"case-{safe}_{run.controller}{'_continuous' if run.continuous else ''}.{fmt}"
+
+
+def trace_bytes(run: SimulationResult, fmt: str) -> bytes:
+    tr = run.traces()
+    if fmt == "npz":
+        buf = io.BytesIO()
+        np.savez_compressed(buf, **{k: np.asarray(v, dtype=float if k not in ("mode",) else np.int8) for k, v in tr.items()})
+        return buf.getvalue()
+    cols = list(tr)
+    data = np.column_stack([np.asarray(tr[c], dtype=float) for c in cols])
+    buf = io.StringIO()
+    buf.write(",".join(f"{c} [{_UNITS.get(c, '-')}]" for c in cols) + "\n")
+    np.savetxt(buf, data, delimiter=",", fmt="%.10g")
+    return buf.getvalue().encode()
+
+
+def _fmt(x, digits: int = 4) -> str:
+    if x is None:
+        return "-"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, float) and not math.isfinite(x):
+        return "-"
+    return f"{x:.{digits}g}"
+
+
+def render(res: CaseRuns) -> None:
+    out = console
+    if not out.is_terminal:  # piped: give the table room instead of 80 columns
+        out = Console(file=out.file, width=max(out.width, 180), highlight=False)
+    table = Table(title=f"PMSM simulation -- {res.gainset}")
+    for col in ("case", "ctrl", "viol. frac", "max viol [rad]", "entry [s]", "max|e| ss [rad]", "rms e ss [rad]",
+                "max|i*| [A]", "sat frac", "active frac", "ill-def. [s]", "max|d|", "max|d'|", "diverged"):
+        table.add_column(col, justify="left" if col in ("case", "ctrl") else "right")
+    for r in res.runs:
+        m = r.metrics
+        name = r.controller + (" (ct)" if r.continuous else "")
+        if not r.applicable:
+            name += " n/a"
+        table.add_row(r.case, name, _fmt(m.violation_fraction), _fmt(m.max_violation), _fmt(m.entry_time),
+                      _fmt(m.max_abs_error_ss), _fmt(m.rms_error_ss), _fmt(m.max_current), _fmt(m.saturated_fraction),
+                      _fmt(m.active_fraction), _fmt(m.ill_defined_at), _fmt(m.max_abs_d), _fmt(m.max_abs_d_dot),
+                      _fmt(m.diverged))
+    out.print(table)
+    if res.runs:
+        m = res.runs[0].metrics
+        out.print(f"Assumption 1: delta0 = {m.delta0:g} rad/s^2, delta1 = {m.delta1:g} rad/s^3 (d' is the "
+                      "sample-to-sample difference, so current steps count)")
+    for r in res.runs:
+        if r.message != "ok":
+            out.print(f"note ({r.case}, {r.controller}): {r.message}")
+    sd = res.sampled_data
+    out.print(f"sampled data ({sd.status.value}): {sd.message}")
+    if res.ppc_derivation:
+        out.print(f"PPC (31): {res.ppc_derivation['message']}")
+
+
+@app.command("simulate")
+@edge
+def simulate_cmd(
+    gainset: Path = GAINSET_ARG,
+    case: str = typer.Option("all", "--case", help="I, II, III, all, or a scenario TOML file."),
+    controller: str = typer.Option("all", "--controller", help="baseline, ppmc, ppc or all."),
+    continuous: bool = typer.Option(False, "--continuous", help="Controller inside the integrator (no ZOH)."),
+    out: Path = typer.Option(None, "--out", help="Directory for the traces (one file per run)."),
+    fmt: str = typer.Option("csv", "--format", help="Trace format: csv or npz."),
+    force: bool = FORCE_OPT,
+    json_output: bool = JSON_OPT,
+) -> None:
+    """Simulate the PMSM under the controllers: metrics table, traces, sampled-data spectral radii."""
+    gs = load(gainset)
+    cases = ["I", "II", "III"] if case.lower() == "all" else [case]
+    ctrls = list(CONTROLLERS) if controller.lower() == "all" else [controller.lower()]
+    for c in ctrls:
+        if c not in CONTROLLERS:
+            raise InputError(f"--controller = {controller!r}: must be one of baseline, ppmc, ppc, all")
+    if fmt not in ("csv", "npz"):
+        raise InputError(f"--format = {fmt!r}: must be csv or npz")
+    if out is not None and out.exists() and not out.is_dir():
+        raise InputError(f"--out = '{out}': exists and is not a directory")
+    with progress(show_progress(json_output), "simulating", total=len(cases) * len(ctrls)) as advance:
+        res = run_cases(gs, cases, ctrls, continuous=continuous, progress=advance)
+    if out is not None:
+        paths = [out / trace_filename(r, fmt) for r in res.runs]
+        check_writable(paths, force=force)
+        for r, p in zip(res.runs, paths):
+            atomic_write(p, trace_bytes(r, fmt), force=force)
+    if json_output:
+        doc = res.to_dict()
+        if out is not None:
+            for run, p in zip(doc["runs"], paths):
+                run["trace_file"] = str(p)
+        print_json(doc)
+    else:
+        render(res)
+        if out is not None:
+            console.print(f"traces written to {out}/ ({len(res.runs)} {fmt} files)")
+    raise typer.Exit(EXIT_OK)
