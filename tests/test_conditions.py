@@ -33,6 +33,7 @@ from ppmc_verify.conditions import (
     infimum,
     initial_values,
     lyapunov_P_G,
+    stationary_points,
 )
 from ppmc_verify.gainset import default_gainset
 from ppmc_verify.model import ExpSum, Performance, build_model
@@ -106,6 +107,36 @@ def test_infimum_against_dense_sampling(terms: list[tuple[float, float]], const:
             assert samples.min() >= -tol
         if status is Status.FAILS:
             assert samples.min() < 0 or (not inf.attained and inf.value < 0)
+
+
+def _sign_changes(f: ExpSum) -> int:
+    signs = [c > 0 for c, _ in f.terms]
+    return sum(a != b for a, b in zip(signs, signs[1:]))
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    st.lists(
+        st.tuples(
+            st.tuples(st.sampled_from([-1.0, 1.0]), st.floats(-6.0, 10.0)).map(lambda sc: sc[0] * 10.0 ** sc[1]),
+            st.floats(-2.0, 4.0).map(lambda e: 10.0**e),
+        ),
+        min_size=1,
+        max_size=5,
+    ),
+    st.floats(-1e6, 1e6),
+)
+def test_wide_range_sums_against_sampling_and_descartes(terms, const) -> None:
+    # coefficients 1e-6 .. 1e10 and rates 1e-2 .. 1e4, as (17)/(28) produce for stiff gains
+    f = ExpSum(tuple(terms) + ((const, 0.0),))
+    # Descartes' rule for exponential sums: #roots in t > 0 <= #sign changes of the coefficients by rate
+    assert len(exp_roots(f)) <= _sign_changes(f)
+    assert len(stationary_points(f)) <= _sign_changes(f.derivative())
+    inf = infimum(f)
+    samples = f(T_GRID)
+    assert inf.value <= samples.min() + _slack(f)
+    if inf.attained:
+        assert float(f(inf.t)) == pytest.approx(inf.value, rel=1e-12, abs=_slack(f))
 
 
 # --------------------------------------------------------------------------- random gain sets

@@ -113,3 +113,22 @@ def test_example_file_through_cli() -> None:
     example = Path(__file__).resolve().parents[1] / "examples" / "paper-pmsm.toml"
     proc = _run("check", str(example), "--json")
     assert proc.returncode in (0, 1) and json.loads(proc.stdout)["gainset"] == "paper-pmsm"
+
+
+def test_render_report_shows_appended_rows() -> None:
+    # the LMI stage appends rows of its own; the renderer shows whatever rows it is given
+    import io
+
+    from rich.console import Console
+
+    from ppmc_verify.cli.check import render_report
+    from ppmc_verify.conditions import ConditionResult
+    from ppmc_verify.status import Status
+
+    rep = check_conditions(default_gainset(), fixes=False)
+    rep2 = rep.with_rows([ConditionResult(equation="(29)", name="LMIs (29b), entrywise multipliers", status=Status.HOLDS)])
+    buf = io.StringIO()
+    render_report(rep2, Console(file=buf, width=160))
+    text = buf.getvalue()
+    assert "LMIs (29b), entrywise multipliers" in text and "(29)" in text
+    assert f"verdict: {rep2.verdict}" in text
