@@ -437,6 +437,25 @@ class ConditionsReport:
             self, rows=rows, status=status, message=message, interpretation=self.interpretation + tuple(notes)
         )
 
+    def theorems(self) -> dict[str, str]:
+        """Per-theorem summary: Theorem 1 as stated ((17)), its exact form (sigma-sum), Theorem 2's (28).
+
+        Values are :class:`Status` values; "(29)" is present only when LMI rows were appended.
+        """
+        def of(eq: str) -> str:
+            rows = [r.status for r in self.rows if r.equation == eq and r.in_verdict]
+            return combine(rows).value if rows else Status.SKIPPED.value
+
+        out = {
+            "theorem1 (17)": of("(17)"),
+            "theorem1 exact (sigma-sum)": of("sigma-sum"),
+            "theorem1 applies from x(0)": "yes" if self.x0_in_C_bar else "no (x(0) outside C-bar)",
+            "theorem2 (28)": of("(28)"),
+        }
+        if any(r.equation == "(29)" for r in self.rows):
+            out["theorem2 (29)"] = of("(29)")
+        return out
+
     def to_dict(self) -> dict[str, Any]:
         """JSON of ``check --json`` (design.md contract plus extra fields)."""
         return {
@@ -451,6 +470,7 @@ class ConditionsReport:
             "x0": list(self.x0),
             "x0_in_C_bar": self.x0_in_C_bar,
             "degenerate_remark_1": self.degenerate,
+            "theorems": self.theorems(),
             "interpretation": list(self.interpretation),
         }
 

@@ -263,6 +263,9 @@ def test_paper_gain_set_by_hand() -> None:
         assert r28.fix["disturbance_scale_max"] == pytest.approx(lhs0 / ((1 + m) * d0), rel=1e-9)
     assert rep.status is Status.FAILS and rep.verdict == "fails"
     assert rep.x0_in_C_bar
+    th = rep.theorems()
+    assert th["theorem1 (17)"] == "holds" and th["theorem1 exact (sigma-sum)"] == "holds"
+    assert th["theorem2 (28)"] == "fails" and "theorem2 (29)" not in th
 
 
 def test_stationary_point_by_hand() -> None:
