@@ -22,7 +22,8 @@ def report(
     gainset: Path = GAINSET_ARG,
     html: Path = typer.Option(None, "--html", help="HTML output file; default reports/<name>.html.", show_default=False),
     pdf: Path = typer.Option(None, "--pdf", help="PDF output file; default reports/<name>.pdf.", show_default=False),
-    no_pdf: bool = typer.Option(False, "--no-pdf", help="Write only the HTML."),
+    cert: Path = typer.Option(None, "--cert", help="Certificate file; default reports/<name>.certificate.json.", show_default=False),
+    no_pdf: bool = typer.Option(False, "--no-pdf", help="Write no PDF (HTML only)."),
     force: bool = FORCE_OPT,
     json_output: bool = JSON_OPT,
 ) -> None:
@@ -32,26 +33,29 @@ def report(
     from ..report.build import STAGE_NAMES
 
     gs = load(gainset)
-    d_html, d_pdf = default_paths(gs.name)
+    d_html, d_pdf, d_cert = default_paths(gs.name)
     out_html = html or d_html
     out_pdf = None if no_pdf else (pdf or d_pdf)
+    out_cert = cert or d_cert
     # Refuse before the long work, not after it.
-    check_writable([p for p in (out_html, out_pdf) if p is not None], force=force)
+    check_writable([p for p in (out_html, out_pdf, out_cert) if p is not None], force=force)
     command = " ".join(["ppmc-verify", *sys.argv[1:]])
-    with progress(show_progress(json_output), "building report", total=len(STAGE_NAMES) + 1) as advance:
-        model = build_report(gs, command=command, source=str(gainset) if gainset else None, progress=lambda _name: advance(1))
-        written_html, written_pdf = write_report(model, html=out_html, pdf=out_pdf, force=force)
+    with progress(show_progress(json_output), "building report", total=len(STAGE_NAMES) + 2) as advance:
+        model = build_report(gs, command=command, source=str(gainset) if gainset else None, progress=lambda _name: advance(1),
+                             certificate_file=str(out_cert))
+        written_html, written_pdf, written_cert = write_report(model, html=out_html, pdf=out_pdf, certificate=out_cert, force=force)
         advance(1)
     if json_output:
         data = model.to_dict()
         data["html"] = str(written_html) if written_html else None
         data["pdf"] = str(written_pdf) if written_pdf else None
+        data["certificate"] = str(written_cert) if written_cert else None
         print_json(data)
     else:
         for v in model.verdicts:
             console.print(f"{v.name:<12} {v.status.value:<16} {v.reason}", markup=False, soft_wrap=True)
         console.print(f"overall: {model.status.value}", markup=False)
-        for p in (written_html, written_pdf):
+        for p in (written_html, written_pdf, written_cert):
             if p is not None:
                 console.print(f"wrote {p}", markup=False)
     raise typer.Exit(EXIT_OK if model.success else EXIT_FAIL)

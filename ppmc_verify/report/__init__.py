@@ -28,24 +28,34 @@ from .build import (
 from .render import render_html, render_pdf
 
 
-def default_paths(name: str, directory: str | Path = "reports") -> tuple[Path, Path]:
-    """reports/<name>.html and reports/<name>.pdf, with the name made safe for a file name."""
+def default_paths(name: str, directory: str | Path = "reports") -> tuple[Path, Path, Path]:
+    """reports/<name>.html, reports/<name>.pdf and reports/<name>.certificate.json (name made file-safe)."""
     safe = "".join(c if (c.isalnum() or c in "-_.") else "_" for c in name).strip("._") or "report"
     d = Path(directory)
-    return d / f"{safe}.html", d / f"{safe}.pdf"
+    return d / f"{safe}.html", d / f"{safe}.pdf", d / f"{safe}.certificate.json"
 
 
 def write_report(
-    model: ReportModel, *, html: str | Path | None, pdf: str | Path | None, force: bool = False
-) -> tuple[Path | None, Path | None]:
-    """Render and write the HTML and/or PDF atomically; an existing file needs ``force``."""
+    model: ReportModel,
+    *,
+    html: str | Path | None,
+    pdf: str | Path | None,
+    certificate: str | Path | None = None,
+    force: bool = False,
+) -> tuple[Path | None, Path | None, Path | None]:
+    """Render and write the HTML, the PDF and the certificate atomically; an existing file needs ``force``.
+
+    The certificate is written only when the model holds one (``model.certificate_json``).
+    """
     from ..fileio import atomic_write, check_writable
 
-    check_writable([p for p in (html, pdf) if p is not None], force=force)
+    cert_path = certificate if (certificate is not None and model.certificate_json is not None) else None
+    check_writable([p for p in (html, pdf, cert_path) if p is not None], force=force)
     text = render_html(model)
     out_html = atomic_write(html, text, force=force) if html is not None else None
     out_pdf = atomic_write(pdf, render_pdf(model, text), force=force) if pdf is not None else None
-    return out_html, out_pdf
+    out_cert = atomic_write(cert_path, model.certificate_json, force=force) if cert_path is not None else None
+    return out_html, out_pdf, out_cert
 
 
 __all__ = [

@@ -131,7 +131,7 @@ class StageRecord:
     """How a pipeline stage went while the report was built."""
 
     name: str
-    outcome: Literal["ok", "unavailable", "failed"]
+    outcome: Literal["ok", "unavailable", "failed", "skipped"]
     seconds: float
     message: str = ""
 
@@ -150,6 +150,9 @@ class ReportModel:
     command: str
     versions: tuple[tuple[str, str], ...]
     duration_scale: float = 1.0
+    certificate_json: str | None = field(default=None, repr=False)
+    """The certificate file's text (written next to the report by the CLI), None without a certificate."""
+    certificate_file: str | None = None
 
     @property
     def status(self) -> Status:
@@ -184,6 +187,7 @@ class ReportModel:
             ],
             "stages": [{"name": s.name, "outcome": s.outcome, "seconds": s.seconds, "message": s.message} for s in self.stages],
             "duration_scale": self.duration_scale,
+            "certificate_file": self.certificate_file if self.certificate_json is not None else None,
         }
 
 
@@ -274,7 +278,7 @@ def _import(modname: str, *attrs: str) -> Any:
 
 
 def _unavailable_section(id: str, title: str, record: StageRecord, extra: Sequence[Block] = ()) -> Section:
-    word = "not available" if record.outcome == "unavailable" else "failed"
+    word = {"unavailable": "not available", "skipped": "skipped (not requested)"}.get(record.outcome, "failed")
     return Section(
         id=id,
         title=title,
@@ -298,10 +302,17 @@ class _Ctx:
     advance: Callable[[str], None]
     stages: list[StageRecord] = field(default_factory=list)
     results: dict[str, Any] = field(default_factory=dict)
+    skip: frozenset[str] = frozenset()
 
     def run(self, name: str, fn: Callable[[], Any]) -> tuple[Any, StageRecord]:
         """Run one stage; return (result or None, record). Never raises for stage errors."""
         t0 = time.perf_counter()
+        if name in self.skip:
+            rec = StageRecord(name=name, outcome="skipped", seconds=0.0, message="skipped on request (build_report(skip=...))")
+            self.stages.append(rec)
+            self.results[name] = None
+            self.advance(name)
+            return None, rec
         try:
             out = fn()
             rec = StageRecord(name=name, outcome="ok", seconds=time.perf_counter() - t0)
@@ -322,7 +333,8 @@ class _Ctx:
 
 # --------------------------------------------------------------------------- stages
 
-STAGE_NAMES = ("conditions", "derivation", "closed loop", "certificate", "simulation", "sampled data", "validation", "figures")
+STAGE_NAMES = ("conditions", "derivation", "closed loop", "certificate", "simulation", "sampled data", "validation")
+"""The pipeline stages, in the order they run (each one step of the CLI's progress bar, plus figures and writing)."""
 
 
 def _stage_conditions(ctx: _Ctx) -> Any:
@@ -1019,23 +1031,77 @@ def _interpretations_section(ctx: _Ctx) -> Section:
 
 
 def _interpretation_notes(ctx: _Ctx) -> list[tuple[int, str, str]]:
+    """The design.md notes that applied to this build, each with the interpretation actually used."""
     out: list[tuple[int, str, str]] = []
     ok = {r.name for r in ctx.stages if r.outcome == "ok"}
     impl = ctx.gs.implementation
+    cond = ctx.results.get("conditions")
     if "conditions" in ok:
+        ss = [r for r in _condition_rows(cond) if _row_field(r, "equation") == "sigma-sum"]
+        ss_txt = f" Here σ1 + σ2 ≥ 0 {_row_status(ss[0]).value}." if ss else ""
         out.append((1, "Feasibility of the QP",
-                    "Both the sufficient per-constraint condition (17) and the exact condition σ1(t) + σ2(t) ≥ 0 are reported; "
-                    f"when the QP is infeasible the simulated controller applies the fallback '{impl.infeasible_fallback}'."))
+                    "Both the sufficient per-constraint condition (17) and the exact condition σ1(t) + σ2(t) ≥ 0 are reported;"
+                    f" where the QP is infeasible the controller applies the documented fallback '{impl.infeasible_fallback}'." + ss_txt))
         out.append((2, "'For all t ≥ 0'",
-                    "Each condition is a sum of exponentials in t and is decided exactly over [0, ∞) (not on a time grid); the worst t and margin are reported."))
-        out.append((3, "Theorem 2's m", "The smallest admissible m = 4 λmax(P_G) ‖E_1‖ is used, with P_G from Gᵀ P_G + P_G G = −I."))
+                    "Each condition is a sum of exponentials in t, decided exactly over [0, ∞) by root isolation (not on a time grid); "
+                    "the worst t (or the limit t → ∞) and the margin are reported. The figures only illustrate."))
+        out.append((3, "Theorem 2's m", f"The smallest admissible m = 4 λmax(P_G) ‖E_1‖ = {fmt(_get(cond, 'm'), 6)} is used, "
+                    "with P_G from Gᵀ P_G + P_G G = −I."))
+    cert = ctx.results.get("certificate")
+    if cert is not None:
+        res = getattr(cert, "results", {}) or {}
+        lit = res.get("literal")
+        if lit is not None:
+            sd = lit.structural_direction or {}
+            why = (f" — the tool found the structural direction v = [{', '.join(sd.get('v', []))}] in {sd.get('lmi')}" if sd else "")
+            out.append((4, "(29a) as printed",
+                        f"The literal (29) in R³ was tried: {lit.status.value}{why}. The certificate uses Ω0 restricted to x̄0 ∈ R² × {{0}}."))
+        pd, jr = res.get("restricted-pd"), res.get("restricted-jr")
+        if pd is not None or jr is not None:
+            parts = []
+            if pd is not None:
+                parts.append(f"positive-definite M_i, N_i as printed: {pd.status.value} ({pd.message})")
+            if jr is not None:
+                parts.append(f"Johansson–Rantzer symmetric nonnegative-entry multipliers: {jr.status.value}")
+            out.append((6, "Region multipliers", "; ".join(parts) + ". The J&R multipliers are valid where σ_i ≥ 0, i.e. where (17) holds."))
+        chosen = getattr(cert, "certificate", None)
+        sc = (chosen.data.get("scaling") or {}) if chosen is not None else {}
+        out.append((7, "Strict LMIs and numerics",
+                    "Strict inequalities as explicit margins with a norm bound on the variables; power-of-two time and state scaling"
+                    + (f" (time × {sc.get('time_scale')})" if sc else "")
+                    + " mapped back exactly; a certificate with headroom (not the max-margin point); only solver status 'optimal' "
+                    "is accepted, and the rounded certificate is re-checked exactly in rational arithmetic; infeasibility is "
+                    "reported with its structural direction where one exists."))
+    der = ctx.results.get("derivation")
+    if der is not None:
+        diffs = tuple(_get(der, "printed_differences", default=()) or ())
+        out.append((5, "Typo in F_i", "F_i uses lᵀ = [l1 l2, l1 + l2] (the paper prints l2 + l2)"
+                    + (f"; the derivation detects the print's difference: {diffs[0]}" if diffs else "") + "."))
     if ctx.model.degenerate:
-        out.append((8, "Remark 1 (degenerate gains)", "k1 = l1 l2 or k2 = l1 + l2 makes an entry of E_i zero; detected for this gain set."))
+        cl = ctx.results.get("closed loop")
+        out.append((8, "Remark 1 (degenerate gains)", "k1 = l1 l2 or k2 = l1 + l2: an entry of E_i is zero. "
+                    + (str(cl.degenerate_description) if cl is not None and cl.degenerate_description else "")))
+    if "sampled data" in ok or "simulation" in ok:
+        out.append((9, "Sampled data", "The ZOH-discretised modes are analysed at the DSP rate (spectral radius, critical period) "
+                    "and Cases I–III are simulated with the controller sampled at "
+                    f"{fmt(ctx.gs.controller.sample_rate)} Hz and zero-order hold."))
+    sim = ctx.results.get("simulation")
+    if sim is not None:
+        out.append((10, "Assumption 1", "The lumped disturbance d (load and inertia mismatch) actually produced in each run is "
+                    f"compared with δ0 = {fmt(ctx.gs.disturbance.delta0)} and δ1 = {fmt(ctx.gs.disturbance.delta1)} (see each case)."))
+        try:
+            from ..ppc_derivation import ppc_derivation_report
+
+            ppc = ppc_derivation_report()
+            out.append((11, "The classic PPC (31)", "Re-derived with sympy from η, r, a1, a2: " + str(ppc.get("message", ""))))
+        except Exception as exc:  # the PPC derivation belongs to the simulation stage; say if it is missing
+            out.append((11, "The classic PPC (31)", f"re-derivation report not available ({type(exc).__name__}: {exc})"))
     if "simulation" in ok or "sampled data" in ok:
         out.append((12, "Choices the paper leaves open",
                      f"observer fed the {impl.observer_current} current; current bound in the QP: {'yes' if impl.current_bound_in_qp else 'no'}; "
                      f"computation delay {impl.delay_samples} sample(s); velocity measurement '{impl.velocity}'"
-                     + (f" ({impl.encoder_lines} lines ×4)" if impl.velocity == "encoder" else "") + "."))
+                     + (f" ({impl.encoder_lines} lines ×4)" if impl.velocity == "encoder" else "")
+                     + f"; infeasible-QP fallback '{impl.infeasible_fallback}' (gain set [implementation], defaults stated in the gain set table)."))
     out.sort(key=lambda r: r[0])
     return out
 
@@ -1283,6 +1349,8 @@ def build_report(
     command: str | None = None,
     source: str | None = None,
     progress: Callable[[str], None] | None = None,
+    certificate_file: str | None = None,
+    skip: Sequence[str] = (),
 ) -> ReportModel:
     """Run the whole pipeline on ``gainset`` and assemble the report.
 
@@ -1300,6 +1368,12 @@ def build_report(
         Where the gain set came from (file name), for the report.
     progress
         Called with each stage's name when it finishes (the CLI's progress bar).
+    skip
+        Stage names (of ``STAGE_NAMES``) not to run; their sections and verdicts
+        then say so (for quick partial reports).
+    certificate_file
+        The file name the certificate will be written to (stated in the report;
+        :func:`ppmc_verify.report.write_report` writes ``certificate_json`` there).
 
     Returns
     -------
@@ -1320,6 +1394,11 @@ def build_report(
         src = source or "GainSet object"
     model = build_model(gs)
     ctx = _Ctx(gs=gs, model=model, duration_scale=float(duration_scale), advance=progress or (lambda name: None))
+    ctx.results["_certificate_file"] = certificate_file
+    unknown = [x for x in skip if x not in STAGE_NAMES]
+    if unknown:
+        raise InputError(f"skip = {unknown[0]!r}: not a stage; stages are {', '.join(STAGE_NAMES)}")
+    ctx.skip = frozenset(skip)
 
     cond_result, cond_rec = ctx.run("conditions", lambda: _stage_conditions(ctx))
     ctx.run("derivation", lambda: _stage_derivation(ctx))
@@ -1348,6 +1427,8 @@ def build_report(
         command=cmd,
         versions=versions,
         duration_scale=float(duration_scale),
+        certificate_json=certificate_json(ctx.results.get("certificate")) if ctx.results.get("certificate") is not None else None,
+        certificate_file=certificate_file,
     )
 
 

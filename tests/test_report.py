@@ -1,0 +1,321 @@
+"""The verification report (issue 6): structure, verdicts against the stage APIs, escaping, PDF, CLI.
+
+The report is built once per session with reduced simulation durations
+(``duration_scale``); the committed report under reports/ is the full pipeline
+(checked by ``test_committed_report_is_full_pipeline``).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from html.parser import HTMLParser
+from io import BytesIO
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from ppmc_verify.gainset import default_gainset
+from ppmc_verify.model import build_model
+from ppmc_verify.report import SECTION_IDS, VERDICT_NAMES, build_report, render_html, render_pdf, write_report
+from ppmc_verify.report import build as B
+from ppmc_verify.status import Status
+
+ROOT = Path(__file__).resolve().parents[1]
+SCALE = 0.1
+
+
+class _Collector(HTMLParser):
+    """Independent reading of the HTML: element ids, verdict rows, sections, scripts, external references."""
+
+    def __init__(self) -> None:
+        super().__init__(convert_charrefs=True)
+        self.ids: list[str] = []
+        self.verdicts: dict[str, str] = {}
+        self.sections: dict[str, dict[str, str]] = {}
+        self.scripts = 0
+        self.external: list[str] = []
+        self.text: list[str] = []
+        self._section: str | None = None
+        self.section_text: dict[str, list[str]] = {}
+        self.title = ""
+        self._in_title = False
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        a = dict(attrs)
+        if "id" in a and a["id"] is not None:
+            self.ids.append(a["id"])
+        if tag == "script":
+            self.scripts += 1
+        if tag == "title":
+            self._in_title = True
+        for key in ("src", "href", "xlink:href"):
+            v = a.get(key)
+            if v and not v.startswith("#"):
+                self.external.append(v)
+        if tag == "link":
+            self.external.append(str(a))
+        if tag == "tr" and "data-verdict" in a:
+            self.verdicts[str(a["data-verdict"])] = str(a["data-status"])
+        if tag == "section" and a.get("id"):
+            self._section = a["id"]
+            self.sections[a["id"]] = {k: str(v) for k, v in a.items()}
+            self.section_text[a["id"]] = []
+
+    def handle_endtag(self, tag: str) -> None:
+        if tag == "section":
+            self._section = None
+        if tag == "title":
+            self._in_title = False
+
+    def handle_data(self, data: str) -> None:
+        self.text.append(data)
+        if self._in_title:
+            self.title += data
+        if self._section:
+            self.section_text[self._section].append(data)
+
+
+def _parse(html: str) -> _Collector:
+    c = _Collector()
+    c.feed(html)
+    c.close()
+    return c
+
+
+@pytest.fixture(scope="session")
+def report():
+    return build_report(duration_scale=SCALE, command="pytest")
+
+
+@pytest.fixture(scope="session")
+def html(report) -> str:
+    return render_html(report)
+
+
+@pytest.fixture(scope="session")
+def pdf(report, html) -> bytes:
+    return render_pdf(report, html)
+
+
+def test_html_parses_and_holds_every_section(report, html: str) -> None:
+    doc = _parse(html)
+    for sid in ("verdicts", *SECTION_IDS):
+        assert sid in doc.sections, f"section {sid} missing"
+    for sid in SECTION_IDS:
+        text = " ".join(doc.section_text[sid]).strip()
+        assert len(text) > 40, f"section {sid} is (nearly) empty"
+    # order of issue 6
+    order = [s for s in doc.sections if s in SECTION_IDS]
+    assert order == list(SECTION_IDS)
+    # ids unique although several SVG documents are inlined
+    dup = {i for i in doc.ids if doc.ids.count(i) > 1}
+    assert not dup, f"duplicate ids: {sorted(dup)[:5]}"
+    # self-contained: no script, no external reference
+    assert doc.scripts == 0
+    assert doc.external == [], doc.external[:3]
+    assert "http://" not in re.sub(r'xmlns(:\w+)?="[^"]*"', "", html).replace("http://www.w3.org", "")
+    # figures: conditions, phase plane, one per case
+    for fid in ("fig-conditions", "fig-phase-plane", "fig-case-I", "fig-case-II", "fig-case-III"):
+        assert fid in doc.ids
+    assert html.count("<svg") >= 5
+
+
+def test_html_verdicts_equal_model(report, html: str) -> None:
+    doc = _parse(html)
+    assert list(doc.verdicts) == list(VERDICT_NAMES)
+    for v in report.verdicts:
+        assert doc.verdicts[v.name] == v.status.value
+
+
+def test_verdicts_equal_stage_apis(report) -> None:
+    """Each verdict recomputed here from the stage APIs directly (not from the report's code)."""
+    from ppmc_verify.certificate import certify
+    from ppmc_verify.conditions import check_conditions
+    from ppmc_verify.sampled import sampled_data_analysis
+    from ppmc_verify.scenarios import builtin_case
+    from ppmc_verify.simulate import simulate
+
+    gs = default_gainset()
+    cond = check_conditions(build_model(gs))
+    rows17 = [r for r in cond.rows if r.equation == "(17)"]
+    rows28 = [r for r in cond.rows if r.equation == "(28)"]
+    # Theorem 1: (17) for i = 1, 2 and x(0) in C-bar
+    t1 = Status.HOLDS if all(r.status is Status.HOLDS for r in rows17) and cond.x0_in_C_bar else None
+    if any(r.status is Status.FAILS for r in rows17):
+        t1 = Status.FAILS
+    if t1 is not None:
+        assert report.verdict("Theorem 1").status is t1
+    else:
+        assert report.verdict("Theorem 1").status is not Status.HOLDS
+    out = certify(gs)
+    assert report.verdict("Certificate").status is out.status
+    assert (out.check is not None and out.check.success) == (report.verdict("Certificate").status is Status.HOLDS)
+    # Theorem 2 needs (28) and the certificate
+    if any(r.status is Status.FAILS for r in rows28):
+        assert report.verdict("Theorem 2").status is Status.FAILS
+    elif all(r.status is Status.HOLDS for r in rows28) and out.status is Status.HOLDS:
+        assert report.verdict("Theorem 2").status is Status.HOLDS
+    else:
+        assert report.verdict("Theorem 2").status is not Status.HOLDS
+    sd = sampled_data_analysis(gs)
+    assert report.verdict("Sampled data").status is sd.status
+    # Simulation: the PPMC never diverges and never leaves the envelope after entering it
+    ok = True
+    for case in ("I", "II", "III"):
+        scn = builtin_case(case)
+        r = simulate(gs, scn, "ppmc", duration=scn.duration * SCALE)
+        m = r.metrics
+        ok &= (not m.diverged) and m.violation_fraction == 0 and (m.starts_inside or m.entry_time is not None)
+    sim = report.verdict("Simulation").status
+    assert (sim is Status.FAILS) == (not ok)
+    # overall status: holds only if every verdict holds
+    assert report.success == all(v.status is Status.HOLDS for v in report.verdicts)
+
+
+def test_conditions_table_matches_api(report) -> None:
+    from ppmc_verify.conditions import check_conditions
+
+    cond = check_conditions(build_model(default_gainset()))
+    sec = report.section("conditions")
+    table = next(b for b in sec.blocks if isinstance(b, B.Table))
+    assert len(table.rows) == len(cond.rows)
+    for row, r in zip(table.rows, cond.rows):
+        assert row[0] == r.equation
+        assert row[2] == r.status.value
+
+
+def test_script_in_gainset_name_is_escaped() -> None:
+    evil = "<script>alert('x')</script> & \"q\""
+    gs = default_gainset().with_updates(name=evil)
+    rep = build_report(gs, skip=("simulation", "sampled data", "validation", "certificate"))
+    text = render_html(rep)
+    assert "<script>" not in text
+    assert "&lt;script&gt;alert(" in text
+    doc = _parse(text)
+    assert doc.scripts == 0
+    assert evil in doc.title  # the parser unescapes back to the user's string
+    # the skipped stages are stated, never silently empty
+    assert rep.verdict("Simulation").status is Status.NOT_ESTABLISHED
+    assert "skipped" in rep.verdict("Simulation").reason
+    assert rep.section("cases").available is False
+    # default file names are made safe
+    from ppmc_verify.report import default_paths
+
+    h, p, c = default_paths(evil)
+    assert "/" not in h.name and "<" not in h.name and h.suffix == ".html" and p.suffix == ".pdf"
+
+
+def test_missing_or_failing_stage_is_stated(monkeypatch) -> None:
+    real_import = B._import
+
+    def fake_import(modname: str, *attrs: str):
+        if modname == "sampled":
+            raise B.StageUnavailable("module ppmc_verify.sampled is not part of this installation")
+        return real_import(modname, *attrs)
+
+    def boom(ctx):
+        raise RuntimeError("synthetic failure")
+
+    monkeypatch.setattr(B, "_import", fake_import)
+    monkeypatch.setattr(B, "_stage_conditions", boom)
+    rep = build_report(skip=("simulation", "validation", "certificate"))
+    assert rep.verdict("Sampled data").status is Status.NOT_ESTABLISHED
+    assert "not part of this installation" in rep.verdict("Sampled data").reason
+    assert rep.verdict("Theorem 1").status is Status.NOT_ESTABLISHED
+    assert "synthetic failure" in rep.verdict("Theorem 1").reason
+    text = render_html(rep)
+    doc = _parse(text)
+    assert doc.sections["sampled-data"]["data-available"] == "no"
+    assert "not available" in " ".join(doc.section_text["sampled-data"])
+    assert "synthetic failure" in " ".join(doc.section_text["conditions"])
+    assert rep.status is not Status.HOLDS
+
+
+def test_pdf_pages_and_text(report, pdf: bytes) -> None:
+    from pypdf import PdfReader
+
+    assert pdf[:5] == b"%PDF-"
+    reader = PdfReader(BytesIO(pdf))
+    assert 5 <= len(reader.pages) <= 80
+    text = " ".join(page.extract_text() or "" for page in reader.pages)
+    flat = re.sub(r"\s+", " ", text)
+    for v in report.verdicts:
+        assert v.name in flat
+    first = re.sub(r"\s+", " ", reader.pages[0].extract_text() or "")
+    for v in report.verdicts:
+        assert re.search(re.escape(v.name) + r" " + re.escape(v.status.value), first), (v.name, v.status.value)
+
+
+def test_write_report_refuses_existing(tmp_path: Path, report) -> None:
+    from ppmc_verify.errors import OutputExistsError
+
+    h, p, c = tmp_path / "r.html", tmp_path / "r.pdf", tmp_path / "r.cert.json"
+    h.write_text("old")
+    with pytest.raises(OutputExistsError):
+        write_report(report, html=h, pdf=None, certificate=c, force=False)
+    assert h.read_text() == "old" and not c.exists()
+    out = write_report(report, html=h, pdf=None, certificate=c, force=True)
+    assert out[0] == h and h.read_text().startswith("<!DOCTYPE html>")
+    if report.certificate_json is not None:
+        from ppmc_verify.checker import check_file
+
+        assert check_file(c).success  # the certificate written next to the report passes the exact check
+
+
+def test_cli_refuses_before_work_and_json(tmp_path: Path, report, monkeypatch) -> None:
+    from ppmc_verify.cli import app
+    import ppmc_verify.report as R
+
+    runner = CliRunner()
+    h = tmp_path / "x.html"
+    h.write_text("keep")
+
+    def must_not_run(*a, **k):
+        raise AssertionError("build_report ran although the output exists")
+
+    monkeypatch.setattr(R, "build_report", must_not_run)
+    res = runner.invoke(app, ["report", "--html", str(h), "--pdf", str(tmp_path / "x.pdf")])
+    assert res.exit_code == 2
+    assert "exists" in res.output and "--force" in res.output
+    assert h.read_text() == "keep"
+    # with --force and --json: paths and verdicts; exit code from the verdicts
+    monkeypatch.setattr(R, "build_report", lambda *a, **k: report)
+    res = runner.invoke(app, ["report", "--html", str(h), "--no-pdf", "--cert", str(tmp_path / "c.json"), "--force", "--json"])
+    data = json.loads(res.stdout)
+    assert res.exit_code == (0 if report.success else 1)
+    assert data["html"] == str(h) and data["pdf"] is None
+    assert [v["name"] for v in data["verdicts"]] == list(VERDICT_NAMES)
+    assert [v["status"] for v in data["verdicts"]] == [v.status.value for v in report.verdicts]
+    assert h.read_text().startswith("<!DOCTYPE html>")
+
+
+def test_cli_bad_gainset_exit_2(tmp_path: Path) -> None:
+    from ppmc_verify.cli import app
+
+    res = CliRunner().invoke(app, ["report", str(tmp_path / "missing.toml"), "--html", str(tmp_path / "a.html")])
+    assert res.exit_code == 2
+    assert "does not exist" in res.output
+    assert "Traceback" not in res.output
+
+
+def test_bad_duration_scale() -> None:
+    from ppmc_verify.errors import InputError
+
+    with pytest.raises(InputError, match="duration_scale"):
+        build_report(duration_scale=0.0)
+    with pytest.raises(InputError, match="skip"):
+        build_report(skip=("nonsense",))
+
+
+def test_committed_report_is_full_pipeline() -> None:
+    """The committed report of the paper's configuration comes from the default (full-duration) pipeline."""
+    path = ROOT / "reports" / "paper-pmsm.html"
+    if not path.exists():
+        pytest.skip("reports/paper-pmsm.html not generated yet")
+    text = path.read_text(encoding="utf-8")
+    doc = _parse(text)
+    assert "scaled by" not in " ".join(doc.section_text.get("cases", []))
+    assert list(doc.verdicts) == list(VERDICT_NAMES)
+    assert (ROOT / "reports" / "paper-pmsm.pdf").exists()
