@@ -341,3 +341,20 @@ def test_degenerate_within_rounding() -> None:
     gs = default_gainset().with_updates(**{"controller.l1": 0.1, "controller.l2": 0.7, "controller.k1": 0.07})
     cl = closed_loop(build_model(gs))
     assert 0.1 * 0.7 != 0.07 and cl.degenerate and "within rounding" in cl.degenerate_description
+
+
+def test_law_broadcasts_and_matches_elementwise() -> None:
+    """Arrays broadcast (scalar t, 2-D states); each element equals the scalar call."""
+    cl = closed_loop(build_model(default_gainset()))
+    rng = np.random.default_rng(2)
+    x1 = rng.normal(0, 1, (4, 5))
+    x2 = rng.normal(0, 200, (1, 5))
+    dh = rng.normal(0, 1e3, (4, 1))
+    out = cl.law(0.25, x1, x2, 100.0, dh)
+    assert out.u.shape == out.mode.shape == out.feasible.shape == (4, 5)
+    for i in range(4):
+        for j in range(5):
+            one = cl.law(0.25, x1[i, j], x2[0, j], 100.0, dh[i, 0])
+            assert float(one.u) == pytest.approx(float(out.u[i, j]), rel=1e-12, abs=1e-12)
+            assert int(one.mode) == int(out.mode[i, j])
+    assert {0, 1, 2} >= set(np.unique(out.mode).tolist())
