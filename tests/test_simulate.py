@@ -258,3 +258,39 @@ def test_example_scenarios_load() -> None:
     for f in files:
         s = load_scenario(f)
         assert s.duration > 0
+
+
+# ---- batch ---------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("controller", ["baseline", "ppmc", "ppc"])
+def test_batch_equals_single_runs_variant_by_variant(controller) -> None:
+    from ppmc_verify.scenarios import LoadProfile, Scenario
+    from ppmc_verify.simulate import simulate_batch
+
+    var = {"plant.inertia_error": [-0.1, 0.0, 0.2], "load_scale": [1.0, 2.0, 0.5], "controller.k1": [1600, 1600, 900]}
+    gs = TIGHT if controller == "ppmc" else GS  # tight envelope: the PPMC constraints are active
+    br = simulate_batch(gs, "III", controller, var, duration=1.5, record_traces=True)
+    base = builtin_case("III")
+    for i in range(3):
+        g = gs.with_updates(**{"plant.inertia_error": var["plant.inertia_error"][i], "controller.k1": var["controller.k1"][i]})
+        scaled = Scenario(name="III", duration=base.duration, load=LoadProfile(
+            starts=base.load.starts, texts=tuple(f"({x})*{var['load_scale'][i]}" for x in base.load.texts)))
+        r = simulate(g, scaled, controller, duration=1.5)
+        # with the chattering active mode (spectral radius > 1) rounding differences grow: looser for ppmc
+        np.testing.assert_allclose(br.traces["e"][i], r.e, atol=1e-6 if controller == "ppmc" else 1e-9)
+        m = r.metrics
+        assert br.max_abs_error_ss[i] == pytest.approx(m.max_abs_error_ss, rel=1e-6)
+        assert br.violation_fraction[i] == pytest.approx(m.violation_fraction, abs=1e-3)
+        assert br.max_abs_d[i] == pytest.approx(m.max_abs_d, rel=1e-9)
+        assert br.max_current[i] == pytest.approx(m.max_current, rel=1e-9)
+        if controller == "ppmc":
+            assert br.active_fraction[i] == pytest.approx(m.active_fraction, abs=2e-3)
+
+
+def test_batch_rejects_unknown_keys_and_bad_values() -> None:
+    from ppmc_verify.simulate import simulate_batch
+
+    with pytest.raises(InputError, match="variant key"):
+        simulate_batch(GS, "I", "baseline", {"controller.kx": [1.0]})
+    with pytest.raises(InputError, match="k1"):
+        simulate_batch(GS, "I", "baseline", {"controller.k1": [1.0, -1.0]}, duration=0.1)
