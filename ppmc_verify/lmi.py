@@ -309,18 +309,30 @@ class _Problem:
     def solve(self, L: dict[str, np.ndarray], *, headroom: float | None) -> dict[str, Any]:
         for k in self.keys:
             self.L[k].value = L[k]
+        import cvxpy as cp
+
         t0 = time.perf_counter()
-        self.p1.solve(solver="CLARABEL")
-        info: dict[str, Any] = {"phase1_status": self.p1.status, "status": self.p1.status, "point": "phase 1 (max margin)"}
+        try:
+            self.p1.solve(solver="CLARABEL")
+            status = self.p1.status
+        except cp.error.SolverError:  # Clarabel gave up: a failure, never a verdict
+            status = "solver_error"
+        info: dict[str, Any] = {"phase1_status": status, "status": status, "point": "phase 1 (max margin)"}
+        if status == "solver_error":
+            info.update(max_margin_scaled=None, usable=False, y=None, time=time.perf_counter() - t0)
+            return info
         t_star = None if self.t.value is None else float(self.t.value)
         info["max_margin_scaled"] = t_star
         y = None if self.y.value is None else np.array(self.y.value)
         usable = SOLVER_STATUS.get(self.p1.status, (False, ""))[0]
         if usable and headroom is not None and t_star is not None and t_star > MARGIN_TOL:
             self.tfix.value = headroom * t_star
-            self.p2.solve(solver="CLARABEL")
-            info["phase2_status"] = self.p2.status
-            if SOLVER_STATUS.get(self.p2.status, (False, ""))[0] and self.y.value is not None:
+            try:
+                self.p2.solve(solver="CLARABEL")
+                info["phase2_status"] = self.p2.status
+            except cp.error.SolverError:
+                info["phase2_status"] = "solver_error"
+            if SOLVER_STATUS.get(info["phase2_status"], (False, ""))[0] and self.y.value is not None:
                 y = np.array(self.y.value)
                 info["point"] = f"phase 2: margin fixed at {headroom:g} x max, min ||y||_2"
             else:  # the phase-1 point is a valid (optimal) solution too, only at the edge
@@ -458,17 +470,27 @@ def synthesize(
     variant = variant or multipliers
     exact = exact if exact is not None else exact_system(pwa)
     layout = _Layout.of(pwa)
-    sc = choose_scaling(pwa, enabled=scale)
-    smodes, cols = _scaled(pwa, sc)
+    sc0 = choose_scaling(pwa, enabled=scale)
     names = [m.name for m in pwa.modes]
-    L = _basis_float(layout, smodes, multipliers, names)
-    dims = {k: int(round(math.sqrt(v.shape[0]))) for k, v in L.items()}
     nonneg = tuple(range(layout.offsets[1], layout.ny)) if (multipliers == "nonneg" and sign_constraints and len(layout.names) > 1) else ()
-    prob = _problem(dims, layout.ny, nonneg)
-    info = prob.solve(L, headroom=headroom)
+    # Clarabel's accuracy is sensitive on borderline problems: retry with the time scale moved
+    # by a factor 2 (still exact) before giving up.  Every attempt is recorded.
+    attempts = []
+    for shift in ((0, 1, -1, 2, -2) if scale else (0,)):
+        sc = replace(sc0, time=sc0.time + shift)
+        smodes, cols = _scaled(pwa, sc)
+        L = _basis_float(layout, smodes, multipliers, names)
+        dims = {k: int(round(math.sqrt(v.shape[0]))) for k, v in L.items()}
+        prob = _problem(dims, layout.ny, nonneg)
+        info = prob.solve(L, headroom=headroom)
+        attempts.append({"time_scale_exponent": sc.time, "status": info["status"], "max_margin_scaled": info["max_margin_scaled"]})
+        if info["usable"]:
+            break
     solver = _solver_info() | {k: info[k] for k in ("status", "phase1_status", "time", "max_margin_scaled", "point")}
     if "phase2_status" in info:
         solver["phase2_status"] = info["phase2_status"]
+    if len(attempts) > 1:
+        solver["attempts"] = attempts
     common = dict(variant=variant, multipliers=multipliers, solver=solver, scaling=sc, system=pwa, common=_common)
     t_star = info["max_margin_scaled"]
     if not info["usable"] or info["y"] is None:
@@ -500,6 +522,7 @@ def synthesize(
             q2 = float(np.min((2.0 ** np.array(sc.E_rows[j], dtype=float)) ** 2))
             factor = q2 * (w if k[3] == "U" else 1.0)
         margins[k] = _margin_down(0.9 * lam * factor)
+    Vnum = {k: np.array([[float(x) for x in r] for r in v]) for k, v in V.items()}
     res = None
     for _ in range(4):
         res = ck.check_system(exact, V, margins, multipliers)
@@ -507,7 +530,6 @@ def synthesize(
             break
         margins = {k: v / 8 for k, v in margins.items()}
     assert res is not None
-    Vnum = {k: np.array([[float(x) for x in r] for r in v]) for k, v in V.items()}
     smallest = float(min(margins.values())) if margins else None
     if not res.success:
         return SynthesisResult(status=Status.NOT_ESTABLISHED, margin=t_star, margins=margins, variables=Vnum,
