@@ -7,6 +7,7 @@ The report is built once per session with reduced simulation durations
 
 from __future__ import annotations
 
+import functools
 import json
 import re
 from html.parser import HTMLParser
@@ -84,14 +85,25 @@ def _parse(html: str) -> _Collector:
     return c
 
 
+@functools.lru_cache(maxsize=None)
+def session_report():
+    """One build per test session, shared with test_report_browser.py."""
+    return build_report(duration_scale=SCALE, command="pytest")
+
+
+@functools.lru_cache(maxsize=None)
+def session_html() -> str:
+    return render_html(session_report())
+
+
 @pytest.fixture(scope="session")
 def report():
-    return build_report(duration_scale=SCALE, command="pytest")
+    return session_report()
 
 
 @pytest.fixture(scope="session")
 def html(report) -> str:
-    return render_html(report)
+    return session_html()
 
 
 @pytest.fixture(scope="session")
