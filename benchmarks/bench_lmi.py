@@ -25,12 +25,15 @@ import numpy as np
 warnings.filterwarnings("ignore", message="Solution may be inaccurate")
 
 
+CLOCK = time.process_time  # CPU time of this process: the CI machine is shared (load from other jobs)
+
+
 def _time(fn: Callable[[], Any], repeat: int = 5) -> float:
     ts = []
     for _ in range(repeat):
-        t = time.perf_counter()
+        t = CLOCK()
         fn()
-        ts.append(time.perf_counter() - t)
+        ts.append(CLOCK() - t)
     return statistics.median(ts)
 
 
@@ -75,9 +78,9 @@ def main() -> dict[str, Any]:
     out: dict[str, Any] = {}
 
     # 1. certify (warm) vs naive
-    t_cold0 = time.perf_counter()
+    t_cold0 = CLOCK()
     certify(gs, variant="restricted-jr")
-    out["certify_first_call_s"] = time.perf_counter() - t_cold0
+    out["certify_first_call_s"] = CLOCK() - t_cold0
     out["certify_s"] = _time(lambda: certify(gs, variant="restricted-jr"))
     out["certify_auto_all_variants_s"] = _time(lambda: certify(gs, variant="auto"), repeat=3)
     out["naive_status"] = naive_synthesis(model)
@@ -104,20 +107,24 @@ def main() -> dict[str, Any]:
                                "controller.l1": 2000 * f[2], "controller.l2": 50 * f[3]})
         models.append(build_model(g))
     lmi.synthesize_ppmc(models[0], "restricted-jr", headroom=None, diagnose=False)  # compile once
-    t = time.perf_counter()
+    t, tw = CLOCK(), time.perf_counter()
     reuse = [lmi.synthesize_ppmc(m, "restricted-jr", headroom=None, diagnose=False) for m in models]
-    out["reuse_per_s"] = args.n / (time.perf_counter() - t)
+    out["reuse_per_s"] = args.n / (CLOCK() - t)
+    out["reuse_per_s_wall"] = args.n / (time.perf_counter() - tw)
     k = min(args.n, 20)
-    t = time.perf_counter()
+    t = CLOCK()
     rebuilt = []
     for m in models[:k]:
         lmi._CACHE.clear()
         rebuilt.append(lmi.synthesize_ppmc(m, "restricted-jr", headroom=None, diagnose=False))
-    out["rebuild_per_s"] = k / (time.perf_counter() - t)
+    out["rebuild_per_s"] = k / (CLOCK() - t)
     out["reuse_certified"] = sum(r.success for r in reuse)
     out["agree_on_first_k"] = all(a.status == b.status for a, b in zip(reuse[:k], rebuilt))
     out["n"] = args.n
 
+    import os
+
+    print(f"CPU time of this process (load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
     print(f"{'benchmark':44s} {'tool':>12s} {'reference':>12s} {'ratio':>8s}")
     print(f"{'certify restricted-jr, warm [s] vs naive':44s} {out['certify_s']:12.4f} {out['naive_s']:12.4f} "
           f"{out['naive_s'] / out['certify_s']:8.2f}x")
@@ -130,6 +137,7 @@ def main() -> dict[str, Any]:
     print(f"{'re-solves/s: DPP reuse vs rebuild':44s} {out['reuse_per_s']:12.1f} {out['rebuild_per_s']:12.1f} "
           f"{out['reuse_per_s'] / out['rebuild_per_s']:8.1f}x")
     print(f"{'re-solves/s vs target 50/s':44s} {out['reuse_per_s']:12.1f} {50.0:12.1f} {out['reuse_per_s'] / 50:8.1f}x")
+    print(f"{'re-solves/s (wall clock, same run)':44s} {out['reuse_per_s_wall']:12.1f}")
     print(f"certified {out['reuse_certified']}/{args.n} perturbed gain sets; reuse and rebuild agree: {out['agree_on_first_k']}; "
           f"naive formulation status: {out['naive_status']}")
     return out

@@ -236,7 +236,7 @@ def ultimate_bound(cert: Certificate, eps_inf: float, *, input_index: int = 1, e
         levels.append(level)
         per_mode.append({"mode": md.name, "level": level, "eta": eta, "lambda_max_P": lam_max,
                          "appendix_radius": 2 * lam_max * eps / eta, "_S": S, "_Ppos": Ppos})
-    cstar = max(levels)
+    cstar = max(levels) * (1 + 1e-6)  # the trust-region maximum is computed to ~1e-9 relative: round up
     e_bounds = []
     for pm in per_mode:
         s = pm.pop("_S")[e_index]
