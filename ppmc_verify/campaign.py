@@ -17,8 +17,9 @@ runs on the same executors, with the same seeds and the same resumable table.
   at ``confidence`` (Clopper-Pearson ``"exact"`` by default, or ``"wilson"``,
   via :func:`scipy.stats.binomtest`), overall and per combination of the grid
   axes (e.g. per measurement method);
-* the worst case found: the run with the largest metric, its parameters and
-  its metrics.
+* the worst case found: the run with the largest metric (ties -- e.g. no
+  violation at all -- broken by the smallest ``sim.min_envelope_margin``, the
+  closest call), its parameters and its metrics.
 
 Runs whose gain set is invalid or whose simulation raised are not counted in
 n; they are reported as ``n_invalid`` / ``n_error``.
@@ -183,7 +184,14 @@ def summarise_campaign(table: SweepTable, spec: SweepSpec, *, gainset_name: str 
             groups.append(_estimate(sum(violated(r) for r in rs), len(rs), conf, method, dict(zip(gkeys, key))))
     worst = None
     if ok:
-        w = max(ok, key=lambda r: (math.inf if math.isnan(float(r[metric])) else float(r[metric]), -r["point_id"]))
+        def badness(r: dict[str, Any]) -> tuple[float, float, int]:
+            v = float(r[metric])
+            # ties (typically: no violation anywhere, all 0) are broken by the closest call
+            margin = r.get("sim.min_envelope_margin")
+            tie = -float(margin) if isinstance(margin, (int, float)) and not isinstance(margin, bool) and math.isfinite(margin) else -math.inf
+            return (math.inf if math.isnan(v) else v, tie, -int(r["point_id"]))
+
+        w = max(ok, key=badness)
         worst = {
             "point_id": w["point_id"],
             "metric": metric,

@@ -1069,8 +1069,15 @@ def _map_grid(table: SweepTable, spec: SweepSpec, col: str, kind: str) -> tuple[
     return xs, ys, z
 
 
-def _tick(v: Any) -> str:
-    return f"{v:.4g}" if isinstance(v, float) else str(v)
+def _ticks(values: Sequence[Any]) -> list[str]:
+    """Tick labels with the fewest significant digits (>= 3) that keep neighbours distinct."""
+    if not all(isinstance(v, float) for v in values):
+        return [str(v) for v in values]
+    for digits in range(3, 13):
+        labels = [f"{v:.{digits}g}" for v in values]
+        if len(set(labels)) == len(labels):
+            return labels
+    return [repr(v) for v in values]
 
 
 def write_maps(
@@ -1143,8 +1150,8 @@ def write_maps(
                             axp.text(i, j, f"{v:.3g}", ha="center", va="center", fontsize=7)
             step_x = max(1, len(xs) // 10)
             step_y = max(1, len(ys) // 10)
-            axp.set_xticks(range(0, len(xs), step_x), [_tick(v) for v in xs[::step_x]], rotation=45)
-            axp.set_yticks(range(0, len(ys), step_y), [_tick(v) for v in ys[::step_y]])
+            axp.set_xticks(range(0, len(xs), step_x), _ticks(xs[::step_x]), rotation=45)
+            axp.set_yticks(range(0, len(ys), step_y), _ticks(ys[::step_y]))
         else:
             st = np.array([s == STATUS_OK for s in table.column("status")])
             xv = np.array([v if isinstance(v, (int, float)) else np.nan for v in table.column(spec.maps.x)], dtype=float)
@@ -1278,9 +1285,10 @@ def lmi_evaluator(spec: SweepSpec) -> Evaluator:
     evidence (slower; turns "not established" into "fails" where it finds it).
 
     Columns: ``lmi.certified`` (some variant HOLDS: a certificate found *and*
-    passed the exact rational check), ``lmi.variant`` (the first such), and per
+    passed the exact rational check), ``lmi.variant`` (the first such), per
     variant v ``lmi.status_v``, ``lmi.margin_v`` (the smallest stated margin of a
-    certificate; otherwise the solver's best margin, not a certificate).
+    certificate; otherwise the solver's best margin, not a certificate), and
+    ``lmi.detail`` (the message of every variant that did not hold).
     """
     try:
         from .lmi import synthesize_ppmc
@@ -1294,6 +1302,7 @@ def lmi_evaluator(spec: SweepSpec) -> Evaluator:
     cols = ["lmi.certified", "lmi.variant"]
     for v in variants:
         cols += [f"lmi.status_{v}", f"lmi.margin_{v}"]
+    cols.append("lmi.detail")
 
     def evaluate(gainsets: Sequence[GainSet], spec: SweepSpec, points: Sequence[Point]) -> list[dict[str, Any]]:
         import warnings
@@ -1302,6 +1311,7 @@ def lmi_evaluator(spec: SweepSpec) -> Evaluator:
         for gs in gainsets:
             model = build_model(gs)
             row: dict[str, Any] = {"lmi.certified": False, "lmi.variant": ""}
+            details: list[str] = []
             for v in variants:
                 # The compiled problems are shared by the threads of a process (Dask workers with
                 # several threads): cvxpy Parameters are not thread-safe, so one solve at a time.
@@ -1313,6 +1323,9 @@ def lmi_evaluator(spec: SweepSpec) -> Evaluator:
                 row[f"lmi.margin_{v}"] = res.margin
                 if res.success and not row["lmi.certified"]:
                     row["lmi.certified"], row["lmi.variant"] = True, v
+                if not res.success:
+                    details.append(f"{v}: {res.message}")
+            row["lmi.detail"] = "; ".join(details)
             rows.append(row)
         return rows
 
@@ -1365,6 +1378,25 @@ def point_scenario(spec: SweepSpec, point: Point) -> Any:
     return dataclasses.replace(scn, **changes) if changes else scn
 
 
+def min_envelope_margin(e: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> float:
+    """Smallest distance of e inside -p1 <= e <= p2 over the run [rad]; negative when outside.
+
+    min_k min(e_k + p1_k, p2_k - e_k) over the samples from the first one inside the
+    envelope (all samples if it never enters) -- the same window as the simulation's
+    violation metrics.  It ranks runs that all stay inside: the smallest value is the
+    closest call.  NaN samples (a diverged run stops early) are ignored; NaN if none.
+    """
+    e, p1, p2 = (np.asarray(x, dtype=float) for x in (e, p1, p2))
+    dist = np.minimum(e + p1, p2 - e)
+    ok = np.isfinite(dist)
+    if not ok.any():
+        return math.nan
+    inside = ok & (dist >= 0)
+    first = int(np.argmax(inside)) if inside.any() else 0
+    tail = dist[first:]
+    return float(np.min(tail[np.isfinite(tail)]))
+
+
 def simulation_evaluator(spec: SweepSpec) -> Evaluator:
     """Simulation metrics per point (:func:`ppmc_verify.simulate.simulate`).
 
@@ -1374,7 +1406,8 @@ def simulation_evaluator(spec: SweepSpec) -> Evaluator:
     (default: the scenario's).  Measurement effects come from the point's gain
     set (``implementation.velocity``, ``implementation.encoder_lines``), the
     inertia mismatch from ``plant.inertia_error``.  Columns ``sim.<metric>``
-    for the metrics in :data:`SIM_METRICS` and ``sim.applicable``.
+    for the metrics in :data:`SIM_METRICS`, ``sim.applicable`` and
+    ``sim.min_envelope_margin`` (:func:`min_envelope_margin`).
     """
     try:
         from .simulate import CONTROLLERS, simulate
@@ -1393,7 +1426,7 @@ def simulation_evaluator(spec: SweepSpec) -> Evaluator:
     case = opt.get("case", "I")
     if not isinstance(case, str):
         raise InputError(f"simulation.case = {case!r}: must be I, II, III or a scenario TOML file")
-    cols = ("sim.applicable",) + tuple(f"sim.{m}" for m in SIM_METRICS)
+    cols = ("sim.applicable",) + tuple(f"sim.{m}" for m in SIM_METRICS) + ("sim.min_envelope_margin",)
 
     def evaluate(gainsets: Sequence[GainSet], spec: SweepSpec, points: Sequence[Point]) -> list[dict[str, Any]]:
         rows = []
@@ -1403,10 +1436,11 @@ def simulation_evaluator(spec: SweepSpec) -> Evaluator:
             md = res.metrics.to_dict()
             row = {f"sim.{m}": md.get(m) for m in SIM_METRICS}
             row["sim.applicable"] = res.applicable
+            row["sim.min_envelope_margin"] = min_envelope_margin(res.e, res.p1, res.p2)
             rows.append(row)
         return rows
 
-    maps = (("sim.max_violation", "excess"), ("sim.rms_error_ss", "excess"))
+    maps = (("sim.max_violation", "excess"), ("sim.min_envelope_margin", "margin"), ("sim.rms_error_ss", "excess"))
     return Evaluator("simulation", cols, evaluate, maps)
 
 

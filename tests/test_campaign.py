@@ -141,3 +141,15 @@ def test_cli_default_campaign_json(tmp_path):
     assert {g["group"]["implementation.velocity"] for g in c["groups"]} == {"encoder", "backward_difference"}
     r = CliRunner().invoke(app, ["sweep", "--campaign", "--samples", "0"])
     assert r.exit_code == 2 and "--samples = 0" in r.stderr
+
+
+def test_min_envelope_margin_by_hand():
+    import numpy as np
+
+    p1 = np.full(5, 1.0)
+    p2 = np.full(5, 0.5)
+    # starts outside (e = -2 < -p1), enters at k = 1; the margins afterwards are 0.5, 0.1, 0.3, 0.4
+    e = np.array([-2.0, -0.5, 0.4, -0.7, 0.1])
+    assert S.min_envelope_margin(e, p1, p2) == pytest.approx(0.1)
+    e2 = np.array([0.0, 0.0, 0.7, 0.0, np.nan])  # leaves by 0.2 at k = 2; a diverged tail is ignored
+    assert S.min_envelope_margin(e2, p1, p2) == pytest.approx(-0.2)

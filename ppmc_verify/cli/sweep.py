@@ -81,7 +81,7 @@ def sweep(
         with progress(show_progress(json_output), f"sweep {sp.name}", total=sp.n_points) as advance:
             result = run_sweep(sp, gs, out=out_path, executor=executor, resume=resume, force=force, progress=advance)
     except KeyboardInterrupt:
-        err_console.print(f"interrupted; finished points are in '{out_path}' -- run the same command again to resume", markup=False)
+        err_console.print(f"interrupted; finished points are in '{out_path}' -- run the same command again to resume", markup=False, soft_wrap=True)
         raise typer.Exit(130) from None
     finally:
         executor.close()
@@ -96,20 +96,25 @@ def sweep(
             data["campaign"] = camp.as_dict()
         print_json(data)
         raise typer.Exit(EXIT_OK)
-    console.print(f"sweep '{sp.name}' on gain set '{gs.name}': {result.message}", markup=False)
-    console.print(f"table: {out_path}", markup=False)
+    console.print(f"sweep '{sp.name}' on gain set '{gs.name}': {result.message}", markup=False, soft_wrap=True)
+    console.print(f"table: {out_path}", markup=False, soft_wrap=True)
     for p in map_paths:
-        console.print(f"map: {p}", markup=False)
+        console.print(f"map: {p}", markup=False, soft_wrap=True)
     if camp is not None:
-        console.print(f"campaign: {camp.message}", markup=False)
+        console.print(f"campaign: {camp.message}", markup=False, soft_wrap=True)
         for g in camp.groups:
             label = ", ".join(f"{k}={v}" for k, v in g.group.items())
             console.print(
-                f"  {label}: {g.k}/{g.n} = {g.probability:.4g}, interval [{g.low:.4g}, {g.high:.4g}]", markup=False
+                f"  {label}: {g.k}/{g.n} = {g.probability:.4g}, interval [{g.low:.4g}, {g.high:.4g}]", markup=False, soft_wrap=True
             )
         if camp.worst is not None:
             params = ", ".join(f"{k}={v:.6g}" if isinstance(v, float) else f"{k}={v}" for k, v in camp.worst["parameters"].items())
-            console.print(f"  worst case: point {camp.worst['point_id']}, {camp.metric} = {camp.worst['value']:.6g} at {params}", markup=False)
+            mm = camp.worst["metrics"].get("sim.min_envelope_margin")
+            closest = f", min envelope margin {mm:.6g} rad" if isinstance(mm, float) else ""
+            console.print(
+                f"  worst case: point {camp.worst['point_id']}, {camp.metric} = {camp.worst['value']:.6g}{closest} at {params}",
+                markup=False, soft_wrap=True,
+            )
     raise typer.Exit(EXIT_OK)
 
 
