@@ -1,0 +1,271 @@
+"""Validation of a certificate by simulation (issue #5): the PMSM under the certified PPMC.
+
+For each run (Cases I-III of the certificate's gain set, plus a spread of initial errors
+inside and outside C-bar under Case I's load, with the gain set's inertia error and with
+the nominal inertia so that Assumption 1 can hold) this module reports two comparisons.
+Disagreements are reported, never hidden.
+
+1. **Theorem 1 (envelope).**  Preconditions checked on the run: x(0) in C-bar
+   (h1, h2, phi1, psi1 >= 0 at t = 0, (12)-(14)), (17) i.e. sigma_i(t) >= 0 on the horizon,
+   and Assumption 1 along the run: max|d| <= delta0 and max|d'| <= delta1 (d' as the
+   sample-to-sample difference, so current steps count).  When all hold, the envelope
+   -p1 <= e <= p2 must hold at every sample; a violation is a *disagreement*.  When one
+   fails, the run is *not covered* by the theorem (the envelope outcome is still reported).
+   The observer bound |e_d| <= eps(t) of (10)-(11), on which the proof rests, is reported
+   as a diagnostic.
+
+2. **Theorem 2 (certificate).**  V of (36) from the certificate
+   (:func:`ppmc_verify.certificate.lyapunov_value`) along the true error state, with the
+   run's sigma_i(t).  The certificate's ultimate bound (``ultimate_bound``: level c* for
+   |e_d| <= eps_inf = delta1/L with sigma_i' -> 0) is the set {V <= c*}.  At samples where
+   the bound's assumptions hold (|e_d| <= eps_inf and |sigma_i'| <= 1e-2 eps_inf) and
+   V > c*, V must decrease to the next sample; an increase there is a *disagreement*
+   (for a sampled-data run it is evidence that the DSP loop is not the certified
+   continuous-time loop).  Samples where the assumptions fail are counted, not judged.
+
+``validate_certificate(cert, gainset)`` returns a :class:`ValidationResult` whose
+``to_dict()`` is the certificate's ``validation`` block.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .gainset import GainSet, gainset_from_dict
+from .model import Model
+from .scenarios import BUILTIN_CASES, Scenario
+from .simulate import SimulationResult, model_for, simulate
+from .status import Status
+
+SIGMA_DOT_TOL = 1e-2  # |sigma_i'| <= SIGMA_DOT_TOL * eps_inf counts as "sigma_i' -> 0"
+
+
+@dataclass(frozen=True, kw_only=True)
+class ValidationRun:
+    """One simulated run and its comparison with Theorem 1 and the certificate."""
+
+    name: str
+    case: str
+    continuous: bool
+    inertia_error: float
+    e0: float
+    e_dot0: float
+    x0_in_Cbar: bool
+    sigma_nonnegative: bool
+    d_within_delta0: bool
+    d_dot_within_delta1: bool
+    max_abs_d: float
+    max_abs_d_dot: float
+    preconditions_hold: bool
+    envelope_held: bool
+    violation_fraction: float
+    max_violation: float
+    entry_time: float | None
+    observer_bound_held: bool
+    max_e_d_over_eps: float
+    theorem1: str  # "agrees" | "disagrees" | "not covered"
+    V_samples_checked: int
+    V_increases: int
+    V_increases_unjudged: int  # increases while V > level at samples where the bound's assumptions fail
+    V_first_increase_t: float | None
+    V_entered_bound_set: bool
+    V_final: float | None
+    certificate: str  # "agrees" | "disagrees" | "not covered" | "skipped"
+    diverged: bool
+    message: str
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in asdict(self).items()}
+
+
+@dataclass(frozen=True, kw_only=True)
+class ValidationResult:
+    """Outcome of :func:`validate_certificate` (status, message, per-run rows)."""
+
+    status: Status
+    message: str
+    runs: tuple[ValidationRun, ...]
+    level: float | None
+    eps_inf: float | None
+    seconds: float
+    interpretation: tuple[str, ...] = field(default=())
+
+    @property
+    def success(self) -> bool:
+        return self.status.success
+
+    @property
+    def disagreements(self) -> tuple[ValidationRun, ...]:
+        return tuple(r for r in self.runs if "disagrees" in (r.theorem1, r.certificate))
+
+    def to_dict(self) -> dict[str, Any]:
+        """The certificate's ``validation`` block."""
+        from . import __version__
+
+        return {
+            "status": self.status.value,
+            "message": self.message,
+            "tool": {"name": "ppmc-verify", "version": __version__},
+            "method": "simulation of the PMSM (30) under the PPMC (ppmc_verify.validate)",
+            "ultimate_bound_level": self.level,
+            "eps_inf": self.eps_inf,
+            "n_runs": len(self.runs),
+            "n_disagreements": len(self.disagreements),
+            "runs": [r.to_dict() for r in self.runs],
+            "interpretation": list(self.interpretation),
+            "seconds": self.seconds,
+        }
+
+
+def _in_Cbar(model: Model, x1: float, x2: float) -> bool:
+    """x(0) in C-bar = C10 & C11 & C20 & C21 of (14) at t = 0 (h of (12), phi1/psi1 of (13))."""
+    p1, dp1 = float(model.p1.p(0.0)), float(model.p1.dp(0.0))
+    p2, dp2 = float(model.p2.p(0.0)), float(model.p2.dp(0.0))
+    h1, h2 = x1 + p1, p2 - x1
+    phi1 = (x2 + dp1) + model.l1 * h1
+    psi1 = (dp2 - x2) + model.l1 * h2
+    return h1 >= 0 and h2 >= 0 and phi1 >= 0 and psi1 >= 0
+
+
+def _judge(cert: Any, run: SimulationResult, model: Model, level: float | None, eps_inf: float | None,
+           name: str, inertia_error: float) -> ValidationRun:
+    from .certificate import lyapunov_value
+
+    t = run.t
+    ok = np.isfinite(run.e)
+    m = run.metrics
+    x1_0, x2_0 = float(run.e[0]), float(run.e_dot[0])
+    s1, s2 = model.sigma1(t), model.sigma2(t)
+    sigma_ok = bool(np.all(s1 >= 0) and np.all(s2 >= 0))
+    in_cbar = _in_Cbar(model, x1_0, x2_0)
+    pre = in_cbar and sigma_ok and m.d_within_delta0 and m.d_dot_within_delta1 and not m.diverged
+    held = m.violation_fraction == 0.0 and m.starts_inside
+    eps_t = model.eps(t)
+    e_d = run.d - run.d_hat
+    ratio = float(np.nanmax(np.abs(e_d[ok]) / eps_t[ok])) if ok.any() else math.nan
+    if pre:
+        th1 = "agrees" if held else "disagrees"
+    else:
+        th1 = "not covered"
+    msgs = []
+    if th1 == "disagrees":
+        msgs.append(f"Theorem 1's preconditions held but the envelope was left (max violation {m.max_violation:.3g} rad)")
+    # certificate: V along the run
+    cst, n_chk, n_inc, t_inc, entered, v_final, n_unj = "skipped", 0, 0, None, False, None, 0
+    if level is not None and eps_inf is not None and ok.sum() > 2:
+        X = np.column_stack([run.e[ok], run.e_dot[ok]])
+        V, _mode = lyapunov_value(cert, X, s1[ok], s2[ok])
+        tt = t[ok]
+        ds1 = np.abs(model.sigma1.derivative()(tt))
+        ds2 = np.abs(model.sigma2.derivative()(tt))
+        assume = (np.abs(e_d[ok]) <= eps_inf) & (ds1 <= SIGMA_DOT_TOL * eps_inf) & (ds2 <= SIGMA_DOT_TOL * eps_inf)
+        outside = V > level
+        chk = assume[:-1] & outside[:-1]
+        inc = chk & (V[1:] >= V[:-1])
+        n_chk, n_inc = int(chk.sum()), int(inc.sum())
+        n_unj = int(np.sum(~assume[:-1] & outside[:-1] & (V[1:] >= V[:-1])))
+        t_inc = float(tt[:-1][inc][0]) if n_inc else None
+        entered = bool(np.any(~outside))
+        v_final = float(V[-1])
+        if n_chk == 0:
+            cst = "not covered"
+        else:
+            cst = "disagrees" if n_inc else "agrees"
+        if n_inc:
+            msgs.append(f"V increased outside the ultimate-bound set at {n_inc} of {n_chk} checked samples "
+                        f"(first at t = {t_inc:.4g} s)")
+    if not msgs:
+        msgs.append("no disagreement")
+    return ValidationRun(
+        name=name, case=run.case, continuous=run.continuous, inertia_error=inertia_error, e0=x1_0, e_dot0=x2_0,
+        x0_in_Cbar=in_cbar, sigma_nonnegative=sigma_ok, d_within_delta0=m.d_within_delta0,
+        d_dot_within_delta1=m.d_dot_within_delta1, max_abs_d=m.max_abs_d, max_abs_d_dot=m.max_abs_d_dot,
+        preconditions_hold=pre, envelope_held=held, violation_fraction=m.violation_fraction,
+        max_violation=m.max_violation, entry_time=m.entry_time, observer_bound_held=bool(ratio <= 1.0),
+        max_e_d_over_eps=ratio, theorem1=th1, V_samples_checked=n_chk, V_increases=n_inc, V_first_increase_t=t_inc, V_increases_unjudged=n_unj,
+        V_entered_bound_set=entered, V_final=v_final, certificate=cst, diverged=m.diverged, message="; ".join(msgs),
+    )
+
+
+def validation_runs(gs: GainSet, *, spread_duration: float = 3.0) -> list[tuple[str, GainSet, Scenario]]:
+    """The run list: Cases I-III, and initial errors in/out of C-bar x {gain set's, nominal} inertia."""
+    out: list[tuple[str, GainSet, Scenario]] = [(f"case {c}", gs, BUILTIN_CASES[c]) for c in ("I", "II", "III")]
+    base = BUILTIN_CASES["I"]
+    m = model_for(gs, base)
+    p1, p2 = float(m.p1.p(0.0)), float(m.p2.p(0.0))
+    th_d0, w_d0 = float(m.reference(0.0)), float(m.reference(0.0, 1))
+    fractions = (("on reference", 0.0), ("0.5 p2(0)", 0.5 * p2), ("-0.5 p1(0)", -0.5 * p1), ("0.95 p2(0)", 0.95 * p2),
+                 ("1.5 p2(0) (outside)", 1.5 * p2), ("-1.5 p1(0) (outside)", -1.5 * p1))
+    ie = gs.plant.inertia_error if hasattr(gs.plant, "inertia_error") else 0.0
+    for inertia in sorted({ie, 0.0}, reverse=True):
+        g = gs.with_updates(**{"plant.inertia_error": inertia})
+        for label, e0 in fractions:
+            scn = Scenario(name=f"e(0) = {label}, inertia error {inertia:+g}", duration=spread_duration, load=base.load,
+                           theta0=th_d0 + e0, omega0=w_d0, performance=None,
+                           description="validation spread under Case I's load")
+            out.append((scn.name, g, scn))
+    return out
+
+
+def validate_certificate(cert: Any, gainset: GainSet | None = None, *, continuous: bool = False,
+                         spread_duration: float = 3.0) -> ValidationResult:
+    """Validate a PPMC certificate by simulation (module docstring).
+
+    Parameters
+    ----------
+    cert : :class:`ppmc_verify.certificate.Certificate` or its JSON dict (kind ``"ppmc"``).
+    gainset : the gain set to simulate; default the certificate's own (``cert["gainset"]``).
+    continuous : run the controller in continuous time (the certified loop) instead of at the
+        DSP rate with ZOH.
+    spread_duration : duration of the initial-state spread runs [s].
+    """
+    from .certificate import Certificate
+
+    t0 = time.perf_counter()
+    c = cert if isinstance(cert, Certificate) else Certificate(cert)
+    if c.kind != "ppmc":
+        return ValidationResult(status=Status.SKIPPED, message="validation by simulation needs a PPMC certificate "
+                                f"(kind {c.kind!r})", runs=(), level=None, eps_inf=None, seconds=0.0)
+    gs = gainset if gainset is not None else gainset_from_dict(c.data["gainset"], source="certificate gainset")
+    ub = c.data.get("ultimate_bound")
+    level = eps_inf = None
+    if isinstance(ub, dict) and "level" in ub and "eps_inf" in ub:
+        level, eps_inf = float(ub["level"]), float(ub["eps_inf"])
+    rows = []
+    for name, g, scn in validation_runs(gs, spread_duration=spread_duration):
+        run = simulate(g, scn, "ppmc", continuous=continuous)
+        rows.append(_judge(c, run, model_for(g, scn), level, eps_inf, name,
+                           float(getattr(g.plant, "inertia_error", 0.0))))
+    dis = [r for r in rows if "disagrees" in (r.theorem1, r.certificate)]
+    covered = [r for r in rows if r.theorem1 == "agrees" or r.certificate == "agrees"]
+    mode = "continuous-time" if continuous else f"sampled-data ({gs.controller.sample_rate:g} Hz, ZOH)"
+    if dis:
+        status = Status.FAILS
+        msg = (f"{len(dis)} of {len(rows)} {mode} runs disagree with the certificate or Theorem 1: "
+               + "; ".join(f"{r.name}: {r.message}" for r in dis[:3]) + (" ..." if len(dis) > 3 else ""))
+    elif covered:
+        status = Status.HOLDS
+        msg = (f"{len(rows)} {mode} runs: no disagreement ({sum(r.theorem1 == 'agrees' for r in rows)} covered by "
+               f"Theorem 1, {sum(r.certificate == 'agrees' for r in rows)} with V checked outside the bound set)")
+    else:
+        status = Status.NOT_ESTABLISHED
+        msg = f"{len(rows)} {mode} runs: no run satisfied the preconditions of either comparison"
+    if level is None:
+        msg += "; V check skipped: the certificate has no ultimate_bound level"
+    interp = (
+        "Theorem 1 compared only on runs whose preconditions hold (x(0) in C-bar, (17) on the horizon, "
+        "max|d| <= delta0, max|d'| <= delta1 with d' per sample)",
+        f"V checked where |e_d| <= eps_inf and |sigma_i'| <= {SIGMA_DOT_TOL:g} eps_inf and V > level: it must decrease "
+        "to the next sample",
+        f"simulation mode: {mode}; the certificate is for the continuous-time loop",
+    )
+    return ValidationResult(status=status, message=msg, runs=tuple(rows), level=level, eps_inf=eps_inf,
+                            seconds=time.perf_counter() - t0, interpretation=interp)
+
+
+__all__ = ["validate_certificate", "ValidationResult", "ValidationRun", "validation_runs"]

@@ -1,0 +1,70 @@
+"""Certificate validation by simulation: Theorem 1 on covered runs, V along trajectories, tampering."""
+
+from __future__ import annotations
+
+import copy
+import json
+from pathlib import Path
+
+import pytest
+
+from ppmc_verify.certificate import load_certificate
+from ppmc_verify.status import Status
+from ppmc_verify.validate import validate_certificate
+
+CERT = Path(__file__).resolve().parents[1] / "certificates" / "paper-pmsm.json"
+
+
+@pytest.fixture(scope="module")
+def cert():
+    if not CERT.exists():
+        pytest.skip("certificates/paper-pmsm.json not present")
+    return load_certificate(CERT)
+
+
+@pytest.fixture(scope="module")
+def result(cert):
+    return validate_certificate(cert, spread_duration=3.5)
+
+
+def test_runs_cover_inside_and_outside_cbar(result) -> None:
+    names = [r.name for r in result.runs]
+    assert names[:3] == ["case I", "case II", "case III"]
+    assert any(r.x0_in_Cbar for r in result.runs) and any(not r.x0_in_Cbar for r in result.runs)
+    # Case II starts outside the envelope (and hence outside C-bar)
+    assert not result.runs[1].x0_in_Cbar
+
+
+def test_theorem1_agrees_where_its_preconditions_hold(result) -> None:
+    covered = [r for r in result.runs if r.preconditions_hold]
+    assert covered, "the nominal-inertia spread must satisfy Assumption 1 with the paper's delta"
+    for r in covered:
+        assert r.theorem1 == "agrees", r
+        assert r.envelope_held and r.violation_fraction == 0.0
+    for r in result.runs:
+        if not r.preconditions_hold:
+            assert r.theorem1 == "not covered"
+
+
+def test_validation_block_is_json(result) -> None:
+    block = result.to_dict()
+    text = json.dumps(block, allow_nan=False)
+    assert block["n_runs"] == len(result.runs) and block["status"] in ("holds", "fails", "not established")
+    assert "ultimate_bound_level" in json.loads(text)
+
+
+def test_paper_gainset_assumption1_fails_with_the_inertia_mismatch(result) -> None:
+    # the reported d' of the paper's runs exceeds delta1: the mismatch term (b_true - b) di/dt
+    case1 = result.runs[0]
+    assert not case1.d_dot_within_delta1 and case1.max_abs_d_dot > 12000.0
+
+
+def test_a_wrong_certificate_is_reported(cert) -> None:
+    # V = -|x|^2 with every state "outside" the bound set: V increases as the error converges
+    data = copy.deepcopy(cert.data)
+    data["variables"]["T"] = [["-1", "0", "0"], ["0", "-1", "0"], ["0", "0", "-1"]]
+    data["ultimate_bound"]["level"] = -1e12
+    bad = validate_certificate(data, spread_duration=3.5)
+    assert bad.status is Status.FAILS
+    assert bad.disagreements and any(r.certificate == "disagrees" for r in bad.runs)
+    assert "V increased" in bad.message
