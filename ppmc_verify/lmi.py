@@ -83,7 +83,11 @@ SOLVER_STATUS: dict[str, tuple[bool, str]] = {
     "solver_error": (False, "solver error"),
 }
 
-MARGIN_TOL = 1e-7  # phase-1 margins below this (scaled problem, |y| <= 1) are "no margin"
+MARGIN_TOL = 1e-7
+# Clarabel with default tolerances; static regularisation 1e-7 instead of 1e-8 because on these
+# small, badly scaled SDPs the default stalls at "AlmostSolved" on a few percent of gain sets
+# (measured: 4/43 -> 0/43).  The exact check, not the solver, decides what is certified.
+CLARABEL_OPTIONS: dict[str, Any] = {"static_regularization_constant": 1e-7}  # phase-1 margins below this (scaled problem, |y| <= 1) are "no margin"
 
 
 # ---------------------------------------------------------------- exact systems and scaling
@@ -313,7 +317,7 @@ class _Problem:
 
         t0 = time.perf_counter()
         try:
-            self.p1.solve(solver="CLARABEL")
+            self.p1.solve(solver="CLARABEL", **CLARABEL_OPTIONS)
             status = self.p1.status
         except cp.error.SolverError:  # Clarabel gave up: a failure, never a verdict
             status = "solver_error"
@@ -328,7 +332,7 @@ class _Problem:
         if usable and headroom is not None and t_star is not None and t_star > MARGIN_TOL:
             self.tfix.value = headroom * t_star
             try:
-                self.p2.solve(solver="CLARABEL")
+                self.p2.solve(solver="CLARABEL", **CLARABEL_OPTIONS)
                 info["phase2_status"] = self.p2.status
             except cp.error.SolverError:
                 info["phase2_status"] = "solver_error"
@@ -398,7 +402,8 @@ class SynthesisResult:
 def _solver_info() -> dict[str, Any]:
     import clarabel
 
-    return {"name": "CLARABEL", "version": getattr(clarabel, "__version__", "unknown"), "via": "cvxpy"}
+    return {"name": "CLARABEL", "version": getattr(clarabel, "__version__", "unknown"), "via": "cvxpy",
+            "options": dict(CLARABEL_OPTIONS)}
 
 
 def _round(x: float, nonneg: bool) -> Fraction:
@@ -627,7 +632,7 @@ def _farkas(L: dict[str, np.ndarray], nonneg: tuple[int, ...]) -> dict[str, Any]
         cons.append(g[list(nonneg)] <= 0)
     prob = cp.Problem(cp.Minimize(0), cons)
     try:
-        prob.solve(solver="CLARABEL")
+        prob.solve(solver="CLARABEL", **CLARABEL_OPTIONS)
     except Exception:  # noqa: BLE001 - a failed dual solve is just "no evidence"
         return None
     if prob.status != "optimal":
