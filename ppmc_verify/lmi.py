@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from typing import Any, Literal
@@ -317,7 +318,9 @@ class _Problem:
 
         t0 = time.perf_counter()
         try:
-            self.p1.solve(solver="CLARABEL", **CLARABEL_OPTIONS)
+            with warnings.catch_warnings():  # the status is handled through SOLVER_STATUS, not a warning
+                warnings.simplefilter("ignore", UserWarning)
+                self.p1.solve(solver="CLARABEL", **CLARABEL_OPTIONS)
             status = self.p1.status
         except cp.error.SolverError:  # Clarabel gave up: a failure, never a verdict
             status = "solver_error"
@@ -332,7 +335,9 @@ class _Problem:
         if usable and headroom is not None and t_star is not None and t_star > MARGIN_TOL:
             self.tfix.value = headroom * t_star
             try:
-                self.p2.solve(solver="CLARABEL", **CLARABEL_OPTIONS)
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", UserWarning)
+                    self.p2.solve(solver="CLARABEL", **CLARABEL_OPTIONS)
                 info["phase2_status"] = self.p2.status
             except cp.error.SolverError:
                 info["phase2_status"] = "solver_error"
@@ -632,7 +637,9 @@ def _farkas(L: dict[str, np.ndarray], nonneg: tuple[int, ...]) -> dict[str, Any]
         cons.append(g[list(nonneg)] <= 0)
     prob = cp.Problem(cp.Minimize(0), cons)
     try:
-        prob.solve(solver="CLARABEL", **CLARABEL_OPTIONS)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            prob.solve(solver="CLARABEL", **CLARABEL_OPTIONS)
     except Exception:  # noqa: BLE001 - a failed dual solve is just "no evidence"
         return None
     if prob.status != "optimal":

@@ -262,3 +262,10 @@ def test_shipped_certificate_rechecks(path: Path) -> None:
 def test_library_certify_matches_cli_status() -> None:
     out = certify(variant="restricted-pd")
     assert out.status is Status.FAILS and out.certificate is None
+
+
+def test_with_validation_is_a_copy_and_stays_valid(paper_cert) -> None:
+    cert = load_certificate(paper_cert)
+    v = cert.with_validation({"runs": 3, "max_V_increase": 0.0})
+    assert cert.data["validation"] is None and v.data["validation"]["runs"] == 3
+    assert ck.check_certificate(json.loads(v.to_json())).success

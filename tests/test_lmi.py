@@ -146,3 +146,40 @@ def test_condition_rows_contract(model, results) -> None:
         assert set(r) >= {"equation", "i", "holds", "worst_t", "value", "required", "margin", "detail"}
         assert r["equation"] == "(29)" and r["i"] is None and r["worst_t"] is None
     assert [r["holds"] for r in rows if r["variant"] == "literal"] == [False]
+
+
+def test_piecewise_form_needed_for_some_gains_farkas_checked() -> None:
+    """l1 = 5, l2 = 3: restricted-jr certifies, the common quadratic form is infeasible (dual checked)."""
+    m = build_model(default_gainset().with_updates(**{"controller.l1": 5.0, "controller.l2": 3.0}))
+    jr = lmi.synthesize_ppmc(m, "restricted-jr")
+    common = lmi.synthesize_ppmc(m, "common")
+    assert jr.status is Status.HOLDS, jr.message
+    assert common.status is Status.FAILS and common.infeasibility["verified"]
+    # independent reading of the Farkas certificate: sum_k <Z_k, B_k(y)> <= 0 for admissible y,
+    # although B_k(y) > 0 for all k would make it positive (sum tr Z_k = 1)
+    Z = {k: np.array(v) for k, v in common.infeasibility["Z"].items()}
+    assert sum(np.trace(z) for z in Z.values()) == pytest.approx(1.0, abs=1e-7)
+    assert all(np.linalg.eigvalsh(z)[0] > -1e-8 for z in Z.values())
+    pwa = lmi._common_pwa(lmi.ppmc_pwa(m, "common"), np.array([[1.0, 0, 0], [0, 1.0, 0]]))
+    smodes, _ = lmi._scaled(pwa, lmi.replace(common.scaling))
+    layout = lmi._Layout.of(pwa)
+    rng = np.random.default_rng(2)
+    for _ in range(200):
+        y = rng.normal(size=layout.ny)
+        y[layout.offsets[1]:] = np.abs(y[layout.offsets[1]:])  # multipliers: nonnegative entries
+        V = {k: np.array(v) for k, v in layout.matrices(y).items()}
+        B = lmi._blocks_float(smodes, V, "nonneg", [md.name for md in pwa.modes])
+        assert sum(np.sum(Z[k] * B[k]) for k in Z) <= 1e-6 * max(1.0, float(np.abs(y).max()))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_random_gain_sets_get_a_verdict(seed) -> None:
+    """restricted-jr on random positive gains: certified or refuted, never 'not established'."""
+    rng = np.random.default_rng(100 + seed)
+    f = np.exp(rng.uniform(-3, 3, size=4))
+    gs = default_gainset().with_updates(**{"controller.k1": 1600 * f[0], "controller.k2": 80 * f[1],
+                                           "controller.l1": 2000 * f[2], "controller.l2": 50 * f[3]})
+    r = lmi.synthesize_ppmc(build_model(gs), "restricted-jr")
+    assert r.status in (Status.HOLDS, Status.FAILS), r.message
+    pd = lmi.synthesize_ppmc(build_model(gs), "restricted-pd")
+    assert pd.status is Status.FAILS and pd.structural_direction is not None
