@@ -114,6 +114,7 @@ SCENARIO_AXES: dict[str, str] = {
     "scenario.load_amplitude": "amplitude A of the load T_L = offset + A sin(2 pi f t) [N m] (default 0.05)",
     "scenario.load_frequency": "frequency f of that load [Hz] (default 1)",
     "scenario.load_offset": "constant part of that load [N m] (default 0.1)",
+    "scenario.load_scale": "factor on the case's own load torque T_L(t) [-] (batched by simulate_batch)",
     "scenario.theta0": "initial rotor angle theta(0) of the simulation [rad]",
     "scenario.omega0": "initial speed omega(0) of the simulation [rad/s]",
 }
@@ -208,7 +209,10 @@ class SweepSpec:
     def block_size(self) -> int:
         if self.chunk_size is not None:
             return self.chunk_size
-        # Conditions alone are one vectorised numpy pass: big blocks.  LMIs cost ~0.1 s each.
+        # Conditions alone are one vectorised numpy pass: big blocks.  An LMI point costs ~0.05 s,
+        # a single simulation ~0.1 s; a batched simulation call has ~1 s fixed cost: 64 per call.
+        if "simulation" in self.compute and simulation_batch_plan(self)[0]:
+            return 64
         if "lmi" in self.compute:
             return 4
         if "simulation" in self.compute:
@@ -237,6 +241,8 @@ class SweepSpec:
         """
         data = self.as_dict()
         data.pop("maps")
+        if "simulation" in self.compute:  # the path (batched or not) changes the digits
+            data["simulation_batched"] = simulation_batch_plan(self)[0]
         data["format"] = [SWEEP_FORMAT, SWEEP_FORMAT_VERSION]
         data["gainset_sha256"] = None if gainset is None else gainset.sha256()
         text = json.dumps(data, sort_keys=True, separators=(",", ":"), allow_nan=False)
@@ -419,7 +425,7 @@ def sweep_spec_from_dict(
         if not isinstance(formats, list) or not formats or any(f not in ("png", "svg", "pdf") for f in formats):
             raise InputError(f"{source}: maps.formats = {formats!r}: must be an array of png, svg, pdf")
         maps = MapSpec(x=xy[0], y=xy[1], formats=tuple(formats))
-    simulation = _options(data.get("simulation", {}), f"{source}: simulation", {"case", "controller", "continuous", "duration"})
+    simulation = _options(data.get("simulation", {}), f"{source}: simulation", {"case", "controller", "continuous", "duration", "batch"})
     if "simulation" in data and "simulation" not in compute and data.get("campaign") is None:
         raise InputError(f"{source}: simulation: options given but \"simulation\" is not in compute")
     lmi = _options(data.get("lmi", {}), f"{source}: lmi", {"variants", "diagnose"})
@@ -568,13 +574,19 @@ class Evaluator:
     lists ``(column, kind)`` with kind ``"margin"`` (heatmap of the worst =
     smallest value over the other axes), ``"excess"`` (heatmap of the worst =
     largest value, e.g. a violation) or ``"flag"`` (region map: true only if
-    true for every value of the other axes).
+    true for every value of the other axes).  With ``wants_base`` the
+    sweep's base gain set is passed as the keyword ``base``.
+
+    Contract: the row of a point must depend on that point alone -- not on
+    the other points of the block -- so that tables do not depend on blocks,
+    workers or order.
     """
 
     name: str
     columns: tuple[str, ...]
-    evaluate: Callable[[Sequence[GainSet], SweepSpec, Sequence[Point]], list[dict[str, Any]]]
+    evaluate: Callable[..., list[dict[str, Any]]]
     map_columns: tuple[tuple[str, str], ...] = ()
+    wants_base: bool = False
 
 
 def _evaluator_factories() -> dict[str, Callable[[SweepSpec], Evaluator]]:
@@ -668,18 +680,17 @@ def evaluate_chunk(task: ChunkTask) -> list[list[str]]:
         live = [(p, g) for p, g in valid if rows[p.id]["status"] == STATUS_OK]
         if not live:
             continue
+        kw = {"base": base} if ev.wants_base else {}
         try:
-            results = ev.evaluate([g for _, g in live], spec, [p for p, _ in live])
+            results = ev.evaluate([g for _, g in live], spec, [p for p, _ in live], **kw)
             pairs = list(zip(live, results, strict=True))
-        except Exception as exc:  # noqa: BLE001 - a batch failure: retry point by point to isolate it
+        except Exception:  # noqa: BLE001 - a batch failure: retry point by point to isolate it
             pairs = []
             for p, g in live:
                 try:
-                    pairs.append(((p, g), ev.evaluate([g], spec, [p])[0]))
+                    pairs.append(((p, g), ev.evaluate([g], spec, [p], **kw)[0]))
                 except Exception as exc1:  # noqa: BLE001 - recorded in the table, never silently dropped
                     rows[p.id]["status"], rows[p.id]["message"] = STATUS_ERROR, f"{kind}: {_one_line(exc1)}"
-            if len(live) == 1 and not pairs:
-                _ = exc
         for (p, _), res in pairs:
             rows[p.id].update(res)
     return [[_fmt(rows[p.id].get(c)) for c in task.columns] for p in sorted(task.points, key=lambda q: q.id)]
@@ -1397,17 +1408,112 @@ def min_envelope_margin(e: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> float:
     return float(np.min(tail[np.isfinite(tail)]))
 
 
+_SIM_SCENARIO_TO_BATCH = {"theta0": "initial.theta", "omega0": "initial.omega", "load_scale": "load_scale"}
+
+
+def simulation_batch_plan(spec: SweepSpec) -> tuple[bool, str]:
+    """Whether the simulations of ``spec`` go through :func:`~ppmc_verify.simulate.simulate_batch`.
+
+    Decided from the spec alone (never from a block), so every point of a sweep takes
+    the same path.  ``[simulation].batch``: ``"auto"`` (default) batches when every
+    axis can be batched -- gain-set keys of ``simulate.BATCH_KEYS`` (except
+    ``initial.*``, which the scenario overrides), ``scenario.theta0/omega0/load_scale``,
+    and any key that is constant per group (the other gain-set keys: each distinct
+    combination is one batch call) -- and ``continuous`` is false; ``true`` requires it,
+    ``false`` runs :func:`~ppmc_verify.simulate.simulate` point by point.  A sine load
+    (``scenario.load_amplitude/frequency/offset``) changes the scenario per point and is
+    not batched.  Returns (batched, reason).
+    """
+    mode = spec.simulation.get("batch", "auto")
+    if mode not in ("auto", True, False):
+        raise InputError(f"simulation.batch = {mode!r}: must be \"auto\", true or false")
+    if mode is False:
+        return False, "simulation.batch = false"
+    try:
+        from .simulate import BATCH_KEYS, simulate_batch  # noqa: F401
+    except ImportError:
+        reason = "simulate_batch is not available"
+        if mode is True:
+            raise InputError(f"simulation.batch = true: {reason}") from None
+        return False, reason
+    reason = ""
+    if spec.simulation.get("continuous", False):
+        reason = "continuous-time runs are not batched"
+    for a in spec.axes:
+        if a.is_scenario and a.key.split(".", 1)[1] not in _SIM_SCENARIO_TO_BATCH:
+            reason = f"axis {a.key} changes the scenario per point"
+        elif a.key.startswith("initial."):
+            reason = f"axis {a.key} (the scenario sets the initial state; use scenario.theta0/omega0)"
+    if reason and mode is True:
+        raise InputError(f"simulation.batch = true: {reason}")
+    return (not reason), (reason or "all axes batched or grouped")
+
+
+def _batch_rows(gainsets: Sequence[GainSet], spec: SweepSpec, points: Sequence[Point], base: GainSet,
+                controller: str, duration: float | None) -> list[dict[str, Any]]:
+    """Simulate a block with simulate_batch: one call per group of equal non-batched values."""
+    from .model import build_model
+    from .simulate import BATCH_KEYS, simulate_batch
+
+    scn = point_scenario(spec, points[0])  # batched specs have no per-point scenario changes
+    batched = [k for k in spec.keys if (k in BATCH_KEYS and not k.startswith("initial.")) or
+               (k.startswith("scenario.") and k.split(".", 1)[1] in _SIM_SCENARIO_TO_BATCH)]
+    grouped = [k for k in spec.keys if k not in batched]
+    groups: dict[tuple[Any, ...], list[int]] = {}
+    for j, p in enumerate(points):
+        vals = dict(zip(spec.keys, p.values))
+        groups.setdefault(tuple(vals[k] for k in grouped), []).append(j)
+    out: list[dict[str, Any] | None] = [None] * len(points)
+    for gvals, idx in groups.items():
+        # The group's gain set: the sweep's base with the grouped values -- the same for
+        # every block, whichever points it holds.
+        g_base = base.with_updates(**dict(zip(grouped, gvals))) if grouped else base
+        variants: dict[str, Any] = {}
+        for k in batched:
+            col = [dict(zip(spec.keys, points[j].values))[k] for j in idx]
+            variants[k if not k.startswith("scenario.") else _SIM_SCENARIO_TO_BATCH[k.split(".", 1)[1]]] = np.array(col, dtype=float)
+        if "initial.theta" not in variants:
+            variants["initial.theta"] = np.full(len(idx), float(scn.theta0))
+        if "initial.omega" not in variants:
+            variants["initial.omega"] = np.full(len(idx), float(scn.omega0))
+        kw = {"duration": float(duration)} if duration is not None else {}
+        res = simulate_batch(g_base, scn, controller, variants, record_traces=True, **kw)
+        m0 = build_model(scn.gainset_for(g_base))
+        fs = g_base.controller.sample_rate
+        t = np.arange(res.traces["e"].shape[1]) / fs
+        P1, P2 = m0.p1.p(t), m0.p2.p(t)
+        for r, j in enumerate(idx):
+            row: dict[str, Any] = {}
+            for m in SIM_METRICS:
+                v = getattr(res, m, None)
+                if v is None:
+                    row[f"sim.{m}"] = None  # not reported by the batch path
+                    continue
+                x = v[r]
+                row[f"sim.{m}"] = bool(x) if m == "diverged" else (None if not np.isfinite(x) else float(x))
+            row["sim.applicable"] = None
+            row["sim.min_envelope_margin"] = min_envelope_margin(res.traces["e"][r], P1, P2)
+            out[j] = row
+    assert all(r is not None for r in out)
+    return out  # type: ignore[return-value]
+
+
 def simulation_evaluator(spec: SweepSpec) -> Evaluator:
-    """Simulation metrics per point (:func:`ppmc_verify.simulate.simulate`).
+    """Simulation metrics per point (:func:`ppmc_verify.simulate.simulate` or ``simulate_batch``).
 
     ``[simulation]``: ``case`` (I, II, III or a scenario TOML; default I),
     ``controller`` (ppmc | baseline | ppc; default ppmc), ``continuous``
     (default false: sampled data at the gain set's rate), ``duration`` [s]
-    (default: the scenario's).  Measurement effects come from the point's gain
-    set (``implementation.velocity``, ``implementation.encoder_lines``), the
+    (default: the scenario's), ``batch`` (auto | true | false, see
+    :func:`simulation_batch_plan`).  Measurement effects come from the point's
+    gain set (``implementation.velocity``, ``implementation.encoder_lines``), the
     inertia mismatch from ``plant.inertia_error``.  Columns ``sim.<metric>``
     for the metrics in :data:`SIM_METRICS`, ``sim.applicable`` and
-    ``sim.min_envelope_margin`` (:func:`min_envelope_margin`).
+    ``sim.min_envelope_margin`` (:func:`min_envelope_margin`).  The batch path
+    does not report ``infeasible_fraction``, ``d_within_delta0``,
+    ``d_dot_within_delta1`` and ``applicable`` (left empty); its numbers agree
+    with the single runs to rounding, not bit for bit, so the path is fixed by
+    the spec.
     """
     try:
         from .simulate import CONTROLLERS, simulate
@@ -1426,9 +1532,12 @@ def simulation_evaluator(spec: SweepSpec) -> Evaluator:
     case = opt.get("case", "I")
     if not isinstance(case, str):
         raise InputError(f"simulation.case = {case!r}: must be I, II, III or a scenario TOML file")
+    batched, _reason = simulation_batch_plan(spec)
     cols = ("sim.applicable",) + tuple(f"sim.{m}" for m in SIM_METRICS) + ("sim.min_envelope_margin",)
 
-    def evaluate(gainsets: Sequence[GainSet], spec: SweepSpec, points: Sequence[Point]) -> list[dict[str, Any]]:
+    def evaluate(gainsets: Sequence[GainSet], spec: SweepSpec, points: Sequence[Point], *, base: GainSet) -> list[dict[str, Any]]:
+        if batched:
+            return _batch_rows(gainsets, spec, points, base, controller, duration)
         rows = []
         for gs, p in zip(gainsets, points, strict=True):
             res = simulate(gs, point_scenario(spec, p), controller, continuous=continuous,
@@ -1441,7 +1550,7 @@ def simulation_evaluator(spec: SweepSpec) -> Evaluator:
         return rows
 
     maps = (("sim.max_violation", "excess"), ("sim.min_envelope_margin", "margin"), ("sim.rms_error_ss", "excess"))
-    return Evaluator("simulation", cols, evaluate, maps)
+    return Evaluator("simulation", cols, evaluate, maps, wants_base=True)
 
 
 def _write_parquet(path: Path, columns: Sequence[str], rows: Sequence[Sequence[str]]) -> None:  # pragma: no cover - needs pyarrow

@@ -538,3 +538,51 @@ def test_real_conditions_sweep_interrupted_and_resumed(monkeypatch, tmp_path):
     assert sorted(calls) == list(range(15, 36)) and res.n_resumed == 15
     assert (tmp_path / "run.csv").read_bytes() == (tmp_path / "ref.csv").read_bytes()
     assert res.table == ref.table
+
+
+BATCH_SIM = """
+name = "simb"
+compute = ["simulation"]
+seed = 4
+samples = 3
+[axes]
+velocity = { list = ["encoder", "backward_difference"] }
+"plant.inertia_error" = { uniform = [-0.4, 0.4] }
+"scenario.load_scale" = { uniform = [0.5, 8.0] }
+"scenario.theta0" = { uniform = [3.0, 5.0] }
+[simulation]
+case = "I"
+duration = 1.2
+"""
+
+
+def test_batched_simulation_sweep_matches_single_variant_batches_and_simulate(tmp_path):
+    sim = pytest.importorskip("ppmc_verify.simulate")
+    if not hasattr(sim, "simulate_batch"):
+        pytest.skip("simulate_batch not available")
+    import dataclasses
+
+    from ppmc_verify.scenarios import BUILTIN_CASES, LoadProfile
+
+    spec = S.loads_sweep_spec(BATCH_SIM)
+    assert S.simulation_batch_plan(spec)[0] and spec.block_size == 64
+    res = S.run_sweep(spec, out=tmp_path / "b.csv")
+    assert res.complete and res.n_ok == 6
+    gs = default_gainset()
+    case = BUILTIN_CASES["I"]
+    for row in res.table.as_dicts():
+        vel, ie, ls, th0 = (row[k] for k in spec.keys)
+        g = gs.with_updates(**{"implementation.velocity": vel})
+        # the same point alone in its batch: the block's other points must not matter
+        one = sim.simulate_batch(g, case, "ppmc", {"plant.inertia_error": [ie], "load_scale": [ls], "initial.theta": [th0],
+                                                   "initial.omega": [0.0]}, duration=1.2)
+        assert row["sim.max_violation"] == (None if not np.isfinite(one.max_violation[0]) else float(one.max_violation[0]))
+        assert row["sim.rms_error_ss"] == float(one.rms_error_ss[0])
+        # and the single-run simulator agrees to rounding
+        scn = dataclasses.replace(case, theta0=th0, load=LoadProfile(starts=(0.0,), texts=(f"{ls!r}*(0.1 + 0.05*sin(2*pi*t))",)))
+        ref = sim.simulate(g.with_updates(**{"plant.inertia_error": ie}), scn, "ppmc", duration=1.2)
+        assert row["sim.rms_error_ss"] == pytest.approx(ref.metrics.rms_error_ss, rel=1e-6)
+        assert row["sim.max_current"] == pytest.approx(ref.metrics.max_current, rel=1e-6)
+        assert row["sim.min_envelope_margin"] == pytest.approx(S.min_envelope_margin(ref.e, ref.p1, ref.p2), rel=1e-6, abs=1e-9)
+    with pytest.raises(InputError, match="simulation.batch = true: axis scenario.load_amplitude"):
+        S.simulation_batch_plan(S.loads_sweep_spec(SIM_GRID.replace('duration = 1.0', 'duration = 1.0\nbatch = true')))
