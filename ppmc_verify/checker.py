@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
@@ -60,10 +61,19 @@ Matrix = list[list[Fraction]]
 
 
 # ---------------------------------------------------------------- exact linear algebra
+_RATIONAL = re.compile(r"[+-]?\d{1,600}(\.\d{1,600})?(/\d{1,600})?")
+
+
 def frac(x: Any, where: str = "value") -> Fraction:
-    """An exact rational from a JSON number or a ``"p/q"`` string (never evaluated as code)."""
+    """An exact rational from a JSON number or a ``"p/q"`` string (never evaluated as code).
+
+    Strings must be ``[+-]digits[.digits][/digits]`` (no exponents: "1e999999999" would be a
+    denial of service through a huge integer).
+    """
     if isinstance(x, bool) or not isinstance(x, (int, float, str)):
         raise CertificateFormatError(f"{where} = {x!r}: must be a number or a 'p/q' string")
+    if isinstance(x, str) and not _RATIONAL.fullmatch(x.strip()):
+        raise CertificateFormatError(f"{where} = {x[:40]!r}: not a rational 'p/q' string")
     try:
         return Fraction(x)
     except (ValueError, ZeroDivisionError, OverflowError):
@@ -279,7 +289,7 @@ def pwa_system(data: Any, *, common: bool = False) -> ExactSystem:
     modes_raw = data.get("modes")
     if not isinstance(n, int) or not isinstance(modes_raw, list) or not modes_raw:
         raise CertificateFormatError("system: needs an integer 'n' and a non-empty 'modes' list")
-    modes = []
+    modes: list[ExactMode] = []
     for k, md in enumerate(modes_raw):
         w = f"system.modes[{k}]"
         if not isinstance(md, dict) or "A" not in md or "F" not in md:
@@ -289,8 +299,12 @@ def pwa_system(data: Any, *, common: bool = False) -> ExactSystem:
         S = None if md.get("S") is None else fmatrix(md["S"], f"{w}.S")
         if len(A) != n or any(len(r) != n for r in A) or any(len(r) != n for r in F + E):
             raise CertificateFormatError(f"{w}: matrix sizes do not match n = {n}")
+        if S is not None and (len(S) != n or not S[0] or rank(S) != len(S[0])):
+            raise CertificateFormatError(f"{w}.S: must be an n x k matrix of full column rank")
         if common:
             F = eye(n)
+        if not F or (modes and len(F) != len(modes[0].F)):
+            raise CertificateFormatError(f"{w}.F: every mode needs the same (nonzero) number of rows (T is shared)")
         modes.append(ExactMode(str(md.get("name", f"mode{k}")), A, F, E, S))
     bounds = []
     for k, b in enumerate(data.get("boundaries") or []):
@@ -299,7 +313,10 @@ def pwa_system(data: Any, *, common: bool = False) -> ExactSystem:
         i, j = b["modes"]
         if not all(isinstance(q, int) and 0 <= q < len(modes) for q in (i, j)):
             raise CertificateFormatError(f"system.boundaries[{k}].modes = {b['modes']!r}: not mode indices")
-        bounds.append((i, j, fmatrix([b.get("h")], f"system.boundaries[{k}].h")[0]))
+        h = fmatrix([b.get("h")], f"system.boundaries[{k}].h")[0]
+        if len(h) != n or i == j:
+            raise CertificateFormatError(f"system.boundaries[{k}]: h needs {n} entries and two distinct modes")
+        bounds.append((i, j, h))
     return ExactSystem(str(data.get("name", "pwa")), tuple(modes), tuple(bounds))
 
 

@@ -194,3 +194,13 @@ def test_malformed_raises_format_error(cert, mutate, text) -> None:
 def test_top_level_not_an_object() -> None:
     with pytest.raises(CertificateFormatError, match="JSON object"):
         ck.check_certificate([1, 2])  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("text", ["1e999999999", "2**10", "__import__('os')", "1/2/3", "", "0x10"])
+def test_rational_strings_are_strict(text) -> None:
+    with pytest.raises(CertificateFormatError):
+        ck.frac(text, "x")
+
+
+def test_rational_strings_accepted() -> None:
+    assert ck.frac("-3/4") == Fraction(-3, 4) and ck.frac("0.25") == Fraction(1, 4) and ck.frac(7) == 7
