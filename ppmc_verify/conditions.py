@@ -574,6 +574,19 @@ def _smallest(holds: Callable[[float], bool], current: float, rtol: float = 1e-1
     return hi
 
 
+def _L_can_fix(model: Model, key: tuple[str, int | None], m: float) -> bool:
+    """Whether some L could make the condition hold: the L -> inf limit of lhs >= c eps.
+
+    eps(0) = delta0 for every L and eps(t) -> 0 for t > 0 as L -> inf, so no L helps when
+    lhs(0) < c delta0 or lhs < 0 somewhere on (0, inf) (c = 1, 2 or 1 + m).
+    """
+    s = _spec(model, key, m)
+    at0 = float(s.lhs(0.0)) - float(s.rhs(0.0))
+    if at0 < 0.0 or (s.strict and at0 == 0.0):
+        return False
+    return _raw_holds(infimum(s.lhs), strict=False)
+
+
 def _fixes(model: Model, key: tuple[str, int | None], m: float) -> tuple[dict[str, float | None], str]:
     """Limit values of single parameters (monotone bisection on the exact decision).
 
@@ -590,7 +603,9 @@ def _fixes(model: Model, key: tuple[str, int | None], m: float) -> tuple[dict[st
         "disturbance_scale_max": _largest(
             lambda s: _holds_raw(rep(model, delta0=s * model.delta0, delta1=s * model.delta1), key, m), 1.0
         ),
-        "L_min": _smallest(lambda x: _holds_raw(rep(model, L=x), key, m), model.L),
+        "L_min": _smallest(lambda x: _holds_raw(rep(model, L=x), key, m), model.L)
+        if _L_can_fix(model, key, m)
+        else None,
     }
     if key[0] == "(28)":
         fix["m_max"] = _largest(lambda x: _holds_raw(model, key, x), m) if m > 0 else None

@@ -402,6 +402,23 @@ def test_fix_values_flip_the_verdict(changes: dict[str, float]) -> None:
     assert seen >= 2
 
 
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(_gains)
+def test_fix_values_flip_on_random_gain_sets(g: dict[str, float]) -> None:
+    model = _model(g)
+    rep = check_conditions(model)
+    for row in rep.rows:
+        if row.status is not Status.FAILS or row.fix is None:
+            continue
+        for name, value in row.fix.items():
+            if value is None or value == 0.0:
+                continue
+            below_holds = name != "L_min"
+            key = (row.equation, row.i)
+            assert _flip(model, key, name, value, rep.m, 1 - 1e-6) is below_holds, (key, name, value)
+            assert _flip(model, key, name, value, rep.m, 1 + 1e-6) is (not below_holds), (key, name, value)
+
+
 def test_fix_values_by_hand() -> None:
     # delta1 = 2e7 puts the (17) tail l1 l2 p_inf - delta1 / L below 0; the tail binds, so
     # delta1_max = L l1 l2 p_inf = 1.2e7 and L_min = delta1 / (l1 l2 p_inf) = 2000.
