@@ -575,6 +575,7 @@ def _diagnose(pwa: PWASystem, exact: ck.ExactSystem, layout: _Layout, multiplier
               t_star: float | None, common: dict[str, Any]) -> SynthesisResult:
     """No positive margin: find an exact structural direction (rank-1 Farkas certificate) or the solver's dual."""
     nn = set(nonneg)
+    found: list[dict[str, Any]] = []
     units = []
     for i in range(layout.ny):
         e = [Fraction(0)] * layout.ny
@@ -607,12 +608,18 @@ def _diagnose(pwa: PWASystem, exact: ck.ExactSystem, layout: _Layout, multiplier
                     else:
                         why = ("v^T M(y) v <= 0 for every admissible value: the free variables do not enter and "
                                "the sign-constrained multipliers only lower it")
-                    sd = {"lmi": key, "mode": md.name, "v": va, "xbar": xbar, "found_as": label,
-                          "pd_multiplier_direction": [str(x) for x in a_vec] if len(Z) > 1 else None,
-                          "explanation": why, "verified": "exactly (Fractions): rank-1 Farkas certificate"}
-                    return SynthesisResult(status=Status.FAILS, margin=t_star, structural_direction=sd,
-                                           message=f"infeasible (structural): along xbar = [{', '.join(xbar)}] in "
-                                           f"{key}, {why}", **common)
+                    found.append({"lmi": key, "mode": md.name, "v": va, "xbar": xbar, "found_as": label,
+                                  "pd_multiplier_direction": [str(x) for x in a_vec] if len(Z) > 1 else None,
+                                  "explanation": why, "verified": "exactly (Fractions): rank-1 Farkas certificate"})
+                    break  # one direction per LMI is enough
+    if found:
+        sd = dict(found[0])
+        sd["all"] = [{"lmi": f["lmi"], "xbar": f["xbar"], "found_as": f["found_as"]} for f in found]
+        return SynthesisResult(status=Status.FAILS, margin=t_star, structural_direction=sd,
+                               message=f"infeasible (structural): along xbar = [{', '.join(sd['xbar'])}] in "
+                               f"{sd['lmi']}, {sd['explanation']}"
+                               + (f" (also in {', '.join(f['lmi'] for f in found[1:])})" if len(found) > 1 else ""),
+                               **common)
     far = _farkas(Lscaled, nonneg)
     if far is not None and far["verified"]:
         return SynthesisResult(status=Status.FAILS, margin=t_star, infeasibility=far,
