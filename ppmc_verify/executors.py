@@ -67,6 +67,14 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def _worker_init() -> None:
+    # Ctrl-C goes to the whole process group: only the parent handles it (it keeps what
+    # is on disk and shuts the pool down); workers would otherwise print tracebacks.
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 class LocalExecutor:
     """A local process pool (:class:`concurrent.futures.ProcessPoolExecutor`).
 
@@ -96,7 +104,7 @@ class LocalExecutor:
             # fork is cheap and keeps imported modules (numpy, cvxpy) warm; fall back where absent.
             methods = mp.get_all_start_methods()
             ctx = mp.get_context("fork" if "fork" in methods else None)
-            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx)
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx, initializer=_worker_init)
         return self._pool
 
     def imap_unordered(self, fn: Callable[[Any], Any], tasks: Iterable[Any]) -> Iterator[Any]:

@@ -243,7 +243,9 @@ class SweepSpec:
         data.pop("maps")
         if "simulation" in self.compute:  # the path (batched or not) changes the digits
             data["simulation_batched"] = simulation_batch_plan(self)[0]
-        data["format"] = [SWEEP_FORMAT, SWEEP_FORMAT_VERSION]
+        from . import __version__
+
+        data["format"] = [SWEEP_FORMAT, SWEEP_FORMAT_VERSION, __version__]  # another tool version: other digits
         data["gainset_sha256"] = None if gainset is None else gainset.sha256()
         text = json.dumps(data, sort_keys=True, separators=(",", ":"), allow_nan=False)
         return hashlib.sha256(text.encode()).hexdigest()

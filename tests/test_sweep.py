@@ -586,3 +586,28 @@ def test_batched_simulation_sweep_matches_single_variant_batches_and_simulate(tm
         assert row["sim.min_envelope_margin"] == pytest.approx(S.min_envelope_margin(ref.e, ref.p1, ref.p2), rel=1e-6, abs=1e-9)
     with pytest.raises(InputError, match="simulation.batch = true: axis scenario.load_amplitude"):
         S.simulation_batch_plan(S.loads_sweep_spec(SIM_GRID.replace('duration = 1.0', 'duration = 1.0\nbatch = true')))
+
+
+def test_cli_scheduler_on_a_2_process_dask_cluster_equals_local(tmp_path):
+    """Real worker processes (the spec, the tasks and the rows cross process boundaries)."""
+    distributed = pytest.importorskip("distributed")
+    pytest.importorskip("ppmc_verify.conditions")
+    spec_path = tmp_path / "s.toml"
+    spec_path.write_text(STAGE_GRID.replace('compute = ["conditions"]', 'compute = ["conditions"]\nchunk_size = 7'))
+    r = CliRunner().invoke(app, ["sweep", str(spec_path), "--out", str(tmp_path / "local.csv"), "--workers", "2"])
+    assert r.exit_code == 0, r.stderr
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", protocol="tcp", dashboard_address=None
+    ) as cluster:
+        r = CliRunner().invoke(app, ["sweep", str(spec_path), "--out", str(tmp_path / "dask.csv"), "--scheduler", cluster.scheduler_address, "--json"])
+        assert r.exit_code == 0, r.stderr
+        import json
+
+        assert json.loads(r.stdout)["executor"].startswith(f"dask {cluster.scheduler_address} (2 workers)")
+    assert (tmp_path / "local.csv").read_bytes() == (tmp_path / "dask.csv").read_bytes()
+    r = CliRunner().invoke(app, ["sweep", str(spec_path), "--scheduler", "localhost:8786"])
+    assert r.exit_code == 2 and "tcp://HOST:PORT" in r.stderr
+    from ppmc_verify.executors import DaskExecutor
+
+    with pytest.raises(InputError, match="cannot connect"):
+        DaskExecutor("tcp://127.0.0.1:1", timeout=1.0)
