@@ -320,7 +320,7 @@ class _Problem:
         try:
             with warnings.catch_warnings():  # the status is handled through SOLVER_STATUS, not a warning
                 warnings.simplefilter("ignore", UserWarning)
-                self.p1.solve(solver="CLARABEL", **CLARABEL_OPTIONS)
+                self.p1.solve(solver="CLARABEL", warm_start=False, **CLARABEL_OPTIONS)
             status = self.p1.status
         except cp.error.SolverError:  # Clarabel gave up: a failure, never a verdict
             status = "solver_error"
@@ -337,7 +337,7 @@ class _Problem:
             try:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore", UserWarning)
-                    self.p2.solve(solver="CLARABEL", **CLARABEL_OPTIONS)
+                    self.p2.solve(solver="CLARABEL", warm_start=False, **CLARABEL_OPTIONS)
                 info["phase2_status"] = self.p2.status
             except cp.error.SolverError:
                 info["phase2_status"] = "solver_error"
