@@ -52,6 +52,39 @@ class PpcDerivation:
     symbols: tuple[sp.Symbol, ...]
 
 
+def _random_points(n: int = 5, seed: int = 7):
+    """Exact rational sample points inside the domain (p_i > 0, -p1 < x1 < p2)."""
+    import random
+
+    rng = random.Random(seed)
+    pts = []
+    for _ in range(n):
+        P1 = sp.Rational(rng.randint(20, 90), 13)
+        P2 = sp.Rational(rng.randint(20, 90), 17)
+        x1 = (P2 + P1) * sp.Rational(rng.randint(1, 99), 100) - P1
+        vals = {"x1": x1, "P1": P1, "P2": P2}
+        for name in ("x2", "DP1", "DDP1", "DP2", "DDP2", "f", "d_hat", "k", "lam"):
+            vals[name] = sp.Rational(rng.randint(-97, 97), rng.randint(1, 29))
+        vals["b"] = sp.Rational(rng.randint(1, 97), rng.randint(1, 29))
+        pts.append(vals)
+    return pts
+
+
+def _identically_zero(expr: sp.Expr, n: int = 5) -> bool:
+    """Exact evaluation at random rational points (Schwartz-Zippel style identity test).
+
+    The expressions are rational functions of the symbols plus log terms that appear with
+    the same argument on both sides; exact substitution cancels them without the (slow)
+    symbolic simplification of the whole expression.
+    """
+    for vals in _random_points(n):
+        sub = {sp.Symbol(k, real=True): v for k, v in vals.items()}
+        val = sp.nsimplify(sp.expand(expr.xreplace(sub)))
+        if val != 0:
+            return False
+    return True
+
+
 @functools.lru_cache(maxsize=1)
 def derive_ppc() -> PpcDerivation:
     """Re-derive (31) with sympy (cached; a few seconds on first call)."""
@@ -83,21 +116,22 @@ def derive_ppc() -> PpcDerivation:
     checks: dict[str, bool] = {}
     r = sp.diff(eta, x1)
     checks["r = d eta/d x1 (printed r)"] = sp.simplify(r - r_print) == 0
-    checks["d eta/d t = r (-a1 x1 + a2 x1^2) (printed a1, a2)"] = (
-        sp.simplify(sp.diff(eta, t) - r_print * (-a1_print * x1 + a2_print * x1**2)) == 0
-    )
+    checks["d eta/d t = r (-a1 x1 + a2 x1^2) (printed a1, a2)"] = _identically_zero(
+        values(sp.diff(eta, t) - r_print * (-a1_print * x1 + a2_print * x1**2)))
     eta_dot = total(eta)
     w = x2 - a1_print * x1 + a2_print * x1**2
-    checks["eta' = r (x2 - a1 x1 + a2 x1^2)"] = sp.simplify(eta_dot - r_print * w) == 0
+    checks["eta' = r (x2 - a1 x1 + a2 x1^2)"] = _identically_zero(values(eta_dot - r_print * w))
 
     # second derivative with x2' = f + b u + d_hat (certainty equivalence)
     x2dot = f + b * u + dh
     eta_ddot = sp.diff(eta_dot, t) + sp.diff(eta_dot, x1) * x2 + sp.diff(eta_dot, x2) * x2dot
     S = eta_dot + k * eta
-    sol = sp.solve(sp.Eq(eta_ddot, -k * S - lam * eta_dot), u)
-    if len(sol) != 1:  # pragma: no cover - structural
-        raise RuntimeError(f"PPC derivation: expected one solution for u, got {sol}")
-    u_derived = sol[0]
+    # eta'' is affine in u (x2' = f + b u + d_hat enters once): solve the linear equation directly
+    residual = eta_ddot + k * S + lam * eta_dot
+    A1 = sp.diff(residual, u)
+    if sp.diff(A1, u) != 0:  # pragma: no cover - structural
+        raise RuntimeError("PPC derivation: eta'' is not affine in u")
+    u_derived = -residual.subs(u, 0) / A1
 
     r_dot = total(r_print)
     a1_dot = sp.diff(a1_print, t)
@@ -106,14 +140,23 @@ def derive_ppc() -> PpcDerivation:
         -(1 / r_print) * (k * S + lam * eta_dot + r_dot * w)
         - f - dh + a1_dot * x1 + a1_print * x2 - a2_dot * x1**2 - 2 * a1_print * x1 * x2
     )
-    difference = sp.simplify(values(u_printed - u_derived))
+    # the difference printed - derived; candidate closed form 2 (a2 - a1) x1 x2 / b, confirmed by the
+    # exact identity test (a full symbolic simplification takes minutes)
+    raw_diff = values(u_printed - u_derived)
+    candidate = values(2 * (a2_print - a1_print) * x1 * x2 / b)
+    if _identically_zero(raw_diff):
+        difference = sp.Integer(0)
+    elif _identically_zero(raw_diff - candidate):
+        difference = sp.factor(candidate)
+    else:  # pragma: no cover - would mean a different discrepancy
+        difference = raw_diff
     syms = (x1, x2, P1, DP1, DDP1, P2, DP2, DDP2, f, dh, b, k, lam)
     return PpcDerivation(
         eta=values(eta),
         r=values(r_print),
         a1=values(a1_print),
         a2=values(a2_print),
-        eta_dot=sp.simplify(values(r_print * w)),
+        eta_dot=values(r_print * w),
         r_dot=values(r_dot),
         a1_dot=values(a1_dot),
         a2_dot=values(a2_dot),
@@ -151,7 +194,7 @@ def ppc_derivation_report() -> dict[str, Any]:
     x1, x2 = dv.symbols[0], dv.symbols[1]
     a1, a2 = dv.a1, dv.a2
     b = dv.symbols[10]
-    typo = sp.simplify(diff - 2 * (a2 - a1) * x1 * x2 / b) == 0
+    typo = diff != 0 and _identically_zero(diff - 2 * (a2 - a1) * x1 * x2 / b)
     if diff == 0:
         msg = "the derived law equals the printed (31)"
     elif typo:

@@ -137,3 +137,14 @@ def test_ppc_holds_last_command_outside_envelope() -> None:
     u2, mode2, ok2 = ppc.command(0.6, 5.0, 0.0, 0.0, 0.0)  # far outside (-p1, p2)
     assert ok1 and mode1 == 0 and not ok2 and mode2 == -1
     assert u2 == u1 and ppc.ill_defined_at == 0.6
+
+
+def test_identity_tester_detects_nonzero() -> None:
+    import sympy as sp
+
+    from ppmc_verify.ppc_derivation import _identically_zero
+
+    x1, P1, P2 = (sp.Symbol(n, real=True) for n in ("x1", "P1", "P2"))
+    eta = sp.log((1 + x1 / P1) / (1 - x1 / P2))
+    assert _identically_zero(eta - eta + (x1**2 - 1) - (x1 - 1) * (x1 + 1))
+    assert not _identically_zero(x1 * (P1 - P2) / (P1 * P2) + 1e-30 * 0 + x1**2 / P1 - x1**2 / P1 + x1 / P2)
