@@ -58,7 +58,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .errors import SolverError
+from .errors import InputError, SolverError
 from .gainset import GainSet
 from .model import ExpSum, Model, build_model, linear_combination
 from .status import Status, combine
@@ -880,6 +880,28 @@ def _inf_sum(coefs: np.ndarray, rates: np.ndarray, const: np.ndarray):
     return np.where(at_inf, const, best_v), np.where(at_inf, np.inf, best_t), ~at_inf, scale
 
 
+def _validate_batch(P: Mapping[str, np.ndarray]) -> None:
+    """The gain-set domain rules (design.md) on the arrays; the first violation is an InputError."""
+    rules: list[tuple[str, Callable[[np.ndarray], np.ndarray], str]] = [
+        (k, lambda v: v > 0, "must be > 0") for k in BATCH_KEYS if k != "delta1"
+    ]
+    rules.append(("delta1", lambda v: v >= 0, "must be >= 0"))
+    for k, ok, rule in rules:
+        v = P[k]
+        bad = ~(np.isfinite(v) & ok(v))
+        if bad.any():
+            j = int(np.argmax(bad))
+            raise InputError(f"check_conditions_batch: {k}[{j}] = {float(v[j])!r}: {rule} and finite")
+    for i in (1, 2):
+        bad = ~(P[f"p0_{i}"] > P[f"p_inf_{i}"])
+        if bad.any():
+            j = int(np.argmax(bad))
+            raise InputError(
+                f"check_conditions_batch: p0_{i}[{j}] = {float(P[f'p0_{i}'][j])!r} must be greater than "
+                f"p_inf_{i}[{j}] = {float(P[f'p_inf_{i}'][j])!r} (rule p0 > p_inf > 0 of (7))"
+            )
+
+
 def check_conditions_batch(params: Mapping[str, ArrayLike]) -> dict[str, np.ndarray]:
     """(17) i = 1, 2, sigma-sum and (28) i = 1, 2 for many gain sets at once (numpy).
 
@@ -895,9 +917,15 @@ def check_conditions_batch(params: Mapping[str, ArrayLike]) -> dict[str, np.ndar
     dict of str to ndarray
         For each condition key ``c`` in ``17_1 17_2 sigma 28_1 28_2``: ``margin_c``
         (inf over t of lhs - rhs), ``worst_t_c`` [s] (inf = limit), ``value_c``,
-        ``required_c``, ``holds_c`` and ``fails_c`` (neither: within rounding, as in
+        ``required_c``, ``relative_margin_c`` (margin / |required|), ``holds_c`` and ``fails_c`` (neither: within rounding, as in
         :func:`decide`); plus ``m``, ``lambda_max_P_G``, ``P_G`` (n, 2, 2) from the closed
         form, ``theorem1`` ((17) and sigma-sum hold), ``holds`` (all five hold).
+
+    Raises
+    ------
+    InputError
+        A value outside the gain-set domain (non-finite, a gain, L, delta0, a, p0, p_inf <= 0,
+        delta1 < 0, p0 <= p_inf), naming the array, the index and the value.
 
     Notes
     -----
@@ -911,6 +939,7 @@ def check_conditions_batch(params: Mapping[str, ArrayLike]) -> dict[str, np.ndar
     arrs = np.broadcast_arrays(*[np.asarray(params[k], dtype=float) for k in BATCH_KEYS])
     P = {k: np.ravel(v) for k, v in zip(BATCH_KEYS, arrs)}
     shape = arrs[0].shape
+    _validate_batch(P)
     k1, k2, l1, l2, L, d0, d1 = (P[k] for k in ("k1", "k2", "l1", "l2", "L", "delta0", "delta1"))
     p11, p12, p22 = P_G_closed_form(l1, l2)
     lam = 0.5 * (p11 + p22) + np.sqrt((0.5 * (p11 - p22)) ** 2 + p12**2)
@@ -926,6 +955,9 @@ def check_conditions_batch(params: Mapping[str, ArrayLike]) -> dict[str, np.ndar
         out[f"worst_t_{name}"] = t
         out[f"value_{name}"] = np.where(finite, lhs(tf), lhs_lim)
         out[f"required_{name}"] = np.where(finite, rhs(tf), rhs_lim)
+        req = out[f"required_{name}"]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out[f"relative_margin_{name}"] = np.where(req != 0.0, value / np.abs(req), np.nan)
         out[f"holds_{name}"] = value > tol
         out[f"fails_{name}"] = value < -tol
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -549,3 +550,18 @@ def test_batch_params_and_broadcasting() -> None:
     assert out3["m"][1] == pytest.approx(rep.m)
     with pytest.raises(KeyError):
         check_conditions_batch({"k1": 1.0})
+    assert out3["relative_margin_17_1"][1] == pytest.approx(rep.row("(17)", 1).relative_margin)
+
+
+@pytest.mark.parametrize(
+    "key,value,needle",
+    [("L", 0.0, "L[1] = 0.0"), ("k1", np.nan, "k1[1] = nan"), ("delta1", -1.0, "delta1[1] = -1.0"), ("p_inf_2", 5.0, "p0_2[1]")],
+)
+def test_batch_rejects_out_of_domain(key: str, value: float, needle: str) -> None:
+    from ppmc_verify.errors import InputError
+
+    params = batch_params([PAPER, PAPER])
+    params[key] = params[key].copy()
+    params[key][1] = value
+    with pytest.raises(InputError, match=re.escape(needle)):
+        check_conditions_batch(params)
