@@ -98,6 +98,22 @@ def main() -> dict[str, Any]:
 
     out["float_check_s"] = _time(float_check, repeat=10)
 
+    # 2b. the checker as a fresh process (what CI pays per file) vs an empty interpreter
+    import subprocess
+    import sys
+    import tempfile
+
+    with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as fh:
+        fh.write(json.dumps(cert))
+    code = f"from ppmc_verify.checker import check_file; assert check_file({fh.name!r}).success"
+    wall = []
+    for c in (code, "pass"):
+        t = time.perf_counter()
+        for _ in range(3):
+            subprocess.run([sys.executable, "-c", c], check=True)
+        wall.append((time.perf_counter() - t) / 3)
+    out["checker_process_s"], out["python_empty_s"] = wall
+
     # 3. DPP re-solves across gain sets vs rebuilding
     rng = np.random.default_rng(0)
     models = []
@@ -133,6 +149,8 @@ def main() -> dict[str, Any]:
     print(f"{'certify --variant auto (4 variants) [s]':44s} {out['certify_auto_all_variants_s']:12.4f}")
     print(f"{'exact checker [s] vs float eigvalsh':44s} {out['checker_s']:12.4f} {out['float_check_s']:12.4f} "
           f"{out['checker_s'] / out['float_check_s']:8.2f}x slower")
+    print(f"{'checker as a fresh process [s, wall] vs empty':44s} {out['checker_process_s']:12.4f} "
+          f"{out['python_empty_s']:12.4f} {out['checker_process_s'] / out['python_empty_s']:8.1f}x")
     print(f"{'exact checker vs target 0.2 s':44s} {out['checker_s']:12.4f} {0.2:12.4f} {0.2 / out['checker_s']:8.1f}x")
     print(f"{'re-solves/s: DPP reuse vs rebuild':44s} {out['reuse_per_s']:12.1f} {out['rebuild_per_s']:12.1f} "
           f"{out['reuse_per_s'] / out['rebuild_per_s']:8.1f}x")

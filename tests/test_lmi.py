@@ -183,3 +183,13 @@ def test_random_gain_sets_get_a_verdict(seed) -> None:
     assert r.status in (Status.HOLDS, Status.FAILS), r.message
     pd = lmi.synthesize_ppmc(build_model(gs), "restricted-pd")
     assert pd.status is Status.FAILS and pd.structural_direction is not None
+
+
+def test_result_is_independent_of_solve_order(model) -> None:
+    """warm_start off: the certificate of a gain set does not depend on what was solved before."""
+    other = build_model(default_gainset().with_updates(**{"controller.k1": 3000.0, "controller.l2": 20.0}))
+    a = lmi.synthesize_ppmc(model, "restricted-jr")
+    lmi.synthesize_ppmc(other, "restricted-jr")
+    lmi.synthesize_ppmc(model, "common")
+    b = lmi.synthesize_ppmc(model, "restricted-jr")
+    assert a.exact_variables == b.exact_variables and a.margins == b.margins
