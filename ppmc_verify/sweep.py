@@ -69,7 +69,6 @@ from __future__ import annotations
 import csv
 import hashlib
 import io
-import itertools
 import json
 import math
 import os
@@ -1093,28 +1092,27 @@ def _ticks(values: Sequence[Any]) -> list[str]:
     return [repr(v) for v in values]
 
 
+@dataclass(frozen=True)
+class MapImage:
+    """One rendered map: the column it shows, its kind, the format and the file's bytes."""
+
+    column: str
+    kind: str
+    format: str
+    data: bytes
+    filename: str
+
+
 def write_maps(
     table: SweepTable, spec: SweepSpec, directory: str | Path, *, force: bool = False, formats: Sequence[str] | None = None
 ) -> list[Path]:
-    """Heatmaps of margins and maps of the certified region over ``spec.maps`` (x, y).
-
-    Over a grid, each cell shows the worst case over the other axes: the
-    smallest margin (the largest violation), and "holds" only when it holds
-    for every value of the other axes (grey: no valid point).  With a random x or y axis the points
-    are scattered instead.  One file per mapped column and format, named
-    ``NAME-COLUMN.FORMAT``.
+    """Write :func:`render_maps` to ``directory`` (atomically), one file per map and format.
 
     Raises
     ------
     InputError
         If the spec has no ``[maps]`` table, or a file exists and not ``force``.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.colors import ListedColormap, SymLogNorm, TwoSlopeNorm
-
     from .fileio import atomic_write, check_writable
 
     if spec.maps is None:
@@ -1123,15 +1121,53 @@ def write_maps(
     if directory.exists() and not directory.is_dir():
         raise InputError(f"--maps '{directory}' exists and is not a directory")
     fmts = tuple(formats or spec.maps.formats)
+    check_writable([directory / _map_filename(spec, c, f) for c, _ in _map_targets(table, spec) for f in fmts], force=force)
+    return [atomic_write(directory / im.filename, im.data, force=True) for im in render_maps(table, spec, formats=fmts)]
+
+
+def _map_targets(table: SweepTable, spec: SweepSpec) -> list[tuple[str, str]]:
     targets: list[tuple[str, str]] = []
     for kind in spec.compute:
         targets.extend(get_evaluator(kind, spec).map_columns)
-    targets = [(c, k) for c, k in targets if c in table.columns]
-    paths = [directory / f"{spec.name}-{c.replace('.', '_')}.{f}" for c, _ in targets for f in fmts]
-    check_writable(paths, force=force)
+    return [(c, k) for c, k in targets if c in table.columns]
+
+
+def _map_filename(spec: SweepSpec, column: str, fmt: str) -> str:
+    return f"{spec.name}-{column.replace('.', '_')}.{fmt}"
+
+
+def render_maps(table: SweepTable, spec: SweepSpec, *, formats: Sequence[str] | None = None) -> list[MapImage]:
+    """Heatmaps of margins and maps of the certified region over ``spec.maps`` (x, y), in memory.
+
+    Over a grid, each cell shows the worst case over the other axes: the
+    smallest margin (the largest violation), and "holds" only when it holds
+    for every value of the other axes (grey: no valid point).  Colours are
+    symmetric about 0 (red: negative margin / violation), logarithmic when the
+    magnitudes span more than three decades, with the zero contour drawn.  With
+    a random x or y axis the points are scattered instead.  The report can embed
+    the bytes directly (SVG or PNG).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import ListedColormap, SymLogNorm, TwoSlopeNorm
+
+    if spec.maps is None:
+        raise InputError(f"sweep spec '{spec.name}': maps need a [maps] table with x and y axes")
+    fmts = tuple(formats or spec.maps.formats)
+    for f in fmts:
+        if f not in ("png", "svg", "pdf"):
+            raise InputError(f"map format {f!r}: must be png, svg or pdf")
+    targets = _map_targets(table, spec)
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import ListedColormap, SymLogNorm, TwoSlopeNorm
+
     ax_by_key = {a.key: a for a in spec.axes}
     gridded = ax_by_key[spec.maps.x].is_grid and ax_by_key[spec.maps.y].is_grid
-    written: list[Path] = []
+    images: list[MapImage] = []
     for col, kind in targets:
         fig, axp = plt.subplots(figsize=(6.4, 4.8), constrained_layout=True)
         if gridded:
@@ -1191,11 +1227,9 @@ def write_maps(
         for f in fmts:
             buf = io.BytesIO()
             fig.savefig(buf, format=f, dpi=120, metadata={"Date": None} if f == "svg" else None)
-            p = directory / f"{spec.name}-{col.replace('.', '_')}.{f}"
-            atomic_write(p, buf.getvalue(), force=True)
-            written.append(p)
+            images.append(MapImage(col, kind, f, buf.getvalue(), _map_filename(spec, col, f)))
         plt.close(fig)
-    return written
+    return images
 
 
 # --------------------------------------------------------------------------- stage evaluators
@@ -1589,6 +1623,7 @@ __all__ = [
     "read_sweep_table",
     "get_evaluator",
     "write_maps",
+    "render_maps",
+    "MapImage",
 ]
 
-_ = itertools

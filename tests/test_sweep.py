@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 import signal
 import subprocess
 import sys
@@ -378,7 +377,6 @@ def test_cli_run_resume_and_json(toy, tmp_path):
     assert r.exit_code == 2 and "--resume" in r.stderr
 
 
-_ = os
 
 
 # ------------------------------------------------------------------ the stages, point by point

@@ -7,7 +7,7 @@ from typing import Optional
 
 import typer
 
-from ._app import EXIT_INPUT, EXIT_OK, JSON_OPT, app, console, edge, err_console, load, print_json, progress, show_progress
+from ._app import EXIT_OK, JSON_OPT, app, console, edge, err_console, load, print_json, progress, show_progress
 
 _HELP = """Sweep the gain space (grid or random sample) or run a robustness campaign.
 
@@ -118,4 +118,3 @@ def sweep(
     raise typer.Exit(EXIT_OK)
 
 
-_ = EXIT_INPUT
