@@ -413,6 +413,18 @@ class ConditionsReport:
     message: str
     interpretation: tuple[str, ...] = INTERPRETATION
     degenerate: bool = False
+    kappa_P_G: float = 1.0
+    """Condition number lambda_max / lambda_min of P_G (informational, see :attr:`m_level_set`)."""
+
+    @property
+    def m_level_set(self) -> float:
+        """m if the ball of (33) is replaced by the smallest level set of V_h = h^T P_G h containing it.
+
+        (33) gives dV_h/dt < 0 outside ||h|| <= 4 eps lambda_max(P_G); the set that trajectories
+        enter and keep is the sublevel set through that ball, of radius sqrt(kappa(P_G)) times
+        larger (Khalil, Thm 4.18).  Informational only: the verdict uses the paper's m (note 3).
+        """
+        return self.m * math.sqrt(self.kappa_P_G)
 
     @property
     def success(self) -> bool:
@@ -470,6 +482,8 @@ class ConditionsReport:
             "x0": list(self.x0),
             "x0_in_C_bar": self.x0_in_C_bar,
             "degenerate_remark_1": self.degenerate,
+            "kappa_P_G": self.kappa_P_G,
+            "m_level_set": self.m_level_set,
             "theorems": self.theorems(),
             "interpretation": list(self.interpretation),
         }
@@ -720,7 +734,9 @@ def check_conditions(model: Model | GainSet, *, fixes: bool = True) -> Condition
     if isinstance(model, GainSet):
         model = build_model(model)
     m, P = smallest_m(model)
-    lam = float(np.max(np.linalg.eigvalsh(P)))
+    eig = np.linalg.eigvalsh(P)
+    lam = float(np.max(eig))
+    kappa = float(np.max(eig) / np.min(eig))
     rows: list[ConditionResult] = [_condition_row(model, k, m, fixes) for k in _KEYS[:3]]
     init = _initial_rows(model)
     rows.extend(init)
@@ -731,6 +747,11 @@ def check_conditions(model: Model | GainSet, *, fixes: bool = True) -> Condition
     notes = INTERPRETATION
     if not inside:
         notes = notes + ("x(0) is outside C-bar for this gain set: Theorem 1 does not apply from x(0); only Theorem 2 covers it.",)
+    notes = notes + (
+        f"Informational: the ball ||h_i|| <= 4 eps lambda_max(P_G) of (33) is where dV_h/dt < 0 may fail, not an "
+        f"invariant set; the smallest level set of V_h containing it is sqrt(kappa(P_G)) = {math.sqrt(kappa):.4g} "
+        f"times larger, which would need m = {m * math.sqrt(kappa):.6g} in (28). The verdict uses the paper's m.",
+    )
     if model.degenerate:
         notes = notes + (
             "Remark 1: k1 = l1 l2 or k2 = l1 + l2 (a zero entry of E_1); the conditions above are still exact, "
@@ -739,7 +760,7 @@ def check_conditions(model: Model | GainSet, *, fixes: bool = True) -> Condition
     return ConditionsReport(
         gainset=model.name, rows=rows_t, m=m, lambda_max_P_G=lam, P_G=tuple(tuple(float(v) for v in r) for r in P),
         x0=(float(model.x0[0]), float(model.x0[1])), x0_in_C_bar=inside, status=status, message=message,
-        interpretation=notes, degenerate=model.degenerate,
+        interpretation=notes, degenerate=model.degenerate, kappa_P_G=kappa,
     )
 
 

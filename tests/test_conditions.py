@@ -247,6 +247,12 @@ def test_paper_gain_set_by_hand() -> None:
     assert rep.lambda_max_P_G == pytest.approx(lam, rel=1e-10)
     assert rep.m == pytest.approx(m, rel=1e-10)
     assert m > 9e6  # the reason (28) fails
+    # kappa(P_G) from the hand entries: lambda_min = trace - lambda_max
+    a_, b_ = l1 * l2, l1 + l2
+    q_, r_ = 1 / (2 * a_), (1 / (2 * a_) + 0.5) / b_
+    p_ = b_ * q_ + a_ * r_
+    assert rep.kappa_P_G == pytest.approx(lam / (p_ + r_ - lam), rel=1e-8)
+    assert rep.m_level_set == pytest.approx(m * math.sqrt(lam / (p_ + r_ - lam)), rel=1e-8)
     # (28), i = 1 at t = 0: k1 p(0) + k2 p'(0) + p''(0) vs (1 + m) eps(0) = (1 + m) delta0.
     # (1 + m)(delta0 - delta1/L) e^{-1200 t} dominates: lhs - rhs increases from t = 0 and its
     # limit k1 p_inf - (1 + m) delta1 / L ~ -9.6e7 is far above the value at 0 (~ -7.7e10).
