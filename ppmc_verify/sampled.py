@@ -42,7 +42,25 @@ CONFIGURATIONS = ("ideal", "mismatch", "observer", "velocity", "full")
 
 
 def zoh_plant(beta: float, b: float, h: float) -> tuple[np.ndarray, np.ndarray]:
-    """(Phi, Gamma) of x1' = x2, x2' = -beta x2 + b u under ZOH over h (expm of the augmented matrix)."""
+    """(Phi, Gamma) of x1' = x2, x2' = -beta x2 + b u under ZOH over h, in closed form.
+
+    Phi = [[1, g1], [0, e^{-beta h}]], Gamma = b [g2, g1] with g1 = (1 - e^{-beta h})/beta and
+    g2 = (h - g1)/beta (limits h and h^2/2 as beta -> 0).  Equal to :func:`zoh_plant_expm`
+    and to python-control's ``c2d`` (tested); used because it is ~100x faster than expm.
+    """
+    bh = beta * h
+    if abs(bh) < 1e-6:
+        g1 = h * (1 - bh / 2 + bh * bh / 6)
+        g2 = h * h * (0.5 - bh / 6 + bh * bh / 24)
+    else:
+        g1 = -math.expm1(-bh) / beta
+        g2 = (h - g1) / beta
+    Phi = np.array([[1.0, g1], [0.0, math.exp(-bh)]])
+    return Phi, np.array([b * g2, b * g1])
+
+
+def zoh_plant_expm(beta: float, b: float, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """(Phi, Gamma) by ``scipy.linalg.expm`` of the augmented matrix [[A, B], [0, 0]] h."""
     M = np.zeros((3, 3))
     M[0, 1] = 1.0
     M[1, 1] = -beta
@@ -141,6 +159,7 @@ class SampledDataResult:
     sample_period: float
     rows: tuple[ModeAnalysis, ...]
     continuous_stable: dict[str, bool] = field(default_factory=dict)
+    implementation_variants: tuple[dict[str, Any], ...] = ()
     interpretation: tuple[str, ...] = ()
 
     @property
@@ -170,6 +189,7 @@ class SampledDataResult:
             "baseline_critical_period_ideal": bi.critical_period,
             "active_critical_period_ideal": ai.critical_period,
             "rows": [r.to_dict() for r in self.rows],
+            "implementation_variants": list(self.implementation_variants),
             "interpretation": list(self.interpretation),
         }
 
@@ -204,6 +224,18 @@ def sampled_data_analysis(gs: GainSet, *, critical: bool = True) -> SampledDataR
             hc = critical_period(spec) if critical else None
             rows.append(ModeAnalysis(mode=mode, K1=K1, K2=K2, configuration=cfg, spectral_radius=rho,
                                      critical_period=hc, stable=rho < 1.0))
+    # the other implementation choices of note 12 (velocity x delay), full configuration
+    variants = []
+    p = PmsmPlantParameters.from_gainset(gs)
+    for vel in ("exact", "backward_difference"):
+        for delay in (0, 1):
+            row: dict[str, Any] = {"velocity": vel, "delay_samples": delay}
+            for mode, (K1, K2) in modes.items():
+                spec = LoopSpec(K1=K1, K2=K2, b=p.b, beta=p.friction, b_true=p.b_true, beta_true=p.friction_true,
+                                L=c.L, velocity=vel, delay=delay)
+                row[f"{mode}_spectral_radius"] = spectral_radius(spec, h)
+                row[f"{mode}_critical_period"] = critical_period(spec) if critical else None
+            variants.append(row)
     full = [r for r in rows if r.configuration == "full"]
     unstable = [r for r in full if not r.stable]
     if unstable:
@@ -221,16 +253,17 @@ def sampled_data_analysis(gs: GainSet, *, critical: bool = True) -> SampledDataR
     interp = (
         "each mode linearised: homogeneous error feedback with gains (k1, k2) in Omega0 and (l1 l2, l1 + l2) in "
         "Omega1/Omega2; p_i, eps, load and reference are exogenous",
-        "plant (30) discretised exactly (ZOH, expm); observer as in the simulator; encoder taken as backward "
+        "plant (30) discretised exactly (ZOH, closed form = expm); observer as in the simulator; encoder taken as backward "
         "difference (quantisation not linear)",
         "a stable mode does not imply a stable switched loop; the simulation covers switching and saturation",
     )
     return SampledDataResult(status=status, message=msg, sample_period=h, rows=tuple(rows), continuous_stable=cont,
-                             interpretation=interp)
+                             implementation_variants=tuple(variants), interpretation=interp)
 
 
 __all__ = [
     "zoh_plant",
+    "zoh_plant_expm",
     "LoopSpec",
     "loop_matrix",
     "loop_specs",

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from ppmc_verify.gainset import default_gainset
-from ppmc_verify.sampled import LoopSpec, critical_period, loop_matrix, loop_specs, sampled_data_analysis, spectral_radius, zoh_plant
+from ppmc_verify.sampled import (LoopSpec, critical_period, loop_matrix, loop_specs, sampled_data_analysis,
+                                 spectral_radius, zoh_plant, zoh_plant_expm)
 from ppmc_verify.scenarios import LoadProfile, Scenario
 from ppmc_verify.simulate import simulate
 
@@ -20,9 +21,14 @@ H = 1e-3
 def test_zoh_plant_equals_python_control_c2d() -> None:
     beta, b = 45.1, 3125.0
     sysd = control.c2d(control.ss([[0, 1], [0, -beta]], [[0], [b]], np.eye(2), np.zeros((2, 1))), H, "zoh")
-    Phi, Gam = zoh_plant(beta, b, H)
-    np.testing.assert_allclose(Phi, sysd.A, rtol=1e-12, atol=1e-15)
-    np.testing.assert_allclose(Gam, np.asarray(sysd.B).ravel(), rtol=1e-12)
+    for fn in (zoh_plant, zoh_plant_expm):
+        Phi, Gam = fn(beta, b, H)
+        np.testing.assert_allclose(Phi, sysd.A, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(Gam, np.asarray(sysd.B).ravel(), rtol=1e-11)
+    # beta -> 0 limit and tiny beta h (series branch) against expm
+    for beta_, h_ in ((0.0, H), (1e-4, 1e-5), (45.1, 1e-7), (45.1, 0.05)):
+        for a, e in zip(zoh_plant(beta_, b, h_), zoh_plant_expm(beta_, b, h_)):
+            np.testing.assert_allclose(a, e, rtol=1e-10, atol=1e-18)
 
 
 def test_ideal_loop_eigenvalues_equal_c2d_state_feedback() -> None:
