@@ -361,6 +361,7 @@ class CheckResult:
     failing: str | None = None
     min_eigenvalue: float | None = None
     witness: list[str] | None = None
+    notes: tuple[str, ...] = ()
 
     @property
     def success(self) -> bool:
@@ -368,7 +369,7 @@ class CheckResult:
 
     def to_dict(self) -> dict[str, Any]:
         return {"status": self.status, "valid": self.success, "message": self.message, "failing": self.failing,
-                "min_eigenvalue": self.min_eigenvalue, "witness": self.witness,
+                "min_eigenvalue": self.min_eigenvalue, "witness": self.witness, "notes": list(self.notes),
                 "checks": [{"name": c.name, "passed": c.passed, "detail": c.detail} for c in self.checks]}
 
 
@@ -518,11 +519,16 @@ def check_certificate(cert: dict[str, Any]) -> CheckResult:
     margins = {k: frac(v, f"margins.{k}") for k, v in cert["margins"].items()}
     res = check_system(system, variables, margins, cert["multipliers"])
     checks = pre + res.checks
+    notes: list[str] = ["Only the LMIs (29) and their structural identities are checked; witness vectors are in "
+                        "the mode's basis coordinates z (xbar = S_j z)."]
+    if cert["kind"] == "ppmc":
+        notes.append("Not checked here: condition (28) and sigma_i(t) >= 0 for all t (condition (17)); the "
+                     "nonnegative (J&R) multipliers are a valid S-procedure only where sigma_i >= 0. "
+                     "`ppmc-verify check` decides both; the certificate's condition_28 block records them.")
     bad = next((c for c in pre if not c.passed), None)
     if bad is not None:
-        return CheckResult("invalid", checks, f"invalid: {bad.name}: {bad.detail}", bad.name)
-    return CheckResult(res.status, checks, res.message if res.success else res.message, res.failing,
-                       res.min_eigenvalue, res.witness)
+        return CheckResult("invalid", checks, f"invalid: {bad.name}: {bad.detail}", bad.name, notes=tuple(notes))
+    return CheckResult(res.status, checks, res.message, res.failing, res.min_eigenvalue, res.witness, tuple(notes))
 
 
 def load_json(path: str | Path) -> dict[str, Any]:

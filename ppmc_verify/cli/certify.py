@@ -127,5 +127,7 @@ def check_cert(
     for c in res.checks:
         mark = "ok  " if c.passed else "FAIL"
         console.print(f"{mark} {c.name}: {c.detail}", markup=False, soft_wrap=True)
+    for note in res.notes:
+        console.print(f"note: {note}", markup=False, soft_wrap=True)
     console.print(res.message, markup=False, soft_wrap=True)
     raise typer.Exit(EXIT_OK if res.success else EXIT_FAIL)
