@@ -108,7 +108,7 @@ def html(report) -> str:
 
 @pytest.fixture(scope="session")
 def pdf(report, html) -> bytes:
-    return render_pdf(report, html)
+    return render_pdf(report)
 
 
 def test_html_parses_and_holds_every_section(report, html: str) -> None:

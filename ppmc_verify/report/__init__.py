@@ -53,7 +53,7 @@ def write_report(
     check_writable([p for p in (html, pdf, cert_path) if p is not None], force=force)
     text = render_html(model)
     out_html = atomic_write(html, text, force=force) if html is not None else None
-    out_pdf = atomic_write(pdf, render_pdf(model, text), force=force) if pdf is not None else None
+    out_pdf = atomic_write(pdf, render_pdf(model), force=force) if pdf is not None else None
     out_cert = atomic_write(cert_path, model.certificate_json, force=force) if cert_path is not None else None
     return out_html, out_pdf, out_cert
 

@@ -73,6 +73,8 @@ class FigureBlock:
     id: str
     svg: str
     caption: str
+    png: str = ""
+    """The same figure as base64 PNG, used by the PDF (empty: the PDF uses the SVG)."""
     block: str = "figure"
 
 
@@ -303,6 +305,7 @@ class _Ctx:
     stages: list[StageRecord] = field(default_factory=list)
     results: dict[str, Any] = field(default_factory=dict)
     skip: frozenset[str] = frozenset()
+    parallel: bool = True
 
     def run(self, name: str, fn: Callable[[], Any]) -> tuple[Any, StageRecord]:
         """Run one stage; return (result or None, record). Never raises for stage errors."""
@@ -356,7 +359,24 @@ def _stage_certificate(ctx: _Ctx) -> Any:
     mod = _import("certificate", "certify", "lyapunov_value")
     _import("lmi", "certify_variants")
     _import("checker", "check_certificate")
-    return mod.certify(ctx.gs)
+    out = mod.certify(ctx.gs)
+    pool = ctx.results.get("_sim_pool")
+    if pool is not None and out.certificate is not None and "validation" not in ctx.skip:
+        try:  # validation by simulation overlaps the remaining stages
+            ctx.results["_val_future"] = pool.submit(_validate_task, out.certificate.data, ctx.gs, _spread_duration(ctx))
+        except Exception:
+            pass
+    return out
+
+
+def _spread_duration(ctx: _Ctx) -> float:
+    return 3.0 * ctx.duration_scale
+
+
+def _validate_task(cert_data: dict[str, Any], gs: GainSet, spread_duration: float) -> Any:
+    """Certificate validation by simulation (issue 5's validate stage); top level for worker processes."""
+    val = importlib.import_module("ppmc_verify.validate")
+    return val.validate_certificate(cert_data, gs, spread_duration=spread_duration)
 
 
 CASES = ("I", "II", "III")
@@ -373,20 +393,97 @@ class CaseRuns:
     errors: dict[str, str]
 
 
+def _simulate_group(gs: GainSet, pairs: tuple[tuple[str, str], ...], duration_scale: float) -> list[tuple[str, str, Any, str | None]]:
+    """Run (case, controller) pairs of the built-in cases; (case, controller, result or None, error or None).
+
+    Top level so that worker processes can run it.
+    """
+    sim = importlib.import_module("ppmc_verify.simulate")
+    scen = importlib.import_module("ppmc_verify.scenarios")
+    out: list[tuple[str, str, Any, str | None]] = []
+    for case, ctrl in pairs:
+        scn = scen.builtin_case(case)
+        try:
+            out.append((case, ctrl, sim.simulate(gs, scn, ctrl, duration=scn.duration * duration_scale), None))
+        except Exception as exc:  # one failed run is reported in its case, the others still shown
+            out.append((case, ctrl, None, f"{type(exc).__name__}: {exc}"))
+    if any(ctrl == "ppc" for _, ctrl in pairs):
+        # note 11's re-derivation report: cached in this process by the PPC runs, so nearly free here
+        try:
+            from ..ppc_derivation import ppc_derivation_report
+
+            out.append(("*", "ppc-derivation", ppc_derivation_report(), None))
+        except Exception as exc:
+            out.append(("*", "ppc-derivation", None, f"{type(exc).__name__}: {exc}"))
+    return out
+
+
+# Work split for two worker processes: the PPC runs share one symbolic re-derivation of (31) per
+# process, the PPMC runs one derivation of (24); grouping by controller keeps each cold start once.
+_SIM_GROUPS: tuple[tuple[tuple[str, str], ...], ...] = (
+    tuple((case, "ppc") for case in CASES),
+    tuple((case, "ppmc") for case in CASES),
+    tuple((case, "baseline") for case in CASES),
+)
+
+
+def _start_simulations(ctx: _Ctx) -> None:
+    """Start the Case I-III runs in worker processes (fork) so they overlap the other stages.
+
+    Falls back to serial runs in :func:`_stage_simulation` when processes are unavailable.
+    """
+    if "simulation" in ctx.skip or not ctx.parallel:
+        return
+    try:
+        _import("simulate", "simulate")
+        _import("scenarios", "builtin_case")
+    except StageUnavailable:
+        return
+    import concurrent.futures as cf
+    import multiprocessing as mp
+    import os
+
+    if "fork" not in mp.get_all_start_methods():
+        return
+    workers = max(1, min(2, os.cpu_count() or 1))
+    try:
+        pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("fork"))
+        ctx.results["_sim_pool"] = pool
+        ctx.results["_sim_futures"] = [pool.submit(_simulate_group, ctx.gs, pairs, ctx.duration_scale) for pairs in _SIM_GROUPS]
+    except Exception:  # no processes here (sandbox, platform): serial fallback
+        ctx.results.pop("_sim_pool", None)
+        ctx.results.pop("_sim_futures", None)
+
+
 def _stage_simulation(ctx: _Ctx) -> Any:
-    sim = _import("simulate", "simulate")
+    _import("simulate", "simulate")
     scen = _import("scenarios", "builtin_case")
+    done: dict[tuple[str, str], tuple[Any, str | None]] = {}
+    futures = ctx.results.pop("_sim_futures", None)
+    if futures:
+        for fut in futures:
+            try:
+                for case, ctrl, res, err in fut.result():
+                    if case == "*":
+                        ctx.results["_ppc_report"] = res
+                    else:
+                        done[(case, ctrl)] = (res, err)
+            except Exception:  # a broken worker: those runs are redone serially below
+                pass
     out: dict[str, CaseRuns] = {}
     for case in CASES:
         scn = scen.builtin_case(case)
-        duration = scn.duration * ctx.duration_scale
         runs: dict[str, Any] = {}
         errors: dict[str, str] = {}
         for ctrl in CONTROLLERS:
-            try:
-                runs[ctrl] = sim.simulate(ctx.gs, scn, ctrl, duration=duration)
-            except Exception as exc:  # one failed run is reported in its case, the others still shown
-                errors[ctrl] = f"{type(exc).__name__}: {exc}"
+            if (case, ctrl) not in done:
+                ((_, _, res, err),) = _simulate_group(ctx.gs, ((case, ctrl),), ctx.duration_scale)
+                done[(case, ctrl)] = (res, err)
+            res, err = done[(case, ctrl)]
+            if res is not None:
+                runs[ctrl] = res
+            else:
+                errors[ctrl] = str(err)
         out[case] = CaseRuns(case=case, scenario=scn, runs=runs, errors=errors)
     return out
 
@@ -398,7 +495,21 @@ def _stage_sampled(ctx: _Ctx) -> Any:
 
 def _stage_validation(ctx: _Ctx) -> Any:
     _import("validate", "validate_certificate")
-    raise StageUnavailable("validation integration pending")
+    fut = ctx.results.pop("_val_future", None)
+    pool = ctx.results.pop("_sim_pool", None)
+    try:
+        if fut is not None:
+            try:
+                return fut.result()
+            except Exception:  # a broken worker: validate in this process instead
+                pass
+        out = ctx.results.get("certificate")
+        if out is None or out.certificate is None:
+            raise StageUnavailable("there is no certificate to validate")
+        return _validate_task(out.certificate.data, ctx.gs, _spread_duration(ctx))
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
 
 
 # --------------------------------------------------------------------------- sections
@@ -505,9 +616,11 @@ def _conditions_section(ctx: _Ctx, rec: StageRecord) -> tuple[Section, Any]:
             label=f"(28), i = {i}: $k_1 p_{i} + k_2 \\dot p_{i} + \\ddot p_{i} > (1+m)\\epsilon$, m = {m_val:.4g}",
             t=t, lhs=lhs(t), rhs=(1.0 + m_val) * model.eps(t), lhs_label=f"left side, i = {i}",
             rhs_label=r"$(1+m)\,\epsilon(t)$", worst_t=_worst_t(cond, "(28)", i)))
+    svg, png = F.conditions_figure(curves)
     fig = FigureBlock(
         id="fig-conditions",
-        svg=F.conditions_figure(curves),
+        svg=svg,
+        png=png,
         caption="Both sides of (17), σ1 + σ2 and (28) against t (log time axis; the plotted samples only illustrate — "
         "the verdicts are decided exactly over [0, ∞) by the conditions stage)" + m_note + ".",
     )
@@ -587,12 +700,17 @@ def _math_line(label: str, lhs_tex: str, expr: Any, note: str = "") -> MathLine:
     return MathLine(label=label, svg=svg, note=" ".join(x for x in (note, fb) if x))
 
 
-def _math_matrix(label: str, name_tex: str, M: Any, note: str = "") -> MathMatrix:
-    rows = []
-    for r in range(M.shape[0]):
-        rows.append(tuple(_math_or_text(_tex(M[r, c]), str(M[r, c]), 10.0)[0] for c in range(M.shape[1])))
-    name_svg, _ = _math_or_text(f"{name_tex} =", name_tex)
-    return MathMatrix(label=label, name_svg=name_svg, cells=tuple(rows), note=note)
+def _math_matrix(label: str, name_tex: str, M: Any, note: str = "") -> MathLine:
+    cells = [[_tex(M[r, c]) for c in range(M.shape[1])] for r in range(M.shape[0])]
+    try:
+        svg = F.matrix_svg(name_tex, cells, 10.0)
+        fb = ""
+    except Exception:  # mathtext is a LaTeX subset; show the matrix as text rather than drop it
+        from markupsafe import escape
+
+        svg = f'<code class="math-fallback">{escape(name_tex)} = {escape(str(M.tolist()))}</code>'
+        fb = "(shown as text: not expressible in mathtext)"
+    return MathLine(label=label, svg=svg, note=" ".join(x for x in (note, fb) if x))
 
 
 def _derivation_content(ctx: _Ctx, der: Any) -> Section:
@@ -620,7 +738,7 @@ def _derivation_content(ctx: _Ctx, der: Any) -> Section:
     ]
     blocks.append(MathBlock(caption="The derived law and its ingredients (symbols: p_i and derivatives, ε of (11), d̂ of (8)).",
                             items=tuple(lines)))
-    mats: list[MathLine | MathMatrix] = []
+    mats: list[MathLine | MathMatrix] = []  # matrices are single SVGs (MathLine)
     for name, tex, label in (
         ("E1", r"\mathbf{E}_1", "(25)"), ("E2", r"\mathbf{E}_2", "(25)"), ("A", r"\mathbf{A}", "(26)"), ("G", r"\mathbf{G}", "(26)"),
         ("A_bar", r"\bar{\mathbf{A}}", "(27)"), ("G_bar", r"\bar{\mathbf{G}}", "(27)"), ("F0", r"\mathbf{F}_0", "Thm 2"),
@@ -845,7 +963,8 @@ def _phase_plane_section(ctx: _Ctx, cert_info: Any = None) -> Section:
         notes.append(Paragraph(kind="unavailable", text="No level sets of V: " + (why or "no certificate is available") + "."))
     data = F.PhasePlaneData(E1=E1, E2=E2, sigma1=s1, sigma2=s2, p1=p1, p2=p2, x1_range=(-half, half), x2_range=(-x2h, x2h),
                             trajectories=traj, level_grid=level, level_values=level_values, level_label=level_label)
-    fig = FigureBlock(id="fig-phase-plane", svg=F.phase_plane_figure(data),
+    svg, png = F.phase_plane_figure(data)
+    fig = FigureBlock(id="fig-phase-plane", svg=svg, png=png,
                       caption="Phase plane of the error state with constant performance functions (t → ∞: p_i = p_i,∞, ε = δ1/L), "
                       f"like Fig. 6: regions Ω0, Ω1, Ω2 of (25), the switching surfaces E_iᵀx + σ_i = 0 (σ1 = {fmt(s1)}, σ2 = {fmt(s2)}), "
                       "the envelope −p1 ≤ x1 ≤ p2"
@@ -905,7 +1024,8 @@ def _case_block(ctx: _Ctx, cr: CaseRuns) -> list[Block]:
         switches = tuple(getattr(getattr(scn, "load", None), "switch_times", ()) or ())
         sw = next((x for x in switches if x > 0 and x <= dur), None)
         i_max = getattr(ctx.gs.plant, "i_max", None)
-        blocks.append(FigureBlock(id=f"fig-case-{cr.case}", svg=F.case_figure(traces, i_max=i_max, load_switch=sw),
+        svg, png = F.case_figure(traces, i_max=i_max, load_switch=sw)
+        blocks.append(FigureBlock(id=f"fig-case-{cr.case}", svg=svg, png=png,
                                   caption=f"Case {cr.case} (like Fig. {3 + CASES.index(cr.case) if cr.case in CASES else '?'}): (a) tracking error "
                                   "with the envelope −p1 ≤ e ≤ p2, (b) angular velocity, (c) q-axis current reference; "
                                   + ", ".join(F.LABELS[t.controller] for t in traces) + " overlaid"
@@ -958,7 +1078,32 @@ def _cases_section(ctx: _Ctx) -> Section:
         blocks.append(Paragraph(kind="note", text="Simulation interpretation: " + " ".join(interp)))
     for cr in sim.values():
         blocks.extend(_case_block(ctx, cr))
+    blocks.extend(_validation_blocks(ctx))
     return Section(id="cases", title=title, blocks=tuple(blocks), status=_simulation_verdict(ctx).status)
+
+
+def _validation_blocks(ctx: _Ctx) -> list[Block]:
+    """Certificate validation by simulation: V along the runs and Theorem 1 where its preconditions hold."""
+    rec = _record(ctx, "validation")
+    v = ctx.results.get("validation")
+    if v is None:
+        word = {"unavailable": "not available", "skipped": "skipped"}.get(rec.outcome, "failed")
+        return [Paragraph(kind="unavailable", text=f"Certificate validation by simulation {word}: {rec.message}.")]
+    blocks: list[Block] = [Paragraph(kind="text" if status_of(v) is Status.HOLDS else "warning",
+                                     text=f"Certificate validation by simulation: {status_of(v).value} — {v.message} "
+                                     f"(ultimate-bound level {fmt(v.level)}, ε∞ = {fmt(v.eps_inf)}; {fmt(v.seconds, 3)} s).")]
+    rows = []
+    for r in v.runs:
+        rows.append((r.name, fmt(r.e0, 4), "yes" if r.x0_in_Cbar else "no", "yes" if r.preconditions_hold else "no",
+                     "yes" if r.envelope_held else "no", r.theorem1, f"{r.V_increases}/{r.V_samples_checked}", r.certificate,
+                     "yes" if r.diverged else "no"))
+    blocks.append(Table(columns=("run", "e(0) [rad]", "x(0) in C̄", "Thm 1 preconditions", "envelope held", "Theorem 1",
+                                 "V increases / checked", "certificate", "diverged"), rows=tuple(rows),
+                        caption="Each run compared with Theorem 1 (only where its preconditions hold) and with the certificate's V "
+                        "(must decrease outside its ultimate-bound set where the bound's assumptions hold)."))
+    for line in getattr(v, "interpretation", ()) or ():
+        blocks.append(Paragraph(kind="note", text=str(line)))
+    return blocks
 
 
 def _sampled_section(ctx: _Ctx) -> Section:
@@ -1090,9 +1235,11 @@ def _interpretation_notes(ctx: _Ctx) -> list[tuple[int, str, str]]:
         out.append((10, "Assumption 1", "The lumped disturbance d (load and inertia mismatch) actually produced in each run is "
                     f"compared with δ0 = {fmt(ctx.gs.disturbance.delta0)} and δ1 = {fmt(ctx.gs.disturbance.delta1)} (see each case)."))
         try:
-            from ..ppc_derivation import ppc_derivation_report
+            ppc = ctx.results.get("_ppc_report")
+            if ppc is None:
+                from ..ppc_derivation import ppc_derivation_report
 
-            ppc = ppc_derivation_report()
+                ppc = ppc_derivation_report()
             out.append((11, "The classic PPC (31)", "Re-derived with sympy from η, r, a1, a2: " + str(ppc.get("message", ""))))
         except Exception as exc:  # the PPC derivation belongs to the simulation stage; say if it is missing
             out.append((11, "The classic PPC (31)", f"re-derivation report not available ({type(exc).__name__}: {exc})"))
@@ -1351,6 +1498,7 @@ def build_report(
     progress: Callable[[str], None] | None = None,
     certificate_file: str | None = None,
     skip: Sequence[str] = (),
+    parallel: bool = True,
 ) -> ReportModel:
     """Run the whole pipeline on ``gainset`` and assemble the report.
 
@@ -1368,6 +1516,10 @@ def build_report(
         Where the gain set came from (file name), for the report.
     progress
         Called with each stage's name when it finishes (the CLI's progress bar).
+    parallel
+        Run the Case I-III simulations in two forked worker processes,
+        overlapping the other stages (results identical to serial runs; serial
+        fallback where processes are unavailable).
     skip
         Stage names (of ``STAGE_NAMES``) not to run; their sections and verdicts
         then say so (for quick partial reports).
@@ -1399,6 +1551,8 @@ def build_report(
     if unknown:
         raise InputError(f"skip = {unknown[0]!r}: not a stage; stages are {', '.join(STAGE_NAMES)}")
     ctx.skip = frozenset(skip)
+    ctx.parallel = bool(parallel)
+    _start_simulations(ctx)
 
     cond_result, cond_rec = ctx.run("conditions", lambda: _stage_conditions(ctx))
     ctx.run("derivation", lambda: _stage_derivation(ctx))
@@ -1408,6 +1562,9 @@ def build_report(
     ctx.run("sampled data", lambda: _stage_sampled(ctx))
     ctx.run("validation", lambda: _stage_validation(ctx))
 
+    pool = ctx.results.pop("_sim_pool", None)
+    if pool is not None:
+        pool.shutdown(wait=True, cancel_futures=True)
     t0 = time.perf_counter()
     sections, verdicts = _assemble(ctx, src)
     generated = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M:%S UTC")

@@ -82,6 +82,21 @@ def figure_to_svg(fig: Figure, *, tight: bool = True) -> str:
     return _uniquify(svg, f"f{next(_counter)}-")
 
 
+def figure_to_png_b64(fig: Figure, dpi: int = 150) -> str:
+    """The same figure as a base64 PNG (used by the PDF, where WeasyPrint draws large SVGs slowly)."""
+    import base64
+
+    buf = io.BytesIO()
+    with matplotlib.rc_context(_RC):
+        fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight", pad_inches=0.03, metadata={"Software": None})
+    return base64.b64encode(buf.getvalue()).decode("ascii")
+
+
+def figure_outputs(fig: Figure) -> tuple[str, str]:
+    """(inline SVG for the HTML, base64 PNG for the PDF) of one figure."""
+    return figure_to_svg(fig), figure_to_png_b64(fig)
+
+
 def new_figure(width: float = 7.0, height: float = 3.0) -> Figure:
     """A figure with the report's style [inches]."""
     with matplotlib.rc_context(_RC):
@@ -111,6 +126,62 @@ def math_svg(tex: str, fontsize: float = 11.0) -> str:
     return _uniquify(_math_svg_cached(tex, float(fontsize)), f"m{next(_counter)}-")
 
 
+def _math_extent(tex: str, fontsize: float) -> tuple[float, float, float]:
+    """(width, height, depth) [pt] of a mathtext string, without drawing it."""
+    from matplotlib.font_manager import FontProperties
+    from matplotlib.mathtext import MathTextParser
+
+    with matplotlib.rc_context(_RC):
+        parsed = MathTextParser("path").parse(f"${tex}$", dpi=72, prop=FontProperties(size=fontsize))
+    return float(parsed.width), float(parsed.height), float(parsed.depth)
+
+
+@functools.lru_cache(maxsize=512)
+def _matrix_svg_cached(name_tex: str, cells: tuple[tuple[str, ...], ...], fontsize: float) -> str:
+    pad_x, pad_y, gap = 8.0, 4.0, 4.0
+    ext = [[_math_extent(c, fontsize) for c in row] for row in cells]
+    ncol = max(len(r) for r in cells)
+    col_w = [max(ext[r][c][0] for r in range(len(cells)) if c < len(cells[r])) for c in range(ncol)]
+    row_h = [max(e[1] - e[2] for e in row) for row in ext]
+    row_d = [max(e[2] for e in row) for row in ext]
+    nw, nh, nd = _math_extent(name_tex + " =", fontsize)
+    body_w = sum(col_w) + pad_x * (ncol + 1)
+    body_h = sum(h + d for h, d in zip(row_h, row_d)) + pad_y * (len(cells) + 1)
+    width = nw + gap + body_w + 4
+    height = max(body_h, nh) + 4
+    with matplotlib.rc_context(_RC):
+        fig = Figure(figsize=(width / 72.0, height / 72.0))
+        fig.patch.set_alpha(0.0)
+        x0 = nw + gap + 2
+        y_mid = height / 2.0
+        fig.text(2 / width, (y_mid - (nh - nd) / 2.0) / height, f"${name_tex} =$", fontsize=fontsize)
+        y = (height + body_h) / 2.0 - pad_y
+        for r, row in enumerate(cells):
+            y -= row_h[r]
+            x = x0 + pad_x
+            for c, cell in enumerate(row):
+                w = ext[r][c][0]
+                fig.text((x + (col_w[c] - w) / 2.0) / width, y / height, f"${cell}$", fontsize=fontsize)
+                x += col_w[c] + pad_x
+            y -= row_d[r] + pad_y
+        top, bot = (height + body_h) / 2.0, (height - body_h) / 2.0
+        from matplotlib.lines import Line2D
+
+        for xb, sgn in ((x0, 1), (x0 + body_w, -1)):  # square brackets
+            xs = [xb + sgn * 3, xb, xb, xb + sgn * 3]
+            ys = [top, top, bot, bot]
+            fig.add_artist(Line2D([v / width for v in xs], [v / height for v in ys], color="black", lw=0.8))
+        buf = io.StringIO()
+        fig.savefig(buf, format="svg", transparent=True, metadata={"Date": None, "Creator": None})
+    return _strip_prolog(buf.getvalue())
+
+
+def matrix_svg(name_tex: str, cells: Sequence[Sequence[str]], fontsize: float = 10.5) -> str:
+    """A displayed matrix equation ``name = [cells]`` as one SVG (cells are mathtext strings)."""
+    key = tuple(tuple(r) for r in cells)
+    return _uniquify(_matrix_svg_cached(name_tex, key, float(fontsize)), f"x{next(_counter)}-")
+
+
 # --------------------------------------------------------------------------- conditions over t
 
 
@@ -137,7 +208,7 @@ def _time_grid(rates: Sequence[float], t_end: float | None = None) -> np.ndarray
     return np.concatenate([[0.0], np.geomspace(t0, t1, 600)])
 
 
-def conditions_figure(curves: Sequence[ConditionCurves]) -> str:
+def conditions_figure(curves: Sequence[ConditionCurves]) -> tuple[str, str]:
     """Both sides of each condition against t on a log time axis (t = 0 drawn at the left edge)."""
     n = len(curves)
     fig = new_figure(7.0, 2.2 * n)
@@ -159,7 +230,7 @@ def conditions_figure(curves: Sequence[ConditionCurves]) -> str:
         ax.set_title(c.label, loc="left")
         ax.set_xlabel("t [s] (log scale; t = 0 at the left edge)")
         ax.legend(loc="best", frameon=False)
-    return figure_to_svg(fig)
+    return figure_outputs(fig)
 
 
 # --------------------------------------------------------------------------- phase plane (Fig. 6)
@@ -184,7 +255,7 @@ class PhasePlaneData:
     ultimate_bound: float | None = None
 
 
-def phase_plane_figure(d: PhasePlaneData) -> str:
+def phase_plane_figure(d: PhasePlaneData) -> tuple[str, str]:
     """Regions Omega_0..2 of (25), switching surfaces E_i^T x + sigma_i = 0, envelope, V level sets."""
     fig = new_figure(6.4, 4.6)
     ax = fig.subplots()
@@ -234,7 +305,7 @@ def phase_plane_figure(d: PhasePlaneData) -> str:
         handles.append(Patch(color="#444444", label="QP (21) infeasible"))
     ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=3, fontsize=7, frameon=False)
     ax.grid(False)
-    return figure_to_svg(fig)
+    return figure_outputs(fig)
 
 
 # --------------------------------------------------------------------------- cases (Figs. 3-5)
@@ -254,7 +325,7 @@ class Trace:
     omega_ref: np.ndarray | None = None
 
 
-def _decimate(t: np.ndarray, y: np.ndarray, n: int = 1500) -> tuple[np.ndarray, np.ndarray]:
+def _decimate(t: np.ndarray, y: np.ndarray, n: int = 700) -> tuple[np.ndarray, np.ndarray]:
     """Min/max decimation: keeps the envelope of a dense trace while bounding the SVG size."""
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)
@@ -279,7 +350,7 @@ def _decimate(t: np.ndarray, y: np.ndarray, n: int = 1500) -> tuple[np.ndarray, 
     return np.array(tt), np.array(yy)
 
 
-def case_figure(traces: Sequence[Trace], *, i_max: float | None = None, load_switch: float | None = None) -> str:
+def case_figure(traces: Sequence[Trace], *, i_max: float | None = None, load_switch: float | None = None) -> tuple[str, str]:
     """Like Figs. 3-5: (a) tracking error inside +-p, (b) velocity, (c) current reference."""
     fig = new_figure(7.0, 6.4)
     ax_e, ax_w, ax_i = fig.subplots(3, 1, sharex=True)
@@ -317,7 +388,7 @@ def case_figure(traces: Sequence[Trace], *, i_max: float | None = None, load_swi
     ax_w.set_title("(b) angular velocity", loc="left")
     ax_i.set_title("(c) q-axis current reference", loc="left")
     fig.legend(*ax_e.get_legend_handles_labels(), loc="outside upper center", ncol=4, frameon=False)
-    return figure_to_svg(fig)
+    return figure_outputs(fig)
 
 
 __all__ = [
@@ -327,7 +398,10 @@ __all__ = [
     "Trace",
     "case_figure",
     "conditions_figure",
+    "figure_outputs",
+    "figure_to_png_b64",
     "figure_to_svg",
+    "matrix_svg",
     "math_svg",
     "new_figure",
     "phase_plane_figure",

@@ -47,18 +47,36 @@ def _env() -> Environment:
     return env
 
 
-def render_html(model: ReportModel) -> str:
-    """The report as one self-contained HTML document (str)."""
-    return _env().get_template("report.html.j2").render(r=model, Status=Status)
+def render_html(model: ReportModel, *, for_pdf: bool = False) -> str:
+    """The report as one self-contained HTML document (str).
+
+    ``for_pdf`` embeds the figures as PNG images instead of inline SVG (the
+    print version handed to WeasyPrint; same figures, rasterised at 150 dpi).
+    """
+    return _env().get_template("report.html.j2").render(r=model, Status=Status, for_pdf=for_pdf)
 
 
-def _refuse_fetch(url: str, *args: Any, **kwargs: Any) -> dict[str, Any]:
-    # The HTML references nothing external; refusing every fetch makes that a guarantee.
-    raise ValueError(f"report rendering does not fetch resources (refused {url!r})")
+def _url_fetcher() -> Any:
+    """A fetcher that reads only the embedded ``data:`` images; any other URL is refused (no network, no files)."""
+    import weasyprint
+
+    urls = getattr(weasyprint, "urls", None)
+    if urls is not None and hasattr(urls, "URLFetcher"):  # WeasyPrint >= 68: a class with allowed protocols
+        return urls.URLFetcher(allowed_protocols=("data",))
+
+    def fetch(url: str, *args: Any, **kwargs: Any) -> Any:  # older WeasyPrint: a function
+        if url.startswith("data:"):
+            return weasyprint.default_url_fetcher(url, *args, **kwargs)
+        raise ValueError(f"report rendering does not fetch resources (refused {url!r})")
+
+    return fetch
 
 
 def render_pdf(model: ReportModel, html: str | None = None) -> bytes:
-    """The report as PDF bytes (WeasyPrint rendering of :func:`render_html`)."""
+    """The report as PDF bytes: WeasyPrint rendering of :func:`render_html` with ``for_pdf=True``.
+
+    ``html`` overrides the document to render (e.g. a custom print version).
+    """
     import logging
 
     import weasyprint
@@ -66,7 +84,7 @@ def render_pdf(model: ReportModel, html: str | None = None) -> bytes:
     # WeasyPrint logs CSS it does not support at WARNING; that is not the user's business.
     logging.getLogger("weasyprint").setLevel(logging.ERROR)
     logging.getLogger("fontTools").setLevel(logging.ERROR)
-    doc = weasyprint.HTML(string=html if html is not None else render_html(model), url_fetcher=_refuse_fetch)
+    doc = weasyprint.HTML(string=html if html is not None else render_html(model, for_pdf=True), url_fetcher=_url_fetcher())
     return doc.write_pdf()
 
 
