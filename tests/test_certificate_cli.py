@@ -17,7 +17,7 @@ from ppmc_verify import checker as ck
 from ppmc_verify import lmi
 from ppmc_verify.certificate import build_certificate, certify, load_certificate, lyapunov_value, _trs_max
 from ppmc_verify.cli import app
-from ppmc_verify.pwa import Boundary, Mode, PWASystem, load_pwa
+from ppmc_verify.pwa import PWASystem, load_pwa
 from ppmc_verify.status import Status
 
 warnings.filterwarnings("ignore", message="Solution may be inaccurate")
