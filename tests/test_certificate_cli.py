@@ -269,3 +269,20 @@ def test_with_validation_is_a_copy_and_stays_valid(paper_cert) -> None:
     v = cert.with_validation({"runs": 3, "max_V_increase": 0.0})
     assert cert.data["validation"] is None and v.data["validation"]["runs"] == 3
     assert ck.check_certificate(json.loads(v.to_json())).success
+
+
+def test_derivation_pwa_export_certifies_like_the_gain_set_path(tmp_path) -> None:
+    """closed_loop(model).pwa("restricted") through --pwa gives the same verdict and margin as the gain-set path."""
+    from ppmc_verify.closedloop import closed_loop
+    from ppmc_verify.gainset import default_gainset
+    from ppmc_verify.model import build_model
+
+    model = build_model(default_gainset())
+    f = tmp_path / "ppmc.json"
+    f.write_text(closed_loop(model).pwa("restricted").to_json())
+    r = run("certify", "--pwa", str(f), "--variant", "nonneg", "-o", str(tmp_path / "c.json"), "--json")
+    doc = json.loads(r.output)
+    assert r.exit_code == 0, r.output
+    direct = lmi.synthesize_ppmc(model, "restricted-jr")
+    assert doc["variants"]["nonneg"]["margin"] == pytest.approx(direct.margin, rel=1e-6)
+    assert run("check-cert", str(tmp_path / "c.json")).exit_code == 0
