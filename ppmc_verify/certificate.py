@@ -50,7 +50,8 @@ INTERPRETATION = {
     "literal": "(29) as printed: Omega0 in R^3 (xbar_0 = [x1, x2, s]), positive definite M_i, N_i; "
     "F0 has a zero third column, so (29a) cannot hold strictly (design.md note 4).",
     "restricted-pd": "Omega0 restricted to xbar_0 in R^2 x {0} (S0 = [e1 e2], note 4); M_i = U_i, N_i = W_i "
-    "positive definite as printed in (29b) (note 6).",
+    "positive definite as printed in (29b) (note 6); such multipliers are a valid but useless S-procedure: "
+    "-E^T N E and E^T M E only tighten the LMIs, which then must hold on all of R^3.",
     "restricted-jr": "Omega0 restricted to xbar_0 in R^2 x {0} (note 4); Johansson-Rantzer multipliers M_i = U_i, "
     "N_i = W_i symmetric with nonnegative entries (may be indefinite), valid because E_bar_i xbar_i >= 0 "
     "componentwise in Omega_i, which needs sigma_i(t) >= 0 (condition (17)) (note 6).",

@@ -608,6 +608,9 @@ def _diagnose(pwa: PWASystem, exact: ck.ExactSystem, layout: _Layout, multiplier
                     else:
                         why = ("v^T M(y) v <= 0 for every admissible value: the free variables do not enter and "
                                "the sign-constrained multipliers only lower it")
+                    if multipliers == "pd" and md.E:
+                        why += ("; positive definite multipliers can only tighten an LMI (the S-procedure with them "
+                                "is valid but makes the LMI global)")
                     found.append({"lmi": key, "mode": md.name, "v": va, "xbar": xbar, "found_as": label,
                                   "pd_multiplier_direction": [str(x) for x in a_vec] if len(Z) > 1 else None,
                                   "explanation": why, "verified": "exactly (Fractions): rank-1 Farkas certificate"})
