@@ -286,3 +286,14 @@ def test_derivation_pwa_export_certifies_like_the_gain_set_path(tmp_path) -> Non
     direct = lmi.synthesize_ppmc(model, "restricted-jr")
     assert doc["variants"]["nonneg"]["margin"] == pytest.approx(direct.margin, rel=1e-6)
     assert run("check-cert", str(tmp_path / "c.json")).exit_code == 0
+
+
+@pytest.mark.parametrize("toml", sorted((ROOT / "examples").glob("*.toml")), ids=lambda p: p.name)
+def test_every_example_gainset_has_a_current_certificate(toml: Path) -> None:
+    """certificates/<name>.json exists for each shipped gain set and certifies exactly that gain set."""
+    from ppmc_verify.gainset import load_gainset
+
+    gs = load_gainset(toml)
+    path = ROOT / "certificates" / f"{gs.name}.json"
+    assert path.exists(), f"run: ppmc-verify certify {toml.relative_to(ROOT)}"
+    assert json.loads(path.read_text())["gainset_sha256"] == gs.sha256(), "stale certificate: re-run certify --force"
