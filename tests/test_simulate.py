@@ -294,3 +294,11 @@ def test_batch_rejects_unknown_keys_and_bad_values() -> None:
         simulate_batch(GS, "I", "baseline", {"controller.kx": [1.0]})
     with pytest.raises(InputError, match="k1"):
         simulate_batch(GS, "I", "baseline", {"controller.k1": [1.0, -1.0]}, duration=0.1)
+
+
+def test_continuous_mode_runs_all_controllers() -> None:
+    for ctrl in ("baseline", "ppmc", "ppc"):
+        r = simulate(GS, "I", ctrl, continuous=True, duration=0.3, substeps=5)
+        assert r.continuous and not r.metrics.diverged and np.all(np.isfinite(r.e))
+    r = simulate(GS, "II", "ppmc", continuous=True, duration=0.3, substeps=5)
+    assert r.metrics.entry_time is not None and r.metrics.entry_time < 0.1
