@@ -136,9 +136,10 @@ def _compile(node: ast.AST, text: str, where: str, names: set[str], depth: int) 
         inner = _compile(node.operand, text, where, names, depth + 1)
         return lambda env: op1(inner(env))
     if isinstance(node, ast.Call):
-        if not isinstance(node.func, ast.Name) or node.func.id not in FUNCTIONS:
-            fname = node.func.id if isinstance(node.func, ast.Name) else ast.dump(node.func)[:30]
-            raise _fail(text, where, f"function {fname!r} is not one of {', '.join(sorted(FUNCTIONS))}")
+        if not isinstance(node.func, ast.Name):
+            raise _fail(text, where, f"only calls of {', '.join(sorted(FUNCTIONS))} by name are permitted")
+        if node.func.id not in FUNCTIONS:
+            raise _fail(text, where, f"function {node.func.id!r} is not one of {', '.join(sorted(FUNCTIONS))}")
         if node.keywords:
             raise _fail(text, where, "keyword arguments are not allowed")
         f = FUNCTIONS[node.func.id]

@@ -1,7 +1,7 @@
 """`ppmc-verify check`: the Theorem 1/2 gain conditions as a verdict table.
 
-The command only presents :func:`ppmc_verify.conditions.check_conditions`; any rows
-of the report are rendered (later stages append e.g. the LMI rows "(29)").
+The command only presents :func:`ppmc_verify.theorems.check_theorems`: the gain
+conditions of :mod:`ppmc_verify.conditions` plus the LMI rows "(29)".
 Exit code 0 when every condition in the verdict holds, 1 otherwise, 2 on bad input.
 """
 
@@ -14,8 +14,9 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from ..conditions import ConditionResult, ConditionsReport, check_conditions
+from ..conditions import ConditionResult, ConditionsReport
 from ..model import build_model
+from ..theorems import check_theorems
 from ..status import Status
 from ._app import EXIT_FAIL, EXIT_OK, GAINSET_ARG, JSON_OPT, app, console, edge, load, print_json
 
@@ -56,7 +57,8 @@ def render_report(report: ConditionsReport, out: Console | None = None) -> None:
         )
     out.print(table)
     if any(not r.in_verdict for r in report.rows):
-        out.print("* not counted in the verdict (a property of the initial state, not of the gains)")
+        out.print("* not counted in the verdict (initial-state rows: a property of x(0), not of the gains; "
+                  "(29) variant rows: informational, the 'admissible' row decides)")
     out.print("worst t = inf: the infimum is the limit as t -> inf (approached, not attained)")
     out.print(f"m (smallest admissible, Theorem 2) = {report.m:.6g};  lambda_max(P_G) = {report.lambda_max_P_G:.6g}")
     x0 = report.x0
@@ -81,9 +83,13 @@ def render_report(report: ConditionsReport, out: Console | None = None) -> None:
 
 @app.command()
 @edge
-def check(gainset: Path | None = GAINSET_ARG, json_output: bool = JSON_OPT) -> None:
-    """Theorem 1/2 gain conditions: (17), sigma1+sigma2 >= 0, initial state, (28); exit 0 all hold, 1 some fail."""
-    report = check_conditions(build_model(load(gainset)))
+def check(
+    gainset: Path | None = GAINSET_ARG,
+    json_output: bool = JSON_OPT,
+    lmi: bool = typer.Option(True, "--lmi/--no-lmi", help="Also solve and exactly check the LMIs (29)."),
+) -> None:
+    """Theorem 1/2: (17), sigma1+sigma2 >= 0, initial state, (28), LMIs (29); exit 0 all hold, 1 some fail."""
+    report = check_theorems(build_model(load(gainset)), lmi=lmi)
     if json_output:
         print_json(report.to_dict())
     else:
