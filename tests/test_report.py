@@ -186,6 +186,17 @@ def test_verdicts_equal_stage_apis(report) -> None:
     assert report.success == all(v.status is Status.HOLDS for v in report.verdicts)
 
 
+def test_parallel_build_equals_serial(report) -> None:
+    """The forked-worker path gives the same verdicts and run metrics as the serial (default) path."""
+    par = build_report(duration_scale=SCALE, parallel=True, command="pytest")
+    assert [(v.name, v.status, v.reason, v.margin) for v in par.verdicts] == [
+        (v.name, v.status, v.reason, v.margin) for v in report.verdicts
+    ]
+    tp = next(b for b in par.section("cases").blocks if isinstance(b, B.Table))
+    ts = next(b for b in report.section("cases").blocks if isinstance(b, B.Table))
+    assert tp.rows == ts.rows
+
+
 def test_conditions_table_matches_api(report) -> None:
     from ppmc_verify.conditions import check_conditions
 

@@ -305,7 +305,7 @@ class _Ctx:
     stages: list[StageRecord] = field(default_factory=list)
     results: dict[str, Any] = field(default_factory=dict)
     skip: frozenset[str] = frozenset()
-    parallel: bool = True
+    parallel: bool = False
 
     def run(self, name: str, fn: Callable[[], Any]) -> tuple[Any, StageRecord]:
         """Run one stage; return (result or None, record). Never raises for stage errors."""
@@ -477,8 +477,11 @@ def _stage_simulation(ctx: _Ctx) -> Any:
         errors: dict[str, str] = {}
         for ctrl in CONTROLLERS:
             if (case, ctrl) not in done:
-                ((_, _, res, err),) = _simulate_group(ctx.gs, ((case, ctrl),), ctx.duration_scale)
-                done[(case, ctrl)] = (res, err)
+                for c2, k2, res, err in _simulate_group(ctx.gs, ((case, ctrl),), ctx.duration_scale):
+                    if c2 == "*":
+                        ctx.results["_ppc_report"] = res
+                    else:
+                        done[(c2, k2)] = (res, err)
             res, err = done[(case, ctrl)]
             if res is not None:
                 runs[ctrl] = res
@@ -598,25 +601,24 @@ def _conditions_section(ctx: _Ctx, rec: StageRecord) -> tuple[Section, Any]:
     m_val = float(m_val)
     rates = [model.p1.a, model.p2.a, model.L]
     t = F._time_grid(rates)
-    curves = []
+    p17, p28 = [], []
     for i in (1, 2):
         lhs = _condition_lhs(model, i, "17")
-        curves.append(F.ConditionCurves(
-            label=f"(17), i = {i}: $l_1 l_2 p_{i} + (l_1+l_2)\\dot p_{i} + \\ddot p_{i} \\geq \\epsilon$",
+        p17.append(F.ConditionCurves(
+            label=r"(17): $l_1 l_2 p_i + (l_1+l_2)\dot p_i + \ddot p_i \geq \epsilon(t)$, i = 1, 2",
             t=t, lhs=lhs(t), rhs=model.eps(t), lhs_label=f"left side, i = {i}", rhs_label=r"$\epsilon(t)$ (11)",
             worst_t=_worst_t(cond, "(17)", i)))
-    ssum = model.sigma1 + model.sigma2
-    curves.append(F.ConditionCurves(
-        label=r"exact QP feasibility (note 1): $\sigma_1(t) + \sigma_2(t) \geq 0$",
-        t=t, lhs=ssum(t), rhs=np.zeros_like(t), lhs_label=r"$\sigma_1+\sigma_2$", rhs_label="0",
-        worst_t=_worst_t(cond, "sigma-sum", None)))
-    for i in (1, 2):
         lhs = _condition_lhs(model, i, "28")
-        curves.append(F.ConditionCurves(
-            label=f"(28), i = {i}: $k_1 p_{i} + k_2 \\dot p_{i} + \\ddot p_{i} > (1+m)\\epsilon$, m = {m_val:.4g}",
+        p28.append(F.ConditionCurves(
+            label=f"(28): $k_1 p_i + k_2 \\dot p_i + \\ddot p_i > (1+m)\\epsilon(t)$, i = 1, 2, m = {m_val:.4g}",
             t=t, lhs=lhs(t), rhs=(1.0 + m_val) * model.eps(t), lhs_label=f"left side, i = {i}",
             rhs_label=r"$(1+m)\,\epsilon(t)$", worst_t=_worst_t(cond, "(28)", i)))
-    svg, png = F.conditions_figure(curves)
+    ssum = model.sigma1 + model.sigma2
+    psum = [F.ConditionCurves(
+        label=r"exact QP feasibility (note 1): $\sigma_1(t) + \sigma_2(t) \geq 0$",
+        t=t, lhs=ssum(t), rhs=np.zeros_like(t), lhs_label=r"$\sigma_1+\sigma_2$", rhs_label="0",
+        worst_t=_worst_t(cond, "sigma-sum", None))]
+    svg, png = F.conditions_figure([p17, psum, p28])
     fig = FigureBlock(
         id="fig-conditions",
         svg=svg,
@@ -1498,7 +1500,7 @@ def build_report(
     progress: Callable[[str], None] | None = None,
     certificate_file: str | None = None,
     skip: Sequence[str] = (),
-    parallel: bool = True,
+    parallel: bool = False,
 ) -> ReportModel:
     """Run the whole pipeline on ``gainset`` and assemble the report.
 
@@ -1517,9 +1519,11 @@ def build_report(
     progress
         Called with each stage's name when it finishes (the CLI's progress bar).
     parallel
-        Run the Case I-III simulations in two forked worker processes,
-        overlapping the other stages (results identical to serial runs; serial
-        fallback where processes are unavailable).
+        Run the Case I-III simulations and the certificate validation in two
+        forked worker processes, overlapping the other stages (results identical
+        to serial runs; serial fallback where processes are unavailable).  Off by
+        default: with the simulator's current speed the process start-up and
+        contention on 2 cores cost more than they save (benchmarks/README.md).
     skip
         Stage names (of ``STAGE_NAMES``) not to run; their sections and verdicts
         then say so (for quick partial reports).

@@ -66,7 +66,7 @@ def _strip_prolog(svg: str) -> str:
     return re.sub(r"<metadata>.*?</metadata>\s*", "", body, flags=re.S)
 
 
-def figure_to_svg(fig: Figure, *, tight: bool = True) -> str:
+def figure_to_svg(fig: Figure, *, tight: bool = False) -> str:
     """Serialise ``fig`` to an inline-ready SVG string with unique ids."""
     buf = io.StringIO()
     with matplotlib.rc_context(_RC):
@@ -82,13 +82,13 @@ def figure_to_svg(fig: Figure, *, tight: bool = True) -> str:
     return _uniquify(svg, f"f{next(_counter)}-")
 
 
-def figure_to_png_b64(fig: Figure, dpi: int = 150) -> str:
+def figure_to_png_b64(fig: Figure, dpi: int = 130) -> str:
     """The same figure as a base64 PNG (used by the PDF, where WeasyPrint draws large SVGs slowly)."""
     import base64
 
     buf = io.BytesIO()
     with matplotlib.rc_context(_RC):
-        fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight", pad_inches=0.03, metadata={"Software": None})
+        fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
     return base64.b64encode(buf.getvalue()).decode("ascii")
 
 
@@ -208,28 +208,44 @@ def _time_grid(rates: Sequence[float], t_end: float | None = None) -> np.ndarray
     return np.concatenate([[0.0], np.geomspace(t0, t1, 600)])
 
 
-def conditions_figure(curves: Sequence[ConditionCurves]) -> tuple[str, str]:
-    """Both sides of each condition against t on a log time axis (t = 0 drawn at the left edge)."""
-    n = len(curves)
-    fig = new_figure(7.0, 2.2 * n)
+def conditions_figure(panels: Sequence[Sequence[ConditionCurves]]) -> tuple[str, str]:
+    """Both sides of each condition against t on a log time axis (t = 0 drawn at the left edge).
+
+    ``panels``: one list of curves per panel (e.g. (17) for i = 1 and 2 together).
+    """
+    n = len(panels)
+    fig = new_figure(7.0, 2.3 * n)
     axes = fig.subplots(n, 1, squeeze=False)[:, 0]
-    for ax, c in zip(axes, curves):
-        tt = np.where(c.t == 0.0, c.t[1] / 2 if len(c.t) > 1 else 1e-6, c.t)
-        ax.plot(tt, c.lhs, color="#d62728", label=c.lhs_label)
-        ax.plot(tt, c.rhs, color="#1f77b4", ls="--", label=c.rhs_label)
-        ax.fill_between(tt, c.lhs, c.rhs, where=c.lhs < c.rhs, color="#d62728", alpha=0.25, label="violated", interpolate=True)
+    colours = ("#d62728", "#ff7f0e")
+    for ax, group in zip(axes, panels):
+        vals_all = []
+        rhs_seen: set[str] = set()
+        for k, c in enumerate(group):
+            tt = np.where(c.t == 0.0, c.t[1] / 2 if len(c.t) > 1 else 1e-6, c.t)
+            ax.plot(tt, c.lhs, color=colours[k % 2], label=c.lhs_label)
+            if c.rhs_label not in rhs_seen:
+                ax.plot(tt, c.rhs, color="#1f77b4", ls="--", label=c.rhs_label)
+                rhs_seen.add(c.rhs_label)
+            bad = c.lhs < c.rhs
+            if bad.any():
+                ax.fill_between(tt, c.lhs, c.rhs, where=bad, color=colours[k % 2], alpha=0.2, lw=0,
+                                label=f"violated ({c.lhs_label})")
+            if c.worst_t is not None and np.isfinite(c.worst_t):
+                wt = c.worst_t if c.worst_t > 0 else tt[0]
+                ax.axvline(wt, color=colours[k % 2], lw=0.8, ls=":", label=f"worst t = {c.worst_t:.4g} s")
+            vals_all.append(np.concatenate([c.lhs, c.rhs]))
         ax.set_xscale("log")
-        vals = np.concatenate([c.lhs, c.rhs])
+        vals = np.concatenate(vals_all)
         if np.all(vals > 0) and vals.max() / max(vals.min(), 1e-300) > 50:
             ax.set_yscale("log")
-        elif vals.min() < 0 < vals.max() and np.abs(vals).max() / max(np.abs(vals[vals != 0]).min(initial=1.0), 1e-300) > 1e3:
-            ax.set_yscale("symlog", linthresh=max(np.abs(vals).max() * 1e-4, 1e-9))
-        if c.worst_t is not None and np.isfinite(c.worst_t):
-            wt = c.worst_t if c.worst_t > 0 else tt[0]
-            ax.axvline(wt, color="k", lw=0.8, ls=":", label=f"worst t = {c.worst_t:.4g} s")
-        ax.set_title(c.label, loc="left")
-        ax.set_xlabel("t [s] (log scale; t = 0 at the left edge)")
-        ax.legend(loc="best", frameon=False)
+        elif vals.min() < 0 < vals.max():
+            nz = np.abs(vals[vals != 0])
+            if nz.size and nz.max() / nz.min() > 1e3:
+                ax.set_yscale("symlog", linthresh=max(nz.max() * 1e-4, 1e-9))
+        ax.minorticks_off()
+        ax.set_title(group[0].label, loc="left")
+        ax.legend(loc="best", frameon=False, fontsize=7)
+    axes[-1].set_xlabel("t [s] (log scale; t = 0 at the left edge)")
     return figure_outputs(fig)
 
 
