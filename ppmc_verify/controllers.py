@@ -93,11 +93,11 @@ class TimeFunctions:
 class DiscreteObserver:
     """The sampled disturbance observer (module docstring): d_hat at each sample [rad/s^2]."""
 
-    def __init__(self, L: float, h: float, b: float) -> None:
+    def __init__(self, L: float, h: float, b: float, d_hat0: float = 0.0) -> None:
         self.phi = math.exp(-L * h)
         self.h = h
         self.b = b
-        self.d_hat = 0.0
+        self.d_hat = d_hat0
         self._prev: tuple[float, float, float] | None = None  # x2, f, u of the previous sample
 
     def update(self, x2: float, f: float) -> float:

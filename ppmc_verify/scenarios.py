@@ -21,7 +21,8 @@ TOML format of a user scenario::
 
     name = "heavy-load"
     duration = 10.0                 # s
-    [initial]                       # optional, default 0, 0
+    start = 0.0                     # optional: absolute time of the first sample [s]
+    [initial]                       # optional, default 0, 0 (the state at `start`)
     theta = 0.0
     omega = 0.0
     [[load]]                        # one or more segments, increasing `from`
@@ -74,6 +75,7 @@ class _ScenarioTable(BaseModel):
     model_config = _CONFIG
     name: Annotated[str, Field(min_length=1, max_length=200)]
     duration: Annotated[Pos, Field(le=3600.0)]
+    start: Annotated[float, Field(ge=0, le=3600.0, allow_inf_nan=False)] = 0.0
     initial: _Initial = _Initial()
     load: Annotated[list[_LoadSegment], Field(min_length=1)]
     performance: PerformanceTable | None = None
@@ -134,6 +136,9 @@ class Scenario:
     omega0: float = 0.0
     performance: dict[str, dict[str, float]] | None = None
     description: str = ""
+    start_time: float = 0.0
+    """Absolute time of the first sample [s]; theta0/omega0 are the state then (p_i, theta_d, T_L
+    are functions of absolute time)."""
 
     def gainset_for(self, gs: GainSet) -> GainSet:
         """The gain set the controller uses in this scenario (initial state, p_i overridden)."""
@@ -145,7 +150,7 @@ class Scenario:
 
     def load_extrema(self, n: int = 20001) -> tuple[float, float]:
         """(max|T_L|, max|T_L'|) on a dense grid [N m, N m/s] (T_L' by differences, jumps excluded)."""
-        t = np.linspace(0.0, self.duration, n)
+        t = np.linspace(self.start_time, self.start_time + self.duration, n)
         T = self.load(t)
         dT = np.diff(T) / np.diff(t)
         # a jump between two grid points is not a derivative; drop the intervals that contain one
@@ -219,6 +224,7 @@ def scenario_from_dict(data: dict[str, Any], *, source: str = "scenario") -> Sce
         omega0=table.initial.omega,
         performance=perf,
         description=f"user scenario from {source}",
+        start_time=table.start,
     )
 
 

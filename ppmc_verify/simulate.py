@@ -61,6 +61,7 @@ class SimulationOptions:
     encoder_lines: int | None = None
     ppc_variant: str = "derived"
     exact_law: bool = False
+    observer_init: str = "zero"
     duration: float | None = None
 
     def resolved(self, gs: GainSet) -> "SimulationOptions":
@@ -75,6 +76,7 @@ class SimulationOptions:
             encoder_lines=imp.encoder_lines if self.encoder_lines is None else self.encoder_lines,
             ppc_variant=self.ppc_variant,
             exact_law=self.exact_law,
+            observer_init=self.observer_init,
             duration=self.duration,
         )
         if opts.observer_current not in ("saturated", "commanded"):
@@ -85,6 +87,8 @@ class SimulationOptions:
             raise InputError(f"velocity = {opts.velocity!r}: must be exact, backward_difference or encoder")
         if not (isinstance(opts.substeps, int) and opts.substeps >= 1):
             raise InputError(f"substeps = {opts.substeps!r}: must be an integer >= 1")
+        if opts.observer_init not in ("zero", "load"):
+            raise InputError(f"observer_init = {opts.observer_init!r}: must be 'zero' (the paper's d_hat(0) = 0) or 'load'")
         if opts.duration is not None and not (opts.duration > 0 and math.isfinite(opts.duration)):
             raise InputError(f"duration = {opts.duration!r}: must be finite and > 0")
         return opts
@@ -168,6 +172,7 @@ class SimulationResult:
             "message": self.message,
             "options": dict(self.options),
             "metrics": self.metrics.to_dict(),
+            "interpretation": list(self.interpretation),
         }
 
 
@@ -227,7 +232,7 @@ def simulate(
     n = int(round(duration * fs))
     if n < 2:
         raise InputError(f"duration = {duration!r} s: shorter than two sample periods at {fs:g} Hz")
-    t = np.arange(n + 1) * h
+    t = scn.start_time + np.arange(n + 1) * h
     u_bound = params.i_max if opts.current_bound_in_qp else None
     ctrl = make_controller(controller, model, u_bound=u_bound, ppc_k=gs.ppc.k, ppc_lambda=gs.ppc.lam,
                            ppc_variant=opts.ppc_variant, exact_law=opts.exact_law)
@@ -236,6 +241,16 @@ def simulate(
     else:
         raw = _run_sampled(model, params, scn, ctrl, t, h, opts)
     return _finish(gs, model, params, scn, controller, ctrl, opts, t, h, raw)
+
+
+def _d_hat0(params: PmsmPlantParameters, scn: Scenario, opts: SimulationOptions) -> float:
+    """Initial observer estimate: 0 (the paper) or, with ``observer_init = "load"``, the part of d at the
+    first sample that does not depend on the current: -(B/J_true - B/J) w0 - T_L(t0)/J_true (exact for the
+    nominal inertia; used for runs that start late, as if the observer had converged)."""
+    if opts.observer_init == "zero":
+        return 0.0
+    TL = float(scn.load(np.array([scn.start_time]))[0])
+    return float(params.lumped_disturbance(scn.omega0, 0.0, TL))
 
 
 def _run_sampled(model, params, scn, ctrl, t, h, opts) -> dict[str, np.ndarray]:
@@ -251,7 +266,7 @@ def _run_sampled(model, params, scn, ctrl, t, h, opts) -> dict[str, np.ndarray]:
     ref1 = (-A * w * np.sin(w * t)).tolist()
     ref2 = (-A * w * w * np.cos(w * t)).tolist()
     fr, b = params.friction, params.b
-    obs = DiscreteObserver(model.L, h, b)
+    obs = DiscreteObserver(model.L, h, b, _d_hat0(params, scn, opts))
     imax = params.i_max
     sat_obs = opts.observer_current == "saturated"
     delay = opts.delay_samples == 1
@@ -315,7 +330,7 @@ def _run_continuous(model, params, scn, ctrl, t, h, opts) -> dict[str, np.ndarra
     imax = params.i_max
     sat_obs = opts.observer_current == "saturated"
     # load at the RK4 nodes: start (right limit), middle, end (left limit) of each substep
-    ts = (np.arange(n * S) * hs).reshape(n, S)
+    ts = t[0] + (np.arange(n * S) * hs).reshape(n, S)
     w0 = scn.load(ts, False).tolist()
     wm = scn.load(ts + 0.5 * hs, False).tolist()
     w1 = scn.load(ts + hs, True).tolist()
@@ -335,7 +350,7 @@ def _run_continuous(model, params, scn, ctrl, t, h, opts) -> dict[str, np.ndarra
         return om, -frt * om + bt * i_app - iJ * TL, observer_rhs(L, z, x2, f, b, i_app if sat_obs else u)
 
     th, om = scn.theta0, scn.omega0
-    z = -L * (om - tf.reference(0.0)[1])  # d_hat(0) = 0
+    z = _d_hat0(params, scn, opts) - L * (om - tf.reference(float(t[0]))[1])  # d_hat(t0) = 0 or the load part
     theta = [math.nan] * (n + 1)
     omega = [math.nan] * (n + 1)
     ucmd = [math.nan] * (n + 1)
@@ -412,7 +427,7 @@ def _finish(gs, model, params, scn, controller, ctrl, opts, t, h, raw) -> Simula
         ill_defined_at=getattr(ctrl, "ill_defined_at", None), diverged_at=diverged_at, valid=valid,
         apriori=apriori_disturbance_bound(gs, scn),
     )
-    x0 = model.x0
+    x0 = (float(e[0]), float(e_dot[0]))
     inside0 = -p1[0] < x0[0] < p2[0]
     applicable, message = True, "ok"
     if controller == "ppc" and not inside0:
@@ -676,9 +691,10 @@ def simulate_batch(
         arrays[k] = np.broadcast_to(a, (N,)).copy()
     load_scale = arrays.pop("load_scale", np.ones(N))
     # per-variant gain sets (validated) and models
-    models, plants = [], []
+    models, plants, gss = [], [], []
     for i in range(N):
         g = gs0.with_updates(**{k: float(a[i]) for k, a in arrays.items()}) if arrays else gs0
+        gss.append(g)
         models.append(build_model(g))
         plants.append(PmsmPlantParameters.from_gainset(g))
     m0 = models[0]
@@ -686,7 +702,7 @@ def simulate_batch(
     h = 1.0 / fs
     duration = opts.duration if opts.duration is not None else scn.duration
     n = int(round(duration * fs))
-    t = np.arange(n + 1) * h
+    t = scn.start_time + np.arange(n + 1) * h
     S = opts.substeps
     col = lambda f: np.array([f(m) for m in models])  # noqa: E731
     colp = lambda f: np.array([f(p) for p in plants])  # noqa: E731
@@ -739,10 +755,10 @@ def simulate_batch(
         last_valid = np.zeros(N)
         ppc_k, ppc_lam = gs0.ppc.k, gs0.ppc.lam
     # state
-    th = np.array([m.x0[0] for m in models]) + ref0[0]
-    om = np.array([m.x0[1] for m in models]) + ref1[0]
+    th = np.array([g.initial.theta for g in gss])  # the state at the first sample (scenario's start)
+    om = np.array([g.initial.omega for g in gss])
     th_prev_meas = None
-    dh = np.zeros(N)
+    dh = np.array([_d_hat0(p, scn, opts) for p in plants])
     x2p = fp = up_obs = None
     prev_cmd = np.zeros(N)
     alive = np.ones(N, bool)

@@ -5,6 +5,9 @@ inside and outside C-bar under Case I's load, with the gain set's inertia error 
 the nominal inertia so that Assumption 1 can hold) this module reports two comparisons.
 Disagreements are reported, never hidden.
 
+Runs that start late (t0 = 4 s, where sigma_i' ~ 0, to exercise the V check) begin with a
+converged observer (``observer_init = "load"``); the others with d_hat(0) = 0 as in the paper.
+
 1. **Theorem 1 (envelope).**  Preconditions checked on the run: x(0) in C-bar
    (h1, h2, phi1, psi1 >= 0 at t = 0, (12)-(14)), (17) i.e. sigma_i(t) >= 0 on the horizon,
    and Assumption 1 along the run: max|d| <= delta0 and max|d'| <= delta1 (d' as the
@@ -18,8 +21,8 @@ Disagreements are reported, never hidden.
    (:func:`ppmc_verify.certificate.lyapunov_value`) along the true error state, with the
    run's sigma_i(t).  The certificate's ultimate bound (``ultimate_bound``: level c* for
    |e_d| <= eps_inf = delta1/L with sigma_i' -> 0) is the set {V <= c*}.  At samples where
-   the bound's assumptions hold (|e_d| <= eps_inf and |sigma_i'| <= 1e-2 eps_inf) and
-   V > c*, V must decrease to the next sample; an increase there is a *disagreement*
+   the bound's assumptions hold at both ends of the sample interval (|e_d| <= eps_inf and
+   |sigma_i'| <= 1e-2 eps_inf) and V > c*, V must decrease to the next sample; an increase there is a *disagreement*
    (for a sampled-data run it is evidence that the DSP loop is not the certified
    continuous-time loop).  Samples where the assumptions fail are counted, not judged.
 
@@ -122,10 +125,10 @@ class ValidationResult:
         }
 
 
-def _in_Cbar(model: Model, x1: float, x2: float) -> bool:
-    """x(0) in C-bar = C10 & C11 & C20 & C21 of (14) at t = 0 (h of (12), phi1/psi1 of (13))."""
-    p1, dp1 = float(model.p1.p(0.0)), float(model.p1.dp(0.0))
-    p2, dp2 = float(model.p2.p(0.0)), float(model.p2.dp(0.0))
+def _in_Cbar(model: Model, x1: float, x2: float, t0: float = 0.0) -> bool:
+    """x(t0) in C-bar = C10 & C11 & C20 & C21 of (14) (h of (12), phi1/psi1 of (13))."""
+    p1, dp1 = float(model.p1.p(t0)), float(model.p1.dp(t0))
+    p2, dp2 = float(model.p2.p(t0)), float(model.p2.dp(t0))
     h1, h2 = x1 + p1, p2 - x1
     phi1 = (x2 + dp1) + model.l1 * h1
     psi1 = (dp2 - x2) + model.l1 * h2
@@ -142,10 +145,11 @@ def _judge(cert: Any, run: SimulationResult, model: Model, level: float | None, 
     x1_0, x2_0 = float(run.e[0]), float(run.e_dot[0])
     s1, s2 = model.sigma1(t), model.sigma2(t)
     sigma_ok = bool(np.all(s1 >= 0) and np.all(s2 >= 0))
-    in_cbar = _in_Cbar(model, x1_0, x2_0)
+    in_cbar = _in_Cbar(model, x1_0, x2_0, float(t[0]))
     pre = in_cbar and sigma_ok and m.d_within_delta0 and m.d_dot_within_delta1 and not m.diverged
     held = m.violation_fraction == 0.0 and m.starts_inside
-    eps_t = model.eps(t)
+    # (10)-(11) with the observer started at the first sample: eps(t - t0) (late starts initialise d_hat)
+    eps_t = model.eps(t - t[0]) if run.options.get("observer_init") == "zero" else np.full_like(t, model.eps.limit)
     e_d = run.d - run.d_hat
     ratio = float(np.nanmax(np.abs(e_d[ok]) / eps_t[ok])) if ok.any() else math.nan
     if pre:
@@ -165,7 +169,8 @@ def _judge(cert: Any, run: SimulationResult, model: Model, level: float | None, 
         ds2 = np.abs(model.sigma2.derivative()(tt))
         assume = (np.abs(e_d[ok]) <= eps_inf) & (ds1 <= SIGMA_DOT_TOL * eps_inf) & (ds2 <= SIGMA_DOT_TOL * eps_inf)
         outside = V > level
-        chk = assume[:-1] & outside[:-1]
+        # judged: the bound's assumptions hold at both ends of the sample interval
+        chk = assume[:-1] & assume[1:] & outside[:-1]
         inc = chk & (V[1:] >= V[:-1])
         n_chk, n_inc = int(chk.sum()), int(inc.sum())
         n_unj = int(np.sum(~assume[:-1] & outside[:-1] & (V[1:] >= V[:-1])))
@@ -192,8 +197,12 @@ def _judge(cert: Any, run: SimulationResult, model: Model, level: float | None, 
     )
 
 
+LATE_START = 4.0  # s: sigma_i' ~ l1 l2 a p0 e^{-a t} is negligible (the ultimate bound's assumption)
+
+
 def validation_runs(gs: GainSet, *, spread_duration: float = 3.0) -> list[tuple[str, GainSet, Scenario]]:
-    """The run list: Cases I-III, and initial errors in/out of C-bar x {gain set's, nominal} inertia."""
+    """The run list: Cases I-III; initial errors in/out of C-bar at t = 0 and, to exercise the
+    V check where sigma_i' ~ 0, at t = LATE_START; each with the gain set's and the nominal inertia."""
     out: list[tuple[str, GainSet, Scenario]] = [(f"case {c}", gs, BUILTIN_CASES[c]) for c in ("I", "II", "III")]
     base = BUILTIN_CASES["I"]
     m = model_for(gs, base)
@@ -208,6 +217,15 @@ def validation_runs(gs: GainSet, *, spread_duration: float = 3.0) -> list[tuple[
             scn = Scenario(name=f"e(0) = {label}, inertia error {inertia:+g}", duration=spread_duration, load=base.load,
                            theta0=th_d0 + e0, omega0=w_d0, performance=None,
                            description="validation spread under Case I's load")
+            out.append((scn.name, g, scn))
+        # late start: the envelope is ~p_inf; errors from inside it to well outside the ultimate bound
+        t0 = LATE_START
+        pl1, pl2 = float(m.p1.p(t0)), float(m.p2.p(t0))
+        th_d, w_d = float(m.reference(t0)), float(m.reference(t0, 1))
+        for label, e0 in (("0.5 p2", 0.5 * pl2), ("-0.9 p1", -0.9 * pl1), ("3 p2 (outside)", 3.0 * pl2)):
+            scn = Scenario(name=f"e({t0:g} s) = {label}, inertia error {inertia:+g}", duration=spread_duration,
+                           load=base.load, theta0=th_d + e0, omega0=w_d, start_time=t0,
+                           description="validation spread (late start) under Case I's load")
             out.append((scn.name, g, scn))
     return out
 
@@ -238,7 +256,8 @@ def validate_certificate(cert: Any, gainset: GainSet | None = None, *, continuou
         level, eps_inf = float(ub["level"]), float(ub["eps_inf"])
     rows = []
     for name, g, scn in validation_runs(gs, spread_duration=spread_duration):
-        run = simulate(g, scn, "ppmc", continuous=continuous)
+        # late starts begin with a converged observer (d_hat = the current-independent part of d)
+        run = simulate(g, scn, "ppmc", continuous=continuous, observer_init="load" if scn.start_time > 0 else "zero")
         rows.append(_judge(c, run, model_for(g, scn), level, eps_inf, name,
                            float(getattr(g.plant, "inertia_error", 0.0))))
     dis = [r for r in rows if "disagrees" in (r.theorem1, r.certificate)]

@@ -80,6 +80,8 @@ def render(res: CaseRuns) -> None:
     for r in res.runs:
         if r.message != "ok":
             out.print(f"note ({r.case}, {r.controller}): {r.message}")
+    if res.runs:
+        out.print("interpretation: " + "; ".join(res.runs[0].interpretation))
     sd = res.sampled_data
     out.print(f"sampled data ({sd.status.value}): {sd.message}")
     if res.ppc_derivation:
