@@ -302,3 +302,25 @@ def test_continuous_mode_runs_all_controllers() -> None:
         assert r.continuous and not r.metrics.diverged and np.all(np.isfinite(r.e))
     r = simulate(GS, "II", "ppmc", continuous=True, duration=0.3, substeps=5)
     assert r.metrics.entry_time is not None and r.metrics.entry_time < 0.1
+
+
+def test_late_start_scenario_and_observer_init() -> None:
+    from ppmc_verify.scenarios import loads_scenario
+
+    s = loads_scenario('name = "late"\nduration = 0.5\nstart = 4.0\n[initial]\ntheta = 0.2\n[[load]]\nfrom = 0\n'
+                       'torque = "0.1"\n')
+    assert s.start_time == 4.0
+    gs = GS.with_updates(**{"plant.inertia_error": 0.0})
+    r0 = simulate(gs, s, "baseline")
+    r1 = simulate(gs, s, "baseline", observer_init="load")
+    assert r0.t[0] == pytest.approx(4.0) and r0.t[-1] == pytest.approx(4.5)
+    assert r0.theta[0] == pytest.approx(0.2)
+    assert r0.p1[0] == pytest.approx(2 * math.pi * math.exp(-24) + 0.1)
+    # nominal inertia, constant load: d = -T_L / J exactly; the "load" initialisation starts there
+    J = GS.plant.J
+    np.testing.assert_allclose(r1.d, -0.1 / J, rtol=1e-12)
+    assert r1.d_hat[0] == pytest.approx(-0.1 / J) and r0.d_hat[0] == 0.0
+    # the converged estimate stays within the discretisation error of the mean-of-d filter (trapezoidal f)
+    assert np.max(np.abs(r1.d - r1.d_hat)) < 1e-3 * 0.1 / J < np.max(np.abs(r0.d - r0.d_hat))
+    with pytest.raises(InputError, match="observer_init"):
+        simulate(gs, s, "baseline", observer_init="magic")

@@ -68,3 +68,13 @@ def test_a_wrong_certificate_is_reported(cert) -> None:
     assert bad.status is Status.FAILS
     assert bad.disagreements and any(r.certificate == "disagrees" for r in bad.runs)
     assert "V increased" in bad.message
+
+
+def test_late_start_runs_exercise_the_v_check(result) -> None:
+    late = [r for r in result.runs if r.name.startswith("e(4")]
+    assert len(late) == 6
+    assert sum(r.V_samples_checked for r in late) > 100
+    for r in result.runs:
+        assert r.certificate in ("agrees", "disagrees", "not covered", "skipped")
+        if r.certificate == "agrees":
+            assert r.V_increases == 0 and r.V_samples_checked > 0
