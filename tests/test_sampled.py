@@ -90,3 +90,18 @@ def test_paper_gain_set_verdict() -> None:
 def test_loop_matrix_state_order() -> None:
     M = loop_matrix(loop_specs(GS, 1600, 80)["full"], H)
     assert M.shape == (7, 7) and math.isfinite(M.sum())
+
+
+def test_predicted_critical_rate_separates_chattering_in_simulation() -> None:
+    # tight envelope: the constraints are active for long stretches; the active mode chatters
+    # (mode switches every sample) below the predicted critical rate and not above it
+    tight = GS.with_updates(**{"performance.p1.p_inf": 0.01, "performance.p2.p_inf": 0.01})
+    hc = sampled_data_analysis(tight, critical=True).row("active").critical_period
+    assert 1000 < 1 / hc < 1300
+    switches = {}
+    for fs in (1000, 1300):
+        g = tight.with_updates(**{"controller.sample_rate": fs})
+        r = simulate(g, "III", "ppmc", duration=3.0)
+        assert r.metrics.active_fraction > 0.1
+        switches[fs] = int(np.sum(np.diff(r.mode.astype(int)) != 0))
+    assert switches[1000] > 500 and switches[1300] < 50, switches
