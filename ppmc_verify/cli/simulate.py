@@ -77,6 +77,10 @@ def render(res: CaseRuns) -> None:
         m = res.runs[0].metrics
         out.print(f"Assumption 1: delta0 = {m.delta0:g} rad/s^2, delta1 = {m.delta1:g} rad/s^3 (d' is the "
                       "sample-to-sample difference, so current steps count)")
+        d0 = max(r.metrics.d_bound_apriori for r in res.runs)
+        d1 = max(r.metrics.d_dot_bound_apriori for r in res.runs)
+        out.print(f"a-priori bound from the load profiles and the inertia mismatch (for the gain set's disturbance table): delta0 >= "
+                  f"{d0:.5g}, delta1 >= {d1:.5g} (the current-rate term of d' is not bounded a priori under ZOH)")
     for r in res.runs:
         if r.message != "ok":
             out.print(f"note ({r.case}, {r.controller}): {r.message}")
