@@ -49,8 +49,8 @@ resumes as soon as x1 is back inside.  The first such instant is reported as
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Any, Callable
+from dataclasses import dataclass
+from typing import Callable
 
 from .model import ExpSum, Model
 
@@ -257,4 +257,3 @@ __all__ = [
     "make_controller",
 ]
 
-_ = (Any, field)

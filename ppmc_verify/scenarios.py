@@ -49,7 +49,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from .errors import ExpressionError, InputError
 from .gainset import GainSet, Num, Performance as PerformanceTable, Pos, _format_error
-from .safe_expr import Expression, parse_expression
+from .safe_expr import parse_expression
 
 
 class ScenarioError(InputError):
