@@ -3,10 +3,12 @@
 Each measurement runs in a fresh interpreter (cold: imports, sympy derivations, cvxpy
 compilation included), like ``ppmc-verify report``.  Side by side:
 
-* tool: ``build_report()`` with the Case I-III simulations and the certificate validation in
-  two forked worker processes overlapping the other stages, PDF with raster figures;
-* naive reference: the same pipeline run serially (``parallel=False``), and a PDF rendered
-  from the HTML with its inline-SVG figures (what a plain ``HTML(string=html).write_pdf()`` does).
+* tool: ``build_report()`` (default: stages in sequence), ``render_pdf`` of the print HTML
+  with raster (PNG) figures;
+* naive reference: the same, but the PDF rendered from the screen HTML with its inline-SVG
+  figures (what a plain ``HTML(string=html).write_pdf()`` does);
+* alternative: ``build_report(parallel=True)`` (simulations and validation in two forked
+  workers overlapping the other stages).
 
 Usage: ``python benchmarks/bench_report.py [--repeat N]``.  Prints a Markdown table.
 """
@@ -54,29 +56,32 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=1)
     args = ap.parse_args()
-    rows = {"tool": [], "naive": []}
+    configs = {"tool": ("serial", "png"), "naive": ("serial", "svg"), "parallel": ("parallel", "png")}
+    rows: dict[str, list[dict]] = {k: [] for k in configs}
     for _ in range(args.repeat):
-        rows["tool"].append(run("parallel", "png"))
-        rows["naive"].append(run("serial", "svg"))
-    med = {k: {f: statistics.median(r[f] for r in v) for f in ("wall", "import", "build", "html", "pdf")} for k, v in rows.items()}
+        for k, (mode, pdf) in configs.items():  # interleaved, so load changes hit all alike
+            rows[k].append(run(mode, pdf))
+    fields = ("wall", "import", "build", "html", "pdf")
+    med = {k: {f: statistics.median(r[f] for r in v) for f in fields} for k, v in rows.items()}
     try:
         load = os.getloadavg()[0]
     except OSError:
         load = float("nan")
-    print(f"load average at the end: {load:.2f}; cores: {os.cpu_count()}; repeats: {args.repeat}\n")
-    print("| what | tool (parallel stages, raster PDF figures) | naive (serial, SVG PDF figures) | ratio |")
-    print("|---|---|---|---|")
+    print(f"load average at the end: {load:.2f}; cores: {os.cpu_count()}; repeats: {args.repeat} (medians)\n")
+    print("| what | tool (serial stages, PNG figures in the PDF) | naive: PDF with inline-SVG figures | ratio | parallel=True | ratio |")
+    print("|---|---|---|---|---|---|")
     for f, label in (("wall", "whole report, fresh process (wall)"), ("import", "imports"), ("build", "build_report (all stages)"),
                      ("html", "render_html"), ("pdf", "render_pdf")):
-        a, b = med["tool"][f], med["naive"][f]
-        print(f"| {label} | {a:.2f} s | {b:.2f} s | {b / a if a > 0 else float('nan'):.2f} x |")
-    print("\nStage times (last repeat; with parallel=True the simulation/validation stages only collect worker results):\n")
-    print("| stage | tool [s] | naive (serial) [s] |")
-    print("|---|---|---|")
-    for (name, outcome, sec), (_, _, sec2) in zip(rows["tool"][-1]["stages"], rows["naive"][-1]["stages"]):
-        print(f"| {name} ({outcome}) | {sec:.2f} | {sec2:.2f} |")
+        a, b, c = med["tool"][f], med["naive"][f], med["parallel"][f]
+        print(f"| {label} | {a:.2f} s | {b:.2f} s | {b / a:.2f} x | {c:.2f} s | {c / a:.2f} x |")
+    print("\nStage times of the tool (median over repeats):\n")
+    print("| stage | seconds |")
+    print("|---|---|")
+    names = [s[0] for s in rows["tool"][0]["stages"]]
+    for j, name in enumerate(names):
+        print(f"| {name} | {statistics.median(r['stages'][j][2] for r in rows['tool']):.2f} |")
     print("\nverdicts:", rows["tool"][-1]["verdicts"])
-    print("verdicts equal:", rows["tool"][-1]["verdicts"] == rows["naive"][-1]["verdicts"])
+    print("verdicts equal across configurations:", all(r["verdicts"] == rows["tool"][-1]["verdicts"] for v in rows.values() for r in v))
     print(f"HTML {rows['tool'][-1]['html_bytes'] / 1e6:.2f} MB, PDF {rows['tool'][-1]['pdf_bytes'] / 1e6:.2f} MB "
           f"(naive PDF {rows['naive'][-1]['pdf_bytes'] / 1e6:.2f} MB)")
 

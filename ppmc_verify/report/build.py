@@ -1032,19 +1032,22 @@ def _case_block(ctx: _Ctx, cr: CaseRuns) -> list[Block]:
                                   "with the envelope −p1 ≤ e ≤ p2, (b) angular velocity, (c) q-axis current reference; "
                                   + ", ".join(F.LABELS[t.controller] for t in traces) + " overlaid"
                                   + ("; dash-dotted line: load switch" if sw is not None else "") + "."))
-    rows = []
+    # Metrics as rows, controllers as columns: fits a printed page.
+    cols = []
     for ctrl in CONTROLLERS:
         r = cr.runs.get(ctrl)
         if r is None:
-            rows.append((F.LABELS[ctrl], "run failed", *(["—"] * (len(_METRIC_COLUMNS) + 1))))
-            continue
-        m = r.metrics
-        if not r.applicable:
-            rows.append((F.LABELS[ctrl], "not applicable", *(["—"] * (len(_METRIC_COLUMNS) + 1))))
-            continue
-        rows.append((F.LABELS[ctrl], "ok", fmt(_envelope_clearance(r), 4), *(fmt(getattr(m, k, None), d) for k, _, d in _METRIC_COLUMNS)))
-    blocks.append(Table(columns=("controller", "run", "min envelope clearance [rad]", *(lab for _, lab, _ in _METRIC_COLUMNS)), rows=tuple(rows),
-                        caption=f"Case {cr.case} metrics (clearance = min over t after entry of min(e + p1, p2 − e); negative = outside)."))
+            cols.append(["run failed"] + ["—"] * (len(_METRIC_COLUMNS) + 1))
+        elif not r.applicable:
+            cols.append(["not applicable"] + ["—"] * (len(_METRIC_COLUMNS) + 1))
+        else:
+            m = r.metrics
+            cols.append(["ok", fmt(_envelope_clearance(r), 4), *(fmt(getattr(m, k, None), d) for k, _, d in _METRIC_COLUMNS)])
+    labels = ["run", "min envelope clearance [rad]", *(lab for _, lab, _ in _METRIC_COLUMNS)]
+    rows = tuple((lab, *(c[j] for c in cols)) for j, lab in enumerate(labels))
+    blocks.append(Table(columns=("metric", *(F.LABELS[c] for c in CONTROLLERS)), rows=rows,
+                        caption=f"Case {cr.case} metrics (clearance = min over t after entry of min(e + p1, p2 − e); negative = outside; "
+                        "'steady' = after the transient, t ≥ t_ss of the simulation stage)."))
     notes = []
     for ctrl in CONTROLLERS:
         r = cr.runs.get(ctrl)
