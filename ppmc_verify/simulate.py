@@ -619,6 +619,10 @@ class BatchResult:
     max_abs_d_dot: np.ndarray
     diverged: np.ndarray
     e_final: np.ndarray
+    infeasible_fraction: np.ndarray
+    d_within_delta0: np.ndarray
+    d_dot_within_delta1: np.ndarray
+    applicable: np.ndarray
     traces: dict[str, np.ndarray] | None = None
 
     @property
@@ -627,13 +631,17 @@ class BatchResult:
 
     def metrics_dicts(self) -> list[dict[str, Any]]:
         keys = ("violation_fraction", "max_violation", "entry_time", "max_abs_error_ss", "rms_error_ss", "max_current",
-                "saturated_fraction", "active_fraction", "max_abs_d", "max_abs_d_dot", "diverged")
+                "saturated_fraction", "active_fraction", "infeasible_fraction", "max_abs_d", "max_abs_d_dot",
+                "d_within_delta0", "d_dot_within_delta1", "applicable", "diverged")
         out = []
         for i in range(self.n):
             row = {}
             for k in keys:
                 v = getattr(self, k)[i]
-                row[k] = bool(v) if k == "diverged" else (None if not np.isfinite(v) else float(v))
+                if k in ("diverged", "d_within_delta0", "d_dot_within_delta1", "applicable"):
+                    row[k] = bool(v)
+                else:
+                    row[k] = None if not np.isfinite(v) else float(v)
             out.append(row)
         return out
 
@@ -778,6 +786,7 @@ def simulate_batch(
     max_cur = np.zeros(N)
     sat_cnt = np.zeros(N)
     act_cnt = np.zeros(N)
+    infeas_cnt = np.zeros(N)
     max_d = np.zeros(N)
     max_dd = np.zeros(N)
     d_prev = None
@@ -819,7 +828,8 @@ def simulate_batch(
             in2 = (s2 < 0) & ~in1
             u = np.where(in1, Fn["u1"](*a), np.where(in2, Fn["u2"](*a), Fn["u0"](*a)))
             mode = np.where(in1, 1, np.where(in2, 2, 0)).astype(np.int8)
-            hard = Fn["sigma_sum"](*a) < 0
+            qp_infeasible = Fn["sigma_sum"](*a) < 0
+            hard = qp_infeasible.copy()
             if u_bound is not None:
                 hard |= ~(np.abs(u) < u_bound)
             for i in np.flatnonzero(hard & alive):
@@ -827,6 +837,8 @@ def simulate_batch(
                     loops[i] = closed_loop(models[i])
                 out = loops[i].law(tk, x1[i], x2[i], f[i], dh[i], u_bound=None if u_bound is None else u_bound[i])
                 u[i], mode[i] = float(out.u), int(out.mode)
+                qp_infeasible[i] = not bool(out.feasible)
+            infeas_cnt += alive & qp_infeasible
         else:
             valid = (-P1[k] < x1) & (x1 < P2[k])
             with np.errstate(all="ignore"):
@@ -882,6 +894,10 @@ def simulate_batch(
             max_current=max_cur, saturated_fraction=sat_cnt / np.maximum(n_alive, 1),
             active_fraction=act_cnt / np.maximum(n_alive, 1) if controller == "ppmc" else np.full(N, np.nan),
             max_abs_d=max_d, max_abs_d_dot=max_dd, diverged=~alive, e_final=np.where(alive, e, np.nan),
+            infeasible_fraction=infeas_cnt / np.maximum(n_alive, 1) if controller == "ppmc" else np.full(N, np.nan),
+            d_within_delta0=max_d <= col(lambda m: m.delta0),
+            d_dot_within_delta1=max_dd <= col(lambda m: m.delta1),
+            applicable=starts_inside if controller == "ppc" else np.ones(N, bool),
             traces={"e": tr_e, "u_cmd": tr_u, "mode": tr_m} if record_traces else None,
         )
     return res

@@ -283,8 +283,11 @@ def test_batch_equals_single_runs_variant_by_variant(controller) -> None:
         assert br.violation_fraction[i] == pytest.approx(m.violation_fraction, abs=1e-3)
         assert br.max_abs_d[i] == pytest.approx(m.max_abs_d, rel=1e-9)
         assert br.max_current[i] == pytest.approx(m.max_current, rel=1e-9)
+        assert bool(br.d_within_delta0[i]) == m.d_within_delta0
+        assert bool(br.d_dot_within_delta1[i]) == m.d_dot_within_delta1
         if controller == "ppmc":
             assert br.active_fraction[i] == pytest.approx(m.active_fraction, abs=2e-3)
+            assert br.infeasible_fraction[i] == pytest.approx(m.infeasible_fraction, abs=1e-12)
 
 
 def test_batch_rejects_unknown_keys_and_bad_values() -> None:
@@ -324,3 +327,11 @@ def test_late_start_scenario_and_observer_init() -> None:
     assert np.max(np.abs(r1.d - r1.d_hat)) < 1e-3 * 0.1 / J < np.max(np.abs(r0.d - r0.d_hat))
     with pytest.raises(InputError, match="observer_init"):
         simulate(gs, s, "baseline", observer_init="magic")
+
+
+def test_batch_reports_ppc_not_applicable_in_case_ii() -> None:
+    from ppmc_verify.simulate import simulate_batch
+
+    br = simulate_batch(GS, "II", "ppc", {"load_scale": [1.0, 0.5]}, duration=0.2)
+    assert not br.applicable.any()
+    assert all(row["applicable"] is False for row in br.metrics_dicts())
