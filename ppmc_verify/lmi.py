@@ -35,7 +35,10 @@ Numerics (design.md note 7)
   that ``v v^T`` (plus ``a a^T``, a = E_j S_j v, on the pd-multiplier LMIs) is a
   Farkas certificate -- sum_k <Z_k, L_k,i> = 0 for every free variable and
   <= 0 for every sign-constrained one -- verified in Fractions.  Otherwise it
-  solves the Farkas SDP and reports that certificate with its residuals.
+  solves the Farkas SDP, and makes that certificate exact: Z_k = V_k M_k V_k^T
+  on the solver's eigenvectors, M_k corrected exactly so the linear conditions
+  hold, M_k > 0 decided by LDL^T (:func:`_exact_farkas`); if that repair fails
+  the float residuals are reported instead.
 * **DPP.**  Each LMI is ``vec(Z_k) = L_k y - t vec(I)``, ``Z_k >= 0`` with the
   coefficient matrix L_k a cvxpy Parameter, so one compiled problem is reused
   for every gain set of the same structure (sweeps).
@@ -510,7 +513,7 @@ def synthesize(
         if not diagnose:
             return SynthesisResult(status=Status.NOT_ESTABLISHED, margin=t_star,
                                    message=f"no positive margin (max margin {t_star:.3g} in scaled coordinates)", **common)
-        return _diagnose(pwa, exact, layout, multipliers, smodes, L, nonneg, t_star, common)
+        return _diagnose(pwa, exact, layout, multipliers, smodes, L, nonneg, t_star, common, cols)
     # round, map back exactly, state margins, check exactly
     nn = set(nonneg)
     ytil = [_round(v, i in nn) for i, v in enumerate(info["y"])]
@@ -572,7 +575,7 @@ def _candidates(md: ck.ExactMode) -> list[tuple[str, list[Fraction]]]:
 
 def _diagnose(pwa: PWASystem, exact: ck.ExactSystem, layout: _Layout, multipliers: str,
               smodes: list[dict[str, np.ndarray]], Lscaled: dict[str, np.ndarray], nonneg: tuple[int, ...],
-              t_star: float | None, common: dict[str, Any]) -> SynthesisResult:
+              t_star: float | None, common: dict[str, Any], cols: list[np.ndarray]) -> SynthesisResult:
     """No positive margin: find an exact structural direction (rank-1 Farkas certificate) or the solver's dual."""
     nn = set(nonneg)
     found: list[dict[str, Any]] = []
@@ -625,11 +628,149 @@ def _diagnose(pwa: PWASystem, exact: ck.ExactSystem, layout: _Layout, multiplier
                                **common)
     far = _farkas(Lscaled, nonneg)
     if far is not None and far["verified"]:
+        ex = _exact_farkas(far, _exact_scaled(exact, common["scaling"], cols), layout, multipliers, nn)
+        far["exact"] = ex
+        how = ("verified exactly (Fractions) after rationalising it on the range of its eigenvectors"
+               if ex.get("verified") else f"checked in floating point (residual {far['residual']:.2g}); the exact "
+               f"repair failed: {ex.get('reason')}")
         return SynthesisResult(status=Status.FAILS, margin=t_star, infeasibility=far,
-                               message="infeasible: the solver's Farkas certificate (dual) was checked in floating "
-                               f"point (residual {far['residual']:.2g}); no structural direction found", **common)
+                               message=f"infeasible: the solver's Farkas certificate (dual) was {how}; no structural "
+                               "direction found", **common)
     return SynthesisResult(status=Status.NOT_ESTABLISHED, margin=t_star, infeasibility=far,
                            message=f"no positive margin (max {t_star}) and no verified infeasibility certificate", **common)
+
+
+def _exact_scaled(exact: ck.ExactSystem, sc: Scaling, cols: list[np.ndarray]) -> ck.ExactSystem:
+    """The scaled system in Fractions (powers of two): A~ = D^-1 A D / w, F~ = R F D, E~ = Q E D, S~ = D^-1 S C."""
+    two = Fraction(2)
+    d = [two**k for k in sc.state]
+    w = two**sc.time
+    R = [two**k for k in sc.F_rows]
+    modes = []
+    for j, m in enumerate(exact.modes):
+        Q = [two**k for k in sc.E_rows[j]]
+        C = [Fraction(float(c)) for c in cols[j]]
+        n = len(m.A)
+        A = [[m.A[i][k] * d[k] / d[i] / w for k in range(n)] for i in range(n)]
+        F = [[R[r] * m.F[r][k] * d[k] for k in range(n)] for r in range(len(m.F))]
+        E = [[Q[r] * m.E[r][k] * d[k] for k in range(n)] for r in range(len(m.E))]
+        S = [[m.basis[i][c] / d[i] * C[c] for c in range(len(C))] for i in range(n)]
+        modes.append(ck.ExactMode(m.name, A, F, E, S))
+    return ck.ExactSystem(exact.name, tuple(modes), exact.boundaries, exact.jump_coordinate)
+
+
+def _independent_rows(rows: list[list[Fraction]]) -> list[int]:
+    keep: list[int] = []
+    for i in range(len(rows)):
+        if ck.rank([rows[k] for k in keep + [i]]) == len(keep) + 1:
+            keep.append(i)
+    return keep
+
+
+def _solve_exact(M: list[list[Fraction]], b: list[Fraction]) -> list[Fraction] | None:
+    """Exact solution of a square system by fraction-free (Bareiss) elimination; None if singular.
+
+    Rows are scaled to integers first: Python integers are much faster than Fractions here (no gcd
+    per operation), which matters for the ~50-unknown dual repairs.
+    """
+    n = len(M)
+    a: list[list[int]] = []
+    for i in range(n):
+        r = M[i] + [b[i]]
+        den = 1
+        for x in r:
+            den = den * x.denominator // math.gcd(den, x.denominator)
+        a.append([int(x * den) for x in r])
+    prev = 1
+    for k in range(n):
+        piv = next((i for i in range(k, n) if a[i][k] != 0), None)
+        if piv is None:
+            return None
+        a[k], a[piv] = a[piv], a[k]
+        for i in range(k + 1, n):
+            aik, akk = a[i][k], a[k][k]
+            a[i] = [(a[i][j] * akk - aik * a[k][j]) // prev if j > k else 0 for j in range(n + 1)]
+        prev = a[k][k]
+    x = [Fraction(0)] * n
+    for i in range(n - 1, -1, -1):
+        s = Fraction(a[i][n]) - sum((a[i][j] * x[j] for j in range(i + 1, n)), Fraction(0))
+        x[i] = s / a[i][i]
+    return x
+
+
+def _exact_farkas(far: dict[str, Any], exact_scaled: ck.ExactSystem, layout: _Layout, multipliers: str,
+                  nn: set[int]) -> dict[str, Any]:
+    """Turn the solver's float Farkas certificate into an exact one, or say why not.
+
+    Z_k = V_k M_k V_k^T with V_k the (rationalised) eigenvectors of the solver's Z_k for its
+    non-negligible eigenvalues; M_k = Lambda_k + Delta_k with the least-norm exact Delta that
+    makes sum_k <Z_k, L_k,i> = 0 for every free variable (and every nearly active sign-constrained
+    one).  Valid iff every M_k is positive definite and the remaining sign conditions hold --
+    all decided in Fractions.  (Then Z_k >= 0, sum tr Z_k > 0: the strict LMIs are infeasible.)
+    """
+    Zf = {k: np.array(v) for k, v in far["Z"].items()}
+    top = max(float(np.linalg.eigvalsh(z)[-1]) for z in Zf.values())
+    Vs: dict[str, list[list[Fraction]]] = {}
+    lam0: dict[str, list[Fraction]] = {}
+    for k, z in Zf.items():
+        lam, vec = np.linalg.eigh(z)
+        keep = lam > 1e-6 * top
+        if keep.any():
+            # short rationals keep the exact elimination fast; the repair absorbs the rounding
+            Vs[k] = [[Fraction(round(float(x) * 2**20), 2**20) for x in col] for col in vec[:, keep].T]
+            lam0[k] = [Fraction(round(float(x) / top * 2**30), 2**30) for x in lam[keep]]
+    units = []
+    for i in range(layout.ny):
+        e = [Fraction(0)] * layout.ny
+        e[i] = Fraction(1)
+        units.append(_exact_blocks(exact_scaled, layout.matrices(e, Fraction(0)), multipliers))
+    unknowns = [(k, a, b) for k in Vs for a in range(len(Vs[k])) for b in range(a, len(Vs[k]))]
+
+    def bil(u: list[Fraction], M: ck.Matrix, v: list[Fraction]) -> Fraction:
+        return sum((u[r] * M[r][c] * v[c] for r in range(len(u)) for c in range(len(v))), Fraction(0))
+
+    rows = [[(1 if a == b else 2) * bil(Vs[k][a], u[k], Vs[k][b]) for (k, a, b) in unknowns] for u in units]
+    m0 = [lam0[k][a] if a == b else Fraction(0) for (k, a, b) in unknowns]
+    g0 = [sum((c * m for c, m in zip(r, m0)), Fraction(0)) for r in rows]
+    size = max((abs(float(x)) for x in g0), default=0.0) + max(abs(float(c)) for r in rows for c in r) * float(max(m0))
+    eq = [i for i in range(len(rows)) if i not in nn or float(g0[i]) > -1e-6 * size]
+    ind = _independent_rows([rows[i] for i in eq])
+    A = [rows[eq[i]] for i in ind]
+    rhs = [-g0[eq[i]] for i in ind]
+    delta = [Fraction(0)] * len(unknowns)
+    if A:
+        # correct only a well-conditioned square subset of the unknowns (QR with column pivoting)
+        from scipy.linalg import qr
+
+        _, _, piv = qr(np.array([[float(c) for c in r] for r in A]), pivoting=True, mode="economic")
+        cols_sel = sorted(int(c) for c in piv[: len(A)])
+        x = _solve_exact([[r[c] for c in cols_sel] for r in A], rhs)
+        if x is None:
+            return {"verified": False, "reason": "singular correction system"}
+        for c, v in zip(cols_sel, x):
+            delta[c] = v
+    m = [p + q for p, q in zip(m0, delta)]
+    g = [sum((c * v for c, v in zip(r, m)), Fraction(0)) for r in rows]
+    bad_free = [i for i in range(len(g)) if i not in nn and g[i] != 0]
+    bad_nn = [i for i in nn if g[i] > 0]
+    if bad_free or bad_nn:
+        return {"verified": False, "reason": f"linear conditions not met exactly (free {bad_free}, signed {bad_nn})"}
+    ranks: dict[str, int] = {}
+    Z_exact: dict[str, list[list[str]]] = {}
+    for k in Vs:
+        r = len(Vs[k])
+        Mk = [[Fraction(0)] * r for _ in range(r)]
+        for (kk, a, b), v in zip(unknowns, m):
+            if kk == k:
+                Mk[a][b] = Mk[b][a] = v
+        if not ck.is_positive_definite(Mk).ok:
+            return {"verified": False, "reason": f"the repaired M of {k} is not positive definite"}
+        ranks[k] = r
+        V = [[Vs[k][c][row] for c in range(r)] for row in range(len(Vs[k][0]))]  # columns -> matrix
+        Z_exact[k] = [[str(x) for x in row] for row in ck.mat_mul(V, ck.mat_mul(Mk, ck.mat_t(V)))]
+    return {"verified": True, "ranks": ranks, "blocks": sorted(ranks), "Z_exact": Z_exact,
+            "note": "Z_k = V_k M_k V_k^T with M_k > 0 exactly; sum_k <Z_k, L_k,i> = 0 (free i), <= 0 (signed i), "
+            "on the exactly scaled system (a congruence of the original)"}
 
 
 def _farkas(L: dict[str, np.ndarray], nonneg: tuple[int, ...]) -> dict[str, Any] | None:

@@ -193,3 +193,29 @@ def test_result_is_independent_of_solve_order(model) -> None:
     lmi.synthesize_ppmc(model, "common")
     b = lmi.synthesize_ppmc(model, "restricted-jr")
     assert a.exact_variables == b.exact_variables and a.margins == b.margins
+
+
+@pytest.mark.parametrize("multipliers", ["nonneg", "pd"])
+def test_unstable_spiral_refuted_by_an_exact_dual_certificate(multipliers) -> None:
+    """The solver's Farkas certificate is made exact; read it independently with float blocks."""
+    from pathlib import Path
+
+    from ppmc_verify import checker as ck
+    from ppmc_verify.pwa import load_pwa
+
+    pwa = load_pwa(Path(__file__).resolve().parents[1] / "examples" / "pwa" / "spiral-quadrants-unstable.json")
+    r = lmi.synthesize(pwa, multipliers=multipliers)
+    assert r.status is Status.FAILS and "verified exactly" in r.message
+    Zs = {k: ck.fmatrix(v, k) for k, v in r.infeasibility["exact"]["Z_exact"].items()}
+    assert all(ck.is_positive_definite(z).ok for z in Zs.values())  # Z_k > 0 exactly (here full rank)
+    Z = {k: np.array([[float(x) for x in row] for row in z]) for k, z in Zs.items()}
+    smodes, _ = lmi._scaled(pwa, r.scaling)
+    layout = lmi._Layout.of(pwa)
+    rng = np.random.default_rng(4)
+    nn = layout.offsets[1] if multipliers == "nonneg" else layout.ny
+    for _ in range(200):
+        y = rng.normal(size=layout.ny)
+        y[nn:] = np.abs(y[nn:])
+        B = lmi._blocks_float(smodes, {k: np.array(v) for k, v in layout.matrices(y).items()}, multipliers,
+                              [m.name for m in pwa.modes])
+        assert sum(np.sum(Z[k] * B[k]) for k in Z) <= 1e-9 * max(1.0, float(np.abs(y).max()))
