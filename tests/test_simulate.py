@@ -335,3 +335,25 @@ def test_batch_reports_ppc_not_applicable_in_case_ii() -> None:
     br = simulate_batch(GS, "II", "ppc", {"load_scale": [1.0, 0.5]}, duration=0.2)
     assert not br.applicable.any()
     assert all(row["applicable"] is False for row in br.metrics_dicts())
+
+
+def test_ppc_ill_defined_instant_and_hold_rule() -> None:
+    from ppmc_verify.scenarios import LoadProfile, Scenario
+
+    # a load kick at t = 2 s pushes the error out of a tight envelope
+    tight = GS.with_updates(**{"performance.p1.p_inf": 0.01, "performance.p2.p_inf": 0.01})
+    s = Scenario(name="kick", duration=3.0, load=LoadProfile(starts=(0.0, 2.0), texts=("0.1", "0.6")))
+    r = simulate(tight, s, "ppc")
+    ill = np.flatnonzero(r.mode == -1)
+    assert ill.size > 0
+    k = int(ill[0])
+    # the first ill-defined sample is the first one with the (exactly measured) error outside (-p1, p2)
+    outside = (r.e <= -r.p1) | (r.e >= r.p2)
+    assert k == int(np.flatnonzero(outside)[0])
+    assert r.metrics.ill_defined_at == pytest.approx(r.t[k]) and r.t[k] >= 2.0
+    # hold rule: every ill-defined sample repeats the previous command
+    for j in ill:
+        assert r.u_cmd[j] == r.u_cmd[j - 1]
+    # the PPMC in the same situation keeps a defined command and does not diverge
+    p = simulate(tight, s, "ppmc")
+    assert not p.metrics.diverged and np.all(np.isfinite(p.u_cmd))
