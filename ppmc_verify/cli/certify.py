@@ -72,7 +72,10 @@ def certify(
             "variant": outcome.variant,
             "files": written,
             "variants": {v: {"status": r.status.value, "message": r.message, "margin": r.margin,
-                             "structural_direction": r.structural_direction}
+                             "structural_direction": r.structural_direction,
+                             "dual_certificate": None if r.infeasibility is None else {
+                                 "float_residual": r.infeasibility.get("residual"),
+                                 "exact": bool((r.infeasibility.get("exact") or {}).get("verified"))}}
                          for v, r in outcome.results.items()},
             "check": outcome.check.to_dict() if outcome.check is not None else None,
             "ultimate_bound": None if outcome.certificate is None else outcome.certificate.data.get("ultimate_bound"),
