@@ -23,7 +23,7 @@ from typer.testing import CliRunner
 
 from ppmc_verify import sweep as S
 from ppmc_verify.cli import app
-from ppmc_verify.errors import InputError
+from ppmc_verify.errors import GainSetError, InputError
 from ppmc_verify.executors import LocalExecutor, SerialExecutor
 from ppmc_verify.gainset import default_gainset
 
@@ -609,3 +609,24 @@ def test_cli_scheduler_on_a_2_process_dask_cluster_equals_local(tmp_path):
 
     with pytest.raises(InputError, match="cannot connect"):
         DaskExecutor("tcp://127.0.0.1:1", timeout=1.0)
+
+
+def test_fast_table_updates_equal_with_updates():
+    from hypothesis import given, settings, strategies as st
+
+    gs = default_gainset()
+    keys = ["controller.k1", "controller.L", "performance.p1.p_inf", "performance.p2.a", "disturbance.delta1",
+            "plant.inertia_error", "plant.J", "implementation.velocity", "reference.omega"]
+
+    @settings(max_examples=150, deadline=None)
+    @given(st.dictionaries(st.sampled_from(keys), st.one_of(st.floats(-3, 1e4, allow_nan=False), st.sampled_from(["exact", "encoder"])), min_size=1))
+    def check(changes):
+        try:
+            ref = gs.with_updates(**changes)
+        except GainSetError:
+            assert S._updated_sections(gs, changes) is None  # invalid: the caller falls back and words the error
+            return
+        fast = S._updated_sections(gs, changes)
+        assert fast == ref and fast.normalised() == ref.normalised() and fast.sha256() == ref.sha256()
+
+    check()
