@@ -3,8 +3,9 @@
 Trust boundary
 --------------
 This module trusts only: the Python standard library (``fractions``, ``json``,
-``hashlib``), :mod:`numpy` for *messages only* (the float smallest eigenvalue
-shown next to a rejection), and :mod:`ppmc_verify.errors` (exception classes).
+``hashlib``, ``re``), :mod:`numpy` for *messages only* (the float smallest eigenvalue
+shown next to a rejection), and :mod:`ppmc_verify.errors` / :mod:`ppmc_verify.status`
+(exception classes and the status enum; standard library only).
 It does **not** import cvxpy, Clarabel, sympy, the derivation, the LMI layer or
 the certificate writer, and it never uses a matrix stored in a certificate for
 a verdict: every LMI matrix is re-derived here, in rational arithmetic,
@@ -49,6 +50,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import CertificateFormatError
+from .status import Status
 
 CERT_FORMAT = "ppmc-verify/certificate"
 CERT_VERSION = 1
@@ -353,9 +355,9 @@ class Check:
 
 @dataclass(frozen=True)
 class CheckResult:
-    """Verdict of :func:`check_certificate`: ``status`` is "valid" or "invalid"."""
+    """Verdict of :func:`check_certificate`: ``status`` HOLDS (valid) or FAILS (invalid)."""
 
-    status: str
+    status: Status
     checks: list[Check] = field(default_factory=list)
     message: str = ""
     failing: str | None = None
@@ -365,10 +367,15 @@ class CheckResult:
 
     @property
     def success(self) -> bool:
-        return self.status == "valid"
+        return self.status is Status.HOLDS
+
+    @property
+    def verdict(self) -> str:
+        """"valid" or "invalid"."""
+        return "valid" if self.success else "invalid"
 
     def to_dict(self) -> dict[str, Any]:
-        return {"status": self.status, "valid": self.success, "message": self.message, "failing": self.failing,
+        return {"status": self.status.value, "verdict": self.verdict, "valid": self.success, "message": self.message, "failing": self.failing,
                 "min_eigenvalue": self.min_eigenvalue, "witness": self.witness, "notes": list(self.notes),
                 "checks": [{"name": c.name, "passed": c.passed, "detail": c.detail} for c in self.checks]}
 
@@ -456,8 +463,8 @@ def check_system(system: ExactSystem, variables: dict[str, Matrix], margins: dic
 def _finish(checks: list[Check], first: list[Any]) -> CheckResult:
     if first:
         name, detail, (lam, wit) = first[0]
-        return CheckResult("invalid", checks, f"invalid: {name}: {detail}", name, lam, wit)
-    return CheckResult("valid", checks, f"valid: all {len(checks)} checks passed exactly")
+        return CheckResult(Status.FAILS, checks, f"invalid: {name}: {detail}", name, lam, wit)
+    return CheckResult(Status.HOLDS, checks, f"valid: all {len(checks)} checks passed exactly")
 
 
 # ---------------------------------------------------------------- certificate files
@@ -527,7 +534,7 @@ def check_certificate(cert: dict[str, Any]) -> CheckResult:
                      "`ppmc-verify check` decides both; the certificate's condition_28 block records them.")
     bad = next((c for c in pre if not c.passed), None)
     if bad is not None:
-        return CheckResult("invalid", checks, f"invalid: {bad.name}: {bad.detail}", bad.name, notes=tuple(notes))
+        return CheckResult(Status.FAILS, checks, f"invalid: {bad.name}: {bad.detail}", bad.name, notes=tuple(notes))
     return CheckResult(res.status, checks, res.message, res.failing, res.min_eigenvalue, res.witness, tuple(notes))
 
 

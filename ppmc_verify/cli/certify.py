@@ -118,7 +118,7 @@ def check_cert(
         res = check_file(file)
     except PpmcError as exc:
         if json_output:
-            print_json({"valid": False, "status": "malformed", "message": str(exc)})
+            print_json({"valid": False, "verdict": "malformed", "status": "not established", "message": str(exc)})
         else:
             from ._app import err_console
 
