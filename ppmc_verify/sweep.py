@@ -965,6 +965,25 @@ def prepare_output(path: Path, spec: SweepSpec, spec_hash: str, *, resume: bool,
     return ex
 
 
+def count_done(spec: SweepSpec, gainset: GainSet | None, out: str | Path | None) -> int:
+    """How many points of ``spec`` an existing ``out`` already holds (0 if none or not ours).
+
+    For progress bars: the ETA should count only the points still to compute.
+    """
+    if out is None:
+        return 0
+    p = Path(out)
+    if p.suffix.lower() == ".parquet":
+        p = p.with_name(p.name + ".partial.csv")
+    try:
+        ex = _read_existing(p)
+    except OSError:
+        return 0
+    if ex is None or ex.header.get("spec_sha256") != spec.sha256(gainset or default_gainset()):
+        return 0
+    return sum(1 for i in ex.rows if 0 <= i < spec.n_points)
+
+
 def run_sweep(
     spec: SweepSpec,
     gainset: GainSet | None = None,
@@ -995,7 +1014,8 @@ def run_sweep(
         or start over (``force``).  A file of another spec is refused unless
         ``force``.
     progress
-        Called with the number of points finished, after each block.
+        Called with the number of points computed, after each block (points
+        resumed from ``out`` are not reported: :func:`count_done` gives them).
     on_block
         Called with ``(points_done, n_points)`` after each block is on disk
         (tests use it to interrupt a sweep).
@@ -1054,8 +1074,6 @@ def run_sweep(
     n_computed = 0
     complete = False
     try:
-        if progress and n_resumed:
-            progress(n_resumed)
         for rows in executor.imap_unordered(evaluate_chunk, tasks):
             if fh is not None:
                 fh.write(_csv_text(rows))
@@ -1665,6 +1683,7 @@ __all__ = [
     "columns_of",
     "evaluate_chunk",
     "run_sweep",
+    "count_done",
     "read_sweep_table",
     "get_evaluator",
     "write_maps",

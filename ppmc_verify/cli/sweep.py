@@ -54,7 +54,7 @@ def sweep(
     from ..campaign import default_campaign_spec, summarise_campaign
     from ..errors import InputError
     from ..executors import make_executor
-    from ..sweep import load_sweep_spec, run_sweep, write_maps
+    from ..sweep import count_done, load_sweep_spec, run_sweep, write_maps
 
     gs = load(gainset)
     if spec is None:
@@ -77,8 +77,10 @@ def sweep(
     if workers is not None and workers < 1:
         raise InputError(f"--workers = {workers}: must be an integer >= 1")
     executor = make_executor(workers=workers, scheduler=scheduler)
+    already = 0 if force else count_done(sp, gs, out_path)
+    label = f"sweep {sp.name}" + (f" ({already} of {sp.n_points} points already in {out_path})" if already else "")
     try:
-        with progress(show_progress(json_output), f"sweep {sp.name}", total=sp.n_points) as advance:
+        with progress(show_progress(json_output), label, total=sp.n_points - already) as advance:
             result = run_sweep(sp, gs, out=out_path, executor=executor, resume=resume, force=force, progress=advance)
     except KeyboardInterrupt:
         err_console.print(f"interrupted; finished points are in '{out_path}' -- run the same command again to resume", markup=False, soft_wrap=True)
