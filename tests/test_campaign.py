@@ -153,3 +153,15 @@ def test_min_envelope_margin_by_hand():
     assert S.min_envelope_margin(e, p1, p2) == pytest.approx(0.1)
     e2 = np.array([0.0, 0.0, 0.7, 0.0, np.nan])  # leaves by 0.2 at k = 2; a diverged tail is ignored
     assert S.min_envelope_margin(e2, p1, p2) == pytest.approx(-0.2)
+
+
+def test_cli_campaign_spec_text_output(tmp_path):
+    pytest.importorskip("ppmc_verify.simulate")
+    spec = tmp_path / "camp.toml"
+    spec.write_text(CAMPAIGN)
+    r = CliRunner().invoke(app, ["sweep", str(spec), "--out", str(tmp_path / "c.csv"), "--workers", "1"])
+    assert r.exit_code == 0, r.stderr
+    assert "Clopper-Pearson interval" in r.stdout and "worst case: point" in r.stdout
+    assert "implementation.velocity=encoder:" in r.stdout
+    r = CliRunner().invoke(app, ["sweep", str(spec), "--campaign", "--samples", "3"])
+    assert r.exit_code == 2 and "--samples/--seed only apply" in r.stderr

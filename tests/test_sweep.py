@@ -237,6 +237,8 @@ def test_interrupted_sweep_resumes_without_recomputing(toy, tmp_path):
     assert on_disk == list(range(12))  # every finished block is on disk ...
     assert first == [i for i in on_disk if i % 2 == 0]  # ... and every evaluated point in it
     # (the odd ids have p_inf = 7 > p0: invalid, never evaluated)
+    assert S.count_done(spec, None, out) == 12  # what the progress bar leaves out of its ETA
+    assert S.count_done(S.loads_sweep_spec(GRID_SPEC.replace("5] }", "6] }")), None, out) == 0  # not ours
     toy.clear()
     res = S.run_sweep(spec, out=out)
     assert res.complete and res.n_resumed == 12 and res.n_computed == spec.n_points - 12
