@@ -180,8 +180,16 @@ def test_verdicts_equal_stage_apis(report) -> None:
         r = simulate(gs, scn, "ppmc", duration=scn.duration * SCALE)
         m = r.metrics
         ok &= (not m.diverged) and m.violation_fraction == 0 and (m.starts_inside or m.entry_time is not None)
+    from ppmc_verify.validate import validate_certificate
+
+    val = validate_certificate(out.certificate.data, gs, spread_duration=3.0 * SCALE) if out.certificate is not None else None
     sim = report.verdict("Simulation").status
-    assert (sim is Status.FAILS) == (not ok)
+    if not ok:
+        assert sim is Status.FAILS
+    elif val is not None:
+        assert sim is (Status.HOLDS if val.status is Status.HOLDS else val.status)
+    else:
+        assert sim is Status.HOLDS
     # overall status: holds only if every verdict holds
     assert report.success == all(v.status is Status.HOLDS for v in report.verdicts)
 

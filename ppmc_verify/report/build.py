@@ -1311,6 +1311,26 @@ def _margin_text(r: Any) -> str:
     return f"{_row_summary(r)}: " + ", ".join(parts)
 
 
+_FIX_NAMES = {"delta0_max": "δ0 ≤", "delta1_max": "δ1 ≤", "disturbance_scale_max": "(δ0, δ1) scaled by ≤", "L_min": "L ≥",
+              "m_max": "m ≤"}
+
+
+def _fix_text(rows: Sequence[Any]) -> str:
+    """The conditions stage's single-parameter limit values for failing rows (the strictest over the rows)."""
+    fixes: dict[str, list[float | None]] = {}
+    for r in rows:
+        for k, v in (_row_field(r, "fix") or {}).items():
+            fixes.setdefault(k, []).append(v)
+    parts = []
+    for k, vals in fixes.items():
+        if vals and all(v is not None for v in vals):
+            v = max(vals) if k == "L_min" else min(vals)
+            parts.append(f"{_FIX_NAMES.get(k, k)} {fmt(v, 4)}")
+    if not parts:
+        return ""
+    return " (it would hold with " + " or ".join(parts) + ", others fixed)"
+
+
 def _theorem1_verdict(cond: Any) -> VerdictEntry:
     rows = _rows_for(cond, "(17)")
     init = _rows_for(cond, "initial")
@@ -1341,7 +1361,8 @@ def _theorem2_verdict(ctx: _Ctx, cond: Any) -> VerdictEntry:
         bad = [r for r in rows if _row_status(r) is Status.FAILS]
         return VerdictEntry(name="Theorem 2", status=Status.FAILS,
                             reason="(28) fails for " + ", ".join(f"i = {_row_field(r, 'i')}" for r in bad)
-                            + f" with m = {fmt(_get(cond, 'm'), 4)}; certificate for (29): {cert_v.status.value}.",
+                            + f" with the smallest admissible m = {fmt(_get(cond, 'm'), 4)}" + _fix_text(bad)
+                            + f"; certificate for (29): {cert_v.status.value}.",
                             margin=_margin_text(_worst_row(bad)))
     if cert_v.status is not Status.HOLDS:
         return VerdictEntry(name="Theorem 2", status=Status.NOT_ESTABLISHED if cert_v.status is not Status.FAILS else Status.FAILS,
