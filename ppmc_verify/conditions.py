@@ -124,7 +124,8 @@ def _upper_bracket(g: ExpSum, lo: float) -> float:
     c0 = g.terms[0][0]
     s1 = g.terms[1][1]
     rest = sum(abs(c) for c, _ in g.terms[1:])
-    T = max(lo, math.log(rest / abs(c0)) / s1) + 1.0 / s1
+    # log of a difference, not of the ratio: rest/|c0| overflows for a subnormal c0
+    T = max(lo, (math.log(rest) - math.log(abs(c0))) / s1) + 1.0 / s1
     for _ in range(200):
         if _sign(float(g(T))) == _sign(c0):
             return T

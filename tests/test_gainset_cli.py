@@ -16,6 +16,7 @@ import pytest
 
 from ppmc_verify.conditions import check_conditions
 from ppmc_verify.gainset import default_gainset, default_gainset_text
+from ppmc_verify.theorems import check_theorems
 
 TEXT = default_gainset_text()
 CLI = [sys.executable, "-c", "from ppmc_verify.cli import main; main()"]
@@ -85,7 +86,7 @@ def test_json_mode_bad_input_is_still_one_line(tmp_path: Path) -> None:
 
 
 def test_check_default_prints_table_and_exit_code_matches_library() -> None:
-    expected = 0 if check_conditions(default_gainset()).success else 1
+    expected = 0 if check_theorems(default_gainset()).success else 1
     proc = _run("check")
     assert proc.returncode == expected, proc.stderr
     assert "Traceback" not in proc.stderr
@@ -95,7 +96,8 @@ def test_check_default_prints_table_and_exit_code_matches_library() -> None:
 
 
 def test_check_json_matches_library() -> None:
-    rep = check_conditions(default_gainset())
+    # `check` presents check_theorems: the gain conditions joined with the (29) LMI rows
+    rep = check_theorems(default_gainset())
     proc = _run("check", "--json")
     assert proc.returncode == (0 if rep.success else 1)
     data = json.loads(proc.stdout)
@@ -105,8 +107,8 @@ def test_check_json_matches_library() -> None:
     for c, r in zip(data["conditions"], rep.rows):
         assert c["holds"] == r.holds
         assert c["margin"] == pytest.approx(r.margin)
-        # inf worst t is null in JSON, flagged as a limit
-        assert (c["worst_t"] is None) == r.worst_t_is_limit
+        # worst t is null in JSON when it is the limit t -> inf or does not apply (the (29) rows)
+        assert (c["worst_t"] is None) == (r.worst_t is None or r.worst_t_is_limit)
 
 
 def test_example_file_through_cli() -> None:
