@@ -266,8 +266,10 @@ def test_library_certify_matches_cli_status() -> None:
 
 def test_with_validation_is_a_copy_and_stays_valid(paper_cert) -> None:
     cert = load_certificate(paper_cert)
+    before = json.dumps(cert.data.get("validation"), sort_keys=True)
     v = cert.with_validation({"runs": 3, "max_V_increase": 0.0})
-    assert cert.data["validation"] is None and v.data["validation"]["runs"] == 3
+    # a copy: the original keeps its own block (whatever the committed file holds)
+    assert json.dumps(cert.data.get("validation"), sort_keys=True) == before and v.data["validation"]["runs"] == 3
     assert ck.check_certificate(json.loads(v.to_json())).success
 
 

@@ -41,12 +41,20 @@ def certify(
     ),
     pwa: Path | None = typer.Option(None, "--pwa", help="Certify a PWA system from a ppmc-verify/pwa JSON file instead."),
     mat: bool = typer.Option(False, "--mat", help="Also write a MATLAB .mat next to the JSON (scipy.io.savemat)."),
+    validate: bool = typer.Option(
+        True, "--validate/--no-validate",
+        help="Validate the certificate by simulating the PMSM (Cases I-III and an initial-state spread) and "
+        "record the outcome in its 'validation' block.",
+    ),
     force: bool = FORCE_OPT,
     json_output: bool = JSON_OPT,
 ) -> None:
     """Synthesise a piecewise quadratic Lyapunov function (29), export it, and check it exactly.
 
-    Exit 0: certified (found and passed the exact check); 1: not certified; 2: bad input.
+    Every PPMC certificate is then validated by simulation (unless --no-validate); the
+    outcome is stored in the file and shown, but does not change the exit code, which
+    certifies the LMIs only.  Exit 0: certified (found and passed the exact check);
+    1: not certified; 2: bad input.
     """
     from ..certificate import certify as run, write_mat
 
@@ -60,10 +68,17 @@ def certify(
     check_writable([out] + ([mat_path] if mat else []), force=force)  # refuse before any work
     outcome = run(gs, variant=variant.value, pwa=system)
     written = []
+    validation = None
     if outcome.certificate is not None and outcome.success:
-        written.append(str(outcome.certificate.write(out, force=force)))
+        certificate = outcome.certificate
+        if validate and system is None:
+            from ..validate import validate_certificate
+
+            validation = validate_certificate(certificate, gs)
+            certificate = certificate.with_validation(validation.to_dict())
+        written.append(str(certificate.write(out, force=force)))
         if mat:
-            written.append(str(write_mat(outcome.certificate, mat_path, force=force)))
+            written.append(str(write_mat(certificate, mat_path, force=force)))
     if json_output:
         print_json({
             "certified": outcome.success,
@@ -80,6 +95,8 @@ def certify(
             "check": outcome.check.to_dict() if outcome.check is not None else None,
             "ultimate_bound": None if outcome.certificate is None else outcome.certificate.data.get("ultimate_bound"),
             "condition_28": None if outcome.certificate is None else outcome.certificate.data.get("condition_28"),
+            "validation": None if validation is None else {
+                k: v for k, v in validation.to_dict().items() if k != "runs"},
         })
         raise typer.Exit(EXIT_OK if outcome.success else EXIT_FAIL)
     table = Table(title=f"LMI (29) synthesis for {name}")
@@ -98,19 +115,35 @@ def certify(
         if c28.get("evaluated"):
             console.print(f"condition (28): {'holds' if c28['holds'] else 'FAILS'} -- the certificate covers (29) only; "
                           "Theorem 2 also needs (28)", markup=False)
+        if validation is not None:
+            _print_validation(validation.to_dict())
         for f in written:
             console.print(f"wrote {f}", markup=False)
     raise typer.Exit(EXIT_OK if outcome.success else EXIT_FAIL)
 
 
+def _print_validation(block: dict) -> None:
+    console.print(
+        f"validation by simulation: {block.get('status')} -- {block.get('message')} "
+        f"({block.get('n_runs')} runs, {block.get('n_disagreements')} disagreements)",
+        markup=False, soft_wrap=True,
+    )
+
+
 @app.command("check-cert")
 def check_cert(
     file: Path = typer.Argument(..., help="Certificate JSON file.", show_default=False),
+    simulate: bool = typer.Option(
+        False, "--simulate", help="Also re-run the validation by simulation (needs the simulation stage)."
+    ),
     json_output: bool = JSON_OPT,
 ) -> None:
     """Exact, independent check of a certificate (no solver; matrices re-derived from the file).
 
-    Exit 0: valid; 1: invalid (names the first failing inequality); 2: unreadable or malformed.
+    The stored validation block (simulation evidence) is shown; it is not part of the exact
+    check.  With --simulate the validation is re-run; a run where certificate and simulation
+    disagree then makes the exit code 1.  Exit 0: valid; 1: invalid (names the first failing
+    inequality); 2: unreadable or malformed.
     """
     from ..errors import PpmcError
 
@@ -124,13 +157,41 @@ def check_cert(
 
             err_console.print(f"error: {exc}", markup=False, soft_wrap=True)
         raise typer.Exit(EXIT_INPUT) from None
+    stored = _stored_validation(file)
+    rerun = None
+    if simulate and res.success:
+        from ..certificate import load_certificate
+        from ..validate import validate_certificate
+
+        rerun = validate_certificate(load_certificate(file)).to_dict()
+    failed_rerun = rerun is not None and rerun.get("status") == "fails"
+    code = EXIT_OK if res.success and not failed_rerun else EXIT_FAIL
     if json_output:
-        print_json(res.to_dict())
-        raise typer.Exit(EXIT_OK if res.success else EXIT_FAIL)
+        data = res.to_dict()
+        data["validation"] = None if stored is None else {k: v for k, v in stored.items() if k != "runs"}
+        data["validation_rerun"] = None if rerun is None else {k: v for k, v in rerun.items() if k != "runs"}
+        print_json(data)
+        raise typer.Exit(code)
     for c in res.checks:
         mark = "ok  " if c.passed else "FAIL"
         console.print(f"{mark} {c.name}: {c.detail}", markup=False, soft_wrap=True)
     for note in res.notes:
         console.print(f"note: {note}", markup=False, soft_wrap=True)
     console.print(res.message, markup=False, soft_wrap=True)
-    raise typer.Exit(EXIT_OK if res.success else EXIT_FAIL)
+    if stored is not None:
+        console.print("stored (not part of the exact check):", markup=False)
+        _print_validation(stored)
+    elif res.success:
+        console.print("no validation block stored (certify --no-validate, or a PWA certificate)", markup=False)
+    if rerun is not None:
+        console.print("re-run now:", markup=False)
+        _print_validation(rerun)
+    raise typer.Exit(code)
+
+
+def _stored_validation(file: Path) -> dict | None:
+    import json
+
+    # the exact check has already parsed this file successfully
+    block = json.loads(file.read_text(encoding="utf-8")).get("validation")
+    return block if isinstance(block, dict) else None

@@ -1,0 +1,63 @@
+"""certify records the validation by simulation; check-cert shows it and --simulate re-runs it."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+
+def _run(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "ppmc_verify.cli", *args], capture_output=True, text=True,
+                          timeout=600, cwd=cwd)
+
+
+@pytest.fixture(scope="module")
+def certified(tmp_path_factory) -> Path:
+    d = tmp_path_factory.mktemp("cert")
+    proc = _run("certify", "-o", "paper.json", "--json", cwd=d)
+    assert proc.returncode == 0, proc.stderr
+    return d / "paper.json"
+
+
+def test_certificate_carries_validation_block(certified: Path) -> None:
+    data = json.loads(certified.read_text())
+    block = data["validation"]
+    assert block["status"] in ("holds", "fails", "not established")
+    assert block["n_runs"] == len(block["runs"]) > 0
+    # every run is reported with its verdicts; disagreements are counted, not hidden
+    assert block["n_disagreements"] == sum(
+        "disagrees" in (r.get("theorem1"), r.get("certificate")) for r in block["runs"]
+    )
+
+
+def test_rerun_reproduces_stored_validation(certified: Path) -> None:
+    proc = _run("check-cert", str(certified), "--simulate", "--json", cwd=certified.parent)
+    data = json.loads(proc.stdout)
+    assert data["valid"] is True
+    stored, rerun = data["validation"], data["validation_rerun"]
+    # the simulation is deterministic: the re-run must say what the file says
+    for key in ("status", "n_runs", "n_disagreements", "ultimate_bound_level"):
+        assert rerun[key] == stored[key], key
+    assert proc.returncode == (1 if rerun["status"] == "fails" else 0)
+
+
+def test_validation_block_is_outside_the_exact_check(certified: Path, tmp_path: Path) -> None:
+    # the block is evidence, not part of what the checker verifies: editing it changes
+    # neither validity nor the gain-set hash check
+    data = json.loads(certified.read_text())
+    data["validation"]["status"] = "fails"
+    f = tmp_path / "edited.json"
+    f.write_text(json.dumps(data))
+    proc = _run("check-cert", str(f), cwd=tmp_path)
+    assert proc.returncode == 0
+    assert "validation by simulation: fails" in proc.stdout
+
+
+def test_no_validate_leaves_block_out(tmp_path: Path) -> None:
+    proc = _run("certify", "-o", "c.json", "--no-validate", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((tmp_path / "c.json").read_text()).get("validation") is None
