@@ -168,7 +168,7 @@ def main() -> None:
                  f"{spec_b.n_points / CPU['simb']:.2f} per CPU-s) -> {spec_b.n_points / dt_b / (spec_sim.n_points / dt):.1f}x single runs"))
 
     # ---------------------------------------------------------------- 1 vs 2 workers
-    big_lmi = _spec(LMI.replace("8] }", "12] }"))
+    big_lmi = _spec(LMI.replace("8] }", "18] }"))
     big_sim = _spec(SIM.replace("0.3, 8] }", "0.3, 16] }"))
     for label, sp in ((f"LMI sweep ({big_lmi.n_points} points)", big_lmi), (f"simulation sweep ({big_sim.n_points} runs)", big_sim)):
         times = {}

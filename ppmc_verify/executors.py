@@ -95,6 +95,9 @@ class LocalExecutor:
         self.description = f"local processes ({self.workers})"
         self._max_in_flight = max(1, max_in_flight) * self.workers
         self._pool: Any = None
+        import multiprocessing as mp
+
+        self._fork = "fork" in mp.get_all_start_methods()
 
     def _get_pool(self) -> Any:
         if self._pool is None:
@@ -108,10 +111,22 @@ class LocalExecutor:
         return self._pool
 
     def imap_unordered(self, fn: Callable[[Any], Any], tasks: Iterable[Any]) -> Iterator[Any]:
+        """Yield ``fn(task)`` in completion order.
+
+        With the ``fork`` start method the first task runs in this process before the
+        pool is forked, so the workers inherit whatever it cached (the compiled LMI
+        problems, the generated control laws) instead of each building it again.
+        """
         from concurrent.futures import FIRST_COMPLETED, wait
 
-        pool = self._get_pool()
         it = iter(tasks)
+        if self._pool is None and self._fork:
+            try:
+                first = next(it)
+            except StopIteration:
+                return
+            yield fn(first)
+        pool = self._get_pool()
         pending: set[Any] = set()
         try:
             while True:
