@@ -185,6 +185,22 @@ def model_for(gs: GainSet, scenario: Scenario) -> Model:
     return build_model(scenario.gainset_for(gs))
 
 
+
+def _resolve_inputs(
+    scenario: Any, controller: str, options: "SimulationOptions | None", overrides: dict[str, Any]
+) -> tuple[Scenario, "SimulationOptions"]:
+    """The scenario and the options (defaults, then keyword overrides) of a simulate call."""
+    if controller not in CONTROLLERS:
+        raise InputError(f"controller = {controller!r}: must be one of {', '.join(CONTROLLERS)}")
+    scn = resolve_scenario(scenario)
+    base = options or SimulationOptions()
+    if overrides:
+        unknown = set(overrides) - set(SimulationOptions.__dataclass_fields__)
+        if unknown:
+            raise InputError(f"simulate option {sorted(unknown)[0]!r} is unknown")
+        base = SimulationOptions(**{**asdict(base), **overrides})
+    return scn, base
+
 def simulate(
     gainset: GainSet,
     scenario: Scenario | str = "I",
@@ -211,15 +227,7 @@ def simulate(
         ``current_bound_in_qp``, ``delay_samples``, ``velocity``, ``encoder_lines``,
         ``ppc_variant``, ``duration``).
     """
-    if controller not in CONTROLLERS:
-        raise InputError(f"controller = {controller!r}: must be one of {', '.join(CONTROLLERS)}")
-    scn = resolve_scenario(scenario)
-    base = options or SimulationOptions()
-    if overrides:
-        unknown = set(overrides) - set(SimulationOptions.__dataclass_fields__)
-        if unknown:
-            raise InputError(f"simulate option {sorted(unknown)[0]!r} is unknown")
-        base = SimulationOptions(**{**asdict(base), **overrides})
+    scn, base = _resolve_inputs(scenario, controller, options, overrides)
     if continuous:
         base = SimulationOptions(**{**asdict(base), "continuous": True})
     opts = base.resolved(gainset)
@@ -675,15 +683,7 @@ def simulate_batch(
     from .closedloop import closed_loop
     from .ppc_derivation import ppc_functions
 
-    if controller not in CONTROLLERS:
-        raise InputError(f"controller = {controller!r}: must be one of {', '.join(CONTROLLERS)}")
-    scn = resolve_scenario(scenario)
-    base = options or SimulationOptions()
-    if overrides:
-        unknown = set(overrides) - set(SimulationOptions.__dataclass_fields__)
-        if unknown:
-            raise InputError(f"simulate option {sorted(unknown)[0]!r} is unknown")
-        base = SimulationOptions(**{**asdict(base), **overrides})
+    scn, base = _resolve_inputs(scenario, controller, options, overrides)
     if base.continuous:
         raise InputError("simulate_batch: continuous = True is not batched; use simulate()")
     gs0 = scn.gainset_for(gainset)
