@@ -293,6 +293,11 @@ def test_write_report_refuses_existing(tmp_path: Path, report) -> None:
         from ppmc_verify.checker import check_file
 
         assert check_file(c).success  # the certificate written next to the report passes the exact check
+        import hashlib
+
+        digest = hashlib.sha256(c.read_bytes()).hexdigest()
+        kv = [b for b in report.section("certificate").blocks if isinstance(b, B.KeyValues)][0]
+        assert dict(kv.items)["certificate SHA-256 (of the file's bytes)"] == digest
 
 
 def test_cli_refuses_before_work_and_json(tmp_path: Path, report, monkeypatch) -> None:

@@ -780,10 +780,18 @@ def _derivation_content(ctx: _Ctx, der: Any) -> Section:
     return Section(id="derivation", title="Derivation of the closed loop (KKT of the QP (21))", blocks=tuple(blocks), status=status)
 
 
-def certificate_json(ctx_or_outcome: Any) -> str | None:
-    """The certificate file text of a certify outcome (None when there is no certificate)."""
-    cert = _get(ctx_or_outcome, "certificate")
-    return None if cert is None else cert.to_json()
+def certificate_json(outcome: Any, validation: Any = None) -> str | None:
+    """The certificate file text of a certify outcome, with the validation-by-simulation block when it ran.
+
+    None when there is no certificate.  The validation block is the optional ``validation``
+    key of the certificate format (not covered by the exact check; ``check-cert`` shows it).
+    """
+    cert = _get(outcome, "certificate")
+    if cert is None:
+        return None
+    if validation is not None and hasattr(validation, "to_dict") and hasattr(cert, "with_validation"):
+        cert = cert.with_validation(validation.to_dict())
+    return cert.to_json()
 
 
 def _lmi_block_eigs(cert: Any) -> dict[str, float]:
@@ -824,7 +832,7 @@ def _certificate_section(ctx: _Ctx) -> Section:
     cert = out.certificate
     if cert is not None:
         d = cert.data
-        text = cert.to_json()
+        text = certificate_json(out, ctx.results.get("validation")) or cert.to_json()
         sha = hashlib.sha256(text.encode("utf-8")).hexdigest()
         common = out.results.get("common")
         needed = ("not needed: a common quadratic V also certifies this gain set" if common is not None and common.success
@@ -1612,7 +1620,7 @@ def build_report(
         command=cmd,
         versions=versions,
         duration_scale=float(duration_scale),
-        certificate_json=certificate_json(ctx.results.get("certificate")) if ctx.results.get("certificate") is not None else None,
+        certificate_json=certificate_json(ctx.results.get("certificate"), ctx.results.get("validation")),
         certificate_file=certificate_file,
     )
 
