@@ -336,7 +336,8 @@ class _Ctx:
 
 # --------------------------------------------------------------------------- stages
 
-STAGE_NAMES = ("conditions", "derivation", "closed loop", "certificate", "simulation", "sampled data", "validation")
+STAGE_NAMES = ("conditions", "derivation", "closed loop", "certificate", "simulation", "sampled data", "validation",
+               "implementation variants")
 """The pipeline stages, in the order they run (each one step of the CLI's progress bar, plus figures and writing)."""
 
 
@@ -367,6 +368,65 @@ def _stage_certificate(ctx: _Ctx) -> Any:
         except Exception:
             pass
     return out
+
+
+VARIANT_CASES = ("II", "III")
+
+
+def _implementation_variants(gs: GainSet) -> list[tuple[str, dict[str, Any]]]:
+    """The gain set's [implementation] and each single alternative of design.md note 12, plus no ZOH."""
+    imp = gs.implementation
+    out: list[tuple[str, dict[str, Any]]] = [("gain set's choices (default)", {})]
+    other_obs = "commanded" if imp.observer_current == "saturated" else "saturated"
+    out.append((f"observer fed the {other_obs} current", {"observer_current": other_obs}))
+    out.append((f"current bound in the QP: {'no' if imp.current_bound_in_qp else 'yes'}", {"current_bound_in_qp": not imp.current_bound_in_qp}))
+    out.append((f"computation delay {1 - imp.delay_samples} sample", {"delay_samples": 1 - imp.delay_samples}))
+    for vel in ("exact", "backward_difference", "encoder"):
+        if vel != imp.velocity:
+            out.append((f"velocity: {vel}" + (f" ({imp.encoder_lines} lines ×4)" if vel == "encoder" else ""), {"velocity": vel}))
+    out.append(("continuous-time controller (no ZOH)", {"continuous": True}))
+    return out
+
+
+def _stage_variants(ctx: _Ctx) -> Any:
+    sim = _import("simulate", "simulate")
+    scen = _import("scenarios", "builtin_case")
+    out: dict[str, list[tuple[str, dict[str, Any], Any, str | None]]] = {}
+    for case in VARIANT_CASES:
+        scn = scen.builtin_case(case)
+        rows = []
+        for label, kw in _implementation_variants(ctx.gs):
+            try:
+                rows.append((label, kw, sim.simulate(ctx.gs, scn, "ppmc", duration=scn.duration * ctx.duration_scale, **kw), None))
+            except Exception as exc:  # an option the simulator refuses is reported, not fatal
+                rows.append((label, kw, None, f"{type(exc).__name__}: {exc}"))
+        out[case] = rows
+    return out
+
+
+def _variants_blocks(ctx: _Ctx) -> list[Block]:
+    """Note 12 (and note 9's continuous-time comparison): the PPMC under each implementation choice."""
+    rec = _record(ctx, "implementation variants")
+    res = ctx.results.get("implementation variants")
+    if res is None:
+        word = {"unavailable": "not available", "skipped": "skipped"}.get(rec.outcome, "failed")
+        return [Paragraph(kind="unavailable", text=f"Implementation-choice runs (note 12) {word}: {rec.message}.")]
+    blocks: list[Block] = []
+    for case, rows in res.items():
+        trows = []
+        for label, _kw, r, err in rows:
+            if r is None:
+                trows.append((label, "run failed: " + str(err), *(["—"] * 6)))
+                continue
+            m = r.metrics
+            trows.append((label, "diverged" if m.diverged else "ok", fmt(m.violation_fraction, 3), fmt(m.max_violation, 3),
+                          fmt(m.entry_time, 3), fmt(m.max_abs_error_ss, 4), fmt(m.max_current, 4), fmt(m.active_fraction, 3)))
+        blocks.append(Table(columns=("implementation (PPMC, Case " + case + ")", "run", "violation fraction", "max violation [rad]",
+                                     "entry time [s]", "max |e| steady [rad]", "max |i_q*| [A]", "C1/C2 active fraction"),
+                            rows=tuple(trows),
+                            caption=f"Case {case} under the PPMC with each implementation choice the paper leaves open changed alone "
+                            "(design.md note 12), and with the controller in continuous time (note 9: isolates the sampled-data effects)."))
+    return blocks
 
 
 def _spread_duration(ctx: _Ctx) -> float:
@@ -1124,7 +1184,7 @@ def _sampled_section(ctx: _Ctx) -> Section:
     title = "Sampled-data analysis (note 9)"
     res = ctx.results.get("sampled data")
     if res is None:
-        return _unavailable_section("sampled-data", title, rec)
+        return _unavailable_section("sampled-data", title, rec, extra=_variants_blocks(ctx))
     blocks: list[Block] = [Paragraph(kind="text" if res.status is Status.HOLDS else "warning",
                                      text=f"Verdict: {res.status.value} — {res.message}.")]
     h = float(res.sample_period)
@@ -1153,6 +1213,7 @@ def _sampled_section(ctx: _Ctx) -> Section:
         if act:
             blocks.append(Paragraph(text="Fraction of samples with C1 or C2 active in the sampled-data simulation (where the active "
                                     "mode's discrete loop governs): " + "; ".join(act) + "."))
+    blocks.extend(_variants_blocks(ctx))
     return Section(id="sampled-data", title=title, blocks=tuple(blocks), status=res.status)
 
 
@@ -1256,12 +1317,14 @@ def _interpretation_notes(ctx: _Ctx) -> list[tuple[int, str, str]]:
             out.append((11, "The classic PPC (31)", "Re-derived with sympy from η, r, a1, a2: " + str(ppc.get("message", ""))))
         except Exception as exc:  # the PPC derivation belongs to the simulation stage; say if it is missing
             out.append((11, "The classic PPC (31)", f"re-derivation report not available ({type(exc).__name__}: {exc})"))
-    if "simulation" in ok or "sampled data" in ok:
+    if "simulation" in ok or "sampled data" in ok or "implementation variants" in ok:
         out.append((12, "Choices the paper leaves open",
                      f"observer fed the {impl.observer_current} current; current bound in the QP: {'yes' if impl.current_bound_in_qp else 'no'}; "
                      f"computation delay {impl.delay_samples} sample(s); velocity measurement '{impl.velocity}'"
                      + (f" ({impl.encoder_lines} lines ×4)" if impl.velocity == "encoder" else "")
-                     + f"; infeasible-QP fallback '{impl.infeasible_fallback}' (gain set [implementation], defaults stated in the gain set table)."))
+                     + f"; infeasible-QP fallback '{impl.infeasible_fallback}' (gain set [implementation], defaults stated in the gain set table)."
+                     + (" Each alternative is also simulated alone in Cases II and III (table in the sampled-data section)."
+                        if "implementation variants" in ok else "")))
     out.sort(key=lambda r: r[0])
     return out
 
@@ -1597,6 +1660,7 @@ def build_report(
     ctx.run("simulation", lambda: _stage_simulation(ctx))
     ctx.run("sampled data", lambda: _stage_sampled(ctx))
     ctx.run("validation", lambda: _stage_validation(ctx))
+    ctx.run("implementation variants", lambda: _stage_variants(ctx))
 
     pool = ctx.results.pop("_sim_pool", None)
     if pool is not None:
