@@ -931,9 +931,11 @@ def _certificate_section(ctx: _Ctx) -> Section:
         chk = out.check
         if chk is not None:
             blocks.append(Paragraph(kind="text" if chk.success else "warning",
-                                    text=f"Exact check of the written certificate (checker, rational arithmetic, no solver): {chk.status} — {chk.message}"))
+                                    text=f"Exact check of the written certificate (checker, rational arithmetic, no solver): {getattr(chk, 'verdict', chk.status)} — {chk.message}"))
             blocks.append(Table(columns=("check", "verdict", "detail"), status_column=1,
                                 rows=tuple((c.name, "holds" if c.passed else "fails", c.detail) for c in chk.checks)))
+            for note in getattr(chk, "notes", ()) or ():
+                blocks.append(Paragraph(kind="note", text="Checker: " + str(note)))
         ub = d.get("ultimate_bound") or {}
         if "e_bound_rad" in ub:
             blocks.append(KeyValues(items=(
@@ -949,7 +951,7 @@ def _certificate_section(ctx: _Ctx) -> Section:
             blocks.append(Paragraph(kind="note", text=f"The certificate covers (29) only; condition (28) "
                                     f"{'holds' if c28.get('holds') else 'does NOT hold'} (m = {fmt(c28.get('m'))}). {c28.get('note', '')}"))
     elif out.check is not None:
-        blocks.append(Paragraph(kind="warning", text=f"Exact check: {out.check.status} — {out.check.message}"))
+        blocks.append(Paragraph(kind="warning", text=f"Exact check: {getattr(out.check, 'verdict', out.check.status)} — {out.check.message}"))
     return Section(id="certificate", title=title, blocks=tuple(blocks), status=status_of(out))
 
 
