@@ -355,3 +355,7 @@ def test_committed_report_is_full_pipeline() -> None:
     assert "scaled by" not in " ".join(doc.section_text.get("cases", []))
     assert list(doc.verdicts) == list(VERDICT_NAMES)
     assert (ROOT / "reports" / "paper-pmsm.pdf").exists()
+    # not stale: its verdicts equal those of the report built now (the cheap stages; same code paths)
+    now = build_report(skip=("simulation", "validation", "implementation variants"))
+    for name in ("Theorem 1", "Certificate", "Sampled data"):
+        assert doc.verdicts[name] == now.verdict(name).status.value, f"{name}: regenerate reports/ (ppmc-verify report --force)"
