@@ -1280,6 +1280,11 @@ def render_maps(table: SweepTable, spec: SweepSpec, *, formats: Sequence[str] | 
                                  norm=TwoSlopeNorm(vmin=-(vlim or 1.0), vcenter=0.0, vmax=vlim or 1.0), s=14)
                 fig.colorbar(sc, ax=axp, label=col)
             axp.scatter(xv[~ok], yv[~ok], c="#bbbbbb", s=8, label="invalid / error")
+            for key, setter in ((spec.maps.x, axp.set_xscale), (spec.maps.y, axp.set_yscale)):
+                a = ax_by_key[key]
+                if a.kind in ("loguniform", "logspace") or (a.kind == "list" and a.values and all(
+                        isinstance(v, float) and v > 0 for v in a.values) and max(a.values) / min(a.values) > 100):
+                    setter("log")
         others = [a.key for a in spec.axes if a.key not in (spec.maps.x, spec.maps.y)]
         title = f"{spec.name}: {col}"
         if others and gridded:
