@@ -1033,15 +1033,19 @@ def _phase_plane_section(ctx: _Ctx, cert_info: Any = None) -> Section:
     else:
         why = cert_info.get("why") if isinstance(cert_info, dict) else None
         notes.append(Paragraph(kind="unavailable", text="No level sets of V: " + (why or "no certificate is available") + "."))
+    bound_level = cert_info.get("level") if isinstance(cert_info, dict) else None
     data = F.PhasePlaneData(E1=E1, E2=E2, sigma1=s1, sigma2=s2, p1=p1, p2=p2, x1_range=(-half, half), x2_range=(-x2h, x2h),
-                            trajectories=traj, level_grid=level, level_values=level_values, level_label=level_label)
+                            trajectories=traj, level_grid=level, level_values=level_values, level_label=level_label,
+                            bound_level=bound_level if level is not None else None)
     svg, png = F.phase_plane_figure(data)
     fig = FigureBlock(id="fig-phase-plane", svg=svg, png=png,
                       caption="Phase plane of the error state with constant performance functions (t → ∞: p_i = p_i,∞, ε = δ1/L), "
                       f"like Fig. 6: regions Ω0, Ω1, Ω2 of (25), the switching surfaces E_iᵀx + σ_i = 0 (σ1 = {fmt(s1)}, σ2 = {fmt(s2)}), "
                       "the envelope −p1 ≤ x1 ≤ p2"
                       + (", trajectories of the derived closed loop with e_d = 0" if traj else "")
-                      + (", level sets of the certificate's V" if level_values else "") + ".")
+                      + (", level sets of the certificate's V" if level_values else "")
+                      + (f", shaded: the certificate's ultimate-bound set V ≤ c* = {fmt(bound_level, 4)} (for |e_d| ≤ ε∞)" if bound_level and level is not None else "")
+                      + ".")
     return Section(id="phase-plane", title="Phase plane (like Fig. 6)", blocks=(fig, *notes))
 
 
@@ -1534,7 +1538,8 @@ def _cert_info(ctx: _Ctx) -> dict[str, Any]:
         val, _ = lyapunov_value(cert, X, s1, s2)
         return np.asarray(val, dtype=float).reshape(GX.shape)
 
-    return {"V": V}
+    ub = cert.data.get("ultimate_bound") or {}
+    return {"V": V, "level": float(ub["level"]) if isinstance(ub, dict) and "level" in ub else None}
 
 
 def _assemble(ctx: _Ctx, source: str) -> tuple[list[Section], list[VerdictEntry]]:

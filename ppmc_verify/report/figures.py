@@ -269,6 +269,8 @@ class PhasePlaneData:
     level_values: tuple[float, ...] = ()
     level_label: str = ""
     ultimate_bound: float | None = None
+    bound_level: float | None = None
+    """The certificate's ultimate-bound level c*: the set {V <= c*} is drawn highlighted."""
 
 
 def phase_plane_figure(d: PhasePlaneData) -> tuple[str, str]:
@@ -295,6 +297,11 @@ def phase_plane_figure(d: PhasePlaneData) -> tuple[str, str]:
         GX, GY, GV = d.level_grid
         cs = ax.contour(GX, GY, GV, levels=sorted(d.level_values), colors=["#6a3d9a"], linewidths=0.8, linestyles="-")
         ax.clabel(cs, fontsize=6, fmt="%.3g")
+    if d.level_grid is not None and d.bound_level is not None and d.bound_level > 0:
+        GX, GY, GV = d.level_grid
+        if np.nanmin(GV) < d.bound_level < np.nanmax(GV):
+            ax.contourf(GX, GY, GV, levels=[0.0, d.bound_level], colors=["#ffd92f"], alpha=0.8)
+            ax.contour(GX, GY, GV, levels=[d.bound_level], colors=["#b8860b"], linewidths=1.0)
     for k, tr in enumerate(d.trajectories):
         ax.plot(tr[:, 0], tr[:, 1], color="k", lw=0.8)
         ax.plot(tr[0, 0], tr[0, 1], "o", color="k", ms=2.5)
@@ -315,6 +322,8 @@ def phase_plane_figure(d: PhasePlaneData) -> tuple[str, str]:
     ]
     if d.level_values:
         handles.append(Line2D([], [], color="#6a3d9a", lw=0.8, label=d.level_label or "level sets of V"))
+    if d.bound_level is not None and d.level_grid is not None:
+        handles.append(Patch(color="#ffd92f", label=r"ultimate-bound set $V \leq c^*$"))
     if d.trajectories:
         handles.append(Line2D([], [], color="k", lw=0.8, label="trajectories of (26), $e_d = 0$"))
     if np.any(region == 3):
