@@ -1317,29 +1317,33 @@ def conditions_evaluator(spec: SweepSpec) -> Evaluator:
     """Theorem 1/2 verdicts and margins, vectorised over the block (one numpy pass).
 
     Columns: ``cond.holds`` (all five conditions hold), ``cond.theorem1``
-    ((17) and sigma-sum), ``cond.m`` (smallest admissible m of (28)), and per
+    ((17) and sigma-sum), ``cond.m`` (smallest admissible m of (28)),
+    ``cond.x0_in_C_bar`` (h1, h2, phi1, psi1 > 0 at t = 0 for the gain set's
+    [initial] state: Theorem 1 applies from x(0); not part of the verdict), and per
     condition c in :data:`COND_KEYS`: ``cond.status_c`` (holds / fails / not
     established -- within rounding of 0), ``cond.margin_c`` (inf over t >= 0
-    of lhs - rhs), ``cond.worst_t_c`` [s] (inf: the limit t -> inf).  The
-    initial-condition rows of :func:`~ppmc_verify.conditions.check_conditions`
-    are not part of the batch path (they do not enter the verdict).
+    of lhs - rhs), ``cond.worst_t_c`` [s] (inf: the limit t -> inf).
     """
     try:
-        from .conditions import batch_params, check_conditions_batch
+        from .conditions import batch_params, check_conditions_batch, initial_values
+        from .model import build_model
     except ImportError as exc:  # pragma: no cover - the stage is part of the package
         raise _missing_stage("conditions", "conditions", exc) from None
-    cols = ["cond.holds", "cond.theorem1", "cond.m"]
+    cols = ["cond.holds", "cond.theorem1", "cond.m", "cond.x0_in_C_bar"]
     for c in COND_KEYS:
         cols += [f"cond.status_{c}", f"cond.margin_{c}", f"cond.worst_t_{c}"]
 
     def evaluate(gainsets: Sequence[GainSet], spec: SweepSpec, points: Sequence[Point]) -> list[dict[str, Any]]:
-        out = check_conditions_batch(batch_params(gainsets))
+        models = [build_model(g) for g in gainsets]
+        out = check_conditions_batch(batch_params(models))
         rows = []
-        for j in range(len(gainsets)):
+        for j, model in enumerate(models):
             row: dict[str, Any] = {
                 "cond.holds": bool(out["holds"][j]),
                 "cond.theorem1": bool(out["theorem1"][j]),
                 "cond.m": float(out["m"][j]),
+                # h1, h2, phi1, psi1 > 0 at t = 0: Theorem 1 applies from x(0) (not part of the verdict)
+                "cond.x0_in_C_bar": all(v > 0.0 for v in initial_values(model).values()),
             }
             for c in COND_KEYS:
                 h, f = bool(out[f"holds_{c}"][j]), bool(out[f"fails_{c}"][j])

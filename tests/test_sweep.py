@@ -391,6 +391,7 @@ k1 = { list = [400, 1600, 2500] }
 l1 = { logspace = [500, 8000, 3] }
 delta0 = { list = [100, 8000] }
 "performance.p2.a" = { list = [1.0, 6.0] }
+"initial.theta" = { list = [0.0, 9.0] }
 """
 
 
@@ -400,7 +401,7 @@ def test_conditions_sweep_equals_check_conditions(tmp_path):
 
     spec = S.loads_sweep_spec(STAGE_GRID)
     res = S.run_sweep(spec, out=tmp_path / "c.csv")
-    assert res.complete and res.n_ok == spec.n_points == 36
+    assert res.complete and res.n_ok == spec.n_points == 72
     gs = default_gainset()
     word = {Status.HOLDS: "holds", Status.FAILS: "fails", Status.NOT_ESTABLISHED: "not established"}
     n_hold = {"holds": 0, "fails": 0}
@@ -415,7 +416,9 @@ def test_conditions_sweep_equals_check_conditions(tmp_path):
             n_hold["holds" if r.holds else "fails"] += 1
         in_verdict = [r for r in rep.rows if r.in_verdict]
         assert row["cond.holds"] is all(r.holds for r in in_verdict)
+        assert row["cond.x0_in_C_bar"] is rep.x0_in_C_bar
     assert n_hold["holds"] > 0 and n_hold["fails"] > 0  # the grid crosses the boundary
+    assert {r["cond.x0_in_C_bar"] for r in res.table.as_dicts()} == {True, False}
 
 
 def test_conditions_block_size_does_not_change_results(tmp_path):
@@ -535,7 +538,7 @@ def test_real_conditions_sweep_interrupted_and_resumed(monkeypatch, tmp_path):
     assert sorted(calls) == list(range(15))
     calls.clear()
     res = S.run_sweep(spec, out=tmp_path / "run.csv")
-    assert sorted(calls) == list(range(15, 36)) and res.n_resumed == 15
+    assert sorted(calls) == list(range(15, 72)) and res.n_resumed == 15
     assert (tmp_path / "run.csv").read_bytes() == (tmp_path / "ref.csv").read_bytes()
     assert res.table == ref.table
 
