@@ -635,3 +635,17 @@ def test_fast_table_updates_equal_with_updates():
         assert fast == ref and fast.normalised() == ref.normalised() and fast.sha256() == ref.sha256()
 
     check()
+
+
+def test_maps_do_not_change_the_hash_and_parquet_needs_pyarrow(toy, tmp_path):
+    spec = S.loads_sweep_spec(GRID_SPEC)
+    out = tmp_path / "t.csv"
+    S.run_sweep(spec, out=out)
+    other_maps = S.loads_sweep_spec(GRID_SPEC.replace('x = "k1"', 'x = "performance.p1.p_inf"'))
+    res = S.run_sweep(other_maps, out=out)  # redrawing maps over other axes recomputes nothing
+    assert res.n_resumed == spec.n_points and res.n_computed == 0
+    try:
+        import pyarrow  # noqa: F401
+    except ImportError:
+        with pytest.raises(InputError, match="Parquet output needs pyarrow"):
+            S.run_sweep(spec, out=tmp_path / "t.parquet")
