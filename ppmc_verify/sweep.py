@@ -1405,9 +1405,12 @@ def lmi_evaluator(spec: SweepSpec) -> Evaluator:
 
     Columns: ``lmi.certified`` (some variant HOLDS: a certificate found *and*
     passed the exact rational check), ``lmi.variant`` (the first such), per
-    variant v ``lmi.status_v``, ``lmi.margin_v`` (the smallest stated margin of a
-    certificate; otherwise the solver's best margin, not a certificate), and
-    ``lmi.detail`` (the message of every variant that did not hold).
+    variant v ``lmi.status_v``, ``lmi.margin_v`` (the smallest stated margin of
+    the certificate, original coordinates; empty without a certificate) and
+    ``lmi.max_margin_scaled_v`` (the solver's phase-1 maximal margin of the scaled,
+    norm-bounded problem -- a solver claim, positive where a certificate was
+    within reach; empty when the solver gave none), and ``lmi.detail`` (the
+    message of every variant that did not hold).
     """
     try:
         from .lmi import synthesize_ppmc
@@ -1420,7 +1423,7 @@ def lmi_evaluator(spec: SweepSpec) -> Evaluator:
         raise InputError(f"lmi.diagnose = {diagnose!r}: must be true or false")
     cols = ["lmi.certified", "lmi.variant"]
     for v in variants:
-        cols += [f"lmi.status_{v}", f"lmi.margin_{v}"]
+        cols += [f"lmi.status_{v}", f"lmi.margin_{v}", f"lmi.max_margin_scaled_{v}"]
     cols.append("lmi.detail")
 
     def evaluate(gainsets: Sequence[GainSet], spec: SweepSpec, points: Sequence[Point]) -> list[dict[str, Any]]:
@@ -1439,7 +1442,9 @@ def lmi_evaluator(spec: SweepSpec) -> Evaluator:
                     _fresh_solver_state()
                     res = synthesize_ppmc(model, v, diagnose=diagnose)
                 row[f"lmi.status_{v}"] = res.status.value
-                row[f"lmi.margin_{v}"] = res.margin
+                # a margin only where there is a certificate (original coordinates, exactly checked)
+                row[f"lmi.margin_{v}"] = res.margin if res.success else None
+                row[f"lmi.max_margin_scaled_{v}"] = res.solver.get("max_margin_scaled")
                 if res.success and not row["lmi.certified"]:
                     row["lmi.certified"], row["lmi.variant"] = True, v
                 if not res.success:
@@ -1448,7 +1453,7 @@ def lmi_evaluator(spec: SweepSpec) -> Evaluator:
             rows.append(row)
         return rows
 
-    maps = (("lmi.certified", "flag"),) + tuple((f"lmi.margin_{v}", "margin") for v in variants)
+    maps = (("lmi.certified", "flag"),) + tuple((f"lmi.max_margin_scaled_{v}", "margin") for v in variants)
     return Evaluator("lmi", tuple(cols), evaluate, maps)
 
 

@@ -466,7 +466,12 @@ def test_lmi_sweep_equals_synthesize_per_point_and_dask_equals_local(tmp_path):
                 warnings.simplefilter("ignore")
                 ref = lmi.synthesize_ppmc(model, v, diagnose=False)
             assert row[f"lmi.status_{v}"] == ref.status.value, (row["point_id"], v)
-            assert row[f"lmi.margin_{v}"] == pytest.approx(ref.margin, rel=1e-6) if ref.margin is not None else row[f"lmi.margin_{v}"] is None
+            if ref.success:  # the certificate's stated margin, exactly checked by the stage
+                assert row[f"lmi.margin_{v}"] == pytest.approx(ref.margin, rel=1e-9)
+            else:
+                assert row[f"lmi.margin_{v}"] is None
+            mm = ref.solver.get("max_margin_scaled")
+            assert row[f"lmi.max_margin_scaled_{v}"] == (None if mm is None else pytest.approx(mm, rel=1e-6))
             if ref.success and not first:
                 first = v
         assert row["lmi.certified"] is bool(first) and row["lmi.variant"] == (first or None)
