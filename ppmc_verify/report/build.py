@@ -1420,7 +1420,8 @@ def _theorem1_verdict(cond: Any) -> VerdictEntry:
     sti = combine([_row_status(r) for r in init]) if init else Status.NOT_ESTABLISHED
     if sti is Status.HOLDS:
         return VerdictEntry(name="Theorem 1", status=Status.HOLDS,
-                            reason="(17) holds for i = 1, 2 on [0, ∞) and the initial state lies in C̄: the envelope is forward invariant.",
+                            reason="(17) holds for i = 1, 2 on [0, ∞) and the initial state lies in C̄: the envelope is forward invariant "
+                            "(given Assumption 1 with the gain set's δ0, δ1).",
                             margin=_margin_text(worst))
     detail = "; ".join(str(_row_field(r, "detail") or "") for r in init if _row_status(r) is not Status.HOLDS)
     return VerdictEntry(name="Theorem 1", status=Status.NOT_ESTABLISHED if not init else Status.FAILS,
@@ -1446,7 +1447,8 @@ def _theorem2_verdict(ctx: _Ctx, cond: Any) -> VerdictEntry:
                             reason=f"(28) {st28.value}; the LMIs (29) are not certified: {cert_v.reason}", margin=_margin_text(worst))
     if st28 is Status.HOLDS:
         return VerdictEntry(name="Theorem 2", status=Status.HOLDS,
-                            reason="(28) holds for i = 1, 2 on [0, ∞) and the LMIs (29) have an exactly checked certificate.",
+                            reason="(28) holds for i = 1, 2 on [0, ∞) and the LMIs (29) have an exactly checked certificate "
+                            "(given Assumption 1 with the gain set's δ0, δ1).",
                             margin=_margin_text(worst))
     return VerdictEntry(name="Theorem 2", status=Status.NOT_ESTABLISHED, reason=f"(28): {st28.value}", margin=_margin_text(worst))
 
