@@ -21,7 +21,23 @@ import os
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any, Protocol
 
-from .errors import InputError
+from .errors import InputError, PpmcError
+
+
+class ExecutorError(PpmcError, RuntimeError):
+    """The executor itself failed (a worker died, a task could not be shipped).
+
+    Not a verdict: the points finished so far are on disk and a rerun resumes.
+    """
+
+
+def _raise_executor_error(exc: BaseException, where: str) -> None:
+    if isinstance(exc, PpmcError):
+        raise exc
+    text = str(exc).strip().splitlines()
+    raise ExecutorError(
+        f"{where}: {type(exc).__name__}: {text[0] if text else ''} -- the finished points are kept; run again to resume"
+    ) from exc
 
 
 class Executor(Protocol):
@@ -140,7 +156,11 @@ class LocalExecutor:
                     return
                 done, pending = wait(pending, return_when=FIRST_COMPLETED)
                 for fut in done:
-                    yield fut.result()
+                    try:
+                        result = fut.result()
+                    except Exception as exc:  # noqa: BLE001 - e.g. BrokenProcessPool when a worker is killed
+                        _raise_executor_error(exc, "local worker")
+                    yield result
         finally:
             for fut in pending:
                 fut.cancel()
@@ -207,7 +227,11 @@ class DaskExecutor:
         futures = self._client.map(fn, task_list, pure=False)
         try:
             for fut in as_completed(futures, loop=self._client.loop):
-                yield fut.result()
+                try:
+                    result = fut.result()
+                except Exception as exc:  # noqa: BLE001 - KilledWorker, a worker without ppmc_verify, ...
+                    _raise_executor_error(exc, "dask task")
+                yield result
         finally:
             self._client.cancel([f for f in futures if not f.done()])
 
@@ -236,4 +260,4 @@ def make_executor(*, workers: int | None = None, scheduler: str | None = None) -
     return LocalExecutor(workers)
 
 
-__all__ = ["Executor", "SerialExecutor", "LocalExecutor", "DaskExecutor", "make_executor", "default_workers"]
+__all__ = ["ExecutorError", "Executor", "SerialExecutor", "LocalExecutor", "DaskExecutor", "make_executor", "default_workers"]

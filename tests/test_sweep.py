@@ -9,6 +9,7 @@ compare the sweep table with the stage APIs called point by point.
 from __future__ import annotations
 
 import csv
+import os
 import math
 import signal
 import subprocess
@@ -654,3 +655,32 @@ def test_maps_do_not_change_the_hash_and_parquet_needs_pyarrow(toy, tmp_path):
     except ImportError:
         with pytest.raises(InputError, match="Parquet output needs pyarrow"):
             S.run_sweep(spec, out=tmp_path / "t.parquet")
+
+
+def _suicide(spec):
+    def evaluate(gainsets, spec, points):
+        if any(p.id >= 6 for p in points):
+            os._exit(3)  # a worker dies (OOM killer, segfault): not an evaluator error
+        return [{"x": 1.0} for _ in gainsets]
+
+    return S.Evaluator("conditions", ("x",), evaluate)
+
+
+def test_dead_worker_is_an_executor_error_and_the_sweep_resumes(monkeypatch, tmp_path):
+    from ppmc_verify.executors import ExecutorError
+
+    monkeypatch.setitem(S.EVALUATORS, "conditions", _suicide)
+    spec = S.loads_sweep_spec('compute = "conditions"\nchunk_size = 2\n[axes]\nk1 = { linspace = [100, 200, 10] }')
+    out = tmp_path / "d.csv"
+    with pytest.raises(ExecutorError, match="run again to resume"):
+        with LocalExecutor(2, max_in_flight=1) as ex:
+            S.run_sweep(spec, out=out, executor=ex)
+    kept = S.count_done(spec, None, out)
+    assert 2 <= kept <= 6  # the first block at least (run in the parent), never a point that died
+    monkeypatch.setitem(S.EVALUATORS, "conditions", _toy_x)
+    res = S.run_sweep(spec, out=out)
+    assert res.complete and res.n_resumed == kept
+
+
+def _toy_x(spec):
+    return S.Evaluator("conditions", ("x",), lambda g, s, p: [{"x": 1.0} for _ in g])
