@@ -6,12 +6,20 @@ performance functions (7); plant and implementation keys) -- and, for
 simulations, the parameters of the load scenario -- and evaluates at every
 point what the spec asks for:
 
-* ``conditions`` -- the Theorem 1/2 verdicts and margins ((17), sigma-sum,
-  initial condition, (28), m) through the vectorised
-  :func:`ppmc_verify.conditions.check_conditions_batch`;
-* ``lmi`` -- LMI certification of (29) with the exact check (one compiled
-  cvxpy problem per worker process);
-* ``simulation`` -- the metrics of :func:`ppmc_verify.simulate.simulate`.
+* ``conditions`` -- the Theorem 1/2 verdicts and margins ((17) i=1,2,
+  sigma-sum, (28) i=1,2, the smallest m, x(0) in C-bar) through the vectorised
+  :func:`ppmc_verify.conditions.check_conditions_batch` (:func:`conditions_evaluator`);
+* ``lmi`` -- LMI certification of (29) per variant, every certificate checked
+  exactly in rational arithmetic by the stage; one compiled cvxpy problem per
+  structure and worker process (:func:`lmi_evaluator`);
+* ``simulation`` -- the metrics of :func:`ppmc_verify.simulate.simulate`, or of
+  ``simulate_batch`` when every axis can be batched (:func:`simulation_evaluator`).
+
+Table columns: ``point_id``, one column per axis (its dotted key), ``status``
+(``ok`` | ``invalid`` -- the point's gain set breaks a rule, named in
+``message`` -- | ``error`` -- a stage raised, named in ``message``), then the
+evaluators' ``cond.*``, ``lmi.*``, ``sim.*`` columns.  Floats are written with
+``repr`` (they read back exactly), booleans as true/false, undefined as empty.
 
 Determinism
 -----------
@@ -57,8 +65,28 @@ Spec file (TOML)
     formats = ["png", "svg"]
 
     [simulation]                        # options of the simulation evaluator
-    case = "I"
-    controller = "ppmc"
+    case = "I"                          # I | II | III | a scenario TOML
+    controller = "ppmc"                 # ppmc | baseline | ppc
+    duration = 10.0                     # [s], default: the scenario's
+    continuous = false                  # true: controller inside the integrator
+    batch = "auto"                      # auto | true | false (simulate_batch)
+
+    [lmi]
+    variants = ["restricted-jr", "restricted-pd"]   # also "literal", "common"
+    diagnose = false                    # search infeasibility evidence (slower)
+
+    [campaign]                          # makes it a robustness campaign
+    metric = "max_violation"            # (ppmc_verify.campaign)
+    threshold = 0.0
+    confidence = 0.95
+    method = "exact"                    # Clopper-Pearson | "wilson"
+
+Scenario axes (simulation only) are ``scenario.load_amplitude``,
+``scenario.load_frequency``, ``scenario.load_offset`` (the load becomes
+``offset + A sin(2 pi f t)`` N m; unswept parts default to Case I's 0.1,
+0.05, 1 Hz), ``scenario.load_scale`` (a factor on the case's own load) and
+``scenario.theta0``, ``scenario.omega0`` (the initial state; the scenario,
+not ``[initial]``, sets it in simulations).  Examples: ``examples/sweeps/``.
 
 Every rule violated is an :class:`~ppmc_verify.errors.InputError` with a
 one-line message naming the key, the value and the rule.
