@@ -1216,11 +1216,20 @@ def write_maps(
     return [atomic_write(directory / im.filename, im.data, force=True) for im in render_maps(table, spec, formats=fmts)]
 
 
-def _map_targets(table: SweepTable, spec: SweepSpec) -> list[tuple[str, str]]:
+def _map_targets(table: SweepTable | None, spec: SweepSpec) -> list[tuple[str, str]]:
     targets: list[tuple[str, str]] = []
     for kind in spec.compute:
         targets.extend(get_evaluator(kind, spec).map_columns)
-    return [(c, k) for c, k in targets if c in table.columns]
+    columns = table.columns if table is not None else columns_of(spec)
+    return [(c, k) for c, k in targets if c in columns]
+
+
+def map_paths(spec: SweepSpec, directory: str | Path, *, formats: Sequence[str] | None = None) -> list[Path]:
+    """The files :func:`write_maps` will write (to refuse existing ones before a long sweep)."""
+    if spec.maps is None:
+        raise InputError(f"sweep spec '{spec.name}': maps need a [maps] table with x and y axes")
+    fmts = tuple(formats or spec.maps.formats)
+    return [Path(directory) / _map_filename(spec, c, f) for c, _ in _map_targets(None, spec) for f in fmts]
 
 
 def _map_filename(spec: SweepSpec, column: str, fmt: str) -> str:
@@ -1730,6 +1739,7 @@ __all__ = [
     "get_evaluator",
     "write_maps",
     "render_maps",
+    "map_paths",
     "MapImage",
 ]
 

@@ -376,6 +376,8 @@ def test_cli_run_resume_and_json(toy, tmp_path):
     assert len(data["maps"]) == 2
     r = CliRunner().invoke(app, ["sweep", str(spec_path), "--out", str(out), "--workers", "1", "--json"])
     assert r.exit_code == 0 and json.loads(r.stdout)["n_resumed"] == 30
+    r = CliRunner().invoke(app, ["sweep", str(spec_path), "--out", str(out), "--workers", "1", "--maps", str(tmp_path / "m")])
+    assert r.exit_code == 2 and "exists; pass --force" in r.stderr  # maps are outputs too
     r = CliRunner().invoke(app, ["sweep", str(spec_path), "--out", str(out), "--workers", "1", "--no-resume"])
     assert r.exit_code == 2 and "--resume" in r.stderr
 

@@ -21,9 +21,11 @@ Results go to --out (CSV; default NAME.csv), appended as points finish.
 Re-running the same command with the same --out resumes: finished points
 are kept, only the rest is computed; a file of another spec is refused
 (--force starts over).  --maps DIR draws heatmaps of margins and of the
-certified region over the spec's [maps] axes.
+certified region over the spec's \\[maps] axes (existing map files are not
+replaced without --force; use another DIR to redraw the maps of a finished
+sweep).
 
-A spec with a [campaign] table is a robustness campaign: it reports the
+A spec with a \\[campaign] table is a robustness campaign: it reports the
 probability of envelope violation with a confidence interval and the worst
 case.  --campaign without SPEC runs the default campaign for the gain set
 (inertia error, load amplitude/frequency, initial state; encoder 2500x4 and
@@ -31,7 +33,10 @@ backward-difference velocity), with --samples runs per measurement method.
 
 Executors: local processes (--workers N, default all cores) or a Dask
 cluster (--scheduler tcp://HOST:PORT, needs the 'dask' extra).  Results do
-not depend on the executor.  Exit codes: 0 done, 2 bad input.
+not depend on the executor.  --json prints a summary (counts, rate, output,
+columns, and for a campaign the estimate, interval, groups and worst case).
+Exit codes: 0 done, 2 bad input (or a failed executor; finished points are
+kept), 130 interrupted (rerun to resume).
 """
 
 
@@ -44,8 +49,8 @@ def sweep(
     workers: Optional[int] = typer.Option(None, "--workers", "-w", help="Local worker processes; default all cores; 1 = in-process."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address tcp://HOST:PORT."),
     resume: bool = typer.Option(True, "--resume/--no-resume", help="Continue an existing --out of the same spec."),
-    force: bool = typer.Option(False, "--force", help="Replace an existing --out (and map files)."),
-    maps: Optional[Path] = typer.Option(None, "--maps", help="Directory for the heatmaps (PNG/SVG per [maps].formats)."),
+    force: bool = typer.Option(False, "--force", help="Start over: replace an existing --out and map files."),
+    maps: Optional[Path] = typer.Option(None, "--maps", help="Directory for the heatmaps (PNG/SVG per the spec's maps.formats)."),
     campaign: bool = typer.Option(False, "--campaign", help="Robustness campaign: without SPEC, the default one."),
     samples: Optional[int] = typer.Option(None, "--samples", help="With --campaign and no SPEC: runs per measurement method (default 200)."),
     seed: Optional[int] = typer.Option(None, "--seed", help="With --campaign and no SPEC: master seed (default 2026)."),
@@ -54,7 +59,8 @@ def sweep(
     from ..campaign import default_campaign_spec, summarise_campaign
     from ..errors import InputError
     from ..executors import make_executor
-    from ..sweep import count_done, load_sweep_spec, run_sweep, write_maps
+    from ..fileio import check_writable
+    from ..sweep import count_done, load_sweep_spec, map_paths, run_sweep, write_maps
 
     gs = load(gainset)
     if spec is None:
@@ -72,8 +78,12 @@ def sweep(
         if campaign and sp.campaign is None:
             raise InputError(f"{spec}: --campaign given but the spec has no [campaign] table")
     out_path = out if out is not None else Path(f"{sp.name}.csv")
-    if maps is not None and sp.maps is None:
-        raise InputError(f"--maps '{maps}': the spec has no [maps] table naming the x and y axes")
+    if maps is not None:
+        if sp.maps is None:
+            raise InputError(f"--maps '{maps}': the spec has no [maps] table naming the x and y axes")
+        if maps.exists() and not maps.is_dir():
+            raise InputError(f"--maps '{maps}' exists and is not a directory")
+        check_writable(map_paths(sp, maps), force=force)  # refuse before a long sweep, not after
     if workers is not None and workers < 1:
         raise InputError(f"--workers = {workers}: must be an integer >= 1")
     executor = make_executor(workers=workers, scheduler=scheduler)
@@ -87,20 +97,20 @@ def sweep(
         raise typer.Exit(130) from None
     finally:
         executor.close()
-    map_paths = []
+    written = []
     if maps is not None:
-        map_paths = write_maps(result.table, sp, maps, force=True)
+        written = write_maps(result.table, sp, maps, force=force)
     camp = summarise_campaign(result.table, sp, gainset_name=gs.name) if sp.campaign is not None else None
     if json_output:
         data = result.summary()
-        data["maps"] = [str(p) for p in map_paths]
+        data["maps"] = [str(p) for p in written]
         if camp is not None:
             data["campaign"] = camp.as_dict()
         print_json(data)
         raise typer.Exit(EXIT_OK)
     console.print(f"sweep '{sp.name}' on gain set '{gs.name}': {result.message}", markup=False, soft_wrap=True)
     console.print(f"table: {out_path}", markup=False, soft_wrap=True)
-    for p in map_paths:
+    for p in written:
         console.print(f"map: {p}", markup=False, soft_wrap=True)
     if camp is not None:
         console.print(f"campaign: {camp.message}", markup=False, soft_wrap=True)
