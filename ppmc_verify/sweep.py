@@ -1012,6 +1012,31 @@ def count_done(spec: SweepSpec, gainset: GainSet | None, out: str | Path | None)
     return sum(1 for i in ex.rows if 0 <= i < spec.n_points)
 
 
+def _open_locked(path: Path) -> Any:
+    """Open the journal for appending with an exclusive lock (two sweeps on one file would interleave)."""
+    fh = open(path, "a+", encoding="utf-8", newline="")
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX: no lock
+        return fh
+    try:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        fh.close()
+        raise InputError(f"--out '{path}' is being written by another running sweep; wait for it or use another --out") from None
+    from .executors import PARENT_ONLY_FDS
+
+    PARENT_ONLY_FDS.add(fh.fileno())  # forked workers close it (they must not hold the lock)
+    return fh
+
+
+def _close_journal(fh: Any) -> None:
+    from .executors import PARENT_ONLY_FDS
+
+    PARENT_ONLY_FDS.discard(fh.fileno())
+    fh.close()
+
+
 def run_sweep(
     spec: SweepSpec,
     gainset: GainSet | None = None,
@@ -1073,19 +1098,28 @@ def run_sweep(
     if journal is not None:
         if parquet and final_path is not None and final_path.exists() and not force:
             raise InputError(f"--out '{final_path}' exists; pass --force to replace it")
-        ex = prepare_output(journal, spec, spec_hash, resume=resume, force=force)
-        if ex is not None and ex.columns and ex.columns != columns:
-            raise InputError(f"--out '{journal}': its columns differ from this version's; use another --out or --force")
+        if journal.is_dir():
+            raise InputError(f"--out '{journal}' is a directory; give a file name")
         journal.parent.mkdir(parents=True, exist_ok=True)
+        existed = journal.exists()
+        fh = _open_locked(journal)
+        try:
+            ex = prepare_output(journal, spec, spec_hash, resume=resume, force=force)
+            if ex is not None and ex.columns and ex.columns != columns:
+                raise InputError(f"--out '{journal}': its columns differ from this version's; use another --out or --force")
+        except BaseException:
+            _close_journal(fh)
+            if not existed:
+                journal.unlink(missing_ok=True)
+            raise
+        # "a+": every write appends, after the truncation below (to the last complete line).
         if ex is None or not ex.columns:
-            fh = open(journal, "w", encoding="utf-8", newline="")
+            fh.truncate(0)
             fh.write(_header_line(spec_hash, spec))
             fh.write(_csv_text([columns]))
         else:
             done = {i: r for i, r in ex.rows.items() if 0 <= i < spec.n_points}
-            fh = open(journal, "r+", encoding="utf-8", newline="")
-            fh.seek(ex.good_bytes)
-            fh.truncate()
+            fh.truncate(ex.good_bytes)
         fh.flush()
         os.fsync(fh.fileno())
     n_resumed = len(done)
@@ -1117,7 +1151,7 @@ def run_sweep(
         complete = len(done) == spec.n_points
     finally:
         if fh is not None:
-            fh.close()
+            _close_journal(fh)
     elapsed = time.perf_counter() - t0
 
     ordered = [done[i] for i in sorted(done)]

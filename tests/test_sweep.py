@@ -686,3 +686,29 @@ def test_dead_worker_is_an_executor_error_and_the_sweep_resumes(monkeypatch, tmp
 
 def _toy_x(spec):
     return S.Evaluator("conditions", ("x",), lambda g, s, p: [{"x": 1.0} for _ in g])
+
+
+def test_a_second_sweep_on_the_same_output_is_refused(toy, tmp_path):
+    fcntl = pytest.importorskip("fcntl")
+    spec = S.loads_sweep_spec(GRID_SPEC)
+    out = tmp_path / "t.csv"
+    with open(out, "a+") as other:  # another process holding the journal
+        fcntl.flock(other.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        with pytest.raises(InputError, match="being written by another running sweep"):
+            S.run_sweep(spec, out=out)
+    assert S.run_sweep(spec, out=out).complete  # once it is gone, the sweep runs
+
+
+def test_a_reused_pool_does_not_keep_the_journal_locked(toy, tmp_path):
+    spec = S.loads_sweep_spec(GRID_SPEC)
+    out = tmp_path / "t.csv"
+
+    def stop(done, total):
+        if done >= 12:
+            raise _Stop
+
+    with LocalExecutor(2) as ex:
+        with pytest.raises(_Stop):
+            S.run_sweep(spec, out=out, executor=ex, on_block=stop)
+        res = S.run_sweep(spec, out=out, executor=ex)  # same (still running) workers
+    assert res.complete and res.n_resumed >= 12
