@@ -75,3 +75,23 @@ def test_bad_toml_is_one_line_error() -> None:
     with pytest.raises(GainSetError) as exc:
         loads_gainset("name = [", source="f.toml")
     assert "\n" not in str(exc.value) and "f.toml" in str(exc.value)
+
+
+def test_atomic_write_refuses_then_replaces_with_umask_permissions(tmp_path: Path) -> None:
+    import os
+    import stat
+
+    from ppmc_verify.errors import OutputExistsError
+    from ppmc_verify.fileio import atomic_write
+
+    f = tmp_path / "out.txt"
+    atomic_write(f, "one")
+    with pytest.raises(OutputExistsError):
+        atomic_write(f, "two")
+    assert f.read_text() == "one"  # nothing lost
+    atomic_write(f, "two", force=True)
+    assert f.read_text() == "two"
+    umask = os.umask(0)
+    os.umask(umask)
+    assert stat.S_IMODE(f.stat().st_mode) == 0o666 & ~umask
+    assert [p.name for p in tmp_path.iterdir()] == ["out.txt"]  # no temporary left behind
