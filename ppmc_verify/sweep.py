@@ -1384,6 +1384,22 @@ COND_KEYS = ("17_1", "17_2", "sigma", "28_1", "28_2")
 _COND_EQ = {"17_1": ("(17)", 1), "17_2": ("(17)", 2), "sigma": ("sigma-sum", None), "28_1": ("(28)", 1), "28_2": ("(28)", 2)}
 
 
+def _x0_in_C_bar(model: Any) -> bool:
+    """h1(0), h2(0) of (12) and phi1(0), psi1(0) of (13) all > 0 at x(0).
+
+    The closed form of :func:`ppmc_verify.conditions.initial_values` with
+    p(0) = p0 + p_inf and p'(0) = -a p0 of (7) (its ExpSum path costs a third of a
+    conditions sweep); the tests compare it with ``check_conditions``.
+    """
+    x1, x2 = model.x0
+    p1, p2 = model.p1, model.p2
+    h1 = x1 + (p1.p0 + p1.p_inf)
+    h2 = (p2.p0 + p2.p_inf) - x1
+    phi1 = x2 - p1.a * p1.p0 + model.l1 * h1
+    psi1 = -p2.a * p2.p0 - x2 + model.l1 * h2
+    return bool(h1 > 0.0 and h2 > 0.0 and phi1 > 0.0 and psi1 > 0.0)
+
+
 def conditions_evaluator(spec: SweepSpec) -> Evaluator:
     """Theorem 1/2 verdicts and margins, vectorised over the block (one numpy pass).
 
@@ -1396,7 +1412,7 @@ def conditions_evaluator(spec: SweepSpec) -> Evaluator:
     of lhs - rhs), ``cond.worst_t_c`` [s] (inf: the limit t -> inf).
     """
     try:
-        from .conditions import batch_params, check_conditions_batch, initial_values
+        from .conditions import batch_params, check_conditions_batch
         from .model import build_model
     except ImportError as exc:  # pragma: no cover - the stage is part of the package
         raise _missing_stage("conditions", "conditions", exc) from None
@@ -1414,7 +1430,7 @@ def conditions_evaluator(spec: SweepSpec) -> Evaluator:
                 "cond.theorem1": bool(out["theorem1"][j]),
                 "cond.m": float(out["m"][j]),
                 # h1, h2, phi1, psi1 > 0 at t = 0: Theorem 1 applies from x(0) (not part of the verdict)
-                "cond.x0_in_C_bar": all(v > 0.0 for v in initial_values(model).values()),
+                "cond.x0_in_C_bar": _x0_in_C_bar(model),
             }
             for c in COND_KEYS:
                 h, f = bool(out[f"holds_{c}"][j]), bool(out[f"fails_{c}"][j])
