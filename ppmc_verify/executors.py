@@ -164,7 +164,10 @@ class LocalExecutor:
                         task = next(it)
                     except StopIteration:
                         break
-                    pending.add(pool.submit(fn, task))
+                    try:
+                        pending.add(pool.submit(fn, task))
+                    except Exception as exc:  # noqa: BLE001 - BrokenProcessPool: a worker died meanwhile
+                        _raise_executor_error(exc, "local worker")
                 if not pending:
                     return
                 done, pending = wait(pending, return_when=FIRST_COMPLETED)
