@@ -371,6 +371,7 @@ def _stage_certificate(ctx: _Ctx) -> Any:
 
 
 VARIANT_CASES = ("II", "III")
+CONTINUOUS_CASE = "II"
 
 
 def _implementation_variants(gs: GainSet) -> list[tuple[str, dict[str, Any]]]:
@@ -396,6 +397,8 @@ def _stage_variants(ctx: _Ctx) -> Any:
         scn = scen.builtin_case(case)
         rows = []
         for label, kw in _implementation_variants(ctx.gs):
+            if kw.get("continuous") and case != CONTINUOUS_CASE:
+                continue  # the continuous-time mode is ~4x a sampled run: one case shows the sampled-data effect
             try:
                 rows.append((label, kw, sim.simulate(ctx.gs, scn, "ppmc", duration=scn.duration * ctx.duration_scale, **kw), None))
             except Exception as exc:  # an option the simulator refuses is reported, not fatal
@@ -425,7 +428,8 @@ def _variants_blocks(ctx: _Ctx) -> list[Block]:
                                      "entry time [s]", "max |e| steady [rad]", "max |i_q*| [A]", "C1/C2 active fraction"),
                             rows=tuple(trows),
                             caption=f"Case {case} under the PPMC with each implementation choice the paper leaves open changed alone "
-                            "(design.md note 12), and with the controller in continuous time (note 9: isolates the sampled-data effects)."))
+                            "(design.md note 12)" + (", and with the controller in continuous time (note 9: isolates the sampled-data effects)"
+                                                     if case == CONTINUOUS_CASE else "") + "."))
     return blocks
 
 
