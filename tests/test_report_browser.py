@@ -127,11 +127,10 @@ def _page_ws(port: int) -> str:
     return page["webSocketDebuggerUrl"]
 
 
-def test_report_loads_offline_without_errors(browser, report, html, tmp_path: Path) -> None:
-    path = tmp_path / "report.html"
-    path.write_text(html, encoding="utf-8")
+def _open_and_check(port: int, path: Path, shot_name: str) -> dict:
+    """Open ``path`` in the browser; assert no error and no request but the file; return what the page shows."""
     url = path.resolve().as_uri()
-    cdp = Cdp(_page_ws(browser))
+    cdp = Cdp(_page_ws(port))
     try:
         cdp.call("Network.enable")
         cdp.call("Runtime.enable")
@@ -151,11 +150,9 @@ def test_report_loads_offline_without_errors(browser, report, html, tmp_path: Pa
         errors += [e for e in cdp.events if e.get("method") == "Runtime.consoleAPICalled" and e["params"].get("type") in ("error", "assert")]
         errors += [e for e in cdp.events if e.get("method") == "Log.entryAdded" and e["params"]["entry"].get("level") == "error"]
         assert errors == [], errors[:3]
-        # the browser shows the model's verdicts
         js = ("JSON.stringify(Array.from(document.querySelectorAll('tr.verdict')).map("
               "r => [r.dataset.verdict, r.querySelector('td.status').textContent.trim()]))")
         shown = json.loads(cdp.call("Runtime.evaluate", expression=js, returnByValue=True)["result"]["value"])
-        assert shown == [[v.name, v.status.value] for v in report.verdicts]
         n_svg = cdp.call("Runtime.evaluate", expression="document.querySelectorAll('figure svg').length", returnByValue=True)
         assert n_svg["result"]["value"] >= 5
         # every figure rendered with a non-zero size
@@ -166,6 +163,24 @@ def test_report_loads_offline_without_errors(browser, report, html, tmp_path: Pa
         ARTIFACTS.mkdir(exist_ok=True)
         png = base64.b64decode(shot["data"])
         assert png[:8] == b"\x89PNG\r\n\x1a\n"
-        (ARTIFACTS / "report-screenshot.png").write_bytes(png)
+        (ARTIFACTS / shot_name).write_bytes(png)
+        return {"verdicts": shown}
     finally:
         cdp.close()
+
+
+def test_report_loads_offline_without_errors(browser, report, html, tmp_path: Path) -> None:
+    path = tmp_path / "report.html"
+    path.write_text(html, encoding="utf-8")
+    seen = _open_and_check(browser, path, "report-screenshot.png")
+    # the browser shows the model's verdicts
+    assert seen["verdicts"] == [[v.name, v.status.value] for v in report.verdicts]
+
+
+def test_committed_report_loads_offline(browser) -> None:
+    """The committed report of the paper's configuration (full pipeline) passes the same browser checks."""
+    path = ROOT / "reports" / "paper-pmsm.html"
+    if not path.exists():
+        pytest.skip("reports/paper-pmsm.html not generated yet")
+    seen = _open_and_check(browser, path, "committed-report-screenshot.png")
+    assert [name for name, _ in seen["verdicts"]] == ["Theorem 1", "Theorem 2", "Certificate", "Simulation", "Sampled data"]
