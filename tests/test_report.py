@@ -238,6 +238,19 @@ def test_script_in_gainset_name_is_escaped() -> None:
     assert "/" not in h.name and "<" not in h.name and h.suffix == ".html" and p.suffix == ".pdf"
 
 
+def test_initial_state_outside_envelope_is_not_established() -> None:
+    """x(0) outside C-bar: Theorem 1 does not apply from it -- 'not established', never 'holds' or 'fails'."""
+    import math
+
+    gs = default_gainset().with_updates(**{"performance.p1.p0": 1.0})
+    # by hand: e(0) = 0 - 1.5 pi, p1(0) = 1.0 + 0.1, so h1(0) = e(0) + p1(0) < 0
+    assert -1.5 * math.pi + 1.1 < 0
+    rep = build_report(gs, skip=("simulation", "validation", "implementation variants", "sampled data", "certificate"))
+    v = rep.verdict("Theorem 1")
+    assert v.status is Status.NOT_ESTABLISHED
+    assert "outside" in v.reason and "h1(0)" in v.reason
+
+
 def test_missing_or_failing_stage_is_stated(monkeypatch) -> None:
     real_import = B._import
 

@@ -1427,10 +1427,12 @@ def _theorem1_verdict(cond: Any) -> VerdictEntry:
                             reason="(17) holds for i = 1, 2 on [0, ∞) and the initial state lies in C̄: the envelope is forward invariant "
                             "(given Assumption 1 with the gain set's δ0, δ1).",
                             margin=_margin_text(worst))
-    detail = "; ".join(str(_row_field(r, "detail") or "") for r in init if _row_status(r) is not Status.HOLDS)
-    return VerdictEntry(name="Theorem 1", status=Status.NOT_ESTABLISHED if not init else Status.FAILS,
-                        reason="(17) holds for i = 1, 2, but the initial-condition requirement of Theorem 1 does not: "
-                        + (detail or "x(0) is outside C̄ (only Theorem 2 covers this case)"),
+    detail = ", ".join(f"{str(_row_field(r, 'name') or _row_field(r, 'equation')).split(' ')[0]} = {fmt(_row_field(r, 'value'), 4)}"
+                       for r in init if _row_status(r) is not Status.HOLDS)
+    # x(0) outside C-bar makes Theorem 1 inapplicable from that state, not false (conditions stage, same reading).
+    return VerdictEntry(name="Theorem 1", status=Status.NOT_ESTABLISHED,
+                        reason="(17) holds for i = 1, 2, but x(0) is outside C̄, so Theorem 1 does not apply from the initial state "
+                        "(only Theorem 2's finite-time entry covers it): " + (detail or "no initial-condition rows") + ".",
                         margin=_margin_text(worst))
 
 
