@@ -1577,6 +1577,7 @@ def _reproducibility_section(ctx: _Ctx, command: str, generated: str, versions: 
                 ("gain set", ctx.gs.name),
                 ("gain-set SHA-256", ctx.gs.sha256()),
                 ("simulation duration scale", fmt(ctx.duration_scale)),
+                ("source revision", _source_revision()),
                 ("python", sys.version.split()[0]),
                 ("platform", platform.platform()),
             )),
@@ -1584,6 +1585,23 @@ def _reproducibility_section(ctx: _Ctx, command: str, generated: str, versions: 
             Table(columns=("stage", "outcome", "time [s]", "message"), rows=stage_rows, caption="Pipeline stages of this build."),
         ),
     )
+
+
+def _source_revision() -> str:
+    """The git revision of the package source when it is a checkout (else 'not a git checkout')."""
+    import subprocess
+    from pathlib import Path
+
+    here = Path(__file__).resolve().parent
+    try:
+        rev = subprocess.run(["git", "-C", str(here), "rev-parse", "--short=12", "HEAD"], capture_output=True, text=True, timeout=5)
+        if rev.returncode != 0:
+            return "not a git checkout"
+        dirty = subprocess.run(["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no", "--", str(here.parent)],
+                               capture_output=True, text=True, timeout=5)
+        return rev.stdout.strip() + (" (package sources modified since)" if dirty.stdout.strip() else "")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown (git not available)"
 
 
 def _versions() -> tuple[tuple[str, str], ...]:
