@@ -83,25 +83,12 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-PARENT_ONLY_FDS: set[int] = set()
-"""File descriptors forked workers must close at start: the sweep's locked journal.
-
-A ``flock`` belongs to the open file; a forked worker that kept the descriptor would
-keep the journal locked after the sweep (and a resumed sweep would be refused).
-"""
-
-
 def _worker_init() -> None:
     # Ctrl-C goes to the whole process group: only the parent handles it (it keeps what
     # is on disk and shuts the pool down); workers would otherwise print tracebacks.
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    for fd in list(PARENT_ONLY_FDS):
-        try:
-            os.close(fd)
-        except OSError:
-            pass
 
 
 class LocalExecutor:

@@ -796,11 +796,14 @@ class _Existing:
     sorted_complete: bool
 
 
-def _read_existing(path: Path) -> _Existing | None:
-    """Parse a (possibly torn) sweep file; ``None`` if it does not exist or is empty."""
-    if not path.exists() or path.stat().st_size == 0:
+def _read_existing(path: Path, raw: bytes | None = None) -> _Existing | None:
+    """Parse a (possibly torn) sweep file (or its bytes); ``None`` if absent or empty."""
+    if raw is None:
+        if not path.exists() or path.stat().st_size == 0:
+            return None
+        raw = path.read_bytes()
+    if not raw:
         return None
-    raw = path.read_bytes()
     # A torn last line (killed mid-write) is dropped; everything before the last newline stands.
     cut = raw.rfind(b"\n") + 1
     text = raw[:cut].decode("utf-8", errors="replace")
@@ -965,7 +968,9 @@ class SweepResult:
         }
 
 
-def prepare_output(path: Path, spec: SweepSpec, spec_hash: str, *, resume: bool, force: bool) -> _Existing | None:
+def prepare_output(
+    path: Path, spec: SweepSpec, spec_hash: str, *, resume: bool, force: bool, raw: bytes | None = None
+) -> _Existing | None:
     """Decide what to do with an existing output before any work.
 
     Returns the parsed file when resuming, ``None`` when starting afresh.
@@ -978,7 +983,7 @@ def prepare_output(path: Path, spec: SweepSpec, spec_hash: str, *, resume: bool,
     """
     if path.is_dir():
         raise InputError(f"--out '{path}' is a directory; give a file name")
-    ex = _read_existing(path)
+    ex = _read_existing(path, raw)
     if ex is None or force:
         return None
     if not resume:
@@ -1013,27 +1018,29 @@ def count_done(spec: SweepSpec, gainset: GainSet | None, out: str | Path | None)
 
 
 def _open_locked(path: Path) -> Any:
-    """Open the journal for appending with an exclusive lock (two sweeps on one file would interleave)."""
-    fh = open(path, "a+", encoding="utf-8", newline="")
+    """Open the journal (binary, append) under an exclusive POSIX record lock.
+
+    Two sweeps on one file would interleave their rows.  ``fcntl.lockf`` locks
+    belong to this process and are *not* inherited by forked workers (a ``flock``
+    would be, and a worker that starts late would keep the file locked after the
+    sweep).  The price of POSIX locks: closing *any* descriptor of the file in this
+    process drops the lock, so while it is held the journal is read and written
+    through this handle only.
+    """
+    fh = open(path, "a+b")
     try:
         import fcntl
     except ImportError:  # pragma: no cover - not POSIX: no lock
         return fh
     try:
-        fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        fcntl.lockf(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:
         fh.close()
         raise InputError(f"--out '{path}' is being written by another running sweep; wait for it or use another --out") from None
-    from .executors import PARENT_ONLY_FDS
-
-    PARENT_ONLY_FDS.add(fh.fileno())  # forked workers close it (they must not hold the lock)
     return fh
 
 
 def _close_journal(fh: Any) -> None:
-    from .executors import PARENT_ONLY_FDS
-
-    PARENT_ONLY_FDS.discard(fh.fileno())
     fh.close()
 
 
@@ -1104,7 +1111,8 @@ def run_sweep(
         existed = journal.exists()
         fh = _open_locked(journal)
         try:
-            ex = prepare_output(journal, spec, spec_hash, resume=resume, force=force)
+            fh.seek(0)
+            ex = prepare_output(journal, spec, spec_hash, resume=resume, force=force, raw=fh.read())
             if ex is not None and ex.columns and ex.columns != columns:
                 raise InputError(f"--out '{journal}': its columns differ from this version's; use another --out or --force")
         except BaseException:
@@ -1112,11 +1120,10 @@ def run_sweep(
             if not existed:
                 journal.unlink(missing_ok=True)
             raise
-        # "a+": every write appends, after the truncation below (to the last complete line).
+        # "a+b": every write appends, after the truncation below (to the last complete line).
         if ex is None or not ex.columns:
             fh.truncate(0)
-            fh.write(_header_line(spec_hash, spec))
-            fh.write(_csv_text([columns]))
+            fh.write((_header_line(spec_hash, spec) + _csv_text([columns])).encode("utf-8"))
         else:
             done = {i: r for i, r in ex.rows.items() if 0 <= i < spec.n_points}
             fh.truncate(ex.good_bytes)
@@ -1138,7 +1145,7 @@ def run_sweep(
     try:
         for rows in executor.imap_unordered(evaluate_chunk, tasks):
             if fh is not None:
-                fh.write(_csv_text(rows))
+                fh.write(_csv_text(rows).encode("utf-8"))
                 fh.flush()
                 os.fsync(fh.fileno())
             for r in rows:

@@ -689,13 +689,23 @@ def _toy_x(spec):
 
 
 def test_a_second_sweep_on_the_same_output_is_refused(toy, tmp_path):
-    fcntl = pytest.importorskip("fcntl")
+    pytest.importorskip("fcntl")
     spec = S.loads_sweep_spec(GRID_SPEC)
     out = tmp_path / "t.csv"
-    with open(out, "a+") as other:  # another process holding the journal
-        fcntl.flock(other.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+    out.touch()
+    # another process holds the journal's lock (as a running sweep does)
+    holder = subprocess.Popen(
+        [sys.executable, "-c", f"import fcntl, sys, time; f = open({str(out)!r}, 'a+b'); "
+         "fcntl.lockf(f.fileno(), fcntl.LOCK_EX); print('locked', flush=True); time.sleep(30)"],
+        stdout=subprocess.PIPE, text=True,
+    )
+    try:
+        assert holder.stdout.readline().strip() == "locked"
         with pytest.raises(InputError, match="being written by another running sweep"):
             S.run_sweep(spec, out=out)
+    finally:
+        holder.kill()
+        holder.wait()
     assert S.run_sweep(spec, out=out).complete  # once it is gone, the sweep runs
 
 
