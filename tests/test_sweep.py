@@ -653,10 +653,18 @@ def test_maps_do_not_change_the_hash_and_parquet_needs_pyarrow(toy, tmp_path):
     res = S.run_sweep(other_maps, out=out)  # redrawing maps over other axes recomputes nothing
     assert res.n_resumed == spec.n_points and res.n_computed == 0
     try:
-        import pyarrow  # noqa: F401
+        import pyarrow.parquet as pq
     except ImportError:
         with pytest.raises(InputError, match="Parquet output needs pyarrow"):
             S.run_sweep(spec, out=tmp_path / "t.parquet")
+        return
+    S.run_sweep(spec, out=tmp_path / "t.parquet")
+    assert not (tmp_path / "t.parquet.partial.csv").exists()  # the journal is gone once the table is written
+    table = pq.read_table(tmp_path / "t.parquet").to_pydict()
+    ref = S.read_sweep_table(out)
+    assert list(table) == list(ref.columns)
+    for c in ref.columns:
+        assert table[c] == ref.column(c), c
 
 
 def _suicide(spec):
