@@ -50,3 +50,31 @@ def atomic_write(path: str | Path, data: bytes | str, *, force: bool = False) ->
             pass
         raise
     return path
+
+
+def read_text_file(path: str | Path, *, what: str, error: type[InputError] = InputError) -> str:
+    """The UTF-8 text of a user file; every failure is one ``error`` naming the file.
+
+    ``what`` names the kind of file in the message ("gain set", "scenario", ...).
+    """
+    p = Path(path)
+    try:
+        return p.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise error(f"{what} file '{p}' does not exist") from None
+    except IsADirectoryError:
+        raise error(f"{what} file '{p}' is a directory, not a file") from None
+    except UnicodeDecodeError:
+        raise error(f"{p}: not a UTF-8 text file") from None
+    except OSError as exc:
+        raise error(f"{what} file '{p}' cannot be read ({exc.strerror})") from None
+
+
+def parse_toml(text: str, *, source: str, error: type[InputError] = InputError) -> dict:
+    """Parse TOML text; a syntax error is one ``error`` naming ``source`` and the position."""
+    import tomllib
+
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{source}: not valid TOML ({exc})") from None

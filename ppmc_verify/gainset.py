@@ -16,8 +16,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
-import tomllib
 from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
@@ -25,6 +23,7 @@ from typing import Annotated, Any, Literal, Union
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
 
 from .errors import ExpressionError, GainSetError
+from .fileio import parse_toml, read_text_file
 from .safe_expr import evaluate_number, parse_expression
 
 
@@ -233,31 +232,15 @@ def gainset_from_dict(data: dict[str, Any], *, source: str = "gain set") -> Gain
 
 def loads_gainset(text: str, *, source: str = "gain set") -> GainSet:
     """Parse TOML text into a validated :class:`GainSet`."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise GainSetError(f"{source}: not valid TOML ({exc})") from None
-    return gainset_from_dict(data, source=source)
+    return gainset_from_dict(parse_toml(text, source=source, error=GainSetError), source=source)
 
 
 def load_gainset(path: str | Path | None = None) -> GainSet:
     """Load a gain set from ``path``; ``None`` gives the embedded default."""
     if path is None:
         return default_gainset()
-    p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except FileNotFoundError:
-        raise GainSetError(f"gain set file '{p}' does not exist") from None
-    except IsADirectoryError:
-        raise GainSetError(f"gain set file '{p}' is a directory, not a TOML file") from None
-    except OSError as exc:
-        raise GainSetError(f"gain set file '{p}' cannot be read ({exc.strerror})") from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        raise GainSetError(f"{p}: not a UTF-8 TOML file") from None
-    return loads_gainset(text, source=str(p))
+    text = read_text_file(path, what="gain set", error=GainSetError)
+    return loads_gainset(text, source=str(path))
 
 
 def default_gainset_text() -> str:
@@ -290,4 +273,3 @@ __all__ = [
     "gainset_sha256",
 ]
 
-_ = math  # math kept for downstream numeric helpers

@@ -39,7 +39,6 @@ TOML format of a user scenario::
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any
@@ -49,6 +48,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from .errors import ExpressionError, InputError
 from .gainset import GainSet, Num, Performance as PerformanceTable, Pos, _format_error
+from .fileio import parse_toml, read_text_file
 from .safe_expr import parse_expression
 
 
@@ -229,23 +229,13 @@ def scenario_from_dict(data: dict[str, Any], *, source: str = "scenario") -> Sce
 
 
 def loads_scenario(text: str, *, source: str = "scenario") -> Scenario:
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{source}: not valid TOML ({exc})") from None
-    return scenario_from_dict(data, source=source)
+    return scenario_from_dict(parse_toml(text, source=source, error=ScenarioError), source=source)
 
 
 def load_scenario(path: str | Path) -> Scenario:
     """Load a user scenario TOML file (format in the module docstring)."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ScenarioError(f"scenario file '{p}' does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"scenario file '{p}' cannot be read ({exc})") from None
-    return loads_scenario(text, source=str(p))
+    text = read_text_file(path, what="scenario", error=ScenarioError)
+    return loads_scenario(text, source=str(path))
 
 
 def resolve_scenario(spec: str | Path | Scenario) -> Scenario:

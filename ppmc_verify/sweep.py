@@ -103,7 +103,6 @@ import math
 import os
 import threading
 import time
-import tomllib
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -113,6 +112,7 @@ import numpy as np
 
 from .errors import ExpressionError, GainSetError, InputError, PpmcError
 from .gainset import GainSet, default_gainset
+from .fileio import parse_toml, read_text_file
 from .safe_expr import evaluate_number
 
 SWEEP_FORMAT = "ppmc-verify/sweep"
@@ -500,26 +500,14 @@ def _options(raw: Any, where: str, allowed: set[str]) -> dict[str, Any]:
 
 def loads_sweep_spec(text: str, *, source: str = "sweep spec", default_name: str = "sweep", gainset: GainSet | None = None) -> SweepSpec:
     """Parse TOML text into a :class:`SweepSpec`."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{source}: not valid TOML ({exc})") from None
+    data = parse_toml(text, source=source)
     return sweep_spec_from_dict(data, source=source, default_name=default_name, gainset=gainset)
 
 
 def load_sweep_spec(path: str | Path, *, gainset: GainSet | None = None) -> SweepSpec:
     """Load and validate a sweep spec file."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(f"sweep spec '{p}' does not exist") from None
-    except IsADirectoryError:
-        raise InputError(f"sweep spec '{p}' is a directory, not a TOML file") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{p}: not a UTF-8 TOML file") from None
-    except OSError as exc:
-        raise InputError(f"sweep spec '{p}' cannot be read ({exc.strerror})") from None
+    text = read_text_file(p, what="sweep spec")
     return loads_sweep_spec(text, source=str(p), default_name=p.stem, gainset=gainset)
 
 
@@ -1301,10 +1289,6 @@ def render_maps(table: SweepTable, spec: SweepSpec, *, formats: Sequence[str] | 
         if f not in ("png", "svg", "pdf"):
             raise InputError(f"map format {f!r}: must be png, svg or pdf")
     targets = _map_targets(table, spec)
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.colors import ListedColormap, SymLogNorm, TwoSlopeNorm
 
     ax_by_key = {a.key: a for a in spec.axes}
     gridded = ax_by_key[spec.maps.x].is_grid and ax_by_key[spec.maps.y].is_grid

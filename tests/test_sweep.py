@@ -305,7 +305,7 @@ def test_killed_subprocess_resumes(tmp_path):
         spec = S.load_sweep_spec(spec_path)
         res = S.run_sweep(spec, out=out)
         recomputed = set(T.CALLS)
-        ref = S.run_sweep(spec, out=tmp_path / "ref.csv")
+        S.run_sweep(spec, out=tmp_path / "ref.csv")  # the uninterrupted reference
     finally:
         S.EVALUATORS["conditions"] = saved
     assert res.complete and res.n_resumed == len(ids_before) and not recomputed & ids_before
