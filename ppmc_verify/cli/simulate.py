@@ -101,9 +101,9 @@ def simulate_cmd(
     continuous: bool = typer.Option(False, "--continuous", help="Controller inside the integrator (no ZOH)."),
     out: Path = typer.Option(None, "--out", help="Directory for the traces (one file per run)."),
     fmt: str = typer.Option("csv", "--format", help="Trace format: csv or npz."),
-    velocity: str = typer.Option(None, "--velocity", help="Override [implementation] velocity: exact, "
+    velocity: str = typer.Option(None, "--velocity", help="Override \\[implementation] velocity: exact, "
                                  "backward_difference or encoder."),
-    delay: int = typer.Option(None, "--delay", help="Override [implementation] delay_samples: 0 or 1."),
+    delay: int = typer.Option(None, "--delay", help="Override \\[implementation] delay_samples: 0 or 1."),
     observer_current: str = typer.Option(None, "--observer-current", help="Override: saturated or commanded."),
     current_bound_in_qp: bool = typer.Option(None, "--current-bound-in-qp/--no-current-bound-in-qp",
                                              help="Override: the current bound as a QP constraint.", show_default=False),
@@ -112,7 +112,7 @@ def simulate_cmd(
 ) -> None:
     """Simulate the PMSM under the controllers: metrics table, traces, sampled-data spectral radii.
 
-    Implementation choices (design.md note 12) come from the gain set's [implementation]
+    Implementation choices (design.md note 12) come from the gain set's \\[implementation]
     table; the --velocity/--delay/--observer-current/--current-bound-in-qp flags override them
     (for the runs and the sampled-data analysis alike).
     """
