@@ -68,3 +68,14 @@ def test_check_cli_json_has_29_rows() -> None:
     eqs = [c["equation"] for c in data["conditions"]]
     assert "(29)" in eqs and "(28)" in eqs and "(17)" in eqs
     assert (out.returncode == 0) == (data["verdict"] == "holds")
+
+
+def test_table_headers_keep_their_units() -> None:
+    # Rich parses headers as markup: "[s]" is its strikethrough tag and vanished once
+    def run(*args: str) -> str:
+        return subprocess.run([sys.executable, "-m", "ppmc_verify.cli", *args], capture_output=True, text=True,
+                              timeout=300, env={**__import__("os").environ, "COLUMNS": "250"}).stdout
+
+    assert "worst t [s]" in run("check", "--no-lmi")
+    out = run("simulate", "--case", "I", "--controller", "baseline")
+    assert "[rad]" in out and "[s]" in out

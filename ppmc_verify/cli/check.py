@@ -12,6 +12,7 @@ from pathlib import Path
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from ..conditions import ConditionResult, ConditionsReport
@@ -49,7 +50,7 @@ def render_report(report: ConditionsReport, out: Console | None = None) -> None:
         ("condition", "left"), ("equation", "left"), ("i", "right"), ("worst t [s]", "right"), ("value", "right"),
         ("required", "right"), ("margin", "right"), ("verdict", "left"),
     ):
-        table.add_column(col, justify=justify, overflow="fold")  # type: ignore[arg-type]
+        table.add_column(escape(col), justify=justify, overflow="fold")  # type: ignore[arg-type]
     for r in report.rows:
         table.add_row(
             r.name or r.equation, r.equation, "-" if r.i is None else str(r.i), _num(r.worst_t), _num(r.value),

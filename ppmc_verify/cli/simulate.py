@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from ..errors import InputError
@@ -62,7 +63,7 @@ def render(res: CaseRuns) -> None:
     table = Table(title=f"PMSM simulation -- {res.gainset}")
     for col in ("case", "ctrl", "viol. frac", "max viol [rad]", "entry [s]", "max|e| ss [rad]", "rms e ss [rad]",
                 "max|i*| [A]", "sat frac", "active frac", "ill-def. [s]", "max|d|", "max|d'|", "diverged"):
-        table.add_column(col, justify="left" if col in ("case", "ctrl") else "right")
+        table.add_column(escape(col), justify="left" if col in ("case", "ctrl") else "right")
     for r in res.runs:
         m = r.metrics
         name = r.controller + (" (ct)" if r.continuous else "")
