@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from .gainset import GainSet, gainset_from_dict
+from .gainset import GainSet, PmsmPlant, gainset_from_dict
 from .model import Model
 from .scenarios import BUILTIN_CASES, Scenario
 from .simulate import SimulationResult, model_for, simulate
@@ -250,6 +250,10 @@ def validate_certificate(cert: Any, gainset: GainSet | None = None, *, continuou
         return ValidationResult(status=Status.SKIPPED, message="validation by simulation needs a PPMC certificate "
                                 f"(kind {c.kind!r})", runs=(), level=None, eps_inf=None, seconds=0.0)
     gs = gainset if gainset is not None else gainset_from_dict(c.data["gainset"], source="certificate gainset")
+    if not isinstance(gs.plant, PmsmPlant):
+        return ValidationResult(status=Status.SKIPPED, message=f"validation by simulation needs the PMSM plant (30); "
+                                f"plant.model = {gs.plant.model!r} is not simulated", runs=(), level=None,
+                                eps_inf=None, seconds=0.0)
     ub = c.data.get("ultimate_bound")
     level = eps_inf = None
     if isinstance(ub, dict) and "level" in ub and "eps_inf" in ub:

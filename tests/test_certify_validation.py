@@ -61,3 +61,15 @@ def test_no_validate_leaves_block_out(tmp_path: Path) -> None:
     proc = _run("certify", "-o", "c.json", "--no-validate", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert json.loads((tmp_path / "c.json").read_text()).get("validation") is None
+
+
+def test_generic_plant_certifies_and_validation_is_skipped_with_reason(tmp_path: Path) -> None:
+    text = (Path(__file__).resolve().parents[1] / "examples" / "paper-pmsm.toml").read_text()
+    start, end = text.index("[plant]"), text.index("[controller]")
+    generic = text[:start] + '[plant]\nmodel = "generic"\nb = 2812.5\ng = "-40.625*xi2"\n\n' + text[end:]
+    (tmp_path / "generic.toml").write_text(generic.replace('name = "paper-pmsm"', 'name = "generic-plant"'))
+    proc = _run("certify", "generic.toml", "-o", "g.json", cwd=tmp_path)
+    # the LMIs (29) do not depend on the plant, only on k and l: certified as for the PMSM
+    assert proc.returncode == 0, proc.stderr
+    block = json.loads((tmp_path / "g.json").read_text())["validation"]
+    assert block["status"] == "skipped" and "PMSM" in block["message"] and block["n_runs"] == 0
