@@ -780,8 +780,6 @@ def _math_matrix(label: str, name_tex: str, M: Any, note: str = "") -> MathLine:
 
 
 def _derivation_content(ctx: _Ctx, der: Any) -> Section:
-    import sympy as sp
-
     blocks: list[Block] = []
     status = status_of(der)
     blocks.append(Paragraph(text="Derived with sympy from the error model (5), the observer (8), the PP-CBFs (12)–(16) and the QP (21) "
@@ -1158,7 +1156,7 @@ def _cases_section(ctx: _Ctx) -> Section:
         for r in cr.runs.values():
             interp = interp or tuple(getattr(r, "interpretation", ()) or ())
     if interp:
-        blocks.append(Paragraph(kind="note", text="Simulation interpretation: " + " ".join(interp)))
+        blocks.append(Paragraph(kind="note", text="Simulation interpretation: " + "; ".join(s.rstrip(".; ") for s in interp) + "."))
     for cr in sim.values():
         blocks.extend(_case_block(ctx, cr))
     blocks.extend(_validation_blocks(ctx))
