@@ -9,16 +9,17 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import typer
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from ..conditions import ConditionResult, ConditionsReport
 from ..model import build_model
-from ..theorems import check_theorems
 from ..status import Status
+if TYPE_CHECKING:  # the stages (cvxpy, control) are imported only when the command runs
+    from ..conditions import ConditionResult, ConditionsReport
 from ._app import EXIT_FAIL, EXIT_OK, GAINSET_ARG, JSON_OPT, app, console, edge, load, print_json
 
 _STYLE = {Status.HOLDS: "green", Status.FAILS: "red", Status.NOT_ESTABLISHED: "yellow", Status.SKIPPED: "dim"}
@@ -90,6 +91,8 @@ def check(
     lmi: bool = typer.Option(True, "--lmi/--no-lmi", help="Also solve and exactly check the LMIs (29)."),
 ) -> None:
     """Theorem 1/2: (17), sigma1+sigma2 >= 0, initial state, (28), LMIs (29); exit 0 all hold, 1 some fail."""
+    from ..theorems import check_theorems
+
     report = check_theorems(build_model(load(gainset)), lmi=lmi)
     if json_output:
         print_json(report.to_dict())

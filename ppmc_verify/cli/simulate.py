@@ -10,6 +10,7 @@ from __future__ import annotations
 import io
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import typer
@@ -19,7 +20,8 @@ from rich.table import Table
 
 from ..errors import InputError
 from ..fileio import atomic_write, check_writable
-from ..simulate import CONTROLLERS, CaseRuns, SimulationResult, run_cases
+if TYPE_CHECKING:  # the stage (scipy, sympy) is imported only when the command runs
+    from ..simulate import CaseRuns, SimulationResult
 from ._app import EXIT_OK, FORCE_OPT, GAINSET_ARG, JSON_OPT, app, console, edge, load, print_json, progress, show_progress
 
 _UNITS = {"t": "s", "theta": "rad", "omega": "rad/s", "e": "rad", "e_dot": "rad/s", "u_cmd": "A", "u_applied": "A",
@@ -124,6 +126,8 @@ def simulate_cmd(
     if changes:
         gs = gs.with_updates(**changes)
     cases = ["I", "II", "III"] if case.lower() == "all" else [case]
+    from ..simulate import CONTROLLERS, run_cases
+
     ctrls = list(CONTROLLERS) if controller.lower() == "all" else [controller.lower()]
     for c in ctrls:
         if c not in CONTROLLERS:
