@@ -19,7 +19,7 @@ import re
 import numpy as np
 import pytest
 import scipy.linalg
-from hypothesis import HealthCheck, assume, given, settings, strategies as st
+from hypothesis import HealthCheck, assume, example, given, settings, strategies as st
 
 from ppmc_verify.conditions import (
     BATCH_KEYS,
@@ -127,6 +127,7 @@ def _sign_changes(f: ExpSum) -> int:
     ),
     st.floats(-1e6, 1e6),
 )
+@example(terms=[(-1.0, 1.0), (-1.0, 1.0), (-1.0, 1.0), (1.0, 0.1)], const=-1.792843735880906e-308)  # subnormal c0
 def test_wide_range_sums_against_sampling_and_descartes(terms, const) -> None:
     # coefficients 1e-6 .. 1e10 and rates 1e-2 .. 1e4, as (17)/(28) produce for stiff gains
     f = ExpSum(tuple(terms) + ((const, 0.0),))
