@@ -73,3 +73,12 @@ def test_generic_plant_certifies_and_validation_is_skipped_with_reason(tmp_path:
     assert proc.returncode == 0, proc.stderr
     block = json.loads((tmp_path / "g.json").read_text())["validation"]
     assert block["status"] == "skipped" and "PMSM" in block["message"] and block["n_runs"] == 0
+
+
+def test_report_certificate_goes_beside_the_html(tmp_path: Path) -> None:
+    out = tmp_path / "elsewhere"
+    proc = _run("report", "--no-pdf", "--html", str(out / "r.html"), "--json", cwd=tmp_path)
+    assert proc.returncode in (0, 1), proc.stderr
+    data = json.loads(proc.stdout)
+    assert Path(data["certificate"]).parent == out and (out / "paper-pmsm.certificate.json").exists()
+    assert not (tmp_path / "reports").exists()  # nothing written where it was not asked for

@@ -22,7 +22,7 @@ def report(
     gainset: Path = GAINSET_ARG,
     html: Path = typer.Option(None, "--html", help="HTML output file; default reports/<name>.html.", show_default=False),
     pdf: Path = typer.Option(None, "--pdf", help="PDF output file; default reports/<name>.pdf.", show_default=False),
-    cert: Path = typer.Option(None, "--cert", help="Certificate file; default reports/<name>.certificate.json.", show_default=False),
+    cert: Path = typer.Option(None, "--cert", help="Certificate file; default <name>.certificate.json next to the HTML.", show_default=False),
     no_pdf: bool = typer.Option(False, "--no-pdf", help="Write no PDF (HTML only)."),
     force: bool = FORCE_OPT,
     json_output: bool = JSON_OPT,
@@ -36,7 +36,8 @@ def report(
     d_html, d_pdf, d_cert = default_paths(gs.name)
     out_html = html or d_html
     out_pdf = None if no_pdf else (pdf or d_pdf)
-    out_cert = cert or d_cert
+    # the certificate the report names lives beside the report, wherever --html puts it
+    out_cert = cert or (out_html.parent / d_cert.name)
     # Refuse before the long work, not after it.
     check_writable([p for p in (out_html, out_pdf, out_cert) if p is not None], force=force)
     command = " ".join(["ppmc-verify", *sys.argv[1:]])
