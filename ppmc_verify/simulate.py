@@ -186,6 +186,12 @@ def model_for(gs: GainSet, scenario: Scenario) -> Model:
 
 
 
+
+def _trace_buffers(size: int) -> tuple[list[float], list[float], list[float], list[float], list[float], list[int], list[bool]]:
+    """Per-sample buffers (theta, omega, u_cmd, u_applied, d_hat, mode, feasible); NaN marks a sample not reached."""
+    nan = [math.nan] * size
+    return nan[:], nan[:], nan[:], nan[:], nan[:], [0] * size, [True] * size
+
 def _resolve_inputs(
     scenario: Any, controller: str, options: "SimulationOptions | None", overrides: dict[str, Any]
 ) -> tuple[Scenario, "SimulationOptions"]:
@@ -282,13 +288,7 @@ def _run_sampled(model, params, scn, ctrl, t, h, opts) -> dict[str, np.ndarray]:
     q = 2.0 * math.pi / (4.0 * opts.encoder_lines) if vel == "encoder" else 0.0
     cmd = ctrl.command
     th, om = scn.theta0, scn.omega0
-    theta = [math.nan] * (n + 1)
-    omega = [math.nan] * (n + 1)
-    ucmd = [math.nan] * (n + 1)
-    uapp = [math.nan] * (n + 1)
-    dhat = [math.nan] * (n + 1)
-    mode = [0] * (n + 1)
-    feas = [True] * (n + 1)
+    theta, omega, ucmd, uapp, dhat, mode, feas = _trace_buffers(n + 1)
     th_meas_prev = None
     prev_cmd = 0.0
     diverged_at = None
@@ -359,13 +359,7 @@ def _run_continuous(model, params, scn, ctrl, t, h, opts) -> dict[str, np.ndarra
 
     th, om = scn.theta0, scn.omega0
     z = _d_hat0(params, scn, opts) - L * (om - tf.reference(float(t[0]))[1])  # d_hat(t0) = 0 or the load part
-    theta = [math.nan] * (n + 1)
-    omega = [math.nan] * (n + 1)
-    ucmd = [math.nan] * (n + 1)
-    uapp = [math.nan] * (n + 1)
-    dhat = [math.nan] * (n + 1)
-    mode = [0] * (n + 1)
-    feas = [True] * (n + 1)
+    theta, omega, ucmd, uapp, dhat, mode, feas = _trace_buffers(n + 1)
     diverged_at = None
     for k in range(n + 1):
         tk = t[k]
