@@ -79,3 +79,11 @@ def test_table_headers_keep_their_units() -> None:
     assert "worst t [s]" in run("check", "--no-lmi")
     out = run("simulate", "--case", "I", "--controller", "baseline")
     assert "[rad]" in out and "[s]" in out
+
+
+def test_version_flag() -> None:
+    from ppmc_verify import __version__
+
+    out = subprocess.run([sys.executable, "-m", "ppmc_verify.cli", "--version"], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0 and out.stdout.strip() == f"ppmc-verify {__version__}"

@@ -95,3 +95,20 @@ def progress(enabled: bool, description: str, total: float | None = None) -> Ite
 GAINSET_ARG = typer.Argument(None, help="Gain-set TOML file; default: the paper's PMSM experiment.", show_default=False)
 JSON_OPT = typer.Option(False, "--json", help="Print machine-readable JSON (design.md contract).")
 FORCE_OPT = typer.Option(False, "--force", help="Replace existing output files.")
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        from .. import __version__
+
+        console.print(f"ppmc-verify {__version__}", markup=False)
+        raise typer.Exit(EXIT_OK)
+
+
+@app.callback()
+def _root(
+    version: bool = typer.Option(
+        False, "--version", is_eager=True, callback=_print_version, help="Show the version and exit."
+    ),
+) -> None:
+    """Verification and certificate checking for PP-CBF prescribed-performance motion control."""
