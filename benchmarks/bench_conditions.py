@@ -23,9 +23,9 @@ import time
 
 import numpy as np
 
-from ppmc_verify.conditions import check_conditions, check_conditions_batch
-from ppmc_verify.gainset import default_gainset
-from ppmc_verify.model import Performance, build_model
+from ppmc_verify.theory.conditions import check_conditions, check_conditions_batch
+from ppmc_verify.theory.gainset import default_gainset
+from ppmc_verify.theory.model import Performance, build_model
 
 
 def _random_params(n: int, seed: int = 1) -> dict[str, np.ndarray]:

@@ -24,7 +24,7 @@ import time, json
 t0 = time.perf_counter()
 import sympy
 t1 = time.perf_counter()
-from ppmc_verify.derivation import derive
+from ppmc_verify.theory.derivation import derive
 t2 = time.perf_counter()
 D = derive()
 t3 = time.perf_counter()
@@ -51,7 +51,7 @@ def bench_law(n_states: int, n_qp: int) -> dict[str, float]:
     import cvxpy as cp
 
     from ppmc_verify import build_model, default_gainset
-    from ppmc_verify.closedloop import closed_loop
+    from ppmc_verify.theory.closedloop import closed_loop
 
     cl = closed_loop(build_model(default_gainset()))
     rng = np.random.default_rng(0)

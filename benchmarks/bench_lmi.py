@@ -41,7 +41,7 @@ def naive_synthesis(model: Any) -> str:
     """Reference: (29) restricted-jr written directly in cvxpy (no scaling, no DPP), max margin."""
     import cvxpy as cp
 
-    from ppmc_verify.closedloop import closed_loop
+    from ppmc_verify.theory.closedloop import closed_loop
 
     cl = closed_loop(model)
     T = cp.Variable((3, 3), symmetric=True)
@@ -67,11 +67,11 @@ def main() -> dict[str, Any]:
     ap.add_argument("--n", type=int, default=100, help="gain sets for the re-solve benchmark")
     args = ap.parse_args()
 
-    from ppmc_verify import checker as ck
-    from ppmc_verify import lmi
-    from ppmc_verify.certificate import certify
-    from ppmc_verify.gainset import default_gainset
-    from ppmc_verify.model import build_model
+    from ppmc_verify.checker import core as ck
+    from ppmc_verify.lmi import synthesis as lmi
+    from ppmc_verify.certificate.format import certify
+    from ppmc_verify.theory.gainset import default_gainset
+    from ppmc_verify.theory.model import build_model
 
     gs = default_gainset()
     model = build_model(gs)
@@ -105,7 +105,7 @@ def main() -> dict[str, Any]:
 
     with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as fh:
         fh.write(json.dumps(cert))
-    code = f"from ppmc_verify.checker import check_file; assert check_file({fh.name!r}).success"
+    code = f"from ppmc_verify.checker.core import check_file; assert check_file({fh.name!r}).success"
     wall = []
     for c in (code, "pass"):
         t = time.perf_counter()

@@ -18,11 +18,11 @@ import time
 import cvxpy as cp
 import numpy as np
 
-from ppmc_verify.controllers import DiscreteObserver
-from ppmc_verify.gainset import default_gainset
-from ppmc_verify.plant import PmsmPlantParameters, sample_plant
-from ppmc_verify.scenarios import builtin_case
-from ppmc_verify.simulate import model_for, simulate, simulate_batch
+from ppmc_verify.sim.controllers import DiscreteObserver
+from ppmc_verify.theory.gainset import default_gainset
+from ppmc_verify.sim.plant import PmsmPlantParameters, sample_plant
+from ppmc_verify.sim.scenarios import builtin_case
+from ppmc_verify.sim.simulate import model_for, simulate, simulate_batch
 
 
 def naive_qp_loop(gs, case: str, steps: int) -> tuple[float, np.ndarray]:

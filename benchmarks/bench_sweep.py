@@ -3,10 +3,10 @@
 Each measurement runs the sweep path side by side with a naive reference:
 
 * conditions -- the vectorised batch (one numpy pass per block of 256) vs
-  :func:`ppmc_verify.conditions.check_conditions` point by point (root
+  :func:`ppmc_verify.theory.conditions.check_conditions` point by point (root
   isolation with brentq, no fixes);
 * LMIs -- the sweep's evaluator (one compiled DPP problem per process, re-used)
-  vs :func:`ppmc_verify.lmi.synthesize_ppmc` with a fresh compilation per point;
+  vs :func:`ppmc_verify.lmi.synthesis.synthesize_ppmc` with a fresh compilation per point;
 * simulation -- Case I (10 s at 1 kHz) per point;
 * workers -- the same LMI and simulation sweeps on ``LocalExecutor(1)`` and
   ``LocalExecutor(2)`` (process start-up and per-process compilation included).
@@ -22,9 +22,9 @@ import warnings
 
 warnings.simplefilter("ignore")
 
-from ppmc_verify import sweep as S  # noqa: E402
-from ppmc_verify.executors import LocalExecutor, SerialExecutor  # noqa: E402
-from ppmc_verify.gainset import default_gainset  # noqa: E402
+from ppmc_verify.sweep import run as S  # noqa: E402
+from ppmc_verify.sweep.executors import LocalExecutor, SerialExecutor  # noqa: E402
+from ppmc_verify.theory.gainset import default_gainset  # noqa: E402
 
 
 def _spec(text: str) -> S.SweepSpec:
@@ -114,7 +114,7 @@ def main() -> None:
     spec = _spec(COND)
     S.run_sweep(_spec(COND.replace("50] }", "3] }")), out=None)  # warm imports
     dt, res = timed(lambda: S.run_sweep(spec, out=None, executor=SerialExecutor()), 3, "cond")
-    from ppmc_verify.conditions import check_conditions
+    from ppmc_verify.theory.conditions import check_conditions
 
     pts = S.generate_points(spec)[:: max(1, spec.n_points // 60)]
     gss = [S.point_gainset(gs, spec, p) for p in pts]
@@ -125,8 +125,8 @@ def main() -> None:
     rows.append(("  naive: check_conditions per point", f"{rate_ref:,.1f} points/s -> batch is {rate / rate_ref:,.0f}x"))
 
     # ---------------------------------------------------------------- LMIs
-    from ppmc_verify import lmi
-    from ppmc_verify.model import build_model
+    from ppmc_verify.lmi import synthesis as lmi
+    from ppmc_verify.theory.model import build_model
 
     spec = _spec(LMI)
     S.run_sweep(_spec(LMI.replace("8] }", "1] }")), out=None)  # compile both structures once (in-process)

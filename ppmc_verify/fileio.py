@@ -7,7 +7,7 @@ import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 
-from .errors import InputError, OutputExistsError
+from ppmc_verify.errors import InputError, OutputExistsError
 
 
 def check_writable(paths: Iterable[str | Path], *, force: bool) -> None:

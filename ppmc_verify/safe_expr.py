@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import ExpressionError
+from ppmc_verify.errors import ExpressionError
 
 MAX_LENGTH = 400
 MAX_DEPTH = 40

@@ -10,11 +10,11 @@ import pytest
 from scipy.stats import beta, norm
 from typer.testing import CliRunner
 
-from ppmc_verify import campaign as C
-from ppmc_verify import sweep as S
+from ppmc_verify.sweep import campaign as C
+from ppmc_verify.sweep import run as S
 from ppmc_verify.cli import app
 from ppmc_verify.errors import InputError
-from ppmc_verify.gainset import default_gainset
+from ppmc_verify.theory.gainset import default_gainset
 
 
 @pytest.mark.parametrize("k, n", [(0, 10), (3, 10), (10, 10), (17, 400), (1, 1)])
@@ -83,9 +83,9 @@ def test_summary_of_a_constructed_table():
 
 
 def test_small_campaign_counts_equal_direct_simulations(tmp_path):
-    pytest.importorskip("ppmc_verify.simulate")
-    from ppmc_verify.scenarios import BUILTIN_CASES, LoadProfile
-    from ppmc_verify.simulate import simulate
+    pytest.importorskip("ppmc_verify.sim.simulate")
+    from ppmc_verify.sim.scenarios import BUILTIN_CASES, LoadProfile
+    from ppmc_verify.sim.simulate import simulate
 
     spec = S.loads_sweep_spec(CAMPAIGN)
     res = S.run_sweep(spec, out=tmp_path / "c.csv")
@@ -130,7 +130,7 @@ def test_default_campaign_spec_is_inside_the_envelope():
 
 
 def test_cli_default_campaign_json(tmp_path):
-    pytest.importorskip("ppmc_verify.simulate")
+    pytest.importorskip("ppmc_verify.sim.simulate")
     out = tmp_path / "camp.csv"
     r = CliRunner().invoke(app, ["sweep", "--campaign", "--samples", "2", "--out", str(out), "--workers", "1", "--json"])
     assert r.exit_code == 0, r.stderr
@@ -156,7 +156,7 @@ def test_min_envelope_margin_by_hand():
 
 
 def test_cli_campaign_spec_text_output(tmp_path):
-    pytest.importorskip("ppmc_verify.simulate")
+    pytest.importorskip("ppmc_verify.sim.simulate")
     spec = tmp_path / "camp.toml"
     spec.write_text(CAMPAIGN)
     r = CliRunner().invoke(app, ["sweep", str(spec), "--out", str(tmp_path / "c.csv"), "--workers", "1"])

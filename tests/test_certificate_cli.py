@@ -13,11 +13,11 @@ import pytest
 from scipy.integrate import solve_ivp
 from typer.testing import CliRunner
 
-from ppmc_verify import checker as ck
-from ppmc_verify import lmi
-from ppmc_verify.certificate import build_certificate, certify, load_certificate, lyapunov_value, _trs_max
+from ppmc_verify.checker import core as ck
+from ppmc_verify.lmi import synthesis as lmi
+from ppmc_verify.certificate.format import build_certificate, certify, load_certificate, lyapunov_value, _trs_max
 from ppmc_verify.cli import app
-from ppmc_verify.pwa import PWASystem, load_pwa
+from ppmc_verify.theory.pwa import PWASystem, load_pwa
 from ppmc_verify.status import Status
 
 warnings.filterwarnings("ignore", message="Solution may be inaccurate")
@@ -275,9 +275,9 @@ def test_with_validation_is_a_copy_and_stays_valid(paper_cert) -> None:
 
 def test_derivation_pwa_export_certifies_like_the_gain_set_path(tmp_path) -> None:
     """closed_loop(model).pwa("restricted") through --pwa gives the same verdict and margin as the gain-set path."""
-    from ppmc_verify.closedloop import closed_loop
-    from ppmc_verify.gainset import default_gainset
-    from ppmc_verify.model import build_model
+    from ppmc_verify.theory.closedloop import closed_loop
+    from ppmc_verify.theory.gainset import default_gainset
+    from ppmc_verify.theory.model import build_model
 
     model = build_model(default_gainset())
     f = tmp_path / "ppmc.json"
@@ -293,7 +293,7 @@ def test_derivation_pwa_export_certifies_like_the_gain_set_path(tmp_path) -> Non
 @pytest.mark.parametrize("toml", sorted((ROOT / "examples").glob("*.toml")), ids=lambda p: p.name)
 def test_every_example_gainset_has_a_current_certificate(toml: Path) -> None:
     """certificates/<name>.json exists for each shipped gain set and certifies exactly that gain set."""
-    from ppmc_verify.gainset import load_gainset
+    from ppmc_verify.theory.gainset import load_gainset
 
     gs = load_gainset(toml)
     path = ROOT / "certificates" / f"{gs.name}.json"

@@ -13,20 +13,20 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from ppmc_verify import checker as ck
-from ppmc_verify.certificate import certify
+from ppmc_verify.checker import core as ck
+from ppmc_verify.certificate.format import certify
 from ppmc_verify.errors import CertificateFormatError
-from ppmc_verify.gainset import default_gainset, gainset_sha256
-from ppmc_verify.model import build_model
+from ppmc_verify.theory.gainset import default_gainset, gainset_sha256
+from ppmc_verify.theory.model import build_model
 
 warnings.filterwarnings("ignore", message="Solution may be inaccurate")
 
 
 def test_import_does_not_pull_solvers_or_sympy() -> None:
     code = (
-        "import sys, ppmc_verify.checker\n"
+        "import sys, ppmc_verify.checker.core\n"
         "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('cvxpy', 'clarabel', 'sympy', 'scipy') "
-        "or m in ('ppmc_verify.lmi', 'ppmc_verify.derivation', 'ppmc_verify.closedloop', 'ppmc_verify.certificate'))\n"
+        "or m in ('ppmc_verify.lmi.synthesis', 'ppmc_verify.theory.derivation', 'ppmc_verify.theory.closedloop', 'ppmc_verify.certificate.format'))\n"
         "print(','.join(bad))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
@@ -40,7 +40,7 @@ def test_import_does_not_pull_solvers_or_sympy() -> None:
 )
 def test_plain_rederivation_equals_closed_loop(updates) -> None:
     """The checker's Fraction matrices equal the sympy-derived closed loop's (independent derivations)."""
-    from ppmc_verify.closedloop import closed_loop
+    from ppmc_verify.theory.closedloop import closed_loop
 
     gs = default_gainset().with_updates(**updates) if updates else default_gainset()
     plain = ck.ppmc_matrices(gs.normalised())

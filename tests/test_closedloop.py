@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from ppmc_verify import build_model, default_gainset
-from ppmc_verify.closedloop import closed_loop
-from ppmc_verify.pwa import pwa_from_dict
+from ppmc_verify.theory.closedloop import closed_loop
+from ppmc_verify.theory.pwa import pwa_from_dict
 
 RNG_SEED = 20261214
 

@@ -21,7 +21,7 @@ import pytest
 import scipy.linalg
 from hypothesis import HealthCheck, assume, example, given, settings, strategies as st
 
-from ppmc_verify.conditions import (
+from ppmc_verify.theory.conditions import (
     BATCH_KEYS,
     ConditionResult,
     ConditionsReport,
@@ -36,8 +36,8 @@ from ppmc_verify.conditions import (
     lyapunov_P_G,
     stationary_points,
 )
-from ppmc_verify.gainset import default_gainset
-from ppmc_verify.model import ExpSum, Performance, build_model
+from ppmc_verify.theory.gainset import default_gainset
+from ppmc_verify.theory.model import ExpSum, Performance, build_model
 from ppmc_verify.status import Status
 
 PAPER = build_model(default_gainset())
@@ -329,7 +329,7 @@ def test_strict_limit_not_attained() -> None:
     f = ExpSum(((1.0, 2.0), (-2.0, 1.0), (1.0, 0.0)))
     inf = infimum(f)
     assert inf.t == 0.0 and inf.attained and inf.value == 0.0
-    from ppmc_verify.conditions import _raw_holds  # the exact (unguarded) decision used by the bisections
+    from ppmc_verify.theory.conditions import _raw_holds  # the exact (unguarded) decision used by the bisections
 
     assert _raw_holds(inf, strict=False) and not _raw_holds(inf, strict=True)
     assert _raw_holds(infimum(ExpSum(((1.0, 1.0),))), strict=True)

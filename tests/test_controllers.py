@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from ppmc_verify.controllers import Baseline, DiscreteObserver, Ppc, observer_rhs
-from ppmc_verify.gainset import default_gainset
-from ppmc_verify.model import build_model
-from ppmc_verify.ppc_derivation import ppc_derivation_report, ppc_functions
+from ppmc_verify.sim.controllers import Baseline, DiscreteObserver, Ppc, observer_rhs
+from ppmc_verify.theory.gainset import default_gainset
+from ppmc_verify.theory.model import build_model
+from ppmc_verify.theory.ppc_derivation import ppc_derivation_report, ppc_functions
 
 L, B_GAIN, W = 1200.0, 2812.5, 2 * math.pi
 
@@ -142,7 +142,7 @@ def test_ppc_holds_last_command_outside_envelope() -> None:
 def test_identity_tester_detects_nonzero() -> None:
     import sympy as sp
 
-    from ppmc_verify.ppc_derivation import _identically_zero
+    from ppmc_verify.theory.ppc_derivation import _identically_zero
 
     x1, P1, P2 = (sp.Symbol(n, real=True) for n in ("x1", "P1", "P2"))
     eta = sp.log((1 + x1 / P1) / (1 - x1 / P2))

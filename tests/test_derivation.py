@@ -11,10 +11,10 @@ from typer.testing import CliRunner
 
 from ppmc_verify import build_model, default_gainset
 from ppmc_verify.cli import app
-from ppmc_verify.closedloop import closed_loop
-from ppmc_verify.derivation import GAIN_ARGS, LAW_ARGS, derive, kkt_checks
-from ppmc_verify.gainset import default_gainset_text
-from ppmc_verify.pwa import load_pwa
+from ppmc_verify.theory.closedloop import closed_loop
+from ppmc_verify.theory.derivation import GAIN_ARGS, LAW_ARGS, derive, kkt_checks
+from ppmc_verify.theory.gainset import default_gainset_text
+from ppmc_verify.theory.pwa import load_pwa
 
 runner = CliRunner()
 

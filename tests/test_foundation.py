@@ -10,8 +10,8 @@ import pytest
 from hypothesis import given, strategies as st
 
 from ppmc_verify.errors import ExpressionError, GainSetError
-from ppmc_verify.gainset import default_gainset, default_gainset_text, load_gainset, loads_gainset
-from ppmc_verify.model import ExpSum, build_model
+from ppmc_verify.theory.gainset import default_gainset, default_gainset_text, load_gainset, loads_gainset
+from ppmc_verify.theory.model import ExpSum, build_model
 from ppmc_verify.safe_expr import evaluate_number, parse_expression
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -14,9 +14,9 @@ from pathlib import Path
 
 import pytest
 
-from ppmc_verify.conditions import check_conditions
-from ppmc_verify.gainset import default_gainset, default_gainset_text
-from ppmc_verify.theorems import check_theorems
+from ppmc_verify.theory.conditions import check_conditions
+from ppmc_verify.theory.gainset import default_gainset, default_gainset_text
+from ppmc_verify.theory.theorems import check_theorems
 
 TEXT = default_gainset_text()
 CLI = [sys.executable, "-c", "from ppmc_verify.cli import main; main()"]
@@ -124,7 +124,7 @@ def test_render_report_shows_appended_rows() -> None:
     from rich.console import Console
 
     from ppmc_verify.cli.check import render_report
-    from ppmc_verify.conditions import ConditionResult
+    from ppmc_verify.theory.conditions import ConditionResult
     from ppmc_verify.status import Status
 
     rep = check_conditions(default_gainset(), fixes=False)

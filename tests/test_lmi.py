@@ -7,9 +7,9 @@ import warnings
 import numpy as np
 import pytest
 
-from ppmc_verify import lmi
-from ppmc_verify.gainset import default_gainset
-from ppmc_verify.model import build_model
+from ppmc_verify.lmi import synthesis as lmi
+from ppmc_verify.theory.gainset import default_gainset
+from ppmc_verify.theory.model import build_model
 from ppmc_verify.status import Status
 
 warnings.filterwarnings("ignore", message="Solution may be inaccurate")
@@ -200,8 +200,8 @@ def test_unstable_spiral_refuted_by_an_exact_dual_certificate(multipliers) -> No
     """The solver's Farkas certificate is made exact; read it independently with float blocks."""
     from pathlib import Path
 
-    from ppmc_verify import checker as ck
-    from ppmc_verify.pwa import load_pwa
+    from ppmc_verify.checker import core as ck
+    from ppmc_verify.theory.pwa import load_pwa
 
     pwa = load_pwa(Path(__file__).resolve().parents[1] / "examples" / "pwa" / "spiral-quadrants-unstable.json")
     r = lmi.synthesize(pwa, multipliers=multipliers)

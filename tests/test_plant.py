@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from ppmc_verify.gainset import default_gainset
-from ppmc_verify.plant import PmsmPlantParameters, rk4_reference_loop, sample_plant
-from ppmc_verify.scenarios import LoadProfile, builtin_case
+from ppmc_verify.theory.gainset import default_gainset
+from ppmc_verify.sim.plant import PmsmPlantParameters, rk4_reference_loop, sample_plant
+from ppmc_verify.sim.scenarios import LoadProfile, builtin_case
 
 H = 1e-3
 

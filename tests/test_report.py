@@ -17,8 +17,8 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from ppmc_verify.gainset import default_gainset
-from ppmc_verify.model import build_model
+from ppmc_verify.theory.gainset import default_gainset
+from ppmc_verify.theory.model import build_model
 from ppmc_verify.report import SECTION_IDS, VERDICT_NAMES, build_report, render_html, render_pdf, write_report
 from ppmc_verify.report import build as B
 from ppmc_verify.status import Status
@@ -143,11 +143,11 @@ def test_html_verdicts_equal_model(report, html: str) -> None:
 
 def test_verdicts_equal_stage_apis(report) -> None:
     """Each verdict recomputed here from the stage APIs directly (not from the report's code)."""
-    from ppmc_verify.certificate import certify
-    from ppmc_verify.conditions import check_conditions
-    from ppmc_verify.sampled import sampled_data_analysis
-    from ppmc_verify.scenarios import builtin_case
-    from ppmc_verify.simulate import simulate
+    from ppmc_verify.certificate.format import certify
+    from ppmc_verify.theory.conditions import check_conditions
+    from ppmc_verify.sim.sampled import sampled_data_analysis
+    from ppmc_verify.sim.scenarios import builtin_case
+    from ppmc_verify.sim.simulate import simulate
 
     gs = default_gainset()
     cond = check_conditions(build_model(gs))
@@ -180,7 +180,7 @@ def test_verdicts_equal_stage_apis(report) -> None:
         r = simulate(gs, scn, "ppmc", duration=scn.duration * SCALE)
         m = r.metrics
         ok &= (not m.diverged) and m.violation_fraction == 0 and (m.starts_inside or m.entry_time is not None)
-    from ppmc_verify.validate import validate_certificate
+    from ppmc_verify.sim.validate import validate_certificate
 
     val = validate_certificate(out.certificate.data, gs, spread_duration=3.0 * SCALE) if out.certificate is not None else None
     sim = report.verdict("Simulation").status
@@ -206,7 +206,7 @@ def test_parallel_build_equals_serial(report) -> None:
 
 
 def test_conditions_table_matches_api(report) -> None:
-    from ppmc_verify.conditions import check_conditions
+    from ppmc_verify.theory.conditions import check_conditions
 
     cond = check_conditions(build_model(default_gainset()))
     sec = report.section("conditions")
@@ -256,7 +256,7 @@ def test_missing_or_failing_stage_is_stated(monkeypatch) -> None:
 
     def fake_import(modname: str, *attrs: str):
         if modname == "sampled":
-            raise B.StageUnavailable("module ppmc_verify.sampled is not part of this installation")
+            raise B.StageUnavailable("module ppmc_verify.sim.sampled is not part of this installation")
         return real_import(modname, *attrs)
 
     def boom(ctx):
@@ -303,7 +303,7 @@ def test_write_report_refuses_existing(tmp_path: Path, report) -> None:
     out = write_report(report, html=h, pdf=None, certificate=c, force=True)
     assert out[0] == h and h.read_text().startswith("<!DOCTYPE html>")
     if report.certificate_json is not None:
-        from ppmc_verify.checker import check_file
+        from ppmc_verify.checker.core import check_file
 
         assert check_file(c).success  # the certificate written next to the report passes the exact check
         import hashlib

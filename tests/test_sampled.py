@@ -8,11 +8,11 @@ import control
 import numpy as np
 import pytest
 
-from ppmc_verify.gainset import default_gainset
-from ppmc_verify.sampled import (LoopSpec, critical_period, loop_matrix, loop_specs, sampled_data_analysis,
+from ppmc_verify.theory.gainset import default_gainset
+from ppmc_verify.sim.sampled import (LoopSpec, critical_period, loop_matrix, loop_specs, sampled_data_analysis,
                                  spectral_radius, zoh_plant, zoh_plant_expm)
-from ppmc_verify.scenarios import LoadProfile, Scenario
-from ppmc_verify.simulate import simulate
+from ppmc_verify.sim.scenarios import LoadProfile, Scenario
+from ppmc_verify.sim.simulate import simulate
 
 GS = default_gainset()
 H = 1e-3

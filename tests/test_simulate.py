@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from ppmc_verify.errors import InputError
-from ppmc_verify.gainset import default_gainset
-from ppmc_verify.model import build_model
-from ppmc_verify.scenarios import ScenarioError, builtin_case, load_scenario, loads_scenario
-from ppmc_verify.simulate import compute_metrics, model_for, simulate
+from ppmc_verify.theory.gainset import default_gainset
+from ppmc_verify.theory.model import build_model
+from ppmc_verify.sim.scenarios import ScenarioError, builtin_case, load_scenario, loads_scenario
+from ppmc_verify.sim.simulate import compute_metrics, model_for, simulate
 
 GS = default_gainset()
 
@@ -148,7 +148,7 @@ def _law_inputs(gs, case, r):
 
 def test_ppmc_controller_equals_closedloop_law_along_runs() -> None:
     # replay each recorded run's law inputs through ClosedLoop.law (vectorised, one call)
-    from ppmc_verify.closedloop import closed_loop
+    from ppmc_verify.theory.closedloop import closed_loop
 
     for gs, case, dur, kw in ((GS, "II", 10.0, {}), (TIGHT, "III", 2.0, {}), (TIGHT, "III", 2.0, {"current_bound_in_qp": True})):
         r = simulate(gs, case, "ppmc", duration=dur, **kw)
@@ -264,8 +264,8 @@ def test_example_scenarios_load() -> None:
 
 @pytest.mark.parametrize("controller", ["baseline", "ppmc", "ppc"])
 def test_batch_equals_single_runs_variant_by_variant(controller) -> None:
-    from ppmc_verify.scenarios import LoadProfile, Scenario
-    from ppmc_verify.simulate import simulate_batch
+    from ppmc_verify.sim.scenarios import LoadProfile, Scenario
+    from ppmc_verify.sim.simulate import simulate_batch
 
     var = {"plant.inertia_error": [-0.1, 0.0, 0.2], "load_scale": [1.0, 2.0, 0.5], "controller.k1": [1600, 1600, 900]}
     gs = TIGHT if controller == "ppmc" else GS  # tight envelope: the PPMC constraints are active
@@ -291,7 +291,7 @@ def test_batch_equals_single_runs_variant_by_variant(controller) -> None:
 
 
 def test_batch_rejects_unknown_keys_and_bad_values() -> None:
-    from ppmc_verify.simulate import simulate_batch
+    from ppmc_verify.sim.simulate import simulate_batch
 
     with pytest.raises(InputError, match="variant key"):
         simulate_batch(GS, "I", "baseline", {"controller.kx": [1.0]})
@@ -308,7 +308,7 @@ def test_continuous_mode_runs_all_controllers() -> None:
 
 
 def test_late_start_scenario_and_observer_init() -> None:
-    from ppmc_verify.scenarios import loads_scenario
+    from ppmc_verify.sim.scenarios import loads_scenario
 
     s = loads_scenario('name = "late"\nduration = 0.5\nstart = 4.0\n[initial]\ntheta = 0.2\n[[load]]\nfrom = 0\n'
                        'torque = "0.1"\n')
@@ -330,7 +330,7 @@ def test_late_start_scenario_and_observer_init() -> None:
 
 
 def test_batch_reports_ppc_not_applicable_in_case_ii() -> None:
-    from ppmc_verify.simulate import simulate_batch
+    from ppmc_verify.sim.simulate import simulate_batch
 
     br = simulate_batch(GS, "II", "ppc", {"load_scale": [1.0, 0.5]}, duration=0.2)
     assert not br.applicable.any()
@@ -338,7 +338,7 @@ def test_batch_reports_ppc_not_applicable_in_case_ii() -> None:
 
 
 def test_ppc_ill_defined_instant_and_hold_rule() -> None:
-    from ppmc_verify.scenarios import LoadProfile, Scenario
+    from ppmc_verify.sim.scenarios import LoadProfile, Scenario
 
     # a load kick at t = 2 s pushes the error out of a tight envelope
     tight = GS.with_updates(**{"performance.p1.p_inf": 0.01, "performance.p2.p_inf": 0.01})

@@ -22,11 +22,11 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from ppmc_verify import sweep as S
+from ppmc_verify.sweep import run as S
 from ppmc_verify.cli import app
 from ppmc_verify.errors import GainSetError, InputError
-from ppmc_verify.executors import LocalExecutor, SerialExecutor
-from ppmc_verify.gainset import default_gainset
+from ppmc_verify.sweep.executors import LocalExecutor, SerialExecutor
+from ppmc_verify.theory.gainset import default_gainset
 
 GRID_SPEC = """
 name = "toy"
@@ -200,7 +200,7 @@ def test_local_process_pool_equals_serial(toy, tmp_path):
 
 def test_dask_local_cluster_equals_local_run(toy, tmp_path):
     distributed = pytest.importorskip("distributed")
-    from ppmc_verify.executors import DaskExecutor
+    from ppmc_verify.sweep.executors import DaskExecutor
 
     spec = S.loads_sweep_spec(RANDOM_SPEC)
     S.run_sweep(spec, out=tmp_path / "local.csv", executor=SerialExecutor())
@@ -274,7 +274,7 @@ def test_killed_subprocess_resumes(tmp_path):
         import sys, time
         sys.path.insert(0, {str(Path(__file__).parent)!r})
         import test_sweep as T
-        from ppmc_verify import sweep as S
+        from ppmc_verify.sweep import run as S
         def slow(spec):
             ev = T._toy(spec)
             def evaluate(g, s, p):
@@ -399,7 +399,7 @@ delta0 = { list = [100, 8000] }
 
 
 def test_conditions_sweep_equals_check_conditions(tmp_path):
-    conditions = pytest.importorskip("ppmc_verify.conditions")
+    conditions = pytest.importorskip("ppmc_verify.theory.conditions")
     from ppmc_verify.status import Status
 
     spec = S.loads_sweep_spec(STAGE_GRID)
@@ -425,7 +425,7 @@ def test_conditions_sweep_equals_check_conditions(tmp_path):
 
 
 def test_conditions_block_size_does_not_change_results(tmp_path):
-    pytest.importorskip("ppmc_verify.conditions")
+    pytest.importorskip("ppmc_verify.theory.conditions")
     a = S.loads_sweep_spec(STAGE_GRID)
     b = S.loads_sweep_spec(STAGE_GRID + "\n")
     object.__setattr__(b, "chunk_size", 1)  # one point per numpy pass
@@ -447,12 +447,12 @@ variants = ["restricted-jr", "restricted-pd", "common"]
 
 
 def test_lmi_sweep_equals_synthesize_per_point_and_dask_equals_local(tmp_path):
-    lmi = pytest.importorskip("ppmc_verify.lmi")
+    lmi = pytest.importorskip("ppmc_verify.lmi.synthesis")
     distributed = pytest.importorskip("distributed")
     import warnings
 
-    from ppmc_verify.executors import DaskExecutor
-    from ppmc_verify.model import build_model
+    from ppmc_verify.sweep.executors import DaskExecutor
+    from ppmc_verify.theory.model import build_model
 
     spec = S.loads_sweep_spec(LMI_GRID)
     with LocalExecutor(2) as ex:
@@ -501,8 +501,8 @@ duration = 1.0
 
 
 def test_simulation_sweep_equals_simulate_per_point(tmp_path):
-    simulate_mod = pytest.importorskip("ppmc_verify.simulate")
-    from ppmc_verify.scenarios import BUILTIN_CASES, LoadProfile
+    simulate_mod = pytest.importorskip("ppmc_verify.sim.simulate")
+    from ppmc_verify.sim.scenarios import BUILTIN_CASES, LoadProfile
     import dataclasses
 
     spec = S.loads_sweep_spec(SIM_GRID)
@@ -520,7 +520,7 @@ def test_simulation_sweep_equals_simulate_per_point(tmp_path):
 
 
 def test_real_conditions_sweep_interrupted_and_resumed(monkeypatch, tmp_path):
-    pytest.importorskip("ppmc_verify.conditions")
+    pytest.importorskip("ppmc_verify.theory.conditions")
     calls: list[int] = []
 
     def counting(spec):
@@ -568,12 +568,12 @@ duration = 1.2
 
 
 def test_batched_simulation_sweep_matches_single_variant_batches_and_simulate(tmp_path):
-    sim = pytest.importorskip("ppmc_verify.simulate")
+    sim = pytest.importorskip("ppmc_verify.sim.simulate")
     if not hasattr(sim, "simulate_batch"):
         pytest.skip("simulate_batch not available")
     import dataclasses
 
-    from ppmc_verify.scenarios import BUILTIN_CASES, LoadProfile
+    from ppmc_verify.sim.scenarios import BUILTIN_CASES, LoadProfile
 
     spec = S.loads_sweep_spec(BATCH_SIM)
     assert S.simulation_batch_plan(spec)[0] and spec.block_size == 64
@@ -602,7 +602,7 @@ def test_batched_simulation_sweep_matches_single_variant_batches_and_simulate(tm
 def test_cli_scheduler_on_a_2_process_dask_cluster_equals_local(tmp_path):
     """Real worker processes (the spec, the tasks and the rows cross process boundaries)."""
     distributed = pytest.importorskip("distributed")
-    pytest.importorskip("ppmc_verify.conditions")
+    pytest.importorskip("ppmc_verify.theory.conditions")
     spec_path = tmp_path / "s.toml"
     spec_path.write_text(STAGE_GRID.replace('compute = ["conditions"]', 'compute = ["conditions"]\nchunk_size = 7'))
     r = CliRunner().invoke(app, ["sweep", str(spec_path), "--out", str(tmp_path / "local.csv"), "--workers", "2"])
@@ -618,7 +618,7 @@ def test_cli_scheduler_on_a_2_process_dask_cluster_equals_local(tmp_path):
     assert (tmp_path / "local.csv").read_bytes() == (tmp_path / "dask.csv").read_bytes()
     r = CliRunner().invoke(app, ["sweep", str(spec_path), "--scheduler", "localhost:8786"])
     assert r.exit_code == 2 and "tcp://HOST:PORT" in r.stderr
-    from ppmc_verify.executors import DaskExecutor
+    from ppmc_verify.sweep.executors import DaskExecutor
 
     with pytest.raises(InputError, match="cannot connect"):
         DaskExecutor("tcp://127.0.0.1:1", timeout=1.0)
@@ -677,7 +677,7 @@ def _suicide(spec):
 
 
 def test_dead_worker_is_an_executor_error_and_the_sweep_resumes(monkeypatch, tmp_path):
-    from ppmc_verify.executors import ExecutorError
+    from ppmc_verify.sweep.executors import ExecutorError
 
     monkeypatch.setitem(S.EVALUATORS, "conditions", _suicide)
     spec = S.loads_sweep_spec('compute = "conditions"\nchunk_size = 2\n[axes]\nk1 = { linspace = [100, 200, 10] }')

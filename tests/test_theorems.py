@@ -8,14 +8,14 @@ import sys
 
 import pytest
 
-from ppmc_verify import checker
-from ppmc_verify.certificate import build_certificate
-from ppmc_verify.conditions import check_conditions
-from ppmc_verify.gainset import default_gainset
-from ppmc_verify.lmi import certify_variants
-from ppmc_verify.model import build_model
+from ppmc_verify.checker import core as checker
+from ppmc_verify.certificate.format import build_certificate
+from ppmc_verify.theory.conditions import check_conditions
+from ppmc_verify.theory.gainset import default_gainset
+from ppmc_verify.lmi.synthesis import certify_variants
+from ppmc_verify.theory.model import build_model
 from ppmc_verify.status import Status, combine
-from ppmc_verify.theorems import ADMISSIBLE, check_theorems, lmi_rows
+from ppmc_verify.theory.theorems import ADMISSIBLE, check_theorems, lmi_rows
 
 
 @pytest.fixture(scope="module")

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from ppmc_verify.certificate import load_certificate
+from ppmc_verify.certificate.format import load_certificate
 from ppmc_verify.status import Status
-from ppmc_verify.validate import validate_certificate
+from ppmc_verify.sim.validate import validate_certificate
 
 CERT = Path(__file__).resolve().parents[1] / "certificates" / "paper-pmsm.json"
 

@@ -14,8 +14,8 @@ from typing import Any, TypeVar
 import typer
 from rich.console import Console
 
-from ..errors import PpmcError
-from ..gainset import GainSet, load_gainset
+from ppmc_verify.errors import PpmcError
+from ppmc_verify.theory.gainset import GainSet, load_gainset
 
 app = typer.Typer(
     name="ppmc-verify",
@@ -99,7 +99,7 @@ FORCE_OPT = typer.Option(False, "--force", help="Replace existing output files."
 
 def _print_version(value: bool) -> None:
     if value:
-        from .. import __version__
+        from ppmc_verify import __version__
 
         console.print(f"ppmc-verify {__version__}", markup=False)
         raise typer.Exit(EXIT_OK)

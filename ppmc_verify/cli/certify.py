@@ -8,9 +8,9 @@ from pathlib import Path
 import typer
 from rich.table import Table
 
-from ..checker import check_file
-from ..fileio import check_writable
-from ..pwa import load_pwa
+from ppmc_verify.checker.core import check_file
+from ppmc_verify.fileio import check_writable
+from ppmc_verify.theory.pwa import load_pwa
 from ._app import EXIT_FAIL, EXIT_INPUT, EXIT_OK, FORCE_OPT, GAINSET_ARG, JSON_OPT, app, console, edge, load, print_json
 
 
@@ -56,7 +56,7 @@ def certify(
     certifies the LMIs only.  Exit 0: certified (found and passed the exact check);
     1: not certified; 2: bad input.
     """
-    from ..certificate import certify as run, write_mat
+    from ppmc_verify.certificate.format import certify as run, write_mat
 
     if pwa is not None and gainset is not None:
         raise typer.BadParameter("give either a GAINSET or --pwa, not both")
@@ -72,7 +72,7 @@ def certify(
     if outcome.certificate is not None and outcome.success:
         certificate = outcome.certificate
         if validate and system is None:
-            from ..validate import validate_certificate
+            from ppmc_verify.sim.validate import validate_certificate
 
             validation = validate_certificate(certificate, gs)
             certificate = certificate.with_validation(validation.to_dict())
@@ -145,7 +145,7 @@ def check_cert(
     disagree then makes the exit code 1.  Exit 0: valid; 1: invalid (names the first failing
     inequality); 2: unreadable or malformed.
     """
-    from ..errors import PpmcError
+    from ppmc_verify.errors import PpmcError
 
     try:
         res = check_file(file)
@@ -160,8 +160,8 @@ def check_cert(
     stored = _stored_validation(file)
     rerun = None
     if simulate and res.success:
-        from ..certificate import load_certificate
-        from ..validate import validate_certificate
+        from ppmc_verify.certificate.format import load_certificate
+        from ppmc_verify.sim.validate import validate_certificate
 
         rerun = validate_certificate(load_certificate(file)).to_dict()
     failed_rerun = rerun is not None and rerun.get("status") == "fails"

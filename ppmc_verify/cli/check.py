@@ -1,7 +1,7 @@
 """`ppmc-verify check`: the Theorem 1/2 gain conditions as a verdict table.
 
-The command only presents :func:`ppmc_verify.theorems.check_theorems`: the gain
-conditions of :mod:`ppmc_verify.conditions` plus the LMI rows "(29)".
+The command only presents :func:`ppmc_verify.theory.theorems.check_theorems`: the gain
+conditions of :mod:`ppmc_verify.theory.conditions` plus the LMI rows "(29)".
 Exit code 0 when every condition in the verdict holds, 1 otherwise, 2 on bad input.
 """
 
@@ -16,10 +16,10 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from ..model import build_model
-from ..status import Status
+from ppmc_verify.theory.model import build_model
+from ppmc_verify.status import Status
 if TYPE_CHECKING:  # the stages (cvxpy, control) are imported only when the command runs
-    from ..conditions import ConditionResult, ConditionsReport
+    from ppmc_verify.theory.conditions import ConditionResult, ConditionsReport
 from ._app import EXIT_FAIL, EXIT_OK, GAINSET_ARG, JSON_OPT, app, console, edge, load, print_json
 
 _STYLE = {Status.HOLDS: "green", Status.FAILS: "red", Status.NOT_ESTABLISHED: "yellow", Status.SKIPPED: "dim"}
@@ -91,7 +91,7 @@ def check(
     lmi: bool = typer.Option(True, "--lmi/--no-lmi", help="Also solve and exactly check the LMIs (29)."),
 ) -> None:
     """Theorem 1/2: (17), sigma1+sigma2 >= 0, initial state, (28), LMIs (29); exit 0 all hold, 1 some fail."""
-    from ..theorems import check_theorems
+    from ppmc_verify.theory.theorems import check_theorems
 
     report = check_theorems(build_model(load(gainset)), lmi=lmi)
     if json_output:

@@ -10,8 +10,8 @@ import typer
 from rich.markup import escape
 from rich.table import Table
 
-from ..fileio import atomic_write, check_writable
-from ..model import build_model
+from ppmc_verify.fileio import atomic_write, check_writable
+from ppmc_verify.theory.model import build_model
 from ._app import EXIT_OK, FORCE_OPT, GAINSET_ARG, JSON_OPT, app, console, edge, load, print_json
 
 
@@ -49,7 +49,7 @@ def derive(
     """The KKT derivation of the PPMC-QP (21): law (24), regions (25), closed loop (26)-(27), with proofs."""
     if pwa_out is not None:
         check_writable([pwa_out], force=force)  # refuse before any work
-    from ..closedloop import closed_loop  # sympy: imported only when the command runs
+    from ppmc_verify.theory.closedloop import closed_loop  # sympy: imported only when the command runs
 
     cl = closed_loop(build_model(load(gainset)))
     D = cl.derivation

@@ -28,7 +28,7 @@ def report(
     json_output: bool = JSON_OPT,
 ) -> None:
     """The whole pipeline into one verification report (HTML and PDF)."""
-    from ..fileio import check_writable
+    from ppmc_verify.fileio import check_writable
     from ..report import build_report, default_paths, write_report
     from ..report.build import STAGE_NAMES
 

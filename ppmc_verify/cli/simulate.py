@@ -1,6 +1,6 @@
 """`ppmc-verify simulate`: PMSM runs of Cases I-III (or a scenario file), metrics, traces, sampled-data radii.
 
-Presents :func:`ppmc_verify.simulate.run_cases`.  Traces go to ``--out DIR`` as one
+Presents :func:`ppmc_verify.sim.simulate.run_cases`.  Traces go to ``--out DIR`` as one
 CSV (header row, SI units) or NPZ per run, named ``case-<case>_<controller>[_continuous]``.
 Exit code 0, or 2 on bad input (including an existing trace file without --force).
 """
@@ -18,10 +18,10 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from ..errors import InputError
-from ..fileio import atomic_write, check_writable
+from ppmc_verify.errors import InputError
+from ppmc_verify.fileio import atomic_write, check_writable
 if TYPE_CHECKING:  # the stage (scipy, sympy) is imported only when the command runs
-    from ..simulate import CaseRuns, SimulationResult
+    from ppmc_verify.sim.simulate import CaseRuns, SimulationResult
 from ._app import EXIT_OK, FORCE_OPT, GAINSET_ARG, JSON_OPT, app, console, edge, load, print_json, progress, show_progress
 
 _UNITS = {"t": "s", "theta": "rad", "omega": "rad/s", "e": "rad", "e_dot": "rad/s", "u_cmd": "A", "u_applied": "A",
@@ -126,7 +126,7 @@ def simulate_cmd(
     if changes:
         gs = gs.with_updates(**changes)
     cases = ["I", "II", "III"] if case.lower() == "all" else [case]
-    from ..simulate import CONTROLLERS, run_cases
+    from ppmc_verify.sim.simulate import CONTROLLERS, run_cases
 
     ctrls = list(CONTROLLERS) if controller.lower() == "all" else [controller.lower()]
     for c in ctrls:

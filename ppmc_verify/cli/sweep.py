@@ -56,11 +56,11 @@ def sweep(
     seed: Optional[int] = typer.Option(None, "--seed", help="With --campaign and no SPEC: master seed (default 2026)."),
     json_output: bool = JSON_OPT,
 ) -> None:
-    from ..campaign import default_campaign_spec, summarise_campaign
-    from ..errors import InputError
-    from ..executors import make_executor
-    from ..fileio import check_writable
-    from ..sweep import count_done, load_sweep_spec, map_paths, run_sweep, write_maps
+    from ppmc_verify.sweep.campaign import default_campaign_spec, summarise_campaign
+    from ppmc_verify.errors import InputError
+    from ppmc_verify.sweep.executors import make_executor
+    from ppmc_verify.fileio import check_writable
+    from ppmc_verify.sweep.run import count_done, load_sweep_spec, map_paths, run_sweep, write_maps
 
     gs = load(gainset)
     if spec is None:

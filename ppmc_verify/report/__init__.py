@@ -47,7 +47,7 @@ def write_report(
 
     The certificate is written only when the model holds one (``model.certificate_json``).
     """
-    from ..fileio import atomic_write, check_writable
+    from ppmc_verify.fileio import atomic_write, check_writable
 
     cert_path = certificate if (certificate is not None and model.certificate_json is not None) else None
     check_writable([p for p in (html, pdf, cert_path) if p is not None], force=force)

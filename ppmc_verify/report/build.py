@@ -28,9 +28,9 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ..gainset import GainSet, load_gainset
-from ..model import ExpSum, Model, build_model
-from ..status import Status, combine
+from ppmc_verify.theory.gainset import GainSet, load_gainset
+from ppmc_verify.theory.model import ExpSum, Model, build_model
+from ppmc_verify.status import Status, combine
 from . import figures as F
 
 # --------------------------------------------------------------------------- the report model
@@ -264,9 +264,16 @@ class StageUnavailable(Exception):
     """A stage's module has not landed (or lacks the function the report needs)."""
 
 
+_STAGE_MODULES = {
+    "conditions": "theory.conditions", "derivation": "theory.derivation", "closedloop": "theory.closedloop",
+    "certificate": "certificate.format", "lmi": "lmi.synthesis", "checker": "checker.core",
+    "simulate": "sim.simulate", "scenarios": "sim.scenarios", "sampled": "sim.sampled", "validate": "sim.validate",
+}
+
+
 def _import(modname: str, *attrs: str) -> Any:
     """Import ``ppmc_verify.<modname>`` and check it has ``attrs``; else :class:`StageUnavailable`."""
-    full = f"ppmc_verify.{modname}"
+    full = f"ppmc_verify.{_STAGE_MODULES.get(modname, modname)}"
     try:
         mod = importlib.import_module(full)
     except ModuleNotFoundError as exc:
@@ -439,7 +446,7 @@ def _spread_duration(ctx: _Ctx) -> float:
 
 def _validate_task(cert_data: dict[str, Any], gs: GainSet, spread_duration: float) -> Any:
     """Certificate validation by simulation (issue 5's validate stage); top level for worker processes."""
-    val = importlib.import_module("ppmc_verify.validate")
+    val = importlib.import_module("ppmc_verify.sim.validate")
     return val.validate_certificate(cert_data, gs, spread_duration=spread_duration)
 
 
@@ -462,8 +469,8 @@ def _simulate_group(gs: GainSet, pairs: tuple[tuple[str, str], ...], duration_sc
 
     Top level so that worker processes can run it.
     """
-    sim = importlib.import_module("ppmc_verify.simulate")
-    scen = importlib.import_module("ppmc_verify.scenarios")
+    sim = importlib.import_module("ppmc_verify.sim.simulate")
+    scen = importlib.import_module("ppmc_verify.sim.scenarios")
     out: list[tuple[str, str, Any, str | None]] = []
     for case, ctrl in pairs:
         scn = scen.builtin_case(case)
@@ -474,7 +481,7 @@ def _simulate_group(gs: GainSet, pairs: tuple[tuple[str, str], ...], duration_sc
     if any(ctrl == "ppc" for _, ctrl in pairs):
         # note 11's re-derivation report: cached in this process by the PPC runs, so nearly free here
         try:
-            from ..ppc_derivation import ppc_derivation_report
+            from ppmc_verify.theory.ppc_derivation import ppc_derivation_report
 
             out.append(("*", "ppc-derivation", ppc_derivation_report(), None))
         except Exception as exc:
@@ -858,7 +865,7 @@ def certificate_json(outcome: Any, validation: Any = None) -> str | None:
 
 def _lmi_block_eigs(cert: Any) -> dict[str, float]:
     """Smallest eigenvalue (float) of every LMI block of the certificate, re-derived by the checker's own code."""
-    from .. import checker as ck
+    from ppmc_verify.checker import core as ck
 
     sysx = cert.system()
     V = cert.exact_variables()
@@ -1319,7 +1326,7 @@ def _interpretation_notes(ctx: _Ctx) -> list[tuple[int, str, str]]:
         try:
             ppc = ctx.results.get("_ppc_report")
             if ppc is None:
-                from ..ppc_derivation import ppc_derivation_report
+                from ppmc_verify.theory.ppc_derivation import ppc_derivation_report
 
                 ppc = ppc_derivation_report()
             out.append((11, "The classic PPC (31)", "Re-derived with sympy from η, r, a1, a2: " + str(ppc.get("message", ""))))
@@ -1533,7 +1540,7 @@ def _cert_info(ctx: _Ctx) -> dict[str, Any]:
     if out is None or out.certificate is None:
         why = "no certificate is available" if out is None else f"no certificate ({out.message})"
         return {"V": None, "why": why}
-    from ..certificate import lyapunov_value
+    from ppmc_verify.certificate.format import lyapunov_value
 
     cert = out.certificate
     s1 = float(ctx.model.sigma1.limit)
@@ -1664,7 +1671,7 @@ def build_report(
         *not established* verdict.  Raises :class:`~ppmc_verify.errors.InputError`
         for a bad gain set or option.
     """
-    from ..errors import InputError
+    from ppmc_verify.errors import InputError
 
     if not (isinstance(duration_scale, (int, float)) and math.isfinite(duration_scale) and 0 < duration_scale <= 1.0):
         raise InputError(f"duration_scale = {duration_scale!r}: must be a number in (0, 1]")

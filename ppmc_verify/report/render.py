@@ -19,7 +19,7 @@ from typing import Any
 from jinja2 import Environment, PackageLoader, StrictUndefined, select_autoescape
 from markupsafe import Markup
 
-from ..status import Status
+from ppmc_verify.status import Status
 from .build import ReportModel
 
 

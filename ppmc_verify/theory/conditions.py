@@ -3,7 +3,7 @@
 Every "for all t >= 0" condition of the paper is an inequality between finite
 sums of exponentials (the performance functions (7), the estimation-error bound
 eps(t) of (11)).  Writing it as ``f(t) = lhs(t) - rhs(t) >= 0`` (or ``> 0``)
-with ``f = sum_j c_j exp(-r_j t)`` (an :class:`~ppmc_verify.model.ExpSum`), the
+with ``f = sum_j c_j exp(-r_j t)`` (an :class:`~ppmc_verify.theory.model.ExpSum`), the
 infimum of f over [0, inf) is attained at t = 0, at a stationary point of f, or
 approached as t -> inf (the limit ``c_0`` of the rate-0 term).  The stationary
 points are found by *root isolation*, not on a time grid (design.md note 2):
@@ -58,10 +58,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .errors import InputError, SolverError
-from .gainset import GainSet
-from .model import ExpSum, Model, build_model, linear_combination
-from .status import Status, combine
+from ppmc_verify.errors import InputError, SolverError
+from ppmc_verify.theory.gainset import GainSet
+from ppmc_verify.theory.model import ExpSum, Model, build_model, linear_combination
+from ppmc_verify.status import Status, combine
 
 __all__ = [
     "Infimum",
@@ -721,7 +721,7 @@ def check_conditions(model: Model | GainSet, *, fixes: bool = True) -> Condition
     Parameters
     ----------
     model : Model or GainSet
-        The model (from :func:`~ppmc_verify.model.build_model`) or a gain set.
+        The model (from :func:`~ppmc_verify.theory.model.build_model`) or a gain set.
     fixes : bool
         For failing rows, compute limit values of single parameters (delta0, delta1,
         the disturbance scale, L, and m for (28)) by monotone bisection.

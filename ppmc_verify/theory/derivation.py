@@ -40,7 +40,7 @@ from typing import Any
 
 import sympy as sp
 
-from .status import Status
+from ppmc_verify.status import Status
 
 __all__ = [
     "DerivationCheck",

@@ -4,7 +4,7 @@ An executor runs a picklable function over a list of tasks and yields the
 results **as they complete** (in any order).  The sweep stage never relies on
 the order: every task carries the ids of its points and every point its own
 seed, so a result never depends on which worker ran it or when
-(:mod:`ppmc_verify.sweep`).  That is what makes the three executors give
+(:mod:`ppmc_verify.sweep.run`).  That is what makes the three executors give
 identical tables for the same spec.
 
 * :class:`SerialExecutor` -- in the calling process (``workers = 1``); used by
@@ -21,7 +21,7 @@ import os
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any, Protocol
 
-from .errors import InputError, PpmcError
+from ppmc_verify.errors import InputError, PpmcError
 
 
 class ExecutorError(PpmcError, RuntimeError):

@@ -1,6 +1,6 @@
 """LMI synthesis of piecewise quadratic Lyapunov functions (29) -- cvxpy + Clarabel.
 
-Generic over :class:`~ppmc_verify.pwa.PWASystem` (Johansson & Rantzer 1998,
+Generic over :class:`~ppmc_verify.theory.pwa.PWASystem` (Johansson & Rantzer 1998,
 Theorem 1).  For every mode j with basis S_j (``xbar = S_j z``), region
 ``E_j xbar >= 0`` and ``P_j = F_j^T T F_j`` with one symmetric T (continuity of
 V is structural: the F_j of the system agree on the boundaries)::
@@ -27,7 +27,7 @@ Numerics (design.md note 7)
   set, not the max-margin point at its edge).
 * **Believing the solver.**  Only Clarabel's ``optimal`` counts (one status
   table, :data:`SOLVER_STATUS`); the rounded certificate is re-checked exactly
-  by :func:`ppmc_verify.checker.check_system` in original coordinates before it
+  by :func:`ppmc_verify.checker.core.check_system` in original coordinates before it
   is reported as a certificate.
 * **Infeasibility is a claim.**  When no positive margin exists the tool looks
   for an exact *structural direction*: a vector v (kernels of F_j S_j, A_j S_j,
@@ -57,9 +57,9 @@ from typing import Any, Literal
 
 import numpy as np
 
-from . import checker as ck
-from .pwa import Boundary, Mode, PWASystem
-from .status import Status
+from ppmc_verify.checker import core as ck
+from ppmc_verify.theory.pwa import Boundary, Mode, PWASystem
+from ppmc_verify.status import Status
 
 __all__ = [
     "SOLVER_STATUS",
@@ -383,7 +383,7 @@ class SynthesisResult:
     scaling : the :class:`Scaling` used.
     structural_direction : for a structural infeasibility: the LMI, the exact vector v, the explanation.
     infeasibility : otherwise, the Farkas certificate of the solver and its residuals.
-    check : the exact check (:class:`ppmc_verify.checker.CheckResult`) of the certificate.
+    check : the exact check (:class:`ppmc_verify.checker.core.CheckResult`) of the certificate.
     """
 
     status: Status
@@ -826,10 +826,10 @@ VARIANTS = ("literal", "restricted-pd", "restricted-jr", "common")
 
 
 def ppmc_pwa(model: Any, variant: str) -> PWASystem:
-    """The PPMC closed loop in PWA form: from :mod:`ppmc_verify.closedloop` when present."""
+    """The PPMC closed loop in PWA form: from :mod:`ppmc_verify.theory.closedloop` when present."""
     base = "literal" if variant == "literal" else "restricted"
     try:
-        from .closedloop import closed_loop
+        from ppmc_verify.theory.closedloop import closed_loop
     except ImportError:  # pragma: no cover - the derivation stage is absent
         closed_loop = None
     if closed_loop is not None:

@@ -36,12 +36,12 @@ from typing import Any
 
 import numpy as np
 
-from .controllers import DiscreteObserver, TimeFunctions, make_controller, observer_rhs
-from .errors import InputError
-from .gainset import GainSet
-from .model import Model, build_model
-from .plant import PmsmPlantParameters, sample_plant
-from .scenarios import Scenario, resolve_scenario
+from ppmc_verify.sim.controllers import DiscreteObserver, TimeFunctions, make_controller, observer_rhs
+from ppmc_verify.errors import InputError
+from ppmc_verify.theory.gainset import GainSet
+from ppmc_verify.theory.model import Model, build_model
+from ppmc_verify.sim.plant import PmsmPlantParameters, sample_plant
+from ppmc_verify.sim.scenarios import Scenario, resolve_scenario
 
 CONTROLLERS = ("baseline", "ppmc", "ppc")
 DIVERGENCE_E = 1e3
@@ -575,8 +575,8 @@ def run_cases(
 
     ``progress(n)`` is called after each run (for a progress bar).
     """
-    from .ppc_derivation import ppc_derivation_report
-    from .sampled import sampled_data_analysis
+    from ppmc_verify.theory.ppc_derivation import ppc_derivation_report
+    from ppmc_verify.sim.sampled import sampled_data_analysis
 
     scns = [resolve_scenario(c) for c in cases]
     for c in controllers:
@@ -674,8 +674,8 @@ def simulate_batch(
     variant/sample with sigma1 + sigma2 < 0 or a binding current bound to that variant's
     ``ClosedLoop.law``.  The continuous-time mode is not batched.
     """
-    from .closedloop import closed_loop
-    from .ppc_derivation import ppc_functions
+    from ppmc_verify.theory.closedloop import closed_loop
+    from ppmc_verify.theory.ppc_derivation import ppc_functions
 
     scn, base = _resolve_inputs(scenario, controller, options, overrides)
     if base.continuous:
@@ -716,7 +716,7 @@ def simulate_batch(
     Phi = np.empty((N, 2, 2))
     Gam = np.empty((N, 2))
     C = np.empty((N, 2, 3 * S))
-    from .plant import rk4_substep_maps
+    from ppmc_verify.sim.plant import rk4_substep_maps
 
     for i, p in enumerate(plants):
         A, Bi, BT = p.matrices()

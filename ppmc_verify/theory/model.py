@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .gainset import GainSet, GenericPlant, PmsmPlant
+from ppmc_verify.theory.gainset import GainSet, GenericPlant, PmsmPlant
 
 
 @dataclass(frozen=True)

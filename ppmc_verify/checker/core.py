@@ -49,8 +49,8 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
-from .errors import CertificateFormatError
-from .status import Status
+from ppmc_verify.errors import CertificateFormatError
+from ppmc_verify.status import Status
 
 CERT_FORMAT = "ppmc-verify/certificate"
 CERT_VERSION = 1

@@ -8,11 +8,11 @@ point what the spec asks for:
 
 * ``conditions`` -- the Theorem 1/2 verdicts and margins ((17) i=1,2,
   sigma-sum, (28) i=1,2, the smallest m, x(0) in C-bar) through the vectorised
-  :func:`ppmc_verify.conditions.check_conditions_batch` (:func:`conditions_evaluator`);
+  :func:`ppmc_verify.theory.conditions.check_conditions_batch` (:func:`conditions_evaluator`);
 * ``lmi`` -- LMI certification of (29) per variant, every certificate checked
   exactly in rational arithmetic by the stage; one compiled cvxpy problem per
   structure and worker process (:func:`lmi_evaluator`);
-* ``simulation`` -- the metrics of :func:`ppmc_verify.simulate.simulate`, or of
+* ``simulation`` -- the metrics of :func:`ppmc_verify.sim.simulate.simulate`, or of
   ``simulate_batch`` when every axis can be batched (:func:`simulation_evaluator`).
 
 Table columns: ``point_id``, one column per axis (its dotted key), ``status``
@@ -76,7 +76,7 @@ Spec file (TOML)
     diagnose = false                    # search infeasibility evidence (slower)
 
     [campaign]                          # makes it a robustness campaign
-    metric = "max_violation"            # (ppmc_verify.campaign)
+    metric = "max_violation"            # (ppmc_verify.sweep.campaign)
     threshold = 0.0
     confidence = 0.95
     method = "exact"                    # Clopper-Pearson | "wilson"
@@ -110,10 +110,10 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ExpressionError, GainSetError, InputError, PpmcError
-from .gainset import GainSet, default_gainset
-from .fileio import parse_toml, read_text_file
-from .safe_expr import evaluate_number
+from ppmc_verify.errors import ExpressionError, GainSetError, InputError, PpmcError
+from ppmc_verify.theory.gainset import GainSet, default_gainset
+from ppmc_verify.fileio import parse_toml, read_text_file
+from ppmc_verify.safe_expr import evaluate_number
 
 SWEEP_FORMAT = "ppmc-verify/sweep"
 SWEEP_FORMAT_VERSION = 1
@@ -271,7 +271,7 @@ class SweepSpec:
         data.pop("maps")
         if "simulation" in self.compute:  # the path (batched or not) changes the digits
             data["simulation_batched"] = simulation_batch_plan(self)[0]
-        from . import __version__
+        from ppmc_verify import __version__
 
         data["format"] = [SWEEP_FORMAT, SWEEP_FORMAT_VERSION, __version__]  # another tool version: other digits
         data["gainset_sha256"] = None if gainset is None else gainset.sha256()
@@ -705,7 +705,7 @@ _GAINSET_CACHE: dict[str, GainSet] = {}
 
 
 def _base_gainset(data: dict[str, Any]) -> GainSet:
-    from .gainset import gainset_from_dict, gainset_sha256
+    from ppmc_verify.theory.gainset import gainset_from_dict, gainset_sha256
 
     key = gainset_sha256(data)
     gs = _GAINSET_CACHE.get(key)
@@ -1056,7 +1056,7 @@ def run_sweep(
         A ``.parquet`` name writes Parquet at the end (needs pyarrow), with
         the CSV journal beside it as ``NAME.parquet.partial.csv``.
     executor
-        :mod:`ppmc_verify.executors` object; default: in-process serial.
+        :mod:`ppmc_verify.sweep.executors` object; default: in-process serial.
     resume, force
         With an existing ``out`` of the same spec: continue it (``resume``),
         or start over (``force``).  A file of another spec is refused unless
@@ -1073,7 +1073,7 @@ def run_sweep(
     SweepResult
         ``complete`` is true when every point is in the table.
     """
-    from .executors import SerialExecutor
+    from ppmc_verify.sweep.executors import SerialExecutor
 
     gs = gainset or default_gainset()
     spec_hash = spec.sha256(gs)
@@ -1156,7 +1156,7 @@ def run_sweep(
             _write_parquet(final_path, columns, ordered)
             journal.unlink(missing_ok=True)
         elif journal.read_text(encoding="utf-8") != text:
-            from .fileio import atomic_write
+            from ppmc_verify.fileio import atomic_write
 
             atomic_write(journal, text, force=True)
     status_j = columns.index("status")
@@ -1233,7 +1233,7 @@ def write_maps(
     InputError
         If the spec has no ``[maps]`` table, or a file exists and not ``force``.
     """
-    from .fileio import atomic_write, check_writable
+    from ppmc_verify.fileio import atomic_write, check_writable
 
     if spec.maps is None:
         raise InputError(f"sweep spec '{spec.name}': maps need a [maps] table with x and y axes")
@@ -1370,7 +1370,7 @@ def _missing_stage(kind: str, module: str, exc: BaseException) -> InputError:
 
 
 COND_KEYS = ("17_1", "17_2", "sigma", "28_1", "28_2")
-"""Conditions of :func:`ppmc_verify.conditions.check_conditions_batch`: (17) i=1,2, sigma-sum, (28) i=1,2."""
+"""Conditions of :func:`ppmc_verify.theory.conditions.check_conditions_batch`: (17) i=1,2, sigma-sum, (28) i=1,2."""
 
 _COND_EQ = {"17_1": ("(17)", 1), "17_2": ("(17)", 2), "sigma": ("sigma-sum", None), "28_1": ("(28)", 1), "28_2": ("(28)", 2)}
 
@@ -1378,7 +1378,7 @@ _COND_EQ = {"17_1": ("(17)", 1), "17_2": ("(17)", 2), "sigma": ("sigma-sum", Non
 def _x0_in_C_bar(model: Any) -> bool:
     """h1(0), h2(0) of (12) and phi1(0), psi1(0) of (13) all > 0 at x(0).
 
-    The closed form of :func:`ppmc_verify.conditions.initial_values` with
+    The closed form of :func:`ppmc_verify.theory.conditions.initial_values` with
     p(0) = p0 + p_inf and p'(0) = -a p0 of (7) (its ExpSum path costs a third of a
     conditions sweep); the tests compare it with ``check_conditions``.
     """
@@ -1403,8 +1403,8 @@ def conditions_evaluator(spec: SweepSpec) -> Evaluator:
     of lhs - rhs), ``cond.worst_t_c`` [s] (inf: the limit t -> inf).
     """
     try:
-        from .conditions import batch_params, check_conditions_batch
-        from .model import build_model
+        from ppmc_verify.theory.conditions import batch_params, check_conditions_batch
+        from ppmc_verify.theory.model import build_model
     except ImportError as exc:  # pragma: no cover - the stage is part of the package
         raise _missing_stage("conditions", "conditions", exc) from None
     cols = ["cond.holds", "cond.theorem1", "cond.m", "cond.x0_in_C_bar"]
@@ -1439,7 +1439,7 @@ LMI_DEFAULT_VARIANTS = ("restricted-jr", "restricted-pd")
 
 
 def _lmi_variants(spec: SweepSpec) -> tuple[str, ...]:
-    from .lmi import VARIANTS
+    from ppmc_verify.lmi.synthesis import VARIANTS
 
     raw = spec.lmi.get("variants", list(LMI_DEFAULT_VARIANTS))
     if isinstance(raw, str):
@@ -1460,7 +1460,7 @@ def _fresh_solver_state() -> None:
     not depend on the worker or the order -- while the expensive compilation
     (seconds) is still done once per process.
     """
-    from . import lmi
+    from ppmc_verify.lmi import synthesis as lmi
 
     for prob in getattr(lmi, "_CACHE", {}).values():
         for attr in ("p1", "p2"):
@@ -1475,7 +1475,7 @@ _LMI_LOCK = threading.Lock()
 def lmi_evaluator(spec: SweepSpec) -> Evaluator:
     """LMI certification of (29) per point, each certificate re-checked exactly.
 
-    Uses :func:`ppmc_verify.lmi.synthesize_ppmc` for each variant of
+    Uses :func:`ppmc_verify.lmi.synthesis.synthesize_ppmc` for each variant of
     ``[lmi].variants`` (default restricted-jr, restricted-pd; also literal,
     common); the compiled cvxpy problem of a structure is built once per worker
     process and re-used.  ``[lmi].diagnose = true`` also searches infeasibility
@@ -1491,8 +1491,8 @@ def lmi_evaluator(spec: SweepSpec) -> Evaluator:
     message of every variant that did not hold).
     """
     try:
-        from .lmi import synthesize_ppmc
-        from .model import build_model
+        from ppmc_verify.lmi.synthesis import synthesize_ppmc
+        from ppmc_verify.theory.model import build_model
     except ImportError as exc:  # pragma: no cover
         raise _missing_stage("lmi", "lmi", exc) from None
     variants = _lmi_variants(spec)
@@ -1563,7 +1563,7 @@ def point_scenario(spec: SweepSpec, point: Point) -> Any:
     """
     import dataclasses
 
-    from .scenarios import LoadProfile, resolve_scenario
+    from ppmc_verify.sim.scenarios import LoadProfile, resolve_scenario
 
     scn = resolve_scenario(str(spec.simulation.get("case", "I")))
     sv = scenario_values(spec, point)
@@ -1603,7 +1603,7 @@ _SIM_SCENARIO_TO_BATCH = {"theta0": "initial.theta", "omega0": "initial.omega", 
 
 
 def simulation_batch_plan(spec: SweepSpec) -> tuple[bool, str]:
-    """Whether the simulations of ``spec`` go through :func:`~ppmc_verify.simulate.simulate_batch`.
+    """Whether the simulations of ``spec`` go through :func:`~ppmc_verify.sim.simulate.simulate_batch`.
 
     Decided from the spec alone (never from a block), so every point of a sweep takes
     the same path.  ``[simulation].batch``: ``"auto"`` (default) batches when every
@@ -1611,7 +1611,7 @@ def simulation_batch_plan(spec: SweepSpec) -> tuple[bool, str]:
     ``initial.*``, which the scenario overrides), ``scenario.theta0/omega0/load_scale``,
     and any key that is constant per group (the other gain-set keys: each distinct
     combination is one batch call) -- and ``continuous`` is false; ``true`` requires it,
-    ``false`` runs :func:`~ppmc_verify.simulate.simulate` point by point.  A sine load
+    ``false`` runs :func:`~ppmc_verify.sim.simulate.simulate` point by point.  A sine load
     (``scenario.load_amplitude/frequency/offset``) changes the scenario per point and is
     not batched.  Returns (batched, reason).
     """
@@ -1621,7 +1621,7 @@ def simulation_batch_plan(spec: SweepSpec) -> tuple[bool, str]:
     if mode is False:
         return False, "simulation.batch = false"
     try:
-        from .simulate import BATCH_KEYS, simulate_batch  # noqa: F401
+        from ppmc_verify.sim.simulate import BATCH_KEYS, simulate_batch  # noqa: F401
     except ImportError:
         reason = "simulate_batch is not available"
         if mode is True:
@@ -1643,8 +1643,8 @@ def simulation_batch_plan(spec: SweepSpec) -> tuple[bool, str]:
 def _batch_rows(gainsets: Sequence[GainSet], spec: SweepSpec, points: Sequence[Point], base: GainSet,
                 controller: str, duration: float | None) -> list[dict[str, Any]]:
     """Simulate a block with simulate_batch: one call per group of equal non-batched values."""
-    from .model import build_model
-    from .simulate import BATCH_KEYS, simulate_batch
+    from ppmc_verify.theory.model import build_model
+    from ppmc_verify.sim.simulate import BATCH_KEYS, simulate_batch
 
     scn = point_scenario(spec, points[0])  # batched specs have no per-point scenario changes
     batched = [k for k in spec.keys if (k in BATCH_KEYS and not k.startswith("initial.")) or
@@ -1690,7 +1690,7 @@ def _batch_rows(gainsets: Sequence[GainSet], spec: SweepSpec, points: Sequence[P
 
 
 def simulation_evaluator(spec: SweepSpec) -> Evaluator:
-    """Simulation metrics per point (:func:`ppmc_verify.simulate.simulate` or ``simulate_batch``).
+    """Simulation metrics per point (:func:`ppmc_verify.sim.simulate.simulate` or ``simulate_batch``).
 
     ``[simulation]``: ``case`` (I, II, III or a scenario TOML; default I),
     ``controller`` (ppmc | baseline | ppc; default ppmc), ``continuous``
@@ -1707,7 +1707,7 @@ def simulation_evaluator(spec: SweepSpec) -> Evaluator:
     the spec.
     """
     try:
-        from .simulate import CONTROLLERS, simulate
+        from ppmc_verify.sim.simulate import CONTROLLERS, simulate
     except ImportError as exc:  # pragma: no cover
         raise _missing_stage("simulation", "simulate", exc) from None
     opt = spec.simulation

@@ -1,11 +1,11 @@
 """The numeric PPMC closed loop of a gain set: matrices (26)-(27), the law (24), the PWA form.
 
 Everything here is *generated* from the symbolic derivation
-(:func:`ppmc_verify.derivation.derive`, sympy ``lambdify``); no formula of
+(:func:`ppmc_verify.theory.derivation.derive`, sympy ``lambdify``); no formula of
 (24)-(27) is retyped.  :func:`closed_loop` evaluates the derived matrices at a
 gain set; :meth:`ClosedLoop.law` is the vectorised control law u*(t, x, d_hat)
 of the QP (21) with its active mode; :meth:`ClosedLoop.pwa` writes the closed
-loop in the generic piecewise-affine form of :mod:`ppmc_verify.pwa`.
+loop in the generic piecewise-affine form of :mod:`ppmc_verify.theory.pwa`.
 
 Infeasible QP (sigma1 + sigma2 < 0, design.md note 1)
 -----------------------------------------------------
@@ -39,10 +39,10 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .derivation import INTERPRETATION, Derivation, derive
-from .errors import InputError
-from .model import ExpSum, Model
-from .pwa import Boundary, Mode, PWASystem
+from ppmc_verify.theory.derivation import INTERPRETATION, Derivation, derive
+from ppmc_verify.errors import InputError
+from ppmc_verify.theory.model import ExpSum, Model
+from ppmc_verify.theory.pwa import Boundary, Mode, PWASystem
 
 __all__ = ["ClosedLoop", "LawOutput", "closed_loop", "FALLBACKS", "VARIANTS"]
 
@@ -298,7 +298,7 @@ class ClosedLoop:
     # ---- the PWA description --------------------------------------------------------------
 
     def pwa(self, variant: Literal["literal", "restricted"] = "restricted") -> PWASystem:
-        """The closed loop (27) as a :class:`~ppmc_verify.pwa.PWASystem`.
+        """The closed loop (27) as a :class:`~ppmc_verify.theory.pwa.PWASystem`.
 
         Parameters
         ----------
@@ -366,7 +366,7 @@ def closed_loop(model: Model) -> ClosedLoop:
 
     Parameters
     ----------
-    model : the model stage's output (:func:`ppmc_verify.model.build_model`).
+    model : the model stage's output (:func:`ppmc_verify.theory.model.build_model`).
 
     Returns
     -------

@@ -22,9 +22,9 @@ from typing import Annotated, Any, Literal, Union
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
 
-from .errors import ExpressionError, GainSetError
-from .fileio import parse_toml, read_text_file
-from .safe_expr import evaluate_number, parse_expression
+from ppmc_verify.errors import ExpressionError, GainSetError
+from ppmc_verify.fileio import parse_toml, read_text_file
+from ppmc_verify.safe_expr import evaluate_number, parse_expression
 
 
 def _number(value: Any) -> Any:

@@ -31,13 +31,13 @@ integrates (8) itself.
 
 PPMC
 ----
-The law is the symbolic KKT solution of (21) from :mod:`ppmc_verify.closedloop`
+The law is the symbolic KKT solution of (21) from :mod:`ppmc_verify.theory.closedloop`
 (``closed_loop(model).law``); no QP is solved per step and the closed form is not
 retyped here.  With ``current_bound_in_qp`` the bound |u| <= i_max is passed to it.
 
 PPC (31)
 --------
-The law and its derivatives are those re-derived by :mod:`ppmc_verify.ppc_derivation`
+The law and its derivatives are those re-derived by :mod:`ppmc_verify.theory.ppc_derivation`
 (the print has a typo, reported there).  eta is defined only for -p1 < x1 < p2.
 **When x1 leaves (-p1, p2) the PPC holds its last valid command** (zero-order hold
 continues, as a DSP whose log() returns NaN would keep the output register); it
@@ -52,7 +52,7 @@ import math
 from dataclasses import dataclass
 from typing import Callable
 
-from .model import ExpSum, Model
+from ppmc_verify.theory.model import ExpSum, Model
 
 
 def scalar_expsum(e: ExpSum) -> Callable[[float], float]:
@@ -141,7 +141,7 @@ class Baseline(Controller):
 
 
 class Ppmc(Controller):
-    """The PPMC-QP (21) through the derived closed-form KKT law of :mod:`ppmc_verify.closedloop`.
+    """The PPMC-QP (21) through the derived closed-form KKT law of :mod:`ppmc_verify.theory.closedloop`.
 
     mode 0: no constraint active (u = v); 1: C1 active; 2: C2 active.
 
@@ -157,8 +157,8 @@ class Ppmc(Controller):
     name = "ppmc"
 
     def __init__(self, model: Model, *, u_bound: float | None = None, exact_law: bool = False) -> None:
-        from .closedloop import closed_loop  # the derivation stage's law
-        from .derivation import GAIN_ARGS, LAW_ARGS
+        from ppmc_verify.theory.closedloop import closed_loop  # the derivation stage's law
+        from ppmc_verify.theory.derivation import GAIN_ARGS, LAW_ARGS
 
         if LAW_ARGS != ("x1", "x2", "f", "d_hat", "p1", "dp1", "ddp1", "p2", "dp2", "ddp2", "epsilon") or \
                 GAIN_ARGS != ("k1", "k2", "l1", "l2", "b"):  # pragma: no cover - interface guard
@@ -210,7 +210,7 @@ class Ppc(Controller):
     name = "ppc"
 
     def __init__(self, model: Model, *, k: float, lam: float, variant: str = "derived") -> None:
-        from .ppc_derivation import ppc_functions
+        from ppmc_verify.theory.ppc_derivation import ppc_functions
 
         if variant not in ("derived", "printed"):
             raise ValueError(f"ppc variant = {variant!r}: must be 'derived' or 'printed'")

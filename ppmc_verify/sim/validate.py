@@ -18,7 +18,7 @@ converged observer (``observer_init = "load"``); the others with d_hat(0) = 0 as
    as a diagnostic.
 
 2. **Theorem 2 (certificate).**  V of (36) from the certificate
-   (:func:`ppmc_verify.certificate.lyapunov_value`) along the true error state, with the
+   (:func:`ppmc_verify.certificate.format.lyapunov_value`) along the true error state, with the
    run's sigma_i(t).  The certificate's ultimate bound (``ultimate_bound``: level c* for
    |e_d| <= eps_inf = delta1/L with sigma_i' -> 0) is the set {V <= c*}.  At samples where
    the bound's assumptions hold at both ends of the sample interval (|e_d| <= eps_inf and
@@ -39,11 +39,11 @@ from typing import Any
 
 import numpy as np
 
-from .gainset import GainSet, PmsmPlant, gainset_from_dict
-from .model import Model
-from .scenarios import BUILTIN_CASES, Scenario
-from .simulate import SimulationResult, model_for, simulate
-from .status import Status
+from ppmc_verify.theory.gainset import GainSet, PmsmPlant, gainset_from_dict
+from ppmc_verify.theory.model import Model
+from ppmc_verify.sim.scenarios import BUILTIN_CASES, Scenario
+from ppmc_verify.sim.simulate import SimulationResult, model_for, simulate
+from ppmc_verify.status import Status
 
 SIGMA_DOT_TOL = 1e-2  # |sigma_i'| <= SIGMA_DOT_TOL * eps_inf counts as "sigma_i' -> 0"
 
@@ -108,13 +108,13 @@ class ValidationResult:
 
     def to_dict(self) -> dict[str, Any]:
         """The certificate's ``validation`` block."""
-        from . import __version__
+        from ppmc_verify import __version__
 
         return {
             "status": self.status.value,
             "message": self.message,
             "tool": {"name": "ppmc-verify", "version": __version__},
-            "method": "simulation of the PMSM (30) under the PPMC (ppmc_verify.validate)",
+            "method": "simulation of the PMSM (30) under the PPMC (ppmc_verify.sim.validate)",
             "ultimate_bound_level": self.level,
             "eps_inf": self.eps_inf,
             "n_runs": len(self.runs),
@@ -137,7 +137,7 @@ def _in_Cbar(model: Model, x1: float, x2: float, t0: float = 0.0) -> bool:
 
 def _judge(cert: Any, run: SimulationResult, model: Model, level: float | None, eps_inf: float | None,
            name: str, inertia_error: float) -> ValidationRun:
-    from .certificate import lyapunov_value
+    from ppmc_verify.certificate.format import lyapunov_value
 
     t = run.t
     ok = np.isfinite(run.e)
@@ -236,13 +236,13 @@ def validate_certificate(cert: Any, gainset: GainSet | None = None, *, continuou
 
     Parameters
     ----------
-    cert : :class:`ppmc_verify.certificate.Certificate` or its JSON dict (kind ``"ppmc"``).
+    cert : :class:`ppmc_verify.certificate.format.Certificate` or its JSON dict (kind ``"ppmc"``).
     gainset : the gain set to simulate; default the certificate's own (``cert["gainset"]``).
     continuous : run the controller in continuous time (the certified loop) instead of at the
         DSP rate with ZOH.
     spread_duration : duration of the initial-state spread runs [s].
     """
-    from .certificate import Certificate
+    from ppmc_verify.certificate.format import Certificate
 
     t0 = time.perf_counter()
     c = cert if isinstance(cert, Certificate) else Certificate(cert)

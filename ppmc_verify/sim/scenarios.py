@@ -46,10 +46,10 @@ from typing import Annotated, Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from .errors import ExpressionError, InputError
-from .gainset import GainSet, Num, Performance as PerformanceTable, Pos, _format_error
-from .fileio import parse_toml, read_text_file
-from .safe_expr import parse_expression
+from ppmc_verify.errors import ExpressionError, InputError
+from ppmc_verify.theory.gainset import GainSet, Num, Performance as PerformanceTable, Pos, _format_error
+from ppmc_verify.fileio import parse_toml, read_text_file
+from ppmc_verify.safe_expr import parse_expression
 
 
 class ScenarioError(InputError):

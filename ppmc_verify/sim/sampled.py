@@ -10,7 +10,7 @@ the PPMC closed loop is, in its homogeneous part, a linear state feedback on the
 For gains (K1, K2) this module builds the exact discrete-time map of one DSP period --
 the plant (30) discretised by ZOH (``scipy.linalg.expm`` of the augmented matrix, the
 ``c2d(ss(...), h, "zoh")`` of python-control), the sampled observer of
-:mod:`ppmc_verify.controllers`, the velocity measurement and the computation delay --
+:mod:`ppmc_verify.sim.controllers`, the velocity measurement and the computation delay --
 and returns its spectral radius.  Configurations (cumulative):
 
 ``ideal``      nominal plant, exact velocity, no observer (d_hat = 0), no delay
@@ -34,9 +34,9 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
-from .gainset import GainSet
-from .plant import PmsmPlantParameters
-from .status import Status
+from ppmc_verify.theory.gainset import GainSet
+from ppmc_verify.sim.plant import PmsmPlantParameters
+from ppmc_verify.status import Status
 
 CONFIGURATIONS = ("ideal", "mismatch", "observer", "velocity", "full")
 
@@ -91,7 +91,7 @@ def loop_matrix(spec: LoopSpec, h: float) -> np.ndarray:
     """The 7x7 matrix of one DSP period for the state ``STATE_NAMES`` (module docstring).
 
     Built by running the simulator's order of operations on basis vectors (the map is
-    linear), so the sequence is exactly that of :mod:`ppmc_verify.simulate`.
+    linear), so the sequence is exactly that of :mod:`ppmc_verify.sim.simulate`.
     """
     Phi, Gam = zoh_plant(spec.beta_true, spec.b_true, h)
     Z = np.eye(7)

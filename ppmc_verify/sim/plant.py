@@ -48,8 +48,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from .gainset import GainSet, PmsmPlant
-from .errors import InputError
+from ppmc_verify.theory.gainset import GainSet, PmsmPlant
+from ppmc_verify.errors import InputError
 
 LoadFn = Callable[[np.ndarray, bool], np.ndarray]
 """T_L(t, left) [N m]; ``left=True`` asks for the left limit at segment boundaries."""

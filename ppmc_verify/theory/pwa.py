@@ -44,7 +44,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InputError
+from ppmc_verify.errors import InputError
 
 PWA_FORMAT = "ppmc-verify/pwa"
 PWA_VERSION = 1

@@ -17,11 +17,11 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from .conditions import ConditionResult, ConditionsReport, check_conditions
-from .gainset import GainSet
-from .lmi import SynthesisResult, certify_variants
-from .model import Model, build_model
-from .status import Status
+from ppmc_verify.theory.conditions import ConditionResult, ConditionsReport, check_conditions
+from ppmc_verify.theory.gainset import GainSet
+from ppmc_verify.lmi.synthesis import SynthesisResult, certify_variants
+from ppmc_verify.theory.model import Model, build_model
+from ppmc_verify.status import Status
 
 #: Variants whose certificate establishes (29) (design.md notes 4 and 6).
 ADMISSIBLE = ("restricted-jr", "restricted-pd")
@@ -42,7 +42,7 @@ NOTES = (
 
 
 def lmi_rows(results: Mapping[str, SynthesisResult]) -> list[ConditionResult]:
-    """Condition rows for the LMI results of :func:`ppmc_verify.lmi.certify_variants`."""
+    """Condition rows for the LMI results of :func:`ppmc_verify.lmi.synthesis.certify_variants`."""
     rows = []
     for variant, r in results.items():
         rows.append(

@@ -2,12 +2,12 @@
 
 The file format (``format = "ppmc-verify/certificate"``, ``version = 1``) is
 documented in ``docs/certificate-format.md``; the schema check itself lives in
-the trusted :mod:`ppmc_verify.checker` (:func:`~ppmc_verify.checker.validate_schema`)
+the trusted :mod:`ppmc_verify.checker.core` (:func:`~ppmc_verify.checker.core.validate_schema`)
 so that writer and checker agree on one definition.
 
 :func:`certify` is the stage function behind ``ppmc-verify certify``: LMI
-synthesis (:mod:`ppmc_verify.lmi`), export, and the exact check of the
-*serialised* certificate by :func:`ppmc_verify.checker.check_certificate` --
+synthesis (:mod:`ppmc_verify.lmi.synthesis`), export, and the exact check of the
+*serialised* certificate by :func:`ppmc_verify.checker.core.check_certificate` --
 "certified" means found **and** passed that check (design.md).
 """
 
@@ -25,11 +25,11 @@ from typing import Any
 
 import numpy as np
 
-from . import checker as ck
-from .errors import CertificateFormatError, InputError
-from .fileio import atomic_write
-from .gainset import GainSet, default_gainset
-from .status import Status
+from ppmc_verify.checker import core as ck
+from ppmc_verify.errors import CertificateFormatError, InputError
+from ppmc_verify.fileio import atomic_write
+from ppmc_verify.theory.gainset import GainSet, default_gainset
+from ppmc_verify.status import Status
 
 __all__ = [
     "Certificate",
@@ -68,7 +68,7 @@ COMMON_NOTE = (
 
 
 def _tool() -> dict[str, str]:
-    from . import __version__
+    from ppmc_verify import __version__
 
     return {"name": "ppmc-verify", "version": __version__}
 
@@ -262,7 +262,7 @@ def ultimate_bound(cert: Certificate, eps_inf: float, *, input_index: int = 1, e
 # ---------------------------------------------------------------- building and certifying
 def build_certificate(result: Any, *, gainset: GainSet | None = None, pwa: Any = None,
                       condition_28: dict[str, Any] | None = None, variants_tried: dict[str, str] | None = None) -> Certificate:
-    """The certificate of a successful :class:`~ppmc_verify.lmi.SynthesisResult` (original coordinates)."""
+    """The certificate of a successful :class:`~ppmc_verify.lmi.synthesis.SynthesisResult` (original coordinates)."""
     if result.status is not Status.HOLDS:
         raise InputError(f"no certificate to export: {result.message}")
     kind = "ppmc" if gainset is not None else "pwa"
@@ -303,9 +303,9 @@ def build_certificate(result: Any, *, gainset: GainSet | None = None, pwa: Any =
 
 def _condition_28(gs: GainSet) -> dict[str, Any]:
     try:
-        from .conditions import check_conditions
+        from ppmc_verify.theory.conditions import check_conditions
     except ImportError:  # pragma: no cover
-        return {"evaluated": False, "note": "ppmc_verify.conditions is not available; (28) not evaluated"}
+        return {"evaluated": False, "note": "ppmc_verify.theory.conditions is not available; (28) not evaluated"}
     rep = check_conditions(gs, fixes=False)
     rows = [r for r in rep.rows if r.equation == "(28)"]
     sig = [r for r in rep.rows if r.equation == "(17)"]
@@ -339,8 +339,8 @@ class CertifyOutcome:
 
 def certify(gainset: GainSet | None = None, *, variant: str = "auto", pwa: Any = None) -> CertifyOutcome:
     """Synthesise, export and exactly check a certificate of (29) (or of a PWA system from a file)."""
-    from . import lmi
-    from .model import build_model
+    from ppmc_verify.lmi import synthesis as lmi
+    from ppmc_verify.theory.model import build_model
 
     if pwa is not None:
         allowed = ("auto",) + PWA_AUTO_ORDER
