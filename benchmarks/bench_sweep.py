@@ -22,7 +22,8 @@ import warnings
 
 warnings.simplefilter("ignore")
 
-from ppmc_verify.sweep import run as S  # noqa: E402
+from ppmc_verify import sweep as S  # noqa: E402
+from ppmc_verify.sweep import evaluators as EV  # noqa: E402
 from ppmc_verify.sweep.executors import LocalExecutor, SerialExecutor  # noqa: E402
 from ppmc_verify.theory.gainset import default_gainset  # noqa: E402
 
@@ -160,7 +161,7 @@ def main() -> None:
     spec_b = _spec(SIM.replace('velocity = { list = ["encoder", "backward_difference"] }',
                                'velocity = { list = ["encoder", "backward_difference"] }\n"scenario.load_scale" = { list = [0.5, 1, 2, 4] }')
                    .replace("0.3, 8] }", "0.3, 16] }").replace("chunk_size = 2", "chunk_size = 128").replace("batch = false", "batch = true"))
-    assert S.simulation_batch_plan(spec_b)[0]
+    assert EV.simulation_batch_plan(spec_b)[0]
     S.run_sweep(_spec(SIM.replace("0.3, 8] }", "0.3, 1] }").replace("batch = false", "batch = true")), out=None)
     dt_b, _ = timed(lambda: S.run_sweep(spec_b, out=None, executor=SerialExecutor()), 2, "simb")
     rows.append(("simulation batched (simulate_batch, 64 per call: 2 velocities x 64)",
@@ -185,7 +186,7 @@ def main() -> None:
 
     # the executor alone: an evaluator that sleeps (no CPU), so other load does not matter
     saved = dict(S.EVALUATORS)
-    S.EVALUATORS.update(S._evaluator_factories())
+    S.EVALUATORS.update(EV._evaluator_factories())
     try:
         sp = _spec('compute = "conditions"\nchunk_size = 2\n[axes]\nk1 = { linspace = [100, 200, 40] }')
         for label, ev in (("executor alone (40 x 50 ms sleeps)", _sleepy), ("control: fixed pure-python work (40 x ~40 ms)", _burn)):

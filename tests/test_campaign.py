@@ -11,7 +11,8 @@ from scipy.stats import beta, norm
 from typer.testing import CliRunner
 
 from ppmc_verify.sweep import campaign as C
-from ppmc_verify.sweep import run as S
+from ppmc_verify import sweep as S
+from ppmc_verify.sweep import evaluators as EV
 from ppmc_verify.cli import app
 from ppmc_verify.errors import InputError
 from ppmc_verify.theory.gainset import default_gainset
@@ -150,9 +151,9 @@ def test_min_envelope_margin_by_hand():
     p2 = np.full(5, 0.5)
     # starts outside (e = -2 < -p1), enters at k = 1; the margins afterwards are 0.5, 0.1, 0.3, 0.4
     e = np.array([-2.0, -0.5, 0.4, -0.7, 0.1])
-    assert S.min_envelope_margin(e, p1, p2) == pytest.approx(0.1)
+    assert EV.min_envelope_margin(e, p1, p2) == pytest.approx(0.1)
     e2 = np.array([0.0, 0.0, 0.7, 0.0, np.nan])  # leaves by 0.2 at k = 2; a diverged tail is ignored
-    assert S.min_envelope_margin(e2, p1, p2) == pytest.approx(-0.2)
+    assert EV.min_envelope_margin(e2, p1, p2) == pytest.approx(-0.2)
 
 
 def test_cli_campaign_spec_text_output(tmp_path):

@@ -22,7 +22,8 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from ppmc_verify.sweep import run as S
+from ppmc_verify import sweep as S
+from ppmc_verify.sweep import evaluators as EV, journal as SJ, maps as SM, points as SP
 from ppmc_verify.cli import app
 from ppmc_verify.errors import GainSetError, InputError
 from ppmc_verify.sweep.executors import LocalExecutor, SerialExecutor
@@ -75,7 +76,7 @@ def _toy(spec: S.SweepSpec) -> S.Evaluator:
 def toy(monkeypatch):
     monkeypatch.setitem(S.EVALUATORS, "conditions", _toy)
     # get_evaluator fills the registry lazily; make sure the other entries exist too.
-    for k, f in S._evaluator_factories().items():
+    for k, f in EV._evaluator_factories().items():
         if k != "conditions":
             monkeypatch.setitem(S.EVALUATORS, k, f)
     CALLS.clear()
@@ -274,14 +275,15 @@ def test_killed_subprocess_resumes(tmp_path):
         import sys, time
         sys.path.insert(0, {str(Path(__file__).parent)!r})
         import test_sweep as T
-        from ppmc_verify.sweep import run as S
+        from ppmc_verify import sweep as S
+        from ppmc_verify.sweep import evaluators as EV
         def slow(spec):
             ev = T._toy(spec)
             def evaluate(g, s, p):
                 time.sleep(0.05)
                 return ev.evaluate(g, s, p)
             return S.Evaluator(ev.name, ev.columns, evaluate, ev.map_columns)
-        S.EVALUATORS.update(S._evaluator_factories()); S.EVALUATORS["conditions"] = slow
+        S.EVALUATORS.update(EV._evaluator_factories()); S.EVALUATORS["conditions"] = slow
         S.run_sweep(S.load_sweep_spec({str(spec_path)!r}), out={str(out)!r})
         """
     )
@@ -293,11 +295,11 @@ def test_killed_subprocess_resumes(tmp_path):
         time.sleep(0.01)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    ids_before = set(S._read_existing(out).rows)  # complete lines only (a torn one is dropped)
+    ids_before = set(SJ._read_existing(out).rows)  # complete lines only (a torn one is dropped)
     assert 8 <= len(ids_before) < 30
     import test_sweep as T  # the same module object the fixture patches
 
-    S.EVALUATORS.update(S._evaluator_factories())
+    S.EVALUATORS.update(EV._evaluator_factories())
     saved = S.EVALUATORS["conditions"]
     S.EVALUATORS["conditions"] = T._toy
     T.CALLS.clear()
@@ -338,7 +340,7 @@ def test_maps_written(toy, tmp_path):
     with pytest.raises(InputError, match="exists"):
         S.write_maps(res.table, spec, tmp_path / "maps", formats=["png"])
     # the map's cell is the worst case over the other axis (p_inf): here only p_inf = 0.1 is valid
-    xs, ys, z = S._map_grid(res.table, spec, "toy.margin", "margin")
+    xs, ys, z = SM._map_grid(res.table, spec, "toy.margin", "margin")
     gs = default_gainset()
     for i, k1 in enumerate(xs):
         for j, l1 in enumerate(ys):
@@ -412,7 +414,7 @@ def test_conditions_sweep_equals_check_conditions(tmp_path):
         p = S.Point(row["point_id"], tuple(row[k] for k in spec.keys))
         rep = conditions.check_conditions(S.point_gainset(gs, spec, p), fixes=False)  # the scalar, root-isolation path
         assert row["cond.m"] == pytest.approx(rep.m, rel=1e-12)
-        for c, (eq, i) in S._COND_EQ.items():
+        for c, (eq, i) in EV._COND_EQ.items():
             r = rep.row(eq, i)
             assert row[f"cond.status_{c}"] == word[r.status], (row["point_id"], c)
             assert row[f"cond.margin_{c}"] == pytest.approx(r.margin, rel=1e-9, abs=1e-9 * abs(r.required or 1.0))
@@ -524,7 +526,7 @@ def test_real_conditions_sweep_interrupted_and_resumed(monkeypatch, tmp_path):
     calls: list[int] = []
 
     def counting(spec):
-        ev = S.conditions_evaluator(spec)
+        ev = EV.conditions_evaluator(spec)
 
         def evaluate(g, s, p):
             calls.extend(q.id for q in p)
@@ -576,7 +578,7 @@ def test_batched_simulation_sweep_matches_single_variant_batches_and_simulate(tm
     from ppmc_verify.sim.scenarios import BUILTIN_CASES, LoadProfile
 
     spec = S.loads_sweep_spec(BATCH_SIM)
-    assert S.simulation_batch_plan(spec)[0] and spec.block_size == 64
+    assert EV.simulation_batch_plan(spec)[0] and spec.block_size == 64
     res = S.run_sweep(spec, out=tmp_path / "b.csv")
     assert res.complete and res.n_ok == 6
     gs = default_gainset()
@@ -594,9 +596,9 @@ def test_batched_simulation_sweep_matches_single_variant_batches_and_simulate(tm
         ref = sim.simulate(g.with_updates(**{"plant.inertia_error": ie}), scn, "ppmc", duration=1.2)
         assert row["sim.rms_error_ss"] == pytest.approx(ref.metrics.rms_error_ss, rel=1e-6)
         assert row["sim.max_current"] == pytest.approx(ref.metrics.max_current, rel=1e-6)
-        assert row["sim.min_envelope_margin"] == pytest.approx(S.min_envelope_margin(ref.e, ref.p1, ref.p2), rel=1e-6, abs=1e-9)
+        assert row["sim.min_envelope_margin"] == pytest.approx(EV.min_envelope_margin(ref.e, ref.p1, ref.p2), rel=1e-6, abs=1e-9)
     with pytest.raises(InputError, match="simulation.batch = true: axis scenario.load_amplitude"):
-        S.simulation_batch_plan(S.loads_sweep_spec(SIM_GRID.replace('duration = 1.0', 'duration = 1.0\nbatch = true')))
+        EV.simulation_batch_plan(S.loads_sweep_spec(SIM_GRID.replace('duration = 1.0', 'duration = 1.0\nbatch = true')))
 
 
 def test_cli_scheduler_on_a_2_process_dask_cluster_equals_local(tmp_path):
@@ -637,9 +639,9 @@ def test_fast_table_updates_equal_with_updates():
         try:
             ref = gs.with_updates(**changes)
         except GainSetError:
-            assert S._updated_sections(gs, changes) is None  # invalid: the caller falls back and words the error
+            assert SP._updated_sections(gs, changes) is None  # invalid: the caller falls back and words the error
             return
-        fast = S._updated_sections(gs, changes)
+        fast = SP._updated_sections(gs, changes)
         assert fast == ref and fast.normalised() == ref.normalised() and fast.sha256() == ref.sha256()
 
     check()

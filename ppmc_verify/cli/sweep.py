@@ -60,7 +60,10 @@ def sweep(
     from ppmc_verify.errors import InputError
     from ppmc_verify.sweep.executors import make_executor
     from ppmc_verify.fileio import check_writable
-    from ppmc_verify.sweep.run import count_done, load_sweep_spec, map_paths, run_sweep, write_maps
+    from ppmc_verify.sweep.journal import count_done
+    from ppmc_verify.sweep.maps import map_paths, write_maps
+    from ppmc_verify.sweep.run import run_sweep
+    from ppmc_verify.sweep.spec import load_sweep_spec
 
     gs = load(gainset)
     if spec is None:

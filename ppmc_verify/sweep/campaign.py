@@ -1,6 +1,6 @@
 """Robustness campaigns: Monte Carlo simulation of one gain set and the probability of leaving the envelope.
 
-A campaign is a sweep (:mod:`ppmc_verify.sweep.run`) whose spec has a
+A campaign is a sweep (:mod:`ppmc_verify.sweep`) whose spec has a
 ``[campaign]`` table and ``compute = ["simulation"]``: random axes over the
 inertia error (``plant.inertia_error``), the load (``scenario.load_amplitude``,
 ``scenario.load_frequency``, ``scenario.load_offset``), the initial state
@@ -38,7 +38,8 @@ from typing import Any
 from ppmc_verify.errors import InputError
 from ppmc_verify.theory.gainset import GainSet
 from ppmc_verify.theory.model import build_model
-from ppmc_verify.sweep.run import STATUS_ERROR, STATUS_INVALID, STATUS_OK, SweepSpec, SweepTable, sweep_spec_from_dict
+from ppmc_verify.sweep.journal import SweepTable
+from ppmc_verify.sweep.spec import STATUS_ERROR, STATUS_INVALID, STATUS_OK, SweepSpec, sweep_spec_from_dict
 
 
 @dataclass(frozen=True, kw_only=True)

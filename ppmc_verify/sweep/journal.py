@@ -1,0 +1,217 @@
+"""The sweep journal: the output CSV, its header and lock, reading it back (a torn last line dropped) and the table.
+
+See :mod:`ppmc_verify.sweep.run` (Resumable output) for how the run loop uses it.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ppmc_verify.errors import InputError
+from ppmc_verify.theory.gainset import GainSet, default_gainset
+from ppmc_verify.sweep.spec import SWEEP_FORMAT, SWEEP_FORMAT_VERSION, SweepSpec
+
+
+def _header_line(spec_hash: str, spec: SweepSpec) -> str:
+    return f"# {SWEEP_FORMAT} version={SWEEP_FORMAT_VERSION} spec_sha256={spec_hash} name={spec.name} points={spec.n_points}\n"
+
+
+def _parse_header(line: str) -> dict[str, str]:
+    if not line.startswith(f"# {SWEEP_FORMAT} "):
+        return {}
+    out = {}
+    for tok in line[2:].split()[1:]:
+        if "=" in tok:
+            k, v = tok.split("=", 1)
+            out[k] = v
+    return out
+
+
+@dataclass
+class _Existing:
+    header: dict[str, str]
+    columns: tuple[str, ...]
+    rows: dict[int, list[str]]
+    good_bytes: int
+    sorted_complete: bool
+
+
+def _read_existing(path: Path, raw: bytes | None = None) -> _Existing | None:
+    """Parse a (possibly torn) sweep file (or its bytes); ``None`` if absent or empty."""
+    if raw is None:
+        if not path.exists() or path.stat().st_size == 0:
+            return None
+        raw = path.read_bytes()
+    if not raw:
+        return None
+    # A torn last line (killed mid-write) is dropped; everything before the last newline stands.
+    cut = raw.rfind(b"\n") + 1
+    text = raw[:cut].decode("utf-8", errors="replace")
+    lines = text.splitlines(keepends=True)
+    if not lines:
+        return _Existing({}, (), {}, 0, False)
+    header = _parse_header(lines[0])
+    if not header:
+        return _Existing({}, (), {}, cut, False)
+    if len(lines) < 2:
+        return _Existing(header, (), {}, cut, False)
+    columns = tuple(next(csv.reader([lines[1]])))
+    rows: dict[int, list[str]] = {}
+    order: list[int] = []
+    for ln in lines[2:]:
+        fields = next(csv.reader([ln]), None)
+        if not fields or len(fields) != len(columns):
+            continue
+        try:
+            pid = int(fields[0])
+        except ValueError:
+            continue
+        if pid not in rows:
+            rows[pid] = fields
+            order.append(pid)
+    return _Existing(header, columns, rows, cut, order == sorted(order))
+
+
+def _csv_text(rows: Iterable[Sequence[str]]) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    for r in rows:
+        w.writerow(r)
+    return buf.getvalue()
+
+
+@dataclass(frozen=True)
+class SweepTable:
+    """A sweep table read back from CSV: columns and typed values (floats, bools, strings)."""
+
+    columns: tuple[str, ...]
+    rows: tuple[tuple[Any, ...], ...]
+
+    def column(self, name: str) -> list[Any]:
+        j = self.columns.index(name)
+        return [r[j] for r in self.rows]
+
+    def as_dicts(self) -> list[dict[str, Any]]:
+        return [dict(zip(self.columns, r)) for r in self.rows]
+
+    def array(self, name: str) -> np.ndarray:
+        """A numeric column as floats (empty / non-numeric -> NaN, true/false -> 1/0)."""
+        out = []
+        for v in self.column(name):
+            if isinstance(v, bool):
+                out.append(float(v))
+            elif isinstance(v, (int, float)):
+                out.append(float(v))
+            else:
+                out.append(math.nan)
+        return np.array(out, dtype=float)
+
+
+def _typed(s: str) -> Any:
+    if s == "":
+        return None
+    if s == "true":
+        return True
+    if s == "false":
+        return False
+    try:
+        return int(s)
+    except ValueError:
+        pass
+    try:
+        return float(s)
+    except ValueError:
+        return s
+
+
+def read_sweep_table(path: str | Path) -> SweepTable:
+    """Read a sweep CSV (finished or partial) into a :class:`SweepTable`."""
+    ex = _read_existing(Path(path))
+    if ex is None or not ex.header:
+        raise InputError(f"'{path}' is not a ppmc-verify sweep table (first line must be '# {SWEEP_FORMAT} ...')")
+    ids = sorted(ex.rows)
+    return SweepTable(ex.columns, tuple(tuple(_typed(x) for x in ex.rows[i]) for i in ids))
+
+
+def prepare_output(
+    path: Path, spec: SweepSpec, spec_hash: str, *, resume: bool, force: bool, raw: bytes | None = None
+) -> _Existing | None:
+    """Decide what to do with an existing output before any work.
+
+    Returns the parsed file when resuming, ``None`` when starting afresh.
+
+    Raises
+    ------
+    InputError
+        If the file belongs to another spec / gain set (and not ``force``), is not
+        a sweep table, or exists while ``resume`` is false and ``force`` is false.
+    """
+    if path.is_dir():
+        raise InputError(f"--out '{path}' is a directory; give a file name")
+    ex = _read_existing(path, raw)
+    if ex is None or force:
+        return None
+    if not resume:
+        raise InputError(f"--out '{path}' exists; pass --resume to continue it or --force to replace it")
+    if not ex.header:
+        raise InputError(f"--out '{path}' exists and is not a ppmc-verify sweep table; pass --force to replace it")
+    if ex.header.get("spec_sha256") != spec_hash:
+        raise InputError(
+            f"--out '{path}' was written by another spec or gain set (spec_sha256 {ex.header.get('spec_sha256', '?')[:12]}... "
+            f"!= {spec_hash[:12]}...); refusing to mix results: use another --out or --force"
+        )
+    return ex
+
+
+def count_done(spec: SweepSpec, gainset: GainSet | None, out: str | Path | None) -> int:
+    """How many points of ``spec`` an existing ``out`` already holds (0 if none or not ours).
+
+    For progress bars: the ETA should count only the points still to compute.
+    """
+    if out is None:
+        return 0
+    p = Path(out)
+    if p.suffix.lower() == ".parquet":
+        p = p.with_name(p.name + ".partial.csv")
+    try:
+        ex = _read_existing(p)
+    except OSError:
+        return 0
+    if ex is None or ex.header.get("spec_sha256") != spec.sha256(gainset or default_gainset()):
+        return 0
+    return sum(1 for i in ex.rows if 0 <= i < spec.n_points)
+
+
+def _open_locked(path: Path) -> Any:
+    """Open the journal (binary, append) under an exclusive POSIX record lock.
+
+    Two sweeps on one file would interleave their rows.  ``fcntl.lockf`` locks
+    belong to this process and are *not* inherited by forked workers (a ``flock``
+    would be, and a worker that starts late would keep the file locked after the
+    sweep).  The price of POSIX locks: closing *any* descriptor of the file in this
+    process drops the lock, so while it is held the journal is read and written
+    through this handle only.
+    """
+    fh = open(path, "a+b")
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX: no lock
+        return fh
+    try:
+        fcntl.lockf(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        fh.close()
+        raise InputError(f"--out '{path}' is being written by another running sweep; wait for it or use another --out") from None
+    return fh
+
+
+def _close_journal(fh: Any) -> None:
+    fh.close()

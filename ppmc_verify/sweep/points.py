@@ -1,0 +1,122 @@
+"""Sweep points: deterministic axis values per point id and the gain set of a point.
+
+Point ``id`` depends on the spec alone (see :mod:`ppmc_verify.sweep.run`, Determinism).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ppmc_verify.theory.gainset import GainSet
+from ppmc_verify.sweep.spec import SweepSpec
+
+
+@dataclass(frozen=True)
+class Point:
+    """One point of a sweep: its id and the value of every axis (spec order)."""
+
+    id: int
+    values: tuple[Any, ...]
+
+
+def point_seed(master_seed: int, point_id: int) -> np.random.SeedSequence:
+    """The seed of point ``point_id``: ``SeedSequence(master_seed, spawn_key=(point_id,))``.
+
+    It depends only on the master seed and the id -- never on the worker or the order.
+    """
+    return np.random.SeedSequence(master_seed, spawn_key=(point_id,))
+
+
+def point_values(spec: SweepSpec, point_id: int) -> tuple[Any, ...]:
+    """The axis values of point ``point_id`` (grid index and random draws)."""
+    if not 0 <= point_id < spec.n_points:
+        raise IndexError(f"point id {point_id} outside 0..{spec.n_points - 1}")
+    grid = spec.grid_axes
+    n_random = len(spec.random_axes)
+    grid_index = point_id // spec.samples if n_random else point_id
+    # Unravel in C order: the last grid axis varies fastest (itertools.product order).
+    gvals: list[Any] = []
+    rem = grid_index
+    for a in reversed(grid):
+        rem, j = divmod(rem, len(a.values))
+        gvals.append(a.values[j])
+    gvals.reverse()
+    rvals: list[Any] = []
+    if n_random:
+        rng = np.random.default_rng(point_seed(spec.seed, point_id))
+        for a in spec.random_axes:
+            if a.kind == "uniform":
+                rvals.append(float(rng.uniform(a.low, a.high)))
+            elif a.kind == "loguniform":
+                rvals.append(float(math.exp(rng.uniform(math.log(a.low), math.log(a.high)))))
+            else:  # choice
+                rvals.append(a.values[int(rng.integers(len(a.values)))])
+    gi, ri = iter(gvals), iter(rvals)
+    return tuple(next(gi) if a.is_grid else next(ri) for a in spec.axes)
+
+
+def generate_points(spec: SweepSpec) -> list[Point]:
+    """All points of ``spec`` in id order."""
+    return [Point(i, point_values(spec, i)) for i in range(spec.n_points)]
+
+
+def point_gainset(base: GainSet, spec: SweepSpec, point: Point) -> GainSet:
+    """The gain set of a point (scenario axes are not gain-set keys and are left out).
+
+    Raises
+    ------
+    GainSetError
+        If the changed gain set breaks a rule (e.g. p0 <= p_inf).
+    """
+    changes = {k: v for k, v in zip(spec.keys, point.values) if not k.startswith("scenario.")}
+    if not changes:
+        return base
+    fast = _updated_sections(base, changes)
+    return fast if fast is not None else base.with_updates(**changes)
+
+
+def _updated_sections(base: GainSet, changes: Mapping[str, Any]) -> GainSet | None:
+    """``base.with_updates(**changes)`` by re-validating only the changed tables.
+
+    The gain set has no rule across tables (each table validates itself), so
+    validating the changed tables and copying them into ``base`` gives the same
+    gain set as :meth:`GainSet.with_updates` -- about 5x faster, which is most of
+    the cost of a conditions-only sweep.  Returns ``None`` (the caller then uses
+    ``with_updates``, which also words the error) when a table fails, or when a
+    change touches ``plant.model`` or a top-level key.
+    """
+    from pydantic import ValidationError
+
+    by_table: dict[str, dict[str, Any]] = {}
+    for dotted, value in changes.items():
+        table, _, rest = dotted.partition(".")
+        if not rest or dotted == "plant.model":
+            return None
+        by_table.setdefault(table, {})[rest] = value
+    update: dict[str, Any] = {}
+    for table, sub in by_table.items():
+        section = getattr(base, table, None)
+        if section is None or not hasattr(section, "model_dump"):
+            return None
+        data = section.model_dump(mode="json", by_alias=True)
+        for rest, value in sub.items():
+            node = data
+            *path, last = rest.split(".")
+            for key in path:
+                node = node[key]
+            node[last] = value
+        try:
+            update[table] = type(section).model_validate(data)
+        except ValidationError:
+            return None
+    return base.model_copy(update=update)
+
+
+def scenario_values(spec: SweepSpec, point: Point) -> dict[str, float]:
+    """The scenario-axis values of a point, without the ``scenario.`` prefix."""
+    return {k.split(".", 1)[1]: v for k, v in zip(spec.keys, point.values) if k.startswith("scenario.")}
