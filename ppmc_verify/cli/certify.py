@@ -6,12 +6,11 @@ from enum import Enum
 from pathlib import Path
 
 import typer
-from rich.table import Table
 
 from ppmc_verify.checker.core import check_file
 from ppmc_verify.fileio import check_writable
 from ppmc_verify.theory.pwa import load_pwa
-from ._app import EXIT_FAIL, EXIT_INPUT, EXIT_OK, FORCE_OPT, GAINSET_ARG, JSON_OPT, app, console, edge, load, print_json
+from ._app import EXIT_FAIL, EXIT_INPUT, EXIT_OK, FORCE_OPT, GAINSET_ARG, JSON_OPT, app, console, edge, kv_table, load, print_json
 
 
 class CertVariant(str, Enum):
@@ -99,12 +98,9 @@ def certify(
                 k: v for k, v in validation.to_dict().items() if k != "runs"},
         })
         raise typer.Exit(EXIT_OK if outcome.success else EXIT_FAIL)
-    table = Table(title=f"LMI (29) synthesis for {name}")
-    for col in ("variant", "status", "margin", "detail"):
-        table.add_column(col, overflow="fold")
-    for v, r in outcome.results.items():
-        table.add_row(v, r.status.value, "" if r.margin is None else f"{r.margin:.3g}", r.message)
-    console.print(table)
+    kv_table(console, f"LMI (29) synthesis for {name}", ["variant", "status", "margin", "detail"],
+             [[v, r.status.value, "-" if r.margin is None else f"{r.margin:.3g}", r.message]
+              for v, r in outcome.results.items()])
     console.print(outcome.message, markup=False)
     if outcome.certificate is not None and outcome.success:
         ub = outcome.certificate.data.get("ultimate_bound") or {}

@@ -13,14 +13,12 @@ from typing import TYPE_CHECKING
 
 import typer
 from rich.console import Console
-from rich.markup import escape
-from rich.table import Table
 
 from ppmc_verify.theory.model import build_model
 from ppmc_verify.status import Status
 if TYPE_CHECKING:  # the stages (cvxpy, control) are imported only when the command runs
     from ppmc_verify.theory.conditions import ConditionResult, ConditionsReport
-from ._app import EXIT_FAIL, EXIT_OK, GAINSET_ARG, JSON_OPT, app, console, edge, load, print_json
+from ._app import EXIT_FAIL, EXIT_OK, GAINSET_ARG, JSON_OPT, Term, app, console, edge, kv_table, load, print_json
 
 _STYLE = {Status.HOLDS: "green", Status.FAILS: "red", Status.NOT_ESTABLISHED: "yellow", Status.SKIPPED: "dim"}
 
@@ -40,30 +38,22 @@ def _verdict_cell(row: ConditionResult) -> str:
     return f"[{_STYLE.get(row.status, '')}]{text}[/]"
 
 
-def render_report(report: ConditionsReport, out: Console | None = None) -> None:
+def render_report(report: ConditionsReport, out: Term | Console | None = None) -> None:
     """Render any :class:`ConditionsReport` (whatever rows it carries) as a Rich table."""
-    out = out or console
-    if not out.is_terminal:
-        # piped output has no terminal width: give the table room instead of 80 columns
-        out = Console(file=out.file, width=max(out.width, 132), highlight=False)
-    table = Table(title=f"Gain conditions of Theorems 1-2 -- {report.gainset}", show_lines=False)
-    for col, justify in (
-        ("condition", "left"), ("equation", "left"), ("i", "right"), ("worst t [s]", "right"), ("value", "right"),
-        ("required", "right"), ("margin", "right"), ("verdict", "left"),
-    ):
-        table.add_column(escape(col), justify=justify, overflow="fold")  # type: ignore[arg-type]
-    for r in report.rows:
-        table.add_row(
-            r.name or r.equation, r.equation, "-" if r.i is None else str(r.i), _num(r.worst_t), _num(r.value),
-            _num(r.required), _num(r.margin), _verdict_cell(r),
-        )
-    out.print(table)
+    out = Term(fixed=out) if isinstance(out, Console) else (out or console)
+    headers = ["condition", "equation", "i", "worst t [s]", "value", "required", "margin", "verdict"]
+    rows = [[r.name or r.equation, r.equation, "-" if r.i is None else str(r.i), _num(r.worst_t), _num(r.value),
+             _num(r.required), _num(r.margin), _verdict_cell(r)] for r in report.rows]
+    kv_table(out, f"Gain conditions of Theorems 1-2 -- {report.gainset}", headers, rows,
+             justify={h: "right" for h in headers[2:7]}, markup_cols=(7,))
     if any(not r.in_verdict for r in report.rows):
         out.print("* not counted in the verdict (initial-state rows: a property of x(0), not of the gains; "
                   "(29) variant rows: informational, the 'admissible' row decides)")
     out.print("worst t = inf: the infimum is the limit as t -> inf (approached, not attained)")
     out.print(f"m (smallest admissible, Theorem 2) = {report.m:.6g};  lambda_max(P_G) = {report.lambda_max_P_G:.6g}")
-    x0 = report.x0
+    # e'(0) of the paper's Case I is -3.1e-16 (pi/2 - pi/2 in floats): print round-off as 0
+    scale = max(abs(float(v)) for v in report.x0) or 1.0
+    x0 = [0.0 if abs(float(v)) < 1e-12 * scale else float(v) for v in report.x0]
     if report.x0_in_C_bar:
         out.print(f"x(0) = ({x0[0]:.6g}, {x0[1]:.6g}) lies in C-bar: Theorem 1 applies from the initial state.")
     else:

@@ -8,11 +8,10 @@ from pathlib import Path
 import numpy as np
 import typer
 from rich.markup import escape
-from rich.table import Table
 
 from ppmc_verify.fileio import atomic_write, check_writable
 from ppmc_verify.theory.model import build_model
-from ._app import EXIT_OK, FORCE_OPT, GAINSET_ARG, JSON_OPT, app, console, edge, load, print_json
+from ._app import EXIT_OK, FORCE_OPT, GAINSET_ARG, JSON_OPT, app, console, edge, kv_table, load, print_json
 
 
 class Format(str, Enum):
@@ -74,26 +73,14 @@ def derive(
 
     console.print(f"PPMC-QP derivation for gain set [bold]{cl.model.name}[/bold] — {D.message}")
     console.print(f"Interpretation: {cl.interpretation}", markup=False)
-    sym = Table(title="Derived forms (symbolic)", show_lines=False)
-    sym.add_column("name")
-    sym.add_column("expression", overflow="fold")
-    for k, v in D.symbolic_forms().items():
-        sym.add_row(k, escape(v))
-    console.print(sym)
-    num = Table(title="Numeric matrices (paper names)")
-    num.add_column("name")
-    num.add_column("value")
-    for name in _MATRICES:
-        num.add_row(name, escape(_fmt_matrix(getattr(cl, name))))
-    num.add_row("sigma1(t)", str(cl.sigma(1)))
-    num.add_row("sigma2(t)", str(cl.sigma(2)))
-    console.print(num)
-    tab = Table(title="Checks (proved with sympy)")
-    for col in ("check", "eq.", "result", "detail"):
-        tab.add_column(col, overflow="fold")
-    for c in D.checks:
-        tab.add_row(escape(c.name), escape(c.equation), "[green]pass[/green]" if c.passed else "[red]FAIL[/red]", escape(c.detail))
-    console.print(tab)
+    kv_table(console, "Derived forms (symbolic)", ["name", "expression"],
+             [[k, v] for k, v in D.symbolic_forms().items()])
+    num = [[name, _fmt_matrix(getattr(cl, name))] for name in _MATRICES]
+    num += [["sigma1(t)", str(cl.sigma(1))], ["sigma2(t)", str(cl.sigma(2))]]
+    kv_table(console, "Numeric matrices (paper names)", ["name", "value"], num)
+    kv_table(console, "Checks (proved with sympy)", ["check", "eq.", "result", "detail"],
+             [[escape(c.name), escape(c.equation), "[green]pass[/green]" if c.passed else "[red]FAIL[/red]", escape(c.detail)]
+              for c in D.checks], markup_cols=(0, 1, 2, 3))
     for diff in D.printed_differences:
         console.print(f"Print differs: {diff}", markup=False)
     if cl.degenerate:

@@ -14,15 +14,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import typer
-from rich.console import Console
-from rich.markup import escape
-from rich.table import Table
 
 from ppmc_verify.errors import InputError
 from ppmc_verify.fileio import atomic_write, check_writable
 if TYPE_CHECKING:  # the stage (scipy, sympy) is imported only when the command runs
     from ppmc_verify.sim.simulate import CaseRuns, SimulationResult
-from ._app import EXIT_OK, FORCE_OPT, GAINSET_ARG, JSON_OPT, app, console, edge, load, print_json, progress, show_progress
+from ._app import EXIT_OK, FORCE_OPT, GAINSET_ARG, JSON_OPT, app, console, edge, kv_table, load, print_json, progress, show_progress
 
 _UNITS = {"t": "s", "theta": "rad", "omega": "rad/s", "e": "rad", "e_dot": "rad/s", "u_cmd": "A", "u_applied": "A",
           "d": "rad/s^2", "d_hat": "rad/s^2", "d_dot": "rad/s^3", "mode": "-", "p1": "rad", "p2": "rad",
@@ -58,24 +55,31 @@ def _fmt(x, digits: int = 4) -> str:
     return f"{x:.{digits}g}"
 
 
+def _max_applied(run: SimulationResult) -> float | None:
+    u = np.asarray(run.traces().get("u_applied", []), dtype=float)
+    u = u[np.isfinite(u)]  # NaN marks a sample not reached
+    return float(np.max(np.abs(u))) if u.size else None
+
+
 def render(res: CaseRuns) -> None:
     out = console
-    if not out.is_terminal:  # piped: give the table room instead of 80 columns
-        out = Console(file=out.file, width=max(out.width, 180), highlight=False)
-    table = Table(title=f"PMSM simulation -- {res.gainset}")
-    for col in ("case", "ctrl", "viol. frac", "max viol [rad]", "entry [s]", "max|e| ss [rad]", "rms e ss [rad]",
-                "max|i*| [A]", "sat frac", "active frac", "ill-def. [s]", "max|d|", "max|d'|", "diverged"):
-        table.add_column(escape(col), justify="left" if col in ("case", "ctrl") else "right")
+    headers = ["case", "ctrl", "viol. frac", "max viol [rad]", "entry [s]", "max|e| ss [rad]", "rms e ss [rad]",
+               "max|i*| cmd [A]", "max|i| applied [A]", "sat frac", "active frac", "ill-def. [s]", "max|d|",
+               "max|d'|", "diverged"]
+    rows = []
     for r in res.runs:
         m = r.metrics
         name = r.controller + (" (ct)" if r.continuous else "")
         if not r.applicable:
             name += " n/a"
-        table.add_row(r.case, name, _fmt(m.violation_fraction), _fmt(m.max_violation), _fmt(m.entry_time),
-                      _fmt(m.max_abs_error_ss), _fmt(m.rms_error_ss), _fmt(m.max_current), _fmt(m.saturated_fraction),
-                      _fmt(m.active_fraction), _fmt(m.ill_defined_at), _fmt(m.max_abs_d), _fmt(m.max_abs_d_dot),
-                      _fmt(m.diverged))
-    out.print(table)
+        rows.append([r.case, name, _fmt(m.violation_fraction), _fmt(m.max_violation), _fmt(m.entry_time),
+                     _fmt(m.max_abs_error_ss), _fmt(m.rms_error_ss), _fmt(m.max_current), _fmt(_max_applied(r)),
+                     _fmt(m.saturated_fraction), _fmt(m.active_fraction), _fmt(m.ill_defined_at), _fmt(m.max_abs_d),
+                     _fmt(m.max_abs_d_dot), _fmt(m.diverged)])
+    kv_table(out, f"PMSM simulation -- {res.gainset}", headers, rows,
+             justify={h: "right" for h in headers[2:]}, head_cols=2)
+    out.print("i* is the unsaturated current command of the controller, i the current applied after the "
+              "saturation |i| <= i_max", markup=False)
     if res.runs:
         m = res.runs[0].metrics
         out.print(f"Assumption 1: delta0 = {m.delta0:g} rad/s^2, delta1 = {m.delta1:g} rad/s^3 (d' is the "
@@ -104,9 +108,9 @@ def simulate_cmd(
     continuous: bool = typer.Option(False, "--continuous", help="Controller inside the integrator (no ZOH)."),
     out: Path = typer.Option(None, "--out", help="Directory for the traces (one file per run)."),
     fmt: str = typer.Option("csv", "--format", help="Trace format: csv or npz."),
-    velocity: str = typer.Option(None, "--velocity", help="Override \\[implementation] velocity: exact, "
+    velocity: str = typer.Option(None, "--velocity", help="Override [implementation] velocity: exact, "
                                  "backward_difference or encoder."),
-    delay: int = typer.Option(None, "--delay", help="Override \\[implementation] delay_samples: 0 or 1."),
+    delay: int = typer.Option(None, "--delay", help="Override [implementation] delay_samples: 0 or 1."),
     observer_current: str = typer.Option(None, "--observer-current", help="Override: saturated or commanded."),
     current_bound_in_qp: bool = typer.Option(None, "--current-bound-in-qp/--no-current-bound-in-qp",
                                              help="Override: the current bound as a QP constraint.", show_default=False),
@@ -115,7 +119,7 @@ def simulate_cmd(
 ) -> None:
     """Simulate the PMSM under the controllers: metrics table, traces, sampled-data spectral radii.
 
-    Implementation choices (design.md note 12) come from the gain set's \\[implementation]
+    Implementation choices come from the gain set's [implementation]
     table; the --velocity/--delay/--observer-current/--current-bound-in-qp flags override them
     (for the runs and the sampled-data analysis alike).
     """

@@ -21,11 +21,11 @@ Results go to --out (CSV; default NAME.csv), appended as points finish.
 Re-running the same command with the same --out resumes: finished points
 are kept, only the rest is computed; a file of another spec is refused
 (--force starts over).  --maps DIR draws heatmaps of margins and of the
-certified region over the spec's \\[maps] axes (existing map files are not
+certified region over the spec's [maps] axes (existing map files are not
 replaced without --force; use another DIR to redraw the maps of a finished
 sweep).
 
-A spec with a \\[campaign] table is a robustness campaign: it reports the
+A spec with a [campaign] table is a robustness campaign: it reports the
 probability of envelope violation with a confidence interval and the worst
 case.  --campaign without SPEC runs the default campaign for the gain set
 (inertia error, load amplitude/frequency, initial state; encoder 2500x4 and

@@ -109,6 +109,38 @@ def loop_matrix(spec: LoopSpec, h: float) -> np.ndarray:
     return np.vstack([xn[0], xn[1], x1, wm, dh, a, u])
 
 
+def loop_statespace(spec: LoopSpec, h: float) -> Any:
+    """One sampled-data loop as a discrete-time ``control.StateSpace`` with ``dt = h``.
+
+    A = :func:`loop_matrix`, states ``STATE_NAMES``; one input, a disturbance
+    acceleration d [rad/s^2] held over the period (it enters the plant (30) like
+    b_true u, so its ZOH column is Gamma / b_true); outputs e = x1 [rad] and the
+    applied current [A].  Needs python-control.
+    """
+    import control  # optional interop; not needed by any command
+
+    _, Gam = zoh_plant(spec.beta_true, spec.b_true, h)
+    B = np.zeros((7, 1))
+    B[:2, 0] = Gam / spec.b_true
+    C = np.zeros((2, 7))
+    C[0, 0] = 1.0
+    C[1, STATE_NAMES.index("applied_prev")] = 1.0
+    return control.ss(loop_matrix(spec, h), B, C, np.zeros((2, 1)), dt=h, inputs=["d"], outputs=["e", "i_applied"],
+                      states=list(STATE_NAMES))
+
+
+def sampled_loop_statespace(gs: GainSet, mode: str = "active", configuration: str = "full") -> Any:
+    """The sampled-data loop of ``mode`` (baseline or active) in one configuration, ``dt = T_s``."""
+    c = gs.controller
+    gains = {"baseline": (c.k1, c.k2), "active": (c.l1 * c.l2, c.l1 + c.l2)}
+    if mode not in gains or configuration not in CONFIGURATIONS:
+        from ppmc_verify.errors import InputError
+
+        raise InputError(f"mode = {mode!r}, configuration = {configuration!r}: mode must be baseline or active, "
+                         f"configuration one of {', '.join(CONFIGURATIONS)}")
+    return loop_statespace(loop_specs(gs, *gains[mode])[configuration], 1.0 / c.sample_rate)
+
+
 def spectral_radius(spec: LoopSpec, h: float) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(loop_matrix(spec, h)))))
 
@@ -268,6 +300,8 @@ __all__ = [
     "loop_matrix",
     "loop_specs",
     "spectral_radius",
+    "loop_statespace",
+    "sampled_loop_statespace",
     "critical_period",
     "ModeAnalysis",
     "SampledDataResult",

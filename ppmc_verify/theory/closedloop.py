@@ -289,6 +289,26 @@ class ClosedLoop:
         """A_bar for mode 0, G_bar for modes 1 and 2."""
         return self.A_bar if mode == 0 else self.G_bar
 
+    def mode_statespace(self, mode: int) -> Any:
+        """Mode ``mode`` (0, 1, 2) of (27) as a continuous-time ``control.StateSpace``.
+
+        xbar' = A_bar_j xbar + delta_j with A_bar_0 = A_bar and A_bar_1 = A_bar_2 = G_bar.
+        States xbar = [e, e', xbar3] (xbar3 = 0, -sigma1, sigma2 in modes 0, 1, 2; see
+        ``AUGMENTED_CONVENTION``), outputs the states, inputs the two non-zero entries of
+        delta_j: the observer error e_d [rad/s^2] (row 2) and the rate of the third state
+        xbar3' [rad/s^3] (row 3; -sigma1' or sigma2' along a trajectory, 0 in mode 0).
+        Its poles are the eigenvalues of the mode: roots of s^2 + k2 s + k1 (mode 0) or
+        of (s + l1)(s + l2) (modes 1, 2), and 0 for xbar3.  Needs python-control.
+        """
+        import control  # optional interop; not needed by any command
+
+        if mode not in (0, 1, 2):
+            raise InputError(f"mode = {mode!r}: must be 0, 1 or 2 (Omega_0, Omega_1, Omega_2 of (25))")
+        B = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+        return control.ss(self.mode_matrix(mode), B, np.eye(3), np.zeros((3, 2)),
+                          inputs=["e_d", "xbar3_rate"], outputs=["e", "e_dot", "xbar3"],
+                          states=["e", "e_dot", "xbar3"], name=f"{self.model.name} mode Omega{mode}")
+
     def delta(self, mode: int, t: ArrayLike, e_d: ArrayLike) -> np.ndarray:
         """delta_j of (27): [0, e_d, 0], [0, e_d, -sigma1'], [0, e_d, sigma2'], shape (..., 3)."""
         tt, ed = np.broadcast_arrays(np.asarray(t, dtype=float), np.asarray(e_d, dtype=float))

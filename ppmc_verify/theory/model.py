@@ -90,7 +90,12 @@ class ExpSum:
     def __str__(self) -> str:
         if not self.terms:
             return "0"
-        return " + ".join(f"{c:.6g}" if r == 0 else f"{c:.6g}*exp(-{r:.6g} t)" for c, r in self.terms)
+        # "a - b*exp(...)", not "a + -b*exp(...)"
+        parts = [f"{abs(c):.6g}" if r == 0 else f"{abs(c):.6g}*exp(-{r:.6g} t)" for c, r in self.terms]
+        text = ("-" if self.terms[0][0] < 0 else "") + parts[0]
+        for (c, _), p in zip(self.terms[1:], parts[1:]):
+            text += (" - " if c < 0 else " + ") + p
+        return text
 
 
 def linear_combination(parts: Iterable[tuple[float, ExpSum]]) -> ExpSum:

@@ -1,0 +1,76 @@
+"""python-control interop: a gain set from a ``control.StateSpace`` plant.
+
+The closed loop the other way round is on the result objects:
+:meth:`ppmc_verify.theory.closedloop.ClosedLoop.mode_statespace` (each mode of (27),
+continuous time) and :func:`ppmc_verify.sim.sampled.sampled_loop_statespace` (the
+sampled-data loops of the sampled analysis, discrete time with ``dt = T_s``).
+
+A plant is meaningful for the PPMC when it is the double-integrator-like form of (4)
+and (30): a SISO, continuous-time, second-order system whose output is the position
+xi1, whose input acts on the acceleration only (relative degree 2) and which is
+observable from that output.  Whatever its realisation, its coordinates are then
+changed to (xi1, xi2) = (y, y'), where it reads xi2' = g1 xi1 + g2 xi2 + b u: the
+generic plant of the gain-set format with the linear ``g = g1*xi1 + g2*xi2``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ppmc_verify.errors import InputError
+from ppmc_verify.theory.gainset import GainSet, default_gainset, gainset_from_dict
+
+__all__ = ["gainset_from_statespace", "plant_from_statespace"]
+
+
+def plant_from_statespace(sys: Any, *, rtol: float = 1e-9) -> tuple[float, float, float]:
+    """``(g1, g2, b)`` of xi2' = g1 xi1 + g2 xi2 + b u for a python-control plant (module docstring).
+
+    With O = [C; C A] (observability matrix): y' = C A x needs C B = 0, and then
+    y'' = C A^2 O^-1 [y, y'] + C A B u, so [g1, g2] = C A^2 O^-1 and b = C A B.
+    """
+    try:
+        A, B, C, D = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (sys.A, sys.B, sys.C, sys.D))
+    except AttributeError:
+        raise InputError(f"plant = {type(sys).__name__}: must be a control.StateSpace (use control.ss(...))") from None
+    dt = getattr(sys, "dt", 0)
+    if dt not in (0, None):
+        raise InputError(f"plant.dt = {dt!r}: must be 0 (a continuous-time plant; the PPMC theory is continuous-time)")
+    if A.shape != (2, 2) or B.shape != (2, 1) or C.shape != (1, 2):
+        raise InputError(f"plant shape = {A.shape[0]} states, {B.shape[1]} inputs, {C.shape[0]} outputs: must be "
+                         "2 states, 1 input (the control), 1 output (the position), the form of (4)/(30)")
+    scale = max(np.abs(A).max(), np.abs(B).max(), np.abs(C).max(), 1e-300)
+    if abs(D[0, 0]) > rtol * scale:
+        raise InputError(f"plant.D = {D[0, 0]!r}: must be 0 (the position does not depend on the input directly)")
+    CB = float((C @ B)[0, 0])
+    if abs(CB) > rtol * float(np.abs(C).sum() * np.abs(B).sum()):
+        raise InputError(f"plant C B = {CB!r}: must be 0 (relative degree 2: the input acts on the acceleration, "
+                         "as in (4)/(30))")
+    O = np.vstack([C, C @ A])
+    if abs(np.linalg.det(O)) <= rtol * float(np.abs(O).max()) ** 2:
+        raise InputError("plant: not observable from its output (rank [C; C A] < 2); the output must be the position")
+    g1, g2 = (C @ A @ A @ np.linalg.inv(O)).ravel()
+    b = float((C @ A @ B)[0, 0])
+    if not b > 0:
+        raise InputError(f"plant b = C A B = {b!r}: must be > 0 (positive input accelerates; flip the input's sign)")
+    return float(g1), float(g2), b
+
+
+def gainset_from_statespace(sys: Any, *, base: GainSet | None = None, name: str | None = None,
+                            u_max: float | None = None) -> GainSet:
+    """A generic-plant gain set whose plant is ``sys`` (module docstring); the rest from ``base``.
+
+    ``base`` defaults to the paper's gain set (its gains, performance functions,
+    disturbance bounds, reference); ``u_max`` is the input bound, if any.
+    """
+    g1, g2, b = plant_from_statespace(sys)
+    data = (base or default_gainset()).normalised()
+    data["name"] = name or (getattr(sys, "name", None) or "statespace-plant")
+    # repr() keeps every digit; the safe expression parser reads it back exactly
+    plant: dict[str, Any] = {"model": "generic", "b": b, "g": f"({g1!r})*xi1 + ({g2!r})*xi2"}
+    if u_max is not None:
+        plant["u_max"] = u_max
+    data["plant"] = plant
+    return gainset_from_dict(data, source="gain set from control.StateSpace")

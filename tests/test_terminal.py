@@ -1,0 +1,119 @@
+"""The terminal output at 80 columns: no line over the width, numbers never split, help that fits, NO_COLOR.
+
+The CLI is driven in-process (CliRunner sets COLUMNS in the environment, which the output
+layer reads at print time).  The expensive stage of `check` and `simulate` is computed once
+per test and replayed for the second width, so the two layouts print the same numbers.
+"""
+
+from __future__ import annotations
+
+import functools
+import re
+
+import pytest
+from typer.testing import CliRunner
+
+from ppmc_verify.cli import app
+
+COMMANDS = ["", "check", "derive", "certify", "check-cert", "simulate", "report", "sweep"]
+# a run of digits, dots and exponent marks: whatever a number split at a line end leaves must still parse
+LOOSE_NUMBER = re.compile(r"(?<![\w.])[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d*)?(?![\w.])")
+NUMBER = re.compile(r"(?<![\w.])-?(?:\d+\.?\d*|\.\d+)(?:e[-+]?\d+)?(?![\w.])")
+
+
+def _run(args: list[str], columns: int | None, **env: str) -> str:
+    full_env = {"COLUMNS": str(columns) if columns else "", "NO_COLOR": "", **env}
+    res = CliRunner().invoke(app, args, env=full_env)
+    assert res.exception is None or isinstance(res.exception, SystemExit), res.output
+    return res.output
+
+
+def _assert_fits(text: str, width: int = 80) -> None:
+    long = [line for line in text.splitlines() if len(line.rstrip()) > width]
+    assert not long, f"{len(long)} lines over {width} columns, first: {long[0]!r}"
+
+
+def _assert_numbers(narrow: str, wide: str) -> None:
+    for tok in LOOSE_NUMBER.findall(narrow):
+        float(tok)  # raises on a split number like '7.6848e+'
+    missing = set(NUMBER.findall(narrow)) - set(NUMBER.findall(wide))
+    assert not missing, f"numbers at 80 columns that the unwrapped output does not print: {sorted(missing)}"
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_help_fits_80_columns(command: str) -> None:
+    text = _run([command, "--help"] if command else ["--help"], 80)
+    _assert_fits(text)
+    assert "<bool>" not in text and "…" not in text  # no flag metavar, nothing truncated
+    assert "\\[" not in text  # no markup escapes left over
+    assert "design.md" not in text
+
+
+def test_help_keeps_flag_names_whole() -> None:
+    text = _run(["simulate", "--help"], 80)
+    assert "--current-bound-in-qp / --no-current-bound-in-qp" in text
+    assert "--observer-current" in text
+
+
+def _cached(monkeypatch: pytest.MonkeyPatch, module: str, name: str) -> None:
+    import importlib
+
+    mod = importlib.import_module(module)
+    fn = getattr(mod, name)
+    cache: dict = {}
+
+    @functools.wraps(fn)
+    def once(*args, **kwargs):
+        if "r" not in cache:
+            cache["r"] = fn(*args, **kwargs)
+        return cache["r"]
+
+    monkeypatch.setattr(mod, name, once)
+
+
+def test_check_at_80_columns(monkeypatch: pytest.MonkeyPatch) -> None:
+    _cached(monkeypatch, "ppmc_verify.theory.theorems", "check_theorems")
+    narrow = _run(["check"], 80)
+    wide = _run(["check"], None)
+    _assert_fits(narrow)
+    _assert_numbers(narrow, wide)
+    # the wide (piped) form keeps the table; the narrow one folds it into key/value blocks
+    assert "┃ condition" in wide and "margin: " in narrow
+    assert "7.6848e+10" in narrow  # the number the issue saw split as '7.6848e+1' / '0'
+    assert "-4.53254e-16" not in narrow  # round-off of e'(0) printed as 0
+
+
+def test_simulate_at_80_columns(monkeypatch: pytest.MonkeyPatch) -> None:
+    _cached(monkeypatch, "ppmc_verify.sim.simulate", "run_cases")
+    args = ["simulate", "--case", "II", "--controller", "ppmc"]
+    narrow = _run(args, 80)
+    wide = _run(args, None)
+    _assert_fits(narrow)
+    _assert_numbers(narrow, wide)
+    # the unsaturated command and the applied current are two labelled columns
+    assert "max|i*| cmd [A]: 127.6" in narrow and "max|i| applied [A]: 10" in narrow
+
+
+def test_kv_table_folds_and_never_splits_numbers() -> None:
+    import io
+
+    from rich.console import Console
+
+    from ppmc_verify.cli._app import Term, kv_table
+
+    rows = [["row-%d" % i, "1.234567890123e+100", "-9.87654321e-05", "x" * 30, "a b c " * 12] for i in range(3)]
+    buf = io.StringIO()
+    kv_table(Term(fixed=Console(file=buf, width=40, no_color=True)), "a title", ["name", "big", "small", "word", "text"], rows)
+    text = buf.getvalue()
+    _assert_fits(text, 40)
+    assert text.count("1.234567890123e+100") == 3 and text.count("-9.87654321e-05") == 3
+    buf = io.StringIO()
+    kv_table(Term(fixed=Console(file=buf, width=400, no_color=True)), "a title", ["name", "big"], [r[:2] for r in rows])
+    assert "┃ name" in buf.getvalue()  # fits: a real table
+
+
+def test_no_color_is_honoured() -> None:
+    coloured = _run(["check", "--no-lmi"], 80, FORCE_COLOR="1", TTY_COMPATIBLE="1")
+    assert "\x1b[3" in coloured  # the verdict column is coloured on a colour terminal ...
+    plain = _run(["check", "--no-lmi"], 80, FORCE_COLOR="1", TTY_COMPATIBLE="1", NO_COLOR="1")
+    assert "\x1b[3" not in plain  # ... and not under NO_COLOR
