@@ -55,14 +55,15 @@ CASES = [
 ]
 
 
-def _assert_one_line_error(proc: subprocess.CompletedProcess[str], needles: list[str]) -> None:
+def _assert_one_line_error(proc: subprocess.CompletedProcess[str], needles: list[str], *, json_mode: bool = False) -> None:
     assert proc.returncode == 2, (proc.returncode, proc.stdout, proc.stderr)
     assert "Traceback" not in proc.stderr and "Traceback" not in proc.stdout
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1, proc.stderr
     for needle in needles:
         assert needle in lines[0], (needle, lines[0])
-    assert proc.stdout == ""  # no half-printed table
+    if not json_mode:
+        assert proc.stdout == ""  # no half-printed table
 
 
 @pytest.mark.parametrize("name,text,needles", CASES, ids=[c[0] for c in CASES])
@@ -82,7 +83,12 @@ def test_missing_file(tmp_path: Path) -> None:
 def test_json_mode_bad_input_is_still_one_line(tmp_path: Path) -> None:
     f = tmp_path / "bad.toml"
     f.write_text(_edit("L = 1200\n", "L = -1\n"))
-    _assert_one_line_error(_run("check", str(f), "--json"), ["controller.L", "-1"])
+    proc = _run("check", str(f), "--json")
+    _assert_one_line_error(proc, ["controller.L", "-1"], json_mode=True)
+    # --json: the error as an object on stdout, nothing else there (no half-printed table)
+    err = json.loads(proc.stdout)["error"]
+    assert err["kind"] == "gainset" and err["key"] == "controller.L" and err["value"] == "-1"
+    assert "greater than 0" in err["rule"] and err["exit_code"] == 2
 
 
 def test_check_default_prints_table_and_exit_code_matches_library() -> None:

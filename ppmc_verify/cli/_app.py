@@ -1,4 +1,21 @@
-"""The Typer application and what every command shares: the error edge, JSON output, progress."""
+"""The Typer application and what every command shares: the error edge, JSON output, progress.
+
+The error edge (:class:`EdgeGroup`) is the one place where an exception becomes
+what the user sees: one line on stderr (``error: ...``; with ``--json`` also an
+object ``{"error": {"kind", "key", "value", "rule", "message", "exit_code"}}`` on
+stdout), never a traceback unless ``--debug`` (anywhere on the command line) or
+``PPMC_VERIFY_DEBUG=1``.  Exit codes (docs/limits.md):
+
+====  ==============================================================
+0     done / every claim holds
+1     a claim fails or is not established (a verdict, not an error)
+2     bad input or usage (file, key, value, option), an existing output
+      without ``--force``, a failed executor (finished sweep points kept)
+3     internal error: a bug in ppmc-verify (please report it)
+130   interrupted (Ctrl-C); a sweep resumes when run again
+====  ==============================================================
+"""
+
 
 from __future__ import annotations
 
@@ -6,29 +23,31 @@ import functools
 import json
 import math
 import os
+import re
 import shutil
 import sys
 import textwrap
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, TypeVar
 
 import typer
 from rich.console import Console
+from typer.core import TyperGroup
+
+try:  # typer >= 0.20 vendors click as typer._click; its exceptions are not click's
+    from typer import _click as click
+except ImportError:  # pragma: no cover - older typer on top of click
+    import click  # type: ignore[no-redef]
+try:
+    from typer.exceptions import Abort as _Abort, Exit as _Exit
+except ImportError:  # pragma: no cover - older typer: click's own
+    from click.exceptions import Abort as _Abort, Exit as _Exit  # type: ignore[no-redef]
 
 from ppmc_verify.errors import PpmcError
 from ppmc_verify.theory.gainset import GainSet, load_gainset
 
-app = typer.Typer(
-    name="ppmc-verify",
-    help="Verification and certificate checking for PP-CBF prescribed-performance motion control.",
-    no_args_is_help=True,
-    add_completion=False,
-    pretty_exceptions_enable=False,
-    # plain Click help: wraps to the terminal, never truncates a flag name, one wrap per paragraph
-    rich_markup_mode=None,
-)
 
 
 
@@ -177,19 +196,193 @@ def kv_table(out: Term, title: str, headers: list[str], rows: list[list[str]], *
 
 F = TypeVar("F", bound=Callable[..., Any])
 
-EXIT_OK, EXIT_FAIL, EXIT_INPUT = 0, 1, 2
+EXIT_OK, EXIT_FAIL, EXIT_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+
+#: Longest run of non-blank characters an error line shows (a 10 MB value is cut, not echoed).
+MAX_TOKEN = 80
+#: Longest error line.
+MAX_LINE = 600
+
+
+def shorten(text: str, *, max_token: int = MAX_TOKEN, max_line: int = MAX_LINE) -> str:
+    """One line: newlines and control characters folded to spaces, long tokens and the line cut."""
+    line = re.sub(r"[\x00-\x1f\x7f]+", " ", str(text)).strip()
+
+    def cut(m: re.Match[str]) -> str:
+        tok = m.group(0)
+        return tok[: max_token - 20] + f"...({len(tok)} chars)"
+
+    line = re.sub(r"\S{%d,}" % (max_token + 1), cut, line)
+    if len(line) > max_line:
+        line = line[: max_line - 20] + f"...({len(line)} chars)"
+    return line
+
+
+_KINDS = (
+    ("OutputExistsError", "output_exists"),
+    ("GainSetError", "gainset"),
+    ("ScenarioError", "scenario"),
+    ("PwaFormatError", "pwa"),
+    ("CertificateFormatError", "certificate"),
+    ("ExpressionError", "expression"),
+    ("ExecutorError", "executor"),
+    ("InputError", "input"),
+)
+
+# "<source>: <key> = <value>: <rule>" -- the shape of the project's messages
+_KEY_VALUE_RULE = re.compile(r"^(?:(?P<src>.*?): )?(?P<key>[A-Za-z_\-\[][^\s=:]*) = (?P<value>.+?): (?P<rule>.+)$")
+_QUOTED_KEY = re.compile(r"(?:unknown|missing) (?:key|option|axis kind) '(?P<key>[^']*)'")
+
+
+def error_kind(exc: BaseException) -> str:
+    """The ``kind`` of an error object: the most specific project class, or usage / internal."""
+    if isinstance(exc, click.exceptions.ClickException):
+        return "usage"
+    if isinstance(exc, KeyboardInterrupt):
+        return "interrupted"
+    names = {c.__name__ for c in type(exc).__mro__}
+    for cls, kind in _KINDS:
+        if cls in names:
+            return kind
+    return "input" if isinstance(exc, PpmcError) else "internal"
+
+
+def error_object(exc: BaseException, message: str, exit_code: int) -> dict[str, Any]:
+    """``{"error": {"kind", "key", "value", "rule", "message", "exit_code"}}`` for ``--json``.
+
+    ``key``/``value``/``rule`` come from the exception's attributes of those names when it
+    has them, else from the message's ``key = value: rule`` form; null when neither says.
+    """
+    key = getattr(exc, "key", None)
+    value = getattr(exc, "value", None)
+    rule = getattr(exc, "rule", None)
+    if isinstance(exc, click.exceptions.ClickException):
+        param = getattr(exc, "param", None)
+        if param is not None and getattr(param, "opts", None):
+            key = param.opts[0]
+        rule = rule or shorten(exc.format_message().replace('Value error, ', ''))
+    elif key is None:
+        m = _KEY_VALUE_RULE.match(message)
+        if m:
+            key, value, rule = m.group("key"), m.group("value"), m.group("rule")
+        else:
+            q = _QUOTED_KEY.search(message)
+            if q:
+                key = q.group("key")
+    if value is not None and not isinstance(value, (str, int, float, bool)):
+        value = repr(value)
+    if isinstance(value, str):
+        value = shorten(value)
+    return {"error": {"kind": error_kind(exc), "key": key, "value": value,
+                      "rule": rule if rule is not None else message, "message": message, "exit_code": exit_code}}
+
+
+def _usage_line(exc: click.exceptions.ClickException) -> str:
+    text = shorten(exc.format_message().replace('Value error, ', ''))
+    ctx = getattr(exc, "ctx", None)
+    if isinstance(exc, click.exceptions.UsageError) and ctx is not None:
+        text += f" (see '{ctx.command_path} --help')"
+    return text
+
+
+def report_error(exc: BaseException, *, json_output: bool, debug: bool) -> int:
+    """Print ``exc`` as the one error line (and the JSON object); return the exit code."""
+    if isinstance(exc, click.exceptions.ClickException):
+        code, line = EXIT_INPUT, _usage_line(exc)
+    elif isinstance(exc, KeyboardInterrupt):
+        code, line = EXIT_INTERRUPTED, "interrupted"
+    elif isinstance(exc, PpmcError):
+        code, line = EXIT_INPUT, shorten(str(exc) or type(exc).__name__)
+    elif isinstance(exc, RecursionError):  # a nesting no parser bound caught: still the input's fault
+        code, line = EXIT_INPUT, "input nested too deeply (RecursionError)"
+    elif isinstance(exc, MemoryError):
+        code, line = EXIT_INPUT, "out of memory: the input asks for more than this machine has (see docs/limits.md)"
+    else:
+        code = EXIT_INTERNAL
+        line = shorten(f"internal error: {type(exc).__name__}: {exc}") + (
+            " -- a bug in ppmc-verify; please report it with the command (--debug shows the traceback)")
+    if debug:
+        import traceback
+
+        traceback.print_exception(exc, file=sys.stderr)
+    if json_output:
+        sys.stdout.write(json.dumps(error_object(exc, line, code), indent=2) + "\n")
+        sys.stdout.flush()
+    err_console.print(f"error: {line}", markup=False, soft_wrap=True, highlight=False)
+    return code
+
+
+def _flag(argv: Sequence[str], name: str) -> bool:
+    """Whether ``name`` is on the command line as an option (not after ``--``)."""
+    for a in argv:
+        if a == "--":
+            return False
+        if a == name:
+            return True
+    return False
+
+
+class EdgeGroup(TyperGroup):
+    """The root command group: every exception that reaches it becomes one line and an exit code."""
+
+    def main(self, args: Sequence[str] | None = None, prog_name: str | None = None,  # type: ignore[override]
+             complete_var: str | None = None, standalone_mode: bool = True, **extra: Any) -> Any:
+        argv = list(sys.argv[1:] if args is None else args)
+        debug = _flag(argv, "--debug") or os.environ.get("PPMC_VERIFY_DEBUG", "") not in ("", "0")
+        if _flag(argv, "--debug"):  # accepted anywhere on the line, not only before the command
+            i = argv.index("--debug")
+            argv = argv[:i] + argv[i + 1:]
+        json_output = _flag(argv, "--json")
+        try:
+            rv = super().main(args=argv, prog_name=prog_name, complete_var=complete_var, standalone_mode=False, **extra)
+            code = rv if isinstance(rv, int) else EXIT_OK
+        except _Exit as exc:  # pragma: no cover - typer returns these as codes
+            code = exc.exit_code
+        except _Abort:
+            code = report_error(KeyboardInterrupt(), json_output=json_output, debug=debug)
+        except click.exceptions.NoArgsIsHelpError as exc:
+            # no arguments: the help (a rich console has printed it already), exit 2 as Click does
+            text = exc.format_message()
+            if text.strip():
+                sys.stdout.write(text.rstrip("\n") + "\n")
+            code = EXIT_INPUT
+        except SystemExit:
+            raise
+        except BaseException as exc:  # noqa: BLE001 - this is the edge: nothing passes it as a traceback
+            try:
+                code = report_error(exc, json_output=json_output, debug=debug)
+            except BaseException:  # noqa: BLE001 - the edge itself must never print a traceback
+                sys.stderr.write(f"error: internal error: {type(exc).__name__}\n")
+                code = EXIT_INTERNAL
+        if standalone_mode:
+            sys.exit(code)
+        return code
+
+
+
+
+app = typer.Typer(
+    name="ppmc-verify",
+    cls=EdgeGroup,
+    help="Verification and certificate checking for PP-CBF prescribed-performance motion control.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    # plain Click help: wraps to the terminal, never truncates a flag name, one wrap per paragraph
+    rich_markup_mode=None,
+)
 
 
 def edge(fn: F) -> F:
-    """Catch the project's errors at the CLI edge: one line on stderr, exit code 2."""
+    """Mark a command as going through the error edge (:class:`EdgeGroup` does the work).
+
+    Kept as a decorator so that every command states it; errors propagate to the group,
+    which prints one line (and the ``--json`` error object) and sets the exit code.
+    """
 
     @functools.wraps(fn)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
-        try:
-            return fn(*args, **kwargs)
-        except PpmcError as exc:
-            err_console.print(f"error: {exc}", markup=False, soft_wrap=True)
-            raise typer.Exit(EXIT_INPUT) from None
+        return fn(*args, **kwargs)
 
     return wrapper  # type: ignore[return-value]
 
@@ -256,6 +449,10 @@ def _print_version(value: bool) -> None:
 def _root(
     version: bool = typer.Option(
         False, "--version", is_eager=True, callback=_print_version, help="Show the version and exit."
+    ),
+    debug: bool = typer.Option(
+        False, "--debug", help="On an error, also print the traceback (accepted anywhere on the line; "
+        "or PPMC_VERIFY_DEBUG=1).  Exit codes: 0 ok, 1 a claim fails, 2 bad input, 3 internal error."
     ),
 ) -> None:
     """Verification and certificate checking for PP-CBF prescribed-performance motion control."""
