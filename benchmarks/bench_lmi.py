@@ -68,8 +68,8 @@ def main() -> dict[str, Any]:
     args = ap.parse_args()
 
     from ppmc_verify.checker import core as ck
-    from ppmc_verify.lmi import synthesis as lmi
-    from ppmc_verify.certificate.format import certify
+    from ppmc_verify import lmi
+    from ppmc_verify.pipeline.certify import certify
     from ppmc_verify.theory.gainset import default_gainset
     from ppmc_verify.theory.model import build_model
 
@@ -131,7 +131,7 @@ def main() -> dict[str, Any]:
     t = CLOCK()
     rebuilt = []
     for m in models[:k]:
-        lmi._CACHE.clear()
+        lmi.synthesis._CACHE.clear()
         rebuilt.append(lmi.synthesize_ppmc(m, "restricted-jr", headroom=None, diagnose=False))
     out["rebuild_per_s"] = k / (CLOCK() - t)
     out["reuse_certified"] = sum(r.success for r in reuse)

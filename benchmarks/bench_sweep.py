@@ -126,7 +126,7 @@ def main() -> None:
     rows.append(("  naive: check_conditions per point", f"{rate_ref:,.1f} points/s -> batch is {rate / rate_ref:,.0f}x"))
 
     # ---------------------------------------------------------------- LMIs
-    from ppmc_verify.lmi import synthesis as lmi
+    from ppmc_verify import lmi
     from ppmc_verify.theory.model import build_model
 
     spec = _spec(LMI)
@@ -145,7 +145,7 @@ def main() -> None:
         for p in pts:
             m = build_model(S.point_gainset(gs, spec, p))
             for v in ("restricted-jr", "restricted-pd"):
-                lmi._CACHE.clear()
+                lmi.synthesis._CACHE.clear()
                 lmi.synthesize_ppmc(m, v, diagnose=False)
 
     dt_ref, _ = timed(naive)

@@ -14,8 +14,10 @@ from scipy.integrate import solve_ivp
 from typer.testing import CliRunner
 
 from ppmc_verify.checker import core as ck
-from ppmc_verify.lmi import synthesis as lmi
-from ppmc_verify.certificate.format import build_certificate, certify, load_certificate, lyapunov_value, _trs_max
+from ppmc_verify import lmi
+from ppmc_verify.certificate.format import build_certificate, load_certificate
+from ppmc_verify.certificate.lyapunov import _trs_max, lyapunov_value
+from ppmc_verify.pipeline.certify import certify
 from ppmc_verify.cli import app
 from ppmc_verify.theory.pwa import PWASystem, load_pwa
 from ppmc_verify.status import Status

@@ -14,7 +14,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from ppmc_verify.checker import core as ck
-from ppmc_verify.certificate.format import certify
+from ppmc_verify.pipeline.certify import certify
 from ppmc_verify.errors import CertificateFormatError
 from ppmc_verify.theory.gainset import default_gainset, gainset_sha256
 from ppmc_verify.theory.model import build_model

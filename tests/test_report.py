@@ -143,7 +143,7 @@ def test_html_verdicts_equal_model(report, html: str) -> None:
 
 def test_verdicts_equal_stage_apis(report) -> None:
     """Each verdict recomputed here from the stage APIs directly (not from the report's code)."""
-    from ppmc_verify.certificate.format import certify
+    from ppmc_verify.pipeline.certify import certify
     from ppmc_verify.theory.conditions import check_conditions
     from ppmc_verify.sim.sampled import sampled_data_analysis
     from ppmc_verify.sim.scenarios import builtin_case

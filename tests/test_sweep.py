@@ -449,7 +449,7 @@ variants = ["restricted-jr", "restricted-pd", "common"]
 
 
 def test_lmi_sweep_equals_synthesize_per_point_and_dask_equals_local(tmp_path):
-    lmi = pytest.importorskip("ppmc_verify.lmi.synthesis")
+    from ppmc_verify import lmi
     distributed = pytest.importorskip("distributed")
     import warnings
 
@@ -466,7 +466,7 @@ def test_lmi_sweep_equals_synthesize_per_point_and_dask_equals_local(tmp_path):
         model = build_model(S.point_gainset(gs, spec, p))
         first = ""
         for v in ("restricted-jr", "restricted-pd", "common"):
-            lmi._CACHE.clear()  # a fresh compiled problem: the reference shares nothing with the sweep
+            lmi.synthesis._CACHE.clear()  # a fresh compiled problem: the reference shares nothing with the sweep
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 ref = lmi.synthesize_ppmc(model, v, diagnose=False)

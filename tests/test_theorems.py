@@ -12,7 +12,7 @@ from ppmc_verify.checker import core as checker
 from ppmc_verify.certificate.format import build_certificate
 from ppmc_verify.theory.conditions import check_conditions
 from ppmc_verify.theory.gainset import default_gainset
-from ppmc_verify.lmi.synthesis import certify_variants
+from ppmc_verify.lmi import certify_variants
 from ppmc_verify.theory.model import build_model
 from ppmc_verify.status import Status, combine
 from ppmc_verify.theory.theorems import ADMISSIBLE, check_theorems, lmi_rows

@@ -55,7 +55,8 @@ def certify(
     certifies the LMIs only.  Exit 0: certified (found and passed the exact check);
     1: not certified; 2: bad input.
     """
-    from ppmc_verify.certificate.format import certify as run, write_mat
+    from ppmc_verify.certificate.matlab import write_mat
+    from ppmc_verify.pipeline.certify import certify as run
 
     if pwa is not None and gainset is not None:
         raise typer.BadParameter("give either a GAINSET or --pwa, not both")

@@ -266,7 +266,7 @@ class StageUnavailable(Exception):
 
 _STAGE_MODULES = {
     "conditions": "theory.conditions", "derivation": "theory.derivation", "closedloop": "theory.closedloop",
-    "certificate": "certificate.format", "lmi": "lmi.synthesis", "checker": "checker.core",
+    "certify": "pipeline.certify", "lmi": "lmi", "checker": "checker.core",
     "simulate": "sim.simulate", "scenarios": "sim.scenarios", "sampled": "sim.sampled", "validate": "sim.validate",
 }
 
@@ -364,7 +364,7 @@ def _stage_closed_loop(ctx: _Ctx) -> Any:
 
 
 def _stage_certificate(ctx: _Ctx) -> Any:
-    mod = _import("certificate", "certify", "lyapunov_value")
+    mod = _import("certify", "certify")
     _import("lmi", "certify_variants")
     _import("checker", "check_certificate")
     out = mod.certify(ctx.gs)
@@ -1540,7 +1540,7 @@ def _cert_info(ctx: _Ctx) -> dict[str, Any]:
     if out is None or out.certificate is None:
         why = "no certificate is available" if out is None else f"no certificate ({out.message})"
         return {"V": None, "why": why}
-    from ppmc_verify.certificate.format import lyapunov_value
+    from ppmc_verify.certificate.lyapunov import lyapunov_value
 
     cert = out.certificate
     s1 = float(ctx.model.sigma1.limit)

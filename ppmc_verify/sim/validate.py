@@ -18,7 +18,7 @@ converged observer (``observer_init = "load"``); the others with d_hat(0) = 0 as
    as a diagnostic.
 
 2. **Theorem 2 (certificate).**  V of (36) from the certificate
-   (:func:`ppmc_verify.certificate.format.lyapunov_value`) along the true error state, with the
+   (:func:`ppmc_verify.certificate.lyapunov.lyapunov_value`) along the true error state, with the
    run's sigma_i(t).  The certificate's ultimate bound (``ultimate_bound``: level c* for
    |e_d| <= eps_inf = delta1/L with sigma_i' -> 0) is the set {V <= c*}.  At samples where
    the bound's assumptions hold at both ends of the sample interval (|e_d| <= eps_inf and
@@ -137,7 +137,7 @@ def _in_Cbar(model: Model, x1: float, x2: float, t0: float = 0.0) -> bool:
 
 def _judge(cert: Any, run: SimulationResult, model: Model, level: float | None, eps_inf: float | None,
            name: str, inertia_error: float) -> ValidationRun:
-    from ppmc_verify.certificate.format import lyapunov_value
+    from ppmc_verify.certificate.lyapunov import lyapunov_value
 
     t = run.t
     ok = np.isfinite(run.e)

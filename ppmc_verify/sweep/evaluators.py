@@ -143,7 +143,7 @@ LMI_DEFAULT_VARIANTS = ("restricted-jr", "restricted-pd")
 
 
 def _lmi_variants(spec: SweepSpec) -> tuple[str, ...]:
-    from ppmc_verify.lmi.synthesis import VARIANTS
+    from ppmc_verify.lmi import VARIANTS
 
     raw = spec.lmi.get("variants", list(LMI_DEFAULT_VARIANTS))
     if isinstance(raw, str):
@@ -164,7 +164,7 @@ def _fresh_solver_state() -> None:
     not depend on the worker or the order -- while the expensive compilation
     (seconds) is still done once per process.
     """
-    from ppmc_verify.lmi import synthesis as lmi
+    from ppmc_verify import lmi
 
     for prob in getattr(lmi, "_CACHE", {}).values():
         for attr in ("p1", "p2"):
@@ -195,7 +195,7 @@ def lmi_evaluator(spec: SweepSpec) -> Evaluator:
     message of every variant that did not hold).
     """
     try:
-        from ppmc_verify.lmi.synthesis import synthesize_ppmc
+        from ppmc_verify.lmi import synthesize_ppmc
         from ppmc_verify.theory.model import build_model
     except ImportError as exc:  # pragma: no cover
         raise _missing_stage("lmi", "lmi", exc) from None

@@ -19,7 +19,7 @@ from collections.abc import Mapping
 
 from ppmc_verify.theory.conditions import ConditionResult, ConditionsReport, check_conditions
 from ppmc_verify.theory.gainset import GainSet
-from ppmc_verify.lmi.synthesis import SynthesisResult, certify_variants
+from ppmc_verify.lmi import SynthesisResult, certify_variants
 from ppmc_verify.theory.model import Model, build_model
 from ppmc_verify.status import Status
 

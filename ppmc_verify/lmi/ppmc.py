@@ -1,0 +1,70 @@
+"""The LMIs (29) for the PPMC closed loop (27): the interpretations of (29) as variants.
+
+``literal`` (Omega_0 in R^3 as printed), ``restricted-pd`` (Omega_0 restricted to
+R^2 x {0}, positive definite multipliers as printed in (29b)), ``restricted-jr``
+(restricted, Johansson-Rantzer multipliers) and ``common`` (one quadratic form);
+see docs/interpretations.md.  Each certificate is checked against an exact
+re-derivation of the closed loop from the gain-set numbers.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ppmc_verify.lmi import exact as rx
+from ppmc_verify.lmi.synthesis import SynthesisResult, _common_pwa, synthesize
+from ppmc_verify.status import Status
+from ppmc_verify.theory.pwa import PWASystem
+
+
+# ---------------------------------------------------------------- the PPMC closed loop
+VARIANTS = ("literal", "restricted-pd", "restricted-jr", "common")
+
+
+def ppmc_pwa(model: Any, variant: str) -> PWASystem:
+    """The PPMC closed loop (27) in PWA form, from the derivation stage (:mod:`ppmc_verify.theory.closedloop`)."""
+    from ppmc_verify.theory.closedloop import closed_loop  # sympy: loaded only when a PPMC system is needed
+
+    return closed_loop(model).pwa("literal" if variant == "literal" else "restricted")
+
+
+def synthesize_ppmc(model: Any, variant: str, **kw: Any) -> SynthesisResult:
+    """One variant of (29) for the PPMC closed loop of ``model`` (docs/interpretations.md).
+
+    The rounded certificate is checked against an exact re-derivation of (27) from the
+    gain-set numbers (:func:`ppmc_verify.lmi.exact.ppmc_system`), not against the float
+    closed loop the solver saw.
+    """
+    if variant not in VARIANTS:
+        raise ValueError(f"variant = {variant!r}: must be one of {', '.join(VARIANTS)}")
+    gs = model.gainset.normalised()
+    pwa = ppmc_pwa(model, variant)
+    ex = rx.ppmc_system(gs, variant)
+    if variant == "common":
+        Fc = np.array([[1.0, 0, 0], [0, 1.0, 0]])
+        return synthesize(_common_pwa(pwa, Fc), multipliers="nonneg", variant="common", exact=ex, _common=True, **kw)
+    mult = "nonneg" if variant == "restricted-jr" else "pd"
+    return synthesize(pwa, multipliers=mult, variant=variant, exact=ex, **kw)
+
+
+def certify_variants(model: Any, **kw: Any) -> dict[str, SynthesisResult]:
+    """All variants: "literal", "restricted-pd", "restricted-jr" and the "common" baseline."""
+    return {v: synthesize_ppmc(model, v, **kw) for v in VARIANTS}
+
+
+def lmi_condition_rows(model: Any, results: dict[str, SynthesisResult] | None = None) -> list[dict[str, Any]]:
+    """Rows for ``ppmc-verify check`` (design.md JSON contract, equation "(29)")."""
+    results = results if results is not None else certify_variants(model)
+    rows = []
+    for v, r in results.items():
+        if r.status is Status.HOLDS:
+            detail = f"{v}: certificate found, exact check passed; normalised margin {r.margin:.3g}"
+        else:
+            detail = f"{v}: {r.status.value}: {r.message}"
+        rows.append({"equation": "(29)", "i": None, "holds": r.status is Status.HOLDS, "worst_t": None,
+                     "value": r.margin if r.status is Status.HOLDS else r.solver.get("max_margin_scaled"),
+                     "required": 0.0, "margin": r.margin if r.status is Status.HOLDS else None,
+                     "detail": detail, "variant": v, "status": r.status.value})
+    return rows

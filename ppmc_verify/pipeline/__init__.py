@@ -1,0 +1,1 @@
+"""The pipeline: stages run in order (certify orchestration; the stage runner)."""
