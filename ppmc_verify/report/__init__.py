@@ -43,18 +43,27 @@ def write_report(
     certificate: str | Path | None = None,
     force: bool = False,
 ) -> tuple[Path | None, Path | None, Path | None]:
-    """Render and write the HTML, the PDF and the certificate atomically; an existing file needs ``force``.
+    """Render and write the HTML, the PDF and the certificate as one set (all or none); an existing file needs ``force``.
 
-    The certificate is written only when the model holds one (``model.certificate_json``).
+    Everything is rendered first; then :func:`ppmc_verify.fileio.atomic_write_set` places the
+    files (a killed or failed write leaves none of the new ones).  The certificate is written
+    only when the model holds one (``model.certificate_json``).
     """
-    from ppmc_verify.fileio import atomic_write, check_writable
+    from ppmc_verify.fileio import atomic_write_set, check_writable
 
     cert_path = certificate if (certificate is not None and model.certificate_json is not None) else None
     check_writable([p for p in (html, pdf, cert_path) if p is not None], force=force)
-    text = render_html(model)
-    out_html = atomic_write(html, text, force=force) if html is not None else None
-    out_pdf = atomic_write(pdf, render_pdf(model), force=force) if pdf is not None else None
-    out_cert = atomic_write(cert_path, model.certificate_json, force=force) if cert_path is not None else None
+    items = []
+    if html is not None:
+        items.append((html, render_html(model)))
+    if pdf is not None:
+        items.append((pdf, render_pdf(model)))
+    if cert_path is not None:
+        items.append((cert_path, model.certificate_json))
+    atomic_write_set(items, force=force)
+    out_html = Path(html) if html is not None else None
+    out_pdf = Path(pdf) if pdf is not None else None
+    out_cert = Path(cert_path) if cert_path is not None else None
     return out_html, out_pdf, out_cert
 
 
