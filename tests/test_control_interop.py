@@ -46,12 +46,12 @@ def test_mode_statespace_is_usable_with_python_control(cl) -> None:
 
 
 def test_discrete_loop_equals_c2d_of_the_continuous_plant_closed_by_the_sampled_law() -> None:
-    # ideal configuration: exact velocity, no observer, no delay -> u_k = -(K1 x1 + K2 x2 - beta x2)/b at each sample.
+    # pmsm-nominal configuration: exact velocity, no observer, no delay -> u_k = -(K1 x1 + K2 x2 - beta x2)/b at each sample.
     # Reference: python-control's c2d (ZOH) of the plant (30), closed in discrete time by that static law.
     gs = default_gainset()
     c = gs.controller
     K1, K2 = c.l1 * c.l2, c.l1 + c.l2
-    sd = sampled_loop_statespace(gs, "active", "ideal")
+    sd = sampled_loop_statespace(gs, "active", "pmsm-nominal")
     h = 1.0 / c.sample_rate
     assert sd.dt == h
     from ppmc_verify.sim.plant import PmsmPlantParameters

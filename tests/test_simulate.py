@@ -33,10 +33,17 @@ def test_case_iii_load_switch_at_10s() -> None:
 def test_case_ii_starts_outside_and_ppc_is_not_applicable() -> None:
     r = simulate(GS, "II", "ppc", duration=1.0)
     assert not r.applicable and "not applicable" in r.message
-    assert r.metrics.ill_defined_at == 0.0
-    assert not r.metrics.starts_inside
+    # no metrics, only the reason and the time (issue 14): not the held-command run's 'violation fraction 1'
+    assert r.metrics is None and r.not_applicable_at == 0.0 and "t = 0 s" in r.message
+    doc = r.to_dict()
+    assert doc["metrics"] is None and doc["not_applicable_at"] == 0.0
+    assert np.all(np.isnan(r.theta[1:]))  # the run stopped where the law became undefined
     b = simulate(GS, "II", "baseline", duration=3.0)
     assert not b.metrics.starts_inside and b.metrics.entry_time is not None
+    # entry time = the last sample outside; the first sample inside is one of its own
+    k = int(np.flatnonzero(b.t == b.metrics.entry_time)[0])
+    assert (b.e[k] < -b.p1[k] or b.e[k] > b.p2[k]) and np.all((b.e[k + 1:] >= -b.p1[k + 1:]) & (b.e[k + 1:] <= b.p2[k + 1:]))
+    assert b.metrics.first_entry_time == pytest.approx(b.metrics.entry_time + 1e-3)  # never left again
     assert b.e[0] == pytest.approx(-1.5 * math.pi)
 
 
@@ -69,7 +76,8 @@ def test_metrics_on_a_handmade_trace() -> None:
                           feasible=np.ones(11, bool), d=zeros, d_dot=zeros, d_dot_smooth=zeros, i_max=10.0,
                           controller="baseline", ill_defined_at=None, diverged_at=None, valid=np.ones(11, bool),
                           apriori=(1.0, 2.0))
-    assert not met.starts_inside and met.entry_time == 1.0
+    assert not met.starts_inside and met.first_entry_time == 1.0
+    assert met.entry_time == 1.5  # the last sample outside (0.6 > p2 = 0.5 at t = 1.5)
     # from entry (index 2) on: 9 samples, one (0.6 > 0.5) outside by 0.1
     assert met.violation_fraction == pytest.approx(1 / 9)
     assert met.max_violation == pytest.approx(0.1)
@@ -129,7 +137,7 @@ def test_bad_scenarios_give_one_line_errors(text, needle) -> None:
 
 
 def test_builtin_cases() -> None:
-    assert builtin_case("i").duration == 10.0 and builtin_case("III").duration == 20.0
+    assert all(builtin_case(c).duration == 20.0 for c in ("i", "II", "III"))  # the paper's horizon
     assert builtin_case("III").load.switch_times == (10.0,)
     with pytest.raises(ScenarioError):
         builtin_case("IV")
@@ -165,7 +173,8 @@ def test_ppmc_controller_equals_closedloop_law_along_runs() -> None:
 
 def test_ppmc_law_equals_per_step_qp_along_a_run() -> None:
     cp = pytest.importorskip("cvxpy")
-    r = simulate(TIGHT, "III", "ppmc", duration=1.2)
+    # the exact-hold observer lags more, so the constraints are active often in 1.2 s (the point of this test)
+    r = simulate(TIGHT, "III", "ppmc", duration=1.2, observer_discretisation="exact-hold")
     m = build_model(TIGHT)
     assert np.sum(r.mode != 0) > 50
     # the QP (21) with (16) and (22) written from the paper, solved per step
@@ -213,7 +222,8 @@ def test_cli_json_contract_and_traces(tmp_path) -> None:
     from ppmc_verify.cli import app
 
     runner = CliRunner()
-    res = runner.invoke(app, ["simulate", "--case", "II", "--controller", "baseline", "--json", "--out", str(tmp_path)])
+    res = runner.invoke(app, ["simulate", "--case", "II", "--controller", "baseline", "--json", "--out", str(tmp_path),
+                              "--duration", "10"])
     assert res.exit_code == 0, res.output
     doc = json.loads(res.stdout)
     run = doc["runs"][0]
@@ -225,13 +235,13 @@ def test_cli_json_contract_and_traces(tmp_path) -> None:
     assert "baseline_spectral_radius" in doc["sampled_data"]
     csv = tmp_path / "case-II_baseline.csv"
     data = np.loadtxt(csv, delimiter=",", skiprows=1)
-    assert data.shape == (10001, 15)
+    assert data.shape == (10001, 16)
     assert csv.read_text().startswith("t [s],theta [rad]")
     # an existing trace is not replaced without --force
-    res2 = runner.invoke(app, ["simulate", "--case", "II", "--controller", "baseline", "--out", str(tmp_path)])
+    res2 = runner.invoke(app, ["simulate", "--case", "II", "--controller", "baseline", "--out", str(tmp_path), "--duration", "10"])
     assert res2.exit_code == 2 and "--force" in res2.output
     res3 = runner.invoke(app, ["simulate", "--case", "II", "--controller", "baseline", "--out", str(tmp_path),
-                               "--force", "--format", "npz"])
+                               "--force", "--format", "npz", "--duration", "10"])
     assert res3.exit_code == 0
     assert np.load(tmp_path / "case-II_baseline.npz")["e"].shape == (10001,)
 
@@ -314,8 +324,9 @@ def test_late_start_scenario_and_observer_init() -> None:
                        'torque = "0.1"\n')
     assert s.start_time == 4.0
     gs = GS.with_updates(**{"plant.inertia_error": 0.0})
-    r0 = simulate(gs, s, "baseline")
-    r1 = simulate(gs, s, "baseline", observer_init="load")
+    # exact-hold: the mean-of-d filter with trapezoidal f, whose discretisation error is bounded below
+    r0 = simulate(gs, s, "baseline", observer_discretisation="exact-hold")
+    r1 = simulate(gs, s, "baseline", observer_init="load", observer_discretisation="exact-hold")
     assert r0.t[0] == pytest.approx(4.0) and r0.t[-1] == pytest.approx(4.5)
     assert r0.theta[0] == pytest.approx(0.2)
     assert r0.p1[0] == pytest.approx(2 * math.pi * math.exp(-24) + 0.1)
@@ -337,7 +348,7 @@ def test_batch_reports_ppc_not_applicable_in_case_ii() -> None:
     assert all(row["applicable"] is False for row in br.metrics_dicts())
 
 
-def test_ppc_ill_defined_instant_and_hold_rule() -> None:
+def test_ppc_ill_defined_instant_stops_the_run() -> None:
     from ppmc_verify.sim.scenarios import LoadProfile, Scenario
 
     # a load kick at t = 2 s pushes the error out of a tight envelope
@@ -345,15 +356,14 @@ def test_ppc_ill_defined_instant_and_hold_rule() -> None:
     s = Scenario(name="kick", duration=3.0, load=LoadProfile(starts=(0.0, 2.0), texts=("0.1", "0.6")))
     r = simulate(tight, s, "ppc")
     ill = np.flatnonzero(r.mode == -1)
-    assert ill.size > 0
+    assert ill.size == 1  # the run stops at the first sample where eta is undefined
     k = int(ill[0])
     # the first ill-defined sample is the first one with the (exactly measured) error outside (-p1, p2)
     outside = (r.e <= -r.p1) | (r.e >= r.p2)
     assert k == int(np.flatnonzero(outside)[0])
-    assert r.metrics.ill_defined_at == pytest.approx(r.t[k]) and r.t[k] >= 2.0
-    # hold rule: every ill-defined sample repeats the previous command
-    for j in ill:
-        assert r.u_cmd[j] == r.u_cmd[j - 1]
+    assert r.not_applicable_at == pytest.approx(r.t[k]) and r.t[k] >= 2.0
+    assert not r.applicable and r.metrics is None and f"t = {r.t[k]:.4g} s" in r.message
+    assert np.all(np.isnan(r.theta[k + 1:])) and np.all(np.isfinite(r.theta[:k + 1]))
     # the PPMC in the same situation keeps a defined command and does not diverge
     p = simulate(tight, s, "ppmc")
     assert not p.metrics.diverged and np.all(np.isfinite(p.u_cmd))

@@ -45,6 +45,20 @@ def trace_bytes(run: SimulationResult, fmt: str) -> bytes:
     return buf.getvalue().encode()
 
 
+def parse_window(text: str) -> tuple[float, float]:
+    """``T0:T1`` [s] -> (T0, T1); one-line InputError naming the flag otherwise (no eval)."""
+    parts = text.split(":")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        t0, t1 = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise InputError(f"--window = {text!r}: must be T0:T1, two numbers of seconds (e.g. 5:20)") from None
+    if not (math.isfinite(t0) and math.isfinite(t1) and 0 <= t0 < t1):
+        raise InputError(f"--window = {text!r}: must satisfy 0 <= T0 < T1, both finite")
+    return t0, t1
+
+
 def _fmt(x, digits: int = 4) -> str:
     if x is None:
         return "-"
@@ -63,29 +77,33 @@ def _max_applied(run: SimulationResult) -> float | None:
 
 def render(res: CaseRuns) -> None:
     out = console
-    headers = ["case", "ctrl", "viol. frac", "max viol [rad]", "entry [s]", "max|e| ss [rad]", "rms e ss [rad]",
-               "max|i*| cmd [A]", "max|i| applied [A]", "sat frac", "active frac", "ill-def. [s]", "max|d|",
-               "max|d'|", "diverged"]
+    headers = ["case", "ctrl", "viol. frac", "max viol [rad]", "max viol between samples [rad]", "entry [s]",
+               "max|e| ss [rad]", "rms e ss [rad]", "max|i*| cmd [A]", "max|i| applied [A]", "sat frac", "active frac",
+               "max|d|", "max|d'|", "diverged"]
     rows = []
     for r in res.runs:
         m = r.metrics
         name = r.controller + (" (ct)" if r.continuous else "")
-        if not r.applicable:
-            name += " n/a"
-        rows.append([r.case, name, _fmt(m.violation_fraction), _fmt(m.max_violation), _fmt(m.entry_time),
+        if m is None:  # not applicable: no metrics, the reason and the time are printed below
+            rows.append([r.case, name, *(["n/a"] * (len(headers) - 2))])
+            continue
+        rows.append([r.case, name, _fmt(m.violation_fraction), _fmt(m.max_violation),
+                     _fmt(m.max_violation_between_samples), _fmt(m.entry_time),
                      _fmt(m.max_abs_error_ss), _fmt(m.rms_error_ss), _fmt(m.max_current), _fmt(_max_applied(r)),
-                     _fmt(m.saturated_fraction), _fmt(m.active_fraction), _fmt(m.ill_defined_at), _fmt(m.max_abs_d),
+                     _fmt(m.saturated_fraction), _fmt(m.active_fraction), _fmt(m.max_abs_d),
                      _fmt(m.max_abs_d_dot), _fmt(m.diverged)])
     kv_table(out, f"PMSM simulation -- {res.gainset}", headers, rows,
              justify={h: "right" for h in headers[2:]}, head_cols=2)
     out.print("i* is the unsaturated current command of the controller, i the current applied after the "
-              "saturation |i| <= i_max", markup=False)
-    if res.runs:
-        m = res.runs[0].metrics
+              "saturation |i| <= i_max; entry = the last sample outside the envelope; metric definitions: "
+              "docs/simulation.md", markup=False)
+    measured = [r for r in res.runs if r.metrics is not None]
+    if measured:
+        m = measured[0].metrics
         out.print(f"Assumption 1: delta0 = {m.delta0:g} rad/s^2, delta1 = {m.delta1:g} rad/s^3 (d' is the "
                       "sample-to-sample difference, so current steps count)")
-        d0 = max(r.metrics.d_bound_apriori for r in res.runs)
-        d1 = max(r.metrics.d_dot_bound_apriori for r in res.runs)
+        d0 = max(r.metrics.d_bound_apriori for r in measured)
+        d1 = max(r.metrics.d_dot_bound_apriori for r in measured)
         out.print(f"a-priori bound from the load profiles and the inertia mismatch (for the gain set's disturbance table): delta0 >= "
                   f"{d0:.5g}, delta1 >= {d1:.5g} (the current-rate term of d' is not bounded a priori under ZOH)")
     for r in res.runs:
@@ -94,7 +112,11 @@ def render(res: CaseRuns) -> None:
     if res.runs:
         out.print("interpretation: " + "; ".join(res.runs[0].interpretation))
     sd = res.sampled_data
-    out.print(f"sampled data ({sd.status.value}): {sd.message}")
+    kv_table(out, f"sampled-data modes at h = {sd.sample_period:g} s (per-mode spectral radius: information, not a "
+             "verdict on the switched loop)", ["mode", "model", "spectral radius", "critical rate [Hz]"],
+             [[r.mode, r.model, f"{r.spectral_radius:.4f}", _fmt(r.critical_rate_hz)] for r in sd.rows],
+             justify={"spectral radius": "right", "critical rate [Hz]": "right"}, head_cols=2)
+    out.print(f"sampled data ({sd.status.value}): {sd.message}", markup=False)
     if res.ppc_derivation:
         out.print(f"PPC (31): {res.ppc_derivation['message']}")
 
@@ -110,8 +132,18 @@ def simulate_cmd(
     fmt: str = typer.Option("csv", "--format", help="Trace format: csv or npz."),
     velocity: str = typer.Option(None, "--velocity", help="Override [implementation] velocity: exact, "
                                  "backward_difference or encoder."),
-    delay: int = typer.Option(None, "--delay", help="Override [implementation] delay_samples: 0 or 1."),
+    delay: float = typer.Option(None, "--delay", help="Override [implementation] delay_samples: the computation "
+                                "delay as a fraction of the sample period, 0 to 1."),
     observer_current: str = typer.Option(None, "--observer-current", help="Override: saturated or commanded."),
+    observer_discretisation: str = typer.Option(None, "--observer-discretisation",
+                                                help="Override [implementation] observer_discretisation: euler, "
+                                                "exact-hold or tustin."),
+    current_loop: str = typer.Option(None, "--current-loop", help="Override: ideal or first-order."),
+    current_loop_tau: float = typer.Option(None, "--current-loop-tau", help="Override: the first-order current loop's "
+                                           "time constant [s]."),
+    duration: float = typer.Option(None, "--duration", help="Run length [s] (default: the case's, 20 s for I-III)."),
+    window: str = typer.Option(None, "--window", help="Steady-state window T0:T1 [s] for max|e| ss and rms e ss "
+                               "(default: from max(5/a, first entry + 1 s) to the end)."),
     current_bound_in_qp: bool = typer.Option(None, "--current-bound-in-qp/--no-current-bound-in-qp",
                                              help="Override: the current bound as a QP constraint.", show_default=False),
     force: bool = FORCE_OPT,
@@ -120,15 +152,26 @@ def simulate_cmd(
     """Simulate the PMSM under the controllers: metrics table, traces, sampled-data spectral radii.
 
     Implementation choices come from the gain set's [implementation]
-    table; the --velocity/--delay/--observer-current/--current-bound-in-qp flags override them
+    table; the --velocity/--delay/--observer-current/--observer-discretisation/--current-loop/
+    --current-loop-tau/--current-bound-in-qp flags override them
     (for the runs and the sampled-data analysis alike).
     """
     gs = load(gainset)
     changes = {f"implementation.{k}": v for k, v in (("velocity", velocity), ("delay_samples", delay),
                                                       ("observer_current", observer_current),
+                                                      ("observer_discretisation", observer_discretisation),
+                                                      ("current_loop", current_loop),
+                                                      ("current_loop_tau", current_loop_tau),
                                                       ("current_bound_in_qp", current_bound_in_qp)) if v is not None}
     if changes:
         gs = gs.with_updates(**changes)
+    run_opts: dict = {}
+    if duration is not None:
+        if not (math.isfinite(duration) and 0 < duration <= 3600):
+            raise InputError(f"--duration = {duration!r}: must be a number of seconds in (0, 3600]")
+        run_opts["duration"] = duration
+    if window is not None:
+        run_opts["window"] = parse_window(window)
     cases = ["I", "II", "III"] if case.lower() == "all" else [case]
     from ppmc_verify.sim.simulate import CONTROLLERS, run_cases
 
@@ -141,7 +184,7 @@ def simulate_cmd(
     if out is not None and out.exists() and not out.is_dir():
         raise InputError(f"--out = '{out}': exists and is not a directory")
     with progress(show_progress(json_output), "simulating", total=len(cases) * len(ctrls)) as advance:
-        res = run_cases(gs, cases, ctrls, continuous=continuous, progress=advance)
+        res = run_cases(gs, cases, ctrls, continuous=continuous, progress=advance, **run_opts)
     if out is not None:
         paths = [out / trace_filename(r, fmt) for r in res.runs]
         check_writable(paths, force=force)

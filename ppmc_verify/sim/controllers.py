@@ -9,22 +9,29 @@ Disturbance observer (8), discretised
 -------------------------------------
 (8) is equivalent to the first-order filter d_hat' = L (d - d_hat) of the lumped
 disturbance (subtract L x2' = L (f + b u + d) from z').  At the DSP rate with
-L h = 1.2 (L = 1200, h = 1 ms) the discretisation matters:
+L h = 1.2 (L = 1200, h = 1 ms) the discretisation is a real choice: it moves the
+headline numbers (docs/simulation.md gives the measured effect).  All three options
+(``implementation.observer_discretisation``) are one recursion in d_hat_k = z_k + L x2_k::
 
-* **used** -- exact discretisation of that filter for d constant over a sample
-  period, with the period's mean of d obtained from the velocity increment::
+    d_hat_k = phi d_hat_{k-1} + (1 - phi) m_k,
+    m_k = (x2_k - x2_{k-1})/h - (w f_k + (1 - w) f_{k-1}) - b u_{k-1}
 
-      d_hat_k = phi d_hat_{k-1} + (1 - phi) [ (x2_k - x2_{k-1})/h - (f_{k-1} + f_k)/2 - b u_{k-1} ],
-      phi = exp(-L h)
+(u_{k-1} the current over the last period: applied or commanded, option
+``observer_current``; m_k is the period's mean of d when f is linear over it):
 
-  (u_{k-1} the current over the last period: applied or commanded, option
-  ``observer_current``).  Its pole e^{-Lh} = 0.30 is the sampled pole of (9); it is
-  unbiased for a constant d.
-* forward Euler of (8) gives the same form with phi = 1 - L h = -0.2 (unbiased, but
-  a sign-alternating pole, unstable for L h > 2);
-* exact ZOH of (8) *treating x2 as a held input* gives gain L h = 1.2 instead of
-  1 - e^{-Lh} = 0.70 on the velocity increment: a constant d is estimated with
-  the bias factor L h / (1 - e^{-L h}) = 1.72.  Wrong at L h = 1.2, so not used.
+* ``euler`` -- forward Euler of (8),
+  ``z_{k+1} = z_k - h L (f_k + b u_k + z_k + L x2_k)``: phi = 1 - L h, w = 0.
+  Its pole 1 - L h = -0.2 alternates in sign but is inside the unit circle for
+  0 < L h < 2 (the paper's L h = 1.2 qualifies); it is the default because it is
+  measured closest to the continuous-time loop (``sim.fidelity``).
+* ``exact-hold`` -- the exact discretisation of the filter for d constant over a
+  period: phi = e^{-L h} = 0.30, w = 1/2.  It lags the continuous observer more
+  (about 1.4 ms against 0.8 ms for Euler, under ZOH at 1 kHz).
+* ``tustin`` -- trapezoidal rule applied to (8) with u held over the period:
+  phi = (1 - L h/2)/(1 + L h/2), w = 1/2.
+
+All three are unbiased for a constant d.  (Exact ZOH of (8) *treating x2 as a held
+input* is not offered: it multiplies a constant d by L h / (1 - e^{-L h}) = 1.72.)
 
 d_hat(0) = 0 as in the paper (z(0) = -L x2(0)).  The continuous-time mode
 integrates (8) itself.
@@ -90,11 +97,27 @@ class TimeFunctions:
         return A * c, -A * w * s, -A * w * w * c
 
 
+OBSERVER_DISCRETISATIONS = ("euler", "exact-hold", "tustin")
+
+
+def observer_coefficients(discretisation: str, L: float, h: float) -> tuple[float, float]:
+    """(phi, w) of the sampled observer recursion (module docstring) for ``discretisation``."""
+    if discretisation == "euler":
+        return 1.0 - L * h, 0.0
+    if discretisation == "exact-hold":
+        return math.exp(-L * h), 0.5
+    if discretisation == "tustin":
+        a = 0.5 * L * h
+        return (1.0 - a) / (1.0 + a), 0.5
+    raise ValueError(f"observer_discretisation = {discretisation!r}: must be one of {', '.join(OBSERVER_DISCRETISATIONS)}")
+
+
 class DiscreteObserver:
     """The sampled disturbance observer (module docstring): d_hat at each sample [rad/s^2]."""
 
-    def __init__(self, L: float, h: float, b: float, d_hat0: float = 0.0) -> None:
-        self.phi = math.exp(-L * h)
+    def __init__(self, L: float, h: float, b: float, d_hat0: float = 0.0, discretisation: str = "exact-hold") -> None:
+        self.phi, self.w = observer_coefficients(discretisation, L, h)
+        self.discretisation = discretisation
         self.h = h
         self.b = b
         self.d_hat = d_hat0
@@ -104,7 +127,7 @@ class DiscreteObserver:
         """Advance to the current sample with the measured x2 and f; returns d_hat."""
         if self._prev is not None:
             x2p, fp, up = self._prev
-            mean_d = (x2 - x2p) / self.h - 0.5 * (f + fp) - self.b * up
+            mean_d = (x2 - x2p) / self.h - (self.w * f + (1.0 - self.w) * fp) - self.b * up
             self.d_hat = self.phi * self.d_hat + (1.0 - self.phi) * mean_d
         self._x2, self._f = x2, f
         return self.d_hat
@@ -251,6 +274,8 @@ __all__ = [
     "Ppmc",
     "Ppc",
     "DiscreteObserver",
+    "OBSERVER_DISCRETISATIONS",
+    "observer_coefficients",
     "observer_rhs",
     "TimeFunctions",
     "scalar_expsum",

@@ -211,6 +211,102 @@ def sample_plant(params: PmsmPlantParameters, load: LoadFn, t_samples: np.ndarra
     return SampledPlant(Phi=Phi, Gamma=np.asarray(Gamma), F=F, h=h, substeps=substeps)
 
 
+@dataclass(frozen=True)
+class PlantMap:
+    """One DSP period of the plant with delay and current loop: ``x_{k+1} = Phi x_k + Gp i_{k-1} + Gc i_k + F_k``.
+
+    x = [theta, w] (ideal current loop) or [theta, w, i_q] (first-order current loop);
+    i_k = sat(i_q*_k) is the current reference computed at t_k and applied from
+    t_k + tau h on, i_{k-1} the one before it (applied on [t_k, t_k + tau h)).  Dense
+    output: ``theta`` at the relative instants ``nodes`` (in (0, h]) is
+    ``dPhi[j] @ x_k + dGp[j] i_{k-1} + dGc[j] i_k + dF[k, j]`` (row 0 of the maps).
+    """
+
+    Phi: np.ndarray
+    Gp: np.ndarray
+    Gc: np.ndarray
+    F: np.ndarray
+    nodes: np.ndarray
+    dPhi: np.ndarray
+    dGp: np.ndarray
+    dGc: np.ndarray
+    dF: np.ndarray
+    h: float
+    tau: float
+    segments: int
+
+
+def plant_matrices(params: PmsmPlantParameters, current_tau: float | None):
+    """(A, B_i, B_T) of the plant with the ideal (``current_tau=None``) or a first-order current loop.
+
+    First-order loop: i_q' = (i_q* - i_q)/tau_i, the state gains i_q and the input is i_q*.
+    """
+    if current_tau is None:
+        return params.matrices()
+    bt, ft, iJ, a = params.b_true, params.friction_true, 1.0 / params.J_true, 1.0 / current_tau
+    A = np.array([[0.0, 1.0, 0.0], [0.0, -ft, bt], [0.0, 0.0, -a]])
+    return A, np.array([0.0, 0.0, a]), np.array([0.0, -iJ, 0.0])
+
+
+def sample_plant_delayed(params: PmsmPlantParameters, load: LoadFn, t_samples: np.ndarray, h: float, substeps: int,
+                         *, tau: float = 0.0, current_tau: float | None = None) -> PlantMap:
+    """The plant over one DSP period with a computation delay of ``tau`` samples (0 <= tau <= 1).
+
+    The period is covered by ``substeps`` equal RK4 steps (refined so that a step is at most
+    current_tau/4 with a current loop: RK4 is then accurate on the fast current pole); the step
+    that contains the switching instant tau h is split there, so the held input changes exactly
+    at t_k + tau h (exact ZOH with delay, up to the RK4 error).  tau = 0 and tau = 1 need no split:
+    the map is then the whole-sample one of :func:`sample_plant` (Gp = 0, resp. Gc = 0; tested).
+    """
+    if substeps < 1:
+        raise InputError(f"substeps = {substeps!r}: must be an integer >= 1")
+    if not (0.0 <= tau <= 1.0):
+        raise InputError(f"delay_samples = {tau!r}: must be between 0 and 1 (a fraction of the sample period)")
+    A, Bi, BT = plant_matrices(params, current_tau)
+    nx = A.shape[0]
+    refine = 1 if current_tau is None else max(1, math.ceil(4.0 * h / (substeps * current_tau)))
+    S = substeps * refine
+    hs = h / S
+    # segments (start, length, uses previous input, record dense output at the end)
+    edges = [j * hs for j in range(S + 1)]
+    ts = tau * h
+    if 0.0 < tau < 1.0 and not any(abs(e - ts) <= 1e-12 * h for e in edges):
+        edges.append(ts)
+        edges.sort()
+    segs = []
+    for a0, a1 in zip(edges[:-1], edges[1:]):
+        jj = round(a1 / hs)
+        segs.append((a0, a1 - a0, a1 <= ts + 1e-12 * h, abs(a1 - jj * hs) <= 1e-12 * h and jj % refine == 0))
+    n = len(t_samples)
+    Phi = np.eye(nx)
+    Gp = np.zeros(nx)
+    Gc = np.zeros(nx)
+    F = np.zeros((n, nx))
+    nodes, dPhi, dGp, dGc, dF = [], [], [], [], []
+    cache: dict[float, tuple] = {}
+    for a0, ln, prev, rec in segs:
+        key = round(ln / h, 15)
+        if key not in cache:
+            cache[key] = rk4_substep_maps(A, Bi, BT, ln)
+        M, N, P, Q, R = cache[key]
+        t0 = t_samples + a0
+        w0 = load(t0, False)
+        wh = load(t0 + 0.5 * ln, False)
+        w1 = load(t0 + ln, True)
+        Phi = M @ Phi
+        Gp = M @ Gp + (N if prev else 0.0)
+        Gc = M @ Gc + (0.0 if prev else N)
+        F = F @ M.T + np.outer(w0, P) + np.outer(wh, Q) + np.outer(w1, R)
+        if rec:
+            nodes.append(a0 + ln)
+            dPhi.append(Phi[0].copy())
+            dGp.append(Gp[0])
+            dGc.append(Gc[0])
+            dF.append(F[:, 0].copy())
+    return PlantMap(Phi=Phi, Gp=Gp, Gc=Gc, F=F, nodes=np.array(nodes), dPhi=np.array(dPhi), dGp=np.array(dGp),
+                    dGc=np.array(dGc), dF=np.array(dF).T.reshape(n, len(nodes)), h=h, tau=tau, segments=len(segs))
+
+
 def rk4_reference_loop(params: PmsmPlantParameters, load: LoadFn, x0, i_of_k, t_samples, h, substeps):
     """A literal RK4 substep loop (slow; for tests): returns states at the samples, shape (n+1, 2)."""
     A, Bi, BT = params.matrices()
@@ -238,6 +334,9 @@ def rk4_reference_loop(params: PmsmPlantParameters, load: LoadFn, x0, i_of_k, t_
 __all__ = [
     "PmsmPlantParameters",
     "SampledPlant",
+    "PlantMap",
+    "plant_matrices",
+    "sample_plant_delayed",
     "sample_plant",
     "rk4_substep_maps",
     "rk4_reference_loop",

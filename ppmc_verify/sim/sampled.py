@@ -11,13 +11,18 @@ For gains (K1, K2) this module builds the exact discrete-time map of one DSP per
 the plant (30) discretised by ZOH (``scipy.linalg.expm`` of the augmented matrix, the
 ``c2d(ss(...), h, "zoh")`` of python-control), the sampled observer of
 :mod:`ppmc_verify.sim.controllers`, the velocity measurement and the computation delay --
-and returns its spectral radius.  Configurations (cumulative):
+and returns its spectral radius.  Models (cumulative; ``model`` is the honest name of each row)::
 
-``ideal``      nominal plant, exact velocity, no observer (d_hat = 0), no delay
-``mismatch``   + true inertia (1 + inertia_error) J (b and B/J of the plant change)
-``observer``   + the disturbance observer (8) as discretised in the simulator
-``velocity``   + the gain set's velocity measurement (encoder: linearised = backward difference)
-``full``       + the gain set's computation delay (0 or 1 sample)
+    double-integrator   the loop of (26): x1'' = v, v = -K1 x1 - K2 x2 held (no friction, d_hat = d = 0)
+    pmsm-nominal        the PMSM (30) with the nominal J (viscous damping acting continuously; f
+                        cancels it with the sampled velocity), no observer
+    pmsm-true-inertia   + the true inertia (1 + inertia_error) J (b and B/J of the plant change)
+    +observer(<d>)      + the disturbance observer (8) discretised by <d> (euler | exact-hold | tustin)
+    +velocity(<kind>)   + the velocity measurement (encoder: linearised = backward difference)
+    +delay(<tau>)       + the computation delay, tau in [0, 1] samples (exact ZOH with delay)
+
+(the last row is the gain set's configuration; ``configuration`` keys: ``double-integrator``,
+``pmsm-nominal``, ``pmsm-true-inertia``, ``observer``, ``velocity``, ``full``).
 
 The critical sample period is the largest h such that the spectral radius is < 1 for
 all periods in (0, h]: found on a logarithmic grid and refined by bisection on the exact
@@ -38,7 +43,7 @@ from ppmc_verify.theory.gainset import GainSet
 from ppmc_verify.sim.plant import PmsmPlantParameters
 from ppmc_verify.status import Status
 
-CONFIGURATIONS = ("ideal", "mismatch", "observer", "velocity", "full")
+CONFIGURATIONS = ("double-integrator", "pmsm-nominal", "pmsm-true-inertia", "observer", "velocity", "full")
 
 
 def zoh_plant(beta: float, b: float, h: float) -> tuple[np.ndarray, np.ndarray]:
@@ -57,6 +62,21 @@ def zoh_plant(beta: float, b: float, h: float) -> tuple[np.ndarray, np.ndarray]:
         g2 = (h - g1) / beta
     Phi = np.array([[1.0, g1], [0.0, math.exp(-bh)]])
     return Phi, np.array([b * g2, b * g1])
+
+
+def zoh_plant_delayed(beta: float, b: float, h: float, tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(Phi, Gamma_prev, Gamma_cur) of the ZOH plant with a computation delay of tau samples (0 <= tau <= 1).
+
+    The input u_{k-1} acts on [t_k, t_k + tau h), u_k on [t_k + tau h, t_k+1):
+    Gamma_cur = int_0^{(1-tau) h} e^{A s} B ds, Gamma_prev = e^{A (1-tau) h} int_0^{tau h} e^{A s} B ds
+    (tau = 0: Gamma_prev = 0; tau = 1: Gamma_cur = 0; Gamma_prev + Gamma_cur = Gamma).
+    """
+    if not 0.0 <= tau <= 1.0:
+        raise ValueError(f"delay tau = {tau!r}: must be in [0, 1] samples")
+    Phi, _ = zoh_plant(beta, b, h)
+    Phi_c, G_c = zoh_plant(beta, b, (1.0 - tau) * h)
+    _, G_t = zoh_plant(beta, b, tau * h)
+    return Phi, Phi_c @ G_t, G_c
 
 
 def zoh_plant_expm(beta: float, b: float, h: float) -> tuple[np.ndarray, np.ndarray]:
@@ -81,7 +101,8 @@ class LoopSpec:
     beta_true: float
     L: float | None  # None: no observer (d_hat = 0)
     velocity: str = "exact"  # or "backward_difference"
-    delay: int = 0
+    delay: float = 0.0  # samples, 0 <= delay <= 1
+    observer: str = "exact-hold"  # discretisation of (8): euler | exact-hold | tustin
 
 
 STATE_NAMES = ("x1", "x2", "x1_prev", "w_meas_prev", "d_hat_prev", "applied_prev", "command_prev")
@@ -93,7 +114,10 @@ def loop_matrix(spec: LoopSpec, h: float) -> np.ndarray:
     Built by running the simulator's order of operations on basis vectors (the map is
     linear), so the sequence is exactly that of :mod:`ppmc_verify.sim.simulate`.
     """
-    Phi, Gam = zoh_plant(spec.beta_true, spec.b_true, h)
+    from ppmc_verify.sim.controllers import observer_coefficients
+
+    tau = float(spec.delay)
+    Phi, Gp, Gc = zoh_plant_delayed(spec.beta_true, spec.b_true, h, tau)
     Z = np.eye(7)
     x1, x2, x1p, wmp, dhp, ap, up = Z
     wm = x2 if spec.velocity == "exact" else (x1 - x1p) / h
@@ -101,11 +125,11 @@ def loop_matrix(spec: LoopSpec, h: float) -> np.ndarray:
     if spec.L is None:
         dh = 0.0 * x1
     else:
-        phi = math.exp(-spec.L * h)
-        dh = phi * dhp + (1 - phi) * ((wm - wmp) / h - 0.5 * (f + fp) - spec.b * ap)
+        phi, w = observer_coefficients(spec.observer, spec.L, h)
+        dh = phi * dhp + (1 - phi) * ((wm - wmp) / h - (w * f + (1 - w) * fp) - spec.b * ap)
     u = -(spec.K1 * x1 + spec.K2 * wm + f + dh) / spec.b
-    a = u if spec.delay == 0 else up
-    xn = np.outer(Phi[:, 0], x1) + np.outer(Phi[:, 1], x2) + np.outer(Gam, a)
+    a = tau * up + (1.0 - tau) * u  # the mean current over the coming period (what the observer is fed)
+    xn = np.outer(Phi[:, 0], x1) + np.outer(Phi[:, 1], x2) + np.outer(Gp, up) + np.outer(Gc, u)
     return np.vstack([xn[0], xn[1], x1, wm, dh, a, u])
 
 
@@ -138,7 +162,7 @@ def sampled_loop_statespace(gs: GainSet, mode: str = "active", configuration: st
 
         raise InputError(f"mode = {mode!r}, configuration = {configuration!r}: mode must be baseline or active, "
                          f"configuration one of {', '.join(CONFIGURATIONS)}")
-    return loop_statespace(loop_specs(gs, *gains[mode])[configuration], 1.0 / c.sample_rate)
+    return loop_statespace(loop_specs(gs, *gains[mode])[configuration][1], 1.0 / c.sample_rate)
 
 
 def spectral_radius(spec: LoopSpec, h: float) -> float:
@@ -168,23 +192,32 @@ def critical_period(spec: LoopSpec, *, h_min: float = 1e-6, h_max: float = 0.1, 
 
 @dataclass(frozen=True, kw_only=True)
 class ModeAnalysis:
+    """One row: a PPMC mode's homogeneous loop under one model, at the gain set's sample period."""
+
     mode: str
     K1: float
     K2: float
     configuration: str
+    model: str
     spectral_radius: float
     critical_period: float | None
     stable: bool
 
+    @property
+    def critical_rate_hz(self) -> float | None:
+        """Lowest rate f_s with spectral radius < 1 for all periods up to 1/f_s (None: stable up to 10 Hz)."""
+        return None if not self.critical_period else 1.0 / self.critical_period
+
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
-        d["critical_rate"] = None if not self.critical_period else 1.0 / self.critical_period
+        d["critical_rate"] = self.critical_rate_hz
+        d["critical_rate_hz"] = self.critical_rate_hz
         return d
 
 
 @dataclass(frozen=True, kw_only=True)
 class SampledDataResult:
-    """Spectral radii of the ZOH-discretised modes at the sample rate, per configuration."""
+    """Spectral radii of the ZOH-discretised modes at the sample rate, per model."""
 
     status: Status
     message: str
@@ -199,15 +232,21 @@ class SampledDataResult:
         return self.status.success
 
     def row(self, mode: str, configuration: str = "full") -> ModeAnalysis:
+        """The row of ``mode`` by configuration key (module docstring) or by model name."""
         for r in self.rows:
-            if r.mode == mode and r.configuration == configuration:
+            if r.mode == mode and configuration in (r.configuration, r.model):
                 return r
         raise KeyError((mode, configuration))
 
+    def modes(self) -> list[dict[str, Any]]:
+        """The ``sampled.modes`` list of ``simulate --json``: one entry per (mode, model)."""
+        return [{"mode": r.mode, "model": r.model, "K1": r.K1, "K2": r.K2, "spectral_radius": r.spectral_radius,
+                 "critical_rate_hz": r.critical_rate_hz, "stable": r.stable} for r in self.rows]
+
     def to_dict(self) -> dict[str, Any]:
-        """The ``sampled_data`` block of ``simulate --json``."""
+        """The ``sampled_data`` block of ``simulate --json`` (``modes`` is also ``sampled.modes``)."""
         b, a = self.row("baseline"), self.row("active")
-        bi, ai = self.row("baseline", "ideal"), self.row("active", "ideal")
+        bi, ai = self.row("baseline", "pmsm-nominal"), self.row("active", "pmsm-nominal")
         return {
             "status": self.status.value,
             "message": self.message,
@@ -216,34 +255,47 @@ class SampledDataResult:
             "active_spectral_radius": a.spectral_radius,
             "baseline_critical_period": b.critical_period,
             "active_critical_period": a.critical_period,
-            "baseline_spectral_radius_ideal": bi.spectral_radius,
-            "active_spectral_radius_ideal": ai.spectral_radius,
-            "baseline_critical_period_ideal": bi.critical_period,
-            "active_critical_period_ideal": ai.critical_period,
+            "baseline_spectral_radius_pmsm_nominal": bi.spectral_radius,
+            "active_spectral_radius_pmsm_nominal": ai.spectral_radius,
+            "baseline_critical_period_pmsm_nominal": bi.critical_period,
+            "active_critical_period_pmsm_nominal": ai.critical_period,
+            "modes": self.modes(),
             "rows": [r.to_dict() for r in self.rows],
             "implementation_variants": list(self.implementation_variants),
             "interpretation": list(self.interpretation),
         }
 
 
-def loop_specs(gs: GainSet, K1: float, K2: float) -> dict[str, LoopSpec]:
-    """The cumulative configurations of the module docstring for gains (K1, K2)."""
+def _velocity_kind(velocity: str) -> str:
+    return "exact" if velocity == "exact" else "backward_difference"
+
+
+def loop_specs(gs: GainSet, K1: float, K2: float) -> dict[str, tuple[str, LoopSpec]]:
+    """The cumulative models of the module docstring for gains (K1, K2): ``{configuration: (model, spec)}``."""
     p = PmsmPlantParameters.from_gainset(gs)
     imp = gs.implementation
-    vel = "exact" if imp.velocity == "exact" else "backward_difference"
+    vel = _velocity_kind(imp.velocity)
+    obs = imp.observer_discretisation
     common = dict(K1=K1, K2=K2, b=p.b, beta=p.friction)
+    true = dict(b_true=p.b_true, beta_true=p.friction_true)
+    m_obs = f"pmsm-true-inertia+observer({obs})"
+    m_vel = f"{m_obs}+velocity({imp.velocity})"
     return {
-        "ideal": LoopSpec(**common, b_true=p.b, beta_true=p.friction, L=None),
-        "mismatch": LoopSpec(**common, b_true=p.b_true, beta_true=p.friction_true, L=None),
-        "observer": LoopSpec(**common, b_true=p.b_true, beta_true=p.friction_true, L=gs.controller.L),
-        "velocity": LoopSpec(**common, b_true=p.b_true, beta_true=p.friction_true, L=gs.controller.L, velocity=vel),
-        "full": LoopSpec(**common, b_true=p.b_true, beta_true=p.friction_true, L=gs.controller.L, velocity=vel,
-                         delay=imp.delay_samples),
+        "double-integrator": ("double-integrator",
+                              LoopSpec(K1=K1, K2=K2, b=p.b, beta=0.0, b_true=p.b, beta_true=0.0, L=None)),
+        "pmsm-nominal": ("pmsm-nominal", LoopSpec(**common, b_true=p.b, beta_true=p.friction, L=None)),
+        "pmsm-true-inertia": ("pmsm-true-inertia", LoopSpec(**common, **true, L=None)),
+        "observer": (m_obs, LoopSpec(**common, **true, L=gs.controller.L, observer=obs)),
+        "velocity": (m_vel, LoopSpec(**common, **true, L=gs.controller.L, observer=obs, velocity=vel)),
+        "full": (f"{m_vel}+delay({imp.delay_samples:g})",
+                 LoopSpec(**common, **true, L=gs.controller.L, observer=obs, velocity=vel, delay=imp.delay_samples)),
     }
 
 
 def sampled_data_analysis(gs: GainSet, *, critical: bool = True) -> SampledDataResult:
     """Spectral radius of each PPMC mode's ZOH closed loop at ``gs``'s sample rate (module docstring)."""
+    from ppmc_verify.sim.controllers import OBSERVER_DISCRETISATIONS
+
     c = gs.controller
     h = 1.0 / c.sample_rate
     modes = {"baseline": (c.k1, c.k2), "active": (c.l1 * c.l2, c.l1 + c.l2)}
@@ -251,29 +303,33 @@ def sampled_data_analysis(gs: GainSet, *, critical: bool = True) -> SampledDataR
     cont = {}
     for mode, (K1, K2) in modes.items():
         cont[mode] = bool(K1 > 0 and K2 > 0)  # s^2 + K2 s + K1 (nominal, exact d): Hurwitz iff both > 0
-        for cfg, spec in loop_specs(gs, K1, K2).items():
+        for cfg, (model, spec) in loop_specs(gs, K1, K2).items():
             rho = spectral_radius(spec, h)
             hc = critical_period(spec) if critical else None
-            rows.append(ModeAnalysis(mode=mode, K1=K1, K2=K2, configuration=cfg, spectral_radius=rho,
+            rows.append(ModeAnalysis(mode=mode, K1=K1, K2=K2, configuration=cfg, model=model, spectral_radius=rho,
                                      critical_period=hc, stable=rho < 1.0))
-    # the other implementation choices of note 12 (velocity x delay), full configuration
+    # the other implementation choices of note 12 (observer discretisation x velocity x delay), true inertia
     variants = []
     p = PmsmPlantParameters.from_gainset(gs)
-    for vel in ("exact", "backward_difference"):
-        for delay in (0, 1):
-            row: dict[str, Any] = {"velocity": vel, "delay_samples": delay}
-            for mode, (K1, K2) in modes.items():
-                spec = LoopSpec(K1=K1, K2=K2, b=p.b, beta=p.friction, b_true=p.b_true, beta_true=p.friction_true,
-                                L=c.L, velocity=vel, delay=delay)
-                row[f"{mode}_spectral_radius"] = spectral_radius(spec, h)
-                row[f"{mode}_critical_period"] = critical_period(spec) if critical else None
-            variants.append(row)
+    for obs in OBSERVER_DISCRETISATIONS:
+        for vel in ("exact", "backward_difference"):
+            for delay in (0.0, 0.5, 1.0):
+                row: dict[str, Any] = {"observer_discretisation": obs, "velocity": vel, "delay_samples": delay,
+                                       "model": f"pmsm-true-inertia+observer({obs})+velocity({vel})+delay({delay:g})"}
+                for mode, (K1, K2) in modes.items():
+                    spec = LoopSpec(K1=K1, K2=K2, b=p.b, beta=p.friction, b_true=p.b_true, beta_true=p.friction_true,
+                                    L=c.L, velocity=vel, delay=delay, observer=obs)
+                    row[f"{mode}_spectral_radius"] = spectral_radius(spec, h)
+                    hc = critical_period(spec) if critical else None
+                    row[f"{mode}_critical_period"] = hc
+                    row[f"{mode}_critical_rate_hz"] = 1.0 / hc if hc else None
+                variants.append(row)
     full = [r for r in rows if r.configuration == "full"]
     unstable = [r for r in full if not r.stable]
     if unstable:
         status = Status.FAILS
         msg = "; ".join(
-            f"{r.mode} mode (K1 = {r.K1:g}, K2 = {r.K2:g}) is unstable at h = {h:g} s: spectral radius "
+            f"{r.mode} mode (K1 = {r.K1:g}, K2 = {r.K2:g}, model {r.model}) is unstable at h = {h:g} s: spectral radius "
             f"{r.spectral_radius:.4f}" + (f", critical period {r.critical_period:.4g} s ({1 / r.critical_period:.4g} Hz)"
                                            if r.critical_period else "")
             for r in unstable
@@ -285,9 +341,10 @@ def sampled_data_analysis(gs: GainSet, *, critical: bool = True) -> SampledDataR
     interp = (
         "each mode linearised: homogeneous error feedback with gains (k1, k2) in Omega0 and (l1 l2, l1 + l2) in "
         "Omega1/Omega2; p_i, eps, load and reference are exogenous",
-        "plant (30) discretised exactly (ZOH, closed form = expm); observer as in the simulator; encoder taken as backward "
-        "difference (quantisation not linear)",
-        "a stable mode does not imply a stable switched loop; the simulation covers switching and saturation",
+        "double-integrator = the loop of (26) under ZOH; pmsm-* = the plant (30) discretised exactly (ZOH, closed "
+        "form = expm); observer as in the simulator; encoder taken as backward difference (quantisation not linear)",
+        "per-mode radii are information, not a verdict on the switched loop: a stable mode does not imply a stable "
+        "switched loop, nor an unstable one divergence",
     )
     return SampledDataResult(status=status, message=msg, sample_period=h, rows=tuple(rows), continuous_stable=cont,
                              implementation_variants=tuple(variants), interpretation=interp)
@@ -296,6 +353,7 @@ def sampled_data_analysis(gs: GainSet, *, critical: bool = True) -> SampledDataR
 __all__ = [
     "zoh_plant",
     "zoh_plant_expm",
+    "zoh_plant_delayed",
     "LoopSpec",
     "loop_matrix",
     "loop_specs",

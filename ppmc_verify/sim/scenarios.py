@@ -8,14 +8,14 @@ functions that override the gain set's (Case II).
 Built-in cases (reference theta_d = 1.5 pi cos(pi t / 2) comes from the gain set)::
 
     I    T_L = 0.1 + 0.05 sin(2 pi t); p_i of the gain set (paper: 2pi e^-6t + 0.1,
-         0.4pi e^-6t + 0.1); 10 s
-    II   T_L = 0.1 + 0.15 sin(2 pi t); p1 = p2 = 0.4 pi e^-6t + 0.1; 10 s.
+         0.4pi e^-6t + 0.1); 20 s
+    II   T_L = 0.1 + 0.15 sin(2 pi t); p1 = p2 = 0.4 pi e^-6t + 0.1; 20 s.
          x1(0) = -1.5 pi < -p1(0): outside the envelope, the PPC (31) is not applicable
     III  T_L = 0.05 + 0.15 sin(3pi/2 t - pi/2), switched at t = 10 s to
          -0.05 - 0.05 cos(3pi/2 t); p_i as Case I; 20 s
 
-All three start at theta(0) = 0, omega(0) = 0 (so e(0) = -1.5 pi).  The durations are
-this tool's choice (the paper's figures show ~10 s and ~20 s).
+All three start at theta(0) = 0, omega(0) = 0 (so e(0) = -1.5 pi) and run 20 s, the
+horizon of the paper's figures (``duration=`` shortens a run).
 
 TOML format of a user scenario::
 
@@ -165,13 +165,13 @@ _CASE_II_P = {"p0": 0.4 * _PI, "p_inf": 0.1, "a": 6.0}
 BUILTIN_CASES: dict[str, Scenario] = {
     "I": Scenario(
         name="I",
-        duration=10.0,
+        duration=20.0,
         load=LoadProfile(starts=(0.0,), texts=("0.1 + 0.05*sin(2*pi*t)",)),
         description="Case I (prescribed performance tracking): T_L = 0.1 + 0.05 sin(2 pi t) N m",
     ),
     "II": Scenario(
         name="II",
-        duration=10.0,
+        duration=20.0,
         load=LoadProfile(starts=(0.0,), texts=("0.1 + 0.15*sin(2*pi*t)",)),
         performance={"p1": dict(_CASE_II_P), "p2": dict(_CASE_II_P)},
         description="Case II (nonlocal initial error): p1 = p2 = 0.4 pi e^-6t + 0.1, T_L = 0.1 + 0.15 sin(2 pi t) N m",

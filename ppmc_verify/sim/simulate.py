@@ -36,11 +36,12 @@ from typing import Any
 
 import numpy as np
 
-from ppmc_verify.sim.controllers import DiscreteObserver, TimeFunctions, make_controller, observer_rhs
+from ppmc_verify.sim.controllers import (OBSERVER_DISCRETISATIONS, DiscreteObserver, Ppc, TimeFunctions, make_controller,
+                                        observer_rhs)
 from ppmc_verify.errors import InputError
 from ppmc_verify.theory.gainset import GainSet
 from ppmc_verify.theory.model import Model, build_model
-from ppmc_verify.sim.plant import PmsmPlantParameters, sample_plant
+from ppmc_verify.sim.plant import PmsmPlantParameters, sample_plant_delayed
 from ppmc_verify.sim.scenarios import Scenario, resolve_scenario
 
 CONTROLLERS = ("baseline", "ppmc", "ppc")
@@ -55,8 +56,12 @@ class SimulationOptions:
     continuous: bool = False
     substeps: int = 10
     observer_current: str | None = None
+    observer_discretisation: str | None = None
     current_bound_in_qp: bool | None = None
-    delay_samples: int | None = None
+    delay_samples: float | None = None
+    current_loop: str | None = None
+    current_loop_tau: float | None = None
+    window: tuple[float, float] | None = None
     velocity: str | None = None
     encoder_lines: int | None = None
     ppc_variant: str = "derived"
@@ -70,6 +75,11 @@ class SimulationOptions:
             continuous=self.continuous,
             substeps=self.substeps,
             observer_current=imp.observer_current if self.observer_current is None else self.observer_current,
+            observer_discretisation=(imp.observer_discretisation if self.observer_discretisation is None
+                                     else self.observer_discretisation),
+            current_loop=imp.current_loop if self.current_loop is None else self.current_loop,
+            current_loop_tau=imp.current_loop_tau if self.current_loop_tau is None else self.current_loop_tau,
+            window=self.window,
             current_bound_in_qp=imp.current_bound_in_qp if self.current_bound_in_qp is None else self.current_bound_in_qp,
             delay_samples=imp.delay_samples if self.delay_samples is None else self.delay_samples,
             velocity=imp.velocity if self.velocity is None else self.velocity,
@@ -81,8 +91,25 @@ class SimulationOptions:
         )
         if opts.observer_current not in ("saturated", "commanded"):
             raise InputError(f"observer_current = {opts.observer_current!r}: must be 'saturated' or 'commanded'")
-        if opts.delay_samples not in (0, 1):
-            raise InputError(f"delay_samples = {opts.delay_samples!r}: must be 0 or 1")
+        if isinstance(opts.delay_samples, bool) or not isinstance(opts.delay_samples, (int, float)) or \
+                not 0.0 <= opts.delay_samples <= 1.0:
+            raise InputError(f"delay_samples = {opts.delay_samples!r}: must be a number between 0 and 1 "
+                             "(the computation delay as a fraction of the sample period)")
+        if opts.observer_discretisation not in OBSERVER_DISCRETISATIONS:
+            raise InputError(f"observer_discretisation = {opts.observer_discretisation!r}: must be one of "
+                             + ", ".join(OBSERVER_DISCRETISATIONS))
+        if opts.current_loop not in ("ideal", "first-order"):
+            raise InputError(f"current_loop = {opts.current_loop!r}: must be 'ideal' or 'first-order'")
+        if not (isinstance(opts.current_loop_tau, (int, float)) and opts.current_loop_tau > 0
+                and math.isfinite(opts.current_loop_tau)):
+            raise InputError(f"current_loop_tau = {opts.current_loop_tau!r}: must be finite and > 0 [s]")
+        if opts.continuous and opts.current_loop != "ideal":
+            raise InputError("current_loop = 'first-order' is modelled in sampled-data runs only (not with continuous)")
+        if opts.window is not None:
+            w = opts.window
+            if not (isinstance(w, (tuple, list)) and len(w) == 2 and all(math.isfinite(float(v)) for v in w)
+                    and float(w[0]) < float(w[1])):
+                raise InputError(f"window = {w!r}: must be (T0, T1) with T0 < T1, finite [s]")
         if opts.velocity not in ("exact", "backward_difference", "encoder"):
             raise InputError(f"velocity = {opts.velocity!r}: must be exact, backward_difference or encoder")
         if not (isinstance(opts.substeps, int) and opts.substeps >= 1):
@@ -100,11 +127,15 @@ class Metrics:
 
     violation_fraction: float
     max_violation: float
+    max_violation_between_samples: float
+    periods_violated_between_samples: int
     entry_time: float | None
+    first_entry_time: float | None
     starts_inside: bool
     max_abs_error_ss: float
     rms_error_ss: float
     t_ss: float
+    t_ss_end: float
     max_current: float
     saturated_fraction: float
     active_fraction: float | None
@@ -153,10 +184,13 @@ class SimulationResult:
     p2: np.ndarray
     feasible: np.ndarray
     T_L: np.ndarray
-    metrics: Metrics
+    metrics: Metrics | None
+    """None when the run is not applicable (``not_applicable_at``, ``message`` say when and why)."""
+    i_q: np.ndarray | None = None
     interpretation: tuple[str, ...] = field(default=())
+    not_applicable_at: float | None = None
 
-    TRACE_NAMES = ("t", "theta", "omega", "e", "e_dot", "u_cmd", "u_applied", "d", "d_hat", "d_dot", "mode",
+    TRACE_NAMES = ("t", "theta", "omega", "e", "e_dot", "u_cmd", "u_applied", "i_q", "d", "d_hat", "d_dot", "mode",
                    "p1", "p2", "feasible", "T_L")
 
     def traces(self) -> dict[str, np.ndarray]:
@@ -170,8 +204,9 @@ class SimulationResult:
             "continuous": self.continuous,
             "applicable": self.applicable,
             "message": self.message,
+            "not_applicable_at": self.not_applicable_at,
             "options": dict(self.options),
-            "metrics": self.metrics.to_dict(),
+            "metrics": None if self.metrics is None else self.metrics.to_dict(),
             "interpretation": list(self.interpretation),
         }
 
@@ -267,32 +302,38 @@ def _d_hat0(params: PmsmPlantParameters, scn: Scenario, opts: SimulationOptions)
     return float(params.lumped_disturbance(scn.omega0, 0.0, TL))
 
 
-def _run_sampled(model, params, scn, ctrl, t, h, opts) -> dict[str, np.ndarray]:
+def _run_sampled(model, params, scn, ctrl, t, h, opts) -> dict[str, Any]:
     n = len(t) - 1
-    sp = sample_plant(params, scn.load, t[:-1], h, opts.substeps)
-    P = sp.Phi.tolist()
-    G = sp.Gamma.tolist()
-    F = sp.F.tolist()
-    p00, p01, p10, p11 = P[0][0], P[0][1], P[1][0], P[1][1]
-    g0, g1 = G
+    tau = float(opts.delay_samples)
+    ctau = opts.current_loop_tau if opts.current_loop == "first-order" else None
+    pm = sample_plant_delayed(params, scn.load, t[:-1], h, opts.substeps, tau=tau, current_tau=ctau)
+    Phi = pm.Phi.tolist()
+    Gp, Gc = pm.Gp.tolist(), pm.Gc.tolist()
+    F = pm.F.tolist()
+    nx = len(Phi)
+    (p00, p01), (p10, p11) = Phi[0][:2], Phi[1][:2]
+    gp0, gp1, gc0, gc1 = Gp[0], Gp[1], Gc[0], Gc[1]
     A, w = model.reference.amplitude, model.reference.omega
     ref0 = (A * np.cos(w * t)).tolist()
     ref1 = (-A * w * np.sin(w * t)).tolist()
     ref2 = (-A * w * w * np.cos(w * t)).tolist()
     fr, b = params.friction, params.b
-    obs = DiscreteObserver(model.L, h, b, _d_hat0(params, scn, opts))
+    obs = DiscreteObserver(model.L, h, b, _d_hat0(params, scn, opts), discretisation=opts.observer_discretisation)
     imax = params.i_max
     sat_obs = opts.observer_current == "saturated"
-    delay = opts.delay_samples == 1
     vel = opts.velocity
     q = 2.0 * math.pi / (4.0 * opts.encoder_lines) if vel == "encoder" else 0.0
     cmd = ctrl.command
-    th, om = scn.theta0, scn.omega0
+    stop_on_ill = isinstance(ctrl, Ppc)
+    x = [scn.theta0, scn.omega0] + ([0.0] if nx == 3 else [])  # first-order loop: i_q(0) = 0
     theta, omega, ucmd, uapp, dhat, mode, feas = _trace_buffers(n + 1)
+    iq = [math.nan] * (n + 1)
+    ucur_sat = [math.nan] * (n + 1)
     th_meas_prev = None
-    prev_cmd = 0.0
-    diverged_at = None
+    prev_cmd = prev_sat = 0.0  # the command before t0 is 0
+    diverged_at = not_applicable_at = None
     for k in range(n + 1):
+        th, om = x[0], x[1]
         theta[k] = th
         omega[k] = om
         tk = t[k]
@@ -314,17 +355,36 @@ def _run_sampled(model, params, scn, ctrl, t, h, opts) -> dict[str, np.ndarray]:
         f = -fr * omm - ref2[k]
         dh = obs.update(x2, f)
         u, md, ok = cmd(tk, x1, x2, f, dh)
-        u_act = prev_cmd if delay else u
-        prev_cmd = u
-        i_app = imax if u_act > imax else (-imax if u_act < -imax else u_act)
-        obs.hold(i_app if sat_obs else u_act)
-        ucmd[k], uapp[k], dhat[k], mode[k], feas[k] = u, i_app, dh, md, ok
+        if stop_on_ill and md == -1:  # the PPC's eta is not defined: the law cannot be evaluated
+            not_applicable_at = tk
+            mode[k], feas[k] = md, ok
+            break
+        u_sat = imax if u > imax else (-imax if u < -imax else u)
+        # the reference at t_k (right limit): the new command unless the delay holds the old one
+        i_now = u_sat if tau == 0.0 else prev_sat
+        u_mean_cmd = tau * prev_cmd + (1.0 - tau) * u  # over the coming period
+        obs.hold(tau * prev_sat + (1.0 - tau) * u_sat if sat_obs else u_mean_cmd)
+        ucmd[k], uapp[k], dhat[k], mode[k], feas[k] = u, i_now, dh, md, ok
+        iq[k] = x[2] if nx == 3 else i_now
+        ucur_sat[k] = u_sat
         if k < n:
             Fk = F[k]
-            th, om = p00 * th + p01 * om + g0 * i_app + Fk[0], p10 * th + p11 * om + g1 * i_app + Fk[1]
+            if nx == 2:
+                x = [p00 * th + p01 * om + gp0 * prev_sat + gc0 * u_sat + Fk[0],
+                     p10 * th + p11 * om + gp1 * prev_sat + gc1 * u_sat + Fk[1]]
+            else:
+                x = [sum(Phi[r][c] * x[c] for c in range(nx)) + Gp[r] * prev_sat + Gc[r] * u_sat + Fk[r]
+                     for r in range(nx)]
+        prev_cmd, prev_sat = u, u_sat
+    # dense output between samples from the same maps: theta(t_k + node_j) for every period k
+    X = np.column_stack([theta, omega] + ([iq] if nx == 3 else []))[:-1]
+    us = np.array(ucur_sat)
+    up = np.concatenate([[0.0], us[:-1]])[:-1]
+    dense = X @ pm.dPhi.T + np.outer(up, pm.dGp) + np.outer(us[:-1], pm.dGc) + pm.dF
     return {
         "theta": np.array(theta), "omega": np.array(omega), "u_cmd": np.array(ucmd), "u_applied": np.array(uapp),
         "d_hat": np.array(dhat), "mode": np.array(mode), "feasible": np.array(feas), "diverged_at": diverged_at,
+        "not_applicable_at": not_applicable_at, "i_q": np.array(iq), "dense_nodes": pm.nodes, "dense_theta": dense,
     }
 
 
@@ -360,7 +420,9 @@ def _run_continuous(model, params, scn, ctrl, t, h, opts) -> dict[str, np.ndarra
     th, om = scn.theta0, scn.omega0
     z = _d_hat0(params, scn, opts) - L * (om - tf.reference(float(t[0]))[1])  # d_hat(t0) = 0 or the load part
     theta, omega, ucmd, uapp, dhat, mode, feas = _trace_buffers(n + 1)
-    diverged_at = None
+    diverged_at = not_applicable_at = None
+    stop_on_ill = isinstance(ctrl, Ppc)
+    dense = np.full((n, S), np.nan)  # theta at the substep ends (dense output between samples)
     for k in range(n + 1):
         tk = t[k]
         theta[k], omega[k] = th, om
@@ -369,9 +431,14 @@ def _run_continuous(model, params, scn, ctrl, t, h, opts) -> dict[str, np.ndarra
             diverged_at = tk
             break
         _, _, dh, u, i_app, md, ok = control(tk, th, om, z)
+        if stop_on_ill and md == -1:
+            not_applicable_at = tk
+            mode[k], feas[k] = md, ok
+            break
         ucmd[k], uapp[k], dhat[k], mode[k], feas[k] = u, i_app, dh, md, ok
         if k == n:
             break
+        dk = dense[k]
         W0, WM, W1 = w0[k], wm[k], w1[k]
         for j in range(S):
             tj = tk + j * hs
@@ -382,9 +449,12 @@ def _run_continuous(model, params, scn, ctrl, t, h, opts) -> dict[str, np.ndarra
             th += hs / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
             om += hs / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4)
             z += hs / 6.0 * (c1 + 2 * c2 + 2 * c3 + c4)
+            dk[j] = th
     return {
         "theta": np.array(theta), "omega": np.array(omega), "u_cmd": np.array(ucmd), "u_applied": np.array(uapp),
         "d_hat": np.array(dhat), "mode": np.array(mode), "feasible": np.array(feas), "diverged_at": diverged_at,
+        "not_applicable_at": not_applicable_at, "i_q": np.array(uapp), "dense_nodes": (np.arange(S) + 1) * hs,
+        "dense_theta": dense,
     }
 
 
@@ -412,7 +482,10 @@ def _finish(gs, model, params, scn, controller, ctrl, opts, t, h, raw) -> Simula
     p2 = model.p2.p(t)
     T_L = scn.load(t, False)
     u_app = raw["u_applied"]
-    d = params.lumped_disturbance(omega, u_app, T_L)
+    i_q = raw["i_q"]
+    # d of the nominal model x2' = f + b u + d with u the reference at t_k; with a first-order current loop the
+    # lag i_q - u enters d as b (i_q - u) (zero for the ideal loop, where i_q = u)
+    d = params.lumped_disturbance(omega, i_q, T_L) + params.b * (i_q - u_app)
     d_dot = np.full_like(d, np.nan)
     d_dot[1:] = np.diff(d) / h
     # the smooth part of d' (no current steps): friction mismatch and load rate, for information
@@ -423,31 +496,47 @@ def _finish(gs, model, params, scn, controller, ctrl, opts, t, h, raw) -> Simula
         d_dot_smooth[(t > s - 1e-12) & (t - h < s - 1e-12)] = np.nan
     valid = np.isfinite(theta)
     diverged_at = raw["diverged_at"]
-    metrics = compute_metrics(
-        model=model, t=t, e=e, p1=p1, p2=p2, u_cmd=raw["u_cmd"], mode=raw["mode"], feasible=raw["feasible"],
-        d=d, d_dot=d_dot, d_dot_smooth=d_dot_smooth, i_max=params.i_max, controller=controller,
-        ill_defined_at=getattr(ctrl, "ill_defined_at", None), diverged_at=diverged_at, valid=valid,
-        apriori=apriori_disturbance_bound(gs, scn),
-    )
+    na_at = raw.get("not_applicable_at")
+    # the dense output between samples (the nodes strictly inside each period)
+    nodes = np.asarray(raw["dense_nodes"])
+    inner = nodes < h * (1 - 1e-9)
+    td = (t[:-1, None] + nodes[None, inner])
+    th_d = np.asarray(raw["dense_theta"])[:, inner]
+    e_dense = th_d - ref(td)
+    out_dense = np.maximum(np.maximum(-model.p1.p(td) - e_dense, e_dense - model.p2.p(td)), 0.0)
     x0 = (float(e[0]), float(e_dot[0]))
     inside0 = -p1[0] < x0[0] < p2[0]
     applicable, message = True, "ok"
-    if controller == "ppc" and not inside0:
+    if na_at is not None:
         applicable = False
-        message = (f"the PPC (31) is not applicable: e(0) = {x0[0]:.4g} rad is outside (-p1(0), p2(0)) = "
-                   f"({-p1[0]:.4g}, {p2[0]:.4g}); run made with the hold-last-command rule (command 0)")
-    elif diverged_at is not None:
-        message = f"diverged at t = {diverged_at:.4g} s"
+        k = int(np.argmin(np.abs(t - na_at)))
+        where = "e(0)" if k == 0 else f"e({na_at:.4g} s)"
+        message = (f"the PPC (31) is not applicable: {where} = {e[k]:.4g} rad is outside (-p1, p2) = "
+                   f"({-p1[k]:.4g}, {p2[k]:.4g}), where its transformed error eta is undefined; the run stops "
+                   f"at t = {na_at:.4g} s and has no metrics")
+        metrics = None
+    else:
+        metrics = compute_metrics(
+            model=model, t=t, e=e, p1=p1, p2=p2, u_cmd=raw["u_cmd"], mode=raw["mode"], feasible=raw["feasible"],
+            d=d, d_dot=d_dot, d_dot_smooth=d_dot_smooth, i_max=params.i_max, controller=controller,
+            ill_defined_at=getattr(ctrl, "ill_defined_at", None), diverged_at=diverged_at, valid=valid,
+            apriori=apriori_disturbance_bound(gs, scn), window=opts.window, outside_between=out_dense,
+        )
+        if diverged_at is not None:
+            message = f"diverged at t = {diverged_at:.4g} s"
     interp = [
         "plant: PMSM (30) with J_true = (1 + inertia_error) J, ideal current loop, i_q* saturated at +-i_max",
         f"integration: RK4, {opts.substeps} substeps per sample" + (" (controller inside the integrator)" if opts.continuous else " (ZOH)"),
-        "observer: exact discretisation of d_hat' = L (d - d_hat) with the period's mean of d from the velocity increment"
+        f"observer: (8) discretised by '{opts.observer_discretisation}' (docs/simulation.md)"
         if not opts.continuous else "observer: (8) integrated in continuous time",
         "d: lumped disturbance of the nominal model with the applied current; d_dot: backward difference per sample",
     ]
+    if not opts.continuous:
+        interp.append(f"computation delay {opts.delay_samples:g} sample; current loop {opts.current_loop}"
+                      + (f" (tau_i = {opts.current_loop_tau:g} s)" if opts.current_loop == "first-order" else ""))
     if controller == "ppc":
-        interp.append("PPC: re-derived (31) (the print's '-2 a1 x1 x2' read as '-2 a2 x1 x2'); holds the last valid "
-                      "command while x1 is outside (-p1, p2)" if opts.ppc_variant == "derived" else
+        interp.append("PPC: re-derived (31) (the print's '-2 a1 x1 x2' read as '-2 a2 x1 x2'); the run stops when x1 "
+                      "leaves (-p1, p2)" if opts.ppc_variant == "derived" else
                       "PPC: the printed (31) as is (comparison variant)")
     optd = {k: v for k, v in asdict(opts).items() if k != "duration"}
     optd["duration"] = float(t[-1])
@@ -455,7 +544,8 @@ def _finish(gs, model, params, scn, controller, ctrl, opts, t, h, raw) -> Simula
         case=_case_name(scn), controller=controller, continuous=opts.continuous, applicable=applicable,
         message=message, options=optd, t=t, theta=theta, omega=omega, e=e, e_dot=e_dot, u_cmd=raw["u_cmd"],
         u_applied=u_app, d=d, d_hat=raw["d_hat"], d_dot=d_dot, mode=raw["mode"], p1=p1, p2=p2,
-        feasible=raw["feasible"], T_L=T_L, metrics=metrics, interpretation=tuple(interp),
+        feasible=raw["feasible"], T_L=T_L, i_q=i_q, metrics=metrics, interpretation=tuple(interp),
+        not_applicable_at=None if na_at is None else float(na_at),
     )
 
 
@@ -465,28 +555,45 @@ def _nanmax(x: np.ndarray) -> float:
 
 
 def compute_metrics(*, model: Model, t, e, p1, p2, u_cmd, mode, feasible, d, d_dot, d_dot_smooth, i_max, controller,
-                    ill_defined_at, diverged_at, valid, apriori) -> Metrics:
-    """The metrics of one run (definitions in the module docstring)."""
+                    ill_defined_at, diverged_at, valid, apriori, window: tuple[float, float] | None = None,
+                    outside_between: np.ndarray | None = None) -> Metrics:
+    """The metrics of one run (definitions in the module docstring and docs/simulation.md).
+
+    ``outside_between`` (shape (n, m)): the distance outside the envelope at m dense-output
+    instants strictly inside each period k (between t_k and t_k+1).
+    """
     v = valid & np.isfinite(e)
     outside = np.maximum(np.maximum(-p1 - e, e - p2), 0.0)
     inside = (outside == 0.0) & v
     starts_inside = bool(inside[0])
     if starts_inside:
-        entry_time, first = None, 0
+        first_entry_time, first = None, 0
     else:
         idx = np.flatnonzero(inside)
-        entry_time = float(t[idx[0]]) if idx.size else None
+        first_entry_time = float(t[idx[0]]) if idx.size else None
         first = int(idx[0]) if idx.size else 0
-    window = v.copy()
-    window[:first] = False
-    nwin = max(int(window.sum()), 1)
-    violation_fraction = float(np.sum((outside > 0) & window) / nwin)
-    max_violation = float(np.max(outside[window])) if window.any() else math.nan
+    out_idx = np.flatnonzero((outside > 0) & v)
+    entry_time = float(t[out_idx[-1]]) if out_idx.size else None  # last sample outside
+    win = v.copy()
+    win[:first] = False
+    nwin = max(int(win.sum()), 1)
+    violation_fraction = float(np.sum((outside > 0) & win) / nwin)
+    max_violation = float(np.max(outside[win])) if win.any() else math.nan
+    if outside_between is not None and outside_between.size and len(outside_between) == len(t) - 1:
+        pw = win[:-1] & v[1:]  # periods inside the counting window whose both ends were simulated
+        ob = np.where(np.isfinite(outside_between), outside_between, 0.0)[pw]
+        max_between = float(np.max(ob)) if ob.size else math.nan
+        periods_between = int(np.sum(np.any(ob > 0, axis=1))) if ob.size else 0
+    else:
+        max_between, periods_between = math.nan, 0
     a = min(model.p1.a, model.p2.a)
-    t_ss = 5.0 / a
-    if entry_time is not None:
-        t_ss = max(t_ss, entry_time + 1.0)
-    ss = v & (t >= t_ss)
+    if window is not None:
+        t_ss, t_ss_end = float(window[0]), float(window[1])
+    else:
+        t_ss, t_ss_end = 5.0 / a, math.inf
+        if first_entry_time is not None:
+            t_ss = max(t_ss, first_entry_time + 1.0)
+    ss = v & (t >= t_ss) & (t <= t_ss_end)
     err = np.abs(e[ss])
     max_abs_error_ss = float(np.max(err)) if err.size else math.nan
     rms_error_ss = float(np.sqrt(np.mean(err**2))) if err.size else math.nan
@@ -505,11 +612,15 @@ def compute_metrics(*, model: Model, t, e, p1, p2, u_cmd, mode, feasible, d, d_d
     return Metrics(
         violation_fraction=violation_fraction,
         max_violation=max_violation,
+        max_violation_between_samples=max_between,
+        periods_violated_between_samples=periods_between,
         entry_time=entry_time,
+        first_entry_time=first_entry_time,
         starts_inside=starts_inside,
         max_abs_error_ss=max_abs_error_ss,
         rms_error_ss=rms_error_ss,
         t_ss=float(t_ss),
+        t_ss_end=float(min(t_ss_end, float(t[v][-1]) if v.any() else t_ss_end)),
         max_current=float(np.max(np.abs(uc))) if uc.size else math.nan,
         saturated_fraction=float(np.sum(np.abs(uc) > i_max) / nv),
         active_fraction=active,
@@ -558,6 +669,7 @@ class CaseRuns:
             "gainset": self.gainset,
             "runs": [r.to_dict() for r in self.runs],
             "sampled_data": self.sampled_data.to_dict(),
+            "sampled": {"modes": self.sampled_data.modes()},
             "ppc_derivation": self.ppc_derivation,
         }
 
@@ -740,7 +852,13 @@ def simulate_batch(
     P2, DP2, DDP2 = m0.p2.p(t), m0.p2.dp(t), m0.p2.ddp(t)
     eps_c = np.array([[c for c, _ in m.eps.terms] + [0.0] * (2 - len(m.eps.terms)) for m in models])
     eps_r = np.array([[r for _, r in m.eps.terms] + [0.0] * (2 - len(m.eps.terms)) for m in models])
-    phi = np.exp(-L * h)
+    if opts.delay_samples not in (0, 1) or opts.current_loop != "ideal":
+        raise InputError("simulate_batch: a fractional delay or a first-order current loop is not batched; use simulate()")
+    from ppmc_verify.sim.controllers import observer_coefficients
+
+    phi_w = [observer_coefficients(opts.observer_discretisation, float(Li), h) for Li in L]
+    phi = np.array([c[0] for c in phi_w])
+    w_obs = phi_w[0][1]
     sat_obs = opts.observer_current == "saturated"
     delay = opts.delay_samples == 1
     vel = opts.velocity
@@ -752,7 +870,8 @@ def simulate_batch(
         Fn = {nm: D.numeric(nm) for nm in ("s1", "s2", "u0", "u1", "u2", "sigma_sum")}
         loops: dict[int, Any] = {}
         u_bound = imax if opts.current_bound_in_qp else None
-    elif controller == "ppc":
+    ppc_na = np.zeros(N, bool)
+    if controller == "ppc":
         pf = ppc_functions("numpy")["u" if opts.ppc_variant == "derived" else "u_printed"]
         last_valid = np.zeros(N)
         ppc_k, ppc_lam = gs0.ppc.k, gs0.ppc.lam
@@ -769,7 +888,8 @@ def simulate_batch(
     outside0 = np.maximum(np.maximum(-P1[0] - (th - ref0[0]), (th - ref0[0]) - P2[0]), 0.0)
     starts_inside = outside0 == 0.0
     entered = starts_inside.copy()
-    entry_time = np.full(N, np.nan)
+    entry_time = np.full(N, np.nan)  # first sample inside (for t_ss)
+    last_out = np.full(N, np.nan)  # last sample outside: the reported entry time
     viol_count = np.zeros(N)
     win_count = np.zeros(N)
     max_viol = np.zeros(N)
@@ -810,7 +930,7 @@ def simulate_batch(
         x2 = omm - ref1[k]
         f = -fr * omm - ref2[k]
         if x2p is not None:
-            dh = phi * dh + (1.0 - phi) * ((x2 - x2p) / h - 0.5 * (f + fp) - b * up_obs)
+            dh = phi * dh + (1.0 - phi) * ((x2 - x2p) / h - (w_obs * f + (1.0 - w_obs) * fp) - b * up_obs)
         mode = np.zeros(N, np.int8)
         if controller == "baseline":
             u = -(k1 * x1 + k2 * x2 + f + dh) / b
@@ -840,6 +960,11 @@ def simulate_batch(
             u = np.where(valid, uu, last_valid)
             last_valid = u
             mode = np.where(valid, 0, -1).astype(np.int8)
+            # eta undefined: the PPC cannot be evaluated; the variant stops and has no metrics (as simulate)
+            ppc_na |= alive & ~valid
+            alive = alive & valid
+            if not alive.any():
+                break
         u_act = prev_cmd if delay else u
         prev_cmd = u
         i_app = np.clip(u_act, -imax, imax)
@@ -847,6 +972,7 @@ def simulate_batch(
         # metrics at this sample (true error)
         outside = np.maximum(np.maximum(-P1[k] - e, e - P2[k]), 0.0)
         newly = alive & ~entered & (outside == 0.0)
+        last_out = np.where(alive & (outside > 0), tk, last_out)
         entry_time[newly] = tk
         entered |= newly
         win = alive & entered
@@ -882,18 +1008,23 @@ def simulate_batch(
             case=scn.name, controller=controller, variants={**arrays, "load_scale": load_scale},
             violation_fraction=viol_count / nwin,
             max_violation=np.where(win_count > 0, max_viol, np.nan),
-            entry_time=np.where(starts_inside, np.nan, entry_time),
+            entry_time=last_out,
             max_abs_error_ss=np.where(ss_cnt > 0, ss_max, np.nan),
             rms_error_ss=np.where(ss_cnt > 0, np.sqrt(ss_sq / np.maximum(ss_cnt, 1)), np.nan),
             max_current=max_cur, saturated_fraction=sat_cnt / np.maximum(n_alive, 1),
             active_fraction=act_cnt / np.maximum(n_alive, 1) if controller == "ppmc" else np.full(N, np.nan),
-            max_abs_d=max_d, max_abs_d_dot=max_dd, diverged=~alive, e_final=np.where(alive, e, np.nan),
+            max_abs_d=max_d, max_abs_d_dot=max_dd, diverged=~alive & ~ppc_na, e_final=np.where(alive, e, np.nan),
             infeasible_fraction=infeas_cnt / np.maximum(n_alive, 1) if controller == "ppmc" else np.full(N, np.nan),
             d_within_delta0=max_d <= col(lambda m: m.delta0),
             d_dot_within_delta1=max_dd <= col(lambda m: m.delta1),
-            applicable=starts_inside if controller == "ppc" else np.ones(N, bool),
+            applicable=~ppc_na,
             traces={"e": tr_e, "u_cmd": tr_u, "mode": tr_m} if record_traces else None,
         )
+    if ppc_na.any():  # not applicable: no metrics (NaN), only the flag
+        for name in ("violation_fraction", "max_violation", "entry_time", "max_abs_error_ss", "rms_error_ss", "max_current",
+                     "saturated_fraction", "active_fraction", "max_abs_d", "max_abs_d_dot", "e_final",
+                     "infeasible_fraction"):
+            getattr(res, name)[ppc_na] = np.nan
     return res
 
 

@@ -157,8 +157,15 @@ class Implementation(_Section):
     """The implementation choices the paper leaves open (design.md note 12), with defaults."""
 
     observer_current: Literal["saturated", "commanded"] = "saturated"
+    observer_discretisation: Literal["euler", "exact-hold", "tustin"] = "euler"
+    """How the DSP discretises the observer (8) (docs/simulation.md); the default is the option whose
+    sampled loop is measured closest to the continuous-time loop (``sim.fidelity``)."""
     current_bound_in_qp: bool = False
-    delay_samples: Literal[0, 1] = 0
+    delay_samples: Annotated[float, BeforeValidator(_number), Field(ge=0, le=1, allow_inf_nan=False)] = 0.0
+    """Computation delay as a fraction of the sample period, 0 <= tau <= 1 (exact ZOH with delay)."""
+    current_loop: Literal["ideal", "first-order"] = "ideal"
+    """'ideal': i_q = sat(i_q*); 'first-order': i_q' = (sat(i_q*) - i_q) / current_loop_tau."""
+    current_loop_tau: Pos = 1e-4
     velocity: Literal["exact", "backward_difference", "encoder"] = "exact"
     encoder_lines: Annotated[int, Field(gt=0)] = 2500
     infeasible_fallback: Literal["midpoint", "baseline", "c1", "c2"] = "midpoint"
