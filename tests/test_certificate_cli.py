@@ -275,8 +275,11 @@ def test_with_validation_is_a_copy_and_stays_valid(paper_cert) -> None:
     assert ck.check_certificate(json.loads(v.to_json())).success
 
 
-def test_derivation_pwa_export_certifies_like_the_gain_set_path(tmp_path) -> None:
-    """closed_loop(model).pwa("restricted") through --pwa gives the same verdict and margin as the gain-set path."""
+def test_derivation_pwa_export_is_not_a_pwa_certificate_but_the_gain_set_path_is(tmp_path) -> None:
+    """closed_loop(model).pwa("restricted") through --pwa is refused: its Omega0 holds on all of R^3 (no E rows)
+    but is checked only on s = 0, and s is not a constant coordinate -- as a J&R PWA system the file says nothing
+    about Omega0 at s != 0.  The PPMC's own argument (s jumps to 0 at the switch, F0 e3 = 0) lives in the
+    gain-set path, which certifies the same loop."""
     from ppmc_verify.theory.closedloop import closed_loop
     from ppmc_verify.theory.gainset import default_gainset
     from ppmc_verify.theory.model import build_model
@@ -286,10 +289,10 @@ def test_derivation_pwa_export_certifies_like_the_gain_set_path(tmp_path) -> Non
     f.write_text(closed_loop(model).pwa("restricted").to_json())
     r = run("certify", "--pwa", str(f), "--variant", "nonneg", "-o", str(tmp_path / "c.json"), "--json")
     doc = json.loads(r.output)
-    assert r.exit_code == 0, r.output
+    assert r.exit_code == 1 and "confinement[Omega0]" in doc["message"], r.output
+    assert not (tmp_path / "c.json").exists()
     direct = lmi.synthesize_ppmc(model, "restricted-jr")
-    assert doc["variants"]["nonneg"]["margin"] == pytest.approx(direct.margin, rel=1e-6)
-    assert run("check-cert", str(tmp_path / "c.json")).exit_code == 0
+    assert direct.success
 
 
 @pytest.mark.parametrize("toml", sorted((ROOT / "examples").glob("*.toml")), ids=lambda p: p.name)

@@ -8,6 +8,7 @@ import subprocess
 import sys
 import warnings
 from fractions import Fraction
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,15 +23,58 @@ from ppmc_verify.theory.model import build_model
 warnings.filterwarnings("ignore", message="Solution may be inaccurate")
 
 
-def test_import_does_not_pull_solvers_or_sympy() -> None:
-    code = (
-        "import sys, ppmc_verify.checker.core\n"
-        "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('cvxpy', 'clarabel', 'sympy', 'scipy') "
-        "or m in ('ppmc_verify.lmi.synthesis', 'ppmc_verify.theory.derivation', 'ppmc_verify.theory.closedloop', 'ppmc_verify.certificate.format'))\n"
-        "print(','.join(bad))\n"
+CHECKER_MODULES = {"ppmc_verify.checker." + m for m in
+                   ("core", "dispatch", "exact", "lp", "polyhedra", "parse", "system", "lmis", "result", "ppmc", "pwa")}
+FORBIDDEN = ("numpy", "pydantic", "cvxpy", "clarabel", "sympy", "scipy")
+
+
+def _loaded(code: str) -> tuple[set[str], set[str]]:
+    """(ppmc_verify modules, forbidden top-level packages) loaded by running ``code`` in a fresh interpreter."""
+    probe = code + (
+        "\nimport sys, json\n"
+        f"print(json.dumps([sorted(m for m in sys.modules if m.split('.')[0] == 'ppmc_verify'), "
+        f"sorted(m for m in sys.modules if m.split('.')[0] in {FORBIDDEN!r})]))\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
-    assert out == "", f"checker imports {out}"
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout
+    own, bad = json.loads(out.strip().splitlines()[-1])
+    return set(own), set(bad)
+
+
+def test_importing_the_checker_loads_exactly_itself() -> None:
+    """The trust boundary at run time: `import ppmc_verify.checker` loads the package root and the checker only."""
+    own, bad = _loaded("import ppmc_verify.checker")
+    assert own == {"ppmc_verify", "ppmc_verify.checker"} and not bad, (own, bad)
+
+
+def test_checking_certificates_loads_only_the_checker_errors_and_status() -> None:
+    """Checking a valid PPMC and a valid PWA certificate (and importing the facade) loads exactly the checker's
+    own modules plus ppmc_verify.errors / ppmc_verify.status -- no numpy, pydantic or solver."""
+    root = Path(__file__).resolve().parents[1] / "certificates"
+    code = ("from ppmc_verify.checker import check_file\nimport ppmc_verify.checker.core\n"
+            f"assert check_file({str(root / 'paper-pmsm.json')!r}).success\n"
+            f"assert check_file({str(root / 'jr1998-two-half-planes.json')!r}).success\n")
+    own, bad = _loaded(code)
+    assert own == {"ppmc_verify", "ppmc_verify.checker", "ppmc_verify.errors", "ppmc_verify.status"} | CHECKER_MODULES, own
+    assert not bad, bad
+
+
+def test_checker_sources_import_nothing_else() -> None:
+    """Static: every module in ppmc_verify/checker/ imports only the standard library, itself, errors, status
+    (numpy only inside the message helper)."""
+    import ast
+
+    allowed_pkg = {"ppmc_verify.errors", "ppmc_verify.status"}
+    stdlib = set(sys.stdlib_module_names)
+    folder = Path(__file__).resolve().parents[1] / "ppmc_verify" / "checker"
+    for f in sorted(folder.glob("*.py")):
+        for node in ast.walk(ast.parse(f.read_text())):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else \
+                [node.module or ""] if isinstance(node, ast.ImportFrom) and node.level == 0 else []
+            for m in names:
+                top = m.split(".")[0]
+                ok = top in stdlib or m in allowed_pkg or m.startswith("ppmc_verify.checker") or \
+                    (top == "numpy" and f.name == "exact.py")
+                assert ok, f"{f.name} imports {m}"
 
 
 @pytest.mark.parametrize(

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from ppmc_verify.checker.core import check_file
+from ppmc_verify.checker.dispatch import check_path
 from ppmc_verify.fileio import check_writable
 from ppmc_verify.theory.pwa import load_pwa
 from ._app import EXIT_FAIL, EXIT_INPUT, EXIT_OK, FORCE_OPT, GAINSET_ARG, JSON_OPT, app, console, edge, kv_table, load, print_json
@@ -145,7 +145,7 @@ def check_cert(
     from ppmc_verify.errors import PpmcError
 
     try:
-        res = check_file(file)
+        data, res = check_path(file)  # the file is read once
     except PpmcError as exc:
         if json_output:
             print_json({"valid": False, "verdict": "malformed", "status": "not established", "message": str(exc)})
@@ -154,7 +154,7 @@ def check_cert(
 
             err_console.print(f"error: {exc}", markup=False, soft_wrap=True)
         raise typer.Exit(EXIT_INPUT) from None
-    stored = _stored_validation(file)
+    stored = data.get("validation") if isinstance(data.get("validation"), dict) else None
     rerun = None
     if simulate and res.success:
         from ppmc_verify.certificate.format import load_certificate
@@ -184,11 +184,3 @@ def check_cert(
         console.print("re-run now:", markup=False)
         _print_validation(rerun)
     raise typer.Exit(code)
-
-
-def _stored_validation(file: Path) -> dict | None:
-    import json
-
-    # the exact check has already parsed this file successfully
-    block = json.loads(file.read_text(encoding="utf-8")).get("validation")
-    return block if isinstance(block, dict) else None
