@@ -104,18 +104,120 @@ def new_figure(width: float = 7.0, height: float = 3.0) -> Figure:
     return fig
 
 
+MAX_MATH_WIDTH_PT = 400.0
+"""Widest displayed equation [pt]: an A4 page's text column less the label column (about 150 mm)."""
+
+
+def _display_style(tex: str) -> str:
+    # mathtext sets \frac in text style (small numerators); a displayed equation wants \dfrac
+    return re.sub(r"\\frac(?![a-zA-Z])", r"\\dfrac", tex)
+
+
+def split_top_level(tex: str) -> list[str]:
+    """Split a LaTeX expression before each binary ``+``/``-`` outside any bracket.
+
+    Brackets: ``{}``, ``()``, ``[]`` and ``\\left``/``\\right``; every part but the first
+    starts with its operator, so ``"".join(parts) == tex``.
+    """
+    parts, depth, start, i = [], 0, 0, 0
+    while i < len(tex):
+        if tex.startswith("\\left", i) and not tex[i + 5: i + 6].isalpha():
+            depth += 1
+            i += 6
+            continue
+        if tex.startswith("\\right", i) and not tex[i + 6: i + 7].isalpha():
+            depth -= 1
+            i += 7
+            continue
+        ch = tex[i]
+        if ch == "\\":
+            i += 2  # an escaped character or the start of a command: never an operator
+            continue
+        if ch in "{([":
+            depth += 1
+        elif ch in "})]":
+            depth -= 1
+        elif ch in "+-" and depth == 0 and tex[i - 1: i] == " " and tex[i + 1: i + 2] == " " and tex[:i].strip() \
+                and not tex[:i].rstrip().endswith(("=", "+", "-")):
+            parts.append(tex[start:i])
+            start = i
+        i += 1
+    parts.append(tex[start:])
+    return parts
+
+
+def wrap_math(tex: str, fontsize: float, max_width: float = MAX_MATH_WIDTH_PT) -> list[str]:
+    """Lines of a displayed equation no wider than ``max_width`` [pt] where it can be broken.
+
+    Broken before a top-level ``+``/``-`` (:func:`split_top_level`); continuation lines
+    are drawn indented under the right-hand side.  A single term wider than the page
+    stays whole (the page's CSS then scales the equation down).
+    """
+    parts = split_top_level(tex)
+    if len(parts) == 1:
+        return [tex]
+    # pack by the parts' own widths (one parse each), then measure each line as drawn
+    widths = [_math_extent(p.strip(), fontsize)[0] for p in parts]
+    if sum(widths) <= 0.9 * max_width:
+        return [tex]
+    groups: list[list[int]] = [[0]]
+    used = widths[0]
+    for k in range(1, len(parts)):
+        if used + widths[k] <= 0.97 * max_width:
+            groups[-1].append(k)
+            used += widths[k]
+        else:
+            groups.append([k])
+            used = widths[k]
+    lines: list[str] = []
+    queue = list(groups)
+    while queue:
+        g = queue.pop(0)
+        line = "".join(parts[k] for k in g).strip()
+        if len(g) > 1 and _math_extent(line, fontsize)[0] > max_width:  # the estimate was short
+            queue[:0] = [g[:-1], g[-1:] + (queue.pop(0) if queue else [])]
+            continue
+        lines.append(line)
+    return lines
+
+
 @functools.lru_cache(maxsize=2048)
-def _math_svg_cached(tex: str, fontsize: float) -> str:
+def _math_svg_cached(tex: str, fontsize: float, max_width: float) -> str:
+    tex = _display_style(tex)
+    lines = wrap_math(tex, fontsize, max_width)
+    if len(lines) == 1:
+        with matplotlib.rc_context(_RC):
+            fig = Figure(figsize=(0.01, 0.01))
+            fig.text(0, 0, f"${tex}$", fontsize=fontsize)
+            buf = io.StringIO()
+            fig.savefig(buf, format="svg", bbox_inches="tight", pad_inches=0.02, transparent=True,
+                        metadata={"Date": None, "Creator": None})
+        return _strip_prolog(buf.getvalue())
+    # several lines: continuation lines indented by the width of "lhs =" (or 2 em without one)
+    lhs = lines[0].split("=", 1)[0] + "=" if "=" in lines[0] else ""
+    indent = (_math_extent(lhs, fontsize)[0] + 0.3 * fontsize) if lhs else 2 * fontsize
+    ext = [_math_extent(x, fontsize) for x in lines]
+    gap = 0.6 * fontsize
+    width = max(e[0] + (indent if k else 0.0) for k, e in enumerate(ext)) + 4
+    height = sum(e[1] for e in ext) + gap * (len(lines) - 1) + 4
     with matplotlib.rc_context(_RC):
-        fig = Figure(figsize=(0.01, 0.01))
-        fig.text(0, 0, f"${tex}$", fontsize=fontsize)
+        fig = Figure(figsize=(width / 72.0, height / 72.0))
+        fig.patch.set_alpha(0.0)
+        y = height - 2
+        for k, (line, e) in enumerate(zip(lines, ext)):
+            y -= e[1] - e[2]  # down to the baseline
+            fig.text(((indent if k else 0.0) + 2) / width, y / height, f"${line}$", fontsize=fontsize)
+            y -= e[2] + gap
         buf = io.StringIO()
-        fig.savefig(buf, format="svg", bbox_inches="tight", pad_inches=0.02, transparent=True, metadata={"Date": None, "Creator": None})
+        fig.savefig(buf, format="svg", transparent=True, metadata={"Date": None, "Creator": None})
     return _strip_prolog(buf.getvalue())
 
 
-def math_svg(tex: str, fontsize: float = 11.0) -> str:
+def math_svg(tex: str, fontsize: float = 11.0, max_width: float = MAX_MATH_WIDTH_PT) -> str:
     """Render a mathtext string (without the surrounding ``$``) to inline SVG.
+
+    Displayed style (``\\frac`` as ``\\dfrac``); wider than ``max_width`` [pt], the
+    equation is broken into lines (:func:`wrap_math`).
 
     Raises
     ------
@@ -123,9 +225,10 @@ def math_svg(tex: str, fontsize: float = 11.0) -> str:
         If mathtext cannot parse ``tex`` (mathtext is a subset of LaTeX: no
         environments such as ``bmatrix``; matrices are laid out by the template).
     """
-    return _uniquify(_math_svg_cached(tex, float(fontsize)), f"m{next(_counter)}-")
+    return _uniquify(_math_svg_cached(tex, float(fontsize), float(max_width)), f"m{next(_counter)}-")
 
 
+@functools.lru_cache(maxsize=4096)
 def _math_extent(tex: str, fontsize: float) -> tuple[float, float, float]:
     """(width, height, depth) [pt] of a mathtext string, without drawing it."""
     from matplotlib.font_manager import FontProperties
@@ -196,6 +299,8 @@ class ConditionCurves:
     lhs_label: str
     rhs_label: str
     worst_t: float | None = None
+    unit: str = r"rad/s$^2$"
+    """Unit of both sides (every condition of Theorems 1-2 is an acceleration: sigma_i, (28))."""
 
 
 def _time_grid(rates: Sequence[float], t_end: float | None = None) -> np.ndarray:
@@ -209,9 +314,15 @@ def _time_grid(rates: Sequence[float], t_end: float | None = None) -> np.ndarray
 
 
 def conditions_figure(panels: Sequence[Sequence[ConditionCurves]]) -> tuple[str, str]:
+    """(SVG, PNG) of :func:`draw_conditions`."""
+    return figure_outputs(draw_conditions(panels))
+
+
+def draw_conditions(panels: Sequence[Sequence[ConditionCurves]]) -> Figure:
     """Both sides of each condition against t on a log time axis (t = 0 drawn at the left edge).
 
-    ``panels``: one list of curves per panel (e.g. (17) for i = 1 and 2 together).
+    ``panels``: one list of curves per panel (e.g. (17) for i = 1 and 2 together).  The
+    legend of each panel sits beside it, never over the shaded violation.
     """
     n = len(panels)
     fig = new_figure(7.0, 2.3 * n)
@@ -220,6 +331,7 @@ def conditions_figure(panels: Sequence[Sequence[ConditionCurves]]) -> tuple[str,
     for ax, group in zip(axes, panels):
         vals_all = []
         rhs_seen: set[str] = set()
+        worst_seen: set[str] = set()  # one legend entry per worst t (i = 1 and 2 often share t = 0)
         for k, c in enumerate(group):
             tt = np.where(c.t == 0.0, c.t[1] / 2 if len(c.t) > 1 else 1e-6, c.t)
             ax.plot(tt, c.lhs, color=colours[k % 2], label=c.lhs_label)
@@ -232,7 +344,9 @@ def conditions_figure(panels: Sequence[Sequence[ConditionCurves]]) -> tuple[str,
                                 label=f"violated ({c.lhs_label})")
             if c.worst_t is not None and np.isfinite(c.worst_t):
                 wt = c.worst_t if c.worst_t > 0 else tt[0]
-                ax.axvline(wt, color=colours[k % 2], lw=0.8, ls=":", label=f"worst t = {c.worst_t:.4g} s")
+                lab = f"worst t = {c.worst_t:.4g} s"
+                ax.axvline(wt, color=colours[k % 2], lw=0.8, ls=":", label=None if lab in worst_seen else lab)
+                worst_seen.add(lab)
             vals_all.append(np.concatenate([c.lhs, c.rhs]))
         ax.set_xscale("log")
         vals = np.concatenate(vals_all)
@@ -244,9 +358,11 @@ def conditions_figure(panels: Sequence[Sequence[ConditionCurves]]) -> tuple[str,
                 ax.set_yscale("symlog", linthresh=max(nz.max() * 1e-4, 1e-9))
         ax.minorticks_off()
         ax.set_title(group[0].label, loc="left")
-        ax.legend(loc="best", frameon=False, fontsize=7)
+        ax.set_ylabel(f"[{group[0].unit}]")
+        # beside the plot, never over the shaded violation
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False, fontsize=7, borderaxespad=0.0)
     axes[-1].set_xlabel("t [s] (log scale; t = 0 at the left edge)")
-    return figure_outputs(fig)
+    return fig
 
 
 # --------------------------------------------------------------------------- phase plane (Fig. 6)
@@ -336,9 +452,22 @@ def phase_plane_figure(d: PhasePlaneData) -> tuple[str, str]:
 # --------------------------------------------------------------------------- cases (Figs. 3-5)
 
 
+# Line styles as well as colours (a trace hidden under another, a grey-scale print):
+# the baseline wide and light underneath, PPMC dashed on top, PPC dash-dotted.
+STYLES = {
+    "baseline": {"ls": "-", "lw": 2.2, "alpha": 0.55, "zorder": 2},
+    "ppmc": {"ls": "--", "lw": 1.2, "alpha": 1.0, "zorder": 4},
+    "ppc": {"ls": "-.", "lw": 1.0, "alpha": 0.9, "zorder": 3},
+}
+
+
 @dataclass(frozen=True, kw_only=True)
 class Trace:
-    """One run's traces for plotting [s, rad, rad/s, A]."""
+    """One run's traces for plotting [s, rad, rad/s, A].
+
+    ``u_cmd`` is the controller's unsaturated command i_q*, ``u_applied`` the current
+    after the saturation |i_q| <= i_max (None: not available, the panel says so).
+    """
 
     controller: str
     t: np.ndarray
@@ -348,72 +477,260 @@ class Trace:
     p1: np.ndarray | None = None
     p2: np.ndarray | None = None
     omega_ref: np.ndarray | None = None
+    u_applied: np.ndarray | None = None
 
 
 def _decimate(t: np.ndarray, y: np.ndarray, n: int = 700) -> tuple[np.ndarray, np.ndarray]:
-    """Min/max decimation: keeps the envelope of a dense trace while bounding the SVG size."""
+    """Min/max decimation: keeps the envelope of a dense trace while bounding the SVG size.
+
+    The samples are cut into ``n`` bins; each bin keeps its smallest and largest finite
+    sample in time order; a bin with none keeps one NaN (a gap in the line).
+    """
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)
     if len(t) <= 2 * n:
         return t, y
-    edges = np.linspace(0, len(t), n + 1).astype(int)
-    tt, yy = [], []
-    for a, b in zip(edges[:-1], edges[1:]):
-        seg = y[a:b]
-        if seg.size == 0:
+    k = -(-len(t) // n)  # samples per bin (the last bin padded)
+    n = -(-len(t) // k)  # bins that hold samples
+    pad = n * k - len(t)
+    Y = np.concatenate([y, np.full(pad, np.nan)]).reshape(n, k)
+    finite = np.isfinite(Y)
+    i0 = np.argmin(np.where(finite, Y, np.inf), axis=1)
+    i1 = np.argmax(np.where(finite, Y, -np.inf), axis=1)
+    lo, hi = np.minimum(i0, i1), np.maximum(i0, i1)
+    base = np.arange(n) * k
+    idx = np.stack([base + lo, base + hi], axis=1)
+    keep = np.stack([np.ones(n, bool), hi != lo], axis=1)  # one point where min and max coincide
+    idx = np.minimum(idx[keep], len(t) - 1)
+    yy = y[idx].copy()
+    has = np.repeat(finite.any(axis=1), keep.sum(axis=1))
+    yy[~has] = np.nan
+    return t[idx], yy
+
+
+def _window(t: np.ndarray, y: np.ndarray, t0: float, t1: float, n: int = 500) -> tuple[np.ndarray, np.ndarray]:
+    """The samples in [t0, t1], decimated (a zoom keeps its own resolution)."""
+    m = (t >= t0) & (t <= t1)
+    return _decimate(t[m], y[m], n)
+
+
+@dataclass(frozen=True, kw_only=True)
+class CaseWindows:
+    """The time windows and y-ranges of the zoomed panels of :func:`draw_case` [s, rad]."""
+
+    t_end: float
+    transient: tuple[float, float]
+    steady: tuple[float, float]
+    steady_ylim: float
+    """Half-height of the steady-state panel: about 2 p_inf, more when the error is larger (at most 5 p_inf)."""
+    steady_clipped: bool
+    switch: tuple[float, float] | None
+    switch_ylim: float | None
+    p_inf: float
+
+
+def case_windows(traces: Sequence[Trace], load_switch: float | None = None) -> CaseWindows:
+    """Where the transient ends, the steady state, and the window around a load switch.
+
+    The transient lasts until the envelope p(t) = p0 exp(-a t) + p_inf of (7) is down to
+    1.5 p_inf, and at least until every error stays within 2 p_inf; the steady state is
+    the rest of the run, up to a load switch.
+    """
+    tr = traces[0]
+    t = np.asarray(tr.t, dtype=float)
+    t_end = float(t[-1])
+    if tr.p1 is not None and tr.p2 is not None:
+        p1, p2 = np.asarray(tr.p1, float), np.asarray(tr.p2, float)
+        p_inf = float(max(p1[-1], p2[-1]))
+        # the envelope has come down to 1.5 p_inf: from there the +-2 p_inf panel contains it
+        decayed = np.maximum(p1, p2) <= 1.5 * p_inf
+        t_env = float(t[np.argmax(decayed)]) if decayed.any() else 0.5 * t_end
+    else:
+        p_inf = float(np.nanmax(np.abs(tr.e[len(tr.e) // 2:]))) or 1.0
+        t_env = 0.0
+    t_in = 0.0
+    for x in traces:
+        outside = ~(np.abs(np.asarray(x.e, float)) <= 2 * p_inf)  # NaN (not reached) counts as outside
+        if outside.any():
+            last = int(np.flatnonzero(outside)[-1])
+            t_in = max(t_in, float(x.t[min(last + 1, len(x.t) - 1)]))
+    t_tr = min(max(t_env, t_in, 1e-3 * t_end), 0.5 * t_end)
+    ss_end = load_switch if load_switch is not None and t_tr < load_switch < t_end else t_end
+    steady = (t_tr, ss_end)
+    e_ss = 0.0
+    for x in traces:
+        m = (x.t >= steady[0]) & (x.t <= steady[1])
+        seg = np.abs(np.asarray(x.e, float)[m])
+        if seg.size and np.isfinite(seg).any():
+            e_ss = max(e_ss, float(np.nanmax(seg)))
+    want = max(2.0 * p_inf, 1.15 * e_ss)
+    ylim = min(want, 5.0 * p_inf)
+    switch = switch_ylim = None
+    if load_switch is not None and 0 < load_switch < t_end:
+        span = min(0.1 * t_end, max(0.05 * t_end, 10 * (t[1] - t[0]) if len(t) > 1 else 0.1))
+        switch = (max(0.0, load_switch - 0.5 * span), min(t_end, load_switch + 1.5 * span))
+        e_sw = 0.0
+        for x in traces:
+            m = (x.t >= switch[0]) & (x.t <= switch[1])
+            seg = np.abs(np.asarray(x.e, float)[m])
+            if seg.size and np.isfinite(seg).any():
+                e_sw = max(e_sw, float(np.nanmax(seg)))
+        switch_ylim = max(1.2 * p_inf, 1.15 * e_sw)
+    return CaseWindows(t_end=t_end, transient=(0.0, t_tr), steady=steady, steady_ylim=ylim,
+                       steady_clipped=want > ylim, switch=switch, switch_ylim=switch_ylim, p_inf=p_inf)
+
+
+def _plot_controllers(ax, traces: Sequence[Trace], attr: str, window: tuple[float, float] | None = None) -> None:
+    for tr in traces:
+        y = getattr(tr, attr)
+        if y is None:
             continue
-        finite = np.isfinite(seg)
-        if not finite.any():
-            tt += [t[a]]
-            yy += [np.nan]
-            continue
-        i0 = a + int(np.nanargmin(np.where(finite, seg, np.nan)))
-        i1 = a + int(np.nanargmax(np.where(finite, seg, np.nan)))
-        for i in sorted({i0, i1}):
-            tt.append(t[i])
-            yy.append(y[i])
-    return np.array(tt), np.array(yy)
+        t = np.asarray(tr.t, float)
+        xs, ys = _decimate(t, np.asarray(y, float)) if window is None else _window(t, np.asarray(y, float), *window)
+        ax.plot(xs, ys, color=COLOURS.get(tr.controller), label=LABELS.get(tr.controller, tr.controller),
+                **STYLES.get(tr.controller, {}))
+
+
+def _plot_envelope(ax, tr: Trace, window: tuple[float, float] | None = None, label: bool = True) -> None:
+    if tr.p1 is None or tr.p2 is None:
+        return
+    t = np.asarray(tr.t, float)
+    for k, y in enumerate((-np.asarray(tr.p1, float), np.asarray(tr.p2, float))):
+        xs, ys = _decimate(t, y) if window is None else _window(t, y, *window)
+        ax.plot(xs, ys, color="k", ls=(0, (4, 2)), lw=0.9, zorder=5,
+                label=r"envelope $-p_1(t),\ p_2(t)$" if (label and k == 0) else None)
+
+
+def draw_case(traces: Sequence[Trace], *, i_max: float | None = None, load_switch: float | None = None) -> Figure:
+    """Figs. 3-5 and more: the full run and zoomed panels of one case (axes labelled for tests).
+
+    Panels (axes labels in parentheses): (a) error over the whole run ("error-full",
+    symlog when the transient dwarfs the envelope); (b) the transient ("transient");
+    (c) the steady state at about +-2 p_inf with the envelope ("steady-state"); in a case
+    with a load switch (d) the switch ("switch"); then the angular velocity
+    ("velocity"), the applied current after saturation ("current-applied") and the
+    unsaturated command i_q* ("current-command"), drawn separately.
+    """
+    w = case_windows(traces, load_switch)
+    fig = new_figure(7.0, 9.6)
+    gs = fig.add_gridspec(5, 6, height_ratios=[1.0, 1.0, 0.9, 0.9, 0.9])
+    ax_full = fig.add_subplot(gs[0, :], label="error-full")
+    if w.switch is not None:
+        zooms = [fig.add_subplot(gs[1, 0:2], label="transient"), fig.add_subplot(gs[1, 2:4], label="steady-state"),
+                 fig.add_subplot(gs[1, 4:6], label="switch")]
+    else:
+        zooms = [fig.add_subplot(gs[1, 0:3], label="transient"), fig.add_subplot(gs[1, 3:6], label="steady-state")]
+    ax_w = fig.add_subplot(gs[2, :], label="velocity", sharex=ax_full)
+    # the currents twice: over the transient (where Case II saturates) and over the whole run
+    ax_ia0 = fig.add_subplot(gs[3, 0:2], label="current-applied-transient")
+    ax_ia = fig.add_subplot(gs[3, 2:6], label="current-applied", sharex=ax_full)
+    ax_ic0 = fig.add_subplot(gs[4, 0:2], label="current-command-transient", sharex=ax_ia0)
+    ax_ic = fig.add_subplot(gs[4, 2:6], label="current-command", sharex=ax_full)
+    ref = traces[0]
+
+    _plot_controllers(ax_full, traces, "e")
+    _plot_envelope(ax_full, ref)
+    emax = max((float(np.nanmax(np.abs(x.e))) if np.isfinite(x.e).any() else 0.0) for x in traces)
+    if emax > 50 * w.p_inf:
+        ax_full.set_yscale("symlog", linthresh=w.p_inf)
+        ax_full.set_title(r"(a) tracking error $e$, whole run (symmetric log scale: linear within $\pm p_\infty$)", loc="left")
+    else:
+        ax_full.set_title(r"(a) tracking error $e$, whole run", loc="left")
+    ax_full.set_ylabel("e [rad]")
+
+    titles = {"transient": f"(b) transient, 0-{w.transient[1]:.3g} s",
+              "steady-state": f"(c) steady state, {w.steady[0]:.3g}-{w.steady[1]:.3g} s",
+              "switch": f"(d) switch at {load_switch:.3g} s" if load_switch is not None else ""}
+    for ax in zooms:
+        win = {"transient": w.transient, "steady-state": w.steady, "switch": w.switch}[ax.get_label()]
+        _plot_controllers(ax, traces, "e", win)
+        _plot_envelope(ax, ref, win, label=False)
+        ax.set_xlim(*win)
+        ax.set_title(titles[ax.get_label()], loc="left")
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("e [rad]")
+    # the transient at the envelope's scale (Case II starts outside it: then the error's own range)
+    tr_lim = max(float(np.nanmax(np.r_[ref.p1[: max(1, np.searchsorted(ref.t, w.transient[1]))],
+                                       ref.p2[: max(1, np.searchsorted(ref.t, w.transient[1]))]]))
+                 if ref.p1 is not None and ref.p2 is not None else 0.0, 1e-12)
+    m = max((float(np.nanmax(np.abs(np.asarray(x.e)[(x.t <= w.transient[1])]))) if np.isfinite(x.e).any() else 0.0)
+            for x in traces)
+    zooms[0].set_ylim(-1.1 * max(tr_lim, m), 1.1 * max(tr_lim, m))
+    zooms[1].set_ylim(-w.steady_ylim, w.steady_ylim)
+    if w.steady_clipped:
+        zooms[1].text(0.02, 0.04, "error exceeds 5 p_inf: clipped", transform=zooms[1].transAxes, fontsize=7,
+                      color="#b42318")
+    if w.switch is not None and w.switch_ylim is not None:
+        zooms[2].set_ylim(-w.switch_ylim, w.switch_ylim)
+
+    _plot_controllers(ax_w, traces, "omega")
+    if ref.omega_ref is not None:
+        xs, ys = _decimate(ref.t, ref.omega_ref)
+        ax_w.plot(xs, ys, color="k", ls=":", lw=0.9, label=r"reference $\dot\theta_d$", zorder=5)
+    ax_w.set_ylabel(r"$\omega$ [rad/s]")
+    ax_w.set_title(r"(e) angular velocity $\omega$ and reference $\dot\theta_d$", loc="left")
+
+    have_applied = any(x.u_applied is not None for x in traces)
+    # the currents' own transient: up to 5x the last sample beyond the bound (Case II: milliseconds)
+    t_sat = 0.0
+    if i_max is not None:
+        for x in traces:
+            over = np.flatnonzero(np.abs(np.asarray(x.u_cmd, float)) > i_max)
+            if over.size:
+                t_sat = max(t_sat, float(x.t[over[-1]]))
+    cur_win = (0.0, min(w.transient[1], max(5.0 * t_sat, 0.1 * w.transient[1])))
+    for ax, win in ((ax_ia0, cur_win), (ax_ia, None)):
+        _plot_controllers(ax, traces, "u_applied", win)
+        if not have_applied:
+            ax.text(0.5, 0.5, "applied current not recorded", transform=ax.transAxes, ha="center", va="center")
+    for ax, win in ((ax_ic0, cur_win), (ax_ic, None)):
+        _plot_controllers(ax, traces, "u_cmd", win)
+    ax_ia0.set_xlim(*cur_win)
+    if i_max is not None:
+        for ax in (ax_ia0, ax_ia, ax_ic0, ax_ic):
+            for s in (-1, 1):
+                ax.axhline(s * i_max, color="grey", ls=":", lw=0.9, label=r"$\pm i_{max}$" if s == 1 else None)
+            ax.set_ylim(-1.25 * i_max, 1.25 * i_max)
+        umax = max((float(np.nanmax(np.abs(x.u_cmd))) if np.isfinite(x.u_cmd).any() else 0.0) for x in traces)
+        if umax > 1.25 * i_max:  # the command beyond the bound: a symmetric log scale shows its peak
+            for ax in (ax_ic0, ax_ic):
+                ax.set_yscale("symlog", linthresh=i_max)
+                ax.set_ylim(-1.5 * umax, 1.5 * umax)
+    for ax in (ax_ia0, ax_ia):
+        ax.set_ylabel(r"$i_q$ [A]")
+    for ax in (ax_ic0, ax_ic):
+        ax.set_ylabel(r"$i_q^*$ [A]")
+        ax.set_xlabel("t [s]")
+    ax_ia0.set_title(f"(f) applied, 0-{cur_win[1]:.2g} s", loc="left")
+    ax_ia.set_title(r"(f) applied current $i_q$ (saturated), whole run", loc="left")
+    ax_ic0.set_title(f"(g) command, 0-{cur_win[1]:.2g} s", loc="left")
+    ax_ic.set_title(r"(g) unsaturated command $i_q^*$, whole run", loc="left")
+    ax_ia0.tick_params(labelbottom=False)
+    ax_full.set_xlim(0.0, w.t_end)
+    if load_switch is not None:
+        for ax in (ax_full, ax_w, ax_ia, ax_ic, *zooms[1:]):
+            ax.axvline(load_switch, color="grey", ls=(0, (3, 1, 1, 1)), lw=0.8)
+    for ax in (ax_full, ax_w, ax_ia):
+        ax.tick_params(labelbottom=False)
+    # one legend for the figure: controllers (colour and line style), envelope, reference, bounds
+    handles, labels = [], []
+    for ax in (ax_full, ax_w, ax_ic):
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            if lab not in labels:
+                handles.append(h)
+                labels.append(lab)
+    if load_switch is not None:
+        from matplotlib.lines import Line2D
+
+        handles.append(Line2D([], [], color="grey", ls=(0, (3, 1, 1, 1)), lw=0.8))
+        labels.append("load switch")
+    fig.legend(handles, labels, loc="outside upper center", ncol=4, frameon=False)
+    return fig
 
 
 def case_figure(traces: Sequence[Trace], *, i_max: float | None = None, load_switch: float | None = None) -> tuple[str, str]:
-    """Like Figs. 3-5: (a) tracking error inside +-p, (b) velocity, (c) current reference."""
-    fig = new_figure(7.0, 6.4)
-    ax_e, ax_w, ax_i = fig.subplots(3, 1, sharex=True)
-    env_done = False
-    for tr in traces:
-        col = COLOURS.get(tr.controller, None)
-        lab = LABELS.get(tr.controller, tr.controller)
-        ax_e.plot(*_decimate(tr.t, tr.e), color=col, label=lab)
-        ax_w.plot(*_decimate(tr.t, tr.omega), color=col, label=lab)
-        ax_i.plot(*_decimate(tr.t, tr.u_cmd), color=col, label=lab)
-        if not env_done and tr.p1 is not None and tr.p2 is not None:
-            ax_e.plot(*_decimate(tr.t, -tr.p1), color="k", ls="--", lw=0.9, label=r"$-p_1(t),\ p_2(t)$")
-            ax_e.plot(*_decimate(tr.t, tr.p2), color="k", ls="--", lw=0.9)
-            if tr.omega_ref is not None:
-                ax_w.plot(*_decimate(tr.t, tr.omega_ref), color="k", ls=":", lw=0.9, label=r"$\dot\theta_d$")
-            env_done = True
-    # The envelope matters near zero; the transient may be far larger (Case II starts outside).
-    if env_done:
-        tr = traces[0]
-        p_inf = float(min(np.min(tr.p1), np.min(tr.p2)))
-        emax = max(float(np.nanmax(np.abs(t.e))) if np.isfinite(t.e).any() else 0.0 for t in traces)
-        if emax > 50 * p_inf:
-            ax_e.set_yscale("symlog", linthresh=p_inf)
-    if i_max is not None:
-        for s in (-1, 1):
-            ax_i.axhline(s * i_max, color="grey", ls=":", lw=0.8)
-    if load_switch is not None:
-        for ax in (ax_e, ax_w, ax_i):
-            ax.axvline(load_switch, color="grey", ls="-.", lw=0.8)
-    ax_e.set_ylabel("e [rad]")
-    ax_w.set_ylabel(r"$\omega$ [rad/s]")
-    ax_i.set_ylabel(r"$i_q^*$ [A]")
-    ax_i.set_xlabel("t [s]")
-    ax_e.set_title("(a) tracking error and envelope", loc="left")
-    ax_w.set_title("(b) angular velocity", loc="left")
-    ax_i.set_title("(c) q-axis current reference", loc="left")
-    fig.legend(*ax_e.get_legend_handles_labels(), loc="outside upper center", ncol=4, frameon=False)
-    return figure_outputs(fig)
+    """(SVG, PNG) of :func:`draw_case`."""
+    return figure_outputs(draw_case(traces, i_max=i_max, load_switch=load_switch))
 
 
 __all__ = [
@@ -421,8 +738,13 @@ __all__ = [
     "ConditionCurves",
     "PhasePlaneData",
     "Trace",
+    "STYLES",
+    "CaseWindows",
     "case_figure",
+    "case_windows",
+    "draw_case",
     "conditions_figure",
+    "draw_conditions",
     "figure_outputs",
     "figure_to_png_b64",
     "figure_to_svg",
