@@ -58,7 +58,7 @@ def test_mat_export_matches_json(paper_cert) -> None:
     m = loadmat(paper_cert.with_suffix(".mat"))
     T = np.array([[float(Fraction(x)) for x in r] for r in json.loads(paper_cert.read_text())["variables"]["T"]])
     assert np.array_equal(m["T"], T)
-    assert m["A0"].shape == (3, 3) and m["S0"].shape == (3, 2)
+    assert m["Abar"].shape == (3, 3) and m["S0"].shape == (3, 2)  # the paper's names (Abar = A_bar of (27))
 
 
 def test_refuses_overwrite_without_force(paper_cert) -> None:

@@ -39,7 +39,8 @@ def certify(
         "restricted-pd, literal, common); with --pwa: nonneg | pd | common | auto.",
     ),
     pwa: Path | None = typer.Option(None, "--pwa", help="Certify a PWA system from a ppmc-verify/pwa JSON file instead."),
-    mat: bool = typer.Option(False, "--mat", help="Also write a MATLAB .mat next to the JSON (scipy.io.savemat)."),
+    mat: bool = typer.Option(False, "--mat", help="Also write FILE.mat for MATLAB/Octave: the LMI matrices under the paper's names, original and "
+                             "scaled coordinates, gain set, margins, a readme; check it with the shipped ppmc_check_cert.m."),
     validate: bool = typer.Option(
         True, "--validate/--no-validate",
         help="Validate the certificate by simulating the PMSM (Cases I-III and an initial-state spread) and "
@@ -116,6 +117,11 @@ def certify(
             _print_validation(validation.to_dict())
         for f in written:
             console.print(f"wrote {f}", markup=False)
+        if mat:
+            from ppmc_verify.certificate.matlab import check_script_path
+
+            console.print(f"MATLAB/Octave check of the .mat: ppmc_check_cert('{mat_path.name}') with {check_script_path()}",
+                          markup=False)
     raise typer.Exit(EXIT_OK if outcome.success else EXIT_FAIL)
 
 
