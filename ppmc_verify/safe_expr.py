@@ -106,7 +106,12 @@ def _compile(node: ast.AST, text: str, where: str, names: set[str], depth: int) 
         value = node.value
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise _fail(text, where, f"literal {value!r} is not a real number")
-        v = float(value)
+        try:
+            v = float(value)
+        except OverflowError:  # a 350-digit integer literal
+            raise _fail(text, where, "a literal too large for a float (more than about 1e308)") from None
+        if not math.isfinite(v):  # 1e400 parses as inf
+            raise _fail(text, where, "a literal too large for a float (more than about 1e308)")
         return lambda env: v
     if isinstance(node, ast.Name):
         if node.id in names:
@@ -160,7 +165,10 @@ def evaluate_number(value: object, *, where: str = "value") -> float:
     if isinstance(value, bool):
         raise ExpressionError(f"{where} = {value!r}: must be a number, not a boolean")
     if isinstance(value, (int, float)):
-        out = float(value)
+        try:
+            out = float(value)
+        except OverflowError:  # a TOML/JSON integer of hundreds of digits
+            raise ExpressionError(f"{where} = {str(value)[:40]}...: too large for a float (more than about 1e308)") from None
     elif isinstance(value, str):
         out = float(parse_expression(value, where=where)())
     else:

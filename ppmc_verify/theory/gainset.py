@@ -20,11 +20,19 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, StrictBool, ValidationError, model_validator
 
 from ppmc_verify.errors import ExpressionError, GainSetError
 from ppmc_verify.fileio import parse_toml, read_text_file
 from ppmc_verify.safe_expr import evaluate_number, parse_expression
+
+
+#: Magnitudes a number of a gain set may have (nonzero values): the range in which the tool's
+#: floating-point arithmetic (products of gains, exponentials of rates) cannot overflow.
+MIN_MAGNITUDE, MAX_MAGNITUDE = 1e-12, 1e12
+#: Highest DSP rate [Hz]: a simulation allocates sample_rate x duration samples per trace.
+MAX_SAMPLE_RATE = 1e6
+_RANGE_RULE = f"must lie within {MIN_MAGNITUDE:g} .. {MAX_MAGNITUDE:g} in magnitude (or be 0 where 0 is allowed; docs/limits.md)"
 
 
 def _number(value: Any) -> Any:
@@ -36,12 +44,27 @@ def _number(value: Any) -> Any:
             return evaluate_number(value, where="value")
         except ExpressionError as exc:
             raise ValueError(str(exc).split(": ", 1)[-1]) from None
+    if isinstance(value, int) and abs(value) > MAX_MAGNITUDE:  # before float(): 10**400 overflows it
+        raise ValueError(_RANGE_RULE)
     return value
 
 
-Num = Annotated[float, BeforeValidator(_number), Field(allow_inf_nan=False)]
-Pos = Annotated[float, BeforeValidator(_number), Field(gt=0, allow_inf_nan=False)]
-NonNeg = Annotated[float, BeforeValidator(_number), Field(ge=0, allow_inf_nan=False)]
+def _in_range(value: float) -> float:
+    if value != 0 and not MIN_MAGNITUDE <= abs(value) <= MAX_MAGNITUDE:
+        raise ValueError(_RANGE_RULE)
+    return value
+
+
+def _strict_int(value: Any) -> Any:
+    # true is not 1 and 2500.0 is not an integer count: TOML says what it means
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ValueError("must be an integer (not a boolean, string or float)")
+    return value
+
+
+Num = Annotated[float, BeforeValidator(_number), Field(allow_inf_nan=False), AfterValidator(_in_range)]
+Pos = Annotated[float, BeforeValidator(_number), Field(gt=0, allow_inf_nan=False), AfterValidator(_in_range)]
+NonNeg = Annotated[float, BeforeValidator(_number), Field(ge=0, allow_inf_nan=False), AfterValidator(_in_range)]
 
 _CONFIG = ConfigDict(extra="forbid", frozen=True, strict=False, allow_inf_nan=False)
 
@@ -101,7 +124,7 @@ class Controller(_Section):
     l1: Pos
     l2: Pos
     L: Pos
-    sample_rate: Pos = 1000.0
+    sample_rate: Annotated[Pos, Field(le=MAX_SAMPLE_RATE)] = 1000.0
 
 
 class PerformanceFunction(_Section):
@@ -160,21 +183,21 @@ class Implementation(_Section):
     observer_discretisation: Literal["euler", "exact-hold", "tustin"] = "euler"
     """How the DSP discretises the observer (8) (docs/simulation.md); the default is the option whose
     sampled loop is measured closest to the continuous-time loop (``sim.fidelity``)."""
-    current_bound_in_qp: bool = False
+    current_bound_in_qp: StrictBool = False
     delay_samples: Annotated[float, BeforeValidator(_number), Field(ge=0, le=1, allow_inf_nan=False)] = 0.0
     """Computation delay as a fraction of the sample period, 0 <= tau <= 1 (exact ZOH with delay)."""
     current_loop: Literal["ideal", "first-order"] = "ideal"
     """'ideal': i_q = sat(i_q*); 'first-order': i_q' = (sat(i_q*) - i_q) / current_loop_tau."""
     current_loop_tau: Pos = 1e-4
     velocity: Literal["exact", "backward_difference", "encoder"] = "exact"
-    encoder_lines: Annotated[int, Field(gt=0)] = 2500
+    encoder_lines: Annotated[int, BeforeValidator(_strict_int), Field(gt=0, le=10**7)] = 2500
     infeasible_fallback: Literal["midpoint", "baseline", "c1", "c2"] = "midpoint"
 
 
 class GainSet(_Section):
     """A complete, validated gain set (frozen)."""
 
-    name: Annotated[str, Field(min_length=1, max_length=200)]
+    name: Annotated[str, Field(min_length=1, max_length=200, pattern=r"^[^\x00-\x1f\x7f]+$")]
     plant: Annotated[Union[PmsmPlant, GenericPlant], Field(discriminator="model")]
     controller: Controller
     performance: Performance
@@ -210,21 +233,103 @@ def gainset_sha256(normalised: dict[str, Any]) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
-def _format_error(exc: ValidationError, source: str) -> str:
-    err = exc.errors(include_url=False)[0]
-    loc = ".".join(str(p) for p in err["loc"] if not (isinstance(p, str) and p in ("pmsm", "generic")))
+def _allowed_keys(model: Any, loc: tuple[Any, ...]) -> list[str]:
+    """The keys a table at ``loc`` (a pydantic error location, tags included) accepts."""
+    node: Any = model
+    for part in loc:
+        if isinstance(part, str) and part in ("pmsm", "generic") and node is GainSet.model_fields["plant"]:
+            node = PmsmPlant if part == "pmsm" else GenericPlant
+            continue
+        if isinstance(node, type) and issubclass(node, BaseModel):
+            field = node.model_fields.get(part) or next(
+                (f for f in node.model_fields.values() if f.alias == part), None)
+            if field is None:
+                return []
+            node = field
+            ann = field.annotation
+            if isinstance(ann, type) and issubclass(ann, BaseModel):
+                node = ann
+            elif part == "plant":
+                node = GainSet.model_fields["plant"]
+        elif node is GainSet.model_fields.get("plant"):
+            return sorted(set(PmsmPlant.model_fields) | set(GenericPlant.model_fields))
+        else:
+            return []
+    if node is GainSet.model_fields.get("plant"):
+        return sorted(set(PmsmPlant.model_fields) | set(GenericPlant.model_fields))
+    if isinstance(node, type) and issubclass(node, BaseModel):
+        return [f.alias or k for k, f in node.model_fields.items()]
+    return []
+
+
+_CONFUSABLE = {frozenset("l1"), frozenset("I1"), frozenset("O0"), frozenset("o0"), frozenset("-_")}
+
+
+def _distance(a: str, b: str) -> float:
+    """Edit distance; a look-alike substitution (l/1, O/0, -/_) or a case change costs 0.3."""
+    prev = [float(j) for j in range(len(b) + 1)]
+    for i, ca in enumerate(a, 1):
+        cur = [float(i)] + [0.0] * len(b)
+        for j, cb in enumerate(b, 1):
+            if ca == cb:
+                sub = 0.0
+            elif frozenset((ca, cb)) in _CONFUSABLE or ca.lower() == cb.lower():
+                sub = 0.3
+            else:
+                sub = 1.0
+            cur[j] = min(prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + sub)
+        prev = cur
+    return prev[-1]
+
+
+def did_you_mean(key: str, allowed: list[str] | tuple[str, ...]) -> str:
+    """`` did you mean 'k1'?`` for the nearest allowed key (within about a third of its length), or ``""``."""
+    if not allowed or len(key) > 200:
+        return ""
+    best = min(allowed, key=lambda a: (_distance(key, a), a))
+    return f" did you mean '{best}'?" if _distance(key, best) <= max(1.0, len(best) / 3) else ""
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 80 else text[:60] + f"...({len(text)} chars)"
+
+
+def _format_error(exc: ValidationError, source: str, model: Any = None, *, fields: dict[str, Any] | None = None) -> str:
+    model = model or GainSet
+    errors = exc.errors(include_url=False)
+    # An unknown key first: a typo ("kl" for k1) also makes the right key "missing", and the
+    # typo is what the user must see.
+    errors.sort(key=lambda e: 0 if e["type"] == "extra_forbidden" else 1)
+    err = errors[0]
+    loc_t = tuple(err["loc"])
+    loc = ".".join(str(p) for p in loc_t if not (isinstance(p, str) and p in ("pmsm", "generic")))
     msg = err["msg"]
     if msg.startswith("Value error, "):
         msg = msg[len("Value error, ") :]
     kind = err["type"]
+    out = fields if fields is not None else {}
+    out["key"] = loc
     if kind == "extra_forbidden":
-        return f"{source}: unknown key '{loc}' (value {err['input']!r}); allowed keys are those of design.md's gain-set format"
+        allowed = _allowed_keys(model, loc_t[:-1])
+        hint = did_you_mean(str(loc_t[-1]), allowed)
+        out.update(value=_short(err["input"]), rule="unknown key" + hint)
+        return (f"{source}: unknown key '{loc}' (value {_short(err['input'])});{hint or ''} allowed: "
+                f"{', '.join(allowed) if allowed else '(none)'} (docs/gainset-format.md)")
     if kind == "missing":
-        return f"{source}: missing key '{loc}': {msg.lower()}"
+        # the nearest unknown key given in the same table (a typo of this one)
+        parent = loc_t[:-1]
+        extras = [str(e["loc"][-1]) for e in errors if e["type"] == "extra_forbidden" and tuple(e["loc"][:-1]) == parent]
+        hint = did_you_mean(str(loc_t[-1]), extras)
+        hint = hint.replace(" did you mean", " given as") if hint else ""
+        out.update(value=None, rule="missing key" + hint)
+        return f"{source}: missing key '{loc}': {msg.lower()}{(';' + hint) if hint else ''}"
     value = err.get("input")
     if isinstance(value, dict):
+        out.update(value=None, rule=msg)
         return f"{source}: {loc}: {msg}"
-    return f"{source}: {loc} = {value!r}: {msg}"
+    out.update(value=_short(value), rule=msg)
+    return f"{source}: {loc} = {_short(value)}: {msg}"
 
 
 def gainset_from_dict(data: dict[str, Any], *, source: str = "gain set") -> GainSet:
@@ -234,7 +339,10 @@ def gainset_from_dict(data: dict[str, Any], *, source: str = "gain set") -> Gain
     try:
         return GainSet.model_validate(data)
     except ValidationError as exc:
-        raise GainSetError(_format_error(exc, source)) from None
+        fields: dict[str, Any] = {}
+        err = GainSetError(_format_error(exc, source, fields=fields))
+        err.key, err.value, err.rule = fields.get("key"), fields.get("value"), fields.get("rule")  # for --json
+        raise err from None
 
 
 def loads_gainset(text: str, *, source: str = "gain set") -> GainSet:
