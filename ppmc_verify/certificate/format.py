@@ -130,7 +130,7 @@ def build_certificate(result: Any, *, gainset: GainSet | None = None, pwa: Any =
         "kind": kind,
         "gainset": norm,
         "gainset_sha256": ck.gainset_sha256(norm) if norm is not None else None,
-        "system": pwa.to_dict() if kind == "pwa" else None,
+        "system": _system_as_written(pwa) if kind == "pwa" else None,
         "variant": result.variant,
         "multipliers": result.multipliers,
         "interpretation": (INTERPRETATION.get(result.variant, "") + (" " + COMMON_NOTE if kind == "ppmc" else "")).strip(),
@@ -147,7 +147,7 @@ def build_certificate(result: Any, *, gainset: GainSet | None = None, pwa: Any =
         "validation": None,
     }
     if kind == "pwa":
-        data["system_sha256"] = hashlib.sha256(json.dumps(data["system"], sort_keys=True).encode()).hexdigest()
+        data["system_sha256"] = ck.system_sha256(ck.pwa_system(data["system"]))  # the checker's canonical hash
     cert = Certificate(data)
     if kind == "ppmc":
         from ppmc_verify.certificate.lyapunov import ultimate_bound  # it evaluates a Certificate: no top-level cycle
@@ -158,6 +158,24 @@ def build_certificate(result: Any, *, gainset: GainSet | None = None, pwa: Any =
         except (np.linalg.LinAlgError, ValueError) as exc:  # reported, never silently dropped
             cert.data["ultimate_bound"] = {"error": f"not computed: {exc}"}
     return cert
+
+
+def _system_as_written(pwa: Any) -> dict[str, Any]:
+    """The PWA system with its entries as the user wrote them ("1/10" stays 1/10, not the double 0.1).
+
+    The loaded file is kept in ``pwa.meta["source"]``; it is used only when it still describes
+    ``pwa`` (a system changed after loading is written from its arrays).
+    """
+    src = pwa.meta.get("source") if isinstance(getattr(pwa, "meta", None), dict) else None
+    if isinstance(src, dict):
+        from ppmc_verify.theory.pwa import pwa_from_dict
+
+        try:
+            if pwa_from_dict(src).to_dict() == pwa.to_dict():
+                return copy.deepcopy(src)
+        except InputError:
+            pass
+    return pwa.to_dict()
 
 
 def _readable(p: Path) -> Path:

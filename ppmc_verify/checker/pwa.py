@@ -24,8 +24,6 @@ before the LMIs are looked at (names as in the check list):
 
 from __future__ import annotations
 
-import hashlib
-import json
 from fractions import Fraction
 from typing import Any
 
@@ -188,8 +186,7 @@ def check(cert: dict[str, Any], variables: dict[str, Matrix], margins: dict[str,
     system = pwa_system(cert["system"], common=True) if cert["variant"] == "common" else plain
     rec = Recorder()
     stored = cert.get("system_sha256")
-    legacy = hashlib.sha256(json.dumps(cert["system"], sort_keys=True).encode()).hexdigest()  # writer before 2026-12
-    ok = stored in (sha, legacy)
+    ok = stored == sha
     rec("system_sha256", ok, "SHA-256 of the system matches" if ok else
         f"stored {safe(stored, 16)}..., the system hashes to {sha[:16]}...")
     expect = "pd" if cert["variant"] == "pd" else "nonneg"

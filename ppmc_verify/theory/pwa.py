@@ -130,6 +130,8 @@ class PWASystem:
     boundaries: tuple[Boundary, ...] = ()
     description: str = ""
     meta: dict[str, Any] = field(default_factory=dict, compare=False)
+    constant_coordinate: int | None = None
+    """Index of the coordinate that is identically 1 (affine terms, J&R's xbar = [x; 1]); None: linear."""
 
     def __post_init__(self) -> None:
         if not self.modes:
@@ -148,6 +150,9 @@ class PWASystem:
                 raise PwaFormatError(f"boundary {b.modes}: mode indices must be two distinct modes")
             if b.h.shape != (n,):
                 raise PwaFormatError(f"boundary {b.modes}: h must have {n} entries")
+        c = self.constant_coordinate
+        if c is not None and (isinstance(c, bool) or not isinstance(c, int) or not 0 <= c < n):
+            raise PwaFormatError(f"constant_coordinate = {c!r}: must be a coordinate index 0..{n - 1}")
 
     @property
     def n(self) -> int:
@@ -180,7 +185,7 @@ class PWASystem:
                 for m in self.modes
             ],
             "boundaries": [{"modes": list(b.modes), "h": b.h.tolist()} for b in self.boundaries],
-        }
+        } | ({} if self.constant_coordinate is None else {"constant_coordinate": self.constant_coordinate})
 
     def to_json(self, **kw: Any) -> str:
         return json.dumps(self.to_dict(), **kw)
@@ -194,7 +199,7 @@ def pwa_from_dict(data: Any, *, source: str = "PWA system") -> PWASystem:
         raise PwaFormatError(f"{source}: format = {data.get('format')!r}: must be {PWA_FORMAT!r}")
     if data.get("version") != PWA_VERSION:
         raise PwaFormatError(f"{source}: version = {data.get('version')!r}: must be {PWA_VERSION}")
-    allowed = {"format", "version", "name", "n", "description", "modes", "boundaries"}
+    allowed = {"format", "version", "name", "n", "description", "modes", "boundaries", "constant_coordinate"}
     extra = set(data) - allowed
     if extra:
         raise PwaFormatError(f"{source}: unknown key {sorted(extra)[0]!r}")
@@ -241,6 +246,8 @@ def pwa_from_dict(data: Any, *, source: str = "PWA system") -> PWASystem:
         modes=tuple(modes),
         boundaries=tuple(bounds),
         description=str(data.get("description", "")),
+        constant_coordinate=data.get("constant_coordinate"),
+        meta={"source": data},  # the exact entries as written ("1/10" stays 1/10 in a certificate)
     )
 
 
