@@ -339,6 +339,8 @@ def simulation_batch_plan(spec: SweepSpec) -> tuple[bool, str]:
             reason = f"axis {a.key} changes the scenario per point"
         elif a.key.startswith("initial."):
             reason = f"axis {a.key} (the scenario sets the initial state; use scenario.theta0/omega0)"
+        elif a.key in ("implementation.delay_samples", "implementation.current_loop", "implementation.current_loop_tau"):
+            reason = f"axis {a.key} (fractional delay and current loop are simulated point by point)"
     if reason and mode is True:
         raise InputError(f"simulation.batch = true: {reason}")
     return (not reason), (reason or "all axes batched or grouped")
@@ -437,7 +439,7 @@ def simulation_evaluator(spec: SweepSpec) -> Evaluator:
         for gs, p in zip(gainsets, points, strict=True):
             res = simulate(gs, point_scenario(spec, p), controller, continuous=continuous,
                            **({"duration": float(duration)} if duration is not None else {}))
-            md = res.metrics.to_dict()
+            md = res.metrics.to_dict() if res.metrics is not None else {}  # not applicable: no metrics
             row = {f"sim.{m}": md.get(m) for m in SIM_METRICS}
             row["sim.applicable"] = res.applicable
             row["sim.min_envelope_margin"] = min_envelope_margin(res.e, res.p1, res.p2)

@@ -88,6 +88,8 @@ AXIS_ALIASES: dict[str, str] = {
     "delta1": "disturbance.delta1",
     "inertia_error": "plant.inertia_error",
     "velocity": "implementation.velocity",
+    "observer_discretisation": "implementation.observer_discretisation",
+    "delay_samples": "implementation.delay_samples",
     **{f"p{i}.{k}": f"performance.p{i}.{k}" for i in (1, 2) for k in ("p0", "p_inf", "a")},
 }
 
