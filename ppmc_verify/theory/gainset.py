@@ -55,6 +55,14 @@ def _in_range(value: float) -> float:
     return value
 
 
+def _below_max(value: float) -> float:
+    # A signed quantity (a state, an error) may be arbitrarily close to 0 -- the embedded
+    # default's omega(0) is 4.5e-16 from cos/sin rounding -- only its size can overflow.
+    if abs(value) > MAX_MAGNITUDE:
+        raise ValueError(_RANGE_RULE)
+    return value
+
+
 def _strict_int(value: Any) -> Any:
     # true is not 1 and 2500.0 is not an integer count: TOML says what it means
     if isinstance(value, bool) or not isinstance(value, int):
@@ -62,7 +70,7 @@ def _strict_int(value: Any) -> Any:
     return value
 
 
-Num = Annotated[float, BeforeValidator(_number), Field(allow_inf_nan=False), AfterValidator(_in_range)]
+Num = Annotated[float, BeforeValidator(_number), Field(allow_inf_nan=False), AfterValidator(_below_max)]
 Pos = Annotated[float, BeforeValidator(_number), Field(gt=0, allow_inf_nan=False), AfterValidator(_in_range)]
 NonNeg = Annotated[float, BeforeValidator(_number), Field(ge=0, allow_inf_nan=False), AfterValidator(_in_range)]
 
