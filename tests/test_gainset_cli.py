@@ -16,7 +16,7 @@ import pytest
 
 from ppmc_verify.theory.conditions import check_conditions
 from ppmc_verify.theory.gainset import default_gainset, default_gainset_text
-from ppmc_verify.theory.theorems import check_theorems
+from ppmc_verify.pipeline.run import run_check
 
 TEXT = default_gainset_text()
 CLI = [sys.executable, "-c", "from ppmc_verify.cli import main; main()"]
@@ -92,7 +92,7 @@ def test_json_mode_bad_input_is_still_one_line(tmp_path: Path) -> None:
 
 
 def test_check_default_prints_table_and_exit_code_matches_library() -> None:
-    expected = 0 if check_theorems(default_gainset()).success else 1
+    expected = 0 if run_check(default_gainset()).success else 1
     proc = _run("check")
     assert proc.returncode == expected, proc.stderr
     assert "Traceback" not in proc.stderr
@@ -102,12 +102,16 @@ def test_check_default_prints_table_and_exit_code_matches_library() -> None:
 
 
 def test_check_json_matches_library() -> None:
-    # `check` presents check_theorems: the gain conditions joined with the (29) LMI rows
-    rep = check_theorems(default_gainset())
+    # `check` presents run_check: the gain conditions joined with the (29) LMI rows, and the two theorems' verdicts
+    res = run_check(default_gainset())
+    rep = res.table
     proc = _run("check", "--json")
-    assert proc.returncode == (0 if rep.success else 1)
+    assert proc.returncode == (0 if res.success else 1)
     data = json.loads(proc.stdout)
-    assert data["verdict"] == rep.verdict and data["gainset"] == "paper-pmsm"
+    assert data["verdict"] == ("holds" if res.success else "fails") and data["gainset"] == "paper-pmsm"
+    # the paper's configuration: Theorem 1 holds, Theorem 2 fails ((28) has a negative margin, a witness)
+    assert [(v["claim"], v["status"]) for v in data["verdicts"]] == [("Theorem 1", "holds"), ("Theorem 2", "fails")]
+    assert proc.returncode == 1
     assert data["m"] == pytest.approx(rep.m) and len(data["P_G"]) == 2
     assert [c["equation"] for c in data["conditions"]] == [r.equation for r in rep.rows]
     for c, r in zip(data["conditions"], rep.rows):

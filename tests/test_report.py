@@ -19,8 +19,9 @@ from typer.testing import CliRunner
 
 from ppmc_verify.theory.gainset import default_gainset
 from ppmc_verify.theory.model import build_model
-from ppmc_verify.report import SECTION_IDS, VERDICT_NAMES, build_report, render_html, render_pdf, write_report
-from ppmc_verify.report import build as B
+from ppmc_verify.report import SECTION_IDS, VERDICT_NAMES, build_report, render_html, render_pdf, report_from_run, write_report
+from ppmc_verify.report import model as B
+from ppmc_verify.pipeline.run import run_pipeline
 from ppmc_verify.status import Status
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -86,9 +87,15 @@ def _parse(html: str) -> _Collector:
 
 
 @functools.lru_cache(maxsize=None)
+def session_run():
+    """One pipeline run per test session (reduced durations)."""
+    return run_pipeline(duration_scale=SCALE)
+
+
+@functools.lru_cache(maxsize=None)
 def session_report():
-    """One build per test session, shared with test_report_browser.py."""
-    return build_report(duration_scale=SCALE, command="pytest")
+    """One report per test session, shared with test_report_browser.py."""
+    return report_from_run(session_run(), command="pytest")
 
 
 @functools.lru_cache(maxsize=None)
@@ -138,67 +145,57 @@ def test_html_verdicts_equal_model(report, html: str) -> None:
     doc = _parse(html)
     assert list(doc.verdicts) == list(VERDICT_NAMES)
     for v in report.verdicts:
-        assert doc.verdicts[v.name] == v.status.value
+        assert doc.verdicts[v.claim] == v.status.value
 
 
-def test_verdicts_equal_stage_apis(report) -> None:
-    """Each verdict recomputed here from the stage APIs directly (not from the report's code)."""
-    from ppmc_verify.pipeline.certify import certify
-    from ppmc_verify.theory.conditions import check_conditions
+# The paper's configuration (Section IV), pinned: these are findings, each backed below by a
+# witness or proof taken from the stage results themselves, not by the verdict rules.
+PAPER_VERDICTS = {"Theorem 1": Status.HOLDS, "Theorem 2": Status.FAILS, "Certificate": Status.HOLDS,
+                  "Simulation": Status.HOLDS, "Sampled data": Status.FAILS}
+
+
+def test_paper_verdicts_pinned_and_backed_by_stage_results(report) -> None:
+    import math
+
+    import numpy as np
+
+    from ppmc_verify.checker.core import check_certificate
+
+    assert {v.claim: v.status for v in report.verdicts} == PAPER_VERDICTS
+    assert report.status is Status.FAILS and not report.success
+    run = session_run()
+    model = build_model(default_gainset())
+    # Theorem 1: (17) has positive margins for i = 1, 2; x(0) inside C-bar by hand: e(0) = -1.5 pi, p1(0) = 2 pi + 0.1
+    rows = {(r.equation, r.i): r for r in run.conditions.rows}
+    assert rows[("(17)", 1)].margin > 0 and rows[("(17)", 2)].margin > 0
+    e0 = model.x0[0]
+    assert math.isclose(e0, -1.5 * math.pi) and e0 + 2 * math.pi + 0.1 > 0 and 0.4 * math.pi + 0.1 - e0 > 0
+    # Theorem 2 fails: (28) has a negative infimum at a stated t (the witness), evaluated here independently
+    r28 = rows[("(28)", 2)]
+    p = model.performance(2)
+    t = r28.worst_t
+    lhs = model.k1 * float(p.p(t)) + model.k2 * float(p.dp(t)) + float(p.ddp(t))
+    assert lhs - (1 + run.conditions.m) * float(model.eps(t)) < 0
+    # Certificate: the file text the report carries passes the solver-free exact checker
+    assert check_certificate(json.loads(report.certificate_json)).success
+    # Simulation: every PPMC trace enters -p1 <= e <= p2 and never leaves it (raw traces, not the metrics)
+    for case, cr in run.simulation.items():
+        r = cr.runs["ppmc"]
+        inside = (r.e >= -r.p1) & (r.e <= r.p2)
+        first = int(np.argmax(inside))
+        assert inside[first] and inside[first:].all(), case
+    # Sampled data fails: a mode's ZOH-discretised loop has spectral radius > 1 at the DSP rate (recomputed here)
     from ppmc_verify.sim.sampled import sampled_data_analysis
-    from ppmc_verify.sim.scenarios import builtin_case
-    from ppmc_verify.sim.simulate import simulate
 
-    gs = default_gainset()
-    cond = check_conditions(build_model(gs))
-    rows17 = [r for r in cond.rows if r.equation == "(17)"]
-    rows28 = [r for r in cond.rows if r.equation == "(28)"]
-    # Theorem 1: (17) for i = 1, 2 and x(0) in C-bar
-    t1 = Status.HOLDS if all(r.status is Status.HOLDS for r in rows17) and cond.x0_in_C_bar else None
-    if any(r.status is Status.FAILS for r in rows17):
-        t1 = Status.FAILS
-    if t1 is not None:
-        assert report.verdict("Theorem 1").status is t1
-    else:
-        assert report.verdict("Theorem 1").status is not Status.HOLDS
-    out = certify(gs)
-    assert report.verdict("Certificate").status is out.status
-    assert (out.check is not None and out.check.success) == (report.verdict("Certificate").status is Status.HOLDS)
-    # Theorem 2 needs (28) and the certificate
-    if any(r.status is Status.FAILS for r in rows28):
-        assert report.verdict("Theorem 2").status is Status.FAILS
-    elif all(r.status is Status.HOLDS for r in rows28) and out.status is Status.HOLDS:
-        assert report.verdict("Theorem 2").status is Status.HOLDS
-    else:
-        assert report.verdict("Theorem 2").status is not Status.HOLDS
-    sd = sampled_data_analysis(gs)
-    assert report.verdict("Sampled data").status is sd.status
-    # Simulation: the PPMC never diverges and never leaves the envelope after entering it
-    ok = True
-    for case in ("I", "II", "III"):
-        scn = builtin_case(case)
-        r = simulate(gs, scn, "ppmc", duration=scn.duration * SCALE)
-        m = r.metrics
-        ok &= (not m.diverged) and m.violation_fraction == 0 and (m.starts_inside or m.entry_time is not None)
-    from ppmc_verify.sim.validate import validate_certificate
-
-    val = validate_certificate(out.certificate.data, gs, spread_duration=3.0 * SCALE) if out.certificate is not None else None
-    sim = report.verdict("Simulation").status
-    if not ok:
-        assert sim is Status.FAILS
-    elif val is not None:
-        assert sim is (Status.HOLDS if val.status is Status.HOLDS else val.status)
-    else:
-        assert sim is Status.HOLDS
-    # overall status: holds only if every verdict holds
-    assert report.success == all(v.status is Status.HOLDS for v in report.verdicts)
+    sd = sampled_data_analysis(default_gainset())
+    assert any(row.configuration == "full" and row.spectral_radius > 1 for row in sd.rows)
 
 
 def test_parallel_build_equals_serial(report) -> None:
     """The forked-worker path gives the same verdicts and run metrics as the serial (default) path."""
     par = build_report(duration_scale=SCALE, parallel=True, command="pytest")
-    assert [(v.name, v.status, v.reason, v.margin) for v in par.verdicts] == [
-        (v.name, v.status, v.reason, v.margin) for v in report.verdicts
+    assert [(v.claim, v.status, v.reason, v.evidence) for v in par.verdicts] == [
+        (v.claim, v.status, v.reason, v.evidence) for v in report.verdicts
     ]
     tp = next(b for b in par.section("cases").blocks if isinstance(b, B.Table))
     ts = next(b for b in report.section("cases").blocks if isinstance(b, B.Table))
@@ -252,27 +249,23 @@ def test_initial_state_outside_envelope_is_not_established() -> None:
 
 
 def test_missing_or_failing_stage_is_stated(monkeypatch) -> None:
-    real_import = B._import
+    import ppmc_verify.sim.sampled as sampled
+    import ppmc_verify.theory.conditions as conditions
 
-    def fake_import(modname: str, *attrs: str):
-        if modname == "sampled":
-            raise B.StageUnavailable("module ppmc_verify.sim.sampled is not part of this installation")
-        return real_import(modname, *attrs)
-
-    def boom(ctx):
+    def boom(*a, **k):
         raise RuntimeError("synthetic failure")
 
-    monkeypatch.setattr(B, "_import", fake_import)
-    monkeypatch.setattr(B, "_stage_conditions", boom)
-    rep = build_report(skip=("simulation", "validation", "certificate"))
+    monkeypatch.setattr(sampled, "sampled_data_analysis", boom)
+    monkeypatch.setattr(conditions, "check_conditions", boom)
+    rep = build_report(skip=("simulation", "validation", "certificate", "implementation variants"))
     assert rep.verdict("Sampled data").status is Status.NOT_ESTABLISHED
-    assert "not part of this installation" in rep.verdict("Sampled data").reason
+    assert "synthetic failure" in rep.verdict("Sampled data").reason
     assert rep.verdict("Theorem 1").status is Status.NOT_ESTABLISHED
     assert "synthetic failure" in rep.verdict("Theorem 1").reason
     text = render_html(rep)
     doc = _parse(text)
     assert doc.sections["sampled-data"]["data-available"] == "no"
-    assert "not available" in " ".join(doc.section_text["sampled-data"])
+    assert "failed" in " ".join(doc.section_text["sampled-data"])
     assert "synthetic failure" in " ".join(doc.section_text["conditions"])
     assert rep.status is not Status.HOLDS
 
@@ -286,10 +279,10 @@ def test_pdf_pages_and_text(report, pdf: bytes) -> None:
     text = " ".join(page.extract_text() or "" for page in reader.pages)
     flat = re.sub(r"\s+", " ", text)
     for v in report.verdicts:
-        assert v.name in flat
+        assert v.claim in flat
     first = re.sub(r"\s+", " ", reader.pages[0].extract_text() or "")
     for v in report.verdicts:
-        assert re.search(re.escape(v.name) + r" " + re.escape(v.status.value), first), (v.name, v.status.value)
+        assert re.search(re.escape(v.claim) + r" " + re.escape(v.status.value), first), (v.claim, v.status.value)
 
 
 def test_write_report_refuses_existing(tmp_path: Path, report) -> None:

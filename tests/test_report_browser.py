@@ -174,7 +174,7 @@ def test_report_loads_offline_without_errors(browser, report, html, tmp_path: Pa
     path.write_text(html, encoding="utf-8")
     seen = _open_and_check(browser, path, "report-screenshot.png")
     # the browser shows the model's verdicts
-    assert seen["verdicts"] == [[v.name, v.status.value] for v in report.verdicts]
+    assert seen["verdicts"] == [[v.claim, v.status.value] for v in report.verdicts]
 
 
 def test_committed_report_loads_offline(browser) -> None:

@@ -58,6 +58,8 @@ def certify(
     """
     from ppmc_verify.certificate.matlab import write_mat
     from ppmc_verify.pipeline.certify import certify as run
+    from ppmc_verify.verdicts import ADMISSIBLE
+    from ppmc_verify.verdicts import certificate as certificate_verdict
 
     if pwa is not None and gainset is not None:
         raise typer.BadParameter("give either a GAINSET or --pwa, not both")
@@ -68,6 +70,8 @@ def certify(
     mat_path = out.with_suffix(".mat")
     check_writable([out] + ([mat_path] if mat else []), force=force)  # refuse before any work
     outcome = run(gs, variant=variant.value, pwa=system)
+    # the Certificate verdict (ppmc_verify.verdicts): for a gain set only an admissible variant of (29) counts
+    verdict = certificate_verdict(outcome, admissible=None if system is not None else ADMISSIBLE)
     written = []
     validation = None
     if outcome.certificate is not None and outcome.success:
@@ -82,7 +86,8 @@ def certify(
             written.append(str(write_mat(certificate, mat_path, force=force)))
     if json_output:
         print_json({
-            "certified": outcome.success,
+            "certified": verdict.holds,
+            "verdict": verdict.to_dict(),
             "status": outcome.status.value,
             "message": outcome.message,
             "variant": outcome.variant,
@@ -99,11 +104,12 @@ def certify(
             "validation": None if validation is None else {
                 k: v for k, v in validation.to_dict().items() if k != "runs"},
         })
-        raise typer.Exit(EXIT_OK if outcome.success else EXIT_FAIL)
+        raise typer.Exit(EXIT_OK if verdict.holds else EXIT_FAIL)
     kv_table(console, f"LMI (29) synthesis for {name}", ["variant", "status", "margin", "detail"],
              [[v, r.status.value, "-" if r.margin is None else f"{r.margin:.3g}", r.message]
               for v, r in outcome.results.items()])
     console.print(outcome.message, markup=False)
+    console.print(f"Certificate: {verdict.status.value} -- {verdict.reason}", markup=False, soft_wrap=True)
     if outcome.certificate is not None and outcome.success:
         ub = outcome.certificate.data.get("ultimate_bound") or {}
         if "e_bound_rad" in ub:
@@ -122,7 +128,7 @@ def certify(
 
             console.print(f"MATLAB/Octave check of the .mat: ppmc_check_cert('{mat_path.name}') with {check_script_path()}",
                           markup=False)
-    raise typer.Exit(EXIT_OK if outcome.success else EXIT_FAIL)
+    raise typer.Exit(EXIT_OK if verdict.holds else EXIT_FAIL)
 
 
 def _print_validation(block: dict) -> None:

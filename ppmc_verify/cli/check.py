@@ -1,8 +1,9 @@
-"""`ppmc-verify check`: the Theorem 1/2 gain conditions as a verdict table.
+"""`ppmc-verify check`: the Theorem 1/2 gain conditions as a table, and the verdicts on both theorems.
 
-The command only presents :func:`ppmc_verify.theory.theorems.check_theorems`: the gain
-conditions of :mod:`ppmc_verify.theory.conditions` plus the LMI rows "(29)".
-Exit code 0 when every condition in the verdict holds, 1 otherwise, 2 on bad input.
+The command presents :func:`ppmc_verify.pipeline.run.run_check`: the gain conditions of
+:mod:`ppmc_verify.theory.conditions` plus the LMI rows "(29)", and the Theorem 1 and
+Theorem 2 verdicts of :mod:`ppmc_verify.verdicts` (the same rules as the report).
+Exit code 0 when both theorems hold, 1 otherwise, 2 on bad input.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from ppmc_verify.theory.model import build_model
 from ppmc_verify.status import Status
 if TYPE_CHECKING:  # the stages (cvxpy, control) are imported only when the command runs
     from ppmc_verify.theory.conditions import ConditionResult, ConditionsReport
+    from ppmc_verify.verdicts import Verdicts
 from ._app import EXIT_FAIL, EXIT_OK, GAINSET_ARG, JSON_OPT, Term, app, console, edge, kv_table, load, print_json
 
 _STYLE = {Status.HOLDS: "green", Status.FAILS: "red", Status.NOT_ESTABLISHED: "yellow", Status.SKIPPED: "dim"}
@@ -38,8 +40,8 @@ def _verdict_cell(row: ConditionResult) -> str:
     return f"[{_STYLE.get(row.status, '')}]{text}[/]"
 
 
-def render_report(report: ConditionsReport, out: Term | Console | None = None) -> None:
-    """Render any :class:`ConditionsReport` (whatever rows it carries) as a Rich table."""
+def render_report(report: ConditionsReport, out: Term | Console | None = None, verdicts: Verdicts | None = None) -> None:
+    """Render a :class:`ConditionsReport` (whatever rows it carries) as a table, then the verdicts (if given)."""
     out = Term(fixed=out) if isinstance(out, Console) else (out or console)
     headers = ["condition", "equation", "i", "worst t [s]", "value", "required", "margin", "verdict"]
     rows = [[r.name or r.equation, r.equation, "-" if r.i is None else str(r.i), _num(r.worst_t), _num(r.value),
@@ -69,8 +71,14 @@ def render_report(report: ConditionsReport, out: Term | Console | None = None) -
     for note in report.interpretation:
         out.print(f"  - {note}", markup=False, soft_wrap=True)
     out.print("; ".join(f"{k}: {v}" for k, v in report.theorems().items()), markup=False, soft_wrap=True)
-    style = "green" if report.success else "red"
-    out.print(f"[bold {style}]verdict: {report.verdict}[/] -- {report.message}", soft_wrap=True)
+    if verdicts is None:
+        style = "green" if report.success else "red"
+        out.print(f"[bold {style}]verdict: {report.verdict}[/] -- {report.message}", soft_wrap=True)
+        return
+    for v in verdicts:
+        out.print(f"{v.claim}: {v.status.value} -- {v.reason}", markup=False, soft_wrap=True)
+    style = "green" if verdicts.success else "red"
+    out.print(f"[bold {style}]verdict: {'holds' if verdicts.success else 'fails'}[/] (both theorems must hold)", soft_wrap=True)
 
 
 @app.command()
@@ -80,12 +88,12 @@ def check(
     json_output: bool = JSON_OPT,
     lmi: bool = typer.Option(True, "--lmi/--no-lmi", help="Also solve and exactly check the LMIs (29)."),
 ) -> None:
-    """Theorem 1/2: (17), sigma1+sigma2 >= 0, initial state, (28), LMIs (29); exit 0 all hold, 1 some fail."""
-    from ppmc_verify.theory.theorems import check_theorems
+    """Theorem 1/2: (17), sigma1+sigma2 >= 0, initial state, (28), LMIs (29); exit 0 both theorems hold, 1 not."""
+    from ppmc_verify.pipeline.run import run_check
 
-    report = check_theorems(build_model(load(gainset)), lmi=lmi)
+    res = run_check(build_model(load(gainset)), lmi=lmi)
     if json_output:
-        print_json(report.to_dict())
+        print_json(res.to_dict())
     else:
-        render_report(report)
-    raise typer.Exit(EXIT_OK if report.success else EXIT_FAIL)
+        render_report(res.table, verdicts=res.verdicts)
+    raise typer.Exit(EXIT_OK if res.success else EXIT_FAIL)

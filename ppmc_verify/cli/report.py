@@ -29,8 +29,7 @@ def report(
 ) -> None:
     """The whole pipeline into one verification report (HTML and PDF)."""
     from ppmc_verify.fileio import check_writable
-    from ..report import build_report, default_paths, write_report
-    from ..report.build import STAGE_NAMES
+    from ..report import STAGE_NAMES, build_report, default_paths, write_report
 
     gs = load(gainset)
     d_html, d_pdf, d_cert = default_paths(gs.name)
@@ -54,7 +53,7 @@ def report(
         print_json(data)
     else:
         for v in model.verdicts:
-            console.print(f"{v.name:<12} {v.status.value:<16} {v.reason}", markup=False, soft_wrap=True)
+            console.print(f"{v.claim:<12} {v.status.value:<16} {v.reason}", markup=False, soft_wrap=True)
         console.print(f"overall: {model.status.value}", markup=False)
         for p in (written_html, written_pdf, written_cert):
             if p is not None:

@@ -1,31 +1,76 @@
-"""The verification report (issue 6): the whole pipeline into one HTML and one PDF.
+"""The verification report: the whole pipeline into one HTML and one PDF.
 
 Public surface::
 
-    build_report(gainset, *, duration_scale=1.0, ...) -> ReportModel
+    build_report(gainset, *, duration_scale=1.0, ...) -> ReportModel   # run the pipeline, then present it
+    report_from_run(run, *, command=...) -> ReportModel                # present a PipelineRun already made
     render_html(model) -> str
     render_pdf(model) -> bytes
-    write_report(model, html=..., pdf=..., force=...) -> (html_path, pdf_path)
+    write_report(model, html=..., pdf=..., certificate=..., force=...) -> (html, pdf, certificate paths)
 
-The report presents the results of the earlier stages; it decides nothing.  A
-stage that is missing or fails yields an explicit section and a *not
-established* verdict (see :mod:`ppmc_verify.report.build`).
+The report is a renderer: the stages run in :mod:`ppmc_verify.pipeline.run`, the verdicts are
+decided in :mod:`ppmc_verify.verdicts`, and the sections of :mod:`.sections` present both.
+A stage that is skipped or fails yields an explicit section and a *not established* verdict.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from .build import (
-    SECTION_IDS,
-    VERDICT_NAMES,
-    ReportModel,
-    Section,
-    StageRecord,
-    VerdictEntry,
-    build_report,
-)
+from collections.abc import Callable, Sequence
+
+from ppmc_verify.pipeline.run import STAGE_NAMES, PipelineRun, StageRecord, run_pipeline
+from ppmc_verify.theory.gainset import GainSet
+from ppmc_verify.verdicts import CLAIMS as VERDICT_NAMES
+from ppmc_verify.verdicts import Verdict
+from .model import ReportModel, Section, SectionContext
 from .render import render_html, render_pdf
+from .sections import SECTION_IDS, build_sections, versions
+
+
+def report_from_run(run: PipelineRun, *, command: str | None = None) -> ReportModel:
+    """The report of a pipeline run: the verdicts of :mod:`ppmc_verify.verdicts` and every section of :data:`SECTION_IDS`."""
+    import datetime as _dt
+    import sys
+
+    generated = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M:%S UTC")
+    cmd = command if command is not None else "build_report(...) (library call: " + " ".join(sys.argv) + ")"
+    verdicts = run.verdicts()
+    ctx = SectionContext(run=run, verdicts=verdicts, command=cmd, generated=generated, versions=versions())
+    gs = run.gainset
+    return ReportModel(
+        title=f"Verification report: {gs.name}", gainset_name=gs.name, gainset_sha256=gs.sha256(), verdict_set=verdicts,
+        sections=build_sections(ctx), stages=run.records, generated=generated, command=cmd, versions=ctx.versions,
+        duration_scale=run.duration_scale, certificate_json=run.certificate_json, certificate_file=run.certificate_file,
+    )
+
+
+def build_report(
+    gainset: GainSet | str | None = None,
+    *,
+    duration_scale: float = 1.0,
+    command: str | None = None,
+    source: str | None = None,
+    progress: Callable[[str], None] | None = None,
+    certificate_file: str | None = None,
+    skip: Sequence[str] = (),
+    parallel: bool = False,
+) -> ReportModel:
+    """Run the whole pipeline on ``gainset`` (:func:`ppmc_verify.pipeline.run.run_pipeline`) and present it.
+
+    ``gainset`` is a GainSet, a TOML path, or None for the paper's configuration;
+    ``duration_scale`` in (0, 1] scales the simulated durations (recorded in the report);
+    ``skip`` names stages of :data:`STAGE_NAMES` not to run (their sections and verdicts say so);
+    ``parallel`` overlaps the simulations in two forked processes; ``progress`` is called with
+    each stage's name; ``certificate_file`` is the name the certificate will be written to.
+    Never raises for a failed stage; raises :class:`~ppmc_verify.errors.InputError` for bad input.
+    """
+    run = run_pipeline(gainset, duration_scale=duration_scale, source=source, progress=progress, skip=skip,
+                       parallel=parallel, certificate_file=certificate_file)
+    model = report_from_run(run, command=command)
+    if progress is not None:
+        progress("figures")
+    return model
 
 
 def default_paths(name: str, directory: str | Path = "reports") -> tuple[Path, Path, Path]:
@@ -70,11 +115,13 @@ def write_report(
 __all__ = [
     "ReportModel",
     "SECTION_IDS",
+    "STAGE_NAMES",
     "Section",
     "StageRecord",
     "VERDICT_NAMES",
-    "VerdictEntry",
+    "Verdict",
     "build_report",
+    "report_from_run",
     "default_paths",
     "render_html",
     "render_pdf",

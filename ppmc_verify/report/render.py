@@ -1,4 +1,4 @@
-"""Render a :class:`~ppmc_verify.report.build.ReportModel` to HTML (Jinja2) and PDF (WeasyPrint).
+"""Render a :class:`~ppmc_verify.report.model.ReportModel` to HTML (Jinja2) and PDF (WeasyPrint).
 
 The HTML is self-contained: CSS inline, figures and mathematics as inline SVG,
 no script, no external resource -- it opens offline.  Jinja2 runs with
@@ -20,7 +20,7 @@ from jinja2 import Environment, PackageLoader, StrictUndefined, select_autoescap
 from markupsafe import Markup
 
 from ppmc_verify.status import Status
-from .build import ReportModel
+from .model import ReportModel
 
 
 def _status_class(status: Any) -> str:

@@ -1029,3 +1029,23 @@ def simulate_batch(
 
 
 __all__ += ["simulate_batch", "BatchResult", "BATCH_KEYS"]
+
+
+def envelope_clearance(result: SimulationResult) -> float | None:
+    """[rad] min over the samples after entry into the envelope of min(e + p1, p2 - e); < 0 is a violation.
+
+    None when the run has no finite error sample or never entered the envelope.  The
+    Simulation verdict's evidence and the report's case tables both read this number.
+    """
+    e, p1, p2, t = (np.asarray(getattr(result, k), dtype=float) for k in ("e", "p1", "p2", "t"))
+    if e.size == 0 or not np.isfinite(e).any():
+        return None
+    m = result.metrics
+    start = 0.0 if m.starts_inside else (m.entry_time if m.entry_time is not None else math.inf)
+    sel = t >= start
+    if not sel.any():
+        return None
+    return float(np.nanmin(np.minimum(e[sel] + p1[sel], p2[sel] - e[sel])))
+
+
+__all__ += ["envelope_clearance"]

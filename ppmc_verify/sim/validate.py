@@ -39,6 +39,7 @@ from typing import Any
 
 import numpy as np
 
+from ppmc_verify.theory.cbar import in_C_bar
 from ppmc_verify.theory.gainset import GainSet, PmsmPlant, gainset_from_dict
 from ppmc_verify.theory.model import Model
 from ppmc_verify.sim.scenarios import BUILTIN_CASES, Scenario
@@ -125,16 +126,6 @@ class ValidationResult:
         }
 
 
-def _in_Cbar(model: Model, x1: float, x2: float, t0: float = 0.0) -> bool:
-    """x(t0) in C-bar = C10 & C11 & C20 & C21 of (14) (h of (12), phi1/psi1 of (13))."""
-    p1, dp1 = float(model.p1.p(t0)), float(model.p1.dp(t0))
-    p2, dp2 = float(model.p2.p(t0)), float(model.p2.dp(t0))
-    h1, h2 = x1 + p1, p2 - x1
-    phi1 = (x2 + dp1) + model.l1 * h1
-    psi1 = (dp2 - x2) + model.l1 * h2
-    return h1 >= 0 and h2 >= 0 and phi1 >= 0 and psi1 >= 0
-
-
 def _judge(cert: Any, run: SimulationResult, model: Model, level: float | None, eps_inf: float | None,
            name: str, inertia_error: float) -> ValidationRun:
     from ppmc_verify.certificate.lyapunov import lyapunov_value
@@ -145,7 +136,7 @@ def _judge(cert: Any, run: SimulationResult, model: Model, level: float | None, 
     x1_0, x2_0 = float(run.e[0]), float(run.e_dot[0])
     s1, s2 = model.sigma1(t), model.sigma2(t)
     sigma_ok = bool(np.all(s1 >= 0) and np.all(s2 >= 0))
-    in_cbar = _in_Cbar(model, x1_0, x2_0, float(t[0]))
+    in_cbar = in_C_bar(model, x1_0, x2_0, float(t[0]))  # Theorem 1's hypothesis (theory/cbar.py)
     pre = in_cbar and sigma_ok and m.d_within_delta0 and m.d_dot_within_delta1 and not m.diverged
     held = m.violation_fraction == 0.0 and m.starts_inside
     # (10)-(11) with the observer started at the first sample: eps(t - t0) (late starts initialise d_hat)

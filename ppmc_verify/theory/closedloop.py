@@ -410,3 +410,37 @@ def closed_loop(model: Model) -> ClosedLoop:
         F1=num("F1"), F2=num("F2"), E1=E1, E2=E2, E_bar1=num("E_bar1"), E_bar2=num("E_bar2"),
         degenerate=degenerate, degenerate_description=desc, fallback=fb, derivation=D,
     )
+
+
+T_FROZEN = 1.0e3
+"""[s] the time at which Fig. 6's 'constant performance functions' are taken (exp(-a t) underflows to 0)."""
+
+
+def frozen_time_trajectories(cl: ClosedLoop, starts: np.ndarray, t_end: float, dt: float) -> tuple[np.ndarray, ...]:
+    """Trajectories of the closed loop (26) with e_d = 0, f = 0 and frozen t = :data:`T_FROZEN` (Fig. 6a).
+
+    Classic RK4 on the derived law from each row of ``starts`` ((N, 2) error states [rad, rad/s]);
+    one (steps + 1, 2) array per start.  ``dt`` must resolve the fastest mode (RK4 is stable to
+    |λ| dt ≲ 2.8).
+    """
+    b = float(cl.model.b)
+
+    def rhs(x: np.ndarray) -> np.ndarray:
+        out = cl.law(T_FROZEN, x[:, 0], x[:, 1], 0.0, 0.0)
+        return np.stack([x[:, 1], b * out.u], axis=1)
+
+    x = np.asarray(starts, dtype=float).copy()
+    n = int(np.ceil(t_end / dt))
+    path = np.empty((n + 1, *x.shape))
+    path[0] = x
+    for k in range(n):
+        k1 = rhs(x)
+        k2 = rhs(x + 0.5 * dt * k1)
+        k3 = rhs(x + 0.5 * dt * k2)
+        k4 = rhs(x + dt * k3)
+        x = x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        path[k + 1] = x
+    return tuple(path[:, j, :] for j in range(x.shape[0]))
+
+
+__all__ += ["T_FROZEN", "frozen_time_trajectories"]

@@ -59,6 +59,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ppmc_verify.errors import InputError, SolverError
+from ppmc_verify.theory.cbar import barrier_values, value_ok, x0_in_C_bar
 from ppmc_verify.theory.gainset import GainSet
 from ppmc_verify.theory.model import ExpSum, Model, build_model, linear_combination
 from ppmc_verify.status import Status, combine
@@ -75,6 +76,7 @@ __all__ = [
     "P_G_closed_form",
     "smallest_m",
     "initial_values",
+    "condition_sides",
     "check_conditions",
     "check_conditions_batch",
     "batch_params",
@@ -529,6 +531,17 @@ def _spec(model: Model, key: tuple[str, int | None], m: float) -> _Spec:
     raise KeyError(key)  # pragma: no cover
 
 
+def condition_sides(model: Model, equation: str, i: int | None = None, m: float | None = None) -> tuple[ExpSum, ExpSum]:
+    """(left side, right side) of a condition as exact exponential sums in t (to draw it; the decision is :func:`check_conditions`).
+
+    ``equation`` is "(17)", "sigma-sum" or "(28)"; (28) needs ``m`` (default: :func:`smallest_m`).
+    """
+    if equation == "(28)" and m is None:
+        m = smallest_m(model)[0]
+    s = _spec(model, (equation, i), 0.0 if m is None else m)
+    return s.lhs, s.rhs
+
+
 _KEYS: tuple[tuple[str, int | None], ...] = (("(17)", 1), ("(17)", 2), ("sigma-sum", None), ("(28)", 1), ("(28)", 2))
 
 
@@ -678,23 +691,14 @@ def initial_values(model: Model) -> dict[str, float]:
     """h1(0), h2(0) of (12) and phi1(0), psi1(0) of (13) at x(0) = model.x0.
 
     h1 = x1 + p1, h2 = p2 - x1, phi1 = h1' + l1 h1 = x2 + p1' + l1 h1,
-    psi1 = h2' + l1 h2 = p2' - x2 + l1 h2, all at t = 0.
+    psi1 = h2' + l1 h2 = p2' - x2 + l1 h2, all at t = 0 (:func:`ppmc_verify.theory.cbar.barrier_values`).
     """
-    x1, x2 = model.x0
-    p1, p2 = model.p1, model.p2
-    h1 = x1 + float(p1.p(0.0))
-    h2 = float(p2.p(0.0)) - x1
-    return {
-        "h1(0)": h1,
-        "h2(0)": h2,
-        "phi1(0)": x2 + float(p1.dp(0.0)) + model.l1 * h1,
-        "psi1(0)": float(p2.dp(0.0)) - x2 + model.l1 * h2,
-    }
+    return barrier_values(model, float(model.x0[0]), float(model.x0[1]), 0.0)
 
 
 def _initial_rows(model: Model) -> tuple[ConditionResult, ...]:
     vals = initial_values(model)
-    inside = all(v > 0.0 for v in vals.values())
+    inside = x0_in_C_bar(model)  # Theorem 1's hypothesis, strict (the one rule, theory/cbar.py)
     note = (
         "x(0) lies in C-bar: Theorem 1 applies from the initial state"
         if inside
@@ -704,7 +708,7 @@ def _initial_rows(model: Model) -> tuple[ConditionResult, ...]:
     rows = []
     for name, v in vals.items():
         i = 1 if name in ("h1(0)", "phi1(0)") else 2
-        status = Status.HOLDS if v > 0.0 else Status.FAILS
+        status = Status.HOLDS if value_ok(v) else Status.FAILS
         rows.append(
             ConditionResult(
                 equation="initial", i=i, name=f"{name} > 0",
@@ -744,7 +748,7 @@ def check_conditions(model: Model | GainSet, *, fixes: bool = True) -> Condition
     rows.extend(_condition_row(model, k, m, fixes) for k in _KEYS[3:])
     rows_t = tuple(rows)
     status, message = _summary(rows_t)
-    inside = all(r.holds for r in init)
+    inside = x0_in_C_bar(model)
     notes = INTERPRETATION
     if not inside:
         notes = notes + ("x(0) is outside C-bar for this gain set: Theorem 1 does not apply from x(0); only Theorem 2 covers it.",)

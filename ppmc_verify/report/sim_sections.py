@@ -1,0 +1,181 @@
+"""Report sections of the simulation stages: Cases I–III, certificate validation, sampled data, implementation variants.
+
+Each builder takes a :class:`~ppmc_verify.report.model.SectionContext` and returns a
+:class:`~ppmc_verify.report.model.Section`; it presents stage results and verdicts and
+decides nothing.  Interpretation numbers refer to docs/interpretations.md.
+"""
+
+from __future__ import annotations
+
+from ppmc_verify.numfmt import fmt
+from ppmc_verify.pipeline.run import CONTINUOUS_CASE, CONTROLLERS, CaseRuns
+from ppmc_verify.sim.simulate import envelope_clearance
+from ppmc_verify.status import Status
+from . import figures as F
+from .model import Block, FigureBlock, Paragraph, Section, SectionContext, Table, unavailable, unavailable_section
+
+_METRIC_COLUMNS = (
+    ("violation_fraction", "violation fraction", 4),
+    ("max_violation", "max violation [rad]", 4),
+    ("entry_time", "entry time [s]", 4),
+    ("max_abs_error_ss", "max |e| steady [rad]", 4),
+    ("rms_error_ss", "RMS e steady [rad]", 4),
+    ("max_current", "max |i_q*| [A]", 4),
+    ("saturated_fraction", "saturated fraction", 3),
+    ("active_fraction", "C1/C2 active fraction", 3),
+    ("ill_defined_at", "PPC ill-defined at [s]", 4),
+    ("max_abs_d", "max |d| [rad/s²]", 4),
+    ("max_abs_d_dot", "max |ḋ| [rad/s³]", 4),
+    ("diverged", "diverged", 3),
+)
+
+_FIG_NUMBER = {"I": 3, "II": 4, "III": 5}
+
+
+def _case_blocks(ctx: SectionContext, cr: CaseRuns) -> list[Block]:
+    blocks: list[Block] = []
+    scn = cr.scenario
+    scale = ctx.run.duration_scale
+    dur = float(scn.duration) * scale
+    blocks.append(Paragraph(text=f"Case {cr.case}: {scn.description or f'Case {cr.case}'}. Duration {fmt(dur)} s"
+                            + (f" (scaled by {fmt(scale)} from {fmt(scn.duration)} s)" if scale != 1.0 else "")
+                            + "; sampled-data controller at the DSP rate with ZOH; plant with the true inertia."))
+    traces = []
+    for ctrl in CONTROLLERS:
+        r = cr.runs.get(ctrl)
+        if r is None or not r.applicable:
+            continue
+        traces.append(F.Trace(controller=ctrl, t=r.t, e=r.e, omega=r.omega, u_cmd=r.u_cmd, p1=r.p1, p2=r.p2,
+                              omega_ref=ctx.run.model.reference(r.t, 1)))
+    if traces:
+        sw = next((x for x in scn.load.switch_times if 0 < x <= dur), None)
+        svg, png = F.case_figure(traces, i_max=getattr(ctx.run.gainset.plant, "i_max", None), load_switch=sw)
+        blocks.append(FigureBlock(id=f"fig-case-{cr.case}", svg=svg, png=png,
+                                  caption=f"Case {cr.case} (like Fig. {_FIG_NUMBER.get(cr.case, '?')}): (a) tracking error "
+                                  "with the envelope −p1 ≤ e ≤ p2, (b) angular velocity, (c) q-axis current reference; "
+                                  + ", ".join(F.LABELS[t.controller] for t in traces) + " overlaid"
+                                  + ("; dash-dotted line: load switch" if sw is not None else "") + "."))
+    # Metrics as rows, controllers as columns: fits a printed page.
+    cols = []
+    for ctrl in CONTROLLERS:
+        r = cr.runs.get(ctrl)
+        if r is None:
+            cols.append(["run failed"] + ["—"] * (len(_METRIC_COLUMNS) + 1))
+        elif not r.applicable:
+            cols.append(["not applicable"] + ["—"] * (len(_METRIC_COLUMNS) + 1))
+        else:
+            m = r.metrics
+            cols.append(["ok", fmt(envelope_clearance(r), 4), *(fmt(getattr(m, k, None), d) for k, _, d in _METRIC_COLUMNS)])
+    labels = ["run", "min envelope clearance [rad]", *(lab for _, lab, _ in _METRIC_COLUMNS)]
+    rows = tuple((lab, *(c[j] for c in cols)) for j, lab in enumerate(labels))
+    blocks.append(Table(columns=("metric", *(F.LABELS[c] for c in CONTROLLERS)), rows=rows,
+                        caption=f"Case {cr.case} metrics (clearance = min over t after entry of min(e + p1, p2 − e); negative = outside; "
+                        "'steady' = after the transient, t ≥ t_ss of the simulation stage)."))
+    for ctrl in CONTROLLERS:
+        r = cr.runs.get(ctrl)
+        if r is not None and (not r.applicable or (r.message and r.message != "ok")):
+            blocks.append(Paragraph(kind="note", text=f"{F.LABELS[ctrl]}: {r.message}"))
+        if ctrl in cr.errors:
+            blocks.append(Paragraph(kind="note", text=f"{F.LABELS[ctrl]}: run failed — {cr.errors[ctrl]}"))
+    r = cr.runs.get("ppmc")
+    if r is not None:
+        m = r.metrics
+        blocks.append(Paragraph(kind="text" if (m.d_within_delta0 and m.d_dot_within_delta1) else "warning",
+                                text=f"Assumption 1 in this run (interpretation 10): max |d| = {fmt(m.max_abs_d)} vs δ0 = {fmt(m.delta0)} "
+                                f"({'within' if m.d_within_delta0 else 'EXCEEDED'}); max |ḋ| = {fmt(m.max_abs_d_dot)} vs δ1 = {fmt(m.delta1)} "
+                                f"({'within' if m.d_dot_within_delta1 else 'EXCEEDED'}); a-priori bounds from the load profile and "
+                                f"the inertia mismatch: |d| ≤ {fmt(m.d_bound_apriori)}, |ḋ| ≤ {fmt(m.d_dot_bound_apriori)}."))
+    return blocks
+
+
+def _validation_blocks(ctx: SectionContext) -> list[Block]:
+    """Certificate validation by simulation: V along the runs and Theorem 1 where its preconditions hold."""
+    v = ctx.run.validation
+    if v is None:
+        return [unavailable(ctx, "validation", "Certificate validation by simulation")]
+    blocks: list[Block] = [Paragraph(kind="text" if v.status is Status.HOLDS else "warning",
+                                     text=f"Certificate validation by simulation: {v.status.value} — {v.message} "
+                                     f"(ultimate-bound level {fmt(v.level)}, ε∞ = {fmt(v.eps_inf)}; {fmt(v.seconds, 3)} s).")]
+    rows = tuple((r.name, fmt(r.e0, 4), fmt(r.x0_in_Cbar), fmt(r.preconditions_hold), fmt(r.envelope_held), r.theorem1,
+                  f"{r.V_increases}/{r.V_samples_checked}", r.certificate, fmt(r.diverged)) for r in v.runs)
+    blocks.append(Table(columns=("run", "e(0) [rad]", "x(0) in C̄", "Thm 1 preconditions", "envelope held", "Theorem 1",
+                                 "V increases / checked", "certificate", "diverged"), rows=rows,
+                        caption="Each run compared with Theorem 1 (only where its preconditions hold) and with the certificate's V "
+                        "(must decrease outside its ultimate-bound set where the bound's assumptions hold)."))
+    blocks.extend(Paragraph(kind="note", text=str(line)) for line in v.interpretation)
+    return blocks
+
+
+def cases_section(ctx: SectionContext) -> Section:
+    title = "Simulation of Cases I–III (like Figs. 3–5)"
+    sim = ctx.run.simulation
+    if sim is None:
+        return unavailable_section(ctx, "cases", title, "simulation")
+    blocks: list[Block] = []
+    interp: tuple[str, ...] = ()
+    for cr in sim.values():
+        for r in cr.runs.values():
+            interp = interp or tuple(r.interpretation)
+    if interp:
+        blocks.append(Paragraph(kind="note", text="Simulation interpretation: " + "; ".join(s.rstrip(".; ") for s in interp) + "."))
+    for cr in sim.values():
+        blocks.extend(_case_blocks(ctx, cr))
+    blocks.extend(_validation_blocks(ctx))
+    return Section(id="cases", title=title, blocks=tuple(blocks), status=ctx.verdicts["Simulation"].status)
+
+
+def _variants_blocks(ctx: SectionContext) -> list[Block]:
+    """Interpretation 12 (and 9's continuous-time comparison): the PPMC under each implementation choice."""
+    res = ctx.run.variants
+    if res is None:
+        return [unavailable(ctx, "implementation variants", "Implementation-choice runs (interpretation 12)")]
+    blocks: list[Block] = []
+    for case, rows in res.items():
+        trows = []
+        for vr in rows:
+            if vr.result is None:
+                trows.append((vr.label, "run failed: " + str(vr.error), *(["—"] * 6)))
+                continue
+            m = vr.result.metrics
+            trows.append((vr.label, "diverged" if m.diverged else "ok", fmt(m.violation_fraction, 3), fmt(m.max_violation, 3),
+                          fmt(m.entry_time, 3), fmt(m.max_abs_error_ss, 4), fmt(m.max_current, 4), fmt(m.active_fraction, 3)))
+        blocks.append(Table(columns=("implementation (PPMC, Case " + case + ")", "run", "violation fraction", "max violation [rad]",
+                                     "entry time [s]", "max |e| steady [rad]", "max |i_q*| [A]", "C1/C2 active fraction"),
+                            rows=tuple(trows),
+                            caption=f"Case {case} under the PPMC with each implementation choice the paper leaves open changed alone "
+                            "(interpretation 12)" + (", and with the controller in continuous time (interpretation 9: isolates the "
+                                                     "sampled-data effects)" if case == CONTINUOUS_CASE else "") + "."))
+    return blocks
+
+
+def sampled_section(ctx: SectionContext) -> Section:
+    title = "Sampled-data analysis (interpretation 9)"
+    res = ctx.run.sampled
+    if res is None:
+        return unavailable_section(ctx, "sampled-data", title, "sampled data", extra=tuple(_variants_blocks(ctx)))
+    verdict = ctx.verdicts["Sampled data"]
+    blocks: list[Block] = [Paragraph(kind="text" if verdict.holds else "warning", text=f"Verdict: {verdict.status.value} — {verdict.reason}.")]
+    h = float(res.sample_period)
+    rows = tuple((r.mode, f"K1 = {fmt(r.K1)}, K2 = {fmt(r.K2)}", r.configuration, fmt(r.spectral_radius, 5),
+                  Status.HOLDS.value if r.stable else Status.FAILS.value, fmt(r.critical_period, 4),
+                  fmt(1.0 / r.critical_period if r.critical_period else None, 4)) for r in res.rows)
+    blocks.append(Table(columns=("mode", "gains", "configuration", "spectral radius", "stable (ρ < 1)", "critical period [s]", "critical rate [Hz]"),
+                        rows=rows, status_column=4,
+                        caption=f"ZOH-discretised closed loop of each PPMC mode at h = {fmt(h)} s ({fmt(1 / h)} Hz); configurations are cumulative "
+                        "(ideal → inertia mismatch → observer → velocity measurement → computation delay)."))
+    if res.continuous_stable:
+        blocks.append(Paragraph(text="Continuous-time (no ZOH) stability of each mode's homogeneous loop: "
+                                + ", ".join(f"{k}: {'stable' if v else 'unstable'}" for k, v in res.continuous_stable.items()) + "."))
+    blocks.extend(Paragraph(kind="note", text=str(line)) for line in res.interpretation)
+    sim = ctx.run.simulation
+    if sim is not None:
+        act = [f"Case {case}: {fmt(cr.runs['ppmc'].metrics.active_fraction, 3)}" for case, cr in sim.items()
+               if "ppmc" in cr.runs and cr.runs["ppmc"].metrics.active_fraction is not None]
+        if act:
+            blocks.append(Paragraph(text="Fraction of samples with C1 or C2 active in the sampled-data simulation (where the active "
+                                    "mode's discrete loop governs): " + "; ".join(act) + "."))
+    blocks.extend(_variants_blocks(ctx))
+    return Section(id="sampled-data", title=title, blocks=tuple(blocks), status=verdict.status)
+
+
+__all__ = ["cases_section", "sampled_section"]

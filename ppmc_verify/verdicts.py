@@ -1,0 +1,546 @@
+"""The verdicts stage: the only place where stage results become verdicts.
+
+Five claims are decided for a gain set, each a frozen :class:`Verdict` with sub-rows:
+
+========================  =====================================================================
+claim                     rule (stage results it reads)
+========================  =====================================================================
+``Theorem 1``             (17) for i = 1, 2 on [0, ∞) (conditions) and x(0) ∈ C̄ (Theorem 1's
+                          hypothesis, :func:`ppmc_verify.theory.cbar.x0_in_C_bar`).  x(0)
+                          outside C̄ makes Theorem 1 inapplicable from that state: *not
+                          established*, never *fails* (docs/interpretations.md, item 13).
+``Theorem 2``             (28) for i = 1, 2 with the smallest admissible m (conditions) and an
+                          exactly checked certificate of (29) in an :data:`ADMISSIBLE` variant.
+``Certificate``           the certify stage found a certificate of (29) in an admissible
+                          variant and the *written* file passed the exact rational check.
+``Simulation``            the PPMC in Cases I–III never diverges, enters the envelope and never
+                          leaves it after entry; a certificate validation by simulation that ran
+                          must hold too.
+``Sampled data``          the sampled-data stage's verdict (every ZOH-discretised mode stable
+                          at the DSP rate, full implementation).
+========================  =====================================================================
+
+``holds`` only with a proof the checker or the exact conditions stage established, ``fails``
+only with a witness (a negative margin at a stated t, an unstable mode, a simulated
+violation), otherwise ``not established``.  A stage that did not run is passed as a
+:class:`Missing` with its reason, and every claim that needs it is *not established* with
+that reason.
+
+Callers: ``ppmc-verify check`` (Theorems 1 and 2 from the conditions and the LMI results),
+``certify`` (the Certificate claim), ``report`` (all five, from
+:func:`ppmc_verify.pipeline.run.run_pipeline`) and ``sweep`` (admissibility of (29)).  No other
+module turns a stage result into a verdict.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Union
+
+from ppmc_verify.numfmt import fmt
+from ppmc_verify.status import Status, combine
+
+if TYPE_CHECKING:  # pragma: no cover - typing only; the verdicts load no stage
+    from ppmc_verify.pipeline.certify import CertifyOutcome
+    from ppmc_verify.lmi import SynthesisResult
+    from ppmc_verify.sim.sampled import SampledDataResult
+    from ppmc_verify.sim.simulate import SimulationResult
+    from ppmc_verify.sim.validate import ValidationResult
+    from ppmc_verify.theory.conditions import ConditionResult, ConditionsReport
+
+# --------------------------------------------------------------------------- vocabulary
+
+CLAIMS = ("Theorem 1", "Theorem 2", "Certificate", "Simulation", "Sampled data")
+"""The five claims, in the order every output lists them."""
+
+ADMISSIBLE = ("restricted-jr", "restricted-pd")
+"""Variants of (29) whose certificate establishes (29) as Theorem 2 needs it, in the order tried.
+
+Ω0 restricted to x̄0 ∈ R² × {0} (docs/interpretations.md, item 4) with the Johansson–Rantzer
+nonnegative-entry or the printed positive-definite multipliers (item 6).  ``literal`` (the
+print in R³) cannot hold strictly for any gains; ``common`` (one quadratic V) answers whether
+the piecewise form was needed.  Both are tried and reported, neither establishes (29).
+"""
+
+INFORMATIONAL = ("literal", "common")
+"""Variants of (29) that are solved and shown but never establish a verdict."""
+
+AUTO_ORDER = ADMISSIBLE + INFORMATIONAL
+"""The order ``certify --variant auto`` tries the variants in (the first certified one is exported)."""
+
+SIMULATED_CASES = ("I", "II", "III")
+"""The paper's cases the Simulation claim is decided on."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class Verdict:
+    """One claim (or one sub-row of a claim) with its verdict.
+
+    Attributes
+    ----------
+    claim : str
+        What is claimed, e.g. "Theorem 1" or, for a sub-row, "(17), i = 1".
+    status : Status
+        holds | fails | not established (| skipped for a sub-row whose stage did not run).
+    reason : str
+        One sentence: why this status, with the deciding numbers.
+    evidence : str
+        The margin or witness behind the status (worst row, worst t, spectral radius ...);
+        empty when there is none.
+    parts : tuple of Verdict
+        The sub-rows this verdict combines (each with its own status and evidence).
+    """
+
+    claim: str
+    status: Status
+    reason: str
+    evidence: str = ""
+    parts: tuple["Verdict", ...] = ()
+
+    @property
+    def holds(self) -> bool:
+        return self.status is Status.HOLDS
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data; ``name`` and ``margin`` repeat ``claim`` and ``evidence`` (the names of the JSON contract)."""
+        return {
+            "name": self.claim,
+            "claim": self.claim,
+            "status": self.status.value,
+            "holds": self.holds,
+            "reason": self.reason,
+            "margin": self.evidence,
+            "evidence": self.evidence,
+            "parts": [p.to_dict() for p in self.parts],
+        }
+
+
+@dataclass(frozen=True, kw_only=True)
+class Verdicts:
+    """The verdicts of one evaluation: the five claims in :data:`CLAIMS` order."""
+
+    items: tuple[Verdict, ...]
+
+    def __iter__(self):  # type: ignore[no-untyped-def]
+        return iter(self.items)
+
+    def __len__(self) -> int:
+        return len(self.items)
+
+    def __getitem__(self, claim: str) -> Verdict:
+        for v in self.items:
+            if v.claim == claim:
+                return v
+        raise KeyError(claim)
+
+    def only(self, *claims: str) -> "Verdicts":
+        """The verdicts of ``claims`` only (e.g. ``check`` decides Theorems 1 and 2)."""
+        return Verdicts(items=tuple(self[c] for c in claims))
+
+    @property
+    def status(self) -> Status:
+        """HOLDS only if every verdict holds; FAILS if any fails; else NOT_ESTABLISHED."""
+        return combine([v.status for v in self.items])
+
+    @property
+    def success(self) -> bool:
+        return self.status is Status.HOLDS
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"verdict": self.status.value, "verdicts": [v.to_dict() for v in self.items]}
+
+
+@dataclass(frozen=True)
+class Missing:
+    """A stage result that is not there: the stage was skipped, is unavailable or failed; ``reason`` says which."""
+
+    reason: str
+
+
+CaseRun = Union["SimulationResult", Missing]
+"""The PPMC run of one case, or why there is none."""
+
+
+def _missing(x: Any) -> bool:
+    return x is None or isinstance(x, Missing)
+
+
+def _why(x: Any, stage: str) -> str:
+    return x.reason if isinstance(x, Missing) else f"the {stage} stage was not run"
+
+
+# --------------------------------------------------------------------------- condition rows
+
+
+def _rows(cond: "ConditionsReport", *equations: str) -> list["ConditionResult"]:
+    return [r for r in cond.rows if r.equation in equations]
+
+
+def _worst(rows: Sequence["ConditionResult"]) -> "ConditionResult | None":
+    """The row that decides: a failing row before an undecided one before a holding one; smallest margin first."""
+
+    def key(r: "ConditionResult") -> tuple[int, float]:
+        rank = 0 if r.status is Status.FAILS else 1 if r.status is not Status.HOLDS else 2
+        v = r.relative_margin if r.relative_margin is not None else r.margin
+        return (rank, float(v) if v is not None and math.isfinite(v) else math.inf)
+
+    return min(rows, key=key) if rows else None
+
+
+def _label(r: "ConditionResult") -> str:
+    return f"{r.equation}{'' if r.i is None else f', i = {r.i}'}"
+
+
+def _margin_text(r: "ConditionResult | None") -> str:
+    if r is None:
+        return ""
+    parts = [f"margin {fmt(r.margin, 4)}"]
+    if r.relative_margin is not None:
+        parts.append(f"relative {fmt(r.relative_margin, 3)}")
+    if r.worst_t is not None:
+        parts.append("as t → ∞" if math.isinf(float(r.worst_t)) else f"at t = {fmt(r.worst_t, 4)} s")
+    return f"{_label(r)}: " + ", ".join(parts)
+
+
+def _row_verdict(r: "ConditionResult") -> Verdict:
+    return Verdict(claim=_label(r), status=r.status, reason=r.detail, evidence=_margin_text(r))
+
+
+_FIX_NAMES = {"delta0_max": "δ0 ≤", "delta1_max": "δ1 ≤", "disturbance_scale_max": "(δ0, δ1) scaled by ≤", "L_min": "L ≥",
+              "m_max": "m ≤"}
+
+
+def _fix_text(rows: Sequence["ConditionResult"]) -> str:
+    """The conditions stage's single-parameter limit values for failing rows (the strictest over the rows)."""
+    fixes: dict[str, list[float | None]] = {}
+    for r in rows:
+        for k, v in (r.fix or {}).items():
+            fixes.setdefault(k, []).append(v)
+    parts = []
+    for k, vals in fixes.items():
+        if vals and all(v is not None for v in vals):
+            v = max(vals) if k == "L_min" else min(vals)  # type: ignore[type-var]
+            parts.append(f"{_FIX_NAMES.get(k, k)} {fmt(v, 4)}")
+    return " (it would hold with " + " or ".join(parts) + ", others fixed)" if parts else ""
+
+
+# --------------------------------------------------------------------------- the claims
+
+
+def theorem1(cond: "ConditionsReport | Missing | None") -> Verdict:
+    """Theorem 1: (17) for i = 1, 2 on [0, ∞) and x(0) ∈ C̄ (its hypothesis, strict)."""
+    if _missing(cond):
+        return Verdict(claim="Theorem 1", status=Status.NOT_ESTABLISHED, reason=_why(cond, "conditions"))
+    rows = _rows(cond, "(17)")
+    init = _rows(cond, "initial")
+    x0_part = Verdict(
+        claim="x(0) ∈ C̄ (h1, h2, φ1, ψ1 > 0 at t = 0)",
+        status=Status.HOLDS if cond.x0_in_C_bar else Status.NOT_ESTABLISHED,
+        reason=("x(0) lies in C̄: Theorem 1 applies from the initial state" if cond.x0_in_C_bar
+                else "x(0) lies outside C̄: Theorem 1 does not apply from it"),
+        evidence=", ".join(f"{r.name.split(' ')[0]} = {fmt(r.value, 4)}" for r in init),
+    )
+    parts = (*(_row_verdict(r) for r in rows), x0_part)
+    st17 = combine([r.status for r in rows])
+    worst = _worst(rows)
+    if st17 is not Status.HOLDS:
+        bad = [r for r in rows if r.status is not Status.HOLDS]
+        reason = "(17) fails for " + ", ".join(f"i = {r.i}" for r in bad) + "; " + (bad[0].detail if bad else "")
+        return Verdict(claim="Theorem 1", status=st17, reason=reason.rstrip("; "), evidence=_margin_text(_worst(bad)), parts=parts)
+    if cond.x0_in_C_bar:
+        return Verdict(claim="Theorem 1", status=Status.HOLDS,
+                       reason="(17) holds for i = 1, 2 on [0, ∞) and the initial state lies in C̄: the envelope is forward "
+                       "invariant (given Assumption 1 with the gain set's δ0, δ1).",
+                       evidence=_margin_text(worst), parts=parts)
+    from ppmc_verify.theory.cbar import value_ok
+
+    detail = ", ".join(f"{r.name.split(' ')[0]} = {fmt(r.value, 4)}" for r in init if r.value is None or not value_ok(r.value))
+    return Verdict(claim="Theorem 1", status=Status.NOT_ESTABLISHED,
+                   reason="(17) holds for i = 1, 2, but x(0) is outside C̄, so Theorem 1 does not apply from the initial state "
+                   "(only Theorem 2's finite-time entry covers it): " + (detail or "no initial-condition rows") + ".",
+                   evidence=_margin_text(worst), parts=parts)
+
+
+def lmi_29(results: "Mapping[str, SynthesisResult] | None") -> Verdict:
+    """(29) from the LMI stage's results per variant: holds iff an :data:`ADMISSIBLE` variant is certified.
+
+    A :class:`~ppmc_verify.lmi.synthesis.SynthesisResult` holds only after solver status
+    'optimal' and a passed exact re-check (synthesis refuses everything else).
+    """
+    if not results:
+        return Verdict(claim="(29)", status=Status.NOT_ESTABLISHED, reason="the LMIs (29) were not solved")
+    certified = [v for v in ADMISSIBLE if v in results and results[v].status is Status.HOLDS]
+    if certified:
+        r = results[certified[0]]
+        return Verdict(claim="(29)", status=Status.HOLDS, reason=f"certified by {certified[0]} ({r.message})",
+                       evidence=f"normalised margin {fmt(r.margin, 3)}")
+    if any(v in results and results[v].status is Status.NOT_ESTABLISHED for v in ADMISSIBLE) or not any(v in results for v in ADMISSIBLE):
+        return Verdict(claim="(29)", status=Status.NOT_ESTABLISHED,
+                       reason="no admissible variant certified; a solve gave no usable answer")
+    return Verdict(claim="(29)", status=Status.FAILS, reason="no admissible variant is feasible: " + "; ".join(
+        f"{v}: {results[v].message}" for v in ADMISSIBLE if v in results))
+
+
+def certificate(outcome: "CertifyOutcome | Missing | None", *, admissible: Sequence[str] | None = ADMISSIBLE) -> Verdict:
+    """Certificate: a certificate of (29) in an admissible variant whose written file passed the exact check.
+
+    ``admissible=None`` for a PWA system from a file, where every variant's LMIs are the claim.
+    """
+    if _missing(outcome):
+        return Verdict(claim="Certificate", status=Status.NOT_ESTABLISHED, reason=_why(outcome, "certificate"))
+    cert = outcome.certificate
+    evidence = ""
+    if cert is not None:
+        ub = cert.data.get("ultimate_bound") or {}
+        evidence = f"normalised margin {fmt(cert.data.get('normalised_margin'), 3)}"
+        if "e_bound_rad" in ub:
+            evidence += f"; ultimate bound |e| ≤ {fmt(ub['e_bound_rad'], 3)} rad"
+    checked = outcome.check is not None and outcome.check.success
+    check_part = Verdict(
+        claim="exact check of the written certificate",
+        status=(Status.HOLDS if checked else Status.NOT_ESTABLISHED if outcome.check is None else Status.FAILS),
+        reason="no certificate to check" if outcome.check is None else outcome.check.message,
+    )
+    solve_parts = tuple(Verdict(claim=f"(29), {v}", status=r.status, reason=r.message,
+                                evidence="" if r.margin is None else f"normalised margin {fmt(r.margin, 3)}")
+                        for v, r in outcome.results.items())
+    parts = (*solve_parts, check_part)
+    if outcome.status is Status.HOLDS and checked:
+        if admissible is not None and outcome.variant not in admissible:
+            return Verdict(claim="Certificate", status=Status.NOT_ESTABLISHED,
+                           reason=f"the {outcome.variant} certificate passed the exact check, but that variant does not establish "
+                           f"(29) (admissible: {', '.join(admissible)}).", evidence=evidence, parts=parts)
+        return Verdict(claim="Certificate", status=Status.HOLDS,
+                       reason=f"LMIs (29) certified ({outcome.variant}) and the written certificate passed the exact rational check.",
+                       evidence=evidence, parts=parts)
+    status = outcome.status if outcome.status is not Status.HOLDS else Status.NOT_ESTABLISHED
+    return Verdict(claim="Certificate", status=status, reason=str(outcome.message), evidence=evidence, parts=parts)
+
+
+def theorem2(cond: "ConditionsReport | Missing | None", cert29: Verdict) -> Verdict:
+    """Theorem 2: (28) for i = 1, 2 with the smallest admissible m, and (29) certified (``cert29``).
+
+    ``cert29`` is :func:`certificate` (report, certify) or :func:`lmi_29` (check).
+    """
+    if _missing(cond):
+        return Verdict(claim="Theorem 2", status=Status.NOT_ESTABLISHED, reason=_why(cond, "conditions"),
+                       parts=(Verdict(claim="(29)", status=cert29.status, reason=cert29.reason, evidence=cert29.evidence),))
+    rows = _rows(cond, "(28)")
+    st28 = combine([r.status for r in rows])
+    worst = _worst(rows)
+    parts = (*(_row_verdict(r) for r in rows),
+             Verdict(claim="(29)", status=cert29.status, reason=cert29.reason, evidence=cert29.evidence))
+    if st28 is Status.FAILS:
+        bad = [r for r in rows if r.status is Status.FAILS]
+        return Verdict(claim="Theorem 2", status=Status.FAILS,
+                       reason="(28) fails for " + ", ".join(f"i = {r.i}" for r in bad)
+                       + f" with the smallest admissible m = {fmt(cond.m, 4)}" + _fix_text(bad)
+                       + f"; certificate for (29): {cert29.status.value}.",
+                       evidence=_margin_text(_worst(bad)), parts=parts)
+    if cert29.status is not Status.HOLDS:
+        return Verdict(claim="Theorem 2", status=Status.FAILS if cert29.status is Status.FAILS else Status.NOT_ESTABLISHED,
+                       reason=f"(28) {st28.value}; the LMIs (29) are not certified: {cert29.reason}",
+                       evidence=_margin_text(worst), parts=parts)
+    if st28 is Status.HOLDS:
+        return Verdict(claim="Theorem 2", status=Status.HOLDS,
+                       reason="(28) holds for i = 1, 2 on [0, ∞) and the LMIs (29) have an exactly checked certificate "
+                       "(given Assumption 1 with the gain set's δ0, δ1).", evidence=_margin_text(worst), parts=parts)
+    return Verdict(claim="Theorem 2", status=Status.NOT_ESTABLISHED, reason=f"(28): {st28.value}",
+                   evidence=_margin_text(worst), parts=parts)
+
+
+def simulation(ppmc_runs: "Mapping[str, CaseRun] | Missing | None",
+               validation: "ValidationResult | Missing | None" = None) -> Verdict:
+    """Simulation: the PPMC in each case never diverges, enters the envelope and never leaves it after entry.
+
+    ``validation`` is the certificate validation by simulation: ``None`` when it was not asked
+    for (no certificate, or skipped) -- then it does not enter the verdict; a :class:`Missing`
+    when it was asked for but did not produce a result -- then the verdict is not established;
+    a result -- then it must hold too.
+    """
+    from ppmc_verify.sim.simulate import envelope_clearance
+
+    if _missing(ppmc_runs):
+        return Verdict(claim="Simulation", status=Status.NOT_ESTABLISHED, reason=_why(ppmc_runs, "simulation"))
+    problems: list[str] = []
+    missing: list[str] = []
+    assumption: list[str] = []
+    worst: tuple[float, str] | None = None
+    parts: list[Verdict] = []
+    for case, r in ppmc_runs.items():
+        if isinstance(r, Missing):
+            missing.append(f"Case {case}: {r.reason}")
+            parts.append(Verdict(claim=f"Case {case}", status=Status.NOT_ESTABLISHED, reason=r.reason))
+            continue
+        m = r.metrics
+        problem = None
+        if m.diverged:
+            problem = f"diverged at t = {fmt(m.diverged_at)} s"
+        elif m.entry_time is None and not m.starts_inside:
+            problem = "never entered the envelope"
+        elif m.violation_fraction > 0:
+            problem = f"left the envelope ({fmt(m.violation_fraction, 3)} of samples, worst {fmt(m.max_violation, 3)} rad)"
+        c = envelope_clearance(r)
+        if c is not None and (worst is None or c < worst[0]):
+            worst = (c, case)
+        if not (m.d_within_delta0 and m.d_dot_within_delta1):
+            assumption.append(case)
+        if problem:
+            problems.append(f"Case {case}: {problem}")
+        parts.append(Verdict(claim=f"Case {case}", status=Status.FAILS if problem else Status.HOLDS,
+                             reason=problem or "entered the envelope and never left it after entry",
+                             evidence=f"min envelope clearance {fmt(c, 4)} rad"))
+    evidence = f"min envelope clearance {fmt(worst[0], 4)} rad (Case {worst[1]})" if worst else ""
+    a_note = f" Assumption 1 (|d| ≤ δ0, |ḋ| ≤ δ1) was exceeded in Case(s) {', '.join(assumption)}." if assumption else ""
+    val: tuple[Status, str] | None = None
+    if isinstance(validation, Missing):
+        val = (Status.NOT_ESTABLISHED, f"not available ({validation.reason})")
+    elif validation is not None:
+        val = (validation.status, str(validation.message))
+    if val is not None:
+        parts.append(Verdict(claim="certificate validation by simulation", status=val[0], reason=val[1]))
+    ptuple = tuple(parts)
+    if problems:
+        return Verdict(claim="Simulation", status=Status.FAILS, reason="PPMC: " + "; ".join(problems) + "." + a_note,
+                       evidence=evidence, parts=ptuple)
+    if missing:
+        return Verdict(claim="Simulation", status=Status.NOT_ESTABLISHED, reason="PPMC runs missing: " + "; ".join(missing),
+                       evidence=evidence, parts=ptuple)
+    if val is not None and val[0] is not Status.HOLDS:
+        return Verdict(claim="Simulation", status=val[0],
+                       reason="PPMC kept the envelope in Cases I–III, but certificate validation: " + val[1] + a_note,
+                       evidence=evidence, parts=ptuple)
+    extra = f" Certificate validation: {val[1]}" if val is not None else ""
+    return Verdict(claim="Simulation", status=Status.HOLDS,
+                   reason="PPMC in Cases I–III (sampled-data, true inertia, saturation): no divergence, envelope entered and "
+                   "never left after entry." + a_note + extra, evidence=evidence, parts=ptuple)
+
+
+def sampled_data(res: "SampledDataResult | Missing | None") -> Verdict:
+    """Sampled data: the sampled-data stage's verdict on the ZOH-discretised modes at the DSP rate."""
+    if _missing(res):
+        return Verdict(claim="Sampled data", status=Status.NOT_ESTABLISHED, reason=_why(res, "sampled-data"))
+    full = [r for r in res.rows if r.configuration == "full"]
+    worst = max(full, key=lambda r: r.spectral_radius) if full else None
+    evidence = f"max spectral radius {fmt(worst.spectral_radius, 4)} ({worst.mode} mode)" if worst else ""
+    parts = tuple(Verdict(claim=f"{r.mode} mode, full implementation", status=Status.HOLDS if r.stable else Status.FAILS,
+                          reason="spectral radius < 1" if r.stable else "spectral radius ≥ 1",
+                          evidence=f"spectral radius {fmt(r.spectral_radius, 5)}, critical period {fmt(r.critical_period, 4)} s")
+                  for r in full)
+    return Verdict(claim="Sampled data", status=res.status, reason=str(res.message), evidence=evidence, parts=parts)
+
+
+def evaluate(
+    *,
+    conditions: "ConditionsReport | Missing | None",
+    certify: "CertifyOutcome | Missing | None" = None,
+    lmi: "Mapping[str, SynthesisResult] | None" = None,
+    ppmc_runs: "Mapping[str, CaseRun] | Missing | None" = None,
+    validation: "ValidationResult | Missing | None" = None,
+    sampled: "SampledDataResult | Missing | None" = None,
+) -> Verdicts:
+    """All five verdicts from typed stage results (``None`` or :class:`Missing` for a stage that did not run).
+
+    Parameters
+    ----------
+    conditions
+        :func:`ppmc_verify.theory.conditions.check_conditions` of the gain set.
+    certify
+        The certify stage's outcome (:class:`~ppmc_verify.pipeline.certify.CertifyOutcome`);
+        decides the Certificate claim and (29) for Theorem 2.
+    lmi
+        The LMI stage's results per variant (:func:`ppmc_verify.lmi.certify_variants`);
+        used for (29) when there is no ``certify`` outcome (``ppmc-verify check``).
+    ppmc_runs
+        Case -> the PPMC :class:`~ppmc_verify.sim.simulate.SimulationResult` (or a Missing).
+    validation
+        The certificate validation by simulation (see :func:`simulation`).
+    sampled
+        :func:`ppmc_verify.sim.sampled.sampled_data_analysis` of the gain set.
+    """
+    cert = certificate(certify) if not _missing(certify) or lmi is None else None
+    cert29 = cert if cert is not None else lmi_29(lmi)
+    if cert is None:
+        cert = Verdict(claim="Certificate", status=Status.NOT_ESTABLISHED,
+                       reason="no certificate file was produced (the LMIs were solved without export)")
+    return Verdicts(items=(
+        theorem1(conditions),
+        theorem2(conditions, cert29),
+        cert,
+        simulation(ppmc_runs, validation),
+        sampled_data(sampled),
+    ))
+
+
+# --------------------------------------------------------------------------- the (29) rows of `check`
+
+_LABEL = {
+    "literal": "(29) as printed, Omega_0 in R^3",
+    "restricted-pd": "(29), Omega_0 in R^2 x {0}, PD multipliers",
+    "restricted-jr": "(29), Omega_0 in R^2 x {0}, J&R multipliers",
+    "common": "common quadratic V (baseline)",
+}
+
+LMI_NOTES = (
+    "(29) rows: each LMI variant is solved with cvxpy + Clarabel and a found certificate is re-checked exactly "
+    "in rational arithmetic; only solver status 'optimal' followed by a passed exact check counts as 'holds'.",
+    "(29) admissible holds when the restricted variant (Omega_0 in R^2 x {0}, interpretation 4) is certified with "
+    "PD or J&R nonnegative-entry multipliers (interpretation 6); the literal and common rows are informational.",
+)
+
+
+def lmi_rows(results: "Mapping[str, SynthesisResult]") -> list["ConditionResult"]:
+    """Table rows (equation "(29)") for the LMI results: one per variant (informational) and the admissible row.
+
+    The admissible row's status is :func:`lmi_29`'s -- the table shows the verdict rule, it does not repeat it.
+    """
+    from ppmc_verify.theory.conditions import ConditionResult
+
+    rows = [ConditionResult(equation="(29)", name=_LABEL.get(v, v), status=r.status, value=r.margin, required=0.0,
+                            margin=r.margin, strict=True, in_verdict=False, detail=f"{v}: {r.message}")
+            for v, r in results.items()]
+    v29 = lmi_29(results)
+    margins = [results[v].margin for v in ADMISSIBLE if v in results and results[v].status is Status.HOLDS
+               and results[v].margin is not None]
+    rows.append(ConditionResult(equation="(29)", name="(29) admissible certificate exists", status=v29.status,
+                                value=max(margins) if margins else None, required=0.0,
+                                margin=max(margins) if margins else None, strict=True, in_verdict=True, detail=v29.reason))
+    return rows
+
+
+def flatten(verdicts: Iterable[Verdict]) -> list[tuple[int, Verdict]]:
+    """(depth, verdict) for every verdict and its sub-rows, depth first (for tables)."""
+    out: list[tuple[int, Verdict]] = []
+
+    def walk(v: Verdict, d: int) -> None:
+        out.append((d, v))
+        for p in v.parts:
+            walk(p, d + 1)
+
+    for v in verdicts:
+        walk(v, 0)
+    return out
+
+
+__all__ = [
+    "ADMISSIBLE",
+    "AUTO_ORDER",
+    "CLAIMS",
+    "INFORMATIONAL",
+    "LMI_NOTES",
+    "Missing",
+    "SIMULATED_CASES",
+    "Verdict",
+    "Verdicts",
+    "certificate",
+    "evaluate",
+    "flatten",
+    "lmi_29",
+    "lmi_rows",
+    "sampled_data",
+    "simulation",
+    "theorem1",
+    "theorem2",
+]
