@@ -375,10 +375,14 @@ def simulation(ppmc_runs: "Mapping[str, CaseRun] | Missing | None",
             parts.append(Verdict(claim=f"Case {case}", status=Status.NOT_ESTABLISHED, reason=r.reason))
             continue
         m = r.metrics
+        if m is None:  # a run without metrics decides nothing
+            missing.append(f"Case {case}: no metrics ({r.message})")
+            parts.append(Verdict(claim=f"Case {case}", status=Status.NOT_ESTABLISHED, reason=f"no metrics: {r.message}"))
+            continue
         problem = None
         if m.diverged:
             problem = f"diverged at t = {fmt(m.diverged_at)} s"
-        elif m.entry_time is None and not m.starts_inside:
+        elif m.first_entry_time is None and not m.starts_inside:
             problem = "never entered the envelope"
         elif m.violation_fraction > 0:
             problem = f"left the envelope ({fmt(m.violation_fraction, 3)} of samples, worst {fmt(m.max_violation, 3)} rad)"

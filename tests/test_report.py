@@ -151,7 +151,10 @@ def test_html_verdicts_equal_model(report, html: str) -> None:
 # The paper's configuration (Section IV), pinned: these are findings, each backed below by a
 # witness or proof taken from the stage results themselves, not by the verdict rules.
 PAPER_VERDICTS = {"Theorem 1": Status.HOLDS, "Theorem 2": Status.FAILS, "Certificate": Status.HOLDS,
-                  "Simulation": Status.HOLDS, "Sampled data": Status.FAILS}
+                  "Simulation": Status.FAILS, "Sampled data": Status.FAILS}
+# Simulation: the PPMC keeps the envelope in Cases I-III, but the certificate validation by simulation
+# finds a run where the certificate's V increases outside its ultimate-bound set (the sampled loop with
+# the Euler observer, Case II) -- a replayable disagreement, hence "fails".
 
 
 def test_paper_verdicts_pinned_and_backed_by_stage_results(report) -> None:
@@ -178,12 +181,16 @@ def test_paper_verdicts_pinned_and_backed_by_stage_results(report) -> None:
     assert lhs - (1 + run.conditions.m) * float(model.eps(t)) < 0
     # Certificate: the file text the report carries passes the solver-free exact checker
     assert check_certificate(json.loads(report.certificate_json)).success
-    # Simulation: every PPMC trace enters -p1 <= e <= p2 and never leaves it (raw traces, not the metrics)
+    # Simulation: every PPMC trace enters -p1 <= e <= p2 and never leaves it (raw traces, not the metrics) ...
     for case, cr in run.simulation.items():
         r = cr.runs["ppmc"]
         inside = (r.e >= -r.p1) & (r.e <= r.p2)
         first = int(np.argmax(inside))
         assert inside[first] and inside[first:].all(), case
+    # ... and the validation by simulation has a run that disagrees with the certificate: V increases outside
+    # its bound set along a simulated trajectory (the witness, replayable from the run's name)
+    bad = [r for r in run.validation.runs if r.certificate == "disagrees"]
+    assert bad and all(r.V_increases > 0 for r in bad)
     # Sampled data fails: a mode's ZOH-discretised loop has spectral radius > 1 at the DSP rate (recomputed here)
     from ppmc_verify.sim.sampled import sampled_data_analysis
 

@@ -190,7 +190,7 @@ def _run(diverged=False, violation=0.0, entry=0.01, inside=False, d_ok=True):
     import numpy as np
 
     t = np.linspace(0, 1, 11)
-    m = SimpleNamespace(diverged=diverged, diverged_at=0.5 if diverged else None, entry_time=entry, starts_inside=inside,
+    m = SimpleNamespace(diverged=diverged, diverged_at=0.5 if diverged else None, first_entry_time=entry, starts_inside=inside,
                         violation_fraction=violation, max_violation=0.1 if violation else 0.0,
                         d_within_delta0=d_ok, d_dot_within_delta1=d_ok)
     return SimpleNamespace(metrics=m, t=t, e=np.zeros_like(t), p1=np.ones_like(t), p2=np.ones_like(t))

@@ -1032,16 +1032,20 @@ __all__ += ["simulate_batch", "BatchResult", "BATCH_KEYS"]
 
 
 def envelope_clearance(result: SimulationResult) -> float | None:
-    """[rad] min over the samples after entry into the envelope of min(e + p1, p2 - e); < 0 is a violation.
+    """[rad] min over the samples from the first entry into the envelope of min(e + p1, p2 - e); < 0 is a violation.
 
-    None when the run has no finite error sample or never entered the envelope.  The
-    Simulation verdict's evidence and the report's case tables both read this number.
+    Counted over the window of ``violation_fraction`` (from t = 0 when x(0) is inside, from
+    ``first_entry_time`` otherwise).  None when the run has no metrics, no finite error sample,
+    or never entered the envelope.  The Simulation verdict's evidence and the report's case
+    tables both read this number.
     """
+    m = result.metrics
+    if m is None:
+        return None
     e, p1, p2, t = (np.asarray(getattr(result, k), dtype=float) for k in ("e", "p1", "p2", "t"))
     if e.size == 0 or not np.isfinite(e).any():
         return None
-    m = result.metrics
-    start = 0.0 if m.starts_inside else (m.entry_time if m.entry_time is not None else math.inf)
+    start = 0.0 if m.starts_inside else (m.first_entry_time if m.first_entry_time is not None else math.inf)
     sel = t >= start
     if not sel.any():
         return None
