@@ -12,6 +12,10 @@ evidence (docs/interpretations.md, strict LMIs and numerics):
   Z_k = V_k M_k V_k^T on the solver's eigenvectors, M_k corrected exactly so the
   linear conditions hold, M_k > 0 decided by LDL^T.
 
+Either is a refutation (FAILS) only when verified exactly; a dual certificate that
+holds only to a float residual is reported as NOT_ESTABLISHED, its residual shown
+as float evidence.
+
 Not trusted: the evidence is exact arithmetic on the synthesis side
 (:mod:`ppmc_verify.lmi.exact`), reported with how it was verified.
 """
@@ -108,12 +112,16 @@ def _diagnose(pwa: PWASystem, exact: rx.ExactSystem, layout: _Layout, multiplier
     if far is not None and far["verified"]:
         ex = _exact_farkas(far, _exact_scaled(exact, common["scaling"], cols), layout, multipliers, nn)
         far["exact"] = ex
-        how = ("verified exactly (Fractions) after rationalising it on the range of its eigenvectors"
-               if ex.get("verified") else f"checked in floating point (residual {far['residual']:.2g}); the exact "
-               f"repair failed: {ex.get('reason')}")
-        return SynthesisResult(status=Status.FAILS, margin=t_star, infeasibility=far,
-                               message=f"infeasible: the solver's Farkas certificate (dual) was {how}; no structural "
-                               "direction found", **common)
+        if ex.get("verified"):
+            return SynthesisResult(status=Status.FAILS, margin=t_star, infeasibility=far,
+                                   message="infeasible: the solver's Farkas certificate (dual) was verified exactly "
+                                   "(Fractions) after rationalising it on the range of its eigenvectors; no structural "
+                                   "direction found", **common)
+        # a float residual is evidence, not a refutation: only an exactly verified certificate refutes
+        return SynthesisResult(status=Status.NOT_ESTABLISHED, margin=t_star, infeasibility=far,
+                               message=f"no positive margin (max {t_star}); float evidence only, not a proof: the "
+                               f"solver's Farkas certificate has float residual {far['residual']:.2g}, but its exact "
+                               f"repair failed ({ex.get('reason')})", **common)
     return SynthesisResult(status=Status.NOT_ESTABLISHED, margin=t_star, infeasibility=far,
                            message=f"no positive margin (max {t_star}) and no verified infeasibility certificate", **common)
 
