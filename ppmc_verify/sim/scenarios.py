@@ -22,7 +22,7 @@ TOML format of a user scenario::
     name = "heavy-load"
     duration = 10.0                 # s
     start = 0.0                     # optional: absolute time of the first sample [s]
-    [initial]                       # optional, default 0, 0 (the state at `start`)
+    [initial]                       # optional, default: the gain set's [initial] (the state at `start`)
     theta = 0.0
     omega = 0.0
     [[load]]                        # one or more segments, increasing `from`
@@ -44,7 +44,7 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
 
 from ppmc_verify.errors import ExpressionError, InputError
 from ppmc_verify.theory.gainset import GainSet, Num, Performance as PerformanceTable, Pos, _format_error
@@ -56,13 +56,40 @@ class ScenarioError(InputError):
     """A scenario file that is unreadable or violates a rule (message names key, value, rule)."""
 
 
+#: Most samples one simulated run may have (sample_rate x duration): each sample costs about
+#: 0.7 kB of traces, so this bounds a run to well under 1 GB (docs/limits.md).
+MAX_SAMPLES_PER_RUN = 1_000_000
+#: Most [[load]] segments of a scenario file.
+MAX_LOAD_SEGMENTS = 1000
+
+
+def check_sample_budget(sample_rate: float, duration: float, *, what: str = "simulation") -> int:
+    """The number of samples of a run, refused above :data:`MAX_SAMPLES_PER_RUN` before any allocation."""
+    n = sample_rate * duration
+    if not n <= MAX_SAMPLES_PER_RUN:
+        raise ScenarioError(
+            f"{what}: sample_rate x duration = {sample_rate:g} Hz x {duration:g} s = {n:.3g} samples: more than "
+            f"{MAX_SAMPLES_PER_RUN:,} samples per run (docs/limits.md); lower controller.sample_rate or the duration"
+        )
+    return int(round(n))
+
+
+def _torque(value: Any) -> Any:
+    # `torque = true` is not a load: TOML booleans are not numbers
+    if isinstance(value, bool) or not isinstance(value, (str, int, float)):
+        raise ValueError("must be a number [N m] or an arithmetic string of t, not a boolean")
+    if isinstance(value, int) and abs(value) > 1e12:
+        raise ValueError("must lie within -1e12 .. 1e12 N m")
+    return value
+
+
 _CONFIG = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False, populate_by_name=True)
 
 
 class _LoadSegment(BaseModel):
     model_config = _CONFIG
-    start: Annotated[float, Field(alias="from", ge=0, allow_inf_nan=False)]
-    torque: str | float
+    start: Annotated[float, Field(alias="from", ge=0, le=3600.0, allow_inf_nan=False)]
+    torque: Annotated[str | float, BeforeValidator(_torque)]
 
 
 class _Initial(BaseModel):
@@ -73,11 +100,11 @@ class _Initial(BaseModel):
 
 class _ScenarioTable(BaseModel):
     model_config = _CONFIG
-    name: Annotated[str, Field(min_length=1, max_length=200)]
+    name: Annotated[str, Field(min_length=1, max_length=200, pattern=r"^[^\x00-\x1f\x7f]+$")]
     duration: Annotated[Pos, Field(le=3600.0)]
     start: Annotated[float, Field(ge=0, le=3600.0, allow_inf_nan=False)] = 0.0
-    initial: _Initial = _Initial()
-    load: Annotated[list[_LoadSegment], Field(min_length=1)]
+    initial: _Initial | None = None
+    load: Annotated[list[_LoadSegment], Field(min_length=1, max_length=MAX_LOAD_SEGMENTS)]
     performance: PerformanceTable | None = None
 
     @model_validator(mode="after")
@@ -132,21 +159,44 @@ class Scenario:
     name: str
     duration: float
     load: LoadProfile
-    theta0: float = 0.0
-    omega0: float = 0.0
+    theta0: float | None = None
+    """theta(0) [rad]; None: the gain set's ``[initial].theta``."""
+    omega0: float | None = None
+    """omega(0) [rad/s]; None: the gain set's ``[initial].omega``."""
     performance: dict[str, dict[str, float]] | None = None
     description: str = ""
     start_time: float = 0.0
     """Absolute time of the first sample [s]; theta0/omega0 are the state then (p_i, theta_d, T_L
     are functions of absolute time)."""
 
+    @property
+    def initial_source(self) -> str:
+        """Where the initial state of a run comes from: the scenario or the gain set's [initial]."""
+        return "the gain set's [initial]" if self.theta0 is None and self.omega0 is None else f"scenario {self.name}"
+
+    def resolved_for(self, gs: GainSet) -> "Scenario":
+        """This scenario with a concrete initial state: its own, else the gain set's ``[initial]``."""
+        import dataclasses
+
+        if self.theta0 is not None and self.omega0 is not None:
+            return self
+        return dataclasses.replace(
+            self,
+            theta0=gs.initial.theta if self.theta0 is None else self.theta0,
+            omega0=gs.initial.omega if self.omega0 is None else self.omega0,
+        )
+
     def gainset_for(self, gs: GainSet) -> GainSet:
-        """The gain set the controller uses in this scenario (initial state, p_i overridden)."""
-        changes: dict[str, Any] = {"initial.theta": self.theta0, "initial.omega": self.omega0}
+        """The gain set the controller uses in this scenario (initial state if the scenario sets it, p_i overridden)."""
+        changes: dict[str, Any] = {}
+        if self.theta0 is not None:
+            changes["initial.theta"] = self.theta0
+        if self.omega0 is not None:
+            changes["initial.omega"] = self.omega0
         if self.performance is not None:
             changes["performance.p1"] = dict(self.performance["p1"])
             changes["performance.p2"] = dict(self.performance["p2"])
-        return gs.with_updates(**changes)
+        return gs.with_updates(**changes) if changes else gs
 
     def load_extrema(self, n: int = 20001) -> tuple[float, float]:
         """(max|T_L|, max|T_L'|) on a dense grid [N m, N m/s] (T_L' by differences, jumps excluded)."""
@@ -204,14 +254,22 @@ def scenario_from_dict(data: dict[str, Any], *, source: str = "scenario") -> Sce
     try:
         table = _ScenarioTable.model_validate(data)
     except ValidationError as exc:
-        raise ScenarioError(_format_error(exc, source).replace(f"{source}: : ", f"{source}: ")) from None
+        fields: dict[str, Any] = {}
+        err = ScenarioError(_format_error(exc, source, _ScenarioTable, fields=fields).replace(f"{source}: : ", f"{source}: "))
+        err.key, err.value, err.rule = fields.get("key"), fields.get("value"), fields.get("rule")  # for --json
+        raise err from None
     texts = []
     for j, seg in enumerate(table.load):
         text = seg.torque if isinstance(seg.torque, str) else repr(float(seg.torque))
         try:
-            parse_expression(text, variables=("t",), where=f"{source}: load[{j}].torque")
+            ex = parse_expression(text, variables=("t",), where=f"{source}: load[{j}].torque")
         except ExpressionError as exc:
             raise ScenarioError(str(exc)) from None
+        # a load that is not finite where it starts ("1/0", "1e308*10") is refused now, not mid-run
+        t0 = table.start + seg.start
+        v = np.asarray(ex(t=np.array([t0])), dtype=float)
+        if not np.all(np.isfinite(v)):
+            raise ScenarioError(f"{source}: load[{j}].torque = {text[:80]!r}: not finite at t = {t0:g} s")
         texts.append(text)
     perf = None
     if table.performance is not None:
@@ -220,8 +278,8 @@ def scenario_from_dict(data: dict[str, Any], *, source: str = "scenario") -> Sce
         name=table.name,
         duration=table.duration,
         load=LoadProfile(starts=tuple(s.start for s in table.load), texts=tuple(texts)),
-        theta0=table.initial.theta,
-        omega0=table.initial.omega,
+        theta0=None if table.initial is None else table.initial.theta,
+        omega0=None if table.initial is None else table.initial.omega,
         performance=perf,
         description=f"user scenario from {source}",
         start_time=table.start,
@@ -244,6 +302,8 @@ def resolve_scenario(spec: str | Path | Scenario) -> Scenario:
         return spec
     if isinstance(spec, str) and spec.upper() in BUILTIN_CASES:
         return BUILTIN_CASES[spec.upper()]
+    if not isinstance(spec, (str, Path)) or "\x00" in str(spec) or len(str(spec)) > 4096:
+        raise ScenarioError(f"case = {str(spec)[:80]!r}: must be one of I, II, III or a scenario TOML file")
     p = Path(spec)
     if p.suffix.lower() == ".toml" or p.exists():
         return load_scenario(p)
@@ -260,4 +320,7 @@ __all__ = [
     "loads_scenario",
     "load_scenario",
     "resolve_scenario",
+    "check_sample_budget",
+    "MAX_SAMPLES_PER_RUN",
+    "MAX_LOAD_SEGMENTS",
 ]

@@ -31,7 +31,7 @@ Metrics (``Metrics``)
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -42,7 +42,7 @@ from ppmc_verify.errors import InputError
 from ppmc_verify.theory.gainset import GainSet
 from ppmc_verify.theory.model import Model, build_model
 from ppmc_verify.sim.plant import PmsmPlantParameters, sample_plant_delayed
-from ppmc_verify.sim.scenarios import Scenario, resolve_scenario
+from ppmc_verify.sim.scenarios import Scenario, check_sample_budget, resolve_scenario
 
 CONTROLLERS = ("baseline", "ppmc", "ppc")
 DIVERGENCE_E = 1e3
@@ -269,6 +269,8 @@ def simulate(
         ``ppc_variant``, ``duration``).
     """
     scn, base = _resolve_inputs(scenario, controller, options, overrides)
+    initial_from = scn.initial_source
+    scn = scn.resolved_for(gainset)  # the gain set's [initial] unless the scenario sets the state
     if continuous:
         base = SimulationOptions(**{**asdict(base), "continuous": True})
     opts = base.resolved(gainset)
@@ -278,7 +280,7 @@ def simulate(
     duration = opts.duration if opts.duration is not None else scn.duration
     fs = gs.controller.sample_rate
     h = 1.0 / fs
-    n = int(round(duration * fs))
+    n = check_sample_budget(fs, duration)  # before any allocation
     if n < 2:
         raise InputError(f"duration = {duration!r} s: shorter than two sample periods at {fs:g} Hz")
     t = scn.start_time + np.arange(n + 1) * h
@@ -289,7 +291,9 @@ def simulate(
         raw = _run_continuous(model, params, scn, ctrl, t, h, opts)
     else:
         raw = _run_sampled(model, params, scn, ctrl, t, h, opts)
-    return _finish(gs, model, params, scn, controller, ctrl, opts, t, h, raw)
+    res = _finish(gs, model, params, scn, controller, ctrl, opts, t, h, raw)
+    note = f"initial state theta(0) = {scn.theta0:.6g} rad, omega(0) = {scn.omega0:.6g} rad/s from {initial_from}"
+    return replace(res, interpretation=(*res.interpretation, note))
 
 
 def _d_hat0(params: PmsmPlantParameters, scn: Scenario, opts: SimulationOptions) -> float:
@@ -815,7 +819,7 @@ def simulate_batch(
     fs = gs0.controller.sample_rate
     h = 1.0 / fs
     duration = opts.duration if opts.duration is not None else scn.duration
-    n = int(round(duration * fs))
+    n = check_sample_budget(fs, duration)  # per run, before any allocation
     t = scn.start_time + np.arange(n + 1) * h
     S = opts.substeps
     col = lambda f: np.array([f(m) for m in models])  # noqa: E731

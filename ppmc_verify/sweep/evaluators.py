@@ -352,7 +352,8 @@ def _batch_rows(gainsets: Sequence[GainSet], spec: SweepSpec, points: Sequence[P
     from ppmc_verify.theory.model import build_model
     from ppmc_verify.sim.simulate import BATCH_KEYS, simulate_batch
 
-    scn = point_scenario(spec, points[0])  # batched specs have no per-point scenario changes
+    # batched specs have no per-point scenario changes; no state in the scenario: the base's [initial]
+    scn = point_scenario(spec, points[0]).resolved_for(base)
     batched = [k for k in spec.keys if (k in BATCH_KEYS and not k.startswith("initial.")) or
                (k.startswith("scenario.") and k.split(".", 1)[1] in _SIM_SCENARIO_TO_BATCH)]
     grouped = [k for k in spec.keys if k not in batched]

@@ -32,7 +32,8 @@ from ppmc_verify.safe_expr import evaluate_number, parse_expression
 MIN_MAGNITUDE, MAX_MAGNITUDE = 1e-12, 1e12
 #: Highest DSP rate [Hz]: a simulation allocates sample_rate x duration samples per trace.
 MAX_SAMPLE_RATE = 1e6
-_RANGE_RULE = f"must lie within {MIN_MAGNITUDE:g} .. {MAX_MAGNITUDE:g} in magnitude (or be 0 where 0 is allowed; docs/limits.md)"
+_RANGE_RULE = f"must lie within {MIN_MAGNITUDE:g} .. {MAX_MAGNITUDE:g} (docs/limits.md)"
+_MAX_RULE = f"must be at most {MAX_MAGNITUDE:g} in magnitude (docs/limits.md)"
 
 
 def _number(value: Any) -> Any:
@@ -45,12 +46,13 @@ def _number(value: Any) -> Any:
         except ExpressionError as exc:
             raise ValueError(str(exc).split(": ", 1)[-1]) from None
     if isinstance(value, int) and abs(value) > MAX_MAGNITUDE:  # before float(): 10**400 overflows it
-        raise ValueError(_RANGE_RULE)
+        raise ValueError(_MAX_RULE)
     return value
 
 
 def _in_range(value: float) -> float:
-    if value != 0 and not MIN_MAGNITUDE <= abs(value) <= MAX_MAGNITUDE:
+    # a positive parameter (gain, inertia, rate) is also divided by: at least 1e-12
+    if not MIN_MAGNITUDE <= abs(value) <= MAX_MAGNITUDE:
         raise ValueError(_RANGE_RULE)
     return value
 
@@ -59,7 +61,7 @@ def _below_max(value: float) -> float:
     # A signed quantity (a state, an error) may be arbitrarily close to 0 -- the embedded
     # default's omega(0) is 4.5e-16 from cos/sin rounding -- only its size can overflow.
     if abs(value) > MAX_MAGNITUDE:
-        raise ValueError(_RANGE_RULE)
+        raise ValueError(_MAX_RULE)
     return value
 
 
@@ -72,7 +74,7 @@ def _strict_int(value: Any) -> Any:
 
 Num = Annotated[float, BeforeValidator(_number), Field(allow_inf_nan=False), AfterValidator(_below_max)]
 Pos = Annotated[float, BeforeValidator(_number), Field(gt=0, allow_inf_nan=False), AfterValidator(_in_range)]
-NonNeg = Annotated[float, BeforeValidator(_number), Field(ge=0, allow_inf_nan=False), AfterValidator(_in_range)]
+NonNeg = Annotated[float, BeforeValidator(_number), Field(ge=0, allow_inf_nan=False), AfterValidator(_below_max)]
 
 _CONFIG = ConfigDict(extra="forbid", frozen=True, strict=False, allow_inf_nan=False)
 
@@ -241,29 +243,38 @@ def gainset_sha256(normalised: dict[str, Any]) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
+def _model_in(annotation: Any) -> Any:
+    """The pydantic model inside an annotation (``M``, ``M | None``, ``list[M]``), or None."""
+    import typing
+
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    for arg in typing.get_args(annotation):
+        m = _model_in(arg)
+        if m is not None:
+            return m
+    return None
+
+
 def _allowed_keys(model: Any, loc: tuple[Any, ...]) -> list[str]:
-    """The keys a table at ``loc`` (a pydantic error location, tags included) accepts."""
+    """The keys a table at ``loc`` (a pydantic error location, tags and list indices included) accepts."""
+    plant = GainSet.model_fields["plant"]
     node: Any = model
     for part in loc:
-        if isinstance(part, str) and part in ("pmsm", "generic") and node is GainSet.model_fields["plant"]:
-            node = PmsmPlant if part == "pmsm" else GenericPlant
-            continue
-        if isinstance(node, type) and issubclass(node, BaseModel):
-            field = node.model_fields.get(part) or next(
-                (f for f in node.model_fields.values() if f.alias == part), None)
-            if field is None:
-                return []
-            node = field
-            ann = field.annotation
-            if isinstance(ann, type) and issubclass(ann, BaseModel):
-                node = ann
-            elif part == "plant":
-                node = GainSet.model_fields["plant"]
-        elif node is GainSet.model_fields.get("plant"):
+        if isinstance(part, int):
+            continue  # an index into an array of tables
+        if node is plant:
+            if part in ("pmsm", "generic"):
+                node = PmsmPlant if part == "pmsm" else GenericPlant
+                continue
             return sorted(set(PmsmPlant.model_fields) | set(GenericPlant.model_fields))
-        else:
+        if not (isinstance(node, type) and issubclass(node, BaseModel)):
             return []
-    if node is GainSet.model_fields.get("plant"):
+        field = node.model_fields.get(part) or next((f for f in node.model_fields.values() if f.alias == part), None)
+        if field is None:
+            return []
+        node = plant if field is plant else _model_in(field.annotation)
+    if node is plant:
         return sorted(set(PmsmPlant.model_fields) | set(GenericPlant.model_fields))
     if isinstance(node, type) and issubclass(node, BaseModel):
         return [f.alias or k for k, f in node.model_fields.items()]
@@ -274,20 +285,21 @@ _CONFUSABLE = {frozenset("l1"), frozenset("I1"), frozenset("O0"), frozenset("o0"
 
 
 def _distance(a: str, b: str) -> float:
-    """Edit distance; a look-alike substitution (l/1, O/0, -/_) or a case change costs 0.3."""
-    prev = [float(j) for j in range(len(b) + 1)]
-    for i, ca in enumerate(a, 1):
-        cur = [float(i)] + [0.0] * len(b)
-        for j, cb in enumerate(b, 1):
+    """Edit distance with transpositions; a look-alike substitution (l/1, O/0, -/_) or a case change costs 0.3."""
+    d = [[float(i + j) if i * j == 0 else 0.0 for j in range(len(b) + 1)] for i in range(len(a) + 1)]
+    for i in range(1, len(a) + 1):
+        for j in range(1, len(b) + 1):
+            ca, cb = a[i - 1], b[j - 1]
             if ca == cb:
                 sub = 0.0
             elif frozenset((ca, cb)) in _CONFUSABLE or ca.lower() == cb.lower():
                 sub = 0.3
             else:
                 sub = 1.0
-            cur[j] = min(prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + sub)
-        prev = cur
-    return prev[-1]
+            d[i][j] = min(d[i - 1][j] + 1, d[i][j - 1] + 1, d[i - 1][j - 1] + sub)
+            if i > 1 and j > 1 and ca == b[j - 2] and a[i - 2] == cb:
+                d[i][j] = min(d[i][j], d[i - 2][j - 2] + 1)  # "mdoes" -> "modes"
+    return d[-1][-1]
 
 
 def did_you_mean(key: str, allowed: list[str] | tuple[str, ...]) -> str:
@@ -322,8 +334,9 @@ def _format_error(exc: ValidationError, source: str, model: Any = None, *, field
         allowed = _allowed_keys(model, loc_t[:-1])
         hint = did_you_mean(str(loc_t[-1]), allowed)
         out.update(value=_short(err["input"]), rule="unknown key" + hint)
+        doc = " (docs/gainset-format.md)" if model is GainSet else ""
         return (f"{source}: unknown key '{loc}' (value {_short(err['input'])});{hint or ''} allowed: "
-                f"{', '.join(allowed) if allowed else '(none)'} (docs/gainset-format.md)")
+                f"{', '.join(allowed) if allowed else '(none)'}{doc}")
     if kind == "missing":
         # the nearest unknown key given in the same table (a typo of this one)
         parent = loc_t[:-1]

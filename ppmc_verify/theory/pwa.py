@@ -32,6 +32,10 @@ JSON layout (``format = "ppmc-verify/pwa"``, ``version = 1``)::
      "boundaries": [{"modes": [0, 1], "h": [...]}]}
 
 Matrix entries are numbers or exact rational strings ``"p/q"``.
+
+Limits (docs/limits.md): the file at most 16 MiB and 32 levels deep; ``n`` <= :data:`MAX_DIM`,
+at most :data:`MAX_MODES` modes and :data:`MAX_BOUNDARIES` boundaries, each matrix at most
+:data:`MAX_DIM` rows, each entry of magnitude at most :data:`MAX_ENTRY`, written in at most :data:`MAX_ENTRY_CHARS` characters.
 """
 
 from __future__ import annotations
@@ -49,15 +53,32 @@ from ppmc_verify.errors import InputError
 PWA_FORMAT = "ppmc-verify/pwa"
 PWA_VERSION = 1
 
+#: Largest state dimension n (and number of rows of any matrix).
+MAX_DIM = 64
+#: Most modes and boundaries of one system.
+MAX_MODES = 256
+MAX_BOUNDARIES = 4096
+#: Longest text of one matrix entry (a rational string "p/q").
+MAX_ENTRY_CHARS = 64
+#: Largest magnitude of an entry: products in the LMI layer stay far from float overflow.
+MAX_ENTRY = 1e30
+
 
 class PwaFormatError(InputError):
     """A PWA description that is malformed (the CLI exits with 2)."""
 
 
 def _matrix(value: Any, where: str, *, rows: int | None = None, cols: int | None = None) -> np.ndarray:
+    if not isinstance(value, list) or not all(isinstance(row, list) for row in value):
+        raise PwaFormatError(f"{where}: must be a matrix (a list of rows, each a list of numbers)")
+    if len(value) > MAX_DIM or any(len(row) > MAX_DIM for row in value):
+        raise PwaFormatError(f"{where}: more than {MAX_DIM} rows or columns (the limit; docs/limits.md)")
     try:
-        arr = np.array([[_entry(x, where) for x in row] for row in value], dtype=float)
+        arr = np.array([[_entry(x, f"{where}[{i}][{j}]") for j, x in enumerate(row)] for i, row in enumerate(value)],
+                       dtype=float)
     except (TypeError, ValueError) as exc:
+        if isinstance(exc, PwaFormatError):
+            raise
         raise PwaFormatError(f"{where}: must be a matrix (list of rows of numbers): {exc}") from None
     if arr.ndim != 2 and arr.size == 0:
         arr = arr.reshape(0, cols or 0)
@@ -73,11 +94,27 @@ def _matrix(value: Any, where: str, *, rows: int | None = None, cols: int | None
 
 
 def _entry(x: Any, where: str) -> float:
-    if isinstance(x, bool):
-        raise ValueError("booleans are not numbers")
+    """A finite entry: a number or an exact rational string "p/q" (``Fraction`` parses, never evaluates)."""
+    if isinstance(x, bool) or not isinstance(x, (int, float, str)):
+        raise PwaFormatError(f"{where} = {str(x)[:40]!r}: must be a number or a rational string 'p/q', not {type(x).__name__}")
     if isinstance(x, str):
-        return float(Fraction(x))  # exact rational strings "p/q"; Fraction never evaluates code
-    return float(x)
+        if len(x) > MAX_ENTRY_CHARS:
+            raise PwaFormatError(f"{where} = {x[:40]!r}...: longer than {MAX_ENTRY_CHARS} characters")
+        try:
+            q = Fraction(x)
+        except ZeroDivisionError:
+            raise PwaFormatError(f"{where} = {x!r}: division by zero") from None
+        except ValueError:
+            raise PwaFormatError(f"{where} = {x!r}: not a number or a rational string 'p/q'") from None
+    elif isinstance(x, int):
+        q = Fraction(x)
+    else:
+        if not np.isfinite(x):
+            raise PwaFormatError(f"{where} = {x!r}: must be finite")
+        q = Fraction(x)
+    if abs(q) > MAX_ENTRY:
+        raise PwaFormatError(f"{where} = {str(x)[:40]}: magnitude above {MAX_ENTRY:g} (the limit; docs/limits.md)")
+    return float(q)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -202,13 +239,24 @@ def pwa_from_dict(data: Any, *, source: str = "PWA system") -> PWASystem:
     allowed = {"format", "version", "name", "n", "description", "modes", "boundaries", "constant_coordinate"}
     extra = set(data) - allowed
     if extra:
-        raise PwaFormatError(f"{source}: unknown key {sorted(extra)[0]!r}")
+        k = sorted(extra)[0]
+        raise PwaFormatError(f"{source}: unknown key {k!r};{_hint(k, sorted(allowed))} allowed: {', '.join(sorted(allowed))}")
     n = data.get("n")
-    if not isinstance(n, int) or isinstance(n, bool) or n < 1:
-        raise PwaFormatError(f"{source}: n = {n!r}: must be a positive integer")
+    if not isinstance(n, int) or isinstance(n, bool) or not 1 <= n <= MAX_DIM:
+        raise PwaFormatError(f"{source}: n = {str(n)[:40]}: must be an integer in 1..{MAX_DIM}")
+    for key in ("name", "description"):
+        if key in data and not (isinstance(data[key], str) and len(data[key]) <= 10_000):
+            raise PwaFormatError(f"{source}: {key} = {str(data[key])[:40]!r}: must be a string of at most 10000 characters")
     modes_raw = data.get("modes")
     if not isinstance(modes_raw, list) or not modes_raw:
         raise PwaFormatError(f"{source}: modes must be a non-empty list")
+    if len(modes_raw) > MAX_MODES:
+        raise PwaFormatError(f"{source}: {len(modes_raw)} modes: more than {MAX_MODES} (the limit; docs/limits.md)")
+    bounds_raw = data.get("boundaries") or []
+    if not isinstance(bounds_raw, list):
+        raise PwaFormatError(f"{source}: boundaries = {str(bounds_raw)[:40]}: must be a list of objects")
+    if len(bounds_raw) > MAX_BOUNDARIES:
+        raise PwaFormatError(f"{source}: {len(bounds_raw)} boundaries: more than {MAX_BOUNDARIES} (the limit)")
     modes = []
     for k, m in enumerate(modes_raw):
         where = f"{source}: modes[{k}]"
@@ -216,7 +264,12 @@ def pwa_from_dict(data: Any, *, source: str = "PWA system") -> PWASystem:
             raise PwaFormatError(f"{where}: must be an object")
         extra = set(m) - {"name", "A", "F", "E", "S", "contains_origin"}
         if extra:
-            raise PwaFormatError(f"{where}: unknown key {sorted(extra)[0]!r}")
+            raise PwaFormatError(f"{where}: unknown key {sorted(extra)[0]!r};{_hint(sorted(extra)[0], ('name', 'A', 'F', 'E', 'S', 'contains_origin'))} "
+                                 "allowed: name, A, F, E, S, contains_origin")
+        if "contains_origin" in m and not isinstance(m["contains_origin"], bool):
+            raise PwaFormatError(f"{where}.contains_origin = {str(m['contains_origin'])[:40]!r}: must be true or false")
+        if "name" in m and not (isinstance(m["name"], str) and len(m["name"]) <= 200):
+            raise PwaFormatError(f"{where}.name: must be a string of at most 200 characters")
         for key in ("A", "F"):
             if key not in m:
                 raise PwaFormatError(f"{where}: missing key {key!r}")
@@ -232,13 +285,15 @@ def pwa_from_dict(data: Any, *, source: str = "PWA system") -> PWASystem:
             )
         )
     bounds = []
-    for k, b in enumerate(data.get("boundaries") or []):
+    for k, b in enumerate(bounds_raw):
         where = f"{source}: boundaries[{k}]"
         if not isinstance(b, dict) or "modes" not in b or "h" not in b:
             raise PwaFormatError(f"{where}: must be an object with 'modes' and 'h'")
         pair = b["modes"]
-        if not (isinstance(pair, list) and len(pair) == 2 and all(isinstance(i, int) for i in pair)):
+        if not (isinstance(pair, list) and len(pair) == 2 and all(isinstance(i, int) and not isinstance(i, bool) for i in pair)):
             raise PwaFormatError(f"{where}.modes = {pair!r}: must be two mode indices")
+        if not isinstance(b["h"], list):
+            raise PwaFormatError(f"{where}.h: must be a list of {n} numbers")
         h = _matrix([b["h"]], f"{where}.h", cols=n)[0]
         bounds.append(Boundary(modes=(pair[0], pair[1]), h=h))
     return PWASystem(
@@ -251,15 +306,16 @@ def pwa_from_dict(data: Any, *, source: str = "PWA system") -> PWASystem:
     )
 
 
+def _hint(key: str, allowed: Any) -> str:
+    from ppmc_verify.theory.gainset import did_you_mean
+
+    return did_you_mean(str(key), list(allowed))
+
+
 def load_pwa(path: str | Path) -> PWASystem:
-    """Load a PWA description from a JSON file (see the module docstring)."""
+    """Load a PWA description from a JSON file (see the module docstring; limits: docs/limits.md)."""
+    from ppmc_verify.fileio import parse_json, read_text_file
+
     p = Path(path)
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise PwaFormatError(f"PWA file '{p}' does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise PwaFormatError(f"PWA file '{p}' cannot be read ({exc})") from None
-    except json.JSONDecodeError as exc:
-        raise PwaFormatError(f"{p}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
-    return pwa_from_dict(data, source=str(p))
+    text = read_text_file(p, what="PWA", error=PwaFormatError)
+    return pwa_from_dict(parse_json(text, source=str(p), error=PwaFormatError), source=str(p))
