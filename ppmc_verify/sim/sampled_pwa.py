@@ -1,0 +1,488 @@
+"""The sampled-data PPMC loop as a discrete-time piecewise-affine map (issue 12).
+
+One DSP period of :func:`ppmc_verify.sim.simulate.simulate` (measure, observer update,
+the KKT law (24) of the QP (21), saturation, zero-order hold, the plant (30) with the
+*true* inertia and friction) is, on each cell ``c`` of the state space, an affine map::
+
+    z_{k+1} = Phi_c z_k + gamma_c,      zbar = [z; 1],  zbar_{k+1} = Phibar_c zbar_k
+
+Cells: ``{Omega0, Omega1, Omega2} x {unsat, sat+, sat-}``.  The law region is the KKT
+rule of :meth:`ppmc_verify.theory.closedloop.ClosedLoop.law` (Omega1 = {s1 <= 0},
+Omega2 = {s1 >= 0, s2 <= 0}, Omega0 = {s1 >= 0, s2 >= 0}; with sigma1 + sigma2 > 0 these
+cover the space); the saturation index says which branch of sat(.) the *applied* current
+takes (of the QP output when there is no delay, of the held previous command with a
+one-sample delay).  Cells are closed; on a common face both maps agree (the law and
+sat are continuous), so the map is well defined.
+
+State (the simulator's memory at the start of a period, *after* its observer update is
+due -- i.e. what the DSP holds when sample k arrives)::
+
+    z = [x1, x2, (w_meas), d_hat, (u_prev)]
+
+* x1 = theta - theta_d [rad], x2 = omega - theta_d' [rad/s] of the true plant;
+* ``w_meas`` (backward-difference velocity only): the velocity error measured at this sample,
+  (x1_k - x1_{k-1})/h, computed in the previous period; the observer differences it;
+* d_hat: the observer's estimate at this sample (8) (exact-hold discretisation of the
+  simulator, :class:`ppmc_verify.sim.controllers.DiscreteObserver`);
+* ``u_prev`` (one-sample delay only): the command computed at the previous sample, applied now.
+
+The observer update of sample k needs the measurement of sample k, so the map advances
+the plant and then updates the observer with the new measurement: ``d_hat`` in z_{k+1}
+is the estimate the controller uses at k+1.  With z_0 = [x1(0), x2(0), (x2(0)), d_hat(0), (0)]
+the sequence equals the simulator's from its first sample (tests compare step by step).
+
+Coefficients of the law are *evaluated* from the derivation's generated functions
+(``Derivation.numeric("u0" | "u1" | "u2" | "s1" | "s2")``), not retyped; each is checked
+to be affine on the arguments it is evaluated at.
+
+Treatment of the time-varying parts (stated in every export)
+-------------------------------------------------------------
+The map is the loop **on the asymptotic envelope**: p_i = p_i,inf, p_i' = p_i'' = 0 and
+eps = delta1/L (so sigma_i = l1 l2 p_i,inf - delta1/L are constants), **reference at rest**
+(theta_d constant, so theta_d' = theta_d'' = 0) and **no load** (T_L = 0).  This is one
+admissible operating condition of the paper's problem (a constant reference and zero load
+satisfy Assumption 1), so a periodic orbit of this map is a genuine counterexample for the
+sampled loop; a certificate of this map says nothing about the transient phase
+(p_i decaying) or a moving reference, which enter the real loop as exogenous inputs.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from ppmc_verify.errors import InputError
+from ppmc_verify.theory.gainset import GainSet, PmsmPlant
+
+REGIONS = ("Omega0", "Omega1", "Omega2")
+SATURATIONS = ("unsat", "sat+", "sat-")
+VELOCITIES = ("exact", "backward_difference")
+OBSERVER_DISCRETISATIONS = ("exact-hold",)
+
+TREATMENT = (
+    "asymptotic envelope: p_i = p_i_inf, p_i' = p_i'' = 0, eps = delta1/L (sigma_i constant); reference at rest "
+    "(theta_d constant); no load (T_L = 0). One admissible operating condition of Assumption 1: an orbit of this "
+    "map is a counterexample for the sampled loop; a certificate covers this condition only (the decaying p_i, a "
+    "moving reference and the load enter the real loop as exogenous inputs)."
+)
+
+
+@dataclass(frozen=True, kw_only=True)
+class SampledOptions:
+    """Implementation options of the sampled loop (design note 12), all explicit.
+
+    ``None`` fields of :func:`options_for` take the gain set's ``[implementation]``.
+    """
+
+    rate: float
+    velocity: str = "exact"
+    delay_samples: int = 0
+    observer_current: str = "saturated"
+    current_bound_in_qp: bool = False
+    observer_discretisation: str = "exact-hold"
+    inertia_mismatch: bool = True
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.rate, (int, float)) and math.isfinite(self.rate) and self.rate > 0):
+            raise InputError(f"rate = {self.rate!r}: must be a finite number of Hz > 0")
+        if self.velocity not in VELOCITIES:
+            raise InputError(f"velocity = {self.velocity!r}: must be one of {', '.join(VELOCITIES)} "
+                             "(the encoder's quantisation is not affine; its linear part is backward_difference)")
+        if self.delay_samples not in (0, 1):
+            raise InputError(f"delay = {self.delay_samples!r}: must be 0 or 1 sample")
+        if self.observer_current not in ("saturated", "commanded"):
+            raise InputError(f"observer_current = {self.observer_current!r}: must be 'saturated' or 'commanded'")
+        if self.observer_discretisation not in OBSERVER_DISCRETISATIONS:
+            raise InputError(f"observer_discretisation = {self.observer_discretisation!r}: the sampled PWA map "
+                             f"supports {', '.join(OBSERVER_DISCRETISATIONS)}")
+
+    @property
+    def h(self) -> float:
+        return 1.0 / self.rate
+
+    def label(self) -> str:
+        return (f"{self.rate:g} Hz, velocity {self.velocity}, delay {self.delay_samples}, "
+                f"inertia mismatch {'on' if self.inertia_mismatch else 'off'}, observer {self.observer_discretisation} "
+                f"fed {self.observer_current}" + (", bound in QP" if self.current_bound_in_qp else ""))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"rate_hz": self.rate, "velocity": self.velocity, "delay_samples": self.delay_samples,
+                "observer_current": self.observer_current, "current_bound_in_qp": self.current_bound_in_qp,
+                "observer_discretisation": self.observer_discretisation, "inertia_mismatch": self.inertia_mismatch}
+
+
+def options_for(gs: GainSet, *, rate: float | None = None, velocity: str | None = None, delay: int | None = None,
+                observer_discretisation: str | None = None, inertia_mismatch: bool | None = None,
+                observer_current: str | None = None, current_bound_in_qp: bool | None = None) -> SampledOptions:
+    """The gain set's implementation options with explicit overrides (``None`` keeps the gain set's)."""
+    imp = gs.implementation
+    vel = imp.velocity if velocity is None else velocity
+    if vel == "encoder":
+        vel = "backward_difference"
+    od = observer_discretisation if observer_discretisation is not None else getattr(
+        imp, "observer_discretisation", "exact-hold")
+    return SampledOptions(
+        rate=float(gs.controller.sample_rate if rate is None else rate), velocity=vel,
+        delay_samples=imp.delay_samples if delay is None else delay,
+        observer_current=imp.observer_current if observer_current is None else observer_current,
+        current_bound_in_qp=imp.current_bound_in_qp if current_bound_in_qp is None else current_bound_in_qp,
+        observer_discretisation=od, inertia_mismatch=True if inertia_mismatch is None else inertia_mismatch)
+
+
+@dataclass(frozen=True, kw_only=True)
+class LoopParameters:
+    """The numbers the map is built from (SI units); all read from the gain set."""
+
+    b: float  # nominal K_t / J  [rad/s^2/A]
+    beta: float  # nominal B / J [1/s]
+    b_true: float
+    beta_true: float
+    i_max: float
+    k1: float
+    k2: float
+    l1: float
+    l2: float
+    L: float
+    p1_inf: float
+    p2_inf: float
+    eps_inf: float
+
+    @property
+    def sigma1(self) -> float:
+        return self.l1 * self.l2 * self.p1_inf - self.eps_inf
+
+    @property
+    def sigma2(self) -> float:
+        return self.l1 * self.l2 * self.p2_inf - self.eps_inf
+
+
+def loop_parameters(gs: GainSet, opts: SampledOptions) -> LoopParameters:
+    p = gs.plant
+    if not isinstance(p, PmsmPlant):
+        raise InputError(f"plant.model = {p.model!r}: the sampled-data map models the PMSM (30) (model = 'pmsm')")
+    c = gs.controller
+    Kt = 1.5 * p.n_p * p.psi_f
+    J_true = (1.0 + p.inertia_error) * p.J if opts.inertia_mismatch else p.J
+    return LoopParameters(b=Kt / p.J, beta=p.B / p.J, b_true=Kt / J_true, beta_true=p.B / J_true, i_max=p.i_max,
+                          k1=c.k1, k2=c.k2, l1=c.l1, l2=c.l2, L=c.L, p1_inf=gs.performance.p1.p_inf,
+                          p2_inf=gs.performance.p2.p_inf, eps_inf=gs.disturbance.delta1 / c.L)
+
+
+def state_names(opts: SampledOptions) -> tuple[str, ...]:
+    names = ["x1", "x2"]
+    if opts.velocity == "backward_difference":
+        names.append("w_meas")
+    names.append("d_hat")
+    if opts.delay_samples == 1:
+        names.append("u_prev")
+    return tuple(names)
+
+
+def law_coefficients(lp: LoopParameters) -> dict[str, np.ndarray]:
+    """Affine coefficients [c_x1, c_x2, c_f, c_dhat, c_0] of u0, u1, u2, s1, s2 on the asymptotic envelope.
+
+    Evaluated from the derivation's generated functions at (x1, x2, f, d_hat) = 0 and the unit
+    vectors, with p_i = p_i_inf, p_i' = p_i'' = 0, eps = eps_inf; affinity is checked at a second point.
+    """
+    from ppmc_verify.theory.derivation import derive
+
+    D = derive()
+    tail = (lp.p1_inf, 0.0, 0.0, lp.p2_inf, 0.0, 0.0, lp.eps_inf, lp.k1, lp.k2, lp.l1, lp.l2, lp.b)
+    out = {}
+    for name in ("u0", "u1", "u2", "s1", "s2"):
+        fn = D.numeric(name)
+
+        def ev(x: np.ndarray) -> float:
+            return float(fn(*x, *tail))
+
+        c0 = ev(np.zeros(4))
+        coef = np.array([ev(np.eye(4)[i]) - c0 for i in range(4)] + [c0])
+        probe = np.array([0.37, -1.9, 2.3, 0.71])
+        pred = coef[:4] @ probe + c0
+        if not abs(ev(probe) - pred) <= 1e-9 * (1.0 + abs(pred) + float(np.abs(coef).sum())):
+            raise RuntimeError(f"derived {name} is not affine in (x1, x2, f, d_hat) on the asymptotic envelope")
+        out[name] = coef
+    return out
+
+
+@dataclass(frozen=True, kw_only=True)
+class Cell:
+    """One cell: region x saturation, its rows (``E zbar >= 0``) and its affine map."""
+
+    index: int
+    region: str
+    saturation: str
+    E: np.ndarray  # (r, n+1)
+    Phibar: np.ndarray  # (n+1, n+1), last row [0 ... 0 1]
+
+    @property
+    def name(self) -> str:
+        return f"{self.region}/{self.saturation}"
+
+    @property
+    def Phi(self) -> np.ndarray:
+        return self.Phibar[:-1, :-1]
+
+    @property
+    def gamma(self) -> np.ndarray:
+        return self.Phibar[:-1, -1]
+
+    @property
+    def contains_origin(self) -> bool:
+        return bool(np.all(self.E[:, -1] > 0)) if self.E.size else True
+
+
+@dataclass(frozen=True, kw_only=True)
+class SampledPWA:
+    """The sampled-data loop as a discrete-time PWA map (module docstring)."""
+
+    gainset_name: str
+    options: SampledOptions
+    params: LoopParameters
+    states: tuple[str, ...]
+    cells: tuple[Cell, ...]
+    forms: dict[str, np.ndarray] = field(repr=False)  # per-cell-free affine forms: s1, s2, sat expression
+    sat_forms: dict[str, np.ndarray] = field(repr=False)  # region -> affine form of the saturated quantity
+
+    @property
+    def n(self) -> int:
+        return len(self.states)
+
+    @property
+    def h(self) -> float:
+        return self.options.h
+
+    def cell_of(self, z: np.ndarray) -> int:
+        """The cell the simulator's rules put z in (strict comparisons as in simulate/law)."""
+        zb = np.append(np.asarray(z, dtype=float), 1.0)
+        s1 = float(self.forms["s1"] @ zb)
+        s2 = float(self.forms["s2"] @ zb)
+        region = "Omega1" if s1 < 0 else ("Omega2" if s2 < 0 else "Omega0")
+        e = float(self.sat_forms[region] @ zb)
+        im = self.params.i_max
+        sat = "sat+" if e > im else ("sat-" if e < -im else "unsat")
+        return REGIONS.index(region) * 3 + SATURATIONS.index(sat)
+
+    def step(self, z: np.ndarray) -> tuple[np.ndarray, int]:
+        c = self.cells[self.cell_of(z)]
+        return c.Phi @ z + c.gamma, c.index
+
+    def iterate(self, z0: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """States z_0..z_n (shape (n+1, dim)) and the cell of each z_0..z_{n-1}; stops early on non-finite states."""
+        Z = np.full((n + 1, self.n), np.nan)
+        C = np.full(n, -1, dtype=int)
+        z = np.asarray(z0, dtype=float)
+        Z[0] = z
+        for k in range(n):
+            if not np.all(np.isfinite(z)) or np.max(np.abs(z)) > 1e12:
+                break
+            z, C[k] = self.step(z)
+            Z[k + 1] = z
+        return Z, C
+
+    def cells_of(self, Z: np.ndarray) -> np.ndarray:
+        """Vectorised :meth:`cell_of` for states Z of shape (N, n)."""
+        Zb = np.hstack([Z, np.ones((Z.shape[0], 1))])
+        s1, s2 = Zb @ self.forms["s1"], Zb @ self.forms["s2"]
+        reg = np.where(s1 < 0, 1, np.where(s2 < 0, 2, 0))
+        E = np.stack([Zb @ self.sat_forms[r] for r in REGIONS], axis=1)
+        e = np.take_along_axis(E, reg[:, None], axis=1)[:, 0]
+        im = self.params.i_max
+        sat = np.where(e > im, 1, np.where(e < -im, 2, 0))
+        return reg * 3 + sat
+
+    def iterate_batch(self, Z0: np.ndarray, n: int, *, keep: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Iterate N states at once: returns the last ``keep`` (default all) states (N, keep+1, dim)
+        and their cells (N, keep); a non-finite or huge state (> 1e12) is frozen as NaN."""
+        keep = n if keep is None else min(keep, n)
+        Phib = np.stack([c.Phibar for c in self.cells])
+        Z = np.array(Z0, dtype=float, copy=True)
+        N = Z.shape[0]
+        outZ = np.full((N, keep + 1, self.n), np.nan)
+        outC = np.full((N, keep), -1, dtype=int)
+        if keep == n:
+            outZ[:, 0] = Z
+        for k in range(n):
+            bad = ~np.all(np.isfinite(Z), axis=1) | (np.max(np.abs(np.nan_to_num(Z, nan=np.inf)), axis=1) > 1e12)
+            Z[bad] = np.nan
+            C = self.cells_of(np.nan_to_num(Z))
+            M = Phib[C]
+            Zn = np.einsum("nij,nj->ni", M[:, :-1, :-1], Z) + M[:, :-1, -1]
+            Zn[bad] = np.nan
+            j = k - (n - keep)
+            if j >= 0:
+                outC[:, j] = np.where(bad, -1, C)
+                outZ[:, j + 1] = Zn
+            elif j == -1:
+                outZ[:, 0] = Z
+            Z = Zn
+        return outZ, outC
+
+    def initial_state(self, x1: float, x2: float, d_hat: float = 0.0) -> np.ndarray:
+        """z_0 as the simulator starts: measured velocity = true velocity, u_prev = 0."""
+        vals = {"x1": x1, "x2": x2, "w_meas": x2, "d_hat": d_hat, "u_prev": 0.0}
+        return np.array([vals[s] for s in self.states])
+
+    def current(self, z: np.ndarray) -> float:
+        """The current applied over the period that starts at z [A]."""
+        zb = np.append(np.asarray(z, dtype=float), 1.0)
+        c = self.cells[self.cell_of(z)]
+        return float(self._applied_forms[c.index] @ zb)  # type: ignore[attr-defined]
+
+    def to_pwa_dict(self) -> dict[str, Any]:
+        """The map in the PWA JSON format (docs/pwa-format.md) with ``"time": "discrete"``.
+
+        Mode j: ``zbar+ = A_j zbar`` on ``E_j zbar >= 0`` with zbar = [z; 1] (J&R's constant
+        coordinate); F = I (no continuity is needed in discrete time).
+        """
+        m = self.n + 1
+        eye = np.eye(m).tolist()
+        return {
+            "format": "ppmc-verify/pwa",
+            "version": 1,
+            "name": f"sampled-ppmc-{self.gainset_name}",
+            "n": m,
+            "time": "discrete",
+            "sample_time": self.h,
+            "description": (f"sampled-data PPMC loop of gain set {self.gainset_name!r} ({self.options.label()}); "
+                            f"zbar = [{', '.join(self.states)}, 1]; " + TREATMENT),
+            "modes": [{"name": c.name, "A": c.Phibar.tolist(), "F": eye, "E": c.E.tolist(), "S": None,
+                       "contains_origin": c.contains_origin} for c in self.cells],
+            "boundaries": [],
+        }
+
+
+def build_sampled_pwa(gs: GainSet, opts: SampledOptions | None = None, *, plant: str = "zoh",
+                      substeps: int = 10) -> SampledPWA:
+    """The discrete-time PWA map of the sampled loop of ``gs`` (module docstring).
+
+    Parameters
+    ----------
+    gs : the gain set (nominal plant, gains, p_i_inf, delta1, L, i_max).
+    opts : implementation options (default: the gain set's, :func:`options_for`).
+    plant : ``"zoh"`` (default): the exact ZOH of (30) in closed form; ``"rk4"``: the simulator's
+        composition of ``substeps`` RK4 steps (the same arithmetic as ``simulate``, for step-by-step
+        comparison; it differs from the exact ZOH by the RK4 truncation error, ~1e-12 relative).
+    """
+    from ppmc_verify.sim.sampled import zoh_plant
+
+    opts = opts or options_for(gs)
+    lp = loop_parameters(gs, opts)
+    if not lp.sigma1 + lp.sigma2 > 0:
+        raise InputError(f"sigma1 + sigma2 = {lp.sigma1 + lp.sigma2:g} on the asymptotic envelope: the QP (21) is "
+                         "infeasible there; the sampled map is defined for sigma1 + sigma2 > 0")
+    names = state_names(opts)
+    n = len(names)
+    h = opts.h
+    idx = {s: i for i, s in enumerate(names)}
+
+    def coord(name: str) -> np.ndarray:
+        v = np.zeros(n + 1)
+        v[idx[name]] = 1.0
+        return v
+
+    one = np.zeros(n + 1)
+    one[-1] = 1.0
+    x1, x2, dh = coord("x1"), coord("x2"), coord("d_hat")
+    # backward difference: the velocity measured at sample k, (x1_k - x1_{k-1})/h, is computed at the
+    # end of period k-1 (when x1_{k-1} is still at hand) and carried as the coordinate w_meas
+    wm = x2 if opts.velocity == "exact" else coord("w_meas")
+    f = -lp.beta * wm
+    K = law_coefficients(lp)
+
+    def law(name: str) -> np.ndarray:
+        c = K[name]
+        return c[0] * x1 + c[1] * wm + c[2] * f + c[3] * dh + c[4] * one
+
+    s1, s2 = law("s1"), law("s2")
+    u_qp = {"Omega0": law("u0"), "Omega1": law("u1"), "Omega2": law("u2")}
+    region_rows = {"Omega0": [s1, s2], "Omega1": [-s1], "Omega2": [s1, -s2]}
+    if plant == "zoh":
+        Phi_p, Gam_p = zoh_plant(lp.beta_true, lp.b_true, h)
+    elif plant == "rk4":
+        from ppmc_verify.sim.plant import PmsmPlantParameters, sample_plant
+
+        pp = PmsmPlantParameters.from_gainset(gs if opts.inertia_mismatch else
+                                              gs.with_updates(**{"plant.inertia_error": 0.0}))
+        sp = sample_plant(pp, lambda t, left=False: np.zeros(np.shape(t)), np.zeros(1), h, substeps)
+        Phi_p, Gam_p = sp.Phi, sp.Gamma
+    else:
+        raise InputError(f"plant = {plant!r}: must be 'zoh' or 'rk4'")
+    phi = math.exp(-lp.L * h)
+    im = lp.i_max
+    delayed = opts.delay_samples == 1
+    cells: list[Cell] = []
+    sat_forms: dict[str, np.ndarray] = {}
+    applied_forms: list[np.ndarray] = []
+    for r in REGIONS:
+        uq = u_qp[r]
+        # which quantity the saturation index refers to (module docstring)
+        sat_expr = coord("u_prev") if (delayed and not opts.current_bound_in_qp) else uq
+        sat_forms[r] = sat_expr
+        for s in SATURATIONS:
+            clipped = sat_expr if s == "unsat" else (im if s == "sat+" else -im) * one
+            rows = list(region_rows[r])
+            if s == "unsat":
+                rows += [im * one - sat_expr, sat_expr + im * one]
+            elif s == "sat+":
+                rows += [sat_expr - im * one]
+            else:
+                rows += [-im * one - sat_expr]
+            if not delayed:
+                cmd = clipped if opts.current_bound_in_qp else uq
+                u_act = cmd
+                i_app = clipped
+            elif opts.current_bound_in_qp:
+                cmd = clipped
+                u_act = coord("u_prev")
+                i_app = u_act
+            else:
+                cmd = uq
+                u_act = coord("u_prev")
+                i_app = clipped
+            u_obs = i_app if opts.observer_current == "saturated" else u_act
+            x1n = Phi_p[0, 0] * x1 + Phi_p[0, 1] * x2 + Gam_p[0] * i_app
+            x2n = Phi_p[1, 0] * x1 + Phi_p[1, 1] * x2 + Gam_p[1] * i_app
+            wmn = x2n if opts.velocity == "exact" else (x1n - x1) / h
+            fn = -lp.beta * wmn
+            dhn = phi * dh + (1.0 - phi) * ((wmn - wm) / h - 0.5 * (fn + f) - lp.b * u_obs)
+            nxt = {"x1": x1n, "x2": x2n, "w_meas": wmn, "d_hat": dhn, "u_prev": cmd}
+            Phibar = np.vstack([nxt[sname] for sname in names] + [one])
+            cells.append(Cell(index=len(cells), region=r, saturation=s, E=np.array(rows), Phibar=Phibar))
+            applied_forms.append(i_app)
+    out = SampledPWA(gainset_name=gs.name, options=opts, params=lp, states=names, cells=tuple(cells),
+                     forms={"s1": s1, "s2": s2}, sat_forms=sat_forms)
+    object.__setattr__(out, "_applied_forms", applied_forms)
+    return out
+
+
+def at_rest_gainset(gs: GainSet) -> GainSet:
+    """``gs`` with the reference at rest (amplitude 0): the operating condition of the map."""
+    return gs.with_updates(**{"reference.amplitude": 0.0})
+
+
+def replay_scenario(x1: float, x2: float, *, start: float = 10.0, duration: float = 2.0, name: str = "sampled-replay"):
+    """A scenario on the asymptotic envelope (late start, no load) from error (x1, x2) [rad, rad/s].
+
+    With the reference at rest (:func:`at_rest_gainset`) theta = x1 and omega = x2; at
+    t >= 10 s the p_i and eps of the paper's gain set equal their limits to double precision.
+    """
+    from ppmc_verify.sim.scenarios import LoadProfile, Scenario
+
+    return Scenario(name=name, duration=duration, load=LoadProfile(starts=(0.0,), texts=("0",)), theta0=x1,
+                    omega0=x2, start_time=start, description="replay on the asymptotic envelope (no load)")
+
+
+def scenario_toml(x1: float, x2: float, *, start: float = 10.0, duration: float = 2.0,
+                  name: str = "sampled-replay") -> str:
+    """The replay scenario as a TOML file (``ppmc-verify simulate --case FILE``)."""
+    return (f'name = "{name}"\nduration = {duration!r}\nstart = {start!r}\n[initial]\ntheta = {x1!r}\n'
+            f'omega = {x2!r}\n[[load]]\nfrom = 0.0\ntorque = "0"\n')
+
+
+__all__ = ["SampledOptions", "SampledPWA", "Cell", "LoopParameters", "build_sampled_pwa", "options_for",
+           "loop_parameters", "law_coefficients", "state_names", "at_rest_gainset", "replay_scenario",
+           "scenario_toml", "REGIONS", "SATURATIONS", "TREATMENT"]
