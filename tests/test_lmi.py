@@ -129,6 +129,33 @@ def test_status_table_only_optimal_is_usable() -> None:
     assert lmi.SOLVER_STATUS["optimal_inaccurate"][0] is False
 
 
+@pytest.mark.parametrize("faked", [*lmi.SOLVER_STATUS, "some_new_status"])
+def test_synthesis_refuses_every_non_optimal_status(model, monkeypatch, faked: str) -> None:
+    """The solver returns its real point but reports ``faked``: only 'optimal' may certify.
+
+    A non-optimal status ('optimal_inaccurate' with a point that would pass the exact check is
+    the dangerous case) must give 'not established' -- neither a certificate nor a refutation.
+    The 'optimal' run is the control: the same patched path, the same point, certifies.
+    """
+    import cvxpy as cp
+
+    real = cp.Problem.solve
+
+    def solve_then_report(self, *a, **k):
+        out = real(self, *a, **k)
+        if self._status == "optimal":
+            self._status = faked
+        return out
+
+    monkeypatch.setattr(cp.Problem, "solve", solve_then_report)
+    r = lmi.synthesize_ppmc(model, "restricted-jr")
+    if faked == "optimal":
+        assert r.status is Status.HOLDS, r.message
+    else:
+        assert r.status is Status.NOT_ESTABLISHED, (faked, r.status, r.message)
+        assert not r.variables and not r.exact_variables and faked in r.message
+
+
 def test_dpp_problem_is_reused(model) -> None:
     lmi.synthesize_ppmc(model, "restricted-jr")
     n_before = len(lmi.synthesis._CACHE)
@@ -136,16 +163,7 @@ def test_dpp_problem_is_reused(model) -> None:
     r2 = lmi.synthesize_ppmc(build_model(gs2), "restricted-jr")
     assert len(lmi.synthesis._CACHE) == n_before  # same structure -> same compiled problem
     assert all(p.p1.is_dpp() and p.p2.is_dpp() for p in lmi.synthesis._CACHE.values())
-    assert r2.status in (Status.HOLDS, Status.FAILS, Status.NOT_ESTABLISHED)
-
-
-def test_condition_rows_contract(model, results) -> None:
-    rows = lmi.lmi_condition_rows(model, results)
-    assert {r["variant"] for r in rows} == set(lmi.VARIANTS)
-    for r in rows:
-        assert set(r) >= {"equation", "i", "holds", "worst_t", "value", "required", "margin", "detail"}
-        assert r["equation"] == "(29)" and r["i"] is None and r["worst_t"] is None
-    assert [r["holds"] for r in rows if r["variant"] == "literal"] == [False]
+    assert r2.solver["status"] in lmi.SOLVER_STATUS  # a real solve of the reused problem happened
 
 
 def test_piecewise_form_needed_for_some_gains_farkas_checked() -> None:

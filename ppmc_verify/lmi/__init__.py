@@ -11,7 +11,7 @@ Nothing here is trusted: a certificate is believed only after :mod:`ppmc_verify.
 accepts the serialised file.
 """
 
-from ppmc_verify.lmi.ppmc import VARIANTS, certify_variants, lmi_condition_rows, ppmc_pwa, synthesize_ppmc
+from ppmc_verify.lmi.ppmc import VARIANTS, certify_variants, ppmc_pwa, synthesize_ppmc
 from ppmc_verify.lmi.scaling import Scaling, choose_scaling
 from ppmc_verify.lmi.synthesis import SOLVER_STATUS, SynthesisResult, exact_system, synthesize, synthesize_common
 
@@ -23,7 +23,6 @@ __all__ = [
     "certify_variants",
     "choose_scaling",
     "exact_system",
-    "lmi_condition_rows",
     "ppmc_pwa",
     "synthesize",
     "synthesize_common",

@@ -52,19 +52,3 @@ def synthesize_ppmc(model: Any, variant: str, **kw: Any) -> SynthesisResult:
 def certify_variants(model: Any, **kw: Any) -> dict[str, SynthesisResult]:
     """All variants: "literal", "restricted-pd", "restricted-jr" and the "common" baseline."""
     return {v: synthesize_ppmc(model, v, **kw) for v in VARIANTS}
-
-
-def lmi_condition_rows(model: Any, results: dict[str, SynthesisResult] | None = None) -> list[dict[str, Any]]:
-    """Rows for ``ppmc-verify check`` (design.md JSON contract, equation "(29)")."""
-    results = results if results is not None else certify_variants(model)
-    rows = []
-    for v, r in results.items():
-        if r.status is Status.HOLDS:
-            detail = f"{v}: certificate found, exact check passed; normalised margin {r.margin:.3g}"
-        else:
-            detail = f"{v}: {r.status.value}: {r.message}"
-        rows.append({"equation": "(29)", "i": None, "holds": r.status is Status.HOLDS, "worst_t": None,
-                     "value": r.margin if r.status is Status.HOLDS else r.solver.get("max_margin_scaled"),
-                     "required": 0.0, "margin": r.margin if r.status is Status.HOLDS else None,
-                     "detail": detail, "variant": v, "status": r.status.value})
-    return rows

@@ -20,9 +20,7 @@ from ppmc_verify.checker import core as ck
 from ppmc_verify.errors import InputError
 from ppmc_verify.status import Status
 from ppmc_verify.theory.gainset import GainSet, default_gainset
-
-
-AUTO_ORDER = ("restricted-jr", "restricted-pd", "literal", "common")
+from ppmc_verify.verdicts import AUTO_ORDER  # admissible variants of (29) first, then the informational ones
 
 
 PWA_AUTO_ORDER = ("nonneg", "pd", "common")

@@ -82,6 +82,20 @@ _CONFIG = ConfigDict(extra="forbid", frozen=True, strict=False, allow_inf_nan=Fa
 class _Section(BaseModel):
     model_config = _CONFIG
 
+    # pydantic's model_copy(update=...) and model_construct() skip validation: a gain set with
+    # k1 = -5 would exist.  Both re-validate here, so no public path builds an invalid table.
+    def model_copy(self, *, update: dict[str, Any] | None = None, deep: bool = False) -> Any:
+        """A copy; with ``update`` the result is validated like a loaded table (GainSetError on a bad value)."""
+        if not update:
+            return super().model_copy(deep=deep)
+        data = {**self.model_dump(mode="python", by_alias=True), **update}
+        return _validated(type(self), data, source="model_copy")
+
+    @classmethod
+    def model_construct(cls, _fields_set: Any = None, **values: Any) -> Any:
+        """Validating constructor (pydantic's model_construct would skip the rules of the gain-set format)."""
+        return _validated(cls, values, source="model_construct")
+
 
 class PmsmPlant(_Section):
     """PMSM (30): J dw/dt = -B w + 1.5 n_p psi_f i_q - T_L [SI units]."""
@@ -225,16 +239,24 @@ class GainSet(_Section):
         """SHA-256 of the canonical JSON of :meth:`normalised` (sorted keys)."""
         return gainset_sha256(self.normalised())
 
-    def with_updates(self, **changes: Any) -> "GainSet":
-        """A new validated gain set with dotted-key changes, e.g. ``{"controller.k1": 900}``."""
+    def with_updates(self, changes: "dict[str, Any] | None" = None, /, **kw: Any) -> "GainSet":
+        """A new gain set with dotted-key changes, validated like a loaded file.
+
+        ``gs.with_updates({"controller.k1": 900})`` or ``gs.with_updates(name="tuned")``
+        (a dotted key needs the dict form or ``**{...}``).  An unknown key or a value that
+        breaks a rule raises :class:`~ppmc_verify.errors.GainSetError` naming key, value, rule.
+        """
         data = self.normalised()
-        for dotted, value in changes.items():
+        for dotted, value in {**(changes or {}), **kw}.items():
             node = data
-            *path, last = dotted.split(".")
-            for key in path:
+            *path, last = str(dotted).split(".")
+            for i, key in enumerate(path):
+                if not isinstance(node.get(key), dict):
+                    where = ".".join(path[: i + 1])
+                    raise GainSetError(f"with_updates: unknown table '{where}' in key '{dotted}' (docs/gainset-format.md)")
                 node = node[key]
             node[last] = value
-        return gainset_from_dict(data)
+        return gainset_from_dict(data, source="with_updates")
 
 
 def gainset_sha256(normalised: dict[str, Any]) -> str:
@@ -351,6 +373,17 @@ def _format_error(exc: ValidationError, source: str, model: Any = None, *, field
         return f"{source}: {loc}: {msg}"
     out.update(value=_short(value), rule=msg)
     return f"{source}: {loc} = {_short(value)}: {msg}"
+
+
+def _validated(cls: Any, data: dict[str, Any], *, source: str) -> Any:
+    """``cls.model_validate(data)`` with the gain-set format's one-line GainSetError."""
+    try:
+        return cls.model_validate(data)
+    except ValidationError as exc:
+        fields: dict[str, Any] = {}
+        err = GainSetError(_format_error(exc, source, model=cls, fields=fields))
+        err.key, err.value, err.rule = fields.get("key"), fields.get("value"), fields.get("rule")
+        raise err from None
 
 
 def gainset_from_dict(data: dict[str, Any], *, source: str = "gain set") -> GainSet:
