@@ -9,22 +9,28 @@ the KKT law (24) of the QP (21), saturation, zero-order hold, the plant (30) wit
 Cells: ``{Omega0, Omega1, Omega2} x {unsat, sat+, sat-}``.  The law region is the KKT
 rule of :meth:`ppmc_verify.theory.closedloop.ClosedLoop.law` (Omega1 = {s1 <= 0},
 Omega2 = {s1 >= 0, s2 <= 0}, Omega0 = {s1 >= 0, s2 >= 0}; with sigma1 + sigma2 > 0 these
-cover the space); the saturation index says which branch of sat(.) the *applied* current
-takes (of the QP output when there is no delay, of the held previous command with a
-one-sample delay).  Cells are closed; on a common face both maps agree (the law and
+cover the space); the saturation index says which branch of sat(.) the QP output of this
+sample takes (with a computation delay the previous one is already stored saturated).  Cells are closed; on a common face both maps agree (the law and
 sat are continuous), so the map is well defined.
 
 State (the simulator's memory at the start of a period, *after* its observer update is
 due -- i.e. what the DSP holds when sample k arrives)::
 
-    z = [x1, x2, (w_meas), d_hat, (u_prev)]
+    z = [x1, x2, (w_meas), d_hat, (u_prev), (u_prev_sat)]
 
 * x1 = theta - theta_d [rad], x2 = omega - theta_d' [rad/s] of the true plant;
 * ``w_meas`` (backward-difference velocity only): the velocity error measured at this sample,
   (x1_k - x1_{k-1})/h, computed in the previous period; the observer differences it;
 * d_hat: the observer's estimate at this sample (8) (exact-hold discretisation of the
   simulator, :class:`ppmc_verify.sim.controllers.DiscreteObserver`);
-* ``u_prev`` (one-sample delay only): the command computed at the previous sample, applied now.
+* ``u_prev_sat`` (computation delay tau > 0, a fraction of the period): sat of the previous command,
+  which the plant sees over [t_k, t_k + tau h) (exact ZOH with the switch at tau h);
+* ``u_prev`` (tau > 0, observer fed the commanded current, no bound in the QP): the previous
+  command itself (the observer sees tau u_prev + (1 - tau) u_k).
+
+Observer: the simulator's recursion d_hat_k = phi d_hat_{k-1} + (1 - phi)[(w_k - w_{k-1})/h -
+(w f_k + (1 - w) f_{k-1}) - b u_obs] with (phi, w) of ``implementation.observer_discretisation``
+(:func:`ppmc_verify.sim.controllers.observer_coefficients`: euler, exact-hold, tustin).
 
 The observer update of sample k needs the measurement of sample k, so the map advances
 the plant and then updates the observer with the new measurement: ``d_hat`` in z_{k+1}
@@ -60,7 +66,7 @@ from ppmc_verify.theory.gainset import GainSet, PmsmPlant
 REGIONS = ("Omega0", "Omega1", "Omega2")
 SATURATIONS = ("unsat", "sat+", "sat-")
 VELOCITIES = ("exact", "backward_difference")
-OBSERVER_DISCRETISATIONS = ("exact-hold",)
+OBSERVER_DISCRETISATIONS = ("euler", "exact-hold", "tustin")
 
 TREATMENT = (
     "asymptotic envelope: p_i = p_i_inf, p_i' = p_i'' = 0, eps = delta1/L (sigma_i constant); reference at rest "
@@ -79,10 +85,10 @@ class SampledOptions:
 
     rate: float
     velocity: str = "exact"
-    delay_samples: int = 0
+    delay_samples: float = 0.0
     observer_current: str = "saturated"
     current_bound_in_qp: bool = False
-    observer_discretisation: str = "exact-hold"
+    observer_discretisation: str = "euler"
     inertia_mismatch: bool = True
 
     def __post_init__(self) -> None:
@@ -91,8 +97,8 @@ class SampledOptions:
         if self.velocity not in VELOCITIES:
             raise InputError(f"velocity = {self.velocity!r}: must be one of {', '.join(VELOCITIES)} "
                              "(the encoder's quantisation is not affine; its linear part is backward_difference)")
-        if self.delay_samples not in (0, 1):
-            raise InputError(f"delay = {self.delay_samples!r}: must be 0 or 1 sample")
+        if not (isinstance(self.delay_samples, (int, float)) and 0.0 <= self.delay_samples <= 1.0):
+            raise InputError(f"delay = {self.delay_samples!r}: must be a fraction of a sample, 0 <= delay <= 1")
         if self.observer_current not in ("saturated", "commanded"):
             raise InputError(f"observer_current = {self.observer_current!r}: must be 'saturated' or 'commanded'")
         if self.observer_discretisation not in OBSERVER_DISCRETISATIONS:
@@ -122,11 +128,13 @@ def options_for(gs: GainSet, *, rate: float | None = None, velocity: str | None 
     vel = imp.velocity if velocity is None else velocity
     if vel == "encoder":
         vel = "backward_difference"
-    od = observer_discretisation if observer_discretisation is not None else getattr(
-        imp, "observer_discretisation", "exact-hold")
+    od = imp.observer_discretisation if observer_discretisation is None else observer_discretisation
+    if getattr(imp, "current_loop", "ideal") != "ideal":
+        raise InputError(f"implementation.current_loop = {imp.current_loop!r}: the sampled PWA map models the "
+                         "ideal current loop only (i_q = sat(i_q*))")
     return SampledOptions(
         rate=float(gs.controller.sample_rate if rate is None else rate), velocity=vel,
-        delay_samples=imp.delay_samples if delay is None else delay,
+        delay_samples=float(imp.delay_samples if delay is None else delay),
         observer_current=imp.observer_current if observer_current is None else observer_current,
         current_bound_in_qp=imp.current_bound_in_qp if current_bound_in_qp is None else current_bound_in_qp,
         observer_discretisation=od, inertia_mismatch=True if inertia_mismatch is None else inertia_mismatch)
@@ -176,8 +184,10 @@ def state_names(opts: SampledOptions) -> tuple[str, ...]:
     if opts.velocity == "backward_difference":
         names.append("w_meas")
     names.append("d_hat")
-    if opts.delay_samples == 1:
-        names.append("u_prev")
+    if opts.delay_samples > 0:
+        if opts.observer_current == "commanded" and not opts.current_bound_in_qp:
+            names.append("u_prev")
+        names.append("u_prev_sat")
     return tuple(names)
 
 
@@ -323,7 +333,7 @@ class SampledPWA:
 
     def initial_state(self, x1: float, x2: float, d_hat: float = 0.0) -> np.ndarray:
         """z_0 as the simulator starts: measured velocity = true velocity, u_prev = 0."""
-        vals = {"x1": x1, "x2": x2, "w_meas": x2, "d_hat": d_hat, "u_prev": 0.0}
+        vals = {"x1": x1, "x2": x2, "w_meas": x2, "d_hat": d_hat, "u_prev": 0.0, "u_prev_sat": 0.0}
         return np.array([vals[s] for s in self.states])
 
     def current(self, z: np.ndarray) -> float:
@@ -400,59 +410,60 @@ def build_sampled_pwa(gs: GainSet, opts: SampledOptions | None = None, *, plant:
     s1, s2 = law("s1"), law("s2")
     u_qp = {"Omega0": law("u0"), "Omega1": law("u1"), "Omega2": law("u2")}
     region_rows = {"Omega0": [s1, s2], "Omega1": [-s1], "Omega2": [s1, -s2]}
+    tau = float(opts.delay_samples)
     if plant == "zoh":
-        Phi_p, Gam_p = zoh_plant(lp.beta_true, lp.b_true, h)
+        # exact ZOH with the held input switching at tau h: x+ = Phi(h) x + Gp u_prev_sat + Gc u_sat,
+        # Gp = Phi((1 - tau) h) Gamma(tau h), Gc = Gamma((1 - tau) h)
+        Phi_p, _ = zoh_plant(lp.beta_true, lp.b_true, h)
+        Phi_late, Gam_late = zoh_plant(lp.beta_true, lp.b_true, (1.0 - tau) * h)
+        _, Gam_early = zoh_plant(lp.beta_true, lp.b_true, tau * h)
+        Gp, Gc = Phi_late @ Gam_early, Gam_late
     elif plant == "rk4":
-        from ppmc_verify.sim.plant import PmsmPlantParameters, sample_plant
+        from ppmc_verify.sim.plant import PmsmPlantParameters, sample_plant_delayed
 
         pp = PmsmPlantParameters.from_gainset(gs if opts.inertia_mismatch else
                                               gs.with_updates(**{"plant.inertia_error": 0.0}))
-        sp = sample_plant(pp, lambda t, left=False: np.zeros(np.shape(t)), np.zeros(1), h, substeps)
-        Phi_p, Gam_p = sp.Phi, sp.Gamma
+        pm = sample_plant_delayed(pp, lambda t, left=False: np.zeros(np.shape(t)), np.zeros(1), h, substeps, tau=tau)
+        Phi_p, Gp, Gc = pm.Phi[:2, :2], pm.Gp[:2], pm.Gc[:2]
     else:
         raise InputError(f"plant = {plant!r}: must be 'zoh' or 'rk4'")
-    phi = math.exp(-lp.L * h)
+    from ppmc_verify.sim.controllers import observer_coefficients
+
+    phi, wgt = observer_coefficients(opts.observer_discretisation, lp.L, h)
     im = lp.i_max
-    delayed = opts.delay_samples == 1
+    delayed = tau > 0.0
+    zero = 0.0 * one
+    prev_sat = coord("u_prev_sat") if delayed else zero
     cells: list[Cell] = []
     sat_forms: dict[str, np.ndarray] = {}
     applied_forms: list[np.ndarray] = []
     for r in REGIONS:
         uq = u_qp[r]
-        # which quantity the saturation index refers to (module docstring)
-        sat_expr = coord("u_prev") if (delayed and not opts.current_bound_in_qp) else uq
-        sat_forms[r] = sat_expr
+        sat_forms[r] = uq  # the cell's saturation index is that of the QP output at this sample
         for s in SATURATIONS:
-            clipped = sat_expr if s == "unsat" else (im if s == "sat+" else -im) * one
+            u_sat = uq if s == "unsat" else (im if s == "sat+" else -im) * one
             rows = list(region_rows[r])
             if s == "unsat":
-                rows += [im * one - sat_expr, sat_expr + im * one]
+                rows += [im * one - uq, uq + im * one]
             elif s == "sat+":
-                rows += [sat_expr - im * one]
+                rows += [uq - im * one]
             else:
-                rows += [-im * one - sat_expr]
-            if not delayed:
-                cmd = clipped if opts.current_bound_in_qp else uq
-                u_act = cmd
-                i_app = clipped
-            elif opts.current_bound_in_qp:
-                cmd = clipped
-                u_act = coord("u_prev")
-                i_app = u_act
+                rows += [-im * one - uq]
+            cmd = u_sat if opts.current_bound_in_qp else uq  # the law with the bound returns sat(u_qp)
+            if opts.observer_current == "saturated":
+                u_obs = tau * prev_sat + (1.0 - tau) * u_sat
             else:
-                cmd = uq
-                u_act = coord("u_prev")
-                i_app = clipped
-            u_obs = i_app if opts.observer_current == "saturated" else u_act
-            x1n = Phi_p[0, 0] * x1 + Phi_p[0, 1] * x2 + Gam_p[0] * i_app
-            x2n = Phi_p[1, 0] * x1 + Phi_p[1, 1] * x2 + Gam_p[1] * i_app
+                prev_cmd = (coord("u_prev") if "u_prev" in idx else prev_sat) if delayed else zero
+                u_obs = tau * prev_cmd + (1.0 - tau) * cmd
+            x1n = Phi_p[0, 0] * x1 + Phi_p[0, 1] * x2 + Gp[0] * prev_sat + Gc[0] * u_sat
+            x2n = Phi_p[1, 0] * x1 + Phi_p[1, 1] * x2 + Gp[1] * prev_sat + Gc[1] * u_sat
             wmn = x2n if opts.velocity == "exact" else (x1n - x1) / h
             fn = -lp.beta * wmn
-            dhn = phi * dh + (1.0 - phi) * ((wmn - wm) / h - 0.5 * (fn + f) - lp.b * u_obs)
-            nxt = {"x1": x1n, "x2": x2n, "w_meas": wmn, "d_hat": dhn, "u_prev": cmd}
+            dhn = phi * dh + (1.0 - phi) * ((wmn - wm) / h - (wgt * fn + (1.0 - wgt) * f) - lp.b * u_obs)
+            nxt = {"x1": x1n, "x2": x2n, "w_meas": wmn, "d_hat": dhn, "u_prev": cmd, "u_prev_sat": u_sat}
             Phibar = np.vstack([nxt[sname] for sname in names] + [one])
             cells.append(Cell(index=len(cells), region=r, saturation=s, E=np.array(rows), Phibar=Phibar))
-            applied_forms.append(i_app)
+            applied_forms.append(prev_sat if delayed else u_sat)  # the current at t_k (right limit)
     out = SampledPWA(gainset_name=gs.name, options=opts, params=lp, states=names, cells=tuple(cells),
                      forms={"s1": s1, "s2": s2}, sat_forms=sat_forms)
     object.__setattr__(out, "_applied_forms", applied_forms)
