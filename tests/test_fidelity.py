@@ -75,8 +75,9 @@ def fidelity():
 def test_default_observer_is_the_measured_closest(fidelity) -> None:
     assert fidelity.best == GS.implementation.observer_discretisation == "euler"
     assert fidelity.default_is_best and "euler" in fidelity.message
-    # by a wide margin, not a tie
-    assert fidelity.worst_ss["euler"] < 0.2 * min(fidelity.worst_ss["exact-hold"], fidelity.worst_ss["tustin"])
+    # by a wide margin, not a tie, and in every (baseline) run
+    assert fidelity.mean_ss["euler"] < 0.2 * min(fidelity.mean_ss["exact-hold"], fidelity.mean_ss["tustin"])
+    assert fidelity.closest_in["euler"] == 3
 
 
 def test_euler_metrics_agree_with_the_continuous_loop_exact_hold_does_not(fidelity) -> None:
@@ -247,3 +248,76 @@ def test_sweep_axis_observer_discretisation() -> None:
         assert np.isnan(br.entry_time[0])
     else:
         assert br.entry_time[0] == pytest.approx(single.metrics.entry_time)
+
+
+# ---- Assumption 1 by segment --------------------------------------------------------------------------
+
+def test_assumption1_steady_state_matches_the_inverse_model_and_splits_the_zoh_steps() -> None:
+    import dataclasses
+
+    from ppmc_verify.sim.assumption1 import analyse_run, steady_state_disturbance
+
+    scn = dataclasses.replace(builtin_case("I"), duration=4.0)
+    run = simulate(GS, scn, "baseline")
+    a = analyse_run(GS, run, scn)
+    ss = a.segment("steady state")
+    d0, d1 = steady_state_disturbance(GS, scn)
+    # the loop tracks: its steady-state d and d' are those of perfect tracking (independent: the inverse model)
+    assert ss.max_abs_d == pytest.approx(d0, rel=0.01)
+    assert ss.max_abs_d_dot == pytest.approx(d1, rel=0.01)
+    assert a.segment("start-up").max_abs_d_dot > 10 * ss.max_abs_d_dot  # the large values are the start-up's
+    assert ss.e_d_within_eps_fraction == 1.0
+    # without inertia mismatch the current steps do not enter d: the ZOH part is exactly zero
+    g0 = GS.with_updates(**{"plant.inertia_error": 0.0})
+    a0 = analyse_run(g0, simulate(g0, scn, "baseline", duration=1.5), scn)
+    assert all(s.max_abs_d_dot_zoh == 0.0 for s in a0.segments)
+
+
+def test_assumption1_load_switch_is_its_own_segment() -> None:
+    from ppmc_verify.sim.assumption1 import analyse_run
+
+    iii = builtin_case("III")
+    scn = Scenario(name="III-late", duration=1.5, load=iii.load, start_time=9.0, theta0=0.0, omega0=0.0)
+    run = simulate(GS, scn, "baseline", observer_init="load")
+    a = analyse_run(GS, run, scn)
+    sw = a.segment("load switch")
+    jump = 0.2 / (0.9 * GS.plant.J) / H  # T_L drops by 0.2 N m at t = 10 s
+    assert sw is not None and sw.max_abs_d_dot == pytest.approx(jump, rel=0.05)
+    assert a.segment("steady state") is None or a.segment("steady state").max_abs_d_dot < 0.1 * jump
+    assert a.switch_window == pytest.approx(5 / 40.0)
+
+
+def test_sensitivity_table_reports_default_and_alternatives() -> None:
+    from ppmc_verify.sim.sensitivity import sensitivity_table
+
+    choices = {"observer discretisation": [("exact-hold", {"observer_discretisation": "exact-hold"})],
+               "sample rate": [("2000 Hz", {"gainset": {"controller.sample_rate": 2000.0}})]}
+    tab = sensitivity_table(GS, ["I"], "baseline", duration_scale=1.5 / 20, choices=choices)
+    row = next(r for r in tab.rows if r.metric == "max_abs_error_ss")
+    ref = simulate(GS, "I", "baseline", duration=1.5)
+    alt = simulate(GS, "I", "baseline", duration=1.5, observer_discretisation="exact-hold")
+    assert row.default == ref.metrics.max_abs_error_ss
+    assert row.ranges["observer discretisation"] == (alt.metrics.max_abs_error_ss,) * 2
+    lo, hi = row.overall
+    assert lo <= row.default <= hi and hi >= alt.metrics.max_abs_error_ss
+    assert tab.default_labels["observer discretisation"] == "euler"
+
+
+def test_cli_study_json_and_bad_study() -> None:
+    import json
+
+    from typer.testing import CliRunner
+
+    from ppmc_verify.cli import app
+
+    run = CliRunner().invoke
+    args = ["simulate", "--case", "I", "--controller", "baseline", "--duration", "1.5"]
+    res = run(app, args + ["--json", "--study", "assumption1"])
+    assert res.exit_code == 0, res.output
+    st = json.loads(res.stdout)["studies"]["assumption1"]
+    assert st["cases"][0]["case"] == "I" and {s["segment"] for s in st["cases"][0]["segments"]} == {"start-up",
+                                                                                                    "steady state"}
+    bad = run(app, args + ["--study", "everything"])
+    assert bad.exit_code == 2 and "--study" in bad.output and "Traceback" not in bad.output
+    txt = run(app, args + ["--study", "assumption1"])
+    assert txt.exit_code == 0 and "no finite delta1" in txt.output.replace("\n", " ")

@@ -146,6 +146,11 @@ def simulate_cmd(
                                "(default: from max(5/a, first entry + 1 s) to the end)."),
     current_bound_in_qp: bool = typer.Option(None, "--current-bound-in-qp/--no-current-bound-in-qp",
                                              help="Override: the current bound as a QP constraint.", show_default=False),
+    study: list[str] = typer.Option([], "--study", help="Also run a fidelity study (repeatable): fidelity (each "
+                                    "observer discretisation against the continuous-time loop), sensitivity (the "
+                                    "headline metrics under each implementation choice), assumption1 (d, d' and e_d "
+                                    "by segment, the delta0/delta1 each case implies). On the --case cases; "
+                                    "--duration scales them."),
     force: bool = FORCE_OPT,
     json_output: bool = JSON_OPT,
 ) -> None:
@@ -173,6 +178,9 @@ def simulate_cmd(
     if window is not None:
         run_opts["window"] = parse_window(window)
     cases = ["I", "II", "III"] if case.lower() == "all" else [case]
+    for st in study:
+        if st not in STUDIES:
+            raise InputError(f"--study = {st!r}: must be one of {', '.join(STUDIES)}")
     from ppmc_verify.sim.simulate import CONTROLLERS, run_cases
 
     ctrls = list(CONTROLLERS) if controller.lower() == "all" else [controller.lower()]
@@ -190,14 +198,92 @@ def simulate_cmd(
         check_writable(paths, force=force)
         for r, p in zip(res.runs, paths):
             atomic_write(p, trace_bytes(r, fmt), force=force)
+    studies = {}
+    if study:
+        with progress(show_progress(json_output), "fidelity studies", total=len(study)) as advance:
+            for st in dict.fromkeys(study):
+                studies[st] = run_study(st, gs, cases, duration)
+                advance(1)
     if json_output:
         doc = res.to_dict()
         if out is not None:
             for run, p in zip(doc["runs"], paths):
                 run["trace_file"] = str(p)
+        if studies:
+            doc["studies"] = {k: v.to_dict() for k, v in studies.items()}
         print_json(doc)
     else:
         render(res)
+        for name, r in studies.items():
+            render_study(name, r)
         if out is not None:
             console.print(f"traces written to {out}/ ({len(res.runs)} {fmt} files)")
     raise typer.Exit(EXIT_OK)
+
+
+STUDIES = ("fidelity", "sensitivity", "assumption1")
+
+
+def run_study(name: str, gs, cases: list[str], duration: float | None):
+    """One --study on ``cases`` (a --duration sets each case's run length)."""
+    from ppmc_verify.sim.scenarios import resolve_scenario
+
+    scns = [resolve_scenario(c) for c in cases]
+    durations = {s.name: duration if duration is not None else s.duration for s in scns}
+    if name == "fidelity":
+        from ppmc_verify.sim.fidelity import observer_fidelity
+
+        return observer_fidelity(gs, scns, durations=durations)
+    scale = 1.0
+    if duration is not None:  # the same length for every case: a per-case scale is not needed by these studies
+        import dataclasses
+
+        scns = [dataclasses.replace(s, duration=duration) for s in scns]
+    if name == "sensitivity":
+        from ppmc_verify.sim.sensitivity import sensitivity_table
+
+        return sensitivity_table(gs, scns, duration_scale=scale)
+    from ppmc_verify.sim.assumption1 import assumption1_analysis
+
+    return assumption1_analysis(gs, scns, duration_scale=scale)
+
+
+def _rng(v, metric: str = "") -> str:
+    lo, hi = v
+    if lo is None:
+        return "never outside" if metric == "entry_time" else "n/a"
+    return _fmt(lo) if lo == hi else f"{_fmt(lo)} .. {_fmt(hi)}"
+
+
+def render_study(name: str, r) -> None:
+    out = console
+    if name == "fidelity":
+        kv_table(out, "observer discretisation against the continuous-time loop (exact velocity, no delay)",
+                 ["case", "ctrl", "option", "max|e_s - e_c| steady [rad]", "start-up [rad]", "max|e| ss [rad]",
+                  "continuous [rad]"],
+                 [[x.case, x.controller, x.option, _fmt(x.max_distance_ss), _fmt(x.max_distance_startup),
+                   _fmt(x.max_abs_error_ss), _fmt(x.max_abs_error_ss_continuous)] for x in r.rows], head_cols=3)
+        out.print(r.message, markup=False)
+        for line in r.interpretation:
+            out.print("  " + line, markup=False)
+        return
+    if name == "sensitivity":
+        choices = list(r.choices)
+        kv_table(out, "sensitivity of the headline metrics (PPMC; one choice changed at a time; range over its "
+                 "alternatives)", ["case", "metric", "default", *choices],
+                 [[x.case, f"{x.label} [{x.unit}]", _fmt(x.default) if x.default is not None or x.metric != "entry_time"
+                   else "never outside", *(_rng(x.ranges[c], x.metric) for c in choices)] for x in r.rows], head_cols=2)
+        out.print("default: " + ", ".join(f"{k} = {v}" for k, v in r.default_labels.items()), markup=False)
+        for n in r.notes:
+            out.print("note: " + n, markup=False)
+        return
+    rows = []
+    for c in r.cases:
+        for sgm in c.segments:
+            rows.append([c.case, sgm.segment, _fmt(sgm.max_abs_d), _fmt(sgm.max_abs_d_dot), _fmt(sgm.max_abs_d_dot_smooth),
+                         _fmt(sgm.max_abs_d_dot_zoh), _fmt(sgm.max_abs_e_d), _fmt(sgm.e_d_within_eps_fraction)])
+    kv_table(out, "Assumption 1 by segment (PPMC, sampled data)", ["case", "segment", "max|d|", "max|d'|",
+             "smooth |d'|", "ZOH steps |d'|", "max|e_d|", "|e_d| <= eps frac"], rows, head_cols=2)
+    for c in r.cases:
+        out.print(c.statement, markup=False)
+    out.print(r.statement, markup=False)

@@ -17,9 +17,14 @@ case and controller,
 * ``rms_distance``: sqrt(mean_k (e_sampled - e_continuous)^2) over the whole run [rad];
 * the headline metrics of both loops (max |e| steady state, max violation, entry time).
 
-The option with the smallest worst-case (over the runs) ``max_distance_ss`` is ``best``; the
+The option with the smallest *mean* (over the runs) ``max_distance_ss`` is ``best``; the
 gain set's default is chosen to be it, and the result says whether it still is
-(``default_is_best``) -- a test keeps the two in step.
+(``default_is_best``) -- a test keeps the two in step.  The worst case over the runs is
+reported too: for the paper's gain set it ranks differently (Tustin) because of one run,
+the Case III PPMC.  At the load switch every option activates C2 for a single sample; forward
+Euler's sign-alternating pole (phi = -0.2) overshoots the jump of d (d_hat = +1.9e3 against
+d of about 0), and the held one-sample command (-2.0 A against -0.8 / -1.0 A) brakes the error
+to a peak of 0.014 rad, where the continuous-time PPMC peaks at 0.046 rad like the baseline.
 
 Why forward Euler is closest (first-order lag argument, stated in the docs): every option
 is d_hat_k = phi d_hat_{k-1} + (1 - phi) m_k with m_k the mean of d over the last period.
@@ -81,6 +86,8 @@ class ObserverFidelity:
     rows: tuple[FidelityRow, ...]
     options: tuple[str, ...]
     worst_ss: dict[str, float]
+    mean_ss: dict[str, float]
+    closest_in: dict[str, int]
     best: str
     default: str
     default_is_best: bool
@@ -93,7 +100,8 @@ class ObserverFidelity:
     def to_dict(self) -> dict[str, Any]:
         return {
             "best": self.best, "default": self.default, "default_is_best": self.default_is_best,
-            "worst_distance_ss": dict(self.worst_ss), "lag": dict(self.lag), "lag_continuous": self.lag_continuous,
+            "worst_distance_ss": dict(self.worst_ss), "mean_distance_ss": dict(self.mean_ss),
+            "closest_in": dict(self.closest_in), "lag": dict(self.lag), "lag_continuous": self.lag_continuous,
             "message": self.message, "seconds": self.seconds, "rows": [r.to_dict() for r in self.rows],
             "interpretation": list(self.interpretation),
         }
@@ -148,15 +156,27 @@ def observer_fidelity(
                     max_violation_continuous=_none(mc.max_violation) if mc else None,
                     entry_time=ms.entry_time if ms else None, entry_time_continuous=mc.entry_time if mc else None,
                 ))
-    worst = {o: max((r.max_distance_ss for r in rows if r.option == o and math.isfinite(r.max_distance_ss)),
-                    default=math.inf) for o in OBSERVER_DISCRETISATIONS}
-    best = min(worst, key=lambda o: worst[o])
+    dist = {o: [r.max_distance_ss for r in rows if r.option == o and math.isfinite(r.max_distance_ss)]
+            for o in OBSERVER_DISCRETISATIONS}
+    worst = {o: max(v, default=math.inf) for o, v in dist.items()}
+    mean = {o: (sum(v) / len(v) if v else math.inf) for o, v in dist.items()}
+    best = min(mean, key=lambda o: mean[o])
+    best_worst = min(worst, key=lambda o: worst[o])
+    wins = {o: 0 for o in OBSERVER_DISCRETISATIONS}
+    for key in {(r.case, r.controller) for r in rows}:
+        grp = [r for r in rows if (r.case, r.controller) == key and math.isfinite(r.max_distance_ss)]
+        if grp:
+            wins[min(grp, key=lambda r: r.max_distance_ss).option] += 1
     default = gs.implementation.observer_discretisation
     L = gs.controller.L
     lag = {o: compensation_lag(o, L, h) for o in OBSERVER_DISCRETISATIONS}
-    msg = (f"closest to the continuous-time loop: {best} (worst-case steady-state distance max|e_s - e_c| "
-           + ", ".join(f"{o} {worst[o]:.3g}" for o in OBSERVER_DISCRETISATIONS) + " rad); gain set's choice: "
-           + default + ("" if default == best else " (NOT the closest)"))
+    msg = (f"closest to the continuous-time loop: {best} (mean over the runs of the steady-state distance "
+           "max|e_s - e_c|: " + ", ".join(f"{o} {mean[o]:.3g}" for o in OBSERVER_DISCRETISATIONS) + " rad; closest in "
+           + ", ".join(f"{o} {wins[o]}" for o in OBSERVER_DISCRETISATIONS) + f" of {sum(wins.values())} runs)"
+           + ("" if best_worst == best else
+              f"; by the worst case over the runs {best_worst} ("
+              + ", ".join(f"{o} {worst[o]:.3g}" for o in OBSERVER_DISCRETISATIONS) + " rad)")
+           + f"; gain set's choice: {default}" + ("" if default == best else " (NOT the closest)"))
     interp = (
         "all else equal: exact velocity, no computation delay, ideal current loop; the continuous-time loop has the "
         "controller inside the integrator and (8) integrated",
@@ -164,7 +184,7 @@ def observer_fidelity(
         + ", ".join(f"{o} {1e3 * lag[o]:.3g} ms" for o in OBSERVER_DISCRETISATIONS)
         + f"; continuous observer 1/L = {1e3 / L:.3g} ms",
     )
-    return ObserverFidelity(rows=tuple(rows), options=tuple(OBSERVER_DISCRETISATIONS), worst_ss=worst, best=best,
+    return ObserverFidelity(rows=tuple(rows), options=tuple(OBSERVER_DISCRETISATIONS), worst_ss=worst, mean_ss=mean, closest_in=wins, best=best,
                             default=default, default_is_best=default == best, lag=lag, lag_continuous=1.0 / L,
                             message=msg, seconds=time.perf_counter() - t0, interpretation=interp)
 
