@@ -107,3 +107,44 @@ def check_file(path: str | Path) -> CheckResult:
 def load_json(path: str | Path) -> dict[str, Any]:
     """The parsed certificate file (strict reader); kept for the writer's ``load_certificate``."""
     return read_certificate(path)
+
+
+def bind(result: CheckResult, *, kind: str, sha256: str, what: str) -> CheckResult:
+    """``result`` with the check that the certificate is for exactly the user's gain set / system.
+
+    ``sha256`` is the hash of what the user means (``--gainset G.toml``: the normalised gain set by
+    the same rule as ``gainset_sha256``; ``--pwa SYSTEM.json``: :func:`system_sha256`).  A mismatch
+    makes the certificate invalid *for that use*, whatever its own checks say.
+    """
+    from dataclasses import replace
+
+    from ppmc_verify.checker.result import Check
+    from ppmc_verify.status import Status
+
+    ok = result.kind == kind and result.sha256 == sha256
+    if ok:
+        detail = f"the certificate is for {what} (SHA-256 {sha256})"
+    elif result.kind != kind:
+        detail = f"{what} is a {kind} input but the certificate is of kind {result.kind!r}"
+    else:
+        detail = (f"the certificate is for {result.subject} (SHA-256 {str(result.sha256)[:16]}...), not for {what} "
+                  f"(SHA-256 {sha256[:16]}...)")
+    checks = [*result.checks, Check("binding", ok, detail)]
+    if ok:
+        return replace(result, checks=checks)
+    if not result.success:  # keep the first failure, add the binding check
+        return replace(result, checks=checks)
+    return replace(result, status=Status.FAILS, checks=checks, message=f"invalid: binding: {detail}", failing="binding",
+                   min_eigenvalue=None, witness=None)
+
+
+def system_file_sha256(path: str | Path) -> tuple[str, str]:
+    """(canonical SHA-256, name) of a ``ppmc-verify/pwa`` system file, read strictly by the checker."""
+    from ppmc_verify.checker.system import pwa_system, system_sha256
+
+    data = read_json(path, "system")
+    try:
+        sysx = pwa_system(data)
+    except CertificateFormatError as exc:
+        raise CertificateFormatError(f"{safe(path)}: {exc}") from None
+    return system_sha256(sysx), sysx.name

@@ -142,22 +142,43 @@ def _print_validation(block: dict) -> None:
 @app.command("check-cert")
 def check_cert(
     file: Path = typer.Argument(..., help="Certificate JSON file.", show_default=False),
+    gainset_file: Path | None = typer.Option(
+        None, "--gainset", help="Require the certificate to be for exactly this gain set (TOML); else exit 1.",
+        show_default=False),
+    pwa_file: Path | None = typer.Option(
+        None, "--pwa", help="Require the certificate to be for exactly this PWA system (JSON); else exit 1.",
+        show_default=False),
     simulate: bool = typer.Option(
-        False, "--simulate", help="Also re-run the validation by simulation (needs the simulation stage)."
+        False, "--simulate", help="Also re-run the validation by simulation (needs the simulation stage); it uses "
+        "the ultimate bound recomputed from the verified variables, never the stored one."
     ),
     json_output: bool = JSON_OPT,
 ) -> None:
     """Exact, independent check of a certificate (no solver; matrices re-derived from the file).
 
-    The stored validation block (simulation evidence) is shown; it is not part of the exact
-    check.  With --simulate the validation is re-run; a run where certificate and simulation
-    disagree then makes the exit code 1.  Exit 0: valid; 1: invalid (names the first failing
-    inequality); 2: unreadable or malformed.
+    The verdict line names what was checked: the gains (or the system) and the SHA-256.  With
+    --gainset / --pwa the certificate must be for exactly that input.  The stored validation
+    block (simulation evidence) is shown labelled "stored, not re-checked"; with --simulate the
+    validation is re-run and a disagreement makes the exit code 1.  Exit 0: valid; 1: invalid
+    (names the first failing check); 2: unreadable, malformed or beyond the documented limits.
     """
+    from ppmc_verify.checker.dispatch import bind, system_file_sha256
+    from ppmc_verify.checker.parse import safe
+    from ppmc_verify.checker.ppmc import gainset_sha256, gains_text
     from ppmc_verify.errors import PpmcError
 
+    if gainset_file is not None and pwa_file is not None:
+        raise typer.BadParameter("give --gainset or --pwa, not both")
     try:
         data, res = check_path(file)  # the file is read once
+        if gainset_file is not None:
+            gs = load(gainset_file)
+            norm = gs.normalised()
+            res = bind(res, kind="ppmc", sha256=gainset_sha256(norm),
+                       what=f"{safe(gainset_file)} ({gains_text(norm)})")
+        elif pwa_file is not None:
+            sha, sname = system_file_sha256(pwa_file)
+            res = bind(res, kind="pwa", sha256=sha, what=f"{safe(pwa_file)} (system {safe(sname)!r})")
     except PpmcError as exc:
         if json_output:
             print_json({"valid": False, "verdict": "malformed", "status": "not established", "message": str(exc)})
@@ -169,30 +190,59 @@ def check_cert(
     stored = data.get("validation") if isinstance(data.get("validation"), dict) else None
     rerun = None
     if simulate and res.success:
-        from ppmc_verify.certificate.format import load_certificate
         from ppmc_verify.sim.validate import validate_certificate
 
-        rerun = validate_certificate(load_certificate(file)).to_dict()
+        rerun = validate_certificate(verified_for_simulation(data)).to_dict()
     failed_rerun = rerun is not None and rerun.get("status") == "fails"
     code = EXIT_OK if res.success and not failed_rerun else EXIT_FAIL
+    verdict = f"{res.message} -- {res.subject}, SHA-256 {res.sha256}"
     if json_output:
-        data = res.to_dict()
-        data["validation"] = None if stored is None else {k: v for k, v in stored.items() if k != "runs"}
-        data["validation_rerun"] = None if rerun is None else {k: v for k, v in rerun.items() if k != "runs"}
-        print_json(data)
+        out = res.to_dict()
+        out["verdict_line"] = verdict
+        out["validation"] = None if stored is None else {k: v for k, v in stored.items() if k != "runs"} | {
+            "rechecked": False, "label": "stored, not re-checked"}
+        out["validation_rerun"] = None if rerun is None else {k: v for k, v in rerun.items() if k != "runs"}
+        print_json(out)
         raise typer.Exit(code)
     for c in res.checks:
         mark = "ok  " if c.passed else "FAIL"
         console.print(f"{mark} {c.name}: {c.detail}", markup=False, soft_wrap=True)
     for note in res.notes:
         console.print(f"note: {note}", markup=False, soft_wrap=True)
-    console.print(res.message, markup=False, soft_wrap=True)
+    if res.success:
+        console.print(f"valid covers: {res.covers}", markup=False, soft_wrap=True)
     if stored is not None:
-        console.print("stored (not part of the exact check):", markup=False)
+        console.print("validation by simulation (stored, not re-checked):", markup=False)
         _print_validation(stored)
     elif res.success:
         console.print("no validation block stored (certify --no-validate, or a PWA certificate)", markup=False)
     if rerun is not None:
-        console.print("re-run now:", markup=False)
+        console.print("validation by simulation, re-run now:", markup=False)
         _print_validation(rerun)
+    console.print(verdict, markup=False, soft_wrap=True)  # the verdict is the last line
     raise typer.Exit(code)
+
+
+def verified_for_simulation(data: dict) -> "Certificate":
+    """The certificate for ``--simulate``: every derived number recomputed from the verified variables.
+
+    Only the exactly verified parts of ``data`` are kept (gain set, variant, variables, margins);
+    the ultimate-bound level and eps_inf are recomputed here (eps_inf = delta1 / L of the checked
+    gain set), and the stored validation block is dropped -- a file cannot switch the V check
+    off by storing a huge level.
+    """
+    from ppmc_verify.certificate.format import Certificate
+    from ppmc_verify.certificate.lyapunov import ultimate_bound
+    from ppmc_verify.theory.gainset import gainset_from_dict
+
+    keep = {k: data[k] for k in ("format", "version", "kind", "gainset", "gainset_sha256", "variant", "multipliers",
+                                 "variables", "margins") if k in data}
+    keep["ultimate_bound"] = None
+    cert = Certificate(keep)
+    if keep.get("kind") == "ppmc":
+        gs = gainset_from_dict(keep["gainset"], source="certificate gainset")
+        try:
+            keep["ultimate_bound"] = ultimate_bound(cert, gs.disturbance.delta1 / gs.controller.L)
+        except (ArithmeticError, ValueError) as exc:
+            keep["ultimate_bound"] = {"error": f"not computed: {exc}"}
+    return cert
