@@ -311,11 +311,13 @@ def test_merged_rates_a_equals_L() -> None:
     row = check_conditions(model, fixes=False).row("(17)", 1)
     assert row.worst_t == 0.0 and row.status is Status.HOLDS
     assert row.margin == pytest.approx(2.0)
-    # delta0 = 3: g = -5 e^{-3t} + 5, margin exactly 0 at t = 0: within rounding, not established
+    # delta0 = 3: g = -5 e^{-3t} + 5, margin exactly 0 at t = 0: the float decision cannot tell (within
+    # rounding), the validated one proves ">= 0" (g(0) = 0 exactly, g increasing) with the enclosure [0, 0]
     model0 = dataclasses.replace(model, delta0=3.0)
     row0 = check_conditions(model0, fixes=False).row("(17)", 1)
     assert row0.worst_t == 0.0 and abs(row0.margin) < 1e-12
-    assert row0.status is Status.NOT_ESTABLISHED
+    assert decide(model0.sigma1, strict=False)[0] is Status.NOT_ESTABLISHED
+    assert row0.status is Status.HOLDS and row0.proof == "proved" and row0.infimum_enclosure == ("0", "0")
     out = check_conditions_batch(batch_params([model, model0]))
     assert out["margin_17_1"] == pytest.approx([2.0, 0.0], abs=1e-12)
     assert list(out["holds_17_1"]) == [True, False] and list(out["fails_17_1"]) == [False, False]

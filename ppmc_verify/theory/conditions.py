@@ -51,6 +51,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from fractions import Fraction
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -94,8 +95,9 @@ INTERPRETATION: tuple[str, ...] = (
     "Every 'for all t >= 0' is decided exactly over [0, inf) by root isolation of sums of exponentials, "
     "not on a time grid (design note 2); worst t = inf means the infimum is the limit as t -> inf "
     "(approached, not attained).",
-    "(17) and sigma-sum are non-strict (>=), (28) and the initial conditions are strict (>); "
-    "a margin within floating-point rounding of 0 is 'not established'.",
+    "(17) and sigma-sum are non-strict (>=), (28) and the initial conditions are strict (>). Each verdict is "
+    "validated: ball arithmetic encloses the infimum ('proved' needs its lower end >= 0, > 0 for strict; "
+    "'refuted' a witness t enclosed below 0), raising the precision up to 384 bits before 'not established'.",
     "m is the smallest admissible value m = 4 lambda_max(P_G) sqrt((l1 l2 - k1)^2 + (l1 + l2 - k2)^2), "
     "P_G from G^T P_G + P_G G = -I (design note 3).",
     "The initial-condition rows (h1, h2, phi1, psi1 > 0 at t = 0) do not enter the verdict: x(0) outside "
@@ -336,6 +338,18 @@ class ConditionResult:
     in_verdict: bool = True
     detail: str = ""
     fix: dict[str, float | None] | None = None
+    proof: str | None = None
+    """"proved" | "refuted" | "not established"; None: derived from ``status`` (exact rows, e.g. (29))."""
+    infimum_enclosure: tuple[str, str] | None = None
+    """[lo, hi] (decimal strings, rounded outward) enclosing inf over t of lhs - rhs, rigorously."""
+    witness_t: str | None = None
+    """For a refuted for-all-t row: a t [s] (decimal) where lhs - rhs is enclosed below 0."""
+
+    @property
+    def proof_word(self) -> str:
+        if self.proof is not None:
+            return self.proof
+        return {Status.HOLDS: "proved", Status.FAILS: "refuted"}.get(self.status, "not established")
 
     @property
     def holds(self) -> bool:
@@ -363,6 +377,9 @@ class ConditionResult:
             "strict": self.strict,
             "in_verdict": self.in_verdict,
             "fix": self.fix,
+            "proof": self.proof_word,
+            "infimum_enclosure": None if self.infimum_enclosure is None else list(self.infimum_enclosure),
+            "witness_t": self.witness_t,
         }
 
 
@@ -418,6 +435,8 @@ class ConditionsReport:
     degenerate: bool = False
     kappa_P_G: float = 1.0
     """Condition number lambda_max / lambda_min of P_G (informational, see :attr:`m_level_set`)."""
+    m_enclosure: tuple[str, str] | None = None
+    """[lo, hi] of m from the exact rational P_G (decimal strings rounded outward); ``m`` is python-control's."""
 
     @property
     def m_level_set(self) -> float:
@@ -487,6 +506,7 @@ class ConditionsReport:
             "degenerate_remark_1": self.degenerate,
             "kappa_P_G": self.kappa_P_G,
             "m_level_set": self.m_level_set,
+            "m_enclosure": None if self.m_enclosure is None else list(self.m_enclosure),
             "theorems": self.theorems(),
             "interpretation": list(self.interpretation),
         }
@@ -654,10 +674,26 @@ def _fixes(model: Model, key: tuple[str, int | None], m: float) -> tuple[dict[st
     return fix, text
 
 
+_RIG_KEY = {("(17)", 1): "17_1", ("(17)", 2): "17_2", ("sigma-sum", None): "sigma", ("(28)", 1): "28_1", ("(28)", 2): "28_2"}
+
+
+def _proof_fields(p: Any) -> dict[str, Any]:
+    """The JSON-facing fields of a rigorous proof (:class:`ppmc_verify.theory.rigorous.Proof`)."""
+    from ppmc_verify.theory.rigorous import dec
+
+    return {"proof": p.proof, "infimum_enclosure": (dec(p.lo, "down"), dec(p.hi, "up")),
+            "witness_t": dec(p.witness_t, "near") if p.witness_t is not None else None}
+
+
 def _condition_row(model: Model, key: tuple[str, int | None], m: float, with_fixes: bool) -> ConditionResult:
+    """One for-all-t row: the verdict from the validated decision, the float infimum for the numbers shown."""
+    from ppmc_verify.theory.rigorous import dec, prove_condition
+
     s = _spec(model, key, m)
     f = s.lhs - s.rhs
-    status, inf = decide(f, strict=s.strict)
+    float_status, inf = decide(f, strict=s.strict)
+    proof = prove_condition(model, _RIG_KEY[key])
+    status = proof.status
     if inf.attained:
         t = inf.t
         value, required = float(s.lhs(t)), float(s.rhs(t))
@@ -675,15 +711,22 @@ def _condition_row(model: Model, key: tuple[str, int | None], m: float, with_fix
     )
     if s.equation == "(28)":
         detail += f"; smallest admissible m = {m:.6g}"
+    detail += (f"; {proof.proof} (ball arithmetic, {proof.bits} bits): inf in [{dec(proof.lo, 'down', 8)}, "
+               f"{dec(proof.hi, 'up', 8)}]")
+    if proof.witness_t is not None:
+        detail += f", witness t = {dec(proof.witness_t, 'near', 10)} s"
     if status is Status.NOT_ESTABLISHED:
-        detail += f"; |margin| <= rounding tolerance {inf.tolerance:.3g}: not decided"
+        detail += f" ({proof.reason} at the precision limit)"
+    if float_status is not status and float_status is not Status.NOT_ESTABLISHED:  # pragma: no cover - float slip
+        detail += f"; the float evaluation said {float_status.value}, overruled by the validated decision"
     fix = None
     if with_fixes and status is Status.FAILS:
         fix, text = _fixes(model, key, m)
-        detail += f"; fails by {-margin:.6g}; {text}"
+        detail += f"; fails by {-margin:.6g}; {text} (float bisection, not proved)"
     return ConditionResult(
         equation=s.equation, i=s.i, name=s.name, status=status, worst_t=t, value=value, required=required,
         margin=margin, relative_margin=rel, strict=s.strict, in_verdict=True, detail=detail, fix=fix,
+        **_proof_fields(proof),
     )
 
 
@@ -696,8 +739,26 @@ def initial_values(model: Model) -> dict[str, float]:
     return barrier_values(model, float(model.x0[0]), float(model.x0[1]), 0.0)
 
 
+def exact_initial_values(model: Model) -> dict[str, Fraction]:
+    """h1(0), h2(0), phi1(0), psi1(0) of (12)-(13) in exact rationals of model.x0 and (7)'s numbers."""
+    x1, x2 = (Fraction(float(v)) for v in model.x0)
+    p1, p2 = model.p1, model.p2
+    h1 = x1 + Fraction(p1.p0) + Fraction(p1.p_inf)
+    h2 = Fraction(p2.p0) + Fraction(p2.p_inf) - x1
+    l1 = Fraction(model.l1)
+    return {"h1(0)": h1, "h2(0)": h2, "phi1(0)": x2 - Fraction(p1.a) * Fraction(p1.p0) + l1 * h1,
+            "psi1(0)": -Fraction(p2.a) * Fraction(p2.p0) - x2 + l1 * h2}
+
+
+def _dec(q: Fraction, direction: str) -> str:
+    from ppmc_verify.theory.rigorous import dec
+
+    return dec(q, direction) or "0"
+
+
 def _initial_rows(model: Model) -> tuple[ConditionResult, ...]:
     vals = initial_values(model)
+    exact = exact_initial_values(model)
     inside = x0_in_C_bar(model)  # Theorem 1's hypothesis, strict (the one rule, theory/cbar.py)
     note = (
         "x(0) lies in C-bar: Theorem 1 applies from the initial state"
@@ -709,11 +770,15 @@ def _initial_rows(model: Model) -> tuple[ConditionResult, ...]:
     for name, v in vals.items():
         i = 1 if name in ("h1(0)", "phi1(0)") else 2
         status = Status.HOLDS if value_ok(v) else Status.FAILS
+        q = exact[name]  # the same value in exact rationals of the numbers given: the proof
+        # the float rule (theory/cbar.py) and the exact value can differ only within rounding of 0
+        proof = ("proved" if q > 0 else "refuted") if (q > 0) == (status is Status.HOLDS) else "not established"
         rows.append(
             ConditionResult(
                 equation="initial", i=i, name=f"{name} > 0",
                 status=status, worst_t=0.0, value=v, required=0.0, margin=v, relative_margin=None, strict=True,
                 in_verdict=False, detail=f"{name} = {v:.6g} at x(0) = ({model.x0[0]:.6g}, {model.x0[1]:.6g}); {note}",
+                proof=proof, infimum_enclosure=(_dec(q, "down"), _dec(q, "up")),
             )
         )
     return tuple(rows)
@@ -742,6 +807,7 @@ def check_conditions(model: Model | GainSet, *, fixes: bool = True) -> Condition
     eig = np.linalg.eigvalsh(P)
     lam = float(np.max(eig))
     kappa = float(np.max(eig) / np.min(eig))
+    m_enc = _m_cross_check(model, m)
     rows: list[ConditionResult] = [_condition_row(model, k, m, fixes) for k in _KEYS[:3]]
     init = _initial_rows(model)
     rows.extend(init)
@@ -765,8 +831,19 @@ def check_conditions(model: Model | GainSet, *, fixes: bool = True) -> Condition
     return ConditionsReport(
         gainset=model.name, rows=rows_t, m=m, lambda_max_P_G=lam, P_G=tuple(tuple(float(v) for v in r) for r in P),
         x0=(float(model.x0[0]), float(model.x0[1])), x0_in_C_bar=inside, status=status, message=message,
-        interpretation=notes, degenerate=model.degenerate, kappa_P_G=kappa,
+        interpretation=notes, degenerate=model.degenerate, kappa_P_G=kappa, m_enclosure=m_enc,
     )
+
+
+def _m_cross_check(model: Model, m: float) -> tuple[str, str]:
+    """m enclosed from the exact P_G; python-control's float m must agree with it (a cross-check)."""
+    from ppmc_verify.theory.rigorous import dec, m_enclosure
+
+    lo, hi = m_enclosure(model)
+    if not (float(lo) * (1 - 1e-9) - 1e-300 <= m <= float(hi) * (1 + 1e-9) + 1e-300):
+        raise SolverError(f"lyap cross-check: python-control gives m = {m!r}, the exact P_G gives m in "
+                          f"[{float(lo)!r}, {float(hi)!r}]")
+    return dec(lo, "down") or "0", dec(hi, "up") or "0"
 
 
 # --------------------------------------------------------------------------- vectorised path
