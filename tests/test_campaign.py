@@ -84,7 +84,6 @@ def test_summary_of_a_constructed_table():
 
 
 def test_small_campaign_counts_equal_direct_simulations(tmp_path):
-    pytest.importorskip("ppmc_verify.sim.simulate")
     from ppmc_verify.sim.scenarios import BUILTIN_CASES, LoadProfile
     from ppmc_verify.sim.simulate import simulate
 
@@ -131,7 +130,6 @@ def test_default_campaign_spec_is_inside_the_envelope():
 
 
 def test_cli_default_campaign_json(tmp_path):
-    pytest.importorskip("ppmc_verify.sim.simulate")
     out = tmp_path / "camp.csv"
     r = CliRunner().invoke(app, ["sweep", "--campaign", "--samples", "2", "--out", str(out), "--workers", "1", "--json"])
     assert r.exit_code == 0, r.stderr
@@ -157,7 +155,6 @@ def test_min_envelope_margin_by_hand():
 
 
 def test_cli_campaign_spec_text_output(tmp_path):
-    pytest.importorskip("ppmc_verify.sim.simulate")
     spec = tmp_path / "camp.toml"
     spec.write_text(CAMPAIGN)
     r = CliRunner().invoke(app, ["sweep", str(spec), "--out", str(tmp_path / "c.csv"), "--workers", "1"])

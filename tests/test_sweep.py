@@ -401,7 +401,7 @@ delta0 = { list = [100, 8000] }
 
 
 def test_conditions_sweep_equals_check_conditions(tmp_path):
-    conditions = pytest.importorskip("ppmc_verify.theory.conditions")
+    import ppmc_verify.theory.conditions as conditions
     from ppmc_verify.status import Status
 
     spec = S.loads_sweep_spec(STAGE_GRID)
@@ -427,7 +427,6 @@ def test_conditions_sweep_equals_check_conditions(tmp_path):
 
 
 def test_conditions_block_size_does_not_change_results(tmp_path):
-    pytest.importorskip("ppmc_verify.theory.conditions")
     a = S.loads_sweep_spec(STAGE_GRID)
     b = S.loads_sweep_spec(STAGE_GRID + "\n")
     object.__setattr__(b, "chunk_size", 1)  # one point per numpy pass
@@ -503,7 +502,7 @@ duration = 1.0
 
 
 def test_simulation_sweep_equals_simulate_per_point(tmp_path):
-    simulate_mod = pytest.importorskip("ppmc_verify.sim.simulate")
+    import ppmc_verify.sim.simulate as simulate_mod
     from ppmc_verify.sim.scenarios import BUILTIN_CASES, LoadProfile
     import dataclasses
 
@@ -522,7 +521,6 @@ def test_simulation_sweep_equals_simulate_per_point(tmp_path):
 
 
 def test_real_conditions_sweep_interrupted_and_resumed(monkeypatch, tmp_path):
-    pytest.importorskip("ppmc_verify.theory.conditions")
     calls: list[int] = []
 
     def counting(spec):
@@ -570,7 +568,7 @@ duration = 1.2
 
 
 def test_batched_simulation_sweep_matches_single_variant_batches_and_simulate(tmp_path):
-    sim = pytest.importorskip("ppmc_verify.sim.simulate")
+    import ppmc_verify.sim.simulate as sim
     if not hasattr(sim, "simulate_batch"):
         pytest.skip("simulate_batch not available")
     import dataclasses
@@ -604,7 +602,6 @@ def test_batched_simulation_sweep_matches_single_variant_batches_and_simulate(tm
 def test_cli_scheduler_on_a_2_process_dask_cluster_equals_local(tmp_path):
     """Real worker processes (the spec, the tasks and the rows cross process boundaries)."""
     distributed = pytest.importorskip("distributed")
-    pytest.importorskip("ppmc_verify.theory.conditions")
     spec_path = tmp_path / "s.toml"
     spec_path.write_text(STAGE_GRID.replace('compute = ["conditions"]', 'compute = ["conditions"]\nchunk_size = 7'))
     r = CliRunner().invoke(app, ["sweep", str(spec_path), "--out", str(tmp_path / "local.csv"), "--workers", "2"])

@@ -15,6 +15,7 @@ from ppmc_verify.errors import InputError, PpmcError
 from ppmc_verify.theory.gainset import GainSet
 from ppmc_verify.sweep.points import Point, scenario_values
 from ppmc_verify.sweep.spec import LOAD_DEFAULTS, SweepSpec
+from ppmc_verify.verdicts import ADMISSIBLE
 
 
 @dataclass(frozen=True)
@@ -79,22 +80,6 @@ COND_KEYS = ("17_1", "17_2", "sigma", "28_1", "28_2")
 _COND_EQ = {"17_1": ("(17)", 1), "17_2": ("(17)", 2), "sigma": ("sigma-sum", None), "28_1": ("(28)", 1), "28_2": ("(28)", 2)}
 
 
-def _x0_in_C_bar(model: Any) -> bool:
-    """h1(0), h2(0) of (12) and phi1(0), psi1(0) of (13) all > 0 at x(0).
-
-    The closed form of :func:`ppmc_verify.theory.conditions.initial_values` with
-    p(0) = p0 + p_inf and p'(0) = -a p0 of (7) (its ExpSum path costs a third of a
-    conditions sweep); the tests compare it with ``check_conditions``.
-    """
-    x1, x2 = model.x0
-    p1, p2 = model.p1, model.p2
-    h1 = x1 + (p1.p0 + p1.p_inf)
-    h2 = (p2.p0 + p2.p_inf) - x1
-    phi1 = x2 - p1.a * p1.p0 + model.l1 * h1
-    psi1 = -p2.a * p2.p0 - x2 + model.l1 * h2
-    return bool(h1 > 0.0 and h2 > 0.0 and phi1 > 0.0 and psi1 > 0.0)
-
-
 def conditions_evaluator(spec: SweepSpec) -> Evaluator:
     """Theorem 1/2 verdicts and margins, vectorised over the block (one numpy pass).
 
@@ -107,6 +92,7 @@ def conditions_evaluator(spec: SweepSpec) -> Evaluator:
     of lhs - rhs), ``cond.worst_t_c`` [s] (inf: the limit t -> inf).
     """
     try:
+        from ppmc_verify.theory.cbar import x0_in_C_bar
         from ppmc_verify.theory.conditions import batch_params, check_conditions_batch
         from ppmc_verify.theory.model import build_model
     except ImportError as exc:  # pragma: no cover - the stage is part of the package
@@ -125,7 +111,7 @@ def conditions_evaluator(spec: SweepSpec) -> Evaluator:
                 "cond.theorem1": bool(out["theorem1"][j]),
                 "cond.m": float(out["m"][j]),
                 # h1, h2, phi1, psi1 > 0 at t = 0: Theorem 1 applies from x(0) (not part of the verdict)
-                "cond.x0_in_C_bar": _x0_in_C_bar(model),
+                "cond.x0_in_C_bar": x0_in_C_bar(model),  # the one rule (theory/cbar.py)
             }
             for c in COND_KEYS:
                 h, f = bool(out[f"holds_{c}"][j]), bool(out[f"fails_{c}"][j])
@@ -139,7 +125,7 @@ def conditions_evaluator(spec: SweepSpec) -> Evaluator:
     return Evaluator("conditions", tuple(cols), evaluate, maps)
 
 
-LMI_DEFAULT_VARIANTS = ("restricted-jr", "restricted-pd")
+LMI_DEFAULT_VARIANTS = ADMISSIBLE  # the variants that establish (29) (ppmc_verify.verdicts)
 
 
 def _lmi_variants(spec: SweepSpec) -> tuple[str, ...]:
@@ -185,8 +171,9 @@ def lmi_evaluator(spec: SweepSpec) -> Evaluator:
     process and re-used.  ``[lmi].diagnose = true`` also searches infeasibility
     evidence (slower; turns "not established" into "fails" where it finds it).
 
-    Columns: ``lmi.certified`` (some variant HOLDS: a certificate found *and*
-    passed the exact rational check), ``lmi.variant`` (the first such), per
+    Columns: ``lmi.certified`` ((29) holds by :func:`ppmc_verify.verdicts.lmi_29`: an
+    admissible variant HOLDS -- a certificate found *and* passed the exact rational
+    check; literal and common never count), ``lmi.variant`` (the first such), per
     variant v ``lmi.status_v``, ``lmi.margin_v`` (the smallest stated margin of
     the certificate, original coordinates; empty without a certificate) and
     ``lmi.max_margin_scaled_v`` (the solver's phase-1 maximal margin of the scaled,
@@ -197,6 +184,7 @@ def lmi_evaluator(spec: SweepSpec) -> Evaluator:
     try:
         from ppmc_verify.lmi import synthesize_ppmc
         from ppmc_verify.theory.model import build_model
+        from ppmc_verify.verdicts import lmi_29
     except ImportError as exc:  # pragma: no cover
         raise _missing_stage("lmi", "lmi", exc) from None
     variants = _lmi_variants(spec)
@@ -216,6 +204,7 @@ def lmi_evaluator(spec: SweepSpec) -> Evaluator:
             model = build_model(gs)
             row: dict[str, Any] = {"lmi.certified": False, "lmi.variant": ""}
             details: list[str] = []
+            results = {}
             for v in variants:
                 # The compiled problems are shared by the threads of a process (Dask workers with
                 # several threads): cvxpy Parameters are not thread-safe, so one solve at a time.
@@ -223,14 +212,15 @@ def lmi_evaluator(spec: SweepSpec) -> Evaluator:
                     warnings.simplefilter("ignore")  # cvxpy's "inaccurate" warning: the status says it
                     _fresh_solver_state()
                     res = synthesize_ppmc(model, v, diagnose=diagnose)
+                results[v] = res
                 row[f"lmi.status_{v}"] = res.status.value
                 # a margin only where there is a certificate (original coordinates, exactly checked)
                 row[f"lmi.margin_{v}"] = res.margin if res.success else None
                 row[f"lmi.max_margin_scaled_{v}"] = res.solver.get("max_margin_scaled")
-                if res.success and not row["lmi.certified"]:
-                    row["lmi.certified"], row["lmi.variant"] = True, v
                 if not res.success:
                     details.append(f"{v}: {res.message}")
+            row["lmi.certified"] = lmi_29(results).holds  # the verdicts' rule for (29)
+            row["lmi.variant"] = next((v for v in variants if v in ADMISSIBLE and results[v].success), "")
             row["lmi.detail"] = "; ".join(details)
             rows.append(row)
         return rows

@@ -1,0 +1,34 @@
+"""docs/api.md: every ``python`` block runs, in order, in one namespace (the examples stay true)."""
+
+from __future__ import annotations
+
+import os
+import re
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _blocks() -> list[str]:
+    text = (ROOT / "docs" / "api.md").read_text(encoding="utf-8")
+    return re.findall(r"```python\n(.*?)```", text, flags=re.S)
+
+
+def test_api_doc_has_an_example_per_task() -> None:
+    code = "\n".join(_blocks())
+    for needle in ("load_gainset", "with_updates", "check_conditions", "run_check", "derive()", "certify(",
+                   "check_file", "simulate(", "build_report"):
+        assert needle in code, needle
+
+
+def test_api_doc_examples_run(capsys) -> None:
+    ns: dict = {}
+    cwd = os.getcwd()
+    os.chdir(ROOT)  # the examples use repository-relative paths (examples/paper-pmsm.toml)
+    try:
+        for i, block in enumerate(_blocks()):
+            exec(compile(block, f"docs/api.md block {i + 1}", "exec"), ns)  # our own documentation, not user text
+    finally:
+        os.chdir(cwd)
+    out = capsys.readouterr().out
+    assert "Input should be greater than 0" in out  # the refused k1 = -5
