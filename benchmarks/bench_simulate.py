@@ -27,14 +27,14 @@ from ppmc_verify.sim.simulate import model_for, simulate, simulate_batch
 
 def naive_qp_loop(gs, case: str, steps: int) -> tuple[float, np.ndarray]:
     """Seconds per sample of a per-step cvxpy QP loop, and its e trace (for a sanity check)."""
-    scn = builtin_case(case)
+    scn = builtin_case(case).resolved_for(gs)
     gsc = scn.gainset_for(gs)
     m = model_for(gs, scn)
     p = PmsmPlantParameters.from_gainset(gsc)
     h = 1.0 / gsc.controller.sample_rate
     t = np.arange(steps + 1) * h
     sp = sample_plant(p, scn.load, t[:-1], h, 10)
-    obs = DiscreteObserver(m.L, h, p.b)
+    obs = DiscreteObserver(m.L, h, p.b, discretisation=gsc.implementation.observer_discretisation)
     x = np.array([scn.theta0, scn.omega0])
     es = []
     t0 = time.perf_counter()
@@ -63,6 +63,26 @@ def naive_qp_loop(gs, case: str, steps: int) -> tuple[float, np.ndarray]:
         if k < steps:
             x = sp.Phi @ x + sp.Gamma * i + sp.F[k]
     return (time.perf_counter() - t0) / (steps + 1), np.array(es)
+
+
+def naive_plant_seconds_per_sample(gs, steps: int) -> float:
+    """Seconds per sample to integrate the plant (30) over one period with scipy's solve_ivp (held current)."""
+    from scipy.integrate import solve_ivp
+
+    p = PmsmPlantParameters.from_gainset(gs)
+    scn = builtin_case("III")
+    h = 1.0 / gs.controller.sample_rate
+    x = np.array([0.0, 0.0])
+    t0 = time.perf_counter()
+    for k in range(steps):
+        tk = k * h
+
+        def rhs(t, y):
+            T = float(scn.load(np.array([t]))[0])
+            return [y[1], -p.friction_true * y[1] + p.b_true * 1.0 - T / p.J_true]
+
+        x = solve_ivp(rhs, (tk, tk + h), x, rtol=1e-10, atol=1e-12).y[:, -1]
+    return (time.perf_counter() - t0) / steps
 
 
 def main() -> None:
@@ -96,6 +116,31 @@ def main() -> None:
         assert len(r.t) == 20001
         print(f"| one 20 s run (20,000 samples), Case III, {ctrl} | {best:.3f} s | {naive_run:.1f} s | "
               f"{naive_run / best:.0f} x |")
+    # the fidelity options (issue 14): same run with each; the plant map with a split period or a current state
+    # against a naive plant integration (scipy solve_ivp per period, rtol 1e-10) of the same held inputs
+    ref_e = simulate(gs, "III", "ppmc", duration=0.2).e
+    per_naive = naive_plant_seconds_per_sample(gs, 200)
+    for label, kw in (("euler (default)", {}), ("exact-hold", {"observer_discretisation": "exact-hold"}),
+                      ("delay 0.5 sample", {"delay_samples": 0.5}),
+                      ("first-order current loop 1e-4 s", {"current_loop": "first-order", "current_loop_tau": 1e-4})):
+        t0 = time.perf_counter()
+        r = simulate(gs, "III", "ppmc", **kw)
+        tt = time.perf_counter() - t0
+        print(f"| one 20 s run, Case III, PPMC, {label} | {tt:.3f} s | plant by solve_ivp per period: "
+              f"{per_naive * 20001:.1f} s | {per_naive * 20001 / tt:.0f} x |")
+    assert ref_e.size == 201
+    if not args.quick:
+        from ppmc_verify.sim.assumption1 import assumption1_analysis
+        from ppmc_verify.sim.fidelity import observer_fidelity
+        from ppmc_verify.sim.sensitivity import sensitivity_table
+
+        for label, fn in (("observer fidelity study (Cases I-III x baseline, PPMC; 6 continuous + 18 sampled 20 s runs)",
+                           lambda: observer_fidelity(gs)),
+                          ("sensitivity table (Cases I-III, PPMC, 10 runs each)", lambda: sensitivity_table(gs)),
+                          ("Assumption 1 by segment (Cases I-III, PPMC)", lambda: assumption1_analysis(gs))):
+            t0 = time.perf_counter()
+            fn()
+            print(f"| {label} | {time.perf_counter() - t0:.1f} s | - | - |")
     rng = np.random.default_rng(5)
     variants = {"plant.inertia_error": rng.uniform(-0.3, 0.3, nvar), "load_scale": rng.uniform(0.5, 1.5, nvar),
                 "controller.k1": rng.uniform(900, 2500, nvar)}
