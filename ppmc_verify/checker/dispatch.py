@@ -28,6 +28,7 @@ REQUIRED_KEYS = ("format", "version", "kind", "gainset", "gainset_sha256", "vari
 KINDS: dict[str, str] = {
     "ppmc": "ppmc_verify.checker.ppmc",  # the PPMC loop (27) of a gain set: LMIs (29)
     "pwa": "ppmc_verify.checker.pwa",  # a continuous-time PWA system from a file: J&R Theorem 1
+    "sampled": "ppmc_verify.checker.discrete",  # the sampled-data loop at the DSP rate: discrete PWQ (issue 12)
 }
 
 

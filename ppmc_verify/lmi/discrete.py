@@ -1,0 +1,332 @@
+"""Discrete-time piecewise quadratic Lyapunov synthesis for the sampled-data loop (issue 12).
+
+Ferrari-Trecate, Cuzzola, Mignone, Morari, "Analysis of discrete-time piecewise affine and
+hybrid systems", Automatica 38 (2002) -- the method behind MPT3's ``lyapunov('pwq')`` -- on
+the map ``zbar+ = Phibar_c zbar`` of :mod:`ppmc_verify.sim.sampled_pwa`, in the scaled
+coordinates zhat = z / R of a stated box ``|z_i| <= R_i`` (the domain)::
+
+    V_c(zhat) = zhatbar^T P_c zhatbar             (P_0 of the origin cell: no affine part)
+    positivity[c]:  P_c - Ehat_c^T W_c Ehat_c - q diag(I, 0)        >= m I      (c != 0)
+                    P_0 - q I                                       >= m I
+    decrease[c->c']: -(Phihat_c^T P_c' Phihat_c - P_c + G^T U G + sum_k mu_k (e e^T - e_k e_k^T)) >= m I
+                     G = [Ehat_c; Ehat_c' Phihat_c] (cell c, then its image in c'), U >= 0 entrywise,
+                     mu >= 0 (the box 1 - zhat_k^2 >= 0); the origin's self-transition on the
+                     linear part only (gamma_0 = 0, no S-procedure)
+
+for every transition c -> c' that an LP cannot exclude inside the box (an excluded one
+carries its Farkas multipliers instead, checked robustly by the checker).  Affine terms
+enter through the constant coordinate.  {V <= q} lies in the unit ball of zhat, hence in the
+box: the proved region of attraction.  ``variant = "common"``: one quadratic z^T P z for all
+cells (no affine part).
+
+Discipline as for the continuous LMIs (:mod:`ppmc_verify.lmi.synthesis`): all variables in
+[-1, 1], maximise t with m >= t and q >= t; only Clarabel's ``optimal`` counts; the result
+is rounded to rationals and believed only if the trusted checker
+(:mod:`ppmc_verify.checker.discrete`) accepts the written certificate.  This module is *not*
+trusted.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from fractions import Fraction
+from typing import Any
+
+import numpy as np
+
+from ppmc_verify.status import Status
+
+SOLVER_OK = ("optimal",)
+MARGIN_MIN = 1e-9  # a phase-1 margin at or below this (scaled, |y| <= 1) is "no margin"
+LP_INFEASIBLE_TOL = -1e-7  # Farkas bound below this: the transition is excluded (the checker re-decides)
+
+
+def _q(x: float, den: int = 10**14) -> Fraction:
+    return Fraction(float(x)).limit_denominator(den)
+
+
+def _qs(x: Fraction) -> str:
+    return f"{x.numerator}/{x.denominator}" if x.denominator != 1 else str(x.numerator)
+
+
+def _qmat(a: np.ndarray, den: int = 10**14) -> list[list[str]]:
+    return [[_qs(_q(v, den)) for v in row] for row in np.atleast_2d(a)]
+
+
+@dataclass(frozen=True, kw_only=True)
+class DiscreteSynthesis:
+    """Outcome of :func:`synthesize_sampled`: status, message, and the certificate when one was found."""
+
+    status: Status
+    message: str
+    variant: str
+    certificate: dict[str, Any] | None = None
+    check: Any = None  # the checker's CheckResult on the written certificate
+    margin: float | None = None
+    roa_level: float | None = None
+    half_widths: tuple[float, ...] = ()
+    transitions_lmi: int = 0
+    transitions_excluded: int = 0
+    solver_status: str | None = None
+    seconds: float = 0.0
+    interpretation: tuple[str, ...] = field(default=())
+
+    @property
+    def success(self) -> bool:
+        return self.status is Status.HOLDS
+
+
+def default_half_widths(pwa: Any) -> dict[str, float]:
+    """The default domain: twice the envelope in x1, the velocity a current step gives in 10 ms, etc."""
+    lp = pwa.params
+    pinf = max(lp.p1_inf, lp.p2_inf)
+    w = 10.0 * lp.b_true * lp.i_max * 1e-3
+    R = {"x1": 2.0 * pinf, "x2": w, "w_meas": w, "d_hat": lp.b * lp.i_max, "u_prev": 4.0 * lp.i_max,
+         "u_prev_sat": lp.i_max}
+    return {s: R[s] for s in pwa.states}
+
+
+def _pow2_row_scale(row: np.ndarray) -> float:
+    m = float(np.max(np.abs(row)))
+    return 1.0 if m == 0 else 2.0 ** (-int(np.round(np.log2(m))))
+
+
+def _exclude(G1full: np.ndarray, G2: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """LP: min w_n + sum_k |w_k| over lambda, nu >= 0 with sum = 1, w = lambda^T G1full + nu^T G2."""
+    from scipy.optimize import linprog
+
+    a, b = G1full.shape[0], G2.shape[0]
+    N = G1full.shape[1]
+    n = N - 1
+    # variables: lambda (a), nu (b), t (n); minimise w_n + sum t, t >= +-w_k
+    C = np.vstack([G1full, G2])  # (a + b, N)
+    c = np.concatenate([C[:, n], np.ones(n)])
+    A_ub = np.vstack([np.hstack([C[:, :n].T, -np.eye(n)]), np.hstack([-C[:, :n].T, -np.eye(n)])])
+    b_ub = np.zeros(2 * n)
+    A_eq = np.concatenate([np.ones(a + b), np.zeros(n)])[None, :]
+    res = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=[1.0], bounds=[(0, None)] * (a + b) + [(None, None)] * n,
+                  method="highs")
+    if res.status != 0:
+        return 0.0, np.zeros(a), np.zeros(b)
+    x = res.x
+    return float(res.fun), np.clip(x[:a], 0, None), np.clip(x[a:a + b], 0, None)
+
+
+def synthesize_sampled(pwa: Any, *, variant: str = "pwq", half_widths: dict[str, float] | None = None,
+                       gainset: Any = None) -> DiscreteSynthesis:
+    """Discrete PWQ (or common quadratic) Lyapunov synthesis for a :class:`~ppmc_verify.sim.sampled_pwa.SampledPWA`.
+
+    Parameters
+    ----------
+    pwa : the sampled map (cells, scaled here).
+    variant : ``"pwq"`` (one P_c per cell) or ``"common"`` (one quadratic form).
+    half_widths : the box (state name -> R_i); default :func:`default_half_widths`.
+    gainset : the gain set the map was built from (written into the certificate; required).
+    """
+    import cvxpy as cp
+
+    from ppmc_verify.checker.discrete import check as check_sampled
+    from ppmc_verify.checker.discrete import sampled_map
+
+    t0 = time.perf_counter()
+    if variant not in ("pwq", "common"):
+        raise ValueError(f"variant = {variant!r}: must be 'pwq' or 'common'")
+    Rd = default_half_widths(pwa) if half_widths is None else dict(half_widths)
+    R = np.array([float(Rd[s]) for s in pwa.states])
+    Rq = [_q(r, 10**6) for r in R]
+    R = np.array([float(r) for r in Rq])
+    n = pwa.n
+    N = n + 1
+    S = np.append(R, 1.0)
+    cells = pwa.cells
+    nc = len(cells)
+    # the map the checker will see: midpoints of its own enclosure (so the stored Phitilde is as close as it gets)
+    gsd = gainset.normalised()
+    _, exact_cells, _ = sampled_map(gsd, pwa.options.to_dict())
+    Phit_exact = [[[(e.lo + e.hi) / 2 for e in row] for row in ec.Phibar] for ec in exact_cells]
+    Phit_q = [[[x.limit_denominator(10**18) if x.denominator > 10**18 else x for x in row] for row in M]
+              for M in Phit_exact]
+    radii = []
+    for ec, M in zip(exact_cells, Phit_q):
+        r = max(ec.Phibar[i][j].dist(M[i][j]) for i in range(N) for j in range(N))
+        # stated radius: an upper bound with headroom, few digits; the checker recomputes its own
+        radii.append(Fraction(-((-(r * 2 + Fraction(1, 10**30)) * 10**40) // 1), 10**40))
+    Phih = [np.diag(1.0 / S) @ np.array([[float(x) for x in row] for row in M]) @ np.diag(S) for M in Phit_q]
+    Ehat_exact = [[[x * (Rq[j] if j < n else 1) for j, x in enumerate(row)] for row in ec.rows] for ec in exact_cells]
+    Eh = [np.array([[float(x) for x in row] for row in E]) for E in Ehat_exact]
+    # row scaling (powers of two) for conditioning; multipliers are mapped back exactly
+    rs = [np.array([_pow2_row_scale(r) for r in E]) for E in Eh]
+    Ehs = [E * k[:, None] for E, k in zip(Eh, rs)]
+    box = np.vstack([np.hstack([-np.eye(n), np.ones((n, 1))]), np.hstack([np.eye(n), np.ones((n, 1))])])
+    # transitions: LP exclusion
+    trans_lmi: list[tuple[int, int]] = []
+    excluded: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+    for i in range(nc):
+        for j in range(nc):
+            G1full = np.vstack([Ehs[i], box])
+            G2 = Ehs[j] @ Phih[i]
+            val, lam, nu = _exclude(G1full, G2)
+            if val < LP_INFEASIBLE_TOL:
+                excluded[(i, j)] = (lam, nu)
+            else:
+                trans_lmi.append((i, j))
+    o = 0
+    # SDP
+    P0 = cp.Variable((n, n), symmetric=True)
+    Pv: list[Any] = []
+    for c in range(nc):
+        if c == o or variant == "common":
+            Pv.append(cp.bmat([[P0, np.zeros((n, 1))], [np.zeros((1, n)), np.zeros((1, 1))]]))
+        else:
+            Pv.append(cp.Variable((N, N), symmetric=True))
+    m = cp.Variable()
+    q = cp.Variable()
+    tvar = cp.Variable()
+    cons = [m >= tvar, q >= tvar, cp.abs(P0) <= 1, q <= 1]
+    for c in range(nc):
+        if c != o and variant != "common":
+            cons.append(cp.abs(Pv[c]) <= 1)
+    Wv: dict[int, Any] = {}
+    I_n1 = np.diag(np.append(np.ones(n), 0.0))
+    for c in range(nc):
+        if c == o:
+            cons.append(P0 - q * np.eye(n) - m * np.eye(n) >> 0)
+            continue
+        k = Ehs[c].shape[0]
+        W = cp.Variable((k, k), symmetric=True)
+        Wv[c] = W
+        cons += [W >= 0, W <= 1]
+        M = Pv[c] - Ehs[c].T @ W @ Ehs[c] - q * I_n1 - m * np.eye(N)
+        cons.append(0.5 * (M + M.T) >> 0)
+    Uv: dict[tuple[int, int], Any] = {}
+    muv: dict[tuple[int, int], Any] = {}
+    for (i, j) in trans_lmi:
+        Ph = Phih[i]
+        if i == o and j == o:
+            A = Ph[:n, :n]
+            D = A.T @ P0 @ A - P0
+            cons.append(-0.5 * (D + D.T) - m * np.eye(n) >> 0)
+            continue
+        G = np.vstack([Ehs[i], Ehs[j] @ Ph])
+        k = G.shape[0]
+        U = cp.Variable((k, k), symmetric=True)
+        mu = cp.Variable(n)
+        Uv[(i, j)], muv[(i, j)] = U, mu
+        cons += [U >= 0, U <= 1, mu >= 0, mu <= 1]
+        boxq = cp.diag(cp.hstack([-mu, cp.sum(mu)]))
+        D = Ph.T @ Pv[j] @ Ph - Pv[i] + G.T @ U @ G + boxq
+        cons.append(-0.5 * (D + D.T) - m * np.eye(N) >> 0)
+    prob = cp.Problem(cp.Maximize(tvar), cons)
+    try:
+        prob.solve(solver="CLARABEL")
+        st = str(prob.status)
+    except Exception as exc:  # noqa: BLE001 - a solver failure is a verdict input, reported
+        st = f"solver_error ({type(exc).__name__})"
+    secs = time.perf_counter() - t0
+    base = dict(variant=variant, half_widths=tuple(R), transitions_lmi=len(trans_lmi),
+                transitions_excluded=len(excluded), solver_status=st)
+    interp = (f"domain: box |z_i| <= R_i with R = {dict(zip(pwa.states, (float(r) for r in R)))}",
+              f"{len(trans_lmi)} transitions need a decrease LMI, {len(excluded)} excluded by an LP (Farkas) inside the box",
+              "the map is the loop on the asymptotic envelope, reference at rest, no load")
+    if st not in SOLVER_OK:
+        return DiscreteSynthesis(status=Status.NOT_ESTABLISHED, message=f"solver status {st!r} (only 'optimal' counts)",
+                                 seconds=secs, interpretation=interp, **base)
+    tval = float(tvar.value)
+    if not tval > MARGIN_MIN:
+        return DiscreteSynthesis(status=Status.NOT_ESTABLISHED, message=f"no positive margin: the best t = {tval:.3g} "
+                                 f"(variant {variant}, this box); no discrete-time PWQ certificate of this form",
+                                 margin=tval, seconds=secs, interpretation=interp, **base)
+    # round to rationals, in the checker's row coordinates (undo the power-of-two row scaling exactly)
+    P_val = [np.asarray(Pv[c].value if hasattr(Pv[c], "value") and Pv[c].value is not None else 0.0) for c in range(nc)]
+    P0v = np.asarray(P0.value)
+    P0v = 0.5 * (P0v + P0v.T)
+    variables = {}
+    for c in range(nc):
+        if c == o or variant == "common":
+            Pm = np.zeros((N, N))
+            Pm[:n, :n] = P0v
+        else:
+            Pm = np.asarray(Pv[c].value)
+            Pm = 0.5 * (Pm + Pm.T)
+        variables[f"P{c}"] = _qmat(Pm)
+    Wout = {}
+    for c, W in Wv.items():
+        Wm = np.clip(0.5 * (W.value + W.value.T), 0, None) * np.outer(rs[c], rs[c])
+        Wout[str(c)] = _qmat(Wm)
+    trans_out = []
+    for (i, j) in trans_lmi:
+        if i == o and j == o:
+            trans_out.append({"from": i, "to": j, "kind": "lmi"})
+            continue
+        U = Uv[(i, j)].value
+        k_sc = np.concatenate([rs[i], rs[j]])
+        Um = np.clip(0.5 * (U + U.T), 0, None) * np.outer(k_sc, k_sc)
+        trans_out.append({"from": i, "to": j, "kind": "lmi", "U": _qmat(Um),
+                          "mu": [_qs(_q(v)) for v in np.clip(muv[(i, j)].value, 0, None)]})
+    for (i, j), (lam, nu) in sorted(excluded.items()):
+        lam_c = np.concatenate([lam[:len(rs[i])] * rs[i], lam[len(rs[i]):]])
+        nu_c = nu * rs[j]
+        trans_out.append({"from": i, "to": j, "kind": "infeasible", "lambda": [_qs(_q(v)) for v in lam_c],
+                          "nu": [_qs(_q(v)) for v in nu_c]})
+    qv = _q(min(float(q.value), 1.0) * (1 - 1e-9))
+    cert = build_certificate(gainset, pwa, variant=variant, Rq=Rq, Phit=Phit_q, radii=radii, variables=variables,
+                             W=Wout, transitions=trans_out, q=qv, margin=float(m.value), solver_status=st,
+                             seconds=secs)
+    from ppmc_verify.checker.dispatch import validate_schema
+
+    vars_exact, margins_exact = validate_schema(cert)
+    res = check_sampled(cert, vars_exact, margins_exact)
+    secs = time.perf_counter() - t0
+    cert["solver"]["time"] = secs
+    if not res.success:
+        return DiscreteSynthesis(status=Status.NOT_ESTABLISHED, message=f"the rounded certificate fails the exact check "
+                                 f"({res.failing}): {res.message}", certificate=cert, check=res, margin=float(m.value),
+                                 roa_level=float(qv), seconds=secs, interpretation=interp, **base)
+    return DiscreteSynthesis(status=Status.HOLDS, message=f"discrete-time {variant} certificate: exact check passed "
+                             f"({len(res.checks)} checks), roa_level q = {float(qv):.4g} in the box",
+                             certificate=cert, check=res, margin=float(m.value), roa_level=float(qv), seconds=secs,
+                             interpretation=interp, **base)
+
+
+def build_certificate(gainset: Any, pwa: Any, *, variant: str, Rq: list[Fraction], Phit: list, radii: list,
+                      variables: dict, W: dict, transitions: list, q: Fraction, margin: float, solver_status: str,
+                      seconds: float) -> dict[str, Any]:
+    """The ``kind = "sampled"`` certificate (docs/certificate-format.md, "Sampled-data certificates")."""
+    from ppmc_verify import __version__
+
+    try:
+        import clarabel
+        cver = getattr(clarabel, "__version__", "unknown")
+    except ImportError:  # pragma: no cover
+        cver = "unknown"
+    return {
+        "format": "ppmc-verify/certificate",
+        "version": 1,
+        "kind": "sampled",
+        "gainset": gainset.normalised(),
+        "gainset_sha256": gainset.sha256(),
+        "variant": variant,
+        "multipliers": "nonneg",
+        "interpretation": "discrete-time PWQ Lyapunov function of the sampled loop (Ferrari-Trecate et al. 2002) on "
+                          "the asymptotic envelope, reference at rest, no load",
+        "scaling": {"coordinates": "zhat = z / R (R = sampled.half_widths)", "rows": "exact (no row scaling stored)"},
+        "variables": variables,
+        "variables_float": {k: [[float(Fraction(x)) for x in r] for r in v] for k, v in variables.items()},
+        "margins": {"t": _qs(_q(margin))},
+        "solver": {"name": "CLARABEL", "version": cver, "status": solver_status, "time": seconds},
+        "tool": {"name": "ppmc-verify", "version": __version__},
+        "sampled": {
+            "options": pwa.options.to_dict(),
+            "states": list(pwa.states),
+            "half_widths": [_qs(r) for r in Rq],
+            "roa_level": _qs(q),
+            "cells": [{"name": c.name, "Phibar": [[_qs(x) for x in row] for row in M], "radius": _qs(r)}
+                      for c, M, r in zip(pwa.cells, Phit, radii)],
+            "W": W,
+            "transitions": transitions,
+        },
+    }
+
+
+__all__ = ["synthesize_sampled", "DiscreteSynthesis", "default_half_widths", "build_certificate"]
