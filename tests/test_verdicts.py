@@ -47,7 +47,7 @@ def test_literal_variant_never_enters_the_verdict(paper) -> None:
     rows = lmi_rows(results)
     literal = [r for r in rows if r.detail.startswith("literal:")]
     assert literal and not literal[0].in_verdict
-    # design note 4: P0 = F0^T T F0 is singular for every T, so the literal LMIs cannot hold
+    # interpretation 4: P0 = F0^T T F0 is singular for every T, so the literal LMIs cannot hold
     assert literal[0].status is Status.FAILS
 
 

@@ -37,13 +37,13 @@ __all__ = [
 
 INTERPRETATION = {
     "literal": "(29) as printed: Omega0 in R^3 (xbar_0 = [x1, x2, s]), positive definite M_i, N_i; "
-    "F0 has a zero third column, so (29a) cannot hold strictly (design.md note 4).",
-    "restricted-pd": "Omega0 restricted to xbar_0 in R^2 x {0} (S0 = [e1 e2], note 4); M_i = U_i, N_i = W_i "
-    "positive definite as printed in (29b) (note 6); such multipliers are a valid but useless S-procedure: "
+    "F0 has a zero third column, so (29a) cannot hold strictly (interpretation 4).",
+    "restricted-pd": "Omega0 restricted to xbar_0 in R^2 x {0} (S0 = [e1 e2], interpretation 4); M_i = U_i, N_i = W_i "
+    "positive definite as printed in (29b) (interpretation 6); such multipliers are a valid but useless S-procedure: "
     "-E^T N E and E^T M E only tighten the LMIs, which then must hold on all of R^3.",
-    "restricted-jr": "Omega0 restricted to xbar_0 in R^2 x {0} (note 4); Johansson-Rantzer multipliers M_i = U_i, "
+    "restricted-jr": "Omega0 restricted to xbar_0 in R^2 x {0} (interpretation 4); Johansson-Rantzer multipliers M_i = U_i, "
     "N_i = W_i symmetric with nonnegative entries (may be indefinite), valid because E_bar_i xbar_i >= 0 "
-    "componentwise in Omega_i, which needs sigma_i(t) >= 0 (condition (17)) (note 6).",
+    "componentwise in Omega_i, which needs sigma_i(t) >= 0 (condition (17)) (interpretation 6).",
     "common": "Baseline: one quadratic form V = x^T T x for all modes (F_j = [I_2 0]), Omega0 restricted, "
     "Johansson-Rantzer multipliers.",
     "nonneg": "PWA system from file; Johansson-Rantzer multipliers (symmetric, nonnegative entries).",

@@ -159,7 +159,7 @@ def ppmc_matrices(gainset: dict[str, Any]) -> dict[str, Any]:
     """The matrices of (26)-(27) and Theorem 2, re-derived in Fractions from the gains.
 
     A, G (26); A_bar, G_bar (27); F0, F1 = F2 with l^T = [l1 l2, l1 + l2]
-    (note 5); E1 = [l1 l2 - k1, l1 + l2 - k2] = -E2 (25); E_bar_i of Theorem 2.
+    (interpretation 5); E1 = [l1 l2 - k1, l1 + l2 - k2] = -E2 (25); E_bar_i of Theorem 2.
     """
     try:
         c = gainset["controller"]
@@ -186,7 +186,7 @@ def ppmc_matrices(gainset: dict[str, Any]) -> dict[str, Any]:
 
 
 def ppmc_system(gainset: dict[str, Any], variant: str) -> ExactSystem:
-    """The PPMC closed loop (27) as a PWA system for ``variant`` (design notes 4, 6).
+    """The PPMC closed loop (27) as a PWA system for ``variant`` (interpretations 4, 6).
 
     xbar = [x1, x2, s] with s = -sigma_1 in Omega_1, s = sigma_2 in Omega_2 and
     s = 0 in Omega_0; the boundaries are E_1^T x + sigma_1 = 0 (h = [E_1, -1])

@@ -15,7 +15,7 @@ The strict inequalities are margins m > 0; the LMIs are homogeneous, so the
 margin is maximised under the norm bound max_i |y_i| <= 1 on all variables
 (T and the multipliers may be indefinite, so no trace normalisation).
 
-Numerics (design.md note 7)
+Numerics (interpretation 7)
 ---------------------------
 * **Scaling.**  Time tau = w t and diagonal congruences xbar = D z, rows of F
   and E scaled by R and Q, all powers of two chosen by a small LP that

@@ -1,6 +1,6 @@
 """The controllers of Section IV as the DSP runs them: observer (8), baseline (22), PPMC-QP (21), PPC (31).
 
-All controllers are evaluated on the *measured* error state (design.md note 12) and
+All controllers are evaluated on the *measured* error state (interpretation 12) and
 return the q-axis current reference i_q* = u [A].  Time functions (p_i and its
 derivatives, theta_d and its derivatives) are evaluated with ``math`` from the
 model's exact exponential sums, so one call costs microseconds.

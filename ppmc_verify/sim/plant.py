@@ -33,7 +33,7 @@ true plant gives, with u the *applied* (saturated) current::
 
     d = -(B/J_true - B/J) w + (K_t/J_true - K_t/J) u - T_L / J_true   [rad/s^2]
 
-so d contains the load and the inertia/friction mismatch (design.md note 10).
+so d contains the load and the inertia/friction mismatch (interpretation 10).
 Under zero-order hold ``u`` is piecewise constant, so d jumps at the samples
 where the current steps; d-dot is reported as the sample-to-sample backward
 difference (the mean of d' over the period, jumps included).

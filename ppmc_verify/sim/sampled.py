@@ -1,4 +1,4 @@
-"""Sampled-data analysis of the PPMC modes (design.md note 9).
+"""Sampled-data analysis of the PPMC modes (interpretation 9).
 
 The theory is continuous-time; the DSP runs at f_s with zero-order hold.  Each mode of
 the PPMC closed loop is, in its homogeneous part, a linear state feedback on the error:
@@ -308,7 +308,7 @@ def sampled_data_analysis(gs: GainSet, *, critical: bool = True) -> SampledDataR
             hc = critical_period(spec) if critical else None
             rows.append(ModeAnalysis(mode=mode, K1=K1, K2=K2, configuration=cfg, model=model, spectral_radius=rho,
                                      critical_period=hc, stable=rho < 1.0))
-    # the other implementation choices of note 12 (observer discretisation x velocity x delay), true inertia
+    # the other implementation choices of interpretation 12 (observer discretisation x velocity x delay), true inertia
     variants = []
     p = PmsmPlantParameters.from_gainset(gs)
     for obs in OBSERVER_DISCRETISATIONS:

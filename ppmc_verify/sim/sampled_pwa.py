@@ -78,7 +78,7 @@ TREATMENT = (
 
 @dataclass(frozen=True, kw_only=True)
 class SampledOptions:
-    """Implementation options of the sampled loop (design note 12), all explicit.
+    """Implementation options of the sampled loop (interpretation 12), all explicit.
 
     ``None`` fields of :func:`options_for` take the gain set's ``[implementation]``.
     """

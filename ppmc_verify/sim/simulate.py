@@ -51,7 +51,7 @@ DIVERGENCE_W = 1e5
 
 @dataclass(frozen=True, kw_only=True)
 class SimulationOptions:
-    """Implementation choices (design.md note 12); ``None`` fields take the gain set's [implementation]."""
+    """Implementation choices (interpretation 12); ``None`` fields take the gain set's [implementation]."""
 
     continuous: bool = False
     substeps: int = 10
@@ -123,7 +123,7 @@ class SimulationOptions:
 
 @dataclass(frozen=True, kw_only=True)
 class Metrics:
-    """Per-run metrics (module docstring; design.md simulate JSON contract)."""
+    """Per-run metrics (module docstring; the simulate JSON contract, docs/json-contract.md)."""
 
     violation_fraction: float
     max_violation: float
@@ -668,7 +668,7 @@ class CaseRuns:
     ppc_derivation: dict[str, Any]
 
     def to_dict(self) -> dict[str, Any]:
-        """The ``simulate --json`` document (design.md contract)."""
+        """The ``simulate --json`` document (docs/json-contract.md)."""
         return {
             "gainset": self.gainset,
             "runs": [r.to_dict() for r in self.runs],

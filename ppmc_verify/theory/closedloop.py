@@ -7,7 +7,7 @@ gain set; :meth:`ClosedLoop.law` is the vectorised control law u*(t, x, d_hat)
 of the QP (21) with its active mode; :meth:`ClosedLoop.pwa` writes the closed
 loop in the generic piecewise-affine form of :mod:`ppmc_verify.theory.pwa`.
 
-Infeasible QP (sigma1 + sigma2 < 0, design.md note 1)
+Infeasible QP (sigma1 + sigma2 < 0, interpretation 1)
 -----------------------------------------------------
 C1 and C2 read ``u >= u_lo`` and ``u <= u_hi`` with ``u_hi - u_lo =
 (sigma1 + sigma2)/b``.  When ``u_lo > u_hi`` no u satisfies both; the law sets
@@ -20,7 +20,7 @@ C1 and C2 read ``u >= u_lo`` and ``u <= u_hi`` with ``u_hi - u_lo =
 
 The reported ``mode`` is then 1 for ``"c1"``, 2 for ``"c2"`` and 0 otherwise.
 
-Current bound in the QP (design.md note 12)
+Current bound in the QP (interpretation 12)
 -------------------------------------------
 With ``u_bound`` (= i_max) the QP gets ``-u_bound <= u <= u_bound``; its
 solution is ``clip(v, max(u_lo, -u_bound), min(u_hi, u_bound))``.  It is
@@ -53,7 +53,7 @@ AUGMENTED_CONVENTION = (
     "Augmented state xbar in R^3 (paper (27)): in Omega0 xbar_0 = [x1, x2, 0]; in Omega1 "
     "xbar_1 = [x1, x2, -sigma1]; in Omega2 xbar_2 = [x1, x2, sigma2]. x1 = e [rad], x2 = e' [rad/s], "
     "sigma_i [rad/s^2]. Mode Omega_i (i = 1, 2) holds on E_bar_i xbar_i >= 0, i.e. on Omega_i of (25) "
-    "while sigma_i >= 0 (design.md note 6). Boundary Omega0|Omega_i: h^T xbar = 0 is the switching surface "
+    "while sigma_i >= 0 (interpretation 6). Boundary Omega0|Omega_i: h^T xbar = 0 is the switching surface "
     "E_i^T x + sigma_i = 0 in mode i's coordinates (h_1 = [E_1, -1], h_2 = [E_2, 1]); since F0's third "
     "column is zero, F0 xbar = F_i xbar on it is the continuity of V (36). Affine terms delta_i of (27) "
     "(e_d and sigma_i') are disturbances, not part of the PWA matrices."
@@ -98,7 +98,7 @@ class ClosedLoop:
     model : the model it was built from.
     A, G : (26) [2x2].
     A_bar, G_bar : (27) [3x3].
-    F0, F1, F2 : continuity matrices of Theorem 2 [3x3] (l^T = [l1 l2, l1 + l2], note 5).
+    F0, F1, F2 : continuity matrices of Theorem 2 [3x3] (l^T = [l1 l2, l1 + l2], interpretation 5).
     E1, E2 : (25) [2-vectors].
     E_bar1, E_bar2 : region matrices of (29b) [2x3].
     degenerate : Remark 1: k1 = l1 l2 or k2 = l1 + l2 (a zero entry of E_i).
@@ -160,7 +160,7 @@ class ClosedLoop:
         return {k: getattr(self, k) for k in ("A", "G", "A_bar", "G_bar", "F0", "F1", "F2", "E1", "E2", "E_bar1", "E_bar2")}
 
     def to_dict(self) -> dict[str, Any]:
-        """The ``derive --format json`` document (design.md contract).
+        """The ``derive --format json`` document (docs/json-contract.md).
 
         Top level: the numeric matrices under their paper names (nested lists), ``symbolic``
         (the derived forms as strings), ``checks`` (name, equation, passed, detail), the
@@ -220,7 +220,7 @@ class ClosedLoop:
         x1, x2 : error state of (5) [rad], [rad/s].
         f : f(xi1, xi2, xi_d'') of (5) [rad/s^2].
         d_hat : observer estimate (8) [rad/s^2].
-        u_bound : if given, -u_bound <= u <= u_bound is added to the QP [A] (note 12).
+        u_bound : if given, -u_bound <= u <= u_bound is added to the QP [A] (interpretation 12).
         fallback : override of ``self.fallback`` for infeasible points.
 
         Returns
@@ -323,7 +323,7 @@ class ClosedLoop:
         Parameters
         ----------
         variant : ``"literal"``: Omega0 in R^3 as printed (mode Omega0 = (A_bar, F0), no region
-            rows, no S; (29a) then cannot hold strictly, design.md note 4);
+            rows, no S; (29a) then cannot hold strictly, interpretation 4);
             ``"restricted"``: Omega0 confined to xbar_0 in R^2 x {0} (S = [e1 e2]).
 
         Modes 1, 2 are (G_bar, F_i) on E_bar_i xbar_i >= 0 (valid while sigma_i >= 0).
@@ -342,8 +342,8 @@ class ClosedLoop:
         )
         desc = (
             f"PPMC-QP closed loop (27) of gain set {self.model.name!r}, variant {variant!r}"
-            + (" (Omega0 restricted to xbar_0 in R^2 x {0}, design.md note 4)" if S is not None else
-               " (Omega0 in R^3 as printed; F0 has a zero third column, design.md note 4)")
+            + (" (Omega0 restricted to xbar_0 in R^2 x {0}, interpretation 4)" if S is not None else
+               " (Omega0 in R^3 as printed; F0 has a zero third column, interpretation 4)")
             + ". " + AUGMENTED_CONVENTION + " Interpretation: " + INTERPRETATION
         )
         if self.degenerate:

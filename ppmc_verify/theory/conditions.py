@@ -6,7 +6,7 @@ eps(t) of (11)).  Writing it as ``f(t) = lhs(t) - rhs(t) >= 0`` (or ``> 0``)
 with ``f = sum_j c_j exp(-r_j t)`` (an :class:`~ppmc_verify.theory.model.ExpSum`), the
 infimum of f over [0, inf) is attained at t = 0, at a stationary point of f, or
 approached as t -> inf (the limit ``c_0`` of the rate-0 term).  The stationary
-points are found by *root isolation*, not on a time grid (design.md note 2):
+points are found by *root isolation*, not on a time grid (interpretation 2):
 
 * a sum of one exponential has no root; a sum of two has at most one, in closed
   form: ``c0 e^{-r0 t} + c1 e^{-r1 t} = 0  <=>  t = ln(-c1/c0) / (r1 - r0)``;
@@ -22,7 +22,7 @@ at a stationary point is insensitive to them to second order).  A margin within
 rounding of zero (|margin| <= 64 eps_machine * sum |c_j|) is reported as
 ``NOT_ESTABLISHED`` rather than decided either way.
 
-Conditions (design.md notes 1-3):
+Conditions (interpretations 1–3):
 
 * ``(17)`` for i = 1, 2: ``l1 l2 p_i + (l1 + l2) p_i' + p_i'' >= eps``, i.e. sigma_i(t) >= 0
   (Theorem 1, non-strict).  It is *sufficient* for feasibility of the QP (21).
@@ -91,15 +91,15 @@ ROUNDING_FACTOR = 64.0
 
 INTERPRETATION: tuple[str, ...] = (
     "sigma-sum (sigma1 + sigma2 >= 0) is the exact feasibility condition of the QP (21); "
-    "(17) (sigma_i >= 0 for each i) is the paper's sufficient, per-constraint condition (design note 1).",
+    "(17) (sigma_i >= 0 for each i) is the paper's sufficient, per-constraint condition (interpretation 1).",
     "Every 'for all t >= 0' is decided exactly over [0, inf) by root isolation of sums of exponentials, "
-    "not on a time grid (design note 2); worst t = inf means the infimum is the limit as t -> inf "
+    "not on a time grid (interpretation 2); worst t = inf means the infimum is the limit as t -> inf "
     "(approached, not attained).",
     "(17) and sigma-sum are non-strict (>=), (28) and the initial conditions are strict (>). Each verdict is "
     "validated: ball arithmetic encloses the infimum ('proved' needs its lower end >= 0, > 0 for strict; "
     "'refuted' a witness t enclosed below 0), raising the precision up to 384 bits before 'not established'.",
     "m is the smallest admissible value m = 4 lambda_max(P_G) sqrt((l1 l2 - k1)^2 + (l1 + l2 - k2)^2), "
-    "P_G from G^T P_G + P_G G = -I (design note 3).",
+    "P_G from G^T P_G + P_G G = -I (interpretation 3).",
     "The initial-condition rows (h1, h2, phi1, psi1 > 0 at t = 0) do not enter the verdict: x(0) outside "
     "C-bar makes Theorem 1 inapplicable from that state (only Theorem 2 covers it), not false.",
     "Limit values of single parameters (largest delta0, delta1, disturbance scale, m; smallest L) are "
@@ -279,7 +279,7 @@ def lyapunov_P_G(l1: float, l2: float) -> np.ndarray:
 
 
 def smallest_m(model: Model) -> tuple[float, np.ndarray]:
-    """The smallest admissible m of Theorem 2 and P_G (design note 3).
+    """The smallest admissible m of Theorem 2 and P_G (interpretation 3).
 
     m = 4 lambda_max(P_G) sqrt((l1 l2 - k1)^2 + (l1 + l2 - k2)^2).
     """
@@ -360,7 +360,7 @@ class ConditionResult:
         return self.worst_t is not None and math.isinf(self.worst_t)
 
     def to_dict(self) -> dict[str, Any]:
-        """The design.md JSON row (plus extra fields); inf/NaN become null when printed."""
+        """The JSON row of docs/json-contract.md (plus extra fields); inf/NaN become null when printed."""
         return {
             "equation": self.equation,
             "i": self.i,
@@ -444,7 +444,7 @@ class ConditionsReport:
 
         (33) gives dV_h/dt < 0 outside ||h|| <= 4 eps lambda_max(P_G); the set that trajectories
         enter and keep is the sublevel set through that ball, of radius sqrt(kappa(P_G)) times
-        larger (Khalil, Thm 4.18).  Informational only: the verdict uses the paper's m (note 3).
+        larger (Khalil, Thm 4.18).  Informational only: the verdict uses the paper's m (interpretation 3).
         """
         return self.m * math.sqrt(self.kappa_P_G)
 
@@ -491,7 +491,7 @@ class ConditionsReport:
         return out
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON of ``check --json`` (design.md contract plus extra fields)."""
+        """JSON of ``check --json`` (docs/json-contract.md, plus extra fields)."""
         return {
             "verdict": self.verdict,
             "gainset": self.gainset,
@@ -984,7 +984,7 @@ def _inf_sum(coefs: np.ndarray, rates: np.ndarray, const: np.ndarray):
 
 
 def _validate_batch(P: Mapping[str, np.ndarray]) -> None:
-    """The gain-set domain rules (design.md) on the arrays; the first violation is an InputError."""
+    """The gain-set domain rules (docs/gainset-format.md) on the arrays; the first violation is an InputError."""
     rules: list[tuple[str, Callable[[np.ndarray], np.ndarray], str]] = [
         (k, lambda v: v > 0, "must be > 0") for k in BATCH_KEYS if k != "delta1"
     ]

@@ -19,7 +19,7 @@ region matrices E_bar_i.  Each claim the paper makes about them is then
 *proved* with sympy and recorded as a named :class:`DerivationCheck`.
 
 Interpretation used (stated in every output): l^T = [l1 l2, l1 + l2] in F_i
-(design.md note 5; the paper prints l2 + l2), xbar_0 = [x1, x2, 0],
+(interpretation 5; the paper prints l2 + l2), xbar_0 = [x1, x2, 0],
 xbar_1 = [x1, x2, -sigma1], xbar_2 = [x1, x2, sigma2] as in (27).
 
 Sign proofs work by a change of variables that is valid for every gain set
@@ -55,7 +55,7 @@ __all__ = [
 ]
 
 INTERPRETATION = (
-    "F_i uses l^T = [l1*l2, l1 + l2] (design.md note 5; the paper prints l2 + l2). "
+    "F_i uses l^T = [l1*l2, l1 + l2] (interpretation 5; the paper prints l2 + l2). "
     "Augmented coordinates of (27): xbar_0 = [x1, x2, 0], xbar_1 = [x1, x2, -sigma1], "
     "xbar_2 = [x1, x2, sigma2]. The robust constraints (16) come from (13) with d -> d_hat and -eps "
     "(|d - d_hat| <= eps, (11))."
@@ -153,7 +153,7 @@ class Derivation:
     checks : the proofs, each a :class:`DerivationCheck`.
     remark1 : the degenerate cases of Remark 1.
     printed_differences : human-readable differences between the derived forms and the
-        paper's print as typed (the typo of note 5 shows up here).
+        paper's print as typed (the typo of interpretation 5 shows up here).
     seconds : wall time of the derivation.
     """
 
@@ -616,7 +616,7 @@ def derive() -> Derivation:
         "F0 xbar_0 - F2 xbar_2 = [-s2, 0, 0]^T, zero on E2^T x + sigma2 = 0",
     )
 
-    # --- region matrices: E_bar_i xbar_i >= 0 <=> [-s_i >= 0 (lambda_i >= 0), sigma_i >= 0] (note 6)
+    # --- region matrices: E_bar_i xbar_i >= 0 <=> [-s_i >= 0 (lambda_i >= 0), sigma_i >= 0] (interpretation 6)
     E_bar1 = sp.ImmutableMatrix([[-E1[0], -E1[1], 1], [0, 0, -1]])
     E_bar2 = sp.ImmutableMatrix([[-E2[0], -E2[1], -1], [0, 0, 1]])
     check(
@@ -656,7 +656,7 @@ def derive() -> Derivation:
     compare("G_bar", "(27)", G_bar, sp.Matrix([[0, 1, 0], [-l1 * l2, -l1 - l2, 1], [0, 0, 0]]))
     compare("F0", "Thm 2", F0, sp.Matrix([[-k1, -k2, 0], [1, 0, 0], [0, 1, 0]]))
     compare(
-        "F_i-typo-fixed", "Thm 2 (note 5)", F1, sp.Matrix([[-l1 * l2, -(l1 + l2), 1], [1, 0, 0], [0, 1, 0]]),
+        "F_i-typo-fixed", "Thm 2 (interpretation 5)", F1, sp.Matrix([[-l1 * l2, -(l1 + l2), 1], [1, 0, 0], [0, 1, 0]]),
         note="with l^T = [l1 l2, l1 + l2]",
     )
     compare("E_bar1", "Thm 2", E_bar1, sp.Matrix([[-(l1 * l2 - k1), -(l1 + l2 - k2), 1], [0, 0, -1]]))
@@ -671,7 +671,7 @@ def derive() -> Derivation:
         "discontinuous unless l1 = l2), and F_i's first row would not be the control of (24)"
     )
     check(
-        "print-typo-detected", "Thm 2 (note 5)", not _is_zero(typo_diff) and _is_zero(typo_diff.subs(l1, l2)),
+        "print-typo-detected", "Thm 2 (interpretation 5)", not _is_zero(typo_diff) and _is_zero(typo_diff.subs(l1, l2)),
         f"the printed l^T = [l1 l2, l2 + l2] differs from the derived one by {typo_diff.tolist()} (zero only if l1 = l2)",
     )
 

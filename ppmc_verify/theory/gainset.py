@@ -1,4 +1,4 @@
-"""Gain sets: loading, validation and normalisation (design.md, "Gain-set file").
+"""Gain sets: loading, validation and normalisation (docs/gainset-format.md).
 
 A gain set is a TOML file with the tables ``plant``, ``controller``,
 ``performance``, ``disturbance`` and ``reference`` (all required) and the
@@ -201,7 +201,7 @@ class Ppc(_Section):
 
 
 class Implementation(_Section):
-    """The implementation choices the paper leaves open (design.md note 12), with defaults."""
+    """The implementation choices the paper leaves open (interpretation 12), with defaults."""
 
     observer_current: Literal["saturated", "commanded"] = "saturated"
     observer_discretisation: Literal["euler", "exact-hold", "tustin"] = "euler"

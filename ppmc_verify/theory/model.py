@@ -5,7 +5,7 @@ the estimation-error bound eps(t) of (11), sigma_i(t) of (25) and both sides of
 (17) and (28) -- is a finite sum of exponentials ``sum_j c_j exp(-r_j t)`` with
 rates ``r_j >= 0``.  :class:`ExpSum` carries such sums exactly (coefficients and
 rates, not samples), so the conditions stage can decide "for all t >= 0" on
-[0, inf) without a time grid (design.md note 2).
+[0, inf) without a time grid (interpretation 2).
 """
 
 from __future__ import annotations

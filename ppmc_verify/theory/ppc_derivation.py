@@ -1,4 +1,4 @@
-"""Symbolic re-derivation of the classic PPC (31) (design.md note 11).
+"""Symbolic re-derivation of the classic PPC (31) (interpretation 11).
 
 The paper prints (31) with S = eta' + k eta, the transformed error
 eta = ln((1 + x1/p1) / (1 - x1/p2)) and the shorthands r, a1, a2.  Nothing of

@@ -15,7 +15,7 @@ Lyapunov functions for hybrid systems", IEEE TAC 43(4)):
   componentwise (``E_j`` empty: the mode holds on the whole space);
 * optionally the mode's state is confined to the subspace ``xbar = S_j z``
   (``S_j`` with full column rank and ``A_j S_j`` inside range ``S_j``) -- used
-  for the restriction of Omega_0 to R^2 x {0} (design.md note 4);
+  for the restriction of Omega_0 to R^2 x {0} (interpretation 4);
 * the Lyapunov function is ``V = xbar^T F_j^T T F_j xbar`` in mode ``j`` with
   one symmetric ``T`` shared by all modes (the P_j = F_j^T T F_j of (29));
 * ``boundaries`` list the switching surfaces ``{xbar : h^T xbar = 0}``
