@@ -289,3 +289,128 @@ def test_initial_state_exact() -> None:
     g["initial"]["theta"] = float(A - Fraction(p1["p0"]) - Fraction(p1["p_inf"]))
     h1 = Fraction(g["initial"]["theta"]) - A + Fraction(p1["p0"]) + Fraction(p1["p_inf"])
     assert _rows_by_key(g)["x0"].status is (Status.HOLDS if h1 > 0 else Status.FAILS)
+
+
+# ---------------------------------------------------------------- the pipeline's path, the bundle, check-cert
+from typer.testing import CliRunner  # noqa: E402
+
+from ppmc_verify.cli import app  # noqa: E402
+from ppmc_verify.theory import rigorous as rg  # noqa: E402
+from ppmc_verify.theory.bundle import write_verdicts_bundle  # noqa: E402
+from ppmc_verify.theory.conditions import batch_params, check_conditions, check_conditions_batch  # noqa: E402
+from ppmc_verify.theory.gainset import gainset_from_dict  # noqa: E402
+from ppmc_verify.theory.model import build_model  # noqa: E402
+
+runner = CliRunner()
+
+
+def _cli(*args: str):
+    return runner.invoke(app, list(args), catch_exceptions=False)
+
+
+def _relative_margin_17(g: dict) -> mpmath.mpf:
+    """The reference's relative margin of (17) i = 1 at its worst t: inf (lhs - eps) / eps(t*)."""
+    terms = lhs_terms(g, "17_1") + [(-c, r) for c, r in eps_terms(g)]
+    ref = reference_infimum(terms)
+    with mpmath.workdps(60):
+        t = ref["t"]
+        eps = sum(mpq(c) * (mpmath.exp(-mpq(r) * t) if t is not None else (1 if r == 0 else 0)) for c, r in eps_terms(g))
+        return ref["inf"] / eps
+
+
+@pytest.mark.parametrize("delta", [1e-13, -1e-13])
+def test_margin_1e13_decided_and_rechecked_by_check_cert(delta: float, tmp_path) -> None:
+    g = scale_to_boundary(copy.deepcopy(BASE), "17_1", delta)
+    rel = _relative_margin_17(g)
+    assert 0.5e-13 < abs(rel) < 2e-13 and (rel > 0) == (delta > 0)  # the construction, per the reference
+    gs = gainset_from_dict(g)
+    report = check_conditions(build_model(gs), fixes=False)
+    row = report.row("(17)", 1)
+    # the float path cannot see a margin this close to its rounding level: its verdict is not the proof
+    if delta > 0:
+        assert row.status is Status.HOLDS and row.proof == "proved"
+        assert Fraction(row.infimum_enclosure[0]) >= 0
+    else:
+        assert row.status is Status.FAILS and row.proof == "refuted" and row.witness_t is not None
+        assert Fraction(row.infimum_enclosure[1]) < 0
+        with mpmath.workdps(60):  # the witness, evaluated by the reference
+            t = mpq(Fraction(row.witness_t))
+            terms = lhs_terms(g, "17_1") + [(-c, r) for c, r in eps_terms(g)]
+            assert mpmath.fsum(mpq(c) * mpmath.exp(-mpq(r) * t) for c, r in terms) < 0
+    path = write_verdicts_bundle(tmp_path / "verdicts.json", gs, report)
+    res = _cli("check-cert", str(path), "--json")
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.output)
+    mine = {r["key"]: r for r in out["conditions"]["rows"]}
+    assert mine["17_1"]["proof"] == ("proved" if delta > 0 else "refuted")
+    assert all(set(r) >= {"status", "proof", "infimum_enclosure"} for r in out["conditions"]["rows"])
+    text = _cli("check-cert", str(path)).output
+    assert ("proved" if delta > 0 else "refuted") in text and "17_1" in text
+
+
+def test_tampered_bundle_is_rejected(tmp_path) -> None:
+    """Adversarial: a bundle claiming (17) holds for a gain set where it fails; and a hash for other gains."""
+    g = scale_to_boundary(copy.deepcopy(BASE), "17_1", -1e-10)
+    gs = gainset_from_dict(g)
+    report = check_conditions(build_model(gs), fixes=False)
+    path = write_verdicts_bundle(tmp_path / "v.json", gs, report)
+    data = json.loads(path.read_text())
+    for row in data["rows"]:
+        if row["key"] == "17_1":
+            assert row["status"] == "fails"
+            row["status"], row["proof"] = "holds", "proved"
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(data))
+    res = _cli("check-cert", str(bad))
+    assert res.exit_code == 1 and "17_1: stored holds, the checker finds fails" in res.output
+    data = json.loads(path.read_text())
+    data["gainset"]["controller"]["k1"] = 1601.0  # the hash no longer matches
+    bad.write_text(json.dumps(data))
+    assert _cli("check-cert", str(bad)).exit_code == 1
+    data["format"] = "ppmc-verify/verdicts"
+    data["rows"] = [{"key": "nonsense", "status": "holds"}]
+    bad.write_text(json.dumps(data))
+    assert _cli("check-cert", str(bad)).exit_code == 2
+
+
+def test_check_json_rows_carry_proof_and_enclosure() -> None:
+    res = _cli("check", "--no-lmi", "--json")
+    rows = json.loads(res.output)["conditions"]
+    for r in rows:
+        assert r["proof"] in ("proved", "refuted", "not established")
+        assert r["status"] in ("holds", "fails", "not established") and "margin" in r and "worst_t" in r
+        lo, hi = (Fraction(x) for x in r["infimum_enclosure"])
+        assert lo <= hi
+        if r["margin"] is not None and r["equation"] != "initial":
+            # the float margin lies in (or within float rounding of) the rigorous enclosure
+            assert float(lo) - 1e-9 * abs(float(lo)) <= r["margin"] <= float(hi) + 1e-9 * abs(float(hi))
+
+
+def test_pipeline_and_checker_agree_near_the_boundary() -> None:
+    """The two rigorous implementations (arb balls; integers + fractions) and the confirmed batch."""
+    cases = near_boundary_cases(n_per_key=2, seed=23)
+    models = [build_model(gainset_from_dict(g)) for _, _, g in cases]
+    out = check_conditions_batch(batch_params(models))
+    for j, ((key, delta, g), model) in enumerate(zip(cases, models)):
+        p = rg.prove_condition(model, key)
+        c = _rows_by_key(g)[key]
+        assert p.status is c.status and p.status is not Status.NOT_ESTABLISHED, (key, delta)
+        assert max(p.lo, c.lo) <= min(p.hi, c.hi)  # the two enclosures intersect
+        assert out[f"confirmed_{key}"][j]  # |relative margin| <= 1e-6 is inside the safety band ...
+        assert out[f"holds_{key}"][j] == (p.status is Status.HOLDS)  # ... so the batch gives the proof
+        assert out[f"fails_{key}"][j] == (p.status is Status.FAILS)
+
+
+def test_float_farkas_evidence_is_not_a_refutation(monkeypatch) -> None:
+    """A dual certificate that holds only to a float residual must give 'not established', labelled."""
+    from pathlib import Path
+
+    from ppmc_verify import lmi
+    from ppmc_verify.lmi import diagnose
+    from ppmc_verify.theory.pwa import load_pwa
+
+    monkeypatch.setattr(diagnose, "_exact_farkas", lambda *a, **k: {"verified": False, "reason": "forced"})
+    pwa = load_pwa(Path(__file__).resolve().parents[1] / "examples" / "pwa" / "spiral-quadrants-unstable.json")
+    r = lmi.synthesize(pwa, multipliers="nonneg")
+    assert r.status is Status.NOT_ESTABLISHED
+    assert "float evidence only, not a proof" in r.message and "forced" in r.message

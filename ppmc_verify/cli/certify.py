@@ -7,7 +7,6 @@ from pathlib import Path
 
 import typer
 
-from ppmc_verify.checker.dispatch import check_path
 from ppmc_verify.fileio import check_writable
 from ppmc_verify.theory.pwa import load_pwa
 from ._app import EXIT_FAIL, EXIT_INPUT, EXIT_OK, FORCE_OPT, GAINSET_ARG, JSON_OPT, app, console, edge, kv_table, load, print_json
@@ -162,15 +161,22 @@ def check_cert(
     validation is re-run and a disagreement makes the exit code 1.  Exit 0: valid; 1: invalid
     (names the first failing check); 2: unreadable, malformed or beyond the documented limits.
     """
-    from ppmc_verify.checker.dispatch import bind, system_file_sha256
+    from ppmc_verify.checker.dispatch import bind, check_certificate, read_certificate, system_file_sha256
     from ppmc_verify.checker.parse import safe
+    from ppmc_verify.errors import CertificateFormatError
     from ppmc_verify.checker.ppmc import gainset_sha256, gains_text
     from ppmc_verify.errors import PpmcError
 
     if gainset_file is not None and pwa_file is not None:
         raise typer.BadParameter("give --gainset or --pwa, not both")
     try:
-        data, res = check_path(file)  # the file is read once
+        data = read_certificate(file)  # the file is read once
+        if data.get("format") == "ppmc-verify/verdicts":
+            _check_bundle(file, data, gainset_file, json_output)  # exits
+        try:
+            res = check_certificate(data)
+        except CertificateFormatError as exc:
+            raise CertificateFormatError(f"{safe(file)}: {exc}") from None
         if gainset_file is not None:
             gs = load(gainset_file)
             norm = gs.normalised()
@@ -196,8 +202,23 @@ def check_cert(
     failed_rerun = rerun is not None and rerun.get("status") == "fails"
     code = EXIT_OK if res.success and not failed_rerun else EXIT_FAIL
     verdict = f"{res.message} -- {res.subject}, SHA-256 {res.sha256}"
+    cond = theorems = None
+    if data.get("kind") == "ppmc":  # the gain conditions too, decided by the checker itself
+        from ppmc_verify.checker.conditions import check_gainset_conditions, theorem_rows
+        from ppmc_verify.status import Status
+
+        try:
+            cond = check_gainset_conditions(data["gainset"])
+        except CertificateFormatError as exc:
+            if not json_output:
+                console.print(f"the gain conditions could not be decided: {exc}", markup=False)
+        if cond is not None:
+            theorems = theorem_rows(cond, Status.HOLDS if res.success else Status.NOT_ESTABLISHED)
     if json_output:
         out = res.to_dict()
+        if cond is not None:
+            out["conditions"] = cond.to_dict()
+            out["theorems"] = theorems
         out["verdict_line"] = verdict
         out["validation"] = None if stored is None else {k: v for k, v in stored.items() if k != "runs"} | {
             "rechecked": False, "label": "stored, not re-checked"}
@@ -219,8 +240,58 @@ def check_cert(
     if rerun is not None:
         console.print("validation by simulation, re-run now:", markup=False)
         _print_validation(rerun)
+    if cond is not None and theorems is not None:
+        _print_conditions(cond, theorems)
     console.print(verdict, markup=False, soft_wrap=True)  # the verdict is the last line
     raise typer.Exit(code)
+
+
+def _print_conditions(cond, theorems) -> None:  # noqa: ANN001 - checker types, imported lazily
+    console.print("gain conditions, decided by the checker (exact rationals, enclosed exponentials):", markup=False)
+    for r in cond.rows:
+        console.print(f"  {r.proof:<15} {r.key}: {r.name} -- {r.detail}", markup=False, soft_wrap=True)
+    for t in theorems:
+        console.print(f"  {t['proof']:<15} {t['claim']}", markup=False, soft_wrap=True)
+
+
+def _check_bundle(file: Path, data: dict, gainset_file: Path | None, json_output: bool) -> None:
+    """check-cert on a verdicts bundle: every stored verdict recomputed by the checker; exits."""
+    from ppmc_verify.checker.conditions import check_bundle, theorem_rows
+    from ppmc_verify.checker.dispatch import check_certificate
+    from ppmc_verify.checker.parse import safe
+    from ppmc_verify.checker.ppmc import gains_text
+    from ppmc_verify.errors import CertificateFormatError
+    from ppmc_verify.status import Status
+
+    try:
+        b = check_bundle(data)
+        cres = check_certificate(b.certificate) if b.certificate is not None else None
+    except CertificateFormatError as exc:
+        raise CertificateFormatError(f"{safe(file)}: {exc}") from None
+    problems = list(b.mismatches)
+    if gainset_file is not None and load(gainset_file).sha256() != b.sha256:
+        problems.append(f"--gainset: the bundle is not for {safe(gainset_file)}")
+    if cres is not None and not cres.success:
+        problems.append(f"certificate: {cres.message}")
+    theorems = theorem_rows(b.conditions, None if cres is None else (Status.HOLDS if cres.success else Status.NOT_ESTABLISHED))
+    try:
+        subject = gains_text(data["gainset"])
+    except CertificateFormatError:
+        subject = "gains (unreadable)"
+    ok = not problems
+    line = (f"{'valid' if ok else 'invalid'}: {len(data.get('rows') or [])} stored verdicts re-checked"
+            + ("" if ok else f"; {problems[0]}") + f" -- {subject}, SHA-256 {b.sha256}")
+    if json_output:
+        print_json({"valid": ok, "verdict": "valid" if ok else "invalid", "status": "holds" if ok else "fails",
+                    "kind": "verdicts", "message": line, "mismatches": problems, "sha256": b.sha256,
+                    "conditions": b.conditions.to_dict(), "theorems": theorems,
+                    "certificate": None if cres is None else cres.to_dict()})
+        raise typer.Exit(EXIT_OK if ok else EXIT_FAIL)
+    _print_conditions(b.conditions, theorems)
+    for p in problems:
+        console.print(f"FAIL {p}", markup=False, soft_wrap=True)
+    console.print(line, markup=False, soft_wrap=True)
+    raise typer.Exit(EXIT_OK if ok else EXIT_FAIL)
 
 
 def verified_for_simulation(data: dict) -> "Certificate":

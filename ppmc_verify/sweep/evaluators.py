@@ -86,7 +86,9 @@ def conditions_evaluator(spec: SweepSpec) -> Evaluator:
     Columns: ``cond.holds`` (all five conditions hold), ``cond.theorem1``
     ((17) and sigma-sum), ``cond.m`` (smallest admissible m of (28)),
     ``cond.x0_in_C_bar`` (h1, h2, phi1, psi1 > 0 at t = 0 for the gain set's
-    [initial] state: Theorem 1 applies from x(0); not part of the verdict), and per
+    [initial] state: Theorem 1 applies from x(0); not part of the verdict), ``cond.confirmed``
+    (how many of the five were within the float path's safety band of the boundary and were
+    re-decided by the validated path, :mod:`ppmc_verify.theory.rigorous`), and per
     condition c in :data:`COND_KEYS`: ``cond.status_c`` (holds / fails / not
     established -- within rounding of 0), ``cond.margin_c`` (inf over t >= 0
     of lhs - rhs), ``cond.worst_t_c`` [s] (inf: the limit t -> inf).
@@ -97,7 +99,7 @@ def conditions_evaluator(spec: SweepSpec) -> Evaluator:
         from ppmc_verify.theory.model import build_model
     except ImportError as exc:  # pragma: no cover - the stage is part of the package
         raise _missing_stage("conditions", "conditions", exc) from None
-    cols = ["cond.holds", "cond.theorem1", "cond.m", "cond.x0_in_C_bar"]
+    cols = ["cond.holds", "cond.theorem1", "cond.m", "cond.x0_in_C_bar", "cond.confirmed"]
     for c in COND_KEYS:
         cols += [f"cond.status_{c}", f"cond.margin_{c}", f"cond.worst_t_{c}"]
 
@@ -112,6 +114,8 @@ def conditions_evaluator(spec: SweepSpec) -> Evaluator:
                 "cond.m": float(out["m"][j]),
                 # h1, h2, phi1, psi1 > 0 at t = 0: Theorem 1 applies from x(0) (not part of the verdict)
                 "cond.x0_in_C_bar": x0_in_C_bar(model),  # the one rule (theory/cbar.py)
+                # conditions decided within the safety band of the boundary: re-decided by the validated path
+                "cond.confirmed": sum(bool(out[f"confirmed_{c}"][j]) for c in COND_KEYS),
             }
             for c in COND_KEYS:
                 h, f = bool(out[f"holds_{c}"][j]), bool(out[f"fails_{c}"][j])

@@ -62,7 +62,7 @@ from numpy.typing import ArrayLike
 from ppmc_verify.errors import InputError, SolverError
 from ppmc_verify.theory.cbar import barrier_values, value_ok, x0_in_C_bar
 from ppmc_verify.theory.gainset import GainSet
-from ppmc_verify.theory.model import ExpSum, Model, build_model, linear_combination
+from ppmc_verify.theory.model import ExpSum, Model, Performance, build_model, linear_combination
 from ppmc_verify.status import Status, combine
 
 __all__ = [
@@ -1005,7 +1005,26 @@ def _validate_batch(P: Mapping[str, np.ndarray]) -> None:
             )
 
 
-def check_conditions_batch(params: Mapping[str, ArrayLike]) -> dict[str, np.ndarray]:
+CONFIRM_BAND = 1e-9
+"""A float decision with |margin| <= CONFIRM_BAND * sum_j |c_j| (or not established) is re-decided by the
+validated path: the float infimum is accurate to ~1e-15 of the terms' size, so this band is wide."""
+
+
+class _PointModel:
+    """The attributes :func:`ppmc_verify.theory.rigorous.condition_terms` reads, for one batch entry."""
+
+    def __init__(self, P: Mapping[str, np.ndarray], j: int) -> None:
+        for k in ("k1", "k2", "l1", "l2", "L", "delta0", "delta1"):
+            setattr(self, k, float(P[k][j]))
+        self._perf = {i: Performance(float(P[f"p0_{i}"][j]), float(P[f"p_inf_{i}"][j]), float(P[f"a_{i}"][j]))
+                      for i in (1, 2)}
+
+    def performance(self, i: int) -> Performance:
+        return self._perf[i]
+
+
+def check_conditions_batch(params: Mapping[str, ArrayLike], *, confirm_band: float | None = CONFIRM_BAND
+                           ) -> dict[str, np.ndarray]:
     """(17) i = 1, 2, sigma-sum and (28) i = 1, 2 for many gain sets at once (numpy).
 
     Parameters
@@ -1021,7 +1040,8 @@ def check_conditions_batch(params: Mapping[str, ArrayLike]) -> dict[str, np.ndar
         For each condition key ``c`` in ``17_1 17_2 sigma 28_1 28_2``: ``margin_c``
         (inf over t of lhs - rhs), ``worst_t_c`` [s] (inf = limit), ``value_c``,
         ``required_c``, ``relative_margin_c`` (margin / |required|), ``holds_c`` and ``fails_c`` (neither: within rounding, as in
-        :func:`decide`); plus ``m``, ``lambda_max_P_G``, ``P_G`` (n, 2, 2) from the closed
+        :func:`decide`), ``confirmed_c`` (the entry was within the safety band ``confirm_band`` of the boundary
+        and ``holds_c`` / ``fails_c`` are the validated decision of :mod:`ppmc_verify.theory.rigorous`); plus ``m``, ``lambda_max_P_G``, ``P_G`` (n, 2, 2) from the closed
         form, ``theorem1`` ((17) and sigma-sum hold), ``holds`` (all five hold).
 
     Raises
@@ -1061,8 +1081,19 @@ def check_conditions_batch(params: Mapping[str, ArrayLike]) -> dict[str, np.ndar
         req = out[f"required_{name}"]
         with np.errstate(divide="ignore", invalid="ignore"):
             out[f"relative_margin_{name}"] = np.where(req != 0.0, value / np.abs(req), np.nan)
-        out[f"holds_{name}"] = value > tol
-        out[f"fails_{name}"] = value < -tol
+        holds, fails = value > tol, value < -tol
+        confirmed = np.zeros(value.shape, dtype=bool)
+        if confirm_band is not None:
+            near = ~(np.abs(value) > confirm_band * scale)  # NaN-safe: an undecided float counts as near
+            for j in np.flatnonzero(near):
+                from ppmc_verify.theory.rigorous import prove_condition
+
+                p = prove_condition(_PointModel(P, int(j)), name)
+                holds[j], fails[j] = p.status is Status.HOLDS, p.status is Status.FAILS
+                confirmed[j] = True
+        out[f"holds_{name}"] = holds
+        out[f"fails_{name}"] = fails
+        out[f"confirmed_{name}"] = confirmed
 
     lhs17 = {}
     for i in (1, 2):
