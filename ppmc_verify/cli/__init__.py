@@ -12,6 +12,14 @@ from ._app import app
 
 
 def main() -> None:
+    import sys
+
+    if sys.argv[1:2] == ["check-cert"]:
+        from ._fast import check_cert_fast
+
+        code = check_cert_fast(sys.argv[2:])
+        if code is not None:
+            sys.exit(code)
     app()
 
 

@@ -30,10 +30,9 @@ import textwrap
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import typer
-from rich.console import Console
 from typer.core import TyperGroup
 
 try:  # typer >= 0.20 vendors click as typer._click; its exceptions are not click's
@@ -46,7 +45,11 @@ except ImportError:  # pragma: no cover - older typer: click's own
     from click.exceptions import Abort as _Abort, Exit as _Exit  # type: ignore[no-redef]
 
 from ppmc_verify.errors import PpmcError
-from ppmc_verify.theory.gainset import GainSet, load_gainset
+
+if TYPE_CHECKING:  # rich and the gain-set model (pydantic) are imported when first used
+    from rich.console import Console
+
+    from ppmc_verify.theory.gainset import GainSet
 
 
 
@@ -117,6 +120,7 @@ class Term:
     def make(self) -> Console:
         if self._fixed is not None:
             return self._fixed
+        from rich.console import Console
         w = term_width(self._stderr)
         return Console(stderr=self._stderr, highlight=False, width=w if w is not None else 100_000, soft_wrap=w is None)
 
@@ -125,9 +129,15 @@ class Term:
         return self._fixed.width if self._fixed is not None else term_width(self._stderr)
 
     def print(self, *objects: Any, **kwargs: Any) -> None:
-        con = self.make()
         w = self.layout_width if self._wrap else None
         kwargs.pop("soft_wrap", None)
+        if len(objects) == 1 and isinstance(objects[0], str) and kwargs.get("markup", True) is False \
+                and self._fixed is None and set(kwargs) <= {"markup", "highlight"}:
+            # plain text needs no Rich (~0.1 s of import): written as is, wrapped at spaces
+            stream = sys.stderr if self._stderr else sys.stdout
+            stream.write(wrap_plain(objects[0], w) + "\n")
+            return
+        con = self.make()
         if len(objects) == 1 and isinstance(objects[0], str) and kwargs.get("markup", True) is False:
             con.print(wrap_plain(objects[0], w), soft_wrap=True, **kwargs)
         else:
@@ -389,7 +399,30 @@ def edge(fn: F) -> F:
 
 def load(gainset: Path | None) -> GainSet:
     """The gain set of a command: the file given, or the embedded default."""
+    from ppmc_verify.theory.gainset import load_gainset
+
     return load_gainset(gainset)
+
+
+def output_stem(name: str, sha256: str) -> str:
+    """The default output name of a gain set: ``<name>-<first 8 hex of its SHA-256>`` (file-safe).
+
+    Two gain sets of one name (a tuned copy) never share a default output; re-running
+    one gain set finds its own (refused without --force, or resumed by a sweep).
+    """
+    safe = "".join(c if (c.isalnum() or c in "-_.") else "_" for c in name).strip("._") or "gainset"
+    return f"{safe}-{sha256[:8]}"
+
+
+def beside_first(given: Sequence[Path | None], defaults: Sequence[str], fallback_dir: Path) -> list[Path]:
+    """The output rule of every command: an output not given goes beside the first one given.
+
+    ``given`` are the user's paths in the command's order (None: not given), ``defaults``
+    the default file names; with nothing given, everything goes to ``fallback_dir``.
+    """
+    anchor = next((p for p in given if p is not None), None)
+    where = anchor.parent if anchor is not None else fallback_dir
+    return [p if p is not None else where / d for p, d in zip(given, defaults)]
 
 
 def _jsonable(obj: Any) -> Any:
@@ -418,18 +451,26 @@ def show_progress(json_output: bool) -> bool:
 
 
 @contextmanager
-def progress(enabled: bool, description: str, total: float | None = None) -> Iterator[Callable[[float], None]]:
-    """Yield ``advance(n)``; a Rich progress bar with ETA when ``enabled``."""
-    if not enabled:
-        yield lambda n=1: None
-        return
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+def progress(enabled: bool, description: str, total: float | None = None) -> Iterator[Callable[..., None]]:
+    """Yield ``advance(n=1, stage=None)``: a progress line on stderr when ``enabled``.
 
-    with Progress(
-        TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(), TimeRemainingColumn(), console=err_console.make()
-    ) as bar:
+    It names the stage under way (``stage``: what starts now), shows steps done of the
+    total and the elapsed time -- no time-remaining estimate: the stages differ in
+    length by orders of magnitude, so any ETA would be made up.
+    """
+    if not enabled:
+        yield lambda n=1, stage=None: None
+        return
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  console=err_console.make(), transient=False) as bar:
         task = bar.add_task(description, total=total)
-        yield lambda n=1: bar.advance(task, n)
+
+        def advance(n: float = 1, stage: str | None = None) -> None:
+            bar.update(task, advance=n, description=f"{description}: {stage}" if stage else description)
+
+        yield advance
 
 
 GAINSET_ARG = typer.Argument(None, help="Gain-set TOML file; default: the paper's PMSM experiment.", show_default=False)

@@ -7,9 +7,8 @@ from pathlib import Path
 
 import typer
 
-from ppmc_verify.fileio import check_writable
-from ppmc_verify.theory.pwa import load_pwa
-from ._app import EXIT_FAIL, EXIT_INPUT, EXIT_OK, FORCE_OPT, GAINSET_ARG, JSON_OPT, app, console, edge, kv_table, load, print_json
+from ._app import (EXIT_FAIL, EXIT_INPUT, EXIT_OK, FORCE_OPT, GAINSET_ARG, JSON_OPT, app, console, edge, kv_table, load,
+                   output_stem, print_json, progress, show_progress)
 
 
 class CertVariant(str, Enum):
@@ -22,16 +21,17 @@ class CertVariant(str, Enum):
     pd = "pd"
 
 
-def _default_output(name: str) -> Path:
-    safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in name)
-    return Path("certificates") / f"{safe}.json"
+def _default_output(name: str, sha256: str) -> Path:
+    # certificates/<name>-<hash>.json: never a certificate the repository ships, never another gain set's
+    return Path("certificates") / f"{output_stem(name, sha256)}.json"
 
 
 @app.command()
 @edge
 def certify(
     gainset: Path | None = GAINSET_ARG,
-    output: Path | None = typer.Option(None, "-o", "--output", help="Certificate file; default certificates/<name>.json."),
+    output: Path | None = typer.Option(None, "-o", "--output", help="Certificate file; default certificates/<name>-<hash>.json (hash: 8 hex digits of the "
+                                          "gain set's SHA-256); the .mat goes beside it."),
     variant: CertVariant = typer.Option(
         CertVariant.auto, "--variant",
         help="restricted-jr | restricted-pd | literal | common | auto (first certified of restricted-jr, "
@@ -56,6 +56,8 @@ def certify(
     1: not certified; 2: bad input.
     """
     from ppmc_verify.certificate.matlab import write_mat
+    from ppmc_verify.fileio import check_writable
+    from ppmc_verify.theory.pwa import load_pwa
     from ppmc_verify.pipeline.certify import certify as run
     from ppmc_verify.verdicts import ADMISSIBLE
     from ppmc_verify.verdicts import certificate as certificate_verdict
@@ -65,24 +67,37 @@ def certify(
     system = load_pwa(pwa) if pwa is not None else None
     gs = None if system is not None else load(gainset)
     name = system.name if system is not None else gs.name
-    out = output if output is not None else _default_output(name)
+    if output is None:
+        import hashlib
+
+        sha = gs.sha256() if gs is not None else hashlib.sha256(pwa.read_bytes()).hexdigest()
+        out = _default_output(name, sha)
+    else:
+        out = output
     mat_path = out.with_suffix(".mat")
     check_writable([out] + ([mat_path] if mat else []), force=force)  # refuse before any work
-    outcome = run(gs, variant=variant.value, pwa=system)
-    # the Certificate verdict (ppmc_verify.verdicts): for a gain set only an admissible variant of (29) counts
-    verdict = certificate_verdict(outcome, admissible=None if system is not None else ADMISSIBLE)
+    stages = ["LMI synthesis (29) and exact check"] + (["validation by simulation"] if validate and system is None else [])
+    stages += ["writing"]
     written = []
     validation = None
-    if outcome.certificate is not None and outcome.success:
-        certificate = outcome.certificate
-        if validate and system is None:
-            from ppmc_verify.sim.validate import validate_certificate
+    with progress(show_progress(json_output), "certify", total=len(stages)) as advance:
+        advance(0, stages[0])
+        outcome = run(gs, variant=variant.value, pwa=system)
+        # the Certificate verdict (ppmc_verify.verdicts): for a gain set only an admissible variant of (29) counts
+        verdict = certificate_verdict(outcome, admissible=None if system is not None else ADMISSIBLE)
+        if outcome.certificate is not None and outcome.success:
+            certificate = outcome.certificate
+            if validate and system is None:
+                advance(1, "validation by simulation")
+                from ppmc_verify.sim.validate import validate_certificate
 
-            validation = validate_certificate(certificate, gs)
-            certificate = certificate.with_validation(validation.to_dict())
-        written.append(str(certificate.write(out, force=force)))
-        if mat:
-            written.append(str(write_mat(certificate, mat_path, force=force)))
+                validation = validate_certificate(certificate, gs)
+                certificate = certificate.with_validation(validation.to_dict())
+            advance(1, "writing")
+            written.append(str(certificate.write(out, force=force)))
+            if mat:
+                written.append(str(write_mat(certificate, mat_path, force=force)))
+        advance(1)
     if json_output:
         print_json({
             "certified": verdict.holds,
@@ -161,7 +176,7 @@ def check_cert(
     validation is re-run and a disagreement makes the exit code 1.  Exit 0: valid; 1: invalid
     (names the first failing check); 2: unreadable, malformed or beyond the documented limits.
     """
-    from ppmc_verify.checker.dispatch import bind, check_certificate, read_certificate, system_file_sha256
+    from ppmc_verify.checker.dispatch import bind, check_certificate, read_certificate, system_file_sha256  # no numpy
     from ppmc_verify.checker.parse import safe
     from ppmc_verify.errors import CertificateFormatError
     from ppmc_verify.checker.ppmc import gainset_sha256, gains_text

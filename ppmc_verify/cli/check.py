@@ -13,11 +13,11 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import typer
-from rich.console import Console
 
-from ppmc_verify.theory.model import build_model
 from ppmc_verify.status import Status
-if TYPE_CHECKING:  # the stages (cvxpy, control) are imported only when the command runs
+if TYPE_CHECKING:  # the stages (cvxpy, pydantic, rich) are imported only when the command runs
+    from rich.console import Console
+
     from ppmc_verify.theory.conditions import ConditionResult, ConditionsReport
     from ppmc_verify.verdicts import Verdicts
 from ._app import EXIT_FAIL, EXIT_OK, GAINSET_ARG, JSON_OPT, Term, app, console, edge, kv_table, load, print_json
@@ -42,7 +42,7 @@ def _verdict_cell(row: ConditionResult) -> str:
 
 def render_report(report: ConditionsReport, out: Term | Console | None = None, verdicts: Verdicts | None = None) -> None:
     """Render a :class:`ConditionsReport` (whatever rows it carries) as a table, then the verdicts (if given)."""
-    out = Term(fixed=out) if isinstance(out, Console) else (out or console)
+    out = out if isinstance(out, Term) else (Term(fixed=out) if out is not None else console)
     headers = ["condition", "equation", "i", "worst t [s]", "value", "required", "margin", "verdict"]
     rows = [[r.name or r.equation, r.equation, "-" if r.i is None else str(r.i), _num(r.worst_t), _num(r.value),
              _num(r.required), _num(r.margin), _verdict_cell(r)] for r in report.rows]
@@ -90,6 +90,7 @@ def check(
 ) -> None:
     """Theorem 1/2: (17), sigma1+sigma2 >= 0, initial state, (28), LMIs (29); exit 0 both theorems hold, 1 not."""
     from ppmc_verify.pipeline.run import run_check
+    from ppmc_verify.theory.model import build_model
 
     res = run_check(build_model(load(gainset)), lmi=lmi)
     if json_output:

@@ -3,14 +3,11 @@
 from __future__ import annotations
 
 from enum import Enum
+from typing import Any
 from pathlib import Path
 
-import numpy as np
 import typer
-from rich.markup import escape
 
-from ppmc_verify.fileio import atomic_write, check_writable
-from ppmc_verify.theory.model import build_model
 from ._app import EXIT_OK, FORCE_OPT, GAINSET_ARG, JSON_OPT, app, console, edge, kv_table, load, print_json
 
 
@@ -28,7 +25,9 @@ class Variant(str, Enum):
 _MATRICES = ("A", "G", "A_bar", "G_bar", "F0", "F1", "F2", "E1", "E2", "E_bar1", "E_bar2")
 
 
-def _fmt_matrix(a: np.ndarray) -> str:
+def _fmt_matrix(a: Any) -> str:
+    import numpy as np
+
     a = np.atleast_2d(a) if a.ndim == 1 else a
     return "\n".join("[" + ", ".join(f"{x:.6g}" for x in row) + "]" for row in a)
 
@@ -46,6 +45,12 @@ def derive(
     force: bool = FORCE_OPT,
 ) -> None:
     """The KKT derivation of the PPMC-QP (21): law (24), regions (25), closed loop (26)-(27), with proofs."""
+    import numpy as np
+    from rich.markup import escape
+
+    from ppmc_verify.fileio import atomic_write, check_writable
+    from ppmc_verify.theory.model import build_model
+
     if pwa_out is not None:
         check_writable([pwa_out], force=force)  # refuse before any work
     from ppmc_verify.theory.closedloop import closed_loop  # sympy: imported only when the command runs

@@ -1,7 +1,8 @@
 """`ppmc-verify report [GAINSET] [--html FILE] [--pdf FILE] [--force] [--json]`: the main job.
 
 Runs the whole pipeline and writes a self-contained HTML report and a PDF of the
-same content (defaults reports/<name>.html and reports/<name>.pdf).  Existing
+same content (default names <name>-<hash>.html/.pdf/.certificate.json, each beside the
+first output given, in reports/ when none is).  Existing
 files are refused before any work unless --force.  Exit 0 when every verdict
 holds, 1 when some verdict fails or is not established, 2 on bad input.
 """
@@ -13,35 +14,47 @@ from pathlib import Path
 
 import typer
 
-from ._app import EXIT_FAIL, EXIT_OK, FORCE_OPT, GAINSET_ARG, JSON_OPT, app, console, edge, load, print_json, progress, show_progress
+from ._app import (EXIT_FAIL, EXIT_OK, FORCE_OPT, GAINSET_ARG, JSON_OPT, app, beside_first, console, edge, load, output_stem,
+                   print_json, progress, show_progress)
 
 
 @app.command("report")
 @edge
 def report(
     gainset: Path = GAINSET_ARG,
-    html: Path = typer.Option(None, "--html", help="HTML output file; default reports/<name>.html.", show_default=False),
-    pdf: Path = typer.Option(None, "--pdf", help="PDF output file; default reports/<name>.pdf.", show_default=False),
-    cert: Path = typer.Option(None, "--cert", help="Certificate file; default <name>.certificate.json next to the HTML.", show_default=False),
+    html: Path = typer.Option(None, "--html", help="HTML output file; default <name>-<hash>.html beside the first "
+                              "output given, else in reports/ (hash: the gain set's SHA-256, 8 digits).", show_default=False),
+    pdf: Path = typer.Option(None, "--pdf", help="PDF output file; default <name>-<hash>.pdf beside the first output "
+                             "given.", show_default=False),
+    cert: Path = typer.Option(None, "--cert", help="Certificate file; default <name>-<hash>.certificate.json beside "
+                              "the first output given.", show_default=False),
     no_pdf: bool = typer.Option(False, "--no-pdf", help="Write no PDF (HTML only)."),
     force: bool = FORCE_OPT,
     json_output: bool = JSON_OPT,
 ) -> None:
     """The whole pipeline into one verification report (HTML and PDF)."""
     from ppmc_verify.fileio import check_writable
-    from ..report import STAGE_NAMES, build_report, default_paths, write_report
+    from ..report import STAGE_NAMES, build_report, write_report
 
     gs = load(gainset)
-    d_html, d_pdf, d_cert = default_paths(gs.name)
-    out_html = html or d_html
-    out_pdf = None if no_pdf else (pdf or d_pdf)
-    # the certificate the report names lives beside the report, wherever --html puts it
-    out_cert = cert or (out_html.parent / d_cert.name)
+    stem = output_stem(gs.name, gs.sha256())
+    # every output not given goes beside the first one given (reports/ when none is)
+    out_html, out_pdf, out_cert = beside_first([html, None if no_pdf else pdf, cert],
+                                               [f"{stem}.html", f"{stem}.pdf", f"{stem}.certificate.json"], Path("reports"))
+    if no_pdf:
+        out_pdf = None
     # Refuse before the long work, not after it.
     check_writable([p for p in (out_html, out_pdf, out_cert) if p is not None], force=force)
     command = " ".join(["ppmc-verify", *sys.argv[1:]])
-    with progress(show_progress(json_output), "building report", total=len(STAGE_NAMES) + 2) as advance:
-        model = build_report(gs, command=command, source=str(gainset) if gainset else None, progress=lambda _name: advance(1),
+    order = [*STAGE_NAMES, "figures", "writing"]
+
+    def finished(name: str) -> None:  # the stages run in this order: name the one that starts now
+        i = order.index(name) if name in order else len(order) - 2
+        advance(1, order[i + 1] if i + 1 < len(order) else None)
+
+    with progress(show_progress(json_output), "report", total=len(order)) as advance:
+        advance(0, order[0])
+        model = build_report(gs, command=command, source=str(gainset) if gainset else None, progress=finished,
                              certificate_file=str(out_cert))
         written_html, written_pdf, written_cert = write_report(model, html=out_html, pdf=out_pdf, certificate=out_cert, force=force)
         advance(1)

@@ -12,11 +12,9 @@ import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import numpy as np
 import typer
 
 from ppmc_verify.errors import InputError
-from ppmc_verify.fileio import atomic_write, check_writable
 if TYPE_CHECKING:  # the stage (scipy, sympy) is imported only when the command runs
     from ppmc_verify.sim.simulate import CaseRuns, SimulationResult
 from ._app import EXIT_OK, FORCE_OPT, GAINSET_ARG, JSON_OPT, app, console, edge, kv_table, load, print_json, progress, show_progress
@@ -26,12 +24,19 @@ _UNITS = {"t": "s", "theta": "rad", "omega": "rad/s", "e": "rad", "e_dot": "rad/
           "feasible": "-", "T_L": "N m"}
 
 
+def trace_name(case: str, controller: str, continuous: bool, fmt: str) -> str:
+    """``case-<case>_<controller>[_continuous].<fmt>`` (the case name made filename-safe)."""
+    safe = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in case)
+    return f"case-{safe}_{controller}{'_continuous' if continuous else ''}.{fmt}"
+
+
 def trace_filename(run: SimulationResult, fmt: str) -> str:
-    safe = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in run.case)
-    return f"case-{safe}_{run.controller}{'_continuous' if run.continuous else ''}.{fmt}"
+    return trace_name(run.case, run.controller, run.continuous, fmt)
 
 
 def trace_bytes(run: SimulationResult, fmt: str) -> bytes:
+    import numpy as np
+
     tr = run.traces()
     if fmt == "npz":
         buf = io.BytesIO()
@@ -70,6 +75,8 @@ def _fmt(x, digits: int = 4) -> str:
 
 
 def _max_applied(run: SimulationResult) -> float | None:
+    import numpy as np
+
     u = np.asarray(run.traces().get("u_applied", []), dtype=float)
     u = u[np.isfinite(u)]  # NaN marks a sample not reached
     return float(np.max(np.abs(u))) if u.size else None
@@ -191,8 +198,17 @@ def simulate_cmd(
         raise InputError(f"--format = {fmt!r}: must be csv or npz")
     if out is not None and out.exists() and not out.is_dir():
         raise InputError(f"--out = '{out}': exists and is not a directory")
-    with progress(show_progress(json_output), "simulating", total=len(cases) * len(ctrls)) as advance:
-        res = run_cases(gs, cases, ctrls, continuous=continuous, progress=advance, **run_opts)
+    from ppmc_verify.fileio import atomic_write, check_writable
+    from ppmc_verify.sim.scenarios import resolve_scenario
+
+    scenarios = [resolve_scenario(c) for c in cases]
+    if out is not None:  # the trace files are known before the runs: refuse an existing one before the work
+        check_writable([out / trace_name(s.name, c, continuous, fmt) for s in scenarios for c in ctrls], force=force)
+    stages = iter([f"Case {s.name}, {c}" for s in scenarios for c in ctrls])
+    with progress(show_progress(json_output), "simulate", total=len(cases) * len(ctrls)) as advance:
+        advance(0, next(stages, None))
+        res = run_cases(gs, scenarios, ctrls, continuous=continuous, progress=lambda n=1: advance(n, next(stages, "sampled-data analysis")),
+                        **run_opts)
     if out is not None:
         paths = [out / trace_filename(r, fmt) for r in res.runs]
         check_writable(paths, force=force)

@@ -262,14 +262,19 @@ def decide(f: ExpSum, *, strict: bool) -> tuple[Status, Infimum]:
 def lyapunov_P_G(l1: float, l2: float) -> np.ndarray:
     """P_G with G^T P_G + P_G G = -I_2, G = [[0, 1], [-l1 l2, -(l1 + l2)]] of (26).
 
-    Solved with python-control's ``lyap(A, Q)``, which solves ``A X + X A^T + Q = 0``:
-    it is called with ``A = G^T``.  The residual and positive definiteness are checked.
+    Closed form for the companion matrix with a = l1 l2, b = l1 + l2 (entries (1,1),
+    (1,2), (2,2) of G^T P + P G = -I): p12 = 1/(2a), p22 = (1 + a)/(2ab),
+    p11 = a p22 + b p12 (python-control's ``lyap`` was 0.5-1 s of import for a 2x2 equation;
+    the tests compare with scipy's ``solve_continuous_lyapunov``).  The residual and
+    positive definiteness are checked.
     """
-    import control  # local: a heavy import only this function needs
-
     G = np.array([[0.0, 1.0], [-l1 * l2, -(l1 + l2)]])
-    P = np.asarray(control.lyap(G.T, np.eye(2)), dtype=float)
-    P = 0.5 * (P + P.T)
+    a, b = l1 * l2, l1 + l2
+    if not (a > 0 and b > 0):
+        raise SolverError(f"lyap: G is not Hurwitz (l1 l2 = {a:g}, l1 + l2 = {b:g} must be > 0)")
+    p12 = 1.0 / (2.0 * a)
+    p22 = (1.0 + a) / (2.0 * a * b)
+    P = np.array([[a * p22 + b * p12, p12], [p12, p22]])
     residual = G.T @ P + P @ G + np.eye(2)
     if not np.all(np.isfinite(P)) or np.max(np.abs(residual)) > 1e-8 * max(1.0, float(np.max(np.abs(G))) * float(np.max(np.abs(P)))):
         raise SolverError(f"lyap: G^T P_G + P_G G + I residual {np.max(np.abs(residual)):.3g} too large")
