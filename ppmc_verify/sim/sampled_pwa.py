@@ -327,7 +327,7 @@ class SampledPWA:
                 outC[:, j] = np.where(bad, -1, C)
                 outZ[:, j + 1] = Zn
             elif j == -1:
-                outZ[:, 0] = Z
+                outZ[:, 0] = Zn
             Z = Zn
         return outZ, outC
 

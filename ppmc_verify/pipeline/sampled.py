@@ -1,0 +1,282 @@
+"""The sampled-data verdict stage (issue 12): certificate, counterexample, critical rate.
+
+For one gain set and one implementation option set (:class:`~ppmc_verify.sim.sampled_pwa.SampledOptions`):
+
+1. the sampled loop as a discrete PWA map (:mod:`ppmc_verify.sim.sampled_pwa`);
+2. a discrete-time PWQ certificate (:mod:`ppmc_verify.lmi.discrete`), believed only after the
+   exact check (:mod:`ppmc_verify.checker.discrete`);
+3. a counterexample search (:mod:`ppmc_verify.sim.orbits`): verified periodic orbits, replayed
+   in ``simulate``;
+4. the per-mode spectral radii and their critical rates (:mod:`ppmc_verify.sim.sampled`) as
+   *information* next to the verdict.
+
+Verdict (the rule lives in :func:`sampled_verdict`; "Sampled data" in the report):
+
+* ``fails``  -- a verified periodic orbit other than the equilibrium (kind, period, amplitude; it
+  refutes convergence of the sampled loop at this operating condition, whatever a local
+  certificate says about a neighbourhood of the origin);
+* ``holds``  -- a discrete-time certificate passed the exact check (with its domain and
+  region-of-attraction level) and no verified counterexample was found;
+* ``not established`` -- otherwise.  The per-mode radii never decide it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ppmc_verify.status import Status
+from ppmc_verify.theory.gainset import GainSet
+
+
+@dataclass(frozen=True, kw_only=True)
+class CriticalRate:
+    """Bracket of the critical sampling rate [Hz] found by bisection (monotonicity in the rate assumed, stated)."""
+
+    certified_from: float | None
+    refuted_up_to: float | None
+    evaluations: tuple[dict[str, Any], ...] = ()
+    spectral_threshold_hz: dict[str, float | None] = field(default_factory=dict)
+    seconds: float = 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"certified_from": self.certified_from, "refuted_up_to": self.refuted_up_to,
+                "spectral_threshold_hz": dict(self.spectral_threshold_hz),
+                "evaluations": [dict(e) for e in self.evaluations], "seconds": self.seconds}
+
+
+@dataclass(frozen=True, kw_only=True)
+class SampledResult:
+    """The sampled-data verdict of one option set, with its evidence (frozen)."""
+
+    status: Status
+    message: str
+    options: dict[str, Any]
+    label: str
+    certificate: dict[str, Any] | None
+    check: Any
+    domain: dict[str, float] | None
+    roa_level: float | None
+    inner_box_fraction: float | None
+    counterexample: dict[str, Any] | None
+    search: Any
+    synthesis: Any
+    mode_radii: tuple[dict[str, Any], ...]
+    critical_rate: CriticalRate | None = None
+    orbit_trace: dict[str, list[float]] | None = None
+    seconds: float = 0.0
+    interpretation: tuple[str, ...] = ()
+
+    @property
+    def verdict(self) -> str:
+        return self.status.value
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``sampled`` block of ``certify --sampled --json`` (keys as in issue 12)."""
+        return {
+            "verdict": self.status.value,
+            "message": self.message,
+            "options": dict(self.options),
+            "counterexample": self.counterexample,
+            "certificate": None if self.certificate is None or self.roa_level is None else
+            {"domain": self.domain, "roa_level": self.roa_level, "inner_box_fraction": self.inner_box_fraction,
+             "valid": bool(self.check is not None and self.check.success)},
+            "critical_rate_hz": None if self.critical_rate is None else self.critical_rate.to_dict(),
+            "modes": [dict(m) for m in self.mode_radii],
+            "search": None if self.search is None else self.search.to_dict(),
+            "synthesis": None if self.synthesis is None else {
+                "status": self.synthesis.status.value, "message": self.synthesis.message,
+                "solver_status": self.synthesis.solver_status, "transitions_lmi": self.synthesis.transitions_lmi,
+                "transitions_excluded": self.synthesis.transitions_excluded, "seconds": self.synthesis.seconds},
+            "interpretation": list(self.interpretation),
+            "seconds": self.seconds,
+        }
+
+
+def sampled_verdict(certified: bool, counterexample: bool) -> Status:
+    """The rule of the module docstring (exported for :mod:`ppmc_verify.verdicts`)."""
+    if counterexample:
+        return Status.FAILS
+    if certified:
+        return Status.HOLDS
+    return Status.NOT_ESTABLISHED
+
+
+def mode_radii(gs: GainSet, opts: Any) -> tuple[dict[str, Any], ...]:
+    """Per-mode spectral radius and its threshold rate for these options (information, not a verdict)."""
+    from ppmc_verify.sim.plant import PmsmPlantParameters
+    from ppmc_verify.sim.sampled import LoopSpec, critical_period, spectral_radius
+
+    g = gs if opts.inertia_mismatch else gs.with_updates(**{"plant.inertia_error": 0.0})
+    p = PmsmPlantParameters.from_gainset(g)
+    c = gs.controller
+    out = []
+    for mode, (K1, K2) in (("baseline", (c.k1, c.k2)), ("active", (c.l1 * c.l2, c.l1 + c.l2))):
+        spec = LoopSpec(K1=K1, K2=K2, b=p.b, beta=p.friction, b_true=p.b_true, beta_true=p.friction_true, L=c.L,
+                        velocity=opts.velocity, delay=opts.delay_samples, observer=opts.observer_discretisation)
+        hc = critical_period(spec, grid=60)
+        out.append({"mode": mode, "spectral_radius": spectral_radius(spec, opts.h),
+                    "critical_rate_hz": 1.0 / hc if hc else None})
+    return tuple(out)
+
+
+def _inner_box(cert: dict[str, Any], q: float) -> float | None:
+    """Largest s with the box |z_i| <= s R_i inside {V <= q} and the origin cell (floats; information)."""
+    from fractions import Fraction
+
+    P0 = np.array([[float(Fraction(x)) for x in r] for r in cert["variables"]["P0"]])
+    n = P0.shape[0] - 1
+    lam = float(np.max(np.linalg.eigvalsh(P0[:n, :n])))
+    if not lam > 0:
+        return None
+    return math.sqrt(q / (n * lam))
+
+
+def analyse_sampled(gs: GainSet, opts: Any = None, *, starts: int = 200, steps: int = 3000,
+                    enumerate_up_to: int = 2, variant: str = "pwq", half_widths: dict[str, float] | None = None,
+                    critical: bool = False, seed: int = 0) -> SampledResult:
+    """Certificate + counterexample search + (optionally) the critical-rate bracket (module docstring)."""
+    from ppmc_verify.lmi.discrete import synthesize_sampled
+    from ppmc_verify.sim.orbits import default_starts, exact_data_of_sampled, replay, sampled_describe, search_orbits
+    from ppmc_verify.sim.sampled_pwa import TREATMENT, build_sampled_pwa, options_for
+
+    t0 = time.perf_counter()
+    opts = opts or options_for(gs)
+    pwa = build_sampled_pwa(gs, opts)
+    syn = synthesize_sampled(pwa, gainset=gs, variant=variant, half_widths=half_widths)
+    data = exact_data_of_sampled(pwa, gs)
+    search = search_orbits(pwa, data, default_starts(pwa, starts, seed), steps=steps, enumerate_up_to=enumerate_up_to,
+                           describe=sampled_describe(pwa))
+    orbit = search.orbits[0] if search.orbits else None
+    cx = None
+    trace = None
+    if orbit is not None:
+        rp = replay(gs, pwa, orbit)
+        cx = {**orbit.to_dict(), "replay": rp}
+        pts = np.array(orbit.states)
+        trace = {"e": pts[:, 0].tolist(), "omega": pts[:, 1].tolist(),
+                 "current": [pwa.current(z) for z in pts], "t": (np.arange(len(pts)) / opts.rate).tolist()}
+    certified = syn.success
+    roa = syn.roa_level if certified else None
+    domain = dict(zip(pwa.states, syn.half_widths)) if syn.half_widths else None
+    if certified and orbit is not None:
+        # consistency: a verified orbit cannot lie in the proved region of attraction
+        from fractions import Fraction
+
+        S = np.append(np.array(syn.half_widths), 1.0)
+        for z, c in zip(orbit.states, orbit.cells):
+            zb = np.append(np.array(z), 1.0) / S
+            P = np.array([[float(Fraction(x)) for x in r] for r in syn.certificate["variables"][f"P{c}"]])
+            if float(zb @ P @ zb) <= 0.999 * roa:
+                raise RuntimeError("internal inconsistency: a verified orbit lies in the certified region of attraction")
+    status = sampled_verdict(certified, orbit is not None)
+    if status is Status.FAILS:
+        o = orbit
+        msg = (f"verified periodic orbit, period {o.period} ({'attracting' if o.attracting else 'not attracting'}, "
+               f"{'inside' if o.inside_envelope else ('outside' if o.inside_envelope is False else 'at the edge of')} "
+               f"the envelope): |e| <= {o.amplitude['e']:.3g} rad, |omega| <= {o.amplitude['omega']:.3g} rad/s, "
+               f"|i| <= {o.amplitude['current']:.3g} A")
+        if certified:
+            msg += f"; a local certificate holds on {{V <= {roa:.3g}}} (the orbit lies outside it)"
+    elif status is Status.HOLDS:
+        msg = (f"discrete-time certificate passed the exact check: every state with V <= {roa:.3g} (inside the box "
+               + ", ".join(f"|{k}| <= {v:.3g}" for k, v in (domain or {}).items()) + ") converges; no verified "
+               f"counterexample in {search.starts} starts x {search.steps} steps and all sequences up to period "
+               f"{search.enumerated_up_to}")
+    else:
+        msg = (f"not established: no certificate ({syn.message}) and no verified counterexample "
+               f"({search.periodic} of {search.starts} starts periodic, {search.other} other, {search.converged} "
+               "converged" + (f"; rejected: {search.rejected[0]}" if search.rejected else "") + ")")
+    res = SampledResult(
+        status=status, message=msg, options=opts.to_dict(), label=opts.label(), certificate=syn.certificate if certified
+        else None, check=syn.check, domain=domain, roa_level=roa,
+        inner_box_fraction=_inner_box(syn.certificate, roa) if certified else None, counterexample=cx, search=search,
+        synthesis=syn, mode_radii=mode_radii(gs, opts), orbit_trace=trace, seconds=time.perf_counter() - t0,
+        interpretation=(TREATMENT, "per-mode spectral radii are information only: a switched loop with an unstable "
+                        "mode may converge, one with stable modes may oscillate"))
+    if critical:
+        from dataclasses import replace
+
+        res = replace(res, critical_rate=critical_rate(gs, opts), seconds=time.perf_counter() - t0)
+    return res
+
+
+def _evaluate_rate(gs: GainSet, opts: Any, rate: float, *, starts: int, steps: int) -> dict[str, Any]:
+    from dataclasses import replace
+
+    from ppmc_verify.lmi.discrete import synthesize_sampled
+    from ppmc_verify.sim.orbits import default_starts, exact_data_of_sampled, search_orbits
+    from ppmc_verify.sim.sampled_pwa import build_sampled_pwa
+
+    o = replace(opts, rate=float(rate))
+    pwa = build_sampled_pwa(gs, o)
+    search = search_orbits(pwa, exact_data_of_sampled(pwa, gs), default_starts(pwa, starts), steps=steps,
+                           enumerate_up_to=1)
+    refuted = bool(search.orbits)
+    certified = False
+    if not refuted:
+        certified = synthesize_sampled(pwa, gainset=gs).success
+    return {"rate_hz": float(rate), "certified": certified, "refuted": refuted}
+
+
+def critical_rate(gs: GainSet, opts: Any, *, lo: float | None = None, hi: float | None = None, evaluations: int = 8,
+                  starts: int = 60, steps: int = 1500) -> CriticalRate:
+    """Bisect (log scale) for the lowest certified and the highest refuted rate between ``lo`` and ``hi`` [Hz].
+
+    Each evaluation runs the counterexample search first and the synthesis only if nothing was
+    found.  Monotonicity in the rate is assumed (stated): the bracket is [refuted_up_to,
+    certified_from]; rates in between are "not established".
+    """
+    t0 = time.perf_counter()
+    f0 = opts.rate
+    lo = lo or f0 / 4.0
+    hi = hi or f0 * 8.0
+    evals = []
+    ev = {f: _evaluate_rate(gs, opts, f, starts=starts, steps=steps) for f in (lo, hi)}
+    evals += list(ev.values())
+    best_cert = min((e["rate_hz"] for e in evals if e["certified"]), default=None)
+    best_ref = max((e["rate_hz"] for e in evals if e["refuted"]), default=None)
+    a = best_ref if best_ref is not None else lo
+    b = best_cert if best_cert is not None else hi
+    while len(evals) < evaluations and b / a > 1.05 and a < b:
+        mid = math.sqrt(a * b)
+        e = _evaluate_rate(gs, opts, mid, starts=starts, steps=steps)
+        evals.append(e)
+        if e["certified"]:
+            b = mid
+        elif e["refuted"]:
+            a = mid
+        else:
+            # neither at mid: look below it next (the certificate side is the one that is hard to get)
+            b = mid
+    best_cert = min((e["rate_hz"] for e in evals if e["certified"]), default=None)
+    best_ref = max((e["rate_hz"] for e in evals if e["refuted"]), default=None)
+    spec = {m["mode"]: m["critical_rate_hz"] for m in mode_radii(gs, opts)}
+    return CriticalRate(certified_from=best_cert, refuted_up_to=best_ref, evaluations=tuple(evals),
+                        spectral_threshold_hz=spec, seconds=time.perf_counter() - t0)
+
+
+PAPER_OPTION_SETS = (
+    ("exact velocity", {"velocity": "exact", "delay": 0.0}),
+    ("backward-difference velocity", {"velocity": "backward_difference", "delay": 0.0}),
+    ("one-sample delay", {"velocity": "exact", "delay": 1.0}),
+    ("exact velocity, nominal inertia", {"velocity": "exact", "delay": 0.0, "inertia_mismatch": False}),
+    ("backward difference, nominal inertia", {"velocity": "backward_difference", "delay": 0.0,
+                                              "inertia_mismatch": False}),
+    ("one-sample delay, nominal inertia", {"velocity": "exact", "delay": 1.0, "inertia_mismatch": False}),
+)
+
+
+def analyse_option_sets(gs: GainSet, sets: Any = PAPER_OPTION_SETS, **kw: Any) -> list[tuple[str, SampledResult]]:
+    """:func:`analyse_sampled` for each named option set (the report's table)."""
+    from ppmc_verify.sim.sampled_pwa import options_for
+
+    return [(name, analyse_sampled(gs, options_for(gs, **o), **kw)) for name, o in sets]
+
+
+__all__ = ["SampledResult", "CriticalRate", "analyse_sampled", "critical_rate", "sampled_verdict", "mode_radii",
+           "analyse_option_sets", "PAPER_OPTION_SETS"]

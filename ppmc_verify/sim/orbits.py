@@ -1,0 +1,443 @@
+"""Counterexamples for the sampled-data loop: verified periodic orbits of the discrete PWA map (issue 12).
+
+A periodic orbit of ``zbar+ = Phibar_c zbar`` that follows the cell sequence c_0 .. c_{p-1} is
+the solution of a *linear* fixed-point problem: with the composite
+M = Phibar_{c_{p-1}} ... Phibar_{c_0} = [[M_x, g], [0, 1]], z_0 = (I - M_x)^{-1} g.  Candidates
+come from two searches -- every cell sequence up to a short period (enumeration) and the tails
+of many simulated trajectories of the map (detection) -- and each is then **verified**:
+
+* the fixed point is computed in exact rationals for rational matrices A_k (the midpoints of
+  the rigorous interval enclosure of the map: :func:`ppmc_verify.checker.discrete.sampled_map`,
+  or the exact matrices of a rational textbook map) with radii r_k = |Phi_k - A_k|;
+* the true orbit is z* = z~ + delta with an exact bound: for RM = prod(|A_k| + r_k) - prod|A_k|
+  (entrywise, >= |M* - M~|) and C = (I - M~_x)^{-1}, ``||delta||_inf <= ||b||_inf / (1 - ||K||_inf)``
+  with K = |C| RM_x, b = |C| (RM_x |z~| + RM_g), provided ||K||_inf < 1 (then I - M* is invertible);
+  each point of the orbit is the fixed point of the rotated sequence and gets its own bound;
+* every point lies **strictly** inside its claimed cell: each row e of the cell satisfies
+  e . z~bar_k - sum_i |e_i| ||delta_k|| > 0, exactly -- so the map is affine with that cell's
+  matrix on a neighbourhood of every point, whatever the tie rules on faces;
+* the monodromy matrix M_x's eigenvalues (floating point, reported as such) say attracting or not;
+* amplitude in e, omega and the applied current; inside the envelope -p1_inf < e < p2_inf or not
+  (decided with the same bound; ``None`` when the bound straddles it).
+
+The orbit is replayed in :func:`ppmc_verify.sim.simulate.simulate` from the initial state that
+locked into it (:func:`replay`): the simulator, not the map, then shows the oscillation.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from dataclasses import dataclass, field
+from fractions import Fraction
+from typing import Any, Sequence
+
+import numpy as np
+
+# ---------------------------------------------------------------- exact data of a map
+Matrix = list  # list[list[Fraction]]
+
+
+@dataclass(frozen=True)
+class ExactMapData:
+    """Rational cell rows and map midpoints A_c with entrywise radii r_c (>= |Phi_c - A_c|)."""
+
+    names: tuple[str, ...]
+    rows: tuple[Matrix, ...]
+    A: tuple[Matrix, ...]
+    r: tuple[Matrix, ...]
+
+    @property
+    def n(self) -> int:
+        return len(self.A[0]) - 1
+
+
+def exact_data_of_sampled(pwa: Any, gainset: Any) -> ExactMapData:
+    """The rigorous data of a sampled PMSM map: the checker's own re-derivation (intervals)."""
+    from ppmc_verify.checker.discrete import sampled_map
+
+    _, cells, _ = sampled_map(gainset.normalised(), pwa.options.to_dict())
+    A, r = [], []
+    for ec in cells:
+        mids = [[((x.lo + x.hi) / 2).limit_denominator(10**24) for x in row] for row in ec.Phibar]
+        A.append(mids)
+        r.append([[x.dist(m) for x, m in zip(row, mrow)] for row, mrow in zip(ec.Phibar, mids)])
+    return ExactMapData(tuple(ec.name for ec in cells), tuple(ec.rows for ec in cells), tuple(A), tuple(r))
+
+
+@dataclass(frozen=True)
+class TextbookMap:
+    """A small rational PWA map ``zbar+ = Phibar_c zbar`` on cells ``E_c zbar >= 0`` (the first cell that holds)."""
+
+    names: tuple[str, ...]
+    E: tuple[np.ndarray, ...]
+    Phibar: tuple[np.ndarray, ...]
+    exact_E: tuple[Matrix, ...]
+    exact_Phibar: tuple[Matrix, ...]
+
+    @classmethod
+    def of(cls, cells: Sequence[tuple[str, Sequence[Sequence[Any]], Sequence[Sequence[Any]]]]) -> "TextbookMap":
+        names = tuple(c[0] for c in cells)
+        eE = tuple([[Fraction(x) for x in row] for row in c[1]] for c in cells)
+        eP = tuple([[Fraction(x) for x in row] for row in c[2]] for c in cells)
+        return cls(names, tuple(np.array([[float(x) for x in r] for r in e]) for e in eE),
+                   tuple(np.array([[float(x) for x in r] for r in p]) for p in eP), eE, eP)
+
+    @property
+    def n(self) -> int:
+        return self.Phibar[0].shape[0] - 1
+
+    def cells_of(self, Z: np.ndarray) -> np.ndarray:
+        Zb = np.hstack([Z, np.ones((Z.shape[0], 1))])
+        out = np.full(Z.shape[0], len(self.names) - 1)
+        done = np.zeros(Z.shape[0], bool)
+        for c, E in enumerate(self.E):
+            inside = np.all(Zb @ E.T >= 0, axis=1) & ~done
+            out[inside] = c
+            done |= inside
+        return out
+
+    def iterate_batch(self, Z0: np.ndarray, n: int, *, keep: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        keep = n if keep is None else min(keep, n)
+        Z = np.array(Z0, dtype=float)
+        Ph = np.stack(self.Phibar)
+        outZ = np.full((Z.shape[0], keep + 1, self.n), np.nan)
+        outC = np.full((Z.shape[0], keep), -1)
+        if keep == n:
+            outZ[:, 0] = Z
+        for k in range(n):
+            C = self.cells_of(Z)
+            j = k - (n - keep)
+            Z = np.einsum("nij,nj->ni", Ph[C][:, :-1, :-1], Z) + Ph[C][:, :-1, -1]
+            if j >= 0:
+                outC[:, j] = C
+                outZ[:, j + 1] = Z
+            elif j == -1:
+                outZ[:, 0] = Z
+        return outZ, outC
+
+    def exact_data(self) -> ExactMapData:
+        zero = [[Fraction(0)] * (self.n + 1) for _ in range(self.n + 1)]
+        return ExactMapData(self.names, self.exact_E, self.exact_Phibar, tuple(zero for _ in self.names))
+
+
+# ---------------------------------------------------------------- exact helpers
+def _mm(a: Matrix, b: Matrix) -> Matrix:
+    bt = list(zip(*b))
+    return [[sum((x * y for x, y in zip(r, c)), Fraction(0)) for c in bt] for r in a]
+
+
+def _abs(a: Matrix) -> Matrix:
+    return [[abs(x) for x in r] for r in a]
+
+
+def _solve(A: Matrix, b: list[Fraction]) -> list[Fraction] | None:
+    """Exact Gaussian elimination; None if singular."""
+    n = len(A)
+    M = [list(A[i]) + [b[i]] for i in range(n)]
+    for col in range(n):
+        piv = next((r for r in range(col, n) if M[r][col] != 0), None)
+        if piv is None:
+            return None
+        M[col], M[piv] = M[piv], M[col]
+        p = M[col][col]
+        for r in range(n):
+            if r != col and M[r][col] != 0:
+                f = M[r][col] / p
+                M[r] = [x - f * y for x, y in zip(M[r], M[col])]
+    return [M[i][n] / M[i][i] for i in range(n)]
+
+
+def _inverse(A: Matrix) -> Matrix | None:
+    n = len(A)
+    cols = []
+    for j in range(n):
+        e = [Fraction(int(i == j)) for i in range(n)]
+        x = _solve(A, e)
+        if x is None:
+            return None
+        cols.append(x)
+    return [[cols[j][i] for j in range(n)] for i in range(n)]
+
+
+def _compose(mats: Sequence[Matrix]) -> Matrix:
+    M = mats[0]
+    for A in mats[1:]:
+        M = _mm(A, M)
+    return M
+
+
+@dataclass(frozen=True)
+class OrbitCheck:
+    ok: bool
+    message: str
+    points: tuple[tuple[Fraction, ...], ...] = ()
+    delta: tuple[Fraction, ...] = ()
+    min_slack: Fraction | None = None
+
+
+def verify_orbit(data: ExactMapData, seq: Sequence[int]) -> OrbitCheck:
+    """Verify a periodic orbit with cell sequence ``seq`` exactly (module docstring)."""
+    p = len(seq)
+    n = data.n
+    pts, deltas, slack_min = [], [], None
+    for k in range(p):
+        rot = list(seq[k:]) + list(seq[:k])
+        Mt = _compose([data.A[c] for c in rot])
+        absP = _compose([_abs(data.A[c]) for c in rot])
+        up = _compose([[[abs(x) + y for x, y in zip(ra, rr)] for ra, rr in zip(data.A[c], data.r[c])] for c in rot])
+        RM = [[u - a for u, a in zip(ur, ar)] for ur, ar in zip(up, absP)]
+        I_M = [[Fraction(int(i == j)) - Mt[i][j] for j in range(n)] for i in range(n)]
+        g = [Mt[i][n] for i in range(n)]
+        C = _inverse(I_M)
+        if C is None:
+            return OrbitCheck(False, f"I - M is singular for the sequence {rot}: no isolated periodic orbit")
+        z = [sum((C[i][j] * g[j] for j in range(n)), Fraction(0)) for i in range(n)]
+        aC = _abs(C)
+        RMx = [r[:n] for r in RM[:n]]
+        RMg = [RM[i][n] for i in range(n)]
+        K = _mm(aC, RMx)
+        Knorm = max(sum(r, Fraction(0)) for r in K)
+        if Knorm >= 1:
+            return OrbitCheck(False, f"the enclosure is too wide to bound the orbit (||K|| = {float(Knorm):.3g} >= 1)")
+        bvec = [sum((aC[i][j] * (sum((RMx[j][l] * abs(z[l]) for l in range(n)), Fraction(0)) + RMg[j])
+                     for j in range(n)), Fraction(0)) for i in range(n)]
+        dnorm = max(bvec) / (1 - Knorm) if bvec else Fraction(0)
+        if k == 0:
+            z0 = z
+        pts.append(tuple(z))
+        deltas.append(dnorm)
+        for row in data.rows[rot[0]]:
+            s = sum((row[i] * z[i] for i in range(n)), Fraction(0)) + row[n] - sum((abs(row[i]) for i in range(n)),
+                                                                                      Fraction(0)) * dnorm
+            slack_min = s if slack_min is None else min(slack_min, s)
+            if not s > 0:
+                return OrbitCheck(False, f"point {k} of the orbit is not strictly inside cell {data.names[rot[0]]} "
+                                  f"(a row has value {float(s):.3g} after the enclosure bound)",
+                                  tuple(pts), tuple(deltas), slack_min)
+    # the points are one orbit: z_{k+1} = A_{c_k} z_k (exact for r = 0; within the bounds otherwise)
+    del z0
+    return OrbitCheck(True, f"verified: {p} points strictly inside their cells (min slack {float(slack_min):.3g}, "
+                      f"enclosure bound {float(max(deltas)):.2g})", tuple(pts), tuple(deltas), slack_min)
+
+
+# ---------------------------------------------------------------- search
+def _float_fixed_point(Phibars: Sequence[np.ndarray], seq: Sequence[int]) -> np.ndarray | None:
+    M = np.eye(Phibars[0].shape[0])
+    for c in seq:
+        M = Phibars[c] @ M
+    n = M.shape[0] - 1
+    try:
+        return np.linalg.solve(np.eye(n) - M[:n, :n], M[:n, n])
+    except np.linalg.LinAlgError:
+        return None
+
+
+def _canonical(seq: Sequence[int]) -> tuple[int, ...]:
+    """The sequence rotated to its lexicographically smallest form, reduced to its primitive period."""
+    s = tuple(seq)
+    p = len(s)
+    for d in range(1, p + 1):
+        if p % d == 0 and s == s[:d] * (p // d):
+            s = s[:d]
+            break
+    return min(s[k:] + s[:k] for k in range(len(s)))
+
+
+@dataclass(frozen=True, kw_only=True)
+class PeriodicOrbit:
+    """A verified periodic orbit (module docstring); ``states`` are floats of the exact points."""
+
+    cells: tuple[int, ...]
+    cell_names: tuple[str, ...]
+    states: tuple[tuple[float, ...], ...]
+    verified: bool
+    message: str
+    monodromy_eigenvalues: tuple[complex, ...]
+    attracting: bool
+    amplitude: dict[str, float]
+    inside_envelope: bool | None
+    start: tuple[float, ...] | None = None  # an initial state (simulator-compatible) that locks into it
+    found_by: str = "enumeration"
+
+    @property
+    def period(self) -> int:
+        return len(self.cells)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": "periodic orbit", "period": self.period, "cells": list(self.cell_names),
+                "states": [list(s) for s in self.states], "amplitude": dict(self.amplitude),
+                "inside_envelope": self.inside_envelope, "attracting": self.attracting,
+                "monodromy_spectral_radius": max((abs(x) for x in self.monodromy_eigenvalues), default=0.0),
+                "verified": self.verified, "message": self.message, "found_by": self.found_by,
+                "start": None if self.start is None else list(self.start)}
+
+
+@dataclass(frozen=True, kw_only=True)
+class OrbitSearch:
+    """What the search did and found (the budget is part of the evidence)."""
+
+    orbits: tuple[PeriodicOrbit, ...]
+    starts: int
+    steps: int
+    enumerated_up_to: int
+    sequences_tried: int
+    converged: int
+    diverged: int
+    periodic: int
+    other: int
+    seconds: float
+    rejected: tuple[str, ...] = field(default=())
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"starts": self.starts, "steps": self.steps, "enumerated_up_to": self.enumerated_up_to,
+                "sequences_tried": self.sequences_tried, "converged": self.converged, "diverged": self.diverged,
+                "periodic": self.periodic, "other": self.other, "seconds": self.seconds,
+                "orbits": [o.to_dict() for o in self.orbits]}
+
+
+def search_orbits(pwa: Any, data: ExactMapData, starts: np.ndarray, *, steps: int = 2000, max_period: int = 24,
+                  enumerate_up_to: int = 2, describe: Any = None, exclude_origin: bool = True) -> OrbitSearch:
+    """Find and verify periodic orbits of ``pwa`` (a SampledPWA or a TextbookMap).
+
+    ``starts`` (N, n): initial states for the detection search; ``describe(states) -> (amplitude,
+    inside_envelope)`` adds the physical description (default: max |z_i|).  ``exclude_origin``: the
+    equilibrium z = 0 (a fixed point of the origin cell) is not a counterexample and is left out.
+    """
+    t0 = time.perf_counter()
+    Phibars = [np.array([[float(x) for x in row] for row in A]) for A in data.A]
+    nc = len(Phibars)
+    cands: dict[tuple[int, ...], tuple[str, tuple[float, ...] | None]] = {}
+    tried = 0
+    for p in range(1, enumerate_up_to + 1):
+        for seq in itertools.product(range(nc), repeat=p):
+            if _canonical(seq) != seq:
+                continue
+            tried += 1
+            z = _float_fixed_point(Phibars, seq)
+            if z is None:
+                continue
+            ok, zz = True, z
+            for c in seq:  # float pre-screen: every point inside (loosely) its cell
+                if np.min(np.array([[float(x) for x in r] for r in data.rows[c]]) @ np.append(zz, 1.0)) < -1e-9:
+                    ok = False
+                    break
+                zz = Phibars[c][:-1, :-1] @ zz + Phibars[c][:-1, -1]
+            if ok:
+                cands.setdefault(seq, ("enumeration", None))
+    conv = div = per = oth = 0
+    if len(starts):
+        keep = min(4 * max_period + 8, steps)
+        Z, C = pwa.iterate_batch(np.asarray(starts, dtype=float), steps, keep=keep)
+        for i in range(Z.shape[0]):
+            last = Z[i, -1]
+            if not np.all(np.isfinite(last)):
+                div += 1
+                continue
+            if np.max(np.abs(last)) <= 1e-9 * (1 + np.max(np.abs(Z[i, 0]))):
+                conv += 1
+                continue
+            tail = C[i]
+            found = False
+            for p in range(1, max_period + 1):
+                if np.array_equal(tail[-3 * p:], np.tile(tail[-p:], 3)) and \
+                        np.allclose(Z[i, -1], Z[i, -1 - p], rtol=1e-6, atol=1e-9):
+                    seq = _canonical(tail[-p:])
+                    if seq not in cands or cands[seq][1] is None:
+                        cands[seq] = ("simulation", tuple(float(x) for x in starts[i]))
+                    found = True
+                    break
+            if found:
+                per += 1
+            else:
+                oth += 1
+    orbits, rejected = [], []
+    for seq, (how, start) in cands.items():
+        chk = verify_orbit(data, seq)
+        if exclude_origin and chk.ok and all(x == 0 for p in chk.points for x in p):
+            continue
+        if not chk.ok:
+            rejected.append(f"{[data.names[c] for c in seq]}: {chk.message}")
+            continue
+        pts = np.array([[float(x) for x in p] for p in chk.points])
+        M = np.eye(data.n + 1)
+        for c in seq:
+            M = Phibars[c] @ M
+        eig = np.linalg.eigvals(M[:-1, :-1])
+        if describe is not None:
+            amp, inside = describe(pts, chk)
+        else:
+            amp, inside = {f"z{i}": float(np.max(np.abs(pts[:, i]))) for i in range(data.n)}, None
+        orbits.append(PeriodicOrbit(cells=tuple(seq), cell_names=tuple(data.names[c] for c in seq),
+                                    states=tuple(tuple(p) for p in pts.tolist()), verified=True, message=chk.message,
+                                    monodromy_eigenvalues=tuple(complex(x) for x in eig),
+                                    attracting=bool(np.max(np.abs(eig)) < 1.0), amplitude=amp, inside_envelope=inside,
+                                    start=start, found_by=how))
+    orbits.sort(key=lambda o: (not o.attracting, o.start is None, o.period))
+    return OrbitSearch(orbits=tuple(orbits), starts=len(starts), steps=steps, enumerated_up_to=enumerate_up_to,
+                       sequences_tried=tried, converged=conv, diverged=div, periodic=per, other=oth,
+                       seconds=time.perf_counter() - t0, rejected=tuple(rejected))
+
+
+def sampled_describe(pwa: Any):
+    """Amplitude (e, omega, current) and inside-the-envelope of an orbit of the sampled PMSM map."""
+    lp = pwa.params
+
+    def describe(pts: np.ndarray, chk: OrbitCheck) -> tuple[dict[str, float], bool | None]:
+        cur = max(abs(pwa.current(z)) for z in pts)
+        amp = {"e": float(np.max(np.abs(pts[:, 0]))), "omega": float(np.max(np.abs(pts[:, 1]))), "current": float(cur)}
+        d = max(float(x) for x in chk.delta) if chk.delta else 0.0
+        x1 = pts[:, 0]
+        if np.all((x1 - d > -lp.p1_inf) & (x1 + d < lp.p2_inf)):
+            inside: bool | None = True
+        elif np.any((x1 + d < -lp.p1_inf) | (x1 - d > lp.p2_inf)):
+            inside = False
+        else:
+            inside = None
+        return amp, inside
+
+    return describe
+
+
+def default_starts(pwa: Any, count: int = 200, seed: int = 0) -> np.ndarray:
+    """Simulator-compatible initial states (observer at 0, previous command 0): errors across the envelope."""
+    rng = np.random.default_rng(seed)
+    lp = pwa.params
+    pinf = max(lp.p1_inf, lp.p2_inf)
+    w = 10.0 * lp.b_true * lp.i_max / pwa.options.rate
+    return np.array([pwa.initial_state(rng.uniform(-pinf, pinf), rng.uniform(-w, w)) for _ in range(count)])
+
+
+def replay(gainset: Any, pwa: Any, orbit: PeriodicOrbit, *, steps: int = 2000) -> dict[str, Any]:
+    """Replay an orbit in ``simulate``: from its start, the simulator's tail must show the orbit's cells and states."""
+    from ppmc_verify.sim.sampled_pwa import at_rest_gainset, replay_scenario, scenario_toml
+    from ppmc_verify.sim.simulate import simulate
+
+    if orbit.start is None:
+        return {"replayed": False, "reason": "found by enumeration: no simulator start locks into it"}
+    g = at_rest_gainset(gainset)
+    o = pwa.options
+    g = g.with_updates(**{"controller.sample_rate": o.rate, "implementation.velocity": o.velocity,
+                          "implementation.delay_samples": o.delay_samples,
+                          "implementation.observer_current": o.observer_current,
+                          "implementation.current_bound_in_qp": o.current_bound_in_qp,
+                          "implementation.observer_discretisation": o.observer_discretisation,
+                          **({} if o.inertia_mismatch else {"plant.inertia_error": 0.0})})
+    x1, x2 = orbit.start[0], orbit.start[1]
+    dur = (steps + 4 * orbit.period) / o.rate
+    run = simulate(g, replay_scenario(x1, x2, duration=dur), "ppmc")
+    p = orbit.period
+    tail = np.column_stack([run.e[-4 * p:], run.e_dot[-4 * p:]])
+    pts = np.array(orbit.states)[:, :2]
+    dist = float(np.max([np.min(np.max(np.abs(pts - z) / (1 + np.abs(pts)), axis=1)) for z in tail]))
+    ok = bool(np.isfinite(dist) and dist < 1e-5)
+    return {"replayed": ok, "max_relative_distance": dist, "scenario_toml": scenario_toml(x1, x2, duration=dur),
+            "gainset_changes": {"reference.amplitude": 0.0, "controller.sample_rate": o.rate,
+                                "implementation.velocity": o.velocity, "implementation.delay_samples": o.delay_samples,
+                                **({} if o.inertia_mismatch else {"plant.inertia_error": 0.0})},
+            "max_abs_e_tail": float(np.max(np.abs(run.e[-4 * p:]))),
+            "max_abs_current_tail": float(np.max(np.abs(run.u_applied[-4 * p:])))}
+
+
+__all__ = ["verify_orbit", "search_orbits", "PeriodicOrbit", "OrbitSearch", "OrbitCheck", "TextbookMap",
+           "ExactMapData", "exact_data_of_sampled", "sampled_describe", "default_starts", "replay"]

@@ -1,0 +1,71 @@
+"""Counterexamples: periodic orbits of PWA maps found and verified exactly (ppmc_verify.sim.orbits).
+
+The reference is a textbook map with a known stable limit cycle, written down by hand:
+
+    x+ = -2 sat_{1/2}(x) * (x in [-1/2, 1/2]) / saturating at -1, +1;  y+ = y/2 + x/10
+
+(the unstable linear part -2 x locks into the saturated oscillation x = 1, -1, ...).  Its
+period-2 orbit is (1, -1/15) -> (-1, 1/15) -> (1, -1/15): computed here by hand, not by the code.
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+import numpy as np
+import pytest
+
+from ppmc_verify.sim.orbits import TextbookMap, search_orbits, verify_orbit
+
+
+def _map(sat_level: str = "1"):
+    h = Fraction(1, 2)
+    s = Fraction(sat_level)
+    return TextbookMap.of([
+        ("lin", [[1, 0, h], [-1, 0, h]], [[-2, 0, 0], [Fraction(1, 10), h, 0], [0, 0, 1]]),
+        ("sat+", [[1, 0, -h]], [[0, 0, -s], [Fraction(1, 10), h, 0], [0, 0, 1]]),
+        ("sat-", [[-1, 0, -h]], [[0, 0, s], [Fraction(1, 10), h, 0], [0, 0, 1]]),
+    ])
+
+
+def test_known_limit_cycle_is_found_and_verified():
+    m = _map()
+    rng = np.random.default_rng(0)
+    starts = rng.uniform(-3, 3, size=(50, 2))
+    res = search_orbits(m, m.exact_data(), starts, steps=200, enumerate_up_to=0)
+    assert res.periodic >= 1 and res.diverged == 0
+    orbit = next(o for o in res.orbits if o.period == 2)
+    assert orbit.verified and orbit.attracting and orbit.found_by == "simulation"
+    assert set(orbit.cell_names) == {"sat+", "sat-"}
+    pts = {tuple(p) for p in orbit.states}
+    assert pts == {(1.0, float(Fraction(-1, 15))), (-1.0, float(Fraction(1, 15)))}
+    # monodromy: d/dz of two saturated steps = diag(0, 1/4)
+    assert sorted(abs(x) for x in orbit.monodromy_eigenvalues) == pytest.approx([0.0, 0.25])
+
+
+def test_exact_orbit_points_and_the_unstable_origin():
+    m = _map()
+    chk = verify_orbit(m.exact_data(), (1, 2))
+    assert chk.ok and chk.min_slack == Fraction(1, 2)
+    assert chk.points[0] == (Fraction(1), Fraction(-1, 15))
+    # the origin is a fixed point of the linear cell, strictly inside, and repelling (-2)
+    res = search_orbits(m, m.exact_data(), np.zeros((0, 2)), enumerate_up_to=1, exclude_origin=False)
+    fixed = [o for o in res.orbits if o.period == 1]
+    assert len(fixed) == 1 and fixed[0].cell_names == ("lin",) and not fixed[0].attracting
+    # as a counterexample search the equilibrium is left out
+    res = search_orbits(m, m.exact_data(), np.zeros((0, 2)), enumerate_up_to=1)
+    assert not [o for o in res.orbits if o.period == 1]
+
+
+def test_perturbed_orbit_leaving_its_cell_is_rejected():
+    # a saturation level below the threshold: the 'orbit' of (sat+, sat-) is x = -0.4, 0.4 -- inside the
+    # linear cell, not in the cells it claims
+    m = _map("2/5")
+    chk = verify_orbit(m.exact_data(), (1, 2))
+    assert not chk.ok and "not strictly inside" in chk.message
+    # a sequence whose fixed point lies outside its cell: (sat+, sat+) gives x = -1
+    chk = verify_orbit(_map().exact_data(), (1,))
+    assert not chk.ok
+    # an orbit exactly on a face is not 'strictly inside' (sat level = threshold)
+    chk = verify_orbit(_map("1/2").exact_data(), (1, 2))
+    assert not chk.ok
