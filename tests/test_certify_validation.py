@@ -26,8 +26,9 @@ def certified(tmp_path_factory) -> Path:
 def test_certificate_carries_validation_block(certified: Path) -> None:
     data = json.loads(certified.read_text())
     block = data["validation"]
-    assert block["status"] in ("holds", "fails", "not established")
     assert block["n_runs"] == len(block["runs"]) > 0
+    # a disagreement is a replayable witness: the block fails exactly when there is one
+    assert block["status"] == ("fails" if block["n_disagreements"] else "holds")
     # every run is reported with its verdicts; disagreements are counted, not hidden
     assert block["n_disagreements"] == sum(
         "disagrees" in (r.get("theorem1"), r.get("certificate")) for r in block["runs"]
@@ -78,7 +79,8 @@ def test_generic_plant_certifies_and_validation_is_skipped_with_reason(tmp_path:
 def test_report_certificate_goes_beside_the_html(tmp_path: Path) -> None:
     out = tmp_path / "elsewhere"
     proc = _run("report", "--no-pdf", "--html", str(out / "r.html"), "--json", cwd=tmp_path)
-    assert proc.returncode in (0, 1), proc.stderr
+    assert proc.returncode == 1, proc.stderr  # the paper's configuration: Theorem 2 and Sampled data fail
     data = json.loads(proc.stdout)
+    assert data["verdict"] == "fails"
     assert Path(data["certificate"]).parent == out and (out / "paper-pmsm.certificate.json").exists()
     assert not (tmp_path / "reports").exists()  # nothing written where it was not asked for

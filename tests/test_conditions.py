@@ -466,7 +466,9 @@ def test_initial_conditions_by_hand_and_outside_C_bar() -> None:
 def test_json_contract_and_appended_rows() -> None:
     rep = check_conditions(PAPER, fixes=False)
     d = rep.to_dict()
-    assert d["verdict"] in ("holds", "fails") and d["gainset"] == "paper-pmsm"
+    # the paper's (28) has a negative margin (the witness), so the conditions fail
+    assert d["verdict"] == "fails" and any(r["equation"] == "(28)" and r["margin"] < 0 for r in d["conditions"])
+    assert d["gainset"] == "paper-pmsm"
     assert d["m"] == rep.m and np.shape(d["P_G"]) == (2, 2)
     for row in d["conditions"]:
         assert {"equation", "i", "holds", "worst_t", "value", "required", "margin", "detail"} <= set(row)
@@ -479,7 +481,9 @@ def test_json_contract_and_appended_rows() -> None:
     assert rep2.rows[-1] is lmi and rep2.status is rep.status
     bad = ConditionResult(equation="(29)", status=Status.NOT_ESTABLISHED, detail="solver")
     assert isinstance(rep2, ConditionsReport)
-    assert rep.with_rows([bad]).status in (Status.FAILS, Status.NOT_ESTABLISHED)
+    assert rep.status is Status.FAILS and rep.with_rows([bad]).status is Status.FAILS  # a failure dominates
+    holding = dataclasses.replace(rep, rows=tuple(r for r in rep.rows if r.status is Status.HOLDS))
+    assert holding.with_rows([bad]).status is Status.NOT_ESTABLISHED  # an undecided row keeps 'holds' away
 
 
 def test_gainset_and_model_give_the_same_report() -> None:

@@ -124,7 +124,7 @@ def test_check_json_matches_library() -> None:
 def test_example_file_through_cli() -> None:
     example = Path(__file__).resolve().parents[1] / "examples" / "paper-pmsm.toml"
     proc = _run("check", str(example), "--json")
-    assert proc.returncode in (0, 1) and json.loads(proc.stdout)["gainset"] == "paper-pmsm"
+    assert proc.returncode == 1 and json.loads(proc.stdout)["gainset"] == "paper-pmsm"  # Theorem 2 fails
 
 
 def test_render_report_shows_appended_rows() -> None:

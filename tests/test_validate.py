@@ -49,7 +49,8 @@ def test_theorem1_agrees_where_its_preconditions_hold(result) -> None:
 def test_validation_block_is_json(result) -> None:
     block = result.to_dict()
     text = json.dumps(block, allow_nan=False)
-    assert block["n_runs"] == len(result.runs) and block["status"] in ("holds", "fails", "not established")
+    assert block["n_runs"] == len(result.runs)
+    assert block["status"] == ("fails" if block["n_disagreements"] else "holds")  # a disagreement is the witness
     assert "ultimate_bound_level" in json.loads(text)
 
 

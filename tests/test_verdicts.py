@@ -70,7 +70,7 @@ def test_check_cli_json_has_29_rows() -> None:
     out = subprocess.run(
         [sys.executable, "-m", "ppmc_verify.cli", "check", "--json"], capture_output=True, text=True, timeout=300
     )
-    assert out.returncode in (0, 1), out.stderr
+    assert out.returncode == 1, out.stderr  # the paper's configuration: Theorem 2 fails
     data = json.loads(out.stdout)
     eqs = [c["equation"] for c in data["conditions"]]
     assert "(29)" in eqs and "(28)" in eqs and "(17)" in eqs

@@ -70,8 +70,8 @@ def render_report(report: ConditionsReport, out: Term | Console | None = None, v
     out.print("Interpretation:")
     for note in report.interpretation:
         out.print(f"  - {note}", markup=False, soft_wrap=True)
-    out.print("; ".join(f"{k}: {v}" for k, v in report.theorems().items()), markup=False, soft_wrap=True)
     if verdicts is None:
+        out.print("; ".join(f"{k}: {v}" for k, v in report.theorems().items()), markup=False, soft_wrap=True)
         style = "green" if report.success else "red"
         out.print(f"[bold {style}]verdict: {report.verdict}[/] -- {report.message}", soft_wrap=True)
         return
