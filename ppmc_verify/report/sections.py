@@ -169,21 +169,67 @@ def interpretations_section(ctx: SectionContext) -> Section:
 # --------------------------------------------------------------------------- reproducibility
 
 
+def _git_dir_revision(start: "Path") -> str | None:
+    """HEAD of the checkout holding ``start``, read from the .git files (no git process).
+
+    git refuses a repository owned by another user ("dubious ownership") and may not be
+    installed; a clone is still a clone.  Handles a worktree's ``.git`` file and packed refs.
+    """
+    from pathlib import Path
+
+    for d in (start, *start.parents):
+        g = d / ".git"
+        if g.is_file():
+            text = g.read_text(encoding="utf-8", errors="replace").strip()
+            if not text.startswith("gitdir:"):
+                return None
+            g = (d / text.split(":", 1)[1].strip()).resolve()
+        if not g.is_dir():
+            continue
+        head = (g / "HEAD").read_text(encoding="utf-8", errors="replace").strip()
+        if not head.startswith("ref:"):
+            return head[:12] or None
+        ref = head.split(":", 1)[1].strip()
+        common = g
+        if (g / "commondir").is_file():
+            common = (g / (g / "commondir").read_text().strip()).resolve()
+        for base in (g, common):
+            if (base / ref).is_file():
+                return (base / ref).read_text().strip()[:12]
+            packed = base / "packed-refs"
+            if packed.is_file():
+                for line in packed.read_text().splitlines():
+                    if line.endswith(" " + ref):
+                        return line.split()[0][:12]
+        return None
+    return None
+
+
 def _source_revision() -> str:
-    """The git revision of the package source when it is a checkout (else 'not a git checkout')."""
+    """The git revision of the package source when it is a checkout.
+
+    Asked from git first (it also says whether the sources were modified), then read
+    from the .git files; "not a git checkout (an installed package)" only when neither finds one.
+    """
     import subprocess
     from pathlib import Path
 
     here = Path(__file__).resolve().parent
     try:
         rev = subprocess.run(["git", "-C", str(here), "rev-parse", "--short=12", "HEAD"], capture_output=True, text=True, timeout=5)
-        if rev.returncode != 0:
-            return "not a git checkout"
-        dirty = subprocess.run(["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no", "--", str(here.parent)],
-                               capture_output=True, text=True, timeout=5)
-        return rev.stdout.strip() + (" (package sources modified since)" if dirty.stdout.strip() else "")
+        if rev.returncode == 0:
+            dirty = subprocess.run(["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no", "--",
+                                    str(here.parent)], capture_output=True, text=True, timeout=5)
+            return rev.stdout.strip() + (" (package sources modified since)" if dirty.stdout.strip() else "")
     except (OSError, subprocess.SubprocessError):
-        return "unknown (git not available)"
+        pass
+    try:
+        found = _git_dir_revision(here)
+    except OSError:
+        found = None
+    if found:
+        return f"{found} (read from .git; git could not say whether the sources were modified)"
+    return "not a git checkout (an installed package)"
 
 
 def versions() -> tuple[tuple[str, str], ...]:

@@ -20,7 +20,7 @@ _METRIC_COLUMNS = (
     ("entry_time", "entry time [s]", 4),
     ("max_abs_error_ss", "max |e| steady [rad]", 4),
     ("rms_error_ss", "RMS e steady [rad]", 4),
-    ("max_current", "max |i_q*| [A]", 4),
+    ("max_current", "max |i_q*| unsaturated command [A]", 4),
     ("saturated_fraction", "saturated fraction", 3),
     ("active_fraction", "C1/C2 active fraction", 3),
     ("ill_defined_at", "PPC ill-defined at [s]", 4),
@@ -45,16 +45,23 @@ def _case_blocks(ctx: SectionContext, cr: CaseRuns) -> list[Block]:
         r = cr.runs.get(ctrl)
         if r is None or not r.applicable:
             continue
+        # the current after the saturation: the current loop's i_q when it is modelled, else the saturated command
+        applied = r.i_q if r.i_q is not None else r.u_applied
         traces.append(F.Trace(controller=ctrl, t=r.t, e=r.e, omega=r.omega, u_cmd=r.u_cmd, p1=r.p1, p2=r.p2,
-                              omega_ref=ctx.run.model.reference(r.t, 1)))
+                              omega_ref=ctx.run.model.reference(r.t, 1), u_applied=applied))
     if traces:
         sw = next((x for x in scn.load.switch_times if 0 < x <= dur), None)
         svg, png = F.case_figure(traces, i_max=getattr(ctx.run.gainset.plant, "i_max", None), load_switch=sw)
         blocks.append(FigureBlock(id=f"fig-case-{cr.case}", svg=svg, png=png,
                                   caption=f"Case {cr.case} (like Fig. {_FIG_NUMBER.get(cr.case, '?')}): (a) tracking error "
-                                  "with the envelope −p1 ≤ e ≤ p2, (b) angular velocity, (c) q-axis current reference; "
-                                  + ", ".join(F.LABELS[t.controller] for t in traces) + " overlaid"
-                                  + ("; dash-dotted line: load switch" if sw is not None else "") + "."))
+                                  "with the envelope −p1 ≤ e ≤ p2 over the whole run; zoomed: (b) the transient, (c) the "
+                                  "steady state at about ±2 p∞ with the envelope"
+                                  + (", (d) the load switch" if sw is not None else "")
+                                  + "; (e) angular velocity and reference; (f) the applied current after the saturation "
+                                  "|i_q| ≤ i_max; (g) the controller's unsaturated command i_q* (what 'max |i_q*|' in the "
+                                  "table measures) — each over its transient and the whole run. "
+                                  + ", ".join(F.LABELS[t.controller] for t in traces)
+                                  + " drawn with their own line styles."))
     # Metrics as rows, controllers as columns: fits a printed page.
     cols = []
     for ctrl in CONTROLLERS:

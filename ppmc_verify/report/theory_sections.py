@@ -42,6 +42,11 @@ _TEX_NAMES = {
 }
 
 
+def _verdict_and_message(verdict: str, message: str) -> str:
+    # the checker's message usually starts with its verdict ("valid: ..."): say it once
+    return message if message.strip().lower().startswith(str(verdict).lower()) else f"{verdict} — {message}"
+
+
 def _tex(expr: Any) -> str:
     """sympy -> LaTeX with the paper's symbols (dot accents, hats)."""
     import sympy as sp
@@ -220,7 +225,8 @@ def certificate_section(ctx: SectionContext) -> Section:
             ("piecewise form", needed),
             ("scaling", f"{sc.get('kind', '')}: time × {sc.get('time_scale')}, state diag({', '.join(sc.get('state', []))}), "
                         f"F rows diag({', '.join(sc.get('F_rows', []))})" if sc else "none"),
-            ("solver", ", ".join(f"{k} {v}" for k, v in (d.get("solver") or {}).items() if k in ("name", "version", "status", "time", "via"))),
+            ("solver", ", ".join(f"{k} {fmt(v, 3) + ' s' if k == 'time' and isinstance(v, (int, float)) else v}"
+                                 for k, v in (d.get("solver") or {}).items() if k in ("name", "version", "status", "time", "via"))),
             ("normalised margin (scaled problem)", fmt(d.get("normalised_margin"), 4)),
             ("certificate file", ctx.run.certificate_file or "not written (library call without a file name)"),
             ("certificate SHA-256 (of the file's bytes)", hashlib.sha256(text.encode("utf-8")).hexdigest()),
@@ -245,7 +251,7 @@ def certificate_section(ctx: SectionContext) -> Section:
         if chk is not None:
             blocks.append(Paragraph(kind="text" if chk.success else "warning",
                                     text="Exact check of the written certificate (checker, rational arithmetic, no solver): "
-                                    f"{chk.verdict} — {chk.message}"))
+                                    + _verdict_and_message(chk.verdict, chk.message)))
             blocks.append(Table(columns=("check", "verdict", "detail"), status_column=1,
                                 rows=tuple((c.name, Status.HOLDS.value if c.passed else Status.FAILS.value, c.detail) for c in chk.checks)))
             for note in chk.notes:
@@ -265,7 +271,7 @@ def certificate_section(ctx: SectionContext) -> Section:
             blocks.append(Paragraph(kind="note", text=f"The certificate covers (29) only; condition (28) "
                                     f"{'holds' if c28.get('holds') else 'does NOT hold'} (m = {fmt(c28.get('m'))}). {c28.get('note', '')}"))
     elif out.check is not None:
-        blocks.append(Paragraph(kind="warning", text=f"Exact check: {out.check.verdict} — {out.check.message}"))
+        blocks.append(Paragraph(kind="warning", text="Exact check: " + _verdict_and_message(out.check.verdict, out.check.message)))
     return Section(id="certificate", title=title, blocks=tuple(blocks), status=verdict.status)
 
 
