@@ -31,6 +31,69 @@ def _fmt_matrix(a: Any) -> str:
     a = np.atleast_2d(a) if a.ndim == 1 else a
     return "\n".join("[" + ", ".join(f"{x:.6g}" for x in row) + "]" for row in a)
 
+_TEX_MATRIX_NAMES = {"A": "A", "G": "G", "A_bar": r"\bar{A}", "G_bar": r"\bar{G}", "F0": "F_0", "F1": "F_1",
+                     "F2": "F_2", "E1": "E_1", "E2": "E_2", "E_bar1": r"\bar{E}_1", "E_bar2": r"\bar{E}_2"}
+_TEX_SPECIAL = {"\\": r"\textbackslash{}", "{": r"\{", "}": r"\}", "$": r"\$", "&": r"\&", "#": r"\#", "%": r"\%",
+                "_": r"\_", "^": r"\^{}", "~": r"\~{}"}
+
+
+def _tex_text(text: str) -> str:
+    """A user string (the gain-set name) as LaTeX text: every special character escaped."""
+    return "".join(_TEX_SPECIAL.get(c, c) for c in str(text))
+
+
+def tex_number(x: float) -> str:
+    """A float in LaTeX math: 6 significant digits, ``1.5\\times10^{-5}`` rather than ``1.5e-05``."""
+    text = f"{x:.6g}"
+    if "e" in text:
+        mant, exp = text.split("e")
+        return f"{mant}\\times10^{{{int(exp)}}}"
+    return text
+
+
+def latex_equations(cl: Any) -> list[tuple[str, str, bool]]:
+    """(label, LaTeX body, is_matrix) of every displayed equation of ``derive --format latex``."""
+    import numpy as np
+
+    out = [(name, f"{name} = {tex}", "\\begin{matrix}" in tex) for name, tex in cl.derivation.latex_forms().items()]
+    for name in _MATRICES:
+        rows = np.atleast_2d(getattr(cl, name))
+        body = r" \\ ".join(" & ".join(tex_number(float(x)) for x in row) for row in rows)
+        out.append((name, f"{_TEX_MATRIX_NAMES[name]} = \\begin{{bmatrix}} {body} \\end{{bmatrix}}", True))
+    return out
+
+
+def latex_document(cl: Any) -> str:
+    """``derive --format latex``: a complete LaTeX document (article + amsmath) that compiles as is.
+
+    Symbolic forms of (16)-(27) first, then the gain set's numeric matrices; an equation wider
+    than the text is broken before a top-level + or - (``multline*``).
+    """
+    from ppmc_verify.report.figures import split_top_level
+
+    lines = [f"% PPMC-QP derivation (ppmc-verify derive --format latex); {cl.derivation.message}",
+             r"\documentclass[a4paper]{article}", r"\usepackage[margin=2cm]{geometry}", r"\usepackage{amsmath,amssymb}",
+             r"\begin{document}",
+             f"\\section*{{PPMC-QP derivation, gain set {_tex_text(cl.model.name)}}}",
+             _tex_text(str(cl.derivation.message)) + ".", ""]
+    for label, body, is_matrix in latex_equations(cl):
+        parts = split_top_level(body)
+        if is_matrix or len(body) <= 110 or len(parts) == 1:
+            lines += [r"\[", body, r"\]"]
+            continue
+        chunks, cur = [], parts[0]
+        for p in parts[1:]:  # about 100 characters of source per line
+            if len(cur) + len(p) > 100:
+                chunks.append(cur.strip())
+                cur = p
+            else:
+                cur += p
+        chunks.append(cur.strip())
+        lines += [r"\begin{multline*}", " \\\\\n".join(chunks), r"\end{multline*}"]
+    lines += [r"\end{document}", ""]
+    return "\n".join(lines)
+
+
 
 @app.command()
 @edge
@@ -67,13 +130,7 @@ def derive(
         print_json(doc)
         raise typer.Exit(EXIT_OK)
     if fmt is Format.latex:
-        lines = [f"% PPMC-QP derivation, gain set {cl.model.name}; {D.message}"]
-        lines += [f"{name} = {tex}" for name, tex in D.latex_forms().items()]
-        for name in _MATRICES:
-            rows = np.atleast_2d(getattr(cl, name))
-            body = r" \\ ".join(" & ".join(f"{x:.6g}" for x in row) for row in rows)
-            lines.append(f"{name} = \\begin{{bmatrix}} {body} \\end{{bmatrix}}")
-        typer.echo("\n".join(lines))
+        typer.echo(latex_document(cl))
         raise typer.Exit(EXIT_OK)
 
     console.print(f"PPMC-QP derivation for gain set [bold]{cl.model.name}[/bold] — {D.message}")
