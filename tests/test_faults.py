@@ -267,3 +267,160 @@ def test_two_certify_on_one_output_the_second_is_refused_before_the_work(tmp_pat
         first.wait(timeout=120)
     assert first.returncode == 0 and out.exists()
     assert _leftovers(tmp_path) == []
+
+
+# ------------------------------------------------------------------ sweeps: pool workers, Dask
+
+
+SLOW_SWEEP = """
+import sys, time
+from ppmc_verify import sweep as S
+from ppmc_verify.sweep import evaluators as EV
+real = EV.conditions_evaluator
+def slow(spec):
+    ev = real(spec)
+    def evaluate(g, s, p, **kw):
+        time.sleep({delay})
+        return ev.evaluate(g, s, p, **kw)
+    return EV.Evaluator(ev.name, ev.columns, evaluate, ev.map_columns, ev.wants_base)
+EV.EVALUATORS.update(EV._evaluator_factories())
+EV.EVALUATORS["conditions"] = slow
+"""
+
+SPEC_40 = """
+name = "faults"
+compute = ["conditions"]
+chunk_size = 1
+[axes]
+k1 = {{ linspace = [800, 3200, {n}] }}
+l1 = {{ list = [1500, 2500] }}
+"""
+
+
+def _children(pid: int) -> set[int]:
+    out = set()
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                with open(f"/proc/{d}/stat") as fh:
+                    ppid = int(fh.read().rsplit(")", 1)[1].split()[1])
+            except (OSError, ValueError, IndexError):
+                continue
+            if ppid == pid:
+                out.add(int(d))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs /proc to find the worker processes")
+def test_pool_workers_die_with_a_killed_parent(tmp_path):
+    spec = tmp_path / "s.toml"
+    spec.write_text(SPEC_40.format(n=20))
+    out = tmp_path / "j.csv"
+    script = SLOW_SWEEP.format(delay=0.3) + f"""
+from ppmc_verify.sweep.executors import LocalExecutor
+S.run_sweep(S.load_sweep_spec({str(spec)!r}), out={str(out)!r}, executor=LocalExecutor(2))
+"""
+    proc = subprocess.Popen([sys.executable, "-c", script], env=_env())
+    try:
+        deadline = time.time() + 60
+        while time.time() < deadline and not (out.exists() and out.read_text().count("# block ") >= 3):
+            time.sleep(0.05)
+        workers = _children(proc.pid)
+        assert len(workers) >= 2, "the pool should be running"
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+        deadline = time.time() + 10  # the watch thread polls every second; PDEATHSIG is immediate
+        while time.time() < deadline and any(_alive(w) for w in workers):
+            time.sleep(0.1)
+        assert not [w for w in workers if _alive(w)], "pool workers outlived their parent"
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
+def test_scheduler_address_is_validated_before_a_client_is_made():
+    from ppmc_verify.sweep.executors import DaskExecutor, parse_scheduler_address
+
+    t0 = time.monotonic()
+    for bad in ("tcp://127.0.0.1:notaport", "tcp://127.0.0.1:70000", "127.0.0.1:8786", "tcp://:8786", "tcp://a b:1", "x" * 400):
+        with pytest.raises(InputError, match="--scheduler"):
+            DaskExecutor(bad)
+    assert time.monotonic() - t0 < 5  # no connection attempt (each would wait for its 10 s timeout)
+    assert parse_scheduler_address("tcp://127.0.0.1:8786") == ("tcp", "127.0.0.1", 8786)
+
+
+def test_dask_without_workers_stops_with_the_message(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    from ppmc_verify import sweep as S
+    from ppmc_verify.sweep.executors import DaskExecutor, ExecutorError
+
+    spec = S.loads_sweep_spec(SPEC_40.format(n=3))
+    with distributed.LocalCluster(n_workers=0, processes=False, host="127.0.0.1", protocol="tcp",
+                                  dashboard_address="127.0.0.1:0") as cluster:
+        with DaskExecutor(cluster.scheduler_address, no_worker_timeout=1.0) as ex:
+            t0 = time.monotonic()
+            with pytest.raises(ExecutorError, match="no Dask worker for 1 s"):
+                S.run_sweep(spec, out=tmp_path / "j.csv", executor=ex)
+            assert time.monotonic() - t0 < 20
+    assert (tmp_path / "j.csv").exists()  # the journal (header) is there to resume
+
+
+def test_dask_worker_killed_mid_sweep_exits_with_the_message_and_resume_is_byte_identical(tmp_path):
+    """A Dask cluster on loopback (scheduler + one worker process); the worker is SIGKILLed mid-sweep."""
+    distributed = pytest.importorskip("distributed")
+    spec = tmp_path / "s.toml"
+    spec.write_text(SPEC_40.format(n=20))
+    preload = tmp_path / "slow_preload.py"  # the worker's evaluator sleeps: the kill lands mid-sweep
+    preload.write_text(SLOW_SWEEP.format(delay=0.15))
+    out, ref = tmp_path / "dask.csv", tmp_path / "ref.csv"
+    r = subprocess.run([sys.executable, "-m", "ppmc_verify.cli", "sweep", str(spec), "-o", str(ref), "--workers", "1"],
+                       env=_env(), capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    with distributed.LocalCluster(n_workers=0, processes=False, host="127.0.0.1", protocol="tcp",
+                                  dashboard_address="127.0.0.1:0") as cluster:
+        address = cluster.scheduler_address
+        assert address.startswith("tcp://127.0.0.1:")
+        worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
+                                   "--no-nanny", "--no-dashboard", "--host", "127.0.0.1", "--preload", str(preload)],
+                                  env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        sweep = None
+        try:
+            deadline = time.time() + 60
+            while not cluster.scheduler.workers and time.time() < deadline:
+                time.sleep(0.1)
+            assert cluster.scheduler.workers, "the worker did not join"
+            sweep = subprocess.Popen([sys.executable, "-m", "ppmc_verify.cli", "sweep", str(spec), "-o", str(out),
+                                      "--scheduler", address, "--worker-timeout", "3"],
+                                     env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            deadline = time.time() + 60
+            while time.time() < deadline and not (out.exists() and out.read_text().count("# block ") >= 4):
+                time.sleep(0.05)
+            assert sweep.poll() is None, "the sweep finished before the worker could be killed"
+            worker.send_signal(signal.SIGKILL)
+            worker.wait()
+            t_kill = time.monotonic()
+            stdout, stderr = sweep.communicate(timeout=60)
+            waited = time.monotonic() - t_kill
+        finally:
+            for p in (worker, sweep):
+                if p is not None and p.poll() is None:
+                    p.kill()
+                    p.wait()
+    assert sweep.returncode == 2, (stdout, stderr)
+    lines = [ln for ln in stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "no Dask worker for 3 s" in lines[0] and "resume" in lines[0], stderr
+    assert "Traceback" not in stderr and waited < 3 + 30  # the timeout, plus process exit on a loaded machine
+    # resume on another executor: only the missing points are computed, the table is byte-identical
+    r = subprocess.run([sys.executable, "-m", "ppmc_verify.cli", "sweep", str(spec), "-o", str(out), "--workers", "1"],
+                       env=_env(), capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "0 from the existing file" not in r.stdout
+    assert out.read_bytes() == ref.read_bytes()

@@ -23,7 +23,7 @@ import pytest
 from typer.testing import CliRunner
 
 from ppmc_verify import sweep as S
-from ppmc_verify.sweep import evaluators as EV, journal as SJ, maps as SM, points as SP
+from ppmc_verify.sweep import evaluators as EV, journal as SJ, maps as SM, points as SP, run as R
 from ppmc_verify.cli import app
 from ppmc_verify.errors import GainSetError, InputError
 from ppmc_verify.sweep.executors import LocalExecutor, SerialExecutor
@@ -84,9 +84,10 @@ def toy(monkeypatch):
 
 
 def _rows(path: Path) -> list[list[str]]:
+    """Columns and rows of a table or journal (comment lines -- the header, block digests -- left out)."""
     lines = path.read_text().splitlines()
     assert lines[0].startswith("# ppmc-verify/sweep ")
-    return list(csv.reader(lines[1:]))
+    return list(csv.reader([ln for ln in lines[1:] if not ln.startswith("#")]))
 
 
 # ------------------------------------------------------------------ spec validation
@@ -256,13 +257,74 @@ def test_torn_last_line_is_dropped_and_recomputed(toy, tmp_path):
     spec = S.loads_sweep_spec(GRID_SPEC)
     ref = tmp_path / "ref.csv"
     S.run_sweep(spec, out=ref)
-    text = ref.read_text()
     out = tmp_path / "torn.csv"
-    # keep the header + 7 rows and half of the 8th (a kill in the middle of a write)
-    lines = text.splitlines(keepends=True)
-    out.write_text("".join(lines[:9]) + lines[9][:10])
+
+    def stop(done, total):
+        if done >= 6:
+            raise _Stop
+
+    with pytest.raises(_Stop):
+        S.run_sweep(spec, out=out, on_block=stop)
+    # half of the next block's first line (a kill in the middle of a write): no digest vouches for it
+    out.write_bytes(out.read_bytes() + b"6,400.0,5")
     res = S.run_sweep(spec, out=out)
-    assert res.n_resumed == 7 and out.read_bytes() == ref.read_bytes()
+    assert res.n_resumed == 6 and out.read_bytes() == ref.read_bytes()
+
+
+def test_corrupted_journal_rows_are_recomputed_and_said_so(toy, tmp_path):
+    """A row changed on disk but with the right field count is not kept silently (its block's digest fails)."""
+    spec = S.loads_sweep_spec(GRID_SPEC)
+    ref = tmp_path / "ref.csv"
+    S.run_sweep(spec, out=ref)
+    out = tmp_path / "j.csv"
+
+    def stop(done, total):
+        if done >= 9:
+            raise _Stop
+
+    with pytest.raises(_Stop):
+        S.run_sweep(spec, out=out, on_block=stop)
+    lines = out.read_text().splitlines(keepends=True)
+    j = next(i for i, ln in enumerate(lines) if ln.startswith("4,"))  # a row of the second block (ids 3..5)
+    fields = lines[j].rstrip("\n").split(",")
+    fields[-2] = "123.0" if fields[-2] != "123.0" else "124.0"  # a result changed, field count intact
+    lines[j] = ",".join(fields) + "\n"
+    out.write_text("".join(lines))
+    toy.clear()
+    res = S.run_sweep(spec, out=out)
+    assert res.n_rejected == 3 and res.n_resumed == 6  # the whole block of the bad row
+    assert sorted(set(toy) & {3, 4, 5}) == [4]  # recomputed (3 and 5 are invalid gain sets: never evaluated)
+    assert "failed validation" in res.message
+    assert out.read_bytes() == ref.read_bytes()
+
+
+def test_edited_finished_table_is_recomputed(toy, tmp_path):
+    spec = S.loads_sweep_spec(GRID_SPEC)
+    out = tmp_path / "t.csv"
+    S.run_sweep(spec, out=out)
+    ref = out.read_bytes()
+    lines = out.read_text().splitlines(keepends=True)
+    lines[4] = lines[4].replace("true", "false") if "true" in lines[4] else lines[4].replace("false", "true")
+    out.write_text("".join(lines))
+    res = S.run_sweep(spec, out=out)
+    assert res.n_rejected == spec.n_points and res.n_resumed == 0
+    assert out.read_bytes() == ref
+
+
+def test_journal_row_with_wrong_axis_values_is_rejected(tmp_path):
+    spec = S.loads_sweep_spec(GRID_SPEC)
+    cols = S.columns_of(spec)
+    row = ["0"] + [R._fmt(v) for v in SP.point_values(spec, 0)] + ["ok", ""] + [""] * (len(cols) - 3 - len(spec.keys))
+    assert SJ.row_is_valid(spec, cols, row)
+    bad = list(row)
+    bad[1] = R._fmt(SP.point_values(spec, spec.n_points - 1)[0])  # the k1 of another point
+    assert not SJ.row_is_valid(spec, cols, bad)
+    bad = list(row)
+    bad[cols.index("status")] = "okay"
+    assert not SJ.row_is_valid(spec, cols, bad)
+    bad = list(row)
+    bad[0] = str(spec.n_points)
+    assert not SJ.row_is_valid(spec, cols, bad)
 
 
 def test_killed_subprocess_resumes(tmp_path):
@@ -290,7 +352,7 @@ def test_killed_subprocess_resumes(tmp_path):
     proc = subprocess.Popen([sys.executable, "-c", script])
     deadline = time.time() + 30
     while time.time() < deadline:
-        if out.exists() and out.read_text().count("\n") >= 2 + 8:
+        if out.exists() and out.read_text().count("# block ") >= 8:  # 8 blocks of one point on disk
             break
         time.sleep(0.01)
     proc.send_signal(signal.SIGKILL)

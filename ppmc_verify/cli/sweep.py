@@ -35,8 +35,13 @@ Executors: local processes (--workers N, default all cores) or a Dask
 cluster (--scheduler tcp://HOST:PORT, needs the 'dask' extra).  Results do
 not depend on the executor.  --json prints a summary (counts, rate, output,
 columns, and for a campaign the estimate, interval, groups and worst case).
-Exit codes: 0 done, 2 bad input (or a failed executor; finished points are
-kept), 130 interrupted (rerun to resume).
+With --scheduler, a cluster without any worker for --worker-timeout seconds
+(none at the start, or the last one lost) stops the sweep with a message.
+Specs are refused above --max-points points (default 1,000,000).
+
+Exit codes: 0 done, 2 bad input (or a failed executor or no Dask worker;
+finished points are kept), 3 internal error, 130 interrupted (rerun to
+resume).
 """
 
 
@@ -54,6 +59,10 @@ def sweep(
     campaign: bool = typer.Option(False, "--campaign", help="Robustness campaign: without SPEC, the default one."),
     samples: Optional[int] = typer.Option(None, "--samples", help="With --campaign and no SPEC: runs per measurement method (default 200)."),
     seed: Optional[int] = typer.Option(None, "--seed", help="With --campaign and no SPEC: master seed (default 2026)."),
+    max_points: int = typer.Option(1_000_000, "--max-points", help="Refuse specs with more points than this (docs/limits.md)."),
+    worker_timeout: float = typer.Option(60.0, "--worker-timeout",
+                                         help="With --scheduler: stop after this many seconds without any Dask worker "
+                                         "(finished points are kept; rerun to resume)."),
     json_output: bool = JSON_OPT,
 ) -> None:
     from ppmc_verify.sweep.campaign import default_campaign_spec, summarise_campaign
@@ -65,6 +74,10 @@ def sweep(
     from ppmc_verify.sweep.run import run_sweep
     from ppmc_verify.sweep.spec import load_sweep_spec
 
+    if max_points < 1:
+        raise InputError(f"--max-points = {max_points}: must be an integer >= 1")
+    if not 0 < worker_timeout <= 86400:
+        raise InputError(f"--worker-timeout = {worker_timeout}: must be a number of seconds in (0, 86400]")
     gs = load(gainset)
     if spec is None:
         if not campaign:
@@ -77,7 +90,7 @@ def sweep(
     else:
         if samples is not None or seed is not None:
             raise InputError("--samples/--seed only apply to the default campaign (--campaign without SPEC); set them in the spec")
-        sp = load_sweep_spec(spec, gainset=gs)
+        sp = load_sweep_spec(spec, gainset=gs, max_points=max_points)
         if campaign and sp.campaign is None:
             raise InputError(f"{spec}: --campaign given but the spec has no [campaign] table")
     out_path = out if out is not None else Path(f"{sp.name}.csv")
@@ -89,7 +102,7 @@ def sweep(
         check_writable(map_paths(sp, maps), force=force)  # refuse before a long sweep, not after
     if workers is not None and workers < 1:
         raise InputError(f"--workers = {workers}: must be an integer >= 1")
-    executor = make_executor(workers=workers, scheduler=scheduler)
+    executor = make_executor(workers=workers, scheduler=scheduler, no_worker_timeout=worker_timeout)
     already = 0 if force else count_done(sp, gs, out_path)
     label = f"sweep {sp.name}" + (f" ({already} of {sp.n_points} points already in {out_path})" if already else "")
     try:

@@ -83,12 +83,46 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def _worker_init() -> None:
+def _die_with_parent(parent: int) -> None:
+    """Make this worker process end when its parent does (even after a SIGKILL of the parent).
+
+    Linux: ``prctl(PR_SET_PDEATHSIG, SIGKILL)``; everywhere: a daemon thread that watches
+    ``os.getppid()`` (a worker re-parented to init has lost its sweep) -- the 90-140 MB of a
+    worker must not outlive the command that started it.
+    """
+    import signal
+    import threading
+
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        PR_SET_PDEATHSIG = 1
+        libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+    except (OSError, AttributeError):  # pragma: no cover - not Linux
+        pass
+    if os.getppid() != parent:  # the parent died before prctl took effect
+        os._exit(1)
+
+    def watch() -> None:
+        import time
+
+        while True:
+            time.sleep(1.0)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="ppmc-parent-watch", daemon=True).start()
+
+
+def _worker_init(parent: int | None = None) -> None:
     # Ctrl-C goes to the whole process group: only the parent handles it (it keeps what
     # is on disk and shuts the pool down); workers would otherwise print tracebacks.
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if parent is not None:
+        _die_with_parent(parent)
 
 
 class LocalExecutor:
@@ -123,7 +157,8 @@ class LocalExecutor:
             # fork is cheap and keeps imported modules (numpy, cvxpy) warm; fall back where absent.
             methods = mp.get_all_start_methods()
             ctx = mp.get_context("fork" if "fork" in methods else None)
-            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx, initializer=_worker_init)
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx, initializer=_worker_init,
+                                             initargs=(os.getpid(),))
         return self._pool
 
     def imap_unordered(self, fn: Callable[[Any], Any], tasks: Iterable[Any]) -> Iterator[Any]:
@@ -180,6 +215,30 @@ class LocalExecutor:
         self.close()
 
 
+def parse_scheduler_address(address: str) -> tuple[str, str, int]:
+    """``(protocol, host, port)`` of ``tcp://HOST:PORT`` (or ``tls://``); one InputError otherwise.
+
+    Checked before a Dask client is made: a malformed address would otherwise be a
+    traceback followed by a connection attempt that waits for its timeout.
+    """
+    import re
+
+    if not isinstance(address, str) or len(address) > 300 or any(ord(c) < 33 for c in address):
+        raise InputError(f"--scheduler = {str(address)[:80]!r}: must be an address tcp://HOST:PORT")
+    m = re.fullmatch(r"(tcp|tls)://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9.\-]+):(\d{1,5})", address)
+    if not m:
+        raise InputError(f"--scheduler = {address!r}: must be an address tcp://HOST:PORT (HOST a name or an IP, PORT 1-65535)")
+    port = int(m.group(3))
+    if not 1 <= port <= 65535:
+        raise InputError(f"--scheduler = {address!r}: port {port} is not in 1..65535")
+    return m.group(1), m.group(2).strip("[]"), port
+
+
+#: Seconds a Dask sweep waits without any worker (none at the start, or the last one lost)
+#: before it stops with a message (the finished points are journaled; a rerun resumes).
+DASK_NO_WORKER_TIMEOUT = 60.0
+
+
 class DaskExecutor:
     """Tasks on a Dask ``distributed`` cluster.
 
@@ -188,6 +247,9 @@ class DaskExecutor:
     scheduler
         Address ``tcp://HOST:PORT`` of a running scheduler, or an existing
         ``distributed.Client``.
+    no_worker_timeout
+        Seconds without any worker after which :meth:`imap_unordered` raises
+        :class:`ExecutorError` (default :data:`DASK_NO_WORKER_TIMEOUT`).
 
     Raises
     ------
@@ -196,7 +258,10 @@ class DaskExecutor:
         address is malformed or the scheduler cannot be reached.
     """
 
-    def __init__(self, scheduler: Any, *, timeout: float = 10.0) -> None:
+    def __init__(self, scheduler: Any, *, timeout: float = 10.0, no_worker_timeout: float | None = None,
+                 max_in_flight: int = 4) -> None:
+        if isinstance(scheduler, str):
+            parse_scheduler_address(scheduler)  # before importing Dask or connecting
         try:
             from distributed import Client
         except ImportError:
@@ -204,9 +269,9 @@ class DaskExecutor:
                 "--scheduler needs Dask distributed, which is not installed; pip install 'ppmc-verify[dask]'"
             ) from None
         self._own = False
+        self.no_worker_timeout = DASK_NO_WORKER_TIMEOUT if no_worker_timeout is None else float(no_worker_timeout)
+        self._max_in_flight = max(1, max_in_flight)
         if isinstance(scheduler, str):
-            if not scheduler.startswith(("tcp://", "tls://", "inproc://")) or ":" not in scheduler.split("://", 1)[1]:
-                raise InputError(f"--scheduler = {scheduler!r}: must be an address tcp://HOST:PORT")
             try:
                 self._client = Client(scheduler, timeout=timeout, set_as_default=False)
             except (OSError, TimeoutError) as exc:
@@ -216,31 +281,87 @@ class DaskExecutor:
         else:
             self._client = scheduler
             address = getattr(scheduler.scheduler, "address", "client")
-        n = len(self._client.scheduler_info().get("workers", {}))
+        self.address = address
+        n = self._n_workers()
         self.workers = max(1, n)
         self.description = f"dask {address} ({n} workers)"
 
-    def imap_unordered(self, fn: Callable[[Any], Any], tasks: Iterable[Any]) -> Iterator[Any]:
-        from distributed import as_completed
-
-        task_list = list(tasks)
-        if not task_list:
-            return
-        # pure=False: equal tasks are still distinct work items (no result caching across calls).
-        futures = self._client.map(fn, task_list, pure=False)
+    def _n_workers(self) -> int:
         try:
-            for fut in as_completed(futures, loop=self._client.loop):
-                try:
-                    result = fut.result()
-                except Exception as exc:  # noqa: BLE001 - KilledWorker, a worker without ppmc_verify, ...
-                    _raise_executor_error(exc, "dask task")
-                yield result
+            return len(self._client.scheduler_info().get("workers", {}))
+        except Exception:  # noqa: BLE001 - a lost scheduler: no workers
+            return 0
+
+    def _no_worker_error(self, waited: float) -> ExecutorError:
+        return ExecutorError(
+            f"no Dask worker for {waited:.0f} s at {self.address}; the sweep is journaled -- start a worker "
+            "(dask worker ADDRESS) and resume with the same command"
+        )
+
+    def imap_unordered(self, fn: Callable[[Any], Any], tasks: Iterable[Any]) -> Iterator[Any]:
+        """Yield ``fn(task)`` in completion order, a bounded number of tasks in flight.
+
+        Waits in short steps; when the cluster has had no worker for ``no_worker_timeout``
+        seconds (none at the start, or the last one lost), raises :class:`ExecutorError`
+        with the message to resume -- a sweep never waits forever in silence.
+        """
+        import threading
+        import time
+
+        it = iter(tasks)
+        pending: set[Any] = set()
+        limit = self._max_in_flight * max(1, self._n_workers())
+        no_worker_since: float | None = None
+        finished = threading.Event()  # set by the client's loop whenever a future completes
+        step = min(1.0, max(0.05, self.no_worker_timeout / 4))
+        try:
+            while True:
+                while len(pending) < limit:
+                    try:
+                        task = next(it)
+                    except StopIteration:
+                        break
+                    # pure=False: equal tasks are still distinct work items (no result caching across calls).
+                    fut = self._client.submit(fn, task, pure=False)
+                    fut.add_done_callback(lambda _f: finished.set())
+                    pending.add(fut)
+                if not pending:
+                    return
+                finished.clear()  # cleared before looking: a completion after the look still wakes the wait
+                done = {f for f in pending if f.done()}
+                if not done:
+                    finished.wait(step)
+                    done = {f for f in pending if f.done()}
+                if not done:
+                    if self._n_workers() == 0:
+                        now = time.monotonic()
+                        no_worker_since = no_worker_since or now
+                        if now - no_worker_since >= self.no_worker_timeout:
+                            raise self._no_worker_error(now - no_worker_since)
+                    else:
+                        no_worker_since = None
+                    continue
+                no_worker_since = None
+                for fut in done:
+                    pending.discard(fut)
+                    try:
+                        result = fut.result()
+                    except Exception as exc:  # noqa: BLE001 - KilledWorker, a worker without ppmc_verify, ...
+                        _raise_executor_error(exc, "dask task")
+                    yield result
         finally:
-            self._client.cancel([f for f in futures if not f.done()])
+            if pending:
+                try:
+                    self._client.cancel(list(pending))
+                except Exception:  # noqa: BLE001 - the scheduler may be gone
+                    pass
 
     def close(self) -> None:
         if self._own:
-            self._client.close()
+            try:
+                self._client.close(timeout=5)
+            except Exception:  # noqa: BLE001 - closing a client of a lost scheduler
+                pass
 
     def __enter__(self) -> "DaskExecutor":
         return self
@@ -249,7 +370,8 @@ class DaskExecutor:
         self.close()
 
 
-def make_executor(*, workers: int | None = None, scheduler: str | None = None) -> Executor:
+def make_executor(*, workers: int | None = None, scheduler: str | None = None,
+                  no_worker_timeout: float | None = None) -> Executor:
     """The executor of the CLI options: Dask if ``scheduler``, else local processes.
 
     ``workers = 1`` without a scheduler runs in-process (no pool start-up).
@@ -257,10 +379,11 @@ def make_executor(*, workers: int | None = None, scheduler: str | None = None) -
     if scheduler:
         if workers is not None:
             raise InputError("--workers and --scheduler exclude each other; the Dask cluster decides its workers")
-        return DaskExecutor(scheduler)
+        return DaskExecutor(scheduler, no_worker_timeout=no_worker_timeout)
     if workers == 1:
         return SerialExecutor()
     return LocalExecutor(workers)
 
 
-__all__ = ["ExecutorError", "Executor", "SerialExecutor", "LocalExecutor", "DaskExecutor", "make_executor", "default_workers"]
+__all__ = ["ExecutorError", "Executor", "SerialExecutor", "LocalExecutor", "DaskExecutor", "make_executor", "default_workers",
+           "parse_scheduler_address", "DASK_NO_WORKER_TIMEOUT"]

@@ -1,11 +1,20 @@
 """The sweep journal: the output CSV, its header and lock, reading it back (a torn last line dropped) and the table.
 
 See :mod:`ppmc_verify.sweep.run` (Resumable output) for how the run loop uses it.
+
+Validation on resume: while a sweep runs, each block is appended together with a line
+``# block rows=N sha256=H`` (H: the first 16 hex digits of the SHA-256 of the block's
+row text), and the header says ``journal=blocks``; the finished table is rewritten
+without those lines and with ``rows_sha256=`` (of all row lines) in its header.  On
+resume a row counts only when its block's digest (or the table's) matches and it
+names a point of the spec with that point's axis values and a known status;
+everything else is recomputed, and the result says how many rows were.
 """
 
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import math
 from collections.abc import Iterable, Sequence
@@ -20,8 +29,27 @@ from ppmc_verify.theory.gainset import GainSet, default_gainset
 from ppmc_verify.sweep.spec import SWEEP_FORMAT, SWEEP_FORMAT_VERSION, SweepSpec
 
 
-def _header_line(spec_hash: str, spec: SweepSpec) -> str:
-    return f"# {SWEEP_FORMAT} version={SWEEP_FORMAT_VERSION} spec_sha256={spec_hash} name={spec.name} points={spec.n_points}\n"
+def _header_line(spec_hash: str, spec: SweepSpec, *, rows_sha256: str | None = None) -> str:
+    """The first line: the journal's (``journal=blocks``) or, with ``rows_sha256``, the finished table's."""
+    tail = f" rows_sha256={rows_sha256}" if rows_sha256 is not None else " journal=blocks"
+    name = "".join(c if c.isprintable() and not c.isspace() else "_" for c in spec.name)
+    return f"# {SWEEP_FORMAT} version={SWEEP_FORMAT_VERSION} spec_sha256={spec_hash} name={name} points={spec.n_points}{tail}\n"
+
+
+def _digest(text: str) -> str:
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def block_text(rows: Iterable[Sequence[str]]) -> str:
+    """A block as appended to the journal: its CSV rows and the digest line that vouches for them."""
+    text = _csv_text(rows)
+    return text + f"# block rows={text.count(chr(10))} sha256={_digest(text)[:16]}\n"
+
+
+def table_text(spec_hash: str, spec: SweepSpec, columns: Sequence[str], ordered: Sequence[Sequence[str]]) -> str:
+    """The finished table: header with the digest of its rows, columns, rows in id order."""
+    body = _csv_text(ordered)
+    return _header_line(spec_hash, spec, rows_sha256=_digest(body)) + _csv_text([columns]) + body
 
 
 def _parse_header(line: str) -> dict[str, str]:
@@ -42,6 +70,10 @@ class _Existing:
     rows: dict[int, list[str]]
     good_bytes: int
     sorted_complete: bool
+    rejected: int = 0
+    """Rows dropped because their block's (or the table's) digest did not match."""
+    legacy: bool = False
+    """A file of an earlier version without digests: rows are checked one by one only."""
 
 
 def _read_existing(path: Path, raw: bytes | None = None) -> _Existing | None:
@@ -55,7 +87,7 @@ def _read_existing(path: Path, raw: bytes | None = None) -> _Existing | None:
     # A torn last line (killed mid-write) is dropped; everything before the last newline stands.
     cut = raw.rfind(b"\n") + 1
     text = raw[:cut].decode("utf-8", errors="replace")
-    lines = text.splitlines(keepends=True)
+    lines = [ln + "\n" for ln in text.split("\n")[:-1]]  # "\n" only: a message may hold U+2028
     if not lines:
         return _Existing({}, (), {}, 0, False)
     header = _parse_header(lines[0])
@@ -66,18 +98,71 @@ def _read_existing(path: Path, raw: bytes | None = None) -> _Existing | None:
     columns = tuple(next(csv.reader([lines[1]])))
     rows: dict[int, list[str]] = {}
     order: list[int] = []
+    rejected = 0
+    journal = header.get("journal") == "blocks"
+    table_sha = header.get("rows_sha256")
+    legacy = not journal and table_sha is None
+
+    def accept(block: list[tuple[str, list[str]]]) -> None:
+        for _, fields in block:
+            try:
+                pid = int(fields[0])
+            except ValueError:
+                continue
+            if pid not in rows:
+                rows[pid] = fields
+                order.append(pid)
+
+    pending: list[tuple[str, list[str]]] = []
     for ln in lines[2:]:
+        if ln.startswith("#"):
+            if journal and ln.startswith("# block "):
+                tok = dict(t.split("=", 1) for t in ln[2:].split()[1:] if "=" in t)
+                text = "".join(raw_ln for raw_ln, _ in pending)
+                if tok.get("sha256") == _digest(text)[:16] and tok.get("rows") == str(len(pending)):
+                    accept(pending)
+                else:
+                    rejected += len(pending)
+                pending = []
+            continue
         fields = next(csv.reader([ln]), None)
         if not fields or len(fields) != len(columns):
+            rejected += 1 if fields else 0
             continue
-        try:
-            pid = int(fields[0])
-        except ValueError:
-            continue
-        if pid not in rows:
-            rows[pid] = fields
-            order.append(pid)
-    return _Existing(header, columns, rows, cut, order == sorted(order))
+        pending.append((ln, fields))
+    if journal:
+        rejected += len(pending)  # rows after the last digest line: a block torn while written
+    elif table_sha is not None:
+        if table_sha == _digest("".join(raw_ln for raw_ln, _ in pending)):
+            accept(pending)
+        else:
+            rejected += len(pending)  # modified after it was written: no row can be trusted
+    else:
+        accept(pending)
+    return _Existing(header, columns, rows, cut, order == sorted(order), rejected, legacy)
+
+
+def row_is_valid(spec: SweepSpec, columns: Sequence[str], fields: Sequence[str]) -> bool:
+    """A journal row names a point of ``spec`` with that point's axis values and a known status."""
+    from ppmc_verify.sweep.points import point_values
+    from ppmc_verify.sweep.run import _fmt
+    from ppmc_verify.sweep.spec import STATUS_ERROR, STATUS_INVALID, STATUS_OK
+
+    if len(fields) != len(columns) or columns[0] != "point_id":
+        return False
+    try:
+        pid = int(fields[0])
+    except ValueError:
+        return False
+    if not 0 <= pid < spec.n_points or fields[0] != str(pid):
+        return False
+    index = {c: j for j, c in enumerate(columns)}
+    for key, value in zip(spec.keys, point_values(spec, pid)):
+        j = index.get(key)
+        if j is None or fields[j] != _fmt(value):
+            return False
+    j = index.get("status")
+    return j is not None and fields[j] in (STATUS_OK, STATUS_INVALID, STATUS_ERROR)
 
 
 def _csv_text(rows: Iterable[Sequence[str]]) -> str:

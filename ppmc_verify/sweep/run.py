@@ -54,7 +54,7 @@ import functools
 import math
 import os
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -64,7 +64,8 @@ import numpy as np
 from ppmc_verify.errors import GainSetError, InputError
 from ppmc_verify.theory.gainset import GainSet, default_gainset
 from ppmc_verify.sweep.evaluators import _one_line, columns_of, get_evaluator
-from ppmc_verify.sweep.journal import SweepTable, _close_journal, _csv_text, _header_line, _open_locked, _typed, prepare_output
+from ppmc_verify.sweep.journal import (SweepTable, _close_journal, _csv_text, _header_line, _open_locked, _typed, block_text,
+                                       prepare_output, row_is_valid, table_text)
 from ppmc_verify.sweep.points import Point, point_gainset, point_values
 from ppmc_verify.sweep.spec import STATUS_ERROR, STATUS_INVALID, STATUS_OK, SweepSpec
 
@@ -166,6 +167,8 @@ class SweepResult:
     elapsed: float
     executor: str
     complete: bool
+    n_rejected: int = 0
+    """Rows of the existing file that failed validation (digest, point id, axis values, status) and were recomputed."""
     rows_text: tuple[tuple[str, ...], ...] = field(repr=False, compare=False, default=())
 
     @functools.cached_property
@@ -189,6 +192,9 @@ class SweepResult:
         )
         if self.elapsed > 0 and self.n_computed:
             msg += f"; {self.n_computed / self.elapsed:.3g} points/s on {self.executor}"
+        if self.n_rejected:
+            msg += (f"; {self.n_rejected} rows of the existing file failed validation (corrupted or edited) "
+                    "and were recomputed")
         return msg
 
     @property
@@ -213,6 +219,7 @@ class SweepResult:
             "n_ok": self.n_ok,
             "n_invalid": self.n_invalid,
             "n_error": self.n_error,
+            "n_rejected": self.n_rejected,
             "elapsed_s": self.elapsed,
             "points_per_second": self.points_per_second,
             "executor": self.executor,
@@ -277,6 +284,7 @@ def run_sweep(
     journal = final_path.with_name(final_path.name + ".partial.csv") if parquet and final_path else final_path
 
     done: dict[int, list[str]] = {}
+    n_rejected = 0
     fh = None
     if journal is not None:
         if parquet and final_path is not None and final_path.exists() and not force:
@@ -301,19 +309,32 @@ def run_sweep(
             fh.truncate(0)
             fh.write((_header_line(spec_hash, spec) + _csv_text([columns])).encode("utf-8"))
         else:
-            done = {i: r for i, r in ex.rows.items() if 0 <= i < spec.n_points}
+            done = {i: r for i, r in ex.rows.items() if row_is_valid(spec, columns, r)}
+            n_rejected = ex.rejected + (len(ex.rows) - len(done))
             fh.truncate(ex.good_bytes)
+            if not ex.header.get("journal") and len(done) < spec.n_points:
+                # a finished table (or an earlier version's file) continues as a journal:
+                # its trusted rows become one block with a digest, the header says so
+                fh.truncate(0)
+                fh.write((_header_line(spec_hash, spec) + _csv_text([columns])).encode("utf-8"))
+                if done:
+                    fh.write(block_text(done[i] for i in sorted(done)).encode("utf-8"))
         fh.flush()
         os.fsync(fh.fileno())
     n_resumed = len(done)
 
-    todo_blocks: list[tuple[Point, ...]] = []
     bs = spec.block_size
-    for start in range(0, spec.n_points, bs):
-        ids = [i for i in range(start, min(start + bs, spec.n_points)) if i not in done]
-        if ids:
-            todo_blocks.append(tuple(Point(i, point_values(spec, i)) for i in ids))
-    tasks = (ChunkTask(spec=spec, gainset=gs.normalised(), points=b, columns=columns) for b in todo_blocks)
+    normalised = gs.normalised()
+
+    def blocks() -> Iterator[ChunkTask]:
+        # generated as the executor asks for them: a 1e6-point sweep never holds 1e6 Points
+        for start in range(0, spec.n_points, bs):
+            ids = [i for i in range(start, min(start + bs, spec.n_points)) if i not in done]
+            if ids:
+                yield ChunkTask(spec=spec, gainset=normalised, points=tuple(Point(i, point_values(spec, i)) for i in ids),
+                                columns=columns)
+
+    tasks = blocks()
 
     t0 = time.perf_counter()
     n_computed = 0
@@ -321,7 +342,7 @@ def run_sweep(
     try:
         for rows in executor.imap_unordered(evaluate_chunk, tasks):
             if fh is not None:
-                fh.write(_csv_text(rows).encode("utf-8"))
+                fh.write(block_text(rows).encode("utf-8"))
                 fh.flush()
                 os.fsync(fh.fileno())
             for r in rows:
@@ -339,7 +360,7 @@ def run_sweep(
 
     ordered = [done[i] for i in sorted(done)]
     if complete and journal is not None and final_path is not None:
-        text = _header_line(spec_hash, spec) + _csv_text([columns]) + _csv_text(ordered)
+        text = table_text(spec_hash, spec, columns, ordered)
         if parquet:
             _write_parquet(final_path, columns, ordered)
             journal.unlink(missing_ok=True)
@@ -364,6 +385,7 @@ def run_sweep(
         elapsed=elapsed,
         executor=getattr(executor, "description", type(executor).__name__),
         complete=complete,
+        n_rejected=n_rejected,
         rows_text=tuple(tuple(r) for r in ordered),
     )
 

@@ -110,6 +110,18 @@ BASE_COLUMNS = ("point_id", "status", "message")
 
 _SPEC_KEYS = {"name", "compute", "seed", "samples", "chunk_size", "axes", "maps", "simulation", "lmi", "campaign"}
 
+#: Most points a sweep may have unless the caller raises it (``--max-points``; docs/limits.md):
+#: a conditions sweep runs ~1e4 points/s, so the default is minutes of work, not days.
+MAX_POINTS = 1_000_000
+#: Most axes of one spec.
+MAX_AXES = 32
+
+
+def _hint(key: str, allowed: Any) -> str:
+    from ppmc_verify.theory.gainset import did_you_mean
+
+    return did_you_mean(str(key), sorted(allowed))
+
 
 @dataclass(frozen=True, kw_only=True)
 class Axis:
@@ -267,19 +279,21 @@ def _int(value: Any, where: str, *, minimum: int) -> int:
     return int(value)
 
 
-def _parse_axis(key: str, raw: Any, base: Mapping[str, Any], source: str) -> Axis:
+def _parse_axis(key: str, raw: Any, base: Mapping[str, Any], source: str, max_points: int = MAX_POINTS) -> Axis:
     where = f"{source}: axes.{key}"
     full = AXIS_ALIASES.get(key, key)
     if full.startswith("scenario."):
         if full not in SCENARIO_AXES:
-            raise InputError(f"{where}: unknown scenario axis; allowed: {', '.join(SCENARIO_AXES)}")
+            raise InputError(f"{where}: unknown scenario axis;{_hint(full, SCENARIO_AXES)} allowed: {', '.join(SCENARIO_AXES)}")
         kind_of_value: type = float
     else:
         is_leaf, current = _leaf(base, full)
         if not is_leaf:
+            leaves = _leaf_keys(base)
             raise InputError(
-                f"{where}: '{full}' is not a key of the gain set (write dotted keys such as controller.k1, "
-                f"performance.p1.a, or the short forms {', '.join(list(AXIS_ALIASES)[:8])}, ...)"
+                f"{where}: '{full}' is not a key of the gain set;{_hint(full, leaves + list(AXIS_ALIASES))} "
+                f"(write dotted keys such as controller.k1, performance.p1.a, or the short forms "
+                f"{', '.join(list(AXIS_ALIASES)[:8])}, ...)"
             )
         if full == "name":
             raise InputError(f"{where}: the gain-set name cannot be swept")
@@ -292,7 +306,8 @@ def _parse_axis(key: str, raw: Any, base: Mapping[str, Any], source: str) -> Axi
     (kind, arg), = raw.items()
     where_k = f"{where}.{kind}"
     if kind not in GRID_KINDS + RANDOM_KINDS:
-        raise InputError(f"{where}: unknown axis kind '{kind}'; allowed: {', '.join(GRID_KINDS + RANDOM_KINDS)}")
+        raise InputError(f"{where}: unknown axis kind '{kind}';{_hint(kind, GRID_KINDS + RANDOM_KINDS)} "
+                         f"allowed: {', '.join(GRID_KINDS + RANDOM_KINDS)}")
     if kind_of_value is not float and kind not in ("list", "choice"):
         raise InputError(f"{where_k}: '{full}' takes {kind_of_value.__name__} values; use list or choice")
     if not isinstance(arg, list):
@@ -302,6 +317,9 @@ def _parse_axis(key: str, raw: Any, base: Mapping[str, Any], source: str) -> Axi
             raise InputError(f"{where_k} = {arg!r}: must be [start, stop, num]")
         lo, hi = _number(arg[0], f"{where_k}[0]"), _number(arg[1], f"{where_k}[1]")
         num = _int(arg[2], f"{where_k}[2] (num)", minimum=1)
+        if num > max_points:  # before numpy allocates num values
+            raise InputError(f"{where_k}[2] (num) = {num}: more than the {max_points:,} points a sweep may have "
+                             "(--max-points raises the cap; docs/limits.md)")
         if kind == "logspace":
             if lo <= 0 or hi <= 0:
                 raise InputError(f"{where_k} = {arg!r}: logspace needs start > 0 and stop > 0 (values, not exponents)")
@@ -315,6 +333,8 @@ def _parse_axis(key: str, raw: Any, base: Mapping[str, Any], source: str) -> Axi
     if kind in ("list", "choice"):
         if not arg:
             raise InputError(f"{where_k} = []: must list at least one value")
+        if len(arg) > max_points:
+            raise InputError(f"{where_k}: {len(arg)} values: more than the {max_points:,} points a sweep may have")
         if kind_of_value is float:
             vals = tuple(_number(v, f"{where_k}[{j}]") for j, v in enumerate(arg))
         else:
@@ -337,20 +357,26 @@ def _parse_axis(key: str, raw: Any, base: Mapping[str, Any], source: str) -> Axi
 
 
 def sweep_spec_from_dict(
-    data: Mapping[str, Any], *, source: str = "sweep spec", default_name: str = "sweep", gainset: GainSet | None = None
+    data: Mapping[str, Any], *, source: str = "sweep spec", default_name: str = "sweep", gainset: GainSet | None = None,
+    max_points: int = MAX_POINTS,
 ) -> SweepSpec:
     """Validate plain data (parsed TOML) into a :class:`SweepSpec`.
 
-    Axis keys are checked against ``gainset`` (default: the embedded one).
+    Axis keys are checked against ``gainset`` (default: the embedded one); the number of
+    points against ``max_points`` (:data:`MAX_POINTS`); the options of every evaluator
+    (``[simulation]`` case, controller, ..., ``[lmi]`` variants) here, not at run time.
     """
     if not isinstance(data, Mapping):
         raise InputError(f"{source}: top level must be a table")
     for k in data:
         if k not in _SPEC_KEYS:
-            raise InputError(f"{source}: unknown key '{k}' (value {data[k]!r}); allowed: {', '.join(sorted(_SPEC_KEYS))}")
+            raise InputError(f"{source}: unknown key '{k}' (value {_short(data[k])});{_hint(k, _SPEC_KEYS)} "
+                             f"allowed: {', '.join(sorted(_SPEC_KEYS))}")
     name = data.get("name", default_name)
-    if not isinstance(name, str) or not name or len(name) > 200 or any(c in name for c in "/\\\n"):
-        raise InputError(f"{source}: name = {name!r}: must be a non-empty string without / or newlines")
+    if (not isinstance(name, str) or not name or len(name) > 200 or any(c in name for c in "/\\")
+            or any(ord(c) < 32 or ord(c) == 127 for c in name)):
+        raise InputError(f"{source}: name = {_short(name)}: must be a non-empty string of at most 200 characters "
+                         "without / \\ or control characters (it names the output files)")
     compute_raw = data.get("compute", ["conditions"])
     if isinstance(compute_raw, str):
         compute_raw = [compute_raw]
@@ -368,7 +394,9 @@ def sweep_spec_from_dict(
     axes_raw = data.get("axes")
     if not isinstance(axes_raw, Mapping) or not axes_raw:
         raise InputError(f"{source}: axes: missing or empty; give at least one axis, e.g. k1 = {{ linspace = [400, 3200, 8] }}")
-    axes = tuple(_parse_axis(k, v, base, source) for k, v in axes_raw.items())
+    if len(axes_raw) > MAX_AXES:
+        raise InputError(f"{source}: axes: {len(axes_raw)} axes: more than {MAX_AXES}")
+    axes = tuple(_parse_axis(k, v, base, source, max_points) for k, v in axes_raw.items())
     seen: set[str] = set()
     for a in axes:
         if a.key in seen:
@@ -379,15 +407,27 @@ def sweep_spec_from_dict(
         if "samples" not in data:
             raise InputError(f"{source}: samples: missing; random axes ({', '.join(a.key for a in axes if not a.is_grid)}) need a number of samples")
         samples = _int(data["samples"], f"{source}: samples", minimum=1)
+        if samples > max_points:
+            raise InputError(f"{source}: samples = {samples}: more than the {max_points:,} points a sweep may have "
+                             "(--max-points raises the cap; docs/limits.md)")
     else:
         if "samples" in data:
             raise InputError(f"{source}: samples = {data['samples']!r}: only meaningful with random axes (uniform, loguniform, choice)")
         samples = 1
     if any(a.is_scenario for a in axes) and "simulation" not in compute:
         raise InputError(f"{source}: axes: scenario.* axes only act on simulations; add \"simulation\" to compute")
+    n_points = samples if has_random else 1
+    for a in axes:
+        if a.is_grid:
+            n_points *= len(a.values)  # Python integers: no overflow, no allocation
+    if n_points > max_points:
+        raise InputError(f"{source}: axes: {n_points:,} points: more than {max_points:,} (--max-points raises the cap; "
+                         "docs/limits.md)")
     chunk = data.get("chunk_size")
     if chunk is not None:
         chunk = _int(chunk, f"{source}: chunk_size", minimum=1)
+        if chunk > 1_000_000:
+            raise InputError(f"{source}: chunk_size = {chunk}: must be at most 1000000")
     maps = None
     if "maps" in data:
         m = data["maps"]
@@ -430,7 +470,7 @@ def sweep_spec_from_dict(
         thr = campaign.get("threshold", 0.0)
         if isinstance(thr, bool) or not isinstance(thr, (int, float)) or not math.isfinite(thr):
             raise InputError(f"{source}: campaign.threshold = {thr!r}: must be a finite number")
-    return SweepSpec(
+    spec = SweepSpec(
         name=name,
         compute=compute,
         axes=axes,
@@ -442,27 +482,62 @@ def sweep_spec_from_dict(
         lmi=lmi,
         campaign=campaign,
     )
+    _check_options(spec, source)
+    return spec
+
+
+def _check_options(spec: SweepSpec, source: str) -> None:
+    """Every evaluator validates its options now (a bad case would otherwise make every row 'error')."""
+    from ppmc_verify.sweep.evaluators import get_evaluator, simulation_batch_plan
+
+    try:
+        for kind in spec.compute:
+            get_evaluator(kind, spec)
+        if "simulation" in spec.compute:
+            simulation_batch_plan(spec)
+            from ppmc_verify.sim.scenarios import resolve_scenario
+
+            resolve_scenario(str(spec.simulation.get("case", "I")))
+    except InputError as exc:
+        text = str(exc)
+        raise type(exc)(text if text.startswith(source) else f"{source}: {text}") from None
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 80 else text[:60] + f"...({len(text)} chars)"
+
+
+def _leaf_keys(data: Mapping[str, Any], prefix: str = "") -> list[str]:
+    out: list[str] = []
+    for k, v in data.items():
+        if isinstance(v, Mapping):
+            out.extend(_leaf_keys(v, f"{prefix}{k}."))
+        else:
+            out.append(f"{prefix}{k}")
+    return out
 
 
 def _options(raw: Any, where: str, allowed: set[str]) -> dict[str, Any]:
     if not isinstance(raw, Mapping):
-        raise InputError(f"{where} = {raw!r}: must be a table")
+        raise InputError(f"{where} = {_short(raw)}: must be a table")
     for k, v in raw.items():
         if k not in allowed:
-            raise InputError(f"{where}: unknown key '{k}' (value {v!r}); allowed: {', '.join(sorted(allowed))}")
+            raise InputError(f"{where}: unknown key '{k}' (value {_short(v)});{_hint(k, allowed)} allowed: {', '.join(sorted(allowed))}")
         if isinstance(v, float) and not math.isfinite(v):
             raise InputError(f"{where}.{k} = {v!r}: must be finite")
     return dict(sorted(raw.items()))
 
 
-def loads_sweep_spec(text: str, *, source: str = "sweep spec", default_name: str = "sweep", gainset: GainSet | None = None) -> SweepSpec:
+def loads_sweep_spec(text: str, *, source: str = "sweep spec", default_name: str = "sweep", gainset: GainSet | None = None,
+                     max_points: int = MAX_POINTS) -> SweepSpec:
     """Parse TOML text into a :class:`SweepSpec`."""
     data = parse_toml(text, source=source)
-    return sweep_spec_from_dict(data, source=source, default_name=default_name, gainset=gainset)
+    return sweep_spec_from_dict(data, source=source, default_name=default_name, gainset=gainset, max_points=max_points)
 
 
-def load_sweep_spec(path: str | Path, *, gainset: GainSet | None = None) -> SweepSpec:
-    """Load and validate a sweep spec file."""
+def load_sweep_spec(path: str | Path, *, gainset: GainSet | None = None, max_points: int = MAX_POINTS) -> SweepSpec:
+    """Load and validate a sweep spec file (a regular file of at most 1 MiB; docs/limits.md)."""
     p = Path(path)
     text = read_text_file(p, what="sweep spec")
-    return loads_sweep_spec(text, source=str(p), default_name=p.stem, gainset=gainset)
+    return loads_sweep_spec(text, source=str(p), default_name=p.stem, gainset=gainset, max_points=max_points)
