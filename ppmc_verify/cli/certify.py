@@ -45,10 +45,30 @@ def certify(
         help="Validate the certificate by simulating the PMSM (Cases I-III and an initial-state spread) and "
         "record the outcome in its 'validation' block.",
     ),
+    sampled: bool = typer.Option(
+        False, "--sampled", help="Certify the sampled-data loop as it runs at the DSP rate (discrete-time PWQ "
+        "certificate checked exactly, or a verified counterexample); see docs/sampled-data.md."),
+    rate: float | None = typer.Option(None, "--rate", help="--sampled: sample rate [Hz] (default: the gain set's).",
+                                      show_default=False),
+    velocity: str | None = typer.Option(None, "--velocity", help="--sampled: exact | backward_difference (default: "
+                                        "the gain set's; encoder counts as backward_difference).", show_default=False),
+    delay: float | None = typer.Option(None, "--delay", help="--sampled: computation delay as a fraction of a "
+                                       "sample, 0..1 (default: the gain set's).", show_default=False),
+    observer_discretisation: str | None = typer.Option(
+        None, "--observer-discretisation", help="--sampled: euler | exact-hold | tustin (default: the gain set's).",
+        show_default=False),
+    nominal_inertia: bool = typer.Option(False, "--nominal-inertia", help="--sampled: simulate the plant with the "
+                                         "nominal inertia (inertia mismatch off)."),
+    critical: bool = typer.Option(False, "--critical-rate", help="--sampled: also bracket the critical sample rate by "
+                                  "bisection (certified_from, refuted_up_to; about a minute)."),
     force: bool = FORCE_OPT,
     json_output: bool = JSON_OPT,
 ) -> None:
     """Synthesise a piecewise quadratic Lyapunov function (29), export it, and check it exactly.
+
+    With --sampled: the sampled-data loop at the DSP rate instead (holds: a discrete-time
+    certificate passed the exact check; fails: a verified periodic orbit, replayable in
+    simulate; else not established).
 
     Every PPMC certificate is then validated by simulation (unless --no-validate); the
     outcome is stored in the file and shown, but does not change the exit code, which
@@ -64,6 +84,17 @@ def certify(
 
     if pwa is not None and gainset is not None:
         raise typer.BadParameter("give either a GAINSET or --pwa, not both")
+    if sampled:
+        if pwa is not None:
+            raise typer.BadParameter("--sampled certifies the PMSM loop of a gain set, not a --pwa system")
+        from ppmc_verify.cli.certify_sampled import run_sampled
+
+        run_sampled(load(gainset), output=output, rate=rate, velocity=velocity, delay=delay,
+                    observer_discretisation=observer_discretisation, nominal_inertia=nominal_inertia,
+                    critical=critical, force=force, json_output=json_output)  # exits
+    elif any(v is not None for v in (rate, velocity, delay, observer_discretisation)) or nominal_inertia or critical:
+        raise typer.BadParameter("--rate, --velocity, --delay, --observer-discretisation, --nominal-inertia and "
+                                 "--critical-rate need --sampled")
     system = load_pwa(pwa) if pwa is not None else None
     gs = None if system is not None else load(gainset)
     name = system.name if system is not None else gs.name
@@ -195,7 +226,7 @@ def check_cert(
         if gainset_file is not None:
             gs = load(gainset_file)
             norm = gs.normalised()
-            res = bind(res, kind="ppmc", sha256=gainset_sha256(norm),
+            res = bind(res, kind="sampled" if data.get("kind") == "sampled" else "ppmc", sha256=gainset_sha256(norm),
                        what=f"{safe(gainset_file)} ({gains_text(norm)})")
         elif pwa_file is not None:
             sha, sname = system_file_sha256(pwa_file)

@@ -434,6 +434,9 @@ def replay(gainset: Any, pwa: Any, orbit: PeriodicOrbit, *, steps: int = 2000) -
     return {"replayed": ok, "max_relative_distance": dist, "scenario_toml": scenario_toml(x1, x2, duration=dur),
             "gainset_changes": {"reference.amplitude": 0.0, "controller.sample_rate": o.rate,
                                 "implementation.velocity": o.velocity, "implementation.delay_samples": o.delay_samples,
+                                "implementation.observer_current": o.observer_current,
+                                "implementation.current_bound_in_qp": o.current_bound_in_qp,
+                                "implementation.observer_discretisation": o.observer_discretisation,
                                 **({} if o.inertia_mismatch else {"plant.inertia_error": 0.0})},
             "max_abs_e_tail": float(np.max(np.abs(run.e[-4 * p:]))),
             "max_abs_current_tail": float(np.max(np.abs(run.u_applied[-4 * p:])))}

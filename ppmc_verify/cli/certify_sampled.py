@@ -1,0 +1,66 @@
+"""`ppmc-verify certify --sampled`: the sampled-data verdict (issue 12) on the command line."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import typer
+
+from ._app import EXIT_FAIL, EXIT_OK, console, kv_table, output_stem, print_json, progress, show_progress
+
+
+def run_sampled(gs: Any, *, output: Path | None, rate: float | None, velocity: str | None, delay: float | None,
+                observer_discretisation: str | None, nominal_inertia: bool, critical: bool, force: bool,
+                json_output: bool) -> None:
+    """Analyse, write the certificate (holds) or the replay scenario (fails), print, exit 0 (holds) / 1."""
+    from ppmc_verify.certificate.format import Certificate
+    from ppmc_verify.fileio import atomic_write, check_writable
+    from ppmc_verify.pipeline.sampled import analyse_sampled
+    from ppmc_verify.sim.sampled_pwa import options_for
+
+    opts = options_for(gs, rate=rate, velocity=velocity, delay=delay, observer_discretisation=observer_discretisation,
+                       inertia_mismatch=False if nominal_inertia else None)
+    stem = f"{output_stem(gs.name, gs.sha256())}-sampled"
+    cert_path = output if output is not None else Path("certificates") / f"{stem}.json"
+    scn_path = cert_path.with_name(cert_path.stem + "-orbit.toml")
+    check_writable([cert_path, scn_path], force=force)  # refuse before any work
+    with progress(show_progress(json_output), "certify --sampled", total=1) as advance:
+        advance(0, "map, discrete-time synthesis, counterexample search" + (", critical rate" if critical else ""))
+        res = analyse_sampled(gs, opts, critical=critical)
+        advance(1)
+    written = []
+    if res.certificate is not None:
+        written.append(str(Certificate(res.certificate).write(cert_path, force=force)))
+    cx = res.counterexample
+    if cx is not None and cx.get("replay", {}).get("scenario_toml"):
+        changes = cx["replay"]["gainset_changes"]
+        head = ("# replay of a verified periodic orbit of the sampled loop (ppmc-verify certify --sampled)\n"
+                "# run it with the gain set changed by: " + ", ".join(f"{k} = {v!r}" for k, v in changes.items()) + "\n")
+        written.append(str(atomic_write(scn_path, head + cx["replay"]["scenario_toml"], force=force)))
+    if json_output:
+        block = res.to_dict()
+        if block["critical_rate_hz"] is None:
+            block["critical_rate_hz"] = {"certified_from": None, "refuted_up_to": None, "computed": False}
+        print_json({"sampled": block, "files": written})
+        raise typer.Exit(EXIT_OK if res.status.success else EXIT_FAIL)
+    rows = [["options", res.label], ["verdict", res.verdict], ["evidence", res.message]]
+    if res.roa_level is not None:
+        rows.append(["region of attraction", f"V <= {res.roa_level:.4g} inside the box "
+                     + ", ".join(f"|{k}| <= {v:.4g}" for k, v in (res.domain or {}).items())])
+    if cx is not None:
+        rows.append(["counterexample", f"{cx['kind']}, period {cx['period']}: {' -> '.join(cx['cells'])}"])
+        rows.append(["replay in simulate", "reproduced" if cx["replay"].get("replayed") else
+                     str(cx["replay"].get("reason", "not reproduced"))])
+    for m in res.mode_radii:
+        rows.append([f"{m['mode']} mode spectral radius (information)", f"{m['spectral_radius']:.4f}; threshold "
+                     + ("none found" if m["critical_rate_hz"] is None else f"{m['critical_rate_hz']:.4g} Hz")])
+    if res.critical_rate is not None:
+        cr = res.critical_rate
+        rows.append(["critical rate", f"certified from {cr.certified_from} Hz, refuted up to {cr.refuted_up_to} Hz "
+                     f"({len(cr.evaluations)} evaluations)"])
+    kv_table(console, f"Sampled data: {gs.name}", ["item", "value"], rows)
+    for f in written:
+        console.print(f"wrote {f}", markup=False)
+    console.print(f"Sampled data: {res.verdict} -- {res.message}", markup=False, soft_wrap=True)
+    raise typer.Exit(EXIT_OK if res.status.success else EXIT_FAIL)
