@@ -15,7 +15,7 @@ import pytest
 
 from ppmc_verify.errors import InputError
 from ppmc_verify.sim.sampled_pwa import (
-    at_rest_gainset, build_sampled_pwa, options_for, replay_scenario, REGIONS, SATURATIONS,
+    at_rest_gainset, build_sampled_pwa, options_for, replay_scenario, states_from_run, REGIONS, SATURATIONS,
 )
 from ppmc_verify.sim.simulate import simulate
 from ppmc_verify.theory.gainset import default_gainset
@@ -51,13 +51,7 @@ def test_map_equals_simulate_step_by_step(vel, delay, mis, oc, bq, od):
         run = simulate(g, replay_scenario(x1, x2, duration=0.15), "ppmc")
         n = len(run.t) - 1
         # the simulator's state at every sample, in the map's coordinates
-        h = 1.0 / g.controller.sample_rate
-        w_meas = np.concatenate([[run.e_dot[0]], np.diff(run.e) / h])
-        u_prev = np.concatenate([[0.0], run.u_cmd[:-1]])
-        u_prev_sat = np.clip(u_prev, -P.params.i_max, P.params.i_max)
-        cols = {"x1": run.e, "x2": run.e_dot, "w_meas": w_meas, "d_hat": run.d_hat, "u_prev": u_prev,
-                "u_prev_sat": u_prev_sat}
-        Zsim = np.column_stack([cols[s] for s in P.states])
+        Zsim = states_from_run(P, run)
         # one step of the map from each simulated state gives the next simulated state
         for k in range(n):
             z_next, c = P.step(Zsim[k])

@@ -470,6 +470,32 @@ def build_sampled_pwa(gs: GainSet, opts: SampledOptions | None = None, *, plant:
     return out
 
 
+def states_from_run(pwa: SampledPWA, run: Any) -> np.ndarray:
+    """The map's state z_k at every sample of a ``simulate`` run (shape (n+1 samples, dim)).
+
+    x1 = e, x2 = e', w_meas = the backward difference (x2(0) at k = 0), d_hat, the previous
+    command (0 before the first sample) and its saturation -- as the simulator holds them.
+    """
+    h = pwa.h
+    w_meas = np.concatenate([[run.e_dot[0]], np.diff(run.e) / h])
+    u_prev = np.concatenate([[0.0], run.u_cmd[:-1]])
+    cols = {"x1": run.e, "x2": run.e_dot, "w_meas": w_meas, "d_hat": run.d_hat, "u_prev": u_prev,
+            "u_prev_sat": np.clip(u_prev, -pwa.params.i_max, pwa.params.i_max)}
+    return np.column_stack([cols[s] for s in pwa.states])
+
+
+def options_gainset(gs: GainSet, opts: SampledOptions) -> GainSet:
+    """``gs`` at rest with the implementation options of ``opts`` (the gain set ``simulate`` needs to run the map's loop)."""
+    changes = {"reference.amplitude": 0.0, "controller.sample_rate": opts.rate,
+               "implementation.velocity": opts.velocity, "implementation.delay_samples": opts.delay_samples,
+               "implementation.observer_current": opts.observer_current,
+               "implementation.current_bound_in_qp": opts.current_bound_in_qp,
+               "implementation.observer_discretisation": opts.observer_discretisation}
+    if not opts.inertia_mismatch:
+        changes["plant.inertia_error"] = 0.0
+    return gs.with_updates(**changes)
+
+
 def at_rest_gainset(gs: GainSet) -> GainSet:
     """``gs`` with the reference at rest (amplitude 0): the operating condition of the map."""
     return gs.with_updates(**{"reference.amplitude": 0.0})
@@ -496,4 +522,4 @@ def scenario_toml(x1: float, x2: float, *, start: float = 10.0, duration: float 
 
 __all__ = ["SampledOptions", "SampledPWA", "Cell", "LoopParameters", "build_sampled_pwa", "options_for",
            "loop_parameters", "law_coefficients", "state_names", "at_rest_gainset", "replay_scenario",
-           "scenario_toml", "REGIONS", "SATURATIONS", "TREATMENT"]
+           "scenario_toml", "states_from_run", "options_gainset", "REGIONS", "SATURATIONS", "TREATMENT"]
