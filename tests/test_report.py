@@ -313,6 +313,29 @@ def test_write_report_refuses_existing(tmp_path: Path, report) -> None:
         assert dict(kv.items)["certificate SHA-256 (of the file's bytes)"] == digest
 
 
+def test_verdicts_bundle_beside_the_report_is_rechecked(tmp_path: Path, report) -> None:
+    """The bundle written with the report: check-cert recomputes every verdict and agrees with it."""
+    from ppmc_verify.cli import app
+
+    v = tmp_path / "r.verdicts.json"
+    write_report(report, html=tmp_path / "r.html", pdf=None, certificate=tmp_path / "r.certificate.json", verdicts=v)
+    res = CliRunner().invoke(app, ["check-cert", str(v), "--json"])
+    assert res.exit_code == 0, res.output
+    data = json.loads(res.stdout)
+    assert data["valid"] and {r["key"] for r in data["conditions"]["rows"]} == {"17_1", "17_2", "sigma", "x0", "28_1", "28_2"}
+    assert all(r["proof"] in ("proved", "refuted", "not established") for r in data["conditions"]["rows"])
+    if report.certificate_json is not None:
+        assert data["certificate"]["valid"]  # the embedded certificate of (29) passed the exact check too
+    kv = [b for b in report.section("reproducibility").blocks if isinstance(b, B.KeyValues)][0]
+    text = dict(kv.items)["re-check every verdict"]
+    # the fixture is a library build without file names; `ppmc-verify report` names the bundle beside the report
+    assert ("ppmc-verify check-cert" in text) if report.certificate_file else ("`ppmc-verify report` writes one" in text)
+    from ppmc_verify.report.sections import _recheck
+
+    named = _recheck(type("Run", (), {"certificate_file": str(tmp_path / "r.certificate.json")})())
+    assert named.startswith(f"ppmc-verify check-cert {tmp_path / 'r.verdicts.json'}")
+
+
 def test_cli_refuses_before_work_and_json(tmp_path: Path, report, monkeypatch) -> None:
     from ppmc_verify.cli import app
     import ppmc_verify.report as R

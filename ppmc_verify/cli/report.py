@@ -43,8 +43,11 @@ def report(
                                                [f"{stem}.html", f"{stem}.pdf", f"{stem}.certificate.json"], Path("reports"))
     if no_pdf:
         out_pdf = None
+    from ppmc_verify.theory.bundle import verdicts_file_for
+
+    out_verdicts = Path(verdicts_file_for(out_cert))  # beside the certificate: re-checkable by check-cert
     # Refuse before the long work, not after it.
-    check_writable([p for p in (out_html, out_pdf, out_cert) if p is not None], force=force)
+    check_writable([p for p in (out_html, out_pdf, out_cert, out_verdicts) if p is not None], force=force)
     command = " ".join(["ppmc-verify", *sys.argv[1:]])
     order = [*STAGE_NAMES, "figures", "writing"]
 
@@ -56,19 +59,22 @@ def report(
         advance(0, order[0])
         model = build_report(gs, command=command, source=str(gainset) if gainset else None, progress=finished,
                              certificate_file=str(out_cert))
-        written_html, written_pdf, written_cert = write_report(model, html=out_html, pdf=out_pdf, certificate=out_cert, force=force)
+        written_html, written_pdf, written_cert = write_report(model, html=out_html, pdf=out_pdf, certificate=out_cert, force=force,
+                                                               verdicts=out_verdicts)
+        written_verdicts = out_verdicts if model.verdicts_json is not None else None
         advance(1)
     if json_output:
         data = model.to_dict()
         data["html"] = str(written_html) if written_html else None
         data["pdf"] = str(written_pdf) if written_pdf else None
         data["certificate"] = str(written_cert) if written_cert else None
+        data["verdicts_bundle"] = str(written_verdicts) if written_verdicts else None
         print_json(data)
     else:
         for v in model.verdicts:
             console.print(f"{v.claim:<12} {v.status.value:<16} {v.reason}", markup=False, soft_wrap=True)
         console.print(f"overall: {model.status.value}", markup=False)
-        for p in (written_html, written_pdf, written_cert):
+        for p in (written_html, written_pdf, written_cert, written_verdicts):
             if p is not None:
                 console.print(f"wrote {p}", markup=False)
     raise typer.Exit(EXIT_OK if model.success else EXIT_FAIL)

@@ -20,6 +20,7 @@ from pathlib import Path
 from collections.abc import Callable, Sequence
 
 from ppmc_verify.pipeline.run import STAGE_NAMES, PipelineRun, StageRecord, run_pipeline
+from ppmc_verify.theory.bundle import verdicts_bundle, verdicts_file_for
 from ppmc_verify.theory.gainset import GainSet
 from ppmc_verify.verdicts import CLAIMS as VERDICT_NAMES
 from ppmc_verify.verdicts import Verdict
@@ -42,7 +43,23 @@ def report_from_run(run: PipelineRun, *, command: str | None = None) -> ReportMo
         title=f"Verification report: {gs.name}", gainset_name=gs.name, gainset_sha256=gs.sha256(), verdict_set=verdicts,
         sections=build_sections(ctx), stages=run.records, generated=generated, command=cmd, versions=ctx.versions,
         duration_scale=run.duration_scale, certificate_json=run.certificate_json, certificate_file=run.certificate_file,
+        verdicts_json=_verdicts_json(run), verdicts_file=verdicts_file_for(run.certificate_file),
     )
+
+
+def _verdicts_json(run: PipelineRun) -> str | None:
+    """The verdicts bundle of the run (None when the conditions stage gave no report)."""
+    import json
+
+    from ppmc_verify.theory.conditions import ConditionsReport
+
+    if not isinstance(run.conditions, ConditionsReport):
+        return None
+    cert = None
+    if run.certificate_json is not None:
+        data = json.loads(run.certificate_json)
+        cert = data if isinstance(data, dict) and data.get("kind") == "ppmc" else None
+    return json.dumps(verdicts_bundle(run.gainset, run.conditions, cert), indent=1, allow_nan=False) + "\n"
 
 
 def build_report(
@@ -87,6 +104,7 @@ def write_report(
     pdf: str | Path | None,
     certificate: str | Path | None = None,
     force: bool = False,
+    verdicts: str | Path | None = None,
 ) -> tuple[Path | None, Path | None, Path | None]:
     """Render and write the HTML, the PDF and the certificate as one set (all or none); an existing file needs ``force``.
 
@@ -97,7 +115,8 @@ def write_report(
     from ppmc_verify.fileio import atomic_write_set, check_writable
 
     cert_path = certificate if (certificate is not None and model.certificate_json is not None) else None
-    check_writable([p for p in (html, pdf, cert_path) if p is not None], force=force)
+    verdicts_path = verdicts if (verdicts is not None and model.verdicts_json is not None) else None
+    check_writable([p for p in (html, pdf, cert_path, verdicts_path) if p is not None], force=force)
     items = []
     if html is not None:
         items.append((html, render_html(model)))
@@ -105,6 +124,8 @@ def write_report(
         items.append((pdf, render_pdf(model)))
     if cert_path is not None:
         items.append((cert_path, model.certificate_json))
+    if verdicts_path is not None:  # the verdicts bundle, re-checkable by `ppmc-verify check-cert`
+        items.append((verdicts_path, model.verdicts_json))
     atomic_write_set(items, force=force)
     out_html = Path(html) if html is not None else None
     out_pdf = Path(pdf) if pdf is not None else None

@@ -118,6 +118,9 @@ class ReportModel:
     certificate_json: str | None = field(default=None, repr=False)
     """The certificate file's text (written next to the report by the CLI), None without a certificate."""
     certificate_file: str | None = None
+    verdicts_json: str | None = field(default=None, repr=False)
+    """The verdicts bundle's text (:mod:`ppmc_verify.theory.bundle`, re-checkable by ``check-cert``), written beside."""
+    verdicts_file: str | None = None
 
     @property
     def verdicts(self) -> tuple[Verdict, ...]:
@@ -152,6 +155,7 @@ class ReportModel:
             "stages": [{"name": s.name, "outcome": s.outcome, "seconds": s.seconds, "message": s.message} for s in self.stages],
             "duration_scale": self.duration_scale,
             "certificate_file": self.certificate_file if self.certificate_json is not None else None,
+            "verdicts_file": self.verdicts_file if self.verdicts_json is not None else None,
         }
 
 

@@ -245,6 +245,17 @@ def versions() -> tuple[tuple[str, str], ...]:
     return tuple(out)
 
 
+def _recheck(run: Any) -> str:
+    """The one command that re-checks every verdict: check-cert on the verdicts bundle written beside the report."""
+    from ppmc_verify.theory.bundle import recheck_command, verdicts_file_for
+
+    f = verdicts_file_for(run.certificate_file)
+    if f is None:
+        return "no verdicts bundle written (library call without file names); `ppmc-verify report` writes one"
+    return (f"{recheck_command(f)} (the checker recomputes (17), σ1 + σ2 ≥ 0, x(0) ∈ C̄ and (28) from the gain set "
+            "and checks the embedded certificate of (29); each verdict proved, refuted or not established)")
+
+
 def reproducibility_section(ctx: SectionContext) -> Section:
     run = ctx.run
     stage_rows = tuple((s.name, s.outcome, f"{s.seconds:.2f}", s.message) for s in run.records)
@@ -256,6 +267,7 @@ def reproducibility_section(ctx: SectionContext) -> Section:
             ("gain-set SHA-256", run.gainset.sha256()),
             ("simulation duration scale", fmt(run.duration_scale)),
             ("source revision", _source_revision()),
+            ("re-check every verdict", _recheck(run)),
             ("python", sys.version.split()[0]),
             ("platform", platform.platform()),
         )),

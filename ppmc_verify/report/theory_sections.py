@@ -148,6 +148,16 @@ def _worst_t(cond: Any, eq: str, i: int | None) -> float | None:
     return None
 
 
+def proof_text(r: Any) -> str:
+    """"proved", "refuted (witness t = … s)" or "not established", with the infimum's enclosure."""
+    word = r.proof_word
+    if word == "refuted" and r.witness_t is not None:
+        word = f"refuted (witness t = {r.witness_t} s)"
+    if r.infimum_enclosure is not None:
+        word += f"; inf ∈ [{r.infimum_enclosure[0]}, {r.infimum_enclosure[1]}]"
+    return word
+
+
 def conditions_section(ctx: SectionContext) -> Section:
     title = "Conditions over t (Theorems 1 and 2)"
     cond = ctx.run.conditions
@@ -175,13 +185,16 @@ def conditions_section(ctx: SectionContext) -> Section:
         t=t, lhs=lhs(t) - rhs(t), rhs=np.zeros_like(t), lhs_label=r"$\sigma_1+\sigma_2$", rhs_label="0",
         worst_t=_worst_t(cond, "sigma-sum", None))]
     svg, png = F.conditions_figure([p17, psum, p28])
-    rows = tuple((r.equation, fmt(r.i), r.status.value, fmt(r.worst_t), fmt(r.value, 6), fmt(r.required, 6), fmt(r.margin, 6),
-                  fmt(r.relative_margin, 4), r.detail) for r in cond.rows)
+    rows = tuple((r.equation, fmt(r.i), r.status.value, proof_text(r), fmt(r.worst_t), fmt(r.value, 6), fmt(r.required, 6),
+                  fmt(r.margin, 6), fmt(r.relative_margin, 4), r.detail) for r in cond.rows)
     blocks: list[Block] = [
-        Table(columns=("condition", "i", "verdict", "worst t [s]", "value", "required", "margin", "relative margin", "detail"),
+        Table(columns=("condition", "i", "verdict", "proof", "worst t [s]", "value", "required", "margin", "relative margin",
+                       "detail"),
               rows=rows, status_column=2,
-              caption="Each 'for all t ≥ 0' condition decided exactly on [0, ∞) (interpretation 2); the initial-state rows "
-              "are Theorem 1's hypothesis x(0) ∈ C̄ (interpretation 13)."),
+              caption="Each 'for all t ≥ 0' condition decided exactly on [0, ∞) (interpretation 2): 'proved' means the "
+              "infimum of lhs − rhs is enclosed at or above 0 by ball arithmetic, 'refuted' gives a t where lhs − rhs is "
+              "enclosed below 0; the enclosure is shown. The initial-state rows are Theorem 1's hypothesis x(0) ∈ C̄ "
+              "(interpretation 13), decided in exact rationals."),
         KeyValues(items=(("m (smallest admissible, interpretation 3)", fmt(cond.m, 8)),
                          ("P_G (Gᵀ P_G + P_G G = −I)", matrix_text(cond.P_G, 6)))),
         FigureBlock(id="fig-conditions", svg=svg, png=png,

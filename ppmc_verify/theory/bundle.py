@@ -76,3 +76,12 @@ def recheck_command(path: str | Path) -> str:
     import shlex
 
     return f"ppmc-verify check-cert {shlex.quote(str(path))}"
+
+
+def verdicts_file_for(certificate_file: str | Path | None) -> str | None:
+    """The bundle's file name beside the report: ``<name>.verdicts.json`` next to ``<name>.certificate.json``."""
+    if certificate_file is None:
+        return None
+    p = Path(certificate_file)
+    stem = p.name[: -len(".certificate.json")] if p.name.endswith(".certificate.json") else p.stem
+    return str(p.with_name(f"{stem}.verdicts.json"))
