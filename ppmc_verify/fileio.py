@@ -115,6 +115,26 @@ def read_bytes_file(path: str | Path, *, what: str, error: type[InputError] = In
         os.close(fd)
 
 
+def require_regular_file(path: str | Path, *, what: str, error: type[InputError] = InputError) -> Path:
+    """Refuse a path that is not an existing regular file, without opening it (a FIFO would block).
+
+    For readers outside this module (the checker reads its own files): a check by ``stat``,
+    so a file swapped for a FIFO between this check and the open is not caught.
+    """
+    p = Path(path)
+    try:
+        st = os.stat(p)
+    except FileNotFoundError:
+        raise error(f"{what} file '{p}' does not exist") from None
+    except (OSError, ValueError) as exc:
+        raise error(f"{what} file '{p}' cannot be read ({getattr(exc, 'strerror', None) or exc})") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise error(f"{what} file '{p}' is a directory, not a file")
+    if not stat.S_ISREG(st.st_mode):
+        raise error(f"{what} file '{p}' is not a regular file (a FIFO, device or socket); give a file")
+    return p
+
+
 def read_text_file(path: str | Path, *, what: str, error: type[InputError] = InputError,
                    max_bytes: int | None = None) -> str:
     """The UTF-8 text of a user file; every failure is one ``error`` naming the file.
@@ -609,6 +629,7 @@ __all__ = [
     "DEFAULT_SIZE_LIMIT",
     "MAX_NESTING",
     "read_bytes_file",
+    "require_regular_file",
     "read_text_file",
     "parse_toml",
     "parse_json",

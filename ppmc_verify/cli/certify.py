@@ -215,7 +215,10 @@ def check_cert(
 
     if gainset_file is not None and pwa_file is not None:
         raise typer.BadParameter("give --gainset or --pwa, not both")
+    from ppmc_verify.fileio import require_regular_file
+
     try:
+        require_regular_file(file, what="certificate")  # a FIFO would block the read; /dev/zero never ends
         data = read_certificate(file)  # the file is read once
         if data.get("format") == "ppmc-verify/verdicts":
             _check_bundle(file, data, gainset_file, json_output)  # exits
@@ -232,12 +235,14 @@ def check_cert(
             sha, sname = system_file_sha256(pwa_file)
             res = bind(res, kind="pwa", sha256=sha, what=f"{safe(pwa_file)} (system {safe(sname)!r})")
     except PpmcError as exc:
-        if json_output:
-            print_json({"valid": False, "verdict": "malformed", "status": "not established", "message": str(exc)})
-        else:
-            from ._app import err_console
+        from ._app import err_console, error_object, shorten
 
-            err_console.print(f"error: {exc}", markup=False, soft_wrap=True)
+        line = shorten(str(exc))
+        if json_output:
+            print_json({"valid": False, "verdict": "malformed", "status": "not established", "message": str(exc),
+                        **error_object(exc, line, EXIT_INPUT)})
+        else:
+            err_console.print(f"error: {line}", markup=False, soft_wrap=True)
         raise typer.Exit(EXIT_INPUT) from None
     stored = data.get("validation") if isinstance(data.get("validation"), dict) else None
     rerun = None
