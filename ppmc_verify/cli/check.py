@@ -43,9 +43,9 @@ def _verdict_cell(row: ConditionResult) -> str:
 def render_report(report: ConditionsReport, out: Term | Console | None = None, verdicts: Verdicts | None = None) -> None:
     """Render a :class:`ConditionsReport` (whatever rows it carries) as a table, then the verdicts (if given)."""
     out = out if isinstance(out, Term) else (Term(fixed=out) if out is not None else console)
-    headers = ["condition", "equation", "i", "worst t [s]", "value", "required", "margin", "verdict"]
+    headers = ["condition", "equation", "i", "worst t [s]", "value", "required", "margin", "verdict", "proof"]
     rows = [[r.name or r.equation, r.equation, "-" if r.i is None else str(r.i), _num(r.worst_t), _num(r.value),
-             _num(r.required), _num(r.margin), _verdict_cell(r)] for r in report.rows]
+             _num(r.required), _num(r.margin), _verdict_cell(r), r.proof_word] for r in report.rows]
     kv_table(out, f"Gain conditions of Theorems 1-2 -- {report.gainset}", headers, rows,
              justify={h: "right" for h in headers[2:7]}, markup_cols=(7,))
     if any(not r.in_verdict for r in report.rows):
