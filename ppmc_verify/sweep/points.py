@@ -90,7 +90,7 @@ def _updated_sections(base: GainSet, changes: Mapping[str, Any]) -> GainSet | No
     ``with_updates``, which also words the error) when a table fails, or when a
     change touches ``plant.model`` or a top-level key.
     """
-    from pydantic import ValidationError
+    from pydantic import BaseModel, ValidationError
 
     by_table: dict[str, dict[str, Any]] = {}
     for dotted, value in changes.items():
@@ -103,6 +103,15 @@ def _updated_sections(base: GainSet, changes: Mapping[str, Any]) -> GainSet | No
         section = getattr(base, table, None)
         if section is None or not hasattr(section, "model_dump"):
             return None
+        fields = _per_field(section, sub)
+        if fields is _INVALID:
+            return None
+        if fields is not None:
+            # every changed field validated on its own (cached) -- the table's rules are per field, so
+            # pydantic's plain copy (BaseModel.model_copy, which the gain-set tables override with a
+            # full re-validation) gives the same table as validating it whole
+            update[table] = BaseModel.model_copy(section, update=fields)
+            continue
         data = section.model_dump(mode="json", by_alias=True)
         for rest, value in sub.items():
             node = data
@@ -114,7 +123,62 @@ def _updated_sections(base: GainSet, changes: Mapping[str, Any]) -> GainSet | No
             update[table] = type(section).model_validate(data)
         except ValidationError:
             return None
+    if all(_independent_fields(type(getattr(base, t))) for t in update):
+        # each new table is validated (per field above or whole below) and no rule spans tables
+        return BaseModel.model_copy(base, update=update)
     return base.model_copy(update=update)
+
+
+_INVALID = object()
+_FIELD_CACHE: dict[tuple[type, str, type, Any], Any] = {}
+_ADAPTERS: dict[tuple[type, str], Any] = {}
+
+
+def _independent_fields(cls: type) -> bool:
+    """A table whose rules are per field only: no model validator, no field validator, flat float/int fields."""
+    dec = getattr(cls, "__pydantic_decorators__", None)
+    if dec is None or dec.model_validators or dec.field_validators or dec.root_validators or dec.validators:
+        return False
+    return all(f.annotation in (float, int) for f in cls.model_fields.values())
+
+
+def _per_field(section: Any, sub: Mapping[str, Any]) -> dict[str, Any] | None | object:
+    """The changed fields of ``section`` validated one by one, or None when that is not equivalent.
+
+    Equivalent to validating the whole table when the table's rules are per field
+    (:func:`_independent_fields`): then each value is checked by its field's own
+    annotated type (constraints, before/after validators, the table's number config),
+    once per distinct value -- a grid axis repeats its values over the other axes, so a
+    conditions sweep validates ~100 values instead of one table per point.  Returns
+    ``_INVALID`` when a value breaks its rule (the caller re-validates to word the error).
+    """
+    from typing import Annotated
+
+    from pydantic import ConfigDict, TypeAdapter, ValidationError
+
+    cls = type(section)
+    if not _independent_fields(cls) or any("." in k or k not in cls.model_fields for k in sub):
+        return None
+    out: dict[str, Any] = {}
+    for name, value in sub.items():
+        key = (cls, name, type(value), value)
+        hit = _FIELD_CACHE.get(key)
+        if hit is None:
+            ta = _ADAPTERS.get((cls, name))
+            if ta is None:
+                fi = cls.model_fields[name]
+                conf = {k: cls.model_config[k] for k in ("allow_inf_nan", "strict") if k in cls.model_config}
+                ta = _ADAPTERS[(cls, name)] = TypeAdapter(Annotated[fi.annotation, fi], config=ConfigDict(**conf))
+            try:
+                hit = (ta.validate_python(value),)
+            except ValidationError:
+                hit = (_INVALID,)
+            if len(_FIELD_CACHE) < 100_000:
+                _FIELD_CACHE[key] = hit
+        if hit[0] is _INVALID:
+            return _INVALID
+        out[name] = hit[0]
+    return out
 
 
 def scenario_values(spec: SweepSpec, point: Point) -> dict[str, float]:

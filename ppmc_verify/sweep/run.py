@@ -36,7 +36,8 @@ Resumable output
 ----------------
 The output CSV is also the journal: its first line records the SHA-256 of
 the spec and the base gain set, then each finished block is appended with its
-point ids, flushed and ``fsync``-ed.  Restarted with the same output, a sweep
+point ids and flushed (a killed process loses no finished block); it is ``fsync``-ed at most
+once a second and at the end (``FSYNC_INTERVAL``), which bounds what a power loss can take.  Restarted with the same output, a sweep
 reads what is there (dropping a torn last line), skips the ids already
 present and computes only the rest; a file of a different spec is refused.
 When every point is present the file is rewritten atomically in id order, so
@@ -70,7 +71,27 @@ from ppmc_verify.sweep.points import Point, point_gainset, point_values
 from ppmc_verify.sweep.spec import STATUS_ERROR, STATUS_INVALID, STATUS_OK, SweepSpec
 
 
+FSYNC_INTERVAL = 1.0
+"""Seconds between fsyncs of the journal (and one at the end)."""
+
+
+def _fmt_float(v: Any) -> str:
+    f = float(v)
+    return "nan" if f != f else repr(f)
+
+
+# the common cell types by exact type (one dict look-up instead of an isinstance chain per cell)
+_FAST_FMT: dict[type, Any] = {
+    float: _fmt_float, np.float64: _fmt_float, bool: lambda v: "true" if v else "false",
+    np.bool_: lambda v: "true" if v else "false", int: lambda v: str(v), np.int64: lambda v: str(int(v)),
+    type(None): lambda v: "",
+}
+
+
 def _fmt(v: Any) -> str:
+    fast = _FAST_FMT.get(type(v))
+    if fast is not None:
+        return fast(v)
     if v is None:
         return ""
     if isinstance(v, (bool, np.bool_)):
@@ -340,11 +361,15 @@ def run_sweep(
     n_computed = 0
     complete = False
     try:
+        last_sync = time.monotonic()
         for rows in executor.imap_unordered(evaluate_chunk, tasks):
             if fh is not None:
                 fh.write(block_text(rows).encode("utf-8"))
-                fh.flush()
-                os.fsync(fh.fileno())
+                fh.flush()  # a killed process loses nothing flushed (the page cache keeps it)
+                # fsync (power loss) at most once a second: per block it cost more than the conditions themselves
+                if time.monotonic() - last_sync >= FSYNC_INTERVAL:
+                    os.fsync(fh.fileno())
+                    last_sync = time.monotonic()
             for r in rows:
                 done[int(r[0])] = r
             n_computed += len(rows)
@@ -355,7 +380,11 @@ def run_sweep(
         complete = len(done) == spec.n_points
     finally:
         if fh is not None:
-            _close_journal(fh)
+            try:
+                fh.flush()
+                os.fsync(fh.fileno())
+            finally:
+                _close_journal(fh)
     elapsed = time.perf_counter() - t0
 
     ordered = [done[i] for i in sorted(done)]
