@@ -219,21 +219,34 @@ def _rows_by_key(g: dict) -> dict[str, cc.Row]:
     return {r.key: r for r in res.rows}
 
 
-def test_near_boundary_gain_sets_never_contradict_the_reference() -> None:
+def test_near_boundary_gain_sets_never_contradict_the_reference(record_property) -> None:
+    from ppmc_verify.theory.conditions import batch_params, check_conditions_batch
+    from ppmc_verify.theory.gainset import gainset_from_dict
+    from ppmc_verify.theory.model import build_model
+
     cases = near_boundary_cases(n_per_key=5, seed=11)
+    flt = check_conditions_batch(batch_params([build_model(gainset_from_dict(g)) for _, _, g in cases]), confirm_band=None)
     undecided_ref = 0
-    for key, delta, g in cases:
+    float_wrong = float_undecided = 0
+    for j, (key, delta, g) in enumerate(cases):
         want = condition_ref(g, key)
         got = _rows_by_key(g)[key]
         if want is None:
             undecided_ref += 1
             continue
+        fw = "holds" if flt[f"holds_{key}"][j] else "fails" if flt[f"fails_{key}"][j] else None
+        float_wrong += fw is not None and fw != want
+        float_undecided += fw is None
         # decided by the reference with a margin far above the checker's resolution: must agree
         assert got.status.value == want, (key, delta, got.detail)
         assert got.proof == {"holds": "proved", "fails": "refuted"}[want]
         if want == "fails":
             assert got.witness_t is not None
     assert undecided_ref == 0  # every |delta| >= 1e-14 is resolved by 60 digits
+    # the float path (unconfirmed batch) on the same set: counted and shown, not asserted
+    shown = f"float path on {len(cases)} near-boundary cases: {float_wrong} wrong, {float_undecided} undecided"
+    record_property("float_path", shown)
+    print(shown)
 
 
 def test_limit_exactly_zero() -> None:

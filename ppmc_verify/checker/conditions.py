@@ -19,7 +19,7 @@ Conditions (the paper's equation numbers):
 
 Deciding ``f(t) = sum_j c_j exp(-r_j t) >= 0`` (or ``> 0``) on [0, inf) rigorously
 (:func:`decide`): the limit t -> inf is exact (the rate-0 coefficient); beyond a time T chosen
-so that ``sum_{j>=1} |c_j| e^{-s_1 T} <= 2^-40 |c_0|`` (after factoring out the slowest
+so that ``sum_{j>=1} |c_j| e^{-s_1 T} <= 2^-64 |c_0|`` (after factoring out the slowest
 exponential) the tail is bounded analytically; [0, T] is covered by branch and bound on
 intervals whose endpoints are dyadic rationals: an interval is resolved when an interval
 enclosure of f' excludes 0 (f monotone: its minimum is an endpoint value), when the enclosure
@@ -53,7 +53,7 @@ infimum is farther than about 2^-(W-20) times the size of its terms from 0 is de
 only an infimum that is exactly 0 at a finite t > 0 (a tangency) stays 'not established'."""
 MAX_NODES = 4000
 """Most intervals of the branch and bound per decision (a bound on the work per condition)."""
-_TAIL_BITS = 40
+_TAIL_BITS = 64
 _UNDERFLOW = Fraction(-20000)  # e^x < 2^-28853 below this: enclosed by [0, 2^-28000]
 _TINY = Fraction(1, 1 << 28000)
 

@@ -186,7 +186,8 @@ def _print_validation(block: dict) -> None:
 
 @app.command("check-cert")
 def check_cert(
-    file: Path = typer.Argument(..., help="Certificate JSON file.", show_default=False),
+    file: Path = typer.Argument(..., help="Certificate JSON file, or a verdicts bundle (<name>.verdicts.json).",
+                                show_default=False),
     gainset_file: Path | None = typer.Option(
         None, "--gainset", help="Require the certificate to be for exactly this gain set (TOML); else exit 1.",
         show_default=False),

@@ -8,7 +8,7 @@ rationals, m the smallest admissible m of Theorem 2, enclosed in a ball (P_G is 
 solution of G^T P_G + P_G G = -I of (26); lambda_max(P_G) and ||E_1|| are ball square roots).
 
 Decision (same design as the checker's, different arithmetic): the limit t -> inf is the exact
-rate-0 coefficient; past a time T where the faster terms are below 2^-40 of it the tail is bounded
+rate-0 coefficient; past a time T where the faster terms are below 2^-64 of it the tail is bounded
 analytically; [0, T] is covered by branch and bound on intervals with dyadic ends: resolved when
 the ball enclosure of f' over the interval excludes 0 (f monotone), when f's enclosure lies above
 the best value found, or when f'' has one sign and f' changes sign at the ends (one simple
@@ -38,7 +38,7 @@ __all__ = ["PRECISIONS", "Proof", "decide", "condition_terms", "m_ball", "prove_
 PRECISIONS = (96, 192, 384)
 """Working precisions (bits) tried in turn; the last is the documented limit."""
 MAX_NODES = 4000
-_TAIL_BITS = 40
+_TAIL_BITS = 64
 
 PROOF_WORD = {Status.HOLDS: "proved", Status.FAILS: "refuted", Status.NOT_ESTABLISHED: "not established"}
 
