@@ -29,6 +29,9 @@ def report(
     cert: Path = typer.Option(None, "--cert", help="Certificate file; default <name>-<hash>.certificate.json beside "
                               "the first output given.", show_default=False),
     no_pdf: bool = typer.Option(False, "--no-pdf", help="Write no PDF (HTML only)."),
+    observer_discretisation: str = typer.Option(None, "--observer-discretisation",
+                                                help="Override [implementation] observer_discretisation: euler, "
+                                                "exact-hold or tustin (docs/simulation.md)."),
     force: bool = FORCE_OPT,
     json_output: bool = JSON_OPT,
 ) -> None:
@@ -37,6 +40,8 @@ def report(
     from ..report import STAGE_NAMES, build_report, write_report
 
     gs = load(gainset)
+    if observer_discretisation is not None:
+        gs = gs.with_updates(**{"implementation.observer_discretisation": observer_discretisation})
     stem = output_stem(gs.name, gs.sha256())
     # every output not given goes beside the first one given (reports/ when none is)
     out_html, out_pdf, out_cert = beside_first([html, None if no_pdf else pdf, cert],

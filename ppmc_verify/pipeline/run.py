@@ -32,6 +32,7 @@ from ppmc_verify.verdicts import SIMULATED_CASES, Missing, Verdicts, evaluate
 
 if TYPE_CHECKING:  # pragma: no cover
     from ppmc_verify.pipeline.certify import CertifyOutcome
+    from ppmc_verify.sim.fidelity import FidelityStudies
     from ppmc_verify.sim.sampled import SampledDataResult
     from ppmc_verify.sim.scenarios import Scenario
     from ppmc_verify.sim.simulate import SimulationResult
@@ -41,7 +42,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from ppmc_verify.theory.derivation import Derivation
 
 STAGE_NAMES = ("conditions", "derivation", "closed loop", "certificate", "simulation", "sampled data", "validation",
-               "implementation variants")
+               "implementation variants", "fidelity")
 """The pipeline stages, in the order they run (each one step of the CLI's progress bar)."""
 
 CONTROLLERS = ("baseline", "ppmc", "ppc")
@@ -116,6 +117,8 @@ class PipelineRun:
     variants: Mapping[str, tuple[VariantRun, ...]] | None = None
     ppc_derivation: Mapping[str, Any] | None = None
     portrait: PhasePortrait | None = None
+    fidelity: "FidelityStudies | None" = None
+    """Observer options against the continuous loop, sensitivity table, Assumption 1 (sim.fidelity)."""
     certificate_file: str | None = None
     certificate_json: str | None = field(default=None, repr=False)
     """The certificate file's text, with the validation block when validation ran; None without a certificate."""
@@ -388,6 +391,19 @@ class _Build:
         return out
 
 
+    def fidelity(self) -> Any:
+        from ppmc_verify.sim.fidelity import fidelity_studies
+
+        sim = self.out.get("simulation") or {}
+        ppmc = {case: cr.runs["ppmc"] for case, cr in sim.items() if "ppmc" in cr.runs}
+        cont = {}
+        for case, rows in (self.out.get("variants") or {}).items():
+            for vr in rows:
+                if vr.options.get("continuous") and vr.result is not None:
+                    cont[(case, "ppmc")] = vr.result
+        return fidelity_studies(self.gs, duration_scale=self.duration_scale, ppmc_runs=ppmc, continuous_runs=cont)
+
+
 def phase_portrait(model: Model, cl: "ClosedLoop | None", outcome: "CertifyOutcome | None") -> PhasePortrait:
     """The numbers behind the Fig. 6-like phase plane (constant performance functions, t → ∞).
 
@@ -536,6 +552,7 @@ def run_pipeline(
         b.out["sampled"] = b.run("sampled data", sampled)
         b.out["validation"] = b.run("validation", b.validation)
         b.out["variants"] = b.run("implementation variants", b.variants)
+        b.out["fidelity"] = b.run("fidelity", b.fidelity)
     finally:
         b.close()
     outcome = b.out.get("certify")
@@ -553,7 +570,7 @@ def run_pipeline(
         conditions=b.out.get("conditions"), derivation=b.out.get("derivation"), closed_loop=b.out.get("closed_loop"),
         certify=outcome, lmi_eigenvalues=eigs, simulation=b.out.get("simulation"), sampled=b.out.get("sampled"),
         validation=b.out.get("validation"), variants=b.out.get("variants"), ppc_derivation=b.out.get("ppc_derivation"),
-        portrait=portrait, certificate_file=certificate_file,
+        portrait=portrait, fidelity=b.out.get("fidelity"), certificate_file=certificate_file,
         certificate_json=certificate_json(outcome, b.out.get("validation")),
     )
 

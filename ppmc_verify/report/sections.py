@@ -43,7 +43,7 @@ from typing import Any
 
 from ppmc_verify.numfmt import fmt
 from .model import KeyValues, Paragraph, Section, SectionContext, Table, matrix_text
-from .sim_sections import cases_section, sampled_section
+from .sim_sections import assumption1_section, cases_section, fidelity_section, sampled_section
 from .theory_sections import certificate_section, conditions_section, derivation_section, phase_plane_section
 
 INTERPRETATIONS_DOC = "docs/interpretations.md"
@@ -296,6 +296,8 @@ SECTIONS: tuple[SectionSpec, ...] = (
     SectionSpec("phase-plane", phase_plane_section),
     SectionSpec("cases", cases_section),
     SectionSpec("sampled-data", sampled_section),
+    SectionSpec("fidelity", fidelity_section),
+    SectionSpec("assumption-1", assumption1_section),
     SectionSpec("reproducibility", reproducibility_section),
 )
 """Every section, in reading order (add one line here to add a section; see the module docstring)."""

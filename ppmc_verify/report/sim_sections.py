@@ -163,13 +163,14 @@ def sampled_section(ctx: SectionContext) -> Section:
     verdict = ctx.verdicts["Sampled data"]
     blocks: list[Block] = [Paragraph(kind="text" if verdict.holds else "warning", text=f"Verdict: {verdict.status.value} — {verdict.reason}.")]
     h = float(res.sample_period)
-    rows = tuple((r.mode, f"K1 = {fmt(r.K1)}, K2 = {fmt(r.K2)}", r.configuration, fmt(r.spectral_radius, 5),
+    rows = tuple((r.mode, f"K1 = {fmt(r.K1)}, K2 = {fmt(r.K2)}", r.model, fmt(r.spectral_radius, 5),
                   Status.HOLDS.value if r.stable else Status.FAILS.value, fmt(r.critical_period, 4),
                   fmt(1.0 / r.critical_period if r.critical_period else None, 4)) for r in res.rows)
-    blocks.append(Table(columns=("mode", "gains", "configuration", "spectral radius", "stable (ρ < 1)", "critical period [s]", "critical rate [Hz]"),
+    blocks.append(Table(columns=("mode", "gains", "model", "spectral radius", "stable (ρ < 1)", "critical period [s]", "critical rate [Hz]"),
                         rows=rows, status_column=4,
-                        caption=f"ZOH-discretised closed loop of each PPMC mode at h = {fmt(h)} s ({fmt(1 / h)} Hz); configurations are cumulative "
-                        "(ideal → inertia mismatch → observer → velocity measurement → computation delay)."))
+                        caption=f"ZOH-discretised closed loop of each PPMC mode at h = {fmt(h)} s ({fmt(1 / h)} Hz); models are cumulative "
+                        "(double-integrator = the loop of (26) → PMSM with the nominal inertia → true inertia → observer → "
+                        "velocity measurement → computation delay; docs/simulation.md)."))
     if res.continuous_stable:
         blocks.append(Paragraph(text="Continuous-time (no ZOH) stability of each mode's homogeneous loop: "
                                 + ", ".join(f"{k}: {'stable' if v else 'unstable'}" for k, v in res.continuous_stable.items()) + "."))
@@ -185,4 +186,79 @@ def sampled_section(ctx: SectionContext) -> Section:
     return Section(id="sampled-data", title=title, blocks=tuple(blocks), status=verdict.status)
 
 
-__all__ = ["cases_section", "sampled_section"]
+def _range(v: tuple, metric: str) -> str:
+    lo, hi = v
+    if lo is None:
+        return "never outside" if metric == "entry_time" else "n/a"
+    return fmt(lo, 4) if lo == hi else f"{fmt(lo, 4)} … {fmt(hi, 4)}"
+
+
+def fidelity_section(ctx: SectionContext) -> Section:
+    """Observer discretisation against the continuous loop, and the sensitivity of the headline metrics."""
+    title = "Simulation fidelity: the DSP choices behind the numbers"
+    res = ctx.run.fidelity
+    if res is None:
+        return unavailable_section(ctx, "fidelity", title, "fidelity")
+    blocks: list[Block] = [Paragraph(text="Every simulation number depends on implementation choices the paper leaves open "
+                                     "(docs/simulation.md). This section measures them instead of asserting them.")]
+    obs = res.observer
+    if obs is not None:
+        blocks.append(Table(
+            columns=("case", "controller", "observer (8) discretised by", "max |e_s − e_c| steady [rad]",
+                     "max |e_s − e_c| start-up [rad]", "max |e| steady [rad]", "continuous-time loop [rad]"),
+            rows=tuple((r.case, r.controller, r.option, fmt(r.max_distance_ss, 3), fmt(r.max_distance_startup, 3),
+                        fmt(r.max_abs_error_ss, 4), fmt(r.max_abs_error_ss_continuous, 4)) for r in obs.rows),
+            caption="Each observer discretisation against the continuous-time loop (controller inside the integrator, "
+                    "(8) integrated), all else equal: exact velocity, no delay, ideal current loop. "
+                    "ppmc-verify simulate --study fidelity runs every case and both controllers."))
+        blocks.append(Paragraph(text=obs.message + "."))
+        blocks.extend(Paragraph(kind="note", text=line) for line in obs.interpretation)
+    sens = res.sensitivity
+    choices = list(sens.choices)
+    blocks.append(Table(
+        columns=("case", "metric (PPMC)", "default", *choices),
+        rows=tuple((r.case, f"{r.label} [{r.unit}]",
+                    fmt(r.default, 4) if r.default is not None else ("never outside" if r.metric == "entry_time" else "n/a"),
+                    *(_range(r.ranges[c], r.metric) for c in choices)) for r in sens.rows),
+        caption="Sensitivity of every headline metric to each implementation choice: the value under the gain set's "
+                "choices (" + ", ".join(f"{k} = {v}" for k, v in sens.default_labels.items()) + ") and, one choice "
+                "changed at a time, the range over its alternatives (" + "; ".join(f"{k}: {', '.join(v)}" for k, v in
+                                                                              sens.choices.items()) + ")."))
+    blocks.extend(Paragraph(kind="warning", text=n) for n in sens.notes)
+    return Section(id="fidelity", title=title, blocks=tuple(blocks))
+
+
+def assumption1_section(ctx: SectionContext) -> Section:
+    """Assumption 1 by segment of each run, and the delta0/delta1 each case implies."""
+    title = "Assumption 1 in the runs"
+    res = ctx.run.fidelity
+    if res is None:
+        return unavailable_section(ctx, "assumption-1", title, "fidelity")
+    a1 = res.assumption1
+    rows = []
+    for c in a1.cases:
+        for sgm in c.segments:
+            rows.append((c.case, sgm.segment, fmt(sgm.seconds, 4), fmt(sgm.max_abs_d, 4), fmt(sgm.max_abs_d_dot, 4),
+                         fmt(sgm.max_abs_d_dot_smooth, 4), fmt(sgm.max_abs_d_dot_zoh, 4), fmt(sgm.max_abs_e_d, 4),
+                         fmt(sgm.e_d_within_eps_fraction, 4)))
+    blocks: list[Block] = [Table(
+        columns=("case", "segment", "length [s]", "max |d| [rad/s²]", "max |ḋ| [rad/s³]", "smooth part", "ZOH current steps",
+                 "max |e_d| [rad/s²]", "fraction |e_d| ≤ ε(t)"),
+        rows=tuple(rows),
+        caption="The lumped disturbance d, its per-sample derivative ḋ (split into the smooth part — load rate, friction "
+                "mismatch — and the ZOH current steps times (b_true − b)) and the observer error e_d, per segment of the "
+                "PPMC runs: start-up t < t_ss, load switch [s, s + 5/√k1) (Remark 2), steady state the rest.")]
+    blocks.append(Table(
+        columns=("case", "δ0 of the gain set", "max |d| perfect tracking", "δ0 a priori", "max |d| measured",
+                 "δ1 of the gain set", "max |ḋ| perfect tracking", "δ1 a priori"),
+        rows=tuple((c.case, fmt(c.delta0, 4), fmt(c.delta0_steady, 4), fmt(c.delta0_apriori, 4), fmt(c.delta0_measured, 4),
+                    fmt(c.delta1, 4), fmt(c.delta1_steady, 4), fmt(c.delta1_apriori, 4)) for c in a1.cases if c.applicable),
+        caption="The δ0, δ1 each case implies, next to the gain set's: in perfect tracking from the inverse model (analytic "
+                "in the load profile and the reference), a worst-case a-priori bound (current steps excluded), and the "
+                "measured max |d|."))
+    blocks.extend(Paragraph(text=c.statement) for c in a1.cases)
+    blocks.append(Paragraph(kind="note", text=a1.statement))
+    return Section(id="assumption-1", title=title, blocks=tuple(blocks))
+
+
+__all__ = ["assumption1_section", "cases_section", "fidelity_section", "sampled_section"]

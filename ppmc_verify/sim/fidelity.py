@@ -118,12 +118,14 @@ def observer_fidelity(
     *,
     durations: dict[str, float] | None = None,
     duration_scale: float = 1.0,
+    continuous_runs: "dict[tuple[str, str], Any] | None" = None,
 ) -> ObserverFidelity:
     """Measure each observer discretisation against the continuous-time loop (module docstring).
 
     ``durations`` maps a case name to its run length [s] (default: the scenario's times
     ``duration_scale``).  Cost: one continuous run (about 5-15x a sampled one) and three
-    sampled runs per (case, controller).
+    sampled runs per (case, controller).  ``continuous_runs`` ({(case, controller): run}) reuses
+    continuous-time runs already made (used when their length matches).
     """
     from ppmc_verify.sim.controllers import OBSERVER_DISCRETISATIONS
     from ppmc_verify.sim.scenarios import resolve_scenario
@@ -136,7 +138,10 @@ def observer_fidelity(
         scn = resolve_scenario(case)
         dur = (durations or {}).get(scn.name, scn.duration * duration_scale)
         for ctrl in controllers:
-            c = simulate(gs, scn, ctrl, continuous=True, duration=dur)  # exact velocity, no hold, no delay
+            c = (continuous_runs or {}).get((scn.name, ctrl))
+            n_expected = int(round(dur * gs.controller.sample_rate)) + 1
+            if c is None or not c.continuous or len(c.t) != n_expected:
+                c = simulate(gs, scn, ctrl, continuous=True, duration=dur)  # exact velocity, no hold, no delay
             for opt in OBSERVER_DISCRETISATIONS:
                 s = simulate(gs, scn, ctrl, duration=dur, observer_discretisation=opt, **FIDELITY_OPTIONS)
                 diff = s.e - c.e
@@ -189,4 +194,42 @@ def observer_fidelity(
                             message=msg, seconds=time.perf_counter() - t0, interpretation=interp)
 
 
-__all__ = ["FIDELITY_OPTIONS", "FidelityRow", "ObserverFidelity", "compensation_lag", "observer_fidelity"]
+@dataclass(frozen=True, kw_only=True)
+class FidelityStudies:
+    """The report's simulation-fidelity evidence: observer options, sensitivity table, Assumption 1."""
+
+    observer: ObserverFidelity | None
+    sensitivity: Any  # sensitivity.SensitivityTable
+    assumption1: Any  # assumption1.Assumption1Result
+    seconds: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"observer": None if self.observer is None else self.observer.to_dict(),
+                "sensitivity": self.sensitivity.to_dict(), "assumption1": self.assumption1.to_dict(),
+                "seconds": self.seconds}
+
+
+def fidelity_studies(gs: GainSet, *, duration_scale: float = 1.0, ppmc_runs: "dict[str, Any] | None" = None,
+                     continuous_runs: "dict[tuple[str, str], Any] | None" = None,
+                     observer_cases: tuple[str, ...] = ("II",)) -> FidelityStudies:
+    """The three studies for the report, reusing the runs the pipeline already made.
+
+    ``ppmc_runs`` ({case: sampled PPMC run of the gain set}) are the sensitivity table's default
+    column and Assumption 1's runs; the observer-fidelity comparison is made for ``observer_cases``
+    (the PPMC) -- Case II by default, whose continuous-time run the implementation-variants stage
+    already has -- since a continuous-time run costs about 15 sampled ones (``simulate --study
+    fidelity`` runs all cases and both controllers).
+    """
+    from ppmc_verify.sim.assumption1 import assumption1_analysis
+    from ppmc_verify.sim.sensitivity import sensitivity_table
+
+    t0 = time.perf_counter()
+    obs = observer_fidelity(gs, observer_cases, ("ppmc",), duration_scale=duration_scale,
+                            continuous_runs=continuous_runs) if observer_cases else None
+    sens = sensitivity_table(gs, ("I", "II", "III"), "ppmc", duration_scale=duration_scale, base_runs=ppmc_runs)
+    a1 = assumption1_analysis(gs, ("I", "II", "III"), "ppmc", duration_scale=duration_scale, runs=ppmc_runs)
+    return FidelityStudies(observer=obs, sensitivity=sens, assumption1=a1, seconds=time.perf_counter() - t0)
+
+
+__all__ = ["FIDELITY_OPTIONS", "FidelityRow", "ObserverFidelity", "FidelityStudies", "compensation_lag",
+           "fidelity_studies", "observer_fidelity"]

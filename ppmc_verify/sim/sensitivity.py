@@ -102,8 +102,12 @@ def _metric(run: Any, key: str) -> float | None:
 
 def sensitivity_table(gs: GainSet, cases: "tuple[Any, ...] | list[Any]" = ("I", "II", "III"),
                       controller: str = "ppmc", *, duration_scale: float = 1.0,
-                      choices: "dict[str, list[tuple[str, dict[str, Any]]]] | None" = None) -> SensitivityTable:
-    """The headline metrics per case under the default and each alternative (module docstring)."""
+                      choices: "dict[str, list[tuple[str, dict[str, Any]]]] | None" = None,
+                      base_runs: "dict[str, Any] | None" = None) -> SensitivityTable:
+    """The headline metrics per case under the default and each alternative (module docstring).
+
+    ``base_runs`` ({case name: run}) reuses default runs already made (when their length matches).
+    """
     from ppmc_verify.sim.scenarios import resolve_scenario
     from ppmc_verify.sim.simulate import simulate
 
@@ -118,7 +122,9 @@ def sensitivity_table(gs: GainSet, cases: "tuple[Any, ...] | list[Any]" = ("I", 
     for c in cases:
         scn = resolve_scenario(c)
         dur = scn.duration * duration_scale
-        base = simulate(gs, scn, controller, duration=dur)
+        base = (base_runs or {}).get(scn.name)
+        if base is None or base.continuous or len(base.t) != int(round(dur * gs.controller.sample_rate)) + 1:
+            base = simulate(gs, scn, controller, duration=dur)
         alt: dict[str, dict[str, Any]] = {}
         for name, opts in ch.items():
             alt[name] = {}
