@@ -318,9 +318,13 @@ def test_merged_rates_a_equals_L() -> None:
     assert row0.worst_t == 0.0 and abs(row0.margin) < 1e-12
     assert decide(model0.sigma1, strict=False)[0] is Status.NOT_ESTABLISHED
     assert row0.status is Status.HOLDS and row0.proof == "proved" and row0.infimum_enclosure == ("0", "0")
-    out = check_conditions_batch(batch_params([model, model0]))
+    out = check_conditions_batch(batch_params([model, model0]), confirm_band=None)  # the float path alone
     assert out["margin_17_1"] == pytest.approx([2.0, 0.0], abs=1e-12)
     assert list(out["holds_17_1"]) == [True, False] and list(out["fails_17_1"]) == [False, False]
+    # with the confirmation (default), the entry inside the safety band gets the validated answer
+    out = check_conditions_batch(batch_params([model, model0]))
+    assert list(out["confirmed_17_1"]) == [False, True]
+    assert list(out["holds_17_1"]) == [True, True] and list(out["fails_17_1"]) == [False, False]
 
 
 def test_strict_limit_not_attained() -> None:
