@@ -109,3 +109,14 @@ def test_check_cert_fast_path_equals_the_full_app(tmp_path: Path) -> None:
 def test_progress_is_silent_when_not_a_tty() -> None:
     res = CliRunner().invoke(app, ["check-cert", str(ROOT / "certificates" / "paper-pmsm.json")])
     assert "━" not in res.output and "\r" not in res.output
+
+
+def test_sweep_default_output_carries_the_gain_set(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    spec = tmp_path / "s.toml"
+    spec.write_text('name = "tiny"\ncompute = ["conditions"]\n[axes]\nk1 = { list = [1600, 1700] }\n')
+    monkeypatch.chdir(tmp_path)
+    res = CliRunner().invoke(app, ["sweep", str(spec), "--workers", "1"])
+    assert res.exit_code == 0, res.output
+    gs = default_gainset()
+    assert (tmp_path / f"tiny_{output_stem(gs.name, gs.sha256())}.csv").is_file()
+    assert not (tmp_path / "tiny.csv").exists()

@@ -7,7 +7,7 @@ from typing import Optional
 
 import typer
 
-from ._app import EXIT_OK, JSON_OPT, app, console, edge, err_console, load, print_json, progress, show_progress
+from ._app import EXIT_OK, JSON_OPT, app, console, edge, err_console, load, output_stem, print_json, progress, show_progress
 
 _HELP = """Sweep the gain space (grid or random sample) or run a robustness campaign.
 
@@ -17,7 +17,8 @@ list grids, uniform / loguniform / choice random draws with a seed) and what
 to compute per point: conditions (Theorem 1/2 verdicts and margins), lmi
 (certificate of (29) with the exact check), simulation (metrics).
 
-Results go to --out (CSV; default NAME.csv), appended as points finish.
+Results go to --out (CSV; default NAME_GAINSET-HASH.csv: the spec's name, the base gain
+set's name and 8 hex digits of its SHA-256), appended as points finish.
 Re-running the same command with the same --out resumes: finished points
 are kept, only the rest is computed; a file of another spec is refused
 (--force starts over).  --maps DIR draws heatmaps of margins and of the
@@ -50,7 +51,7 @@ resume).
 def sweep(
     spec: Optional[Path] = typer.Argument(None, help="Sweep spec TOML (optional with --campaign).", show_default=False),
     gainset: Optional[Path] = typer.Option(None, "--gainset", "-g", help="Base gain set; default: the paper's."),
-    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Result table (.csv, or .parquet with pyarrow); default NAME.csv."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Result table (.csv, or .parquet with pyarrow); default <spec name>_<gain set>-<hash>.csv."),
     workers: Optional[int] = typer.Option(None, "--workers", "-w", help="Local worker processes; default all cores; 1 = in-process."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address tcp://HOST:PORT."),
     resume: bool = typer.Option(True, "--resume/--no-resume", help="Continue an existing --out of the same spec."),
@@ -93,7 +94,8 @@ def sweep(
         sp = load_sweep_spec(spec, gainset=gs, max_points=max_points)
         if campaign and sp.campaign is None:
             raise InputError(f"{spec}: --campaign given but the spec has no [campaign] table")
-    out_path = out if out is not None else Path(f"{sp.name}.csv")
+    # the base gain set is part of the default name: one spec over two gain sets never shares a journal
+    out_path = out if out is not None else Path(f"{sp.name}_{output_stem(gs.name, gs.sha256())}.csv")
     if maps is not None:
         if sp.maps is None:
             raise InputError(f"--maps '{maps}': the spec has no [maps] table naming the x and y axes")
