@@ -396,12 +396,16 @@ class _Build:
 
         sim = self.out.get("simulation") or {}
         ppmc = {case: cr.runs["ppmc"] for case, cr in sim.items() if "ppmc" in cr.runs}
+        if not ppmc:  # its default column and Assumption 1 are the simulation stage's PPMC runs
+            raise _Skip("the simulation stage has no PPMC runs to compare the implementation choices with")
         cont = {}
         for case, rows in (self.out.get("variants") or {}).items():
             for vr in rows:
                 if vr.options.get("continuous") and vr.result is not None:
                     cont[(case, "ppmc")] = vr.result
-        return fidelity_studies(self.gs, duration_scale=self.duration_scale, ppmc_runs=ppmc, continuous_runs=cont)
+        # the observer comparison reuses the variants stage's continuous-time run (15 sampled runs' worth)
+        return fidelity_studies(self.gs, duration_scale=self.duration_scale, ppmc_runs=ppmc, continuous_runs=cont,
+                                observer_cases=tuple(case for case, _ in cont))
 
 
 def phase_portrait(model: Model, cl: "ClosedLoop | None", outcome: "CertifyOutcome | None") -> PhasePortrait:

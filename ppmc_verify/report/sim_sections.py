@@ -202,7 +202,11 @@ def fidelity_section(ctx: SectionContext) -> Section:
     blocks: list[Block] = [Paragraph(text="Every simulation number depends on implementation choices the paper leaves open "
                                      "(docs/simulation.md). This section measures them instead of asserting them.")]
     obs = res.observer
-    if obs is not None:
+    if obs is None:
+        blocks.append(Paragraph(kind="unavailable", text="The observer discretisations were not compared with the "
+                                "continuous-time loop in this run (it reuses the implementation-variants stage's "
+                                "continuous-time run, which did not run); ppmc-verify simulate --study fidelity makes it."))
+    else:
         blocks.append(Table(
             columns=("case", "controller", "observer (8) discretised by", "max |e_s − e_c| steady [rad]",
                      "max |e_s − e_c| start-up [rad]", "max |e| steady [rad]", "continuous-time loop [rad]"),
