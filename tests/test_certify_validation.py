@@ -82,5 +82,8 @@ def test_report_certificate_goes_beside_the_html(tmp_path: Path) -> None:
     assert proc.returncode == 1, proc.stderr  # the paper's configuration: Theorem 2 and Sampled data fail
     data = json.loads(proc.stdout)
     assert data["verdict"] == "fails"
-    assert Path(data["certificate"]).parent == out and (out / "paper-pmsm.certificate.json").exists()
+    from ppmc_verify.theory.gainset import default_gainset
+
+    stem = f"paper-pmsm-{default_gainset().sha256()[:8]}"  # default names carry the gain set's short hash
+    assert Path(data["certificate"]).parent == out and (out / f"{stem}.certificate.json").exists()
     assert not (tmp_path / "reports").exists()  # nothing written where it was not asked for

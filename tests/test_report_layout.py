@@ -24,8 +24,15 @@ _MEASURE = """(() => {
   const boxes = Array.from(document.querySelectorAll('.math-body svg, .math-body code, figure svg, table.matrix'));
   const over = boxes.map(e => [e.closest('[id]') ? e.closest('[id]').id : '', e.getBoundingClientRect().right - right])
                     .filter(x => x[1] > 0.5);
+  // a number in a table cell is never broken over two lines
+  const num = /^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$/;
+  const split = Array.from(document.querySelectorAll('td')).filter(td => num.test(td.textContent.trim()))
+    .filter(td => { const r = document.createRange(); r.selectNodeContents(td);
+                    const tops = new Set(Array.from(r.getClientRects()).map(x => Math.round(x.top)));
+                    return tops.size > 1; })
+    .map(td => td.textContent.trim());
   return JSON.stringify({n: boxes.length, over: over, scroll: document.documentElement.scrollWidth,
-                         client: document.documentElement.clientWidth});
+                         client: document.documentElement.clientWidth, split: split});
 })()"""
 
 
@@ -60,6 +67,7 @@ def test_equations_and_figures_fit_the_browser_width(browser, report_html: Path,
     assert res["n"] > 20  # the equations and figures were found
     assert res["over"] == [], f"wider than the text column at {width} px: {res['over'][:5]}"
     assert res["scroll"] <= res["client"], "the page scrolls sideways"
+    assert res["split"] == [], f"numbers broken over two lines at {width} px: {res['split'][:5]}"
 
 
 def test_pdf_pages_hold_every_equation_and_line(report_html: Path) -> None:
