@@ -79,7 +79,10 @@ def validate_schema(cert: Any) -> tuple[dict[str, Matrix], dict[str, Fraction]]:
 
 def check_certificate(cert: dict[str, Any]) -> CheckResult:
     """Check a parsed certificate; raises :class:`CertificateFormatError` if it is malformed."""
+    from ppmc_verify.checker.lp import reset_budget
+
     variables, margins = validate_schema(cert)
+    reset_budget()
     return kind_module(cert["kind"]).check(cert, variables, margins)
 
 

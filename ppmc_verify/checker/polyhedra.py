@@ -56,15 +56,16 @@ def hull(G: Matrix, n: int, extra: Matrix = ()) -> Hull | None:
     ask = list(range(len(G)))
     implicit: list[int] = []
     while True:
-        strict = [G[k] for k in ask] + extra
-        A = list(G) + strict
-        b = [ZERO] * len(G) + [ONE] * len(strict)
+        # rows found implicit: >= 0; rows asked: >= 1 (which implies >= 0); extra rows: >= 1
+        rest = [k for k in range(len(G)) if k not in ask]
+        A = [G[k] for k in rest] + [G[k] for k in ask] + extra
+        b = [ZERO] * len(rest) + [ONE] * (len(ask) + len(extra))
         res = feasible(A, b, n)
         if res.feasible:
             point = res.point
             break
         y = res.farkas or []
-        newly = [ask[i] for i in range(len(ask)) if y[len(G) + i] > 0]
+        newly = [ask[i] for i in range(len(ask)) if y[len(rest) + i] > 0]
         if not newly:  # only the extra rows are contradicted: empty (already excluded above)
             return None
         implicit += newly
