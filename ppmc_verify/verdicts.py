@@ -35,7 +35,7 @@ module turns a stage result into a verdict.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Union
 
@@ -514,20 +514,6 @@ def lmi_rows(results: "Mapping[str, SynthesisResult]") -> list["ConditionResult"
     return rows
 
 
-def flatten(verdicts: Iterable[Verdict]) -> list[tuple[int, Verdict]]:
-    """(depth, verdict) for every verdict and its sub-rows, depth first (for tables)."""
-    out: list[tuple[int, Verdict]] = []
-
-    def walk(v: Verdict, d: int) -> None:
-        out.append((d, v))
-        for p in v.parts:
-            walk(p, d + 1)
-
-    for v in verdicts:
-        walk(v, 0)
-    return out
-
-
 __all__ = [
     "ADMISSIBLE",
     "AUTO_ORDER",
@@ -540,7 +526,6 @@ __all__ = [
     "Verdicts",
     "certificate",
     "evaluate",
-    "flatten",
     "lmi_29",
     "lmi_rows",
     "sampled_data",
