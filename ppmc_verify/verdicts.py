@@ -16,8 +16,10 @@ claim                     rule (stage results it reads)
 ``Simulation``            the PPMC in Cases I–III never diverges, enters the envelope and never
                           leaves it after entry; a certificate validation by simulation that ran
                           must hold too.
-``Sampled data``          the sampled-data stage's verdict (every ZOH-discretised mode stable
-                          at the DSP rate, full implementation).
+``Sampled data``          :func:`sampled_rule` on the sampled-data verdict stage: a verified
+                          periodic orbit of the DSP loop's PWA map fails it, a discrete-time
+                          certificate that passed the exact check holds it; the per-mode ZOH
+                          spectral radii are shown as information only.
 ========================  =====================================================================
 
 ``holds`` only with a proof the checker or the exact conditions stage established, ``fails``
@@ -422,18 +424,49 @@ def simulation(ppmc_runs: "Mapping[str, CaseRun] | Missing | None",
                    "never left after entry." + a_note + extra, evidence=evidence, parts=ptuple)
 
 
-def sampled_data(res: "SampledDataResult | Missing | None") -> Verdict:
-    """Sampled data: the sampled-data stage's verdict on the ZOH-discretised modes at the DSP rate."""
-    if _missing(res):
-        return Verdict(claim="Sampled data", status=Status.NOT_ESTABLISHED, reason=_why(res, "sampled-data"))
+def sampled_rule(certified: bool, counterexample: bool) -> Status:
+    """The Sampled-data rule (issue 12): fails with a verified counterexample (a periodic orbit other than the
+    equilibrium, replayable), holds with a discrete-time certificate that passed the exact check, else not
+    established.  A verified orbit outvotes a certificate (which proves convergence only on its own domain)."""
+    if counterexample:
+        return Status.FAILS
+    if certified:
+        return Status.HOLDS
+    return Status.NOT_ESTABLISHED
+
+
+def _mode_info(res: Any) -> tuple[Verdict, ...]:
+    if _missing(res) or res is None:
+        return ()
     full = [r for r in res.rows if r.configuration == "full"]
-    worst = max(full, key=lambda r: r.spectral_radius) if full else None
-    evidence = f"max spectral radius {fmt(worst.spectral_radius, 4)} ({worst.mode} mode)" if worst else ""
-    parts = tuple(Verdict(claim=f"{r.mode} mode, full implementation", status=Status.HOLDS if r.stable else Status.FAILS,
-                          reason="spectral radius < 1" if r.stable else "spectral radius ≥ 1",
-                          evidence=f"spectral radius {fmt(r.spectral_radius, 5)}, critical period {fmt(r.critical_period, 4)} s")
-                  for r in full)
-    return Verdict(claim="Sampled data", status=res.status, reason=str(res.message), evidence=evidence, parts=parts)
+    return tuple(Verdict(claim=f"{r.mode} mode, full implementation (information)", status=Status.SKIPPED,
+                         reason="per-mode spectral radius: neither a proof nor a counterexample for the switched loop",
+                         evidence=f"spectral radius {fmt(r.spectral_radius, 5)}, critical period {fmt(r.critical_period, 4)} s")
+                 for r in full)
+
+
+def sampled_data(res: "SampledDataResult | Missing | None", verdict_sets: Any = None) -> Verdict:
+    """Sampled data: the sampled-data verdict stage (``verdict_sets``: (name, SampledResult) per option set,
+    the gain set's own options first) under :func:`sampled_rule`; the per-mode radii of ``res`` are information."""
+    info = _mode_info(res)
+    if _missing(verdict_sets) or not verdict_sets:
+        why = _why(verdict_sets, "sampled verdict") if _missing(verdict_sets) else "the sampled-data verdict stage did not run"
+        return Verdict(claim="Sampled data", status=Status.NOT_ESTABLISHED,
+                       reason=f"{why}; per-mode spectral radii are neither a proof nor a counterexample", parts=info)
+    name, first = verdict_sets[0]
+    cx = first.counterexample
+    status = sampled_rule(bool(first.check is not None and first.check.success and first.certificate is not None),
+                          cx is not None and bool(cx.get("verified")))
+    if cx is not None:
+        evidence = (f"{cx['kind']}, period {cx['period']}, |e| <= {fmt(cx['amplitude']['e'], 3)} rad, |i| <= "
+                    f"{fmt(cx['amplitude']['current'], 3)} A, {'inside' if cx['inside_envelope'] else 'not inside'} the envelope")
+    elif first.roa_level is not None:
+        evidence = f"discrete certificate, roa_level {fmt(first.roa_level, 3)} in its box"
+    else:
+        evidence = ""
+    parts = tuple(Verdict(claim=n, status=sampled_rule(r.certificate is not None, r.counterexample is not None),
+                          reason=str(r.message)) for n, r in verdict_sets) + info
+    return Verdict(claim="Sampled data", status=status, reason=f"{name}: {first.message}", evidence=evidence, parts=parts)
 
 
 def evaluate(
@@ -444,6 +477,7 @@ def evaluate(
     ppmc_runs: "Mapping[str, CaseRun] | Missing | None" = None,
     validation: "ValidationResult | Missing | None" = None,
     sampled: "SampledDataResult | Missing | None" = None,
+    sampled_verdicts: Any = None,
 ) -> Verdicts:
     """All five verdicts from typed stage results (``None`` or :class:`Missing` for a stage that did not run).
 
@@ -462,7 +496,10 @@ def evaluate(
     validation
         The certificate validation by simulation (see :func:`simulation`).
     sampled
-        :func:`ppmc_verify.sim.sampled.sampled_data_analysis` of the gain set.
+        :func:`ppmc_verify.sim.sampled.sampled_data_analysis` of the gain set (per-mode radii, information).
+    sampled_verdicts
+        :func:`ppmc_verify.pipeline.sampled.analyse_option_sets` ((name, SampledResult), own options first):
+        decides Sampled data.
     """
     cert = certificate(certify) if not _missing(certify) or lmi is None else None
     cert29 = cert if cert is not None else lmi_29(lmi)
@@ -474,7 +511,7 @@ def evaluate(
         theorem2(conditions, cert29),
         cert,
         simulation(ppmc_runs, validation),
-        sampled_data(sampled),
+        sampled_data(sampled, sampled_verdicts),
     ))
 
 

@@ -151,7 +151,7 @@ def test_html_verdicts_equal_model(report, html: str) -> None:
 # The paper's configuration (Section IV), pinned: these are findings, each backed below by a
 # witness or proof taken from the stage results themselves, not by the verdict rules.
 PAPER_VERDICTS = {"Theorem 1": Status.HOLDS, "Theorem 2": Status.FAILS, "Certificate": Status.HOLDS,
-                  "Simulation": Status.FAILS, "Sampled data": Status.FAILS}
+                  "Simulation": Status.FAILS, "Sampled data": Status.HOLDS}
 # Simulation: the PPMC keeps the envelope in Cases I-III, but the certificate validation by simulation
 # finds a run where the certificate's V increases outside its ultimate-bound set (the sampled loop with
 # the Euler observer, Case II) -- a replayable disagreement, hence "fails".
@@ -191,11 +191,17 @@ def test_paper_verdicts_pinned_and_backed_by_stage_results(report) -> None:
     # its bound set along a simulated trajectory (the witness, replayable from the run's name)
     bad = [r for r in run.validation.runs if r.certificate == "disagrees"]
     assert bad and all(r.V_increases > 0 for r in bad)
-    # Sampled data fails: a mode's ZOH-discretised loop has spectral radius > 1 at the DSP rate (recomputed here)
+    # Sampled data holds: the discrete-time certificate of the DSP loop (the gain set's own options) passes the
+    # solver-free exact checker -- although a mode's ZOH loop has spectral radius > 1 (information, recomputed here)
     from ppmc_verify.sim.sampled import sampled_data_analysis
 
+    own = run.sampled_verdicts[0][1]
+    assert own.counterexample is None and check_certificate(json.loads(json.dumps(own.certificate))).success
     sd = sampled_data_analysis(default_gainset())
     assert any(row.configuration == "full" and row.spectral_radius > 1 for row in sd.rows)
+    # ... and the one-sample delay row is a verified, replayed +-10 A orbit
+    delayed = dict(run.sampled_verdicts)["one-sample delay"]
+    assert delayed.counterexample["verified"] and delayed.counterexample["replay"]["replayed"]
 
 
 def test_parallel_build_equals_serial(report) -> None:

@@ -210,13 +210,40 @@ def test_simulation_fails_only_on_a_simulated_violation() -> None:
     assert V.simulation(good, bad_val).status is Status.FAILS
 
 
-def test_sampled_data_follows_the_stage_and_names_the_worst_mode() -> None:
+def test_sampled_data_per_mode_radii_are_information_only() -> None:
+    """An unstable mode is neither a proof nor a counterexample (issue 12): without the verdict stage, not established."""
     rows = (SimpleNamespace(mode="active", configuration="full", spectral_radius=1.3, stable=False, critical_period=8e-4),
             SimpleNamespace(mode="baseline", configuration="full", spectral_radius=0.9, stable=True, critical_period=2e-3))
-    v = V.sampled_data(SimpleNamespace(status=Status.FAILS, message="active unstable", rows=rows))
-    assert v.status is Status.FAILS and "active" in v.evidence
-    assert [p.status for p in v.parts] == [Status.FAILS, Status.HOLDS]
+    modes = SimpleNamespace(status=Status.FAILS, message="active unstable", rows=rows)
+    v = V.sampled_data(modes)
+    assert v.status is Status.NOT_ESTABLISHED
+    assert [p.status for p in v.parts] == [Status.SKIPPED, Status.SKIPPED] and "active" in v.parts[0].claim
     assert V.sampled_data(None).status is Status.NOT_ESTABLISHED
+
+
+def test_sampled_data_follows_the_rule_on_the_verdict_stage() -> None:
+    ok_check = SimpleNamespace(success=True)
+    cert = SimpleNamespace(check=ok_check, certificate={"kind": "sampled"}, counterexample=None, roa_level=1e-4,
+                           message="certified")
+    orbit = {"kind": "periodic orbit", "period": 6, "verified": True, "inside_envelope": True,
+             "amplitude": {"e": 0.03, "omega": 33.0, "current": 10.0}}
+    cx = SimpleNamespace(check=None, certificate=None, counterexample=orbit, roa_level=None, message="orbit")
+    neither = SimpleNamespace(check=None, certificate=None, counterexample=None, roa_level=None, message="nothing")
+    both = SimpleNamespace(check=ok_check, certificate={"kind": "sampled"}, counterexample=orbit, roa_level=1e-4,
+                           message="local certificate and an orbit")
+    assert V.sampled_data(None, [("own", cert)]).status is Status.HOLDS
+    assert V.sampled_data(None, [("own", cx)]).status is Status.FAILS
+    assert "period 6" in V.sampled_data(None, [("own", cx)]).evidence
+    assert V.sampled_data(None, [("own", neither)]).status is Status.NOT_ESTABLISHED
+    assert V.sampled_data(None, [("own", both)]).status is Status.FAILS
+    # a certificate that did not pass the exact check does not hold it
+    bad = SimpleNamespace(check=SimpleNamespace(success=False), certificate={"kind": "sampled"}, counterexample=None,
+                          roa_level=1e-4, message="rejected")
+    assert V.sampled_data(None, [("own", bad)]).status is Status.NOT_ESTABLISHED
+    # the gain set's own options decide; the other option sets are parts
+    v = V.sampled_data(None, [("own", cert), ("one-sample delay", cx)])
+    assert v.status is Status.HOLDS and [p.status for p in v.parts] == [Status.HOLDS, Status.FAILS]
+    assert V.sampled_data(None, V.Missing("sampled verdict stage failed: boom")).status is Status.NOT_ESTABLISHED
 
 
 def test_evaluate_overall_holds_only_if_all_hold(cond) -> None:

@@ -41,8 +41,8 @@ if TYPE_CHECKING:  # pragma: no cover
     from ppmc_verify.theory.conditions import ConditionsReport
     from ppmc_verify.theory.derivation import Derivation
 
-STAGE_NAMES = ("conditions", "derivation", "closed loop", "certificate", "simulation", "sampled data", "validation",
-               "implementation variants", "fidelity")
+STAGE_NAMES = ("conditions", "derivation", "closed loop", "certificate", "simulation", "sampled data", "sampled verdict",
+               "validation", "implementation variants", "fidelity")
 """The pipeline stages, in the order they run (each one step of the CLI's progress bar)."""
 
 CONTROLLERS = ("baseline", "ppmc", "ppc")
@@ -113,6 +113,8 @@ class PipelineRun:
     """Smallest eigenvalue of every LMI block of the certificate (floats of the checker's exact blocks)."""
     simulation: Mapping[str, CaseRuns] | None = None
     sampled: "SampledDataResult | None" = None
+    sampled_verdicts: Any = None
+    """(name, :class:`~ppmc_verify.pipeline.sampled.SampledResult`) per implementation option set (own options first)."""
     validation: "ValidationResult | None" = None
     variants: Mapping[str, tuple[VariantRun, ...]] | None = None
     ppc_derivation: Mapping[str, Any] | None = None
@@ -159,6 +161,7 @@ class PipelineRun:
             ppmc_runs=runs,
             validation=validation,
             sampled=self.result_or_missing("sampled data", self.sampled),
+            sampled_verdicts=self.result_or_missing("sampled verdict", self.sampled_verdicts),
         )
 
 
@@ -554,6 +557,17 @@ def run_pipeline(
             return sampled_data_analysis(gs)
 
         b.out["sampled"] = b.run("sampled data", sampled)
+
+        def sampled_verdicts() -> Any:
+            from ppmc_verify.pipeline.sampled import analyse_option_sets
+
+            if b.out.get("sampled") is None:  # one sampled-data analysis: the verdict stage goes with it
+                rec = next((r for r in b.records if r.name == "sampled data"), None)
+                raise _Skip(f"needs the sampled data stage ({rec.outcome if rec else 'not run'}: "
+                            f"{rec.message if rec else ''})")
+            return tuple(analyse_option_sets(gs, starts=60, steps=1500))
+
+        b.out["sampled verdicts"] = b.run("sampled verdict", sampled_verdicts)
         b.out["validation"] = b.run("validation", b.validation)
         b.out["variants"] = b.run("implementation variants", b.variants)
         b.out["fidelity"] = b.run("fidelity", b.fidelity)
@@ -573,6 +587,7 @@ def run_pipeline(
         gainset=gs, model=model, source=src, duration_scale=float(duration_scale), records=tuple(b.records),
         conditions=b.out.get("conditions"), derivation=b.out.get("derivation"), closed_loop=b.out.get("closed_loop"),
         certify=outcome, lmi_eigenvalues=eigs, simulation=b.out.get("simulation"), sampled=b.out.get("sampled"),
+        sampled_verdicts=b.out.get("sampled verdicts"),
         validation=b.out.get("validation"), variants=b.out.get("variants"), ppc_derivation=b.out.get("ppc_derivation"),
         portrait=portrait, fidelity=b.out.get("fidelity"), certificate_file=certificate_file,
         certificate_json=certificate_json(outcome, b.out.get("validation")),

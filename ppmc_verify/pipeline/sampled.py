@@ -98,12 +98,10 @@ class SampledResult:
 
 
 def sampled_verdict(certified: bool, counterexample: bool) -> Status:
-    """The rule of the module docstring (exported for :mod:`ppmc_verify.verdicts`)."""
-    if counterexample:
-        return Status.FAILS
-    if certified:
-        return Status.HOLDS
-    return Status.NOT_ESTABLISHED
+    """The rule of the module docstring -- :func:`ppmc_verify.verdicts.sampled_rule`, its only home."""
+    from ppmc_verify.verdicts import sampled_rule
+
+    return sampled_rule(certified, counterexample)
 
 
 def mode_radii(gs: GainSet, opts: Any) -> tuple[dict[str, Any], ...]:
@@ -271,12 +269,27 @@ PAPER_OPTION_SETS = (
 )
 
 
-def analyse_option_sets(gs: GainSet, sets: Any = PAPER_OPTION_SETS, **kw: Any) -> list[tuple[str, SampledResult]]:
-    """:func:`analyse_sampled` for each named option set (the report's table)."""
+REPORT_OPTION_SETS = PAPER_OPTION_SETS[:4]
+"""The report's rows: exact velocity, backward difference, one-sample delay, inertia mismatch off."""
+
+
+def analyse_option_sets(gs: GainSet, sets: Any = REPORT_OPTION_SETS, *, own_first: bool = True,
+                        **kw: Any) -> list[tuple[str, SampledResult]]:
+    """:func:`analyse_sampled` for each named option set; with ``own_first`` the gain set's own options lead
+    (they decide the Sampled-data claim) and a listed set with the same options reuses that result."""
     from ppmc_verify.sim.sampled_pwa import options_for
 
-    return [(name, analyse_sampled(gs, options_for(gs, **o), **kw)) for name, o in sets]
+    out: list[tuple[str, SampledResult]] = []
+    done: dict[Any, SampledResult] = {}
+    todo = ([("gain set's own options", options_for(gs))] if own_first else []) + \
+        [(name, options_for(gs, **o)) for name, o in sets]
+    for name, o in todo:
+        key = tuple(sorted(o.to_dict().items()))
+        if key not in done:
+            done[key] = analyse_sampled(gs, o, **kw)
+        out.append((name, done[key]))
+    return out
 
 
 __all__ = ["SampledResult", "CriticalRate", "analyse_sampled", "critical_rate", "sampled_verdict", "mode_radii",
-           "analyse_option_sets", "PAPER_OPTION_SETS"]
+           "analyse_option_sets", "PAPER_OPTION_SETS", "REPORT_OPTION_SETS"]

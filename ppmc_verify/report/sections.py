@@ -43,6 +43,7 @@ from typing import Any
 
 from ppmc_verify.numfmt import fmt
 from .model import KeyValues, Paragraph, Section, SectionContext, Table, matrix_text
+from .sampled_section import sampled_verdict_section
 from .sim_sections import assumption1_section, cases_section, fidelity_section, sampled_section
 from .theory_sections import certificate_section, conditions_section, derivation_section, phase_plane_section
 
@@ -296,6 +297,7 @@ SECTIONS: tuple[SectionSpec, ...] = (
     SectionSpec("phase-plane", phase_plane_section),
     SectionSpec("cases", cases_section),
     SectionSpec("sampled-data", sampled_section),
+    SectionSpec("sampled-verdict", sampled_verdict_section),
     SectionSpec("fidelity", fidelity_section),
     SectionSpec("assumption-1", assumption1_section),
     SectionSpec("reproducibility", reproducibility_section),
