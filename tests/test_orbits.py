@@ -15,7 +15,7 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from ppmc_verify.sim.orbits import TextbookMap, search_orbits, verify_orbit
+from ppmc_verify.sim.orbits import TextbookMap, search_orbits, verify_antisymmetric_orbit, verify_orbit
 
 
 def _map(sat_level: str = "1"):
@@ -69,3 +69,36 @@ def test_perturbed_orbit_leaving_its_cell_is_rejected():
     # an orbit exactly on a face is not 'strictly inside' (sat level = threshold)
     chk = verify_orbit(_map("1/2").exact_data(), (1, 2))
     assert not chk.ok
+
+
+def _neutral_map():
+    """x+ = x + y/10 (an integrator: x is neutral), y+ = -2 sat(y): a family of period-2 orbits, odd map.
+
+    By hand: y = 1, -1, ...; x0 + 1/10 = x1, x1 - 1/10 = x0 for any x0 -- the periodic problem is
+    singular; the antisymmetric member has x1 = -x0, so x0 = -1/20: {(-1/20, 1), (1/20, -1)}.
+    """
+    h = Fraction(1, 2)
+    t = Fraction(1, 10)
+    return TextbookMap.of([
+        ("lin", [[0, 1, h], [0, -1, h]], [[1, t, 0], [0, -2, 0], [0, 0, 1]]),
+        ("sat+", [[0, 1, -h]], [[1, t, 0], [0, 0, -1], [0, 0, 1]]),
+        ("sat-", [[0, -1, -h]], [[1, t, 0], [0, 0, 1], [0, 0, 1]]),
+    ])
+
+
+def test_neutral_family_is_verified_by_its_antisymmetric_member():
+    m = _neutral_map()
+    assert "singular" in verify_orbit(m.exact_data(), (1, 2)).message
+    data = m.exact_data(mirror=(0, 2, 1))
+    chk = verify_antisymmetric_orbit(data, (1,))
+    assert chk.ok and chk.points == ((Fraction(-1, 20), Fraction(1)), (Fraction(1, 20), Fraction(-1)))
+    # without the oddness the half-period problem proves nothing: refused
+    assert not verify_antisymmetric_orbit(m.exact_data(), (1,)).ok
+    # a declared mirror that is not one is refused
+    with pytest.raises(ValueError, match="mirror"):
+        m.exact_data(mirror=(0, 1, 2))
+    # found from simulated tails and verified; neutral, hence not attracting
+    res = search_orbits(m, data, np.random.default_rng(2).uniform(-2, 2, size=(20, 2)), steps=100, enumerate_up_to=0)
+    o = next(o for o in res.orbits if o.period == 2)
+    assert "antisymmetric" in o.message and not o.attracting
+    assert any(abs(abs(x) - 1) < 1e-12 for x in o.monodromy_eigenvalues)

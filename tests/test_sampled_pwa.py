@@ -113,6 +113,13 @@ def test_cells_cover_and_export():
     assert d["time"] == "discrete" and d["sample_time"] == pytest.approx(1e-3) and d["n"] == 4
     assert len(d["modes"]) == 9 and d["modes"][0]["contains_origin"] is True
     assert all(not m["contains_origin"] for m in d["modes"][1:])
+    assert d["constant_coordinate"] == 3 and all(row[-1] == (1.0 if i == 3 else row[-1]) for m in d["modes"]
+                                                 for i, row in enumerate(m["A"]))
+    # the continuous-time reader refuses a discrete map with the rule (never runs the wrong LMIs on it)
+    from ppmc_verify.theory.pwa import PwaFormatError, pwa_from_dict
+
+    with pytest.raises(PwaFormatError, match="time = 'discrete'"):
+        pwa_from_dict(d)
 
 
 def test_bad_options_are_input_errors():

@@ -61,6 +61,8 @@ def certify(
                                          "nominal inertia (inertia mismatch off)."),
     critical: bool = typer.Option(False, "--critical-rate", help="--sampled: also bracket the critical sample rate by "
                                   "bisection (certified_from, refuted_up_to; about a minute)."),
+    pwa_out: Path | None = typer.Option(None, "--pwa-out", help="--sampled: also write the sampled loop's discrete "
+                                        "PWA map (ppmc-verify/pwa with time = discrete).", show_default=False),
     force: bool = FORCE_OPT,
     json_output: bool = JSON_OPT,
 ) -> None:
@@ -91,10 +93,11 @@ def certify(
 
         run_sampled(load(gainset), output=output, rate=rate, velocity=velocity, delay=delay,
                     observer_discretisation=observer_discretisation, nominal_inertia=nominal_inertia,
-                    critical=critical, force=force, json_output=json_output)  # exits
-    elif any(v is not None for v in (rate, velocity, delay, observer_discretisation)) or nominal_inertia or critical:
-        raise typer.BadParameter("--rate, --velocity, --delay, --observer-discretisation, --nominal-inertia and "
-                                 "--critical-rate need --sampled")
+                    critical=critical, force=force, json_output=json_output, pwa_out=pwa_out)  # exits
+    elif any(v is not None for v in (rate, velocity, delay, observer_discretisation, pwa_out)) or nominal_inertia \
+            or critical:
+        raise typer.BadParameter("--rate, --velocity, --delay, --observer-discretisation, --nominal-inertia, "
+                                 "--critical-rate and --pwa-out need --sampled")
     system = load_pwa(pwa) if pwa is not None else None
     gs = None if system is not None else load(gainset)
     name = system.name if system is not None else gs.name

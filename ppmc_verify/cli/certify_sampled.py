@@ -12,7 +12,7 @@ from ._app import EXIT_FAIL, EXIT_OK, console, kv_table, output_stem, print_json
 
 def run_sampled(gs: Any, *, output: Path | None, rate: float | None, velocity: str | None, delay: float | None,
                 observer_discretisation: str | None, nominal_inertia: bool, critical: bool, force: bool,
-                json_output: bool) -> None:
+                json_output: bool, pwa_out: Path | None = None) -> None:
     """Analyse, write the certificate (holds) or the replay scenario (fails), print, exit 0 (holds) / 1."""
     from ppmc_verify.certificate.format import Certificate
     from ppmc_verify.fileio import atomic_write, check_writable
@@ -24,12 +24,19 @@ def run_sampled(gs: Any, *, output: Path | None, rate: float | None, velocity: s
     stem = f"{output_stem(gs.name, gs.sha256())}-sampled"
     cert_path = output if output is not None else Path("certificates") / f"{stem}.json"
     scn_path = cert_path.with_name(cert_path.stem + "-orbit.toml")
-    check_writable([cert_path, scn_path], force=force)  # refuse before any work
+    check_writable([cert_path, scn_path] + ([pwa_out] if pwa_out is not None else []), force=force)  # before any work
     with progress(show_progress(json_output), "certify --sampled", total=1) as advance:
         advance(0, "map, discrete-time synthesis, counterexample search" + (", critical rate" if critical else ""))
         res = analyse_sampled(gs, opts, critical=critical)
         advance(1)
     written = []
+    if pwa_out is not None:
+        import json
+
+        from ppmc_verify.sim.sampled_pwa import build_sampled_pwa
+
+        written.append(str(atomic_write(pwa_out, json.dumps(build_sampled_pwa(gs, opts).to_pwa_dict(), indent=1),
+                                        force=force)))
     if res.certificate is not None:
         written.append(str(Certificate(res.certificate).write(cert_path, force=force)))
     cx = res.counterexample

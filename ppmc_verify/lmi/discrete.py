@@ -54,6 +54,16 @@ def _qmat(a: np.ndarray, den: int = 10**14) -> list[list[str]]:
     return [[_qs(_q(v, den)) for v in row] for row in np.atleast_2d(a)]
 
 
+def _qmat_scaled(a: np.ndarray, k: np.ndarray, den: int = 10**14) -> list[list[str]]:
+    """Round the multiplier of the *row-scaled* problem, then map it back exactly: (k_a k_b) a_ab with k powers of 2.
+
+    Rounding after the back-map would put an absolute error of 1/den on entries that multiply rows of
+    size 1e5-1e6 (the law's gains in the checker's rows): 1e-14 x (6e5)^2 ~ 4e-3, more than the margin.
+    """
+    kf = [Fraction(float(x)) for x in k]
+    return [[_qs(_q(v, den) * kf[i] * kf[j]) for j, v in enumerate(row)] for i, row in enumerate(np.atleast_2d(a))]
+
+
 @dataclass(frozen=True, kw_only=True)
 class DiscreteSynthesis:
     """Outcome of :func:`synthesize_sampled`: status, message, and the certificate when one was found."""
@@ -114,7 +124,7 @@ def _exclude(G1full: np.ndarray, G2: np.ndarray) -> tuple[float, np.ndarray, np.
 
 
 def synthesize_sampled(pwa: Any, *, variant: str = "pwq", half_widths: dict[str, float] | None = None,
-                       gainset: Any = None) -> DiscreteSynthesis:
+                       gainset: Any = None, exclude_transitions: bool = True) -> DiscreteSynthesis:
     """Discrete PWQ (or common quadratic) Lyapunov synthesis for a :class:`~ppmc_verify.sim.sampled_pwa.SampledPWA`.
 
     Parameters
@@ -123,6 +133,8 @@ def synthesize_sampled(pwa: Any, *, variant: str = "pwq", half_widths: dict[str,
     variant : ``"pwq"`` (one P_c per cell) or ``"common"`` (one quadratic form).
     half_widths : the box (state name -> R_i); default :func:`default_half_widths`.
     gainset : the gain set the map was built from (written into the certificate; required).
+    exclude_transitions : drop the transitions an LP excludes inside the box (their Farkas multipliers go
+        into the certificate); ``False`` keeps an LMI for every pair (the naive reference of the benchmark).
     """
     import cvxpy as cp
 
@@ -166,7 +178,7 @@ def synthesize_sampled(pwa: Any, *, variant: str = "pwq", half_widths: dict[str,
         for j in range(nc):
             G1full = np.vstack([Ehs[i], box])
             G2 = Ehs[j] @ Phih[i]
-            val, lam, nu = _exclude(G1full, G2)
+            val, lam, nu = _exclude(G1full, G2) if exclude_transitions else (0.0, None, None)
             if val < LP_INFEASIBLE_TOL:
                 excluded[(i, j)] = (lam, nu)
             else:
@@ -252,8 +264,7 @@ def synthesize_sampled(pwa: Any, *, variant: str = "pwq", half_widths: dict[str,
         variables[f"P{c}"] = _qmat(Pm)
     Wout = {}
     for c, W in Wv.items():
-        Wm = np.clip(0.5 * (W.value + W.value.T), 0, None) * np.outer(rs[c], rs[c])
-        Wout[str(c)] = _qmat(Wm)
+        Wout[str(c)] = _qmat_scaled(np.clip(0.5 * (W.value + W.value.T), 0, None), rs[c])
     trans_out = []
     for (i, j) in trans_lmi:
         if i == o and j == o:
@@ -261,14 +272,13 @@ def synthesize_sampled(pwa: Any, *, variant: str = "pwq", half_widths: dict[str,
             continue
         U = Uv[(i, j)].value
         k_sc = np.concatenate([rs[i], rs[j]])
-        Um = np.clip(0.5 * (U + U.T), 0, None) * np.outer(k_sc, k_sc)
-        trans_out.append({"from": i, "to": j, "kind": "lmi", "U": _qmat(Um),
+        trans_out.append({"from": i, "to": j, "kind": "lmi", "U": _qmat_scaled(np.clip(0.5 * (U + U.T), 0, None), k_sc),
                           "mu": [_qs(_q(v)) for v in np.clip(muv[(i, j)].value, 0, None)]})
     for (i, j), (lam, nu) in sorted(excluded.items()):
-        lam_c = np.concatenate([lam[:len(rs[i])] * rs[i], lam[len(rs[i]):]])
-        nu_c = nu * rs[j]
-        trans_out.append({"from": i, "to": j, "kind": "infeasible", "lambda": [_qs(_q(v)) for v in lam_c],
-                          "nu": [_qs(_q(v)) for v in nu_c]})
+        k_lam = np.concatenate([rs[i], np.ones(len(lam) - len(rs[i]))])
+        trans_out.append({"from": i, "to": j, "kind": "infeasible",
+                          "lambda": [_qs(_q(v) * Fraction(float(k))) for v, k in zip(lam, k_lam)],
+                          "nu": [_qs(_q(v) * Fraction(float(k))) for v, k in zip(nu, rs[j])]})
     qv = _q(min(float(q.value), 1.0) * (1 - 1e-9))
     cert = build_certificate(gainset, pwa, variant=variant, Rq=Rq, Phit=Phit_q, radii=radii, variables=variables,
                              W=Wout, transitions=trans_out, q=qv, margin=float(m.value), solver_status=st,

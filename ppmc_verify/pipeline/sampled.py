@@ -233,24 +233,33 @@ def critical_rate(gs: GainSet, opts: Any, *, lo: float | None = None, hi: float 
     f0 = opts.rate
     lo = lo or f0 / 4.0
     hi = hi or f0 * 8.0
-    evals = []
-    ev = {f: _evaluate_rate(gs, opts, f, starts=starts, steps=steps) for f in (lo, hi)}
-    evals += list(ev.values())
-    best_cert = min((e["rate_hz"] for e in evals if e["certified"]), default=None)
-    best_ref = max((e["rate_hz"] for e in evals if e["refuted"]), default=None)
-    a = best_ref if best_ref is not None else lo
-    b = best_cert if best_cert is not None else hi
-    while len(evals) < evaluations and b / a > 1.05 and a < b:
-        mid = math.sqrt(a * b)
-        e = _evaluate_rate(gs, opts, mid, starts=starts, steps=steps)
+    evals: list[dict[str, Any]] = []
+
+    def ev(f: float) -> dict[str, Any]:
+        e = _evaluate_rate(gs, opts, f, starts=starts, steps=steps)
         evals.append(e)
-        if e["certified"]:
-            b = mid
-        elif e["refuted"]:
-            a = mid
-        else:
-            # neither at mid: look below it next (the certificate side is the one that is hard to get)
-            b = mid
+        return e
+
+    e_lo, e_hi = ev(lo), ev(hi)
+    # two brackets, each [a, b] with the property false at a and true at b (certified), resp. true at a and
+    # false at b (refuted); under monotonicity a point's result narrows both
+    cert = (lo, hi) if (e_hi["certified"] and not e_lo["certified"]) else None
+    ref = (lo, hi) if (e_lo["refuted"] and not e_hi["refuted"]) else None
+    while len(evals) < evaluations:
+        brackets = [(br[1] / br[0], k) for k, br in (("cert", cert), ("ref", ref))
+                    if br is not None and br[1] / br[0] > 1.05]
+        if not brackets:
+            break
+        _, which = max(brackets)
+        a_, b_ = cert if which == "cert" else ref
+        mid = math.sqrt(a_ * b_)
+        e = ev(mid)
+        if cert is not None:
+            cert = (cert[0], mid) if e["certified"] and mid < cert[1] else (
+                (mid, cert[1]) if not e["certified"] and mid > cert[0] else cert)
+        if ref is not None:
+            ref = (mid, ref[1]) if e["refuted"] and mid > ref[0] else (
+                (ref[0], mid) if not e["refuted"] and mid < ref[1] else ref)
     best_cert = min((e["rate_hz"] for e in evals if e["certified"]), default=None)
     best_ref = max((e["rate_hz"] for e in evals if e["refuted"]), default=None)
     spec = {m["mode"]: m["critical_rate_hz"] for m in mode_radii(gs, opts)}

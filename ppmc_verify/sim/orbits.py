@@ -46,6 +46,8 @@ class ExactMapData:
     rows: tuple[Matrix, ...]
     A: tuple[Matrix, ...]
     r: tuple[Matrix, ...]
+    mirror: tuple[int, ...] | None = None
+    """Cell of -z for each cell (z -> -z maps cell c onto mirror[c] and the map is odd), or None."""
 
     @property
     def n(self) -> int:
@@ -56,13 +58,26 @@ def exact_data_of_sampled(pwa: Any, gainset: Any) -> ExactMapData:
     """The rigorous data of a sampled PMSM map: the checker's own re-derivation (intervals)."""
     from ppmc_verify.checker.discrete import sampled_map
 
-    _, cells, _ = sampled_map(gainset.normalised(), pwa.options.to_dict())
+    _, cells, sig = sampled_map(gainset.normalised(), pwa.options.to_dict())
     A, r = [], []
     for ec in cells:
         mids = [[((x.lo + x.hi) / 2).limit_denominator(10**24) for x in row] for row in ec.Phibar]
         A.append(mids)
         r.append([[x.dist(m) for x, m in zip(row, mrow)] for row, mrow in zip(ec.Phibar, mids)])
-    return ExactMapData(tuple(ec.name for ec in cells), tuple(ec.rows for ec in cells), tuple(A), tuple(r))
+    mirror = None
+    if sig["sigma1"] == sig["sigma2"]:
+        # p1_inf = p2_inf: the law is odd (u1(-z) = -u2(z), sat+ <-> sat-), so is the map: Omega1 <-> Omega2,
+        # sat+ <-> sat-; the enclosures are checked to be mirror images exactly before this is used
+        swap = {0: 0, 1: 2, 2: 1}
+        mirror = tuple(swap[c // 3] * 3 + swap[c % 3] for c in range(len(cells)))
+        n = len(A[0]) - 1
+        sgn = [-1] * n + [1]
+        for c, m in enumerate(mirror):
+            if any(A[m][i][j] != sgn[i] * sgn[j] * A[c][i][j] or r[m][i][j] != r[c][i][j]
+                   for i in range(n + 1) for j in range(n + 1)):
+                mirror = None
+                break
+    return ExactMapData(tuple(ec.name for ec in cells), tuple(ec.rows for ec in cells), tuple(A), tuple(r), mirror)
 
 
 @dataclass(frozen=True)
@@ -116,9 +131,17 @@ class TextbookMap:
                 outZ[:, 0] = Z
         return outZ, outC
 
-    def exact_data(self) -> ExactMapData:
+    def exact_data(self, mirror: tuple[int, ...] | None = None) -> ExactMapData:
+        """Exact data (radius 0); ``mirror`` declares the map odd (checked exactly: A_m = J A_c J)."""
         zero = [[Fraction(0)] * (self.n + 1) for _ in range(self.n + 1)]
-        return ExactMapData(self.names, self.exact_E, self.exact_Phibar, tuple(zero for _ in self.names))
+        if mirror is not None:
+            n = self.n
+            sgn = [-1] * n + [1]
+            for c, m in enumerate(mirror):
+                if any(self.exact_Phibar[m][i][j] != sgn[i] * sgn[j] * self.exact_Phibar[c][i][j]
+                       for i in range(n + 1) for j in range(n + 1)):
+                    raise ValueError(f"mirror: cell {m} is not the mirror image of cell {c}")
+        return ExactMapData(self.names, self.exact_E, self.exact_Phibar, tuple(zero for _ in self.names), mirror)
 
 
 # ---------------------------------------------------------------- exact helpers
@@ -219,6 +242,61 @@ def verify_orbit(data: ExactMapData, seq: Sequence[int]) -> OrbitCheck:
     del z0
     return OrbitCheck(True, f"verified: {p} points strictly inside their cells (min slack {float(slack_min):.3g}, "
                       f"enclosure bound {float(max(deltas)):.2g})", tuple(pts), tuple(deltas), slack_min)
+
+
+def verify_antisymmetric_orbit(data: ExactMapData, half: Sequence[int]) -> OrbitCheck:
+    """Verify an orbit z_0 .. z_{h-1}, -z_0 .. -z_{h-1} of an odd map (``data.mirror``), exactly.
+
+    For each k the point z_k solves the *anti-periodic* problem T_k(z) = -z, T_k the composite over
+    c_k .. c_{h-1}, mirror(c_0) .. mirror(c_{k-1}) -- nonsingular where the periodic problem is not (a
+    neutral direction, eigenvalue +1 of the monodromy, gives eigenvalue 2 of I + M).  Bound and strict
+    cell membership as in :func:`verify_orbit`, for z_k in c_k and -z_k in mirror(c_k); oddness of the
+    true map (same expressions, +-i_max and sigma1 = sigma2) closes the orbit after 2h steps.
+    """
+    if data.mirror is None:
+        return OrbitCheck(False, "the map is not odd (or not checked to be): no antisymmetric orbit")
+    mir = data.mirror
+    h = len(half)
+    n = data.n
+    full = list(half) + [mir[c] for c in half]
+    pts, deltas, slack_min = [], [], None
+    for k in range(h):
+        seq = full[k:k + h]
+        Mt = _compose([data.A[c] for c in seq])
+        absP = _compose([_abs(data.A[c]) for c in seq])
+        up = _compose([[[abs(x) + y for x, y in zip(ra, rr)] for ra, rr in zip(data.A[c], data.r[c])] for c in seq])
+        RM = [[u - a for u, a in zip(ur, ar)] for ur, ar in zip(up, absP)]
+        I_M = [[Fraction(int(i == j)) + Mt[i][j] for j in range(n)] for i in range(n)]  # T(z) = -z
+        g = [-Mt[i][n] for i in range(n)]
+        C = _inverse(I_M)
+        if C is None:
+            return OrbitCheck(False, f"I + M is singular for the half sequence {seq}")
+        z = [sum((C[i][j] * g[j] for j in range(n)), Fraction(0)) for i in range(n)]
+        aC = _abs(C)
+        RMx = [r_[:n] for r_ in RM[:n]]
+        RMg = [RM[i][n] for i in range(n)]
+        K = _mm(aC, RMx)
+        Knorm = max(sum(r_, Fraction(0)) for r_ in K)
+        if Knorm >= 1:
+            return OrbitCheck(False, f"the enclosure is too wide to bound the orbit (||K|| = {float(Knorm):.3g} >= 1)")
+        bvec = [sum((aC[i][j] * (sum((RMx[j][l] * abs(z[l]) for l in range(n)), Fraction(0)) + RMg[j])
+                     for j in range(n)), Fraction(0)) for i in range(n)]
+        dnorm = max(bvec) / (1 - Knorm)
+        pts.append(tuple(z))
+        deltas.append(dnorm)
+        for cell, sign in ((seq[0], 1), (mir[seq[0]], -1)):
+            for row in data.rows[cell]:
+                val = sum((row[i] * sign * z[i] for i in range(n)), Fraction(0)) + row[n]
+                s_ = val - sum((abs(row[i]) for i in range(n)), Fraction(0)) * dnorm
+                slack_min = s_ if slack_min is None else min(slack_min, s_)
+                if not s_ > 0:
+                    return OrbitCheck(False, f"point {k} (sign {sign:+d}) of the antisymmetric orbit is not strictly "
+                                      f"inside cell {data.names[cell]} ({float(s_):.3g})", tuple(pts), tuple(deltas),
+                                      slack_min)
+    allp = tuple(pts) + tuple(tuple(-x for x in p) for p in pts)
+    return OrbitCheck(True, f"verified (antisymmetric, odd map): {2 * h} points strictly inside their cells (min slack "
+                      f"{float(slack_min):.3g}, enclosure bound {float(max(deltas)):.2g})", allp,
+                      tuple(deltas) * 2, slack_min)
 
 
 # ---------------------------------------------------------------- search
@@ -354,6 +432,10 @@ def search_orbits(pwa: Any, data: ExactMapData, starts: np.ndarray, *, steps: in
     orbits, rejected = [], []
     for seq, (how, start) in cands.items():
         chk = verify_orbit(data, seq)
+        p = len(seq)
+        if not chk.ok and "singular" in chk.message and data.mirror is not None and p % 2 == 0 and \
+                list(seq[p // 2:]) == [data.mirror[c] for c in seq[:p // 2]]:
+            chk = verify_antisymmetric_orbit(data, seq[:p // 2])  # a neutral direction: the odd map's half-period problem
         if exclude_origin and chk.ok and all(x == 0 for p in chk.points for x in p):
             continue
         if not chk.ok:
@@ -371,7 +453,8 @@ def search_orbits(pwa: Any, data: ExactMapData, starts: np.ndarray, *, steps: in
         orbits.append(PeriodicOrbit(cells=tuple(seq), cell_names=tuple(data.names[c] for c in seq),
                                     states=tuple(tuple(p) for p in pts.tolist()), verified=True, message=chk.message,
                                     monodromy_eigenvalues=tuple(complex(x) for x in eig),
-                                    attracting=bool(np.max(np.abs(eig)) < 1.0), amplitude=amp, inside_envelope=inside,
+                                    attracting=bool(np.max(np.abs(eig)) < 1.0 - 1e-9), amplitude=amp,
+                                    inside_envelope=inside,
                                     start=start, found_by=how))
     orbits.sort(key=lambda o: (not o.attracting, o.start is None, o.period))
     return OrbitSearch(orbits=tuple(orbits), starts=len(starts), steps=steps, enumerated_up_to=enumerate_up_to,
@@ -431,7 +514,20 @@ def replay(gainset: Any, pwa: Any, orbit: PeriodicOrbit, *, steps: int = 2000) -
     pts = np.array(orbit.states)[:, :2]
     dist = float(np.max([np.min(np.max(np.abs(pts - z) / (1 + np.abs(pts)), axis=1)) for z in tail]))
     ok = bool(np.isfinite(dist) and dist < 1e-5)
-    return {"replayed": ok, "max_relative_distance": dist, "scenario_toml": scenario_toml(x1, x2, duration=dur),
+    note = "the simulator's tail is the orbit"
+    if not ok:
+        # a neutral direction (monodromy eigenvalue 1: with the current saturated throughout, the position is
+        # neutral): the simulator may lock into a member of the family shifted in e -- same velocities, same
+        # period, e shifted by a constant
+        shift = float(np.mean(run.e[-4 * p:]) - np.mean(pts[:, 0]))
+        dist_w = float(np.max([np.min(np.abs(pts[:, 1] - z[1]) / (1 + np.abs(pts[:, 1]))) for z in tail]))
+        periodic = bool(np.allclose(run.e[-p:], run.e[-2 * p:-p], rtol=1e-6, atol=1e-9))
+        neutral = any(abs(abs(lam) - 1.0) < 1e-9 for lam in orbit.monodromy_eigenvalues)
+        if neutral and periodic and dist_w < 1e-5:
+            ok = True
+            note = (f"the simulator locks into the same orbit shifted by {shift:.4g} rad in e (the neutral direction of "
+                    "the verified family: equal velocities, equal period)")
+    return {"replayed": ok, "max_relative_distance": dist, "note": note, "scenario_toml": scenario_toml(x1, x2, duration=dur),
             "gainset_changes": {"reference.amplitude": 0.0, "controller.sample_rate": o.rate,
                                 "implementation.velocity": o.velocity, "implementation.delay_samples": o.delay_samples,
                                 "implementation.observer_current": o.observer_current,
@@ -442,5 +538,5 @@ def replay(gainset: Any, pwa: Any, orbit: PeriodicOrbit, *, steps: int = 2000) -
             "max_abs_current_tail": float(np.max(np.abs(run.u_applied[-4 * p:])))}
 
 
-__all__ = ["verify_orbit", "search_orbits", "PeriodicOrbit", "OrbitSearch", "OrbitCheck", "TextbookMap",
+__all__ = ["verify_orbit", "verify_antisymmetric_orbit", "search_orbits", "PeriodicOrbit", "OrbitSearch", "OrbitCheck", "TextbookMap",
            "ExactMapData", "exact_data_of_sampled", "sampled_describe", "default_starts", "replay"]

@@ -357,6 +357,7 @@ class SampledPWA:
             "n": m,
             "time": "discrete",
             "sample_time": self.h,
+            "constant_coordinate": self.n,
             "description": (f"sampled-data PPMC loop of gain set {self.gainset_name!r} ({self.options.label()}); "
                             f"zbar = [{', '.join(self.states)}, 1]; " + TREATMENT),
             "modes": [{"name": c.name, "A": c.Phibar.tolist(), "F": eye, "E": c.E.tolist(), "S": None,

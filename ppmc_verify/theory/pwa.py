@@ -236,11 +236,17 @@ def pwa_from_dict(data: Any, *, source: str = "PWA system") -> PWASystem:
         raise PwaFormatError(f"{source}: format = {data.get('format')!r}: must be {PWA_FORMAT!r}")
     if data.get("version") != PWA_VERSION:
         raise PwaFormatError(f"{source}: version = {data.get('version')!r}: must be {PWA_VERSION}")
-    allowed = {"format", "version", "name", "n", "description", "modes", "boundaries", "constant_coordinate"}
+    allowed = {"format", "version", "name", "n", "description", "modes", "boundaries", "constant_coordinate", "time",
+               "sample_time"}
     extra = set(data) - allowed
     if extra:
         k = sorted(extra)[0]
         raise PwaFormatError(f"{source}: unknown key {k!r};{_hint(k, sorted(allowed))} allowed: {', '.join(sorted(allowed))}")
+    if data.get("time", "continuous") != "continuous":
+        # a discrete-time map (the sampled loop, ``certify --sampled --pwa-out``) is data for other tools: the
+        # continuous-time LMIs (29) / J&R Theorem 1 do not apply to it
+        raise PwaFormatError(f"{source}: time = {str(data.get('time'))[:20]!r}: this reader takes continuous-time "
+                             "systems only (a 'discrete' map is certified by certify --sampled, not by --pwa)")
     n = data.get("n")
     if not isinstance(n, int) or isinstance(n, bool) or not 1 <= n <= MAX_DIM:
         raise PwaFormatError(f"{source}: n = {str(n)[:40]}: must be an integer in 1..{MAX_DIM}")
