@@ -285,6 +285,11 @@ if hasattr(os, "register_at_fork"):
 # --------------------------------------------------------------------------- outputs
 
 
+def check_output_directory(path: str | Path) -> None:
+    """Refuse (InputError) unless the directory of ``path`` is, or can be created as, a writable directory."""
+    _writable_dir(Path(path))
+
+
 def _writable_dir(path: Path) -> None:
     """The directory of ``path`` is a writable directory, or can be created in a writable one."""
     parent = path.parent
@@ -635,6 +640,7 @@ __all__ = [
     "parse_json",
     "nesting_depth",
     "check_writable",
+    "check_output_directory",
     "release",
     "cleanup_stale",
     "atomic_write",

@@ -245,8 +245,7 @@ def check_cert(
         if json_output:
             print_json({"valid": False, "verdict": "malformed", "status": "not established", "message": str(exc),
                         **error_object(exc, line, EXIT_INPUT)})
-        else:
-            err_console.print(f"error: {line}", markup=False, soft_wrap=True)
+        err_console.print(f"error: {line}", markup=False, soft_wrap=True)  # the one line, as every command
         raise typer.Exit(EXIT_INPUT) from None
     stored = data.get("validation") if isinstance(data.get("validation"), dict) else None
     rerun = None

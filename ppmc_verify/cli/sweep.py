@@ -96,6 +96,9 @@ def sweep(
             raise InputError(f"{spec}: --campaign given but the spec has no [campaign] table")
     # the base gain set is part of the default name: one spec over two gain sets never shares a journal
     out_path = out if out is not None else Path(f"{sp.name}_{output_stem(gs.name, gs.sha256())}.csv")
+    from ppmc_verify.fileio import check_output_directory
+
+    check_output_directory(out_path)  # before the work: a parent that is a file, a read-only directory
     if maps is not None:
         if sp.maps is None:
             raise InputError(f"--maps '{maps}': the spec has no [maps] table naming the x and y axes")

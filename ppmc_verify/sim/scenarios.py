@@ -88,7 +88,7 @@ _CONFIG = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False, populate_
 
 class _LoadSegment(BaseModel):
     model_config = _CONFIG
-    start: Annotated[float, Field(alias="from", ge=0, le=3600.0, allow_inf_nan=False)]
+    start: Annotated[Num, Field(alias="from", ge=0, le=3600.0)]
     torque: Annotated[str | float, BeforeValidator(_torque)]
 
 
@@ -102,7 +102,7 @@ class _ScenarioTable(BaseModel):
     model_config = _CONFIG
     name: Annotated[str, Field(min_length=1, max_length=200, pattern=r"^[^\x00-\x1f\x7f]+$")]
     duration: Annotated[Pos, Field(le=3600.0)]
-    start: Annotated[float, Field(ge=0, le=3600.0, allow_inf_nan=False)] = 0.0
+    start: Annotated[Num, Field(ge=0, le=3600.0)] = 0.0
     initial: _Initial | None = None
     load: Annotated[list[_LoadSegment], Field(min_length=1, max_length=MAX_LOAD_SEGMENTS)]
     performance: PerformanceTable | None = None

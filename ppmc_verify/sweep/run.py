@@ -312,6 +312,9 @@ def run_sweep(
             raise InputError(f"--out '{final_path}' exists; pass --force to replace it")
         if journal.is_dir():
             raise InputError(f"--out '{journal}' is a directory; give a file name")
+        from ppmc_verify.fileio import check_output_directory
+
+        check_output_directory(journal)  # a parent that is a file, a read-only directory: one line
         journal.parent.mkdir(parents=True, exist_ok=True)
         existed = journal.exists()
         fh = _open_locked(journal)

@@ -351,6 +351,21 @@ def _format_error(exc: ValidationError, source: str, model: Any = None, *, field
         msg = msg[len("Value error, ") :]
     kind = err["type"]
     out = fields if fields is not None else {}
+    if kind in ("union_tag_invalid", "union_tag_not_found"):  # the plant's `model` discriminator
+        tag_key = f"{loc}.model" if loc else "model"
+        given = err.get("input") if isinstance(err.get("input"), dict) else {}
+        if kind == "union_tag_not_found":
+            known = set(PmsmPlant.model_fields) | set(GenericPlant.model_fields)
+            typos = [str(k) for k in given if k not in known and did_you_mean(str(k), ["model"])]
+            if typos:  # `mdoel = "pmsm"`: the typo is what the user must see
+                bad = f"{loc}.{typos[0]}" if loc else typos[0]
+                out.update(key=bad, value=_short(given[typos[0]]), rule="unknown key did you mean 'model'?")
+                return f"{source}: unknown key '{bad}' (value {_short(given[typos[0]])}); did you mean 'model'?"
+            out.update(key=tag_key, value=None, rule="missing key")
+            return f"{source}: missing key '{tag_key}': must be 'pmsm' or 'generic'"
+        tag = given.get("model") if given else None
+        out.update(key=tag_key, value=_short(tag), rule="must be 'pmsm' or 'generic'")
+        return f"{source}: {tag_key} = {_short(tag)}: must be 'pmsm' or 'generic'"
     out["key"] = loc
     if kind == "extra_forbidden":
         allowed = _allowed_keys(model, loc_t[:-1])
