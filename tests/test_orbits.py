@@ -102,3 +102,17 @@ def test_neutral_family_is_verified_by_its_antisymmetric_member():
     o = next(o for o in res.orbits if o.period == 2)
     assert "antisymmetric" in o.message and not o.attracting
     assert any(abs(abs(x) - 1) < 1e-12 for x in o.monodromy_eigenvalues)
+
+
+def test_unstable_equilibrium_is_proved_and_a_stable_one_is_not():
+    from ppmc_verify.sim.orbits import unstable_equilibrium
+
+    chk = unstable_equilibrium(_map().exact_data())  # x+ = -2 x: rho = 2
+    assert chk.ok and "unstable" in chk.message
+    h = Fraction(1, 2)
+    stable = TextbookMap.of([("lin", [[1, 0, h], [-1, 0, h]], [[Fraction(-9, 10), 0, 0], [Fraction(1, 10), h, 0], [0, 0, 1]])])
+    assert not unstable_equilibrium(stable.exact_data()).ok  # rho = 0.9: no proof of instability
+    # a non-normal stable matrix with large transient growth is not mistaken for an unstable one
+    nonnormal = TextbookMap.of([("lin", [[1, 0, h], [-1, 0, h]], [[Fraction(99, 100), 1000, 0], [0, Fraction(99, 100), 0],
+                                                                 [0, 0, 1]])])
+    assert not unstable_equilibrium(nonnormal.exact_data()).ok

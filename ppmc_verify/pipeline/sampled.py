@@ -152,6 +152,8 @@ def analyse_sampled(gs: GainSet, opts: Any = None, *, starts: int = 200, steps: 
     orbit = search.orbits[0] if search.orbits else None
     cx = None
     trace = None
+    if orbit is None:
+        cx = _unstable_equilibrium_cx(gs, pwa, data)
     if orbit is not None:
         rp = replay(gs, pwa, orbit)
         cx = {**orbit.to_dict(), "replay": rp}
@@ -171,8 +173,10 @@ def analyse_sampled(gs: GainSet, opts: Any = None, *, starts: int = 200, steps: 
             P = np.array([[float(Fraction(x)) for x in r] for r in syn.certificate["variables"][f"P{c}"]])
             if float(zb @ P @ zb) <= 0.999 * roa:
                 raise RuntimeError("internal inconsistency: a verified orbit lies in the certified region of attraction")
-    status = sampled_verdict(certified, orbit is not None)
-    if status is Status.FAILS:
+    status = sampled_verdict(certified, cx is not None)
+    if status is Status.FAILS and orbit is None:
+        msg = f"the equilibrium is unstable: {cx['message']}; replay: {cx['replay'].get('note', '')}"
+    elif status is Status.FAILS:
         o = orbit
         msg = (f"verified periodic orbit, period {o.period} ({'attracting' if o.attracting else 'not attracting'}, "
                f"{'inside' if o.inside_envelope else ('outside' if o.inside_envelope is False else 'at the edge of')} "
@@ -203,6 +207,25 @@ def analyse_sampled(gs: GainSet, opts: Any = None, *, starts: int = 200, steps: 
     return res
 
 
+def _unstable_equilibrium_cx(gs: GainSet, pwa: Any, data: Any) -> dict[str, Any] | None:
+    """The counterexample 'unstable equilibrium' (rho(Phi_0) > 1 proved exactly), replayed from a tiny error."""
+    from ppmc_verify.sim.orbits import unstable_equilibrium
+    from ppmc_verify.sim.sampled_pwa import options_gainset, replay_scenario
+    from ppmc_verify.sim.simulate import simulate
+
+    chk = unstable_equilibrium(data)
+    if not chk.ok:
+        return None
+    e0 = 1e-6
+    run = simulate(options_gainset(gs, pwa.options), replay_scenario(e0, 0.0, duration=0.5), "ppmc")
+    grow = float(np.nanmax(np.abs(run.e))) / e0
+    return {"kind": "unstable equilibrium", "period": 1, "cells": [pwa.cells[0].name],
+            "states": [[0.0] * pwa.n], "amplitude": {"e": 0.0, "omega": 0.0, "current": 0.0},
+            "inside_envelope": True, "attracting": False, "verified": True, "message": chk.message,
+            "replay": {"replayed": bool(grow > 100.0), "growth": grow,
+                       "note": f"from e(0) = {e0:g} rad the simulated |e| grows by {grow:.3g}x"}}
+
+
 def _evaluate_rate(gs: GainSet, opts: Any, rate: float, *, starts: int, steps: int) -> dict[str, Any]:
     from dataclasses import replace
 
@@ -215,6 +238,10 @@ def _evaluate_rate(gs: GainSet, opts: Any, rate: float, *, starts: int, steps: i
     search = search_orbits(pwa, exact_data_of_sampled(pwa, gs), default_starts(pwa, starts), steps=steps,
                            enumerate_up_to=1)
     refuted = bool(search.orbits)
+    if not refuted:
+        from ppmc_verify.sim.orbits import unstable_equilibrium
+
+        refuted = unstable_equilibrium(exact_data_of_sampled(pwa, gs)).ok
     certified = False
     if not refuted:
         certified = synthesize_sampled(pwa, gainset=gs).success

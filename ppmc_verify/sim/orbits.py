@@ -299,6 +299,33 @@ def verify_antisymmetric_orbit(data: ExactMapData, half: Sequence[int]) -> Orbit
                       tuple(deltas) * 2, slack_min)
 
 
+def unstable_equilibrium(data: ExactMapData, cell: int = 0, *, k_max: int = 400) -> OrbitCheck:
+    """Prove that the origin (a fixed point of the linear origin cell, interior) is unstable: rho(Phi_0) > 1.
+
+    |tr(A^k)| = |sum_i lambda_i^k| <= n rho^k, so |tr(A^k)| > n proves rho > 1.  With the enclosure,
+    |tr(A*^k) - tr(A~^k)| <= tr((|A~| + r)^k - |A~|^k); the test is on the lower bound.  Powers k = 2^j
+    up to ``k_max`` (exact rationals, rounded outward to keep them small is not needed at these sizes).
+    """
+    n = data.n
+    A = [row[:n] for row in data.A[cell][:n]]
+    if any(data.A[cell][i][n] != 0 or data.r[cell][i][n] != 0 for i in range(n)) or \
+            not all(row[n] > 0 for row in data.rows[cell]):
+        return OrbitCheck(False, "the cell is not linear with the origin in its interior")
+    aA = _abs(A)
+    up = [[aA[i][j] + data.r[cell][i][j] for j in range(n)] for i in range(n)]
+    P, Pa, Pu, k = A, aA, up, 1
+    while k <= k_max:
+        tr = sum((P[i][i] for i in range(n)), Fraction(0))
+        err = sum((Pu[i][i] - Pa[i][i] for i in range(n)), Fraction(0))
+        if abs(tr) - err > n:
+            rho_lb = float(abs(tr) - err) ** (1.0 / k) / float(n) ** (1.0 / k)
+            return OrbitCheck(True, f"the equilibrium is unstable: |tr(Phi_0^{k})| - enclosure > n, so "
+                              f"rho(Phi_0) >= {rho_lb:.4f} > 1", ((Fraction(0),) * n,), (Fraction(0),), None)
+        # square (rounding the exact powers to keep the digits bounded would need outward rounding; k <= 400)
+        P, Pa, Pu, k = _mm(P, P), _mm(Pa, Pa), _mm(Pu, Pu), 2 * k
+    return OrbitCheck(False, f"no proof that rho(Phi_0) > 1 up to k = {k_max}")
+
+
 # ---------------------------------------------------------------- search
 def _float_fixed_point(Phibars: Sequence[np.ndarray], seq: Sequence[int]) -> np.ndarray | None:
     M = np.eye(Phibars[0].shape[0])
@@ -538,5 +565,5 @@ def replay(gainset: Any, pwa: Any, orbit: PeriodicOrbit, *, steps: int = 2000) -
             "max_abs_current_tail": float(np.max(np.abs(run.u_applied[-4 * p:])))}
 
 
-__all__ = ["verify_orbit", "verify_antisymmetric_orbit", "search_orbits", "PeriodicOrbit", "OrbitSearch", "OrbitCheck", "TextbookMap",
+__all__ = ["verify_orbit", "verify_antisymmetric_orbit", "unstable_equilibrium", "search_orbits", "PeriodicOrbit", "OrbitSearch", "OrbitCheck", "TextbookMap",
            "ExactMapData", "exact_data_of_sampled", "sampled_describe", "default_starts", "replay"]
