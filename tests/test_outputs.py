@@ -73,8 +73,9 @@ def test_report_outputs_beside_the_first_given(tmp_path: Path, monkeypatch: pyte
     monkeypatch.setattr(fio, "check_writable", fake_check)
     CliRunner().invoke(app, ["report", "--pdf", str(tmp_path / "sub" / "r.pdf")])
     stem = output_stem(default_gainset().name, default_gainset().sha256())
+    # the HTML and the certificate and verdicts bundle go beside the PDF, the first output named
     assert seen["paths"] == [tmp_path / "sub" / f"{stem}.html", tmp_path / "sub" / "r.pdf",
-                             tmp_path / "sub" / f"{stem}.certificate.json"]
+                             tmp_path / "sub" / f"{stem}.certificate.json", tmp_path / "sub" / f"{stem}.verdicts.json"]
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess:
