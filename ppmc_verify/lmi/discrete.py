@@ -124,7 +124,7 @@ def _exclude(G1full: np.ndarray, G2: np.ndarray) -> tuple[float, np.ndarray, np.
 
 
 def synthesize_sampled(pwa: Any, *, variant: str = "pwq", half_widths: dict[str, float] | None = None,
-                       gainset: Any = None, exclude_transitions: bool = True) -> DiscreteSynthesis:
+                       gainset: Any = None, exclude_transitions: bool = True, phase2: bool = True) -> DiscreteSynthesis:
     """Discrete PWQ (or common quadratic) Lyapunov synthesis for a :class:`~ppmc_verify.sim.sampled_pwa.SampledPWA`.
 
     Parameters
@@ -235,6 +235,19 @@ def synthesize_sampled(pwa: Any, *, variant: str = "pwq", half_widths: dict[str,
         st = str(prob.status)
     except Exception as exc:  # noqa: BLE001 - a solver failure is a verdict input, reported
         st = f"solver_error ({type(exc).__name__})"
+    if st in SOLVER_OK and tvar.value is not None and float(tvar.value) > MARGIN_MIN and phase2:
+        # phase 2: the largest region of attraction at half the best margin (the margin stays positive)
+        t1 = float(tvar.value)
+        saved = {v: v.value for v in prob.variables()}
+        p2 = cp.Problem(cp.Maximize(q), cons + [m >= 0.5 * t1])
+        try:
+            p2.solve(solver="CLARABEL")
+            st2 = str(p2.status)
+        except Exception as exc:  # noqa: BLE001
+            st2 = f"solver_error ({type(exc).__name__})"
+        if st2 not in SOLVER_OK:  # keep phase 1's point: phase 2 only enlarges the level
+            for v, val in saved.items():
+                v.value = val
     secs = time.perf_counter() - t0
     base = dict(variant=variant, half_widths=tuple(R), transitions_lmi=len(trans_lmi),
                 transitions_excluded=len(excluded), solver_status=st)
@@ -244,7 +257,7 @@ def synthesize_sampled(pwa: Any, *, variant: str = "pwq", half_widths: dict[str,
     if st not in SOLVER_OK:
         return DiscreteSynthesis(status=Status.NOT_ESTABLISHED, message=f"solver status {st!r} (only 'optimal' counts)",
                                  seconds=secs, interpretation=interp, **base)
-    tval = float(tvar.value)
+    tval = float(min(m.value, q.value)) if m.value is not None else float(tvar.value)
     if not tval > MARGIN_MIN:
         return DiscreteSynthesis(status=Status.NOT_ESTABLISHED, message=f"no positive margin: the best t = {tval:.3g} "
                                  f"(variant {variant}, this box); no discrete-time PWQ certificate of this form",
