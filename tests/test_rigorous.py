@@ -283,12 +283,16 @@ def test_m_is_enclosed_and_P_G_solves_lyapunov() -> None:
             m = m_mp(g)
             slack = m * mpmath.mpf(10) ** -90  # the reference's own rounding (LU and eigsy lose a few digits)
             assert mpq(lo) - slack <= m <= mpq(hi) + slack and hi - lo < Fraction(1, 10**40) * hi
-        # python-control's float lyap stays a cross-check of the exact P_G
+        # python-control's float lyap stays a cross-check of the exact P_G (and of the float closed form)
+        import control
+
         from ppmc_verify.theory.conditions import lyapunov_P_G
 
-        P = cc.P_G(Fraction(g["controller"]["l1"]), Fraction(g["controller"]["l2"]))
-        np.testing.assert_allclose(lyapunov_P_G(g["controller"]["l1"], g["controller"]["l2"]),
-                                   [[float(x) for x in r] for r in P], rtol=1e-8)
+        l1, l2 = g["controller"]["l1"], g["controller"]["l2"]
+        P = [[float(x) for x in r] for r in cc.P_G(Fraction(l1), Fraction(l2))]
+        G = np.array([[0.0, 1.0], [-l1 * l2, -(l1 + l2)]])
+        np.testing.assert_allclose(control.lyap(G.T, np.eye(2)), P, rtol=1e-8)
+        np.testing.assert_allclose(lyapunov_P_G(l1, l2), P, rtol=1e-12)
 
 
 def test_initial_state_exact() -> None:

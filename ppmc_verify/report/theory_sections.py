@@ -185,11 +185,11 @@ def conditions_section(ctx: SectionContext) -> Section:
         t=t, lhs=lhs(t) - rhs(t), rhs=np.zeros_like(t), lhs_label=r"$\sigma_1+\sigma_2$", rhs_label="0",
         worst_t=_worst_t(cond, "sigma-sum", None))]
     svg, png = F.conditions_figure([p17, psum, p28])
-    rows = tuple((r.equation, fmt(r.i), r.status.value, proof_text(r), fmt(r.worst_t), fmt(r.value, 6), fmt(r.required, 6),
-                  fmt(r.margin, 6), fmt(r.relative_margin, 4), r.detail) for r in cond.rows)
+    rows = tuple((r.equation, fmt(r.i), r.status.value, fmt(r.worst_t), fmt(r.value, 6), fmt(r.required, 6), fmt(r.margin, 6),
+                  fmt(r.relative_margin, 4), f"{proof_text(r)}. {r.detail}") for r in cond.rows)
     blocks: list[Block] = [
-        Table(columns=("condition", "i", "verdict", "proof", "worst t [s]", "value", "required", "margin", "relative margin",
-                       "detail"),
+        Table(columns=("condition", "i", "verdict", "worst t [s]", "value", "required", "margin", "relative margin",
+                       "proof; detail"),
               rows=rows, status_column=2,
               caption="Each 'for all t ≥ 0' condition decided exactly on [0, ∞) (interpretation 2): 'proved' means the "
               "infimum of lhs − rhs is enclosed at or above 0 by ball arithmetic, 'refuted' gives a t where lhs − rhs is "

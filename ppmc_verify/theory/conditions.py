@@ -36,7 +36,8 @@ Conditions (interpretations 1–3):
   so plainly (``x0_in_C_bar``).
 * ``(28)`` for i = 1, 2: ``k1 p_i + k2 p_i' + p_i'' > (1 + m) eps`` (Theorem 2, strict),
   with the smallest admissible ``m = 4 lambda_max(P_G) ||E_1||`` and P_G from
-  ``G^T P_G + P_G G = -I`` (python-control :func:`control.lyap`).
+  ``G^T P_G + P_G G = -I`` (float closed form; the validated path uses the exact rational P_G and
+  encloses m; the tests cross-check both with python-control's :func:`control.lyap`).
 
 The overall verdict combines (17), sigma-sum and (28) (and any rows appended
 later, e.g. the LMI rows "(29)" of the certificate stage): it is the paper's
@@ -292,7 +293,7 @@ class ConditionsReport:
     kappa_P_G: float = 1.0
     """Condition number lambda_max / lambda_min of P_G (informational, see :attr:`m_level_set`)."""
     m_enclosure: tuple[str, str] | None = None
-    """[lo, hi] of m from the exact rational P_G (decimal strings rounded outward); ``m`` is python-control's."""
+    """[lo, hi] of m from the exact rational P_G (decimal strings rounded outward); ``m`` is the float value."""
 
     @property
     def m_level_set(self) -> float:
@@ -692,12 +693,12 @@ def check_conditions(model: Model | GainSet, *, fixes: bool = True) -> Condition
 
 
 def _m_cross_check(model: Model, m: float) -> tuple[str, str]:
-    """m enclosed from the exact P_G; python-control's float m must agree with it (a cross-check)."""
+    """m enclosed from the exact P_G; the float m must agree with it (a cross-check)."""
     from ppmc_verify.theory.rigorous import dec, m_enclosure
 
     lo, hi = m_enclosure(model)
     if not (float(lo) * (1 - 1e-9) - 1e-300 <= m <= float(hi) * (1 + 1e-9) + 1e-300):
-        raise SolverError(f"lyap cross-check: python-control gives m = {m!r}, the exact P_G gives m in "
+        raise SolverError(f"m cross-check: the float P_G gives m = {m!r}, the exact P_G gives m in "
                           f"[{float(lo)!r}, {float(hi)!r}]")
     return dec(lo, "down") or "0", dec(hi, "up") or "0"
 
