@@ -17,7 +17,7 @@ from test_report_browser import ARTIFACTS, Cdp, _page_ws, browser  # noqa: F401 
 
 pytestmark = pytest.mark.browser
 
-_MEASURE = """(() => {
+_MEASURE = r"""(() => {
   const body = document.body.getBoundingClientRect();
   const pad = parseFloat(getComputedStyle(document.body).paddingRight) || 0;
   const right = Math.min(body.right - pad, document.documentElement.clientWidth);

@@ -39,9 +39,10 @@ def check_cert_fast(argv: Sequence[str]) -> int | None:
         check_cert(file=Path(files[0]), gainset_file=None, pwa_file=None, simulate=flags["--simulate"],
                    json_output=flags["--json"])
         return 0
-    except SystemExit as exc:  # typer.Exit is a RuntimeError subclass in new typer; see below
+    except SystemExit as exc:
         return int(exc.code or 0)
     except BaseException as exc:  # noqa: BLE001 - the same edge as the full app
+        # the command ends with typer.Exit(code): a RuntimeError in typer 0.29, not a SystemExit
         code = getattr(exc, "exit_code", None)
         if type(exc).__name__ == "Exit" and isinstance(code, int):
             return code

@@ -14,6 +14,7 @@ touches the network either.
 from __future__ import annotations
 
 import functools
+import re
 from typing import Any
 
 from jinja2 import Environment, PackageLoader, StrictUndefined, select_autoescape
@@ -26,6 +27,14 @@ from .model import ReportModel
 def _status_class(status: Any) -> str:
     value = status.value if isinstance(status, Status) else str(status)
     return value.replace(" ", "-")
+
+
+_NUMBER = re.compile(r"^\s*[-+−]?(\d+\.?\d*|\.\d+)([eE][-+−]?\d+)?\s*(\S{0,6})?\s*$")
+
+
+def _is_number_text(text: Any) -> bool:
+    """One number, optionally with a short unit ("7.68484e+10", "0.0208 rad")."""
+    return isinstance(text, str) and len(text) <= 32 and _NUMBER.match(text) is not None
 
 
 def _is_status_word(text: str) -> bool:
@@ -44,6 +53,7 @@ def _env() -> Environment:
     env.filters["status_class"] = _status_class
     env.filters["svg"] = lambda s: Markup(s)  # figures.py output only (never user text)
     env.tests["status_word"] = _is_status_word
+    env.tests["number_text"] = _is_number_text  # a cell holding one number: never broken (report.css td.num)
     return env
 
 
