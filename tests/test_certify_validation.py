@@ -27,8 +27,9 @@ def test_certificate_carries_validation_block(certified: Path) -> None:
     data = json.loads(certified.read_text())
     block = data["validation"]
     assert block["n_runs"] == len(block["runs"]) > 0
-    # a disagreement is a replayable witness: the block fails exactly when there is one
-    assert block["status"] == ("fails" if block["n_disagreements"] else "holds")
+    # certify validates on the sampled loop: a disagreement there is the gap between the DSP loop and the
+    # certified continuous loop -- "not established", never "fails" (that needs a continuous-loop witness)
+    assert block["status"] == ("not established" if block["n_disagreements"] else "holds")
     # every run is reported with its verdicts; disagreements are counted, not hidden
     assert block["n_disagreements"] == sum(
         "disagrees" in (r.get("theorem1"), r.get("certificate")) for r in block["runs"]

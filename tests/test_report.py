@@ -151,10 +151,10 @@ def test_html_verdicts_equal_model(report, html: str) -> None:
 # The paper's configuration (Section IV), pinned: these are findings, each backed below by a
 # witness or proof taken from the stage results themselves, not by the verdict rules.
 PAPER_VERDICTS = {"Theorem 1": Status.HOLDS, "Theorem 2": Status.FAILS, "Certificate": Status.HOLDS,
-                  "Simulation": Status.FAILS, "Sampled data": Status.HOLDS}
-# Simulation: the PPMC keeps the envelope in Cases I-III, but the certificate validation by simulation
-# finds a run where the certificate's V increases outside its ultimate-bound set (the sampled loop with
-# the Euler observer, Case II) -- a replayable disagreement, hence "fails".
+                  "Simulation": Status.NOT_ESTABLISHED, "Sampled data": Status.HOLDS}
+# Simulation: the PPMC keeps the envelope in Cases I-III, but in the certificate validation by simulation the
+# sampled loop (Euler observer, Case II) has V increase outside the continuous certificate's ultimate-bound set:
+# two models compared, the gap measured -- "not established", no counterexample to the continuous certificate.
 
 
 def test_paper_verdicts_pinned_and_backed_by_stage_results(report) -> None:
@@ -187,8 +187,8 @@ def test_paper_verdicts_pinned_and_backed_by_stage_results(report) -> None:
         inside = (r.e >= -r.p1) & (r.e <= r.p2)
         first = int(np.argmax(inside))
         assert inside[first] and inside[first:].all(), case
-    # ... and the validation by simulation has a run that disagrees with the certificate: V increases outside
-    # its bound set along a simulated trajectory (the witness, replayable from the run's name)
+    # ... and the validation by simulation has a sampled run whose V increases outside the continuous certificate's
+    # bound set (the measured gap between the DSP loop and the certified loop, replayable from the run's name)
     bad = [r for r in run.validation.runs if r.certificate == "disagrees"]
     assert bad and all(r.V_increases > 0 for r in bad)
     # Sampled data holds: the discrete-time certificate of the DSP loop (the gain set's own options) passes the

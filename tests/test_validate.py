@@ -50,7 +50,9 @@ def test_validation_block_is_json(result) -> None:
     block = result.to_dict()
     text = json.dumps(block, allow_nan=False)
     assert block["n_runs"] == len(result.runs)
-    assert block["status"] == ("fails" if block["n_disagreements"] else "holds")  # a disagreement is the witness
+    # the runs are of the sampled loop, the certificate is of the continuous one: a disagreement
+    # measures the gap between the two models (not established), it is no counterexample
+    assert block["status"] == ("not established" if block["n_disagreements"] else "holds")
     assert "ultimate_bound_level" in json.loads(text)
 
 
@@ -60,15 +62,44 @@ def test_paper_gainset_assumption1_fails_with_the_inertia_mismatch(result) -> No
     assert not case1.d_dot_within_delta1 and case1.max_abs_d_dot > 12000.0
 
 
-def test_a_wrong_certificate_is_reported(cert) -> None:
+def _wrong(cert) -> dict:
     # V = -|x|^2 with every state "outside" the bound set: V increases as the error converges
     data = copy.deepcopy(cert.data)
     data["variables"]["T"] = [["-1", "0", "0"], ["0", "-1", "0"], ["0", "0", "-1"]]
     data["ultimate_bound"]["level"] = -1e12
-    bad = validate_certificate(data, spread_duration=3.5)
+    return data
+
+
+def test_a_wrong_certificate_fails_on_the_loop_it_certifies(cert, monkeypatch) -> None:
+    # on the continuous-time loop a V increase is a counterexample to the certificate itself: "fails"
+    import ppmc_verify.sim.validate as V
+
+    full = V.validation_runs
+    # one late start (sigma_i' ~ 0, so V is judged) keeps the continuous-time run short
+    monkeypatch.setattr(V, "validation_runs", lambda gs, spread_duration=3.0: [
+        r for r in full(gs, spread_duration=spread_duration) if r[0].startswith("e(4 s) = 3 p2")][:1])
+    bad = validate_certificate(_wrong(cert), continuous=True, spread_duration=0.3)
     assert bad.status is Status.FAILS
-    assert bad.disagreements and any(r.certificate == "disagrees" for r in bad.runs)
+    assert bad.disagreements and all(r.continuous for r in bad.runs)
     assert "V increased" in bad.message
+
+
+def test_a_wrong_certificate_on_the_sampled_loop_is_not_established(cert) -> None:
+    # the same wrong certificate judged on the DSP loop: the runs are of another model -- reported, not a refutation
+    bad = validate_certificate(_wrong(cert), spread_duration=3.5)
+    assert bad.status is Status.NOT_ESTABLISHED
+    assert bad.disagreements and any(r.certificate == "disagrees" for r in bad.runs)
+    assert "departs from the continuous-time certificate" in bad.message and "V increased" in bad.message
+
+
+def test_sampled_departure_is_reported_as_the_model_gap(result) -> None:
+    # the paper's DSP loop (Euler observer, Case II) leaves the certificate's decrease: pinned as a finding
+    bad = [r for r in result.runs if r.certificate == "disagrees"]
+    assert bad and result.status is Status.NOT_ESTABLISHED
+    n_inc, n_chk = sum(r.V_increases for r in bad), sum(r.V_samples_checked for r in bad)
+    assert 0 < n_inc <= n_chk
+    assert "departs from the continuous-time certificate" in result.message
+    assert f"{n_inc} of {n_chk} judged samples" in result.message  # the number that explains the gap
 
 
 def test_late_start_runs_exercise_the_v_check(result) -> None:

@@ -27,7 +27,12 @@ converged observer (``observer_init = "load"``); the others with d_hat(0) = 0 as
    continuous-time loop).  Samples where the assumptions fail are counted, not judged.
 
 ``validate_certificate(cert, gainset)`` returns a :class:`ValidationResult` whose
-``to_dict()`` is the certificate's ``validation`` block.
+``to_dict()`` is the certificate's ``validation`` block.  Its status: with ``continuous=True``
+(the loop the certificate is about) a disagreement *fails* it -- the run is a replayable
+counterexample; on the sampled-data loop (the default: the DSP as it runs) a disagreement makes
+it *not established*, with the gap between the two models in the message (how many judged
+samples had V increase), because the sampled loop is not the certified one.  The sampled loop has
+its own certificate and verdict (:func:`validate_sampled` below, the "Sampled data" claim).
 """
 
 from __future__ import annotations
@@ -258,10 +263,25 @@ def validate_certificate(cert: Any, gainset: GainSet | None = None, *, continuou
     dis = [r for r in rows if "disagrees" in (r.theorem1, r.certificate)]
     covered = [r for r in rows if r.theorem1 == "agrees" or r.certificate == "agrees"]
     mode = "continuous-time" if continuous else f"sampled-data ({gs.controller.sample_rate:g} Hz, ZOH)"
-    if dis:
+    if dis and continuous:
+        # the certified loop itself contradicts the certificate: a replayable counterexample
         status = Status.FAILS
         msg = (f"{len(dis)} of {len(rows)} {mode} runs disagree with the certificate or Theorem 1: "
                + "; ".join(f"{r.name}: {r.message}" for r in dis[:3]) + (" ..." if len(dis) > 3 else ""))
+    elif dis:
+        # Two models compared: the certificate and Theorem 1 are claims about the continuous-time loop
+        # (27); a sampled run that departs from them refutes neither, it measures the gap.
+        status = Status.NOT_ESTABLISHED
+        n_inc = sum(r.V_increases for r in dis)
+        n_chk = sum(r.V_samples_checked for r in dis)
+        worst = max(dis, key=lambda r: r.V_increases)
+        gap = (f"V increased outside the ultimate-bound set at {n_inc} of {n_chk} judged samples "
+               f"(worst run {worst.name}: {worst.V_increases} of {worst.V_samples_checked})" if n_inc else
+               "; ".join(f"{r.name}: {r.message}" for r in dis[:3]))
+        msg = (f"the {mode} loop departs from the continuous-time certificate in {len(dis)} of {len(rows)} runs: "
+               f"{gap}. The certificate and Theorem 1 are claims about the continuous loop (27), so this is the "
+               "gap between the two models, not a counterexample; the sampled loop's own verdict is 'Sampled data', "
+               "and validate_certificate(..., continuous=True) tests the certificate on the loop it certifies")
     elif covered:
         status = Status.HOLDS
         msg = (f"{len(rows)} {mode} runs: no disagreement ({sum(r.theorem1 == 'agrees' for r in rows)} covered by "
