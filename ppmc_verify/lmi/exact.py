@@ -46,10 +46,6 @@ def eye(n: int) -> Matrix:
     return [[Fraction(int(i == j)) for j in range(n)] for i in range(n)]
 
 
-def zeros(n: int, m: int) -> Matrix:
-    return [[Fraction(0)] * m for _ in range(n)]
-
-
 def congruence(x: Matrix, s: Matrix) -> Matrix:
     """S^T X S."""
     return mat_mul(mat_t(s), mat_mul(x, s))
