@@ -28,54 +28,32 @@ import cvxpy as cp
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_simulate import naive_qp_loop  # noqa: E402
+from bench_simulate import naive_qp_loop, qp_reference_loop  # noqa: E402
 
-from ppmc_verify.sim.controllers import DiscreteObserver  # noqa: E402
-from ppmc_verify.sim.plant import PmsmPlantParameters, sample_plant  # noqa: E402
-from ppmc_verify.sim.scenarios import builtin_case  # noqa: E402
-from ppmc_verify.sim.simulate import model_for, simulate  # noqa: E402
+from ppmc_verify.sim.simulate import simulate  # noqa: E402
 from ppmc_verify.theory.gainset import default_gainset  # noqa: E402
+
+
+def fair_solver(b: float):
+    """The fair reference: the QP (21) built once with cvxpy Parameters (DPP: compiled once), re-solved."""
+    u = cp.Variable()
+    v, a1, a2 = cp.Parameter(), cp.Parameter(), cp.Parameter()
+    prob = cp.Problem(cp.Minimize(0.5 * cp.square(u - v)), [a1 + b * u >= 0, a2 - b * u >= 0])
+    assert prob.is_dpp()
+
+    def solve(vv: float, aa1: float, aa2: float) -> float:
+        v.value, a1.value, a2.value = vv, aa1, aa2
+        prob.solve(solver=cp.CLARABEL)
+        if prob.status != cp.OPTIMAL:  # "optimal_inaccurate" is a failure too
+            raise RuntimeError(f"fair QP: {prob.status}")
+        return float(u.value)
+
+    return solve
 
 
 def fair_qp_loop(gs, case: str, steps: int) -> tuple[float, np.ndarray]:
     """Seconds per sample of the per-step QP loop with one DPP-compiled problem, and its e trace."""
-    scn = builtin_case(case).resolved_for(gs)
-    gsc = scn.gainset_for(gs)
-    m = model_for(gs, scn)
-    p = PmsmPlantParameters.from_gainset(gsc)
-    h = 1.0 / gsc.controller.sample_rate
-    t = np.arange(steps + 1) * h
-    sp = sample_plant(p, scn.load, t[:-1], h, 10)
-    obs = DiscreteObserver(m.L, h, p.b, discretisation=gsc.implementation.observer_discretisation)
-    u = cp.Variable()
-    v, a1, a2 = cp.Parameter(), cp.Parameter(), cp.Parameter()
-    prob = cp.Problem(cp.Minimize(0.5 * cp.square(u - v)), [a1 + m.b * u >= 0, a2 - m.b * u >= 0])
-    assert prob.is_dpp()
-    x = np.array([scn.theta0, scn.omega0])
-    es = []
-    t0 = time.perf_counter()
-    for k in range(steps + 1):
-        tk = t[k]
-        rd = [float(m.reference(tk, o)) for o in range(3)]
-        x1, x2 = x[0] - rd[0], x[1] - rd[1]
-        f = -p.friction * x[1] - rd[2]
-        dh = obs.update(x2, f)
-        P1, DP1, DDP1 = float(m.p1.p(tk)), float(m.p1.dp(tk)), float(m.p1.ddp(tk))
-        P2, DP2, DDP2 = float(m.p2.p(tk)), float(m.p2.dp(tk)), float(m.p2.ddp(tk))
-        eps = float(m.eps(tk))
-        l1, l2 = m.l1, m.l2
-        a1.value = f + (l1 + l2) * (x2 + DP1) + l1 * l2 * (x1 + P1) + DDP1 + dh - eps
-        a2.value = -f + (l1 + l2) * (DP2 - x2) + l1 * l2 * (P2 - x1) + DDP2 - dh - eps
-        v.value = -(m.k1 * x1 + m.k2 * x2 + f + dh) / m.b
-        prob.solve(solver=cp.CLARABEL)
-        if prob.status != cp.OPTIMAL:  # "optimal_inaccurate" is a failure too
-            raise RuntimeError(f"fair QP at step {k}: {prob.status}")
-        i = min(max(float(u.value), -p.i_max), p.i_max)
-        obs.hold(i)
-        es.append(x1)
-        if k < steps:
-            x = sp.Phi @ x + sp.Gamma * i + sp.F[k]
-    return (time.perf_counter() - t0) / (steps + 1), np.array(es)
+    return qp_reference_loop(gs, case, steps, fair_solver)
 
 
 def main() -> None:

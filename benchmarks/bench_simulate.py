@@ -25,8 +25,13 @@ from ppmc_verify.sim.scenarios import builtin_case
 from ppmc_verify.sim.simulate import model_for, simulate, simulate_batch
 
 
-def naive_qp_loop(gs, case: str, steps: int) -> tuple[float, np.ndarray]:
-    """Seconds per sample of a per-step cvxpy QP loop, and its e trace (for a sanity check)."""
+def qp_reference_loop(gs, case: str, steps: int, make_solve) -> tuple[float, np.ndarray]:
+    """Seconds per sample of the per-step QP reference loop, and its e trace (for a sanity check).
+
+    ``make_solve(b)`` is called before the timing starts and returns ``solve(v, a1, a2) -> u``:
+    the minimiser of (u - v)^2 / 2 subject to a1 + b u >= 0, a2 - b u >= 0 (the QP (21)).
+    The loop around it (plant map, observer, law inputs) is the same for every reference.
+    """
     scn = builtin_case(case).resolved_for(gs)
     gsc = scn.gainset_for(gs)
     m = model_for(gs, scn)
@@ -35,6 +40,7 @@ def naive_qp_loop(gs, case: str, steps: int) -> tuple[float, np.ndarray]:
     t = np.arange(steps + 1) * h
     sp = sample_plant(p, scn.load, t[:-1], h, 10)
     obs = DiscreteObserver(m.L, h, p.b, discretisation=gsc.implementation.observer_discretisation)
+    solve = make_solve(m.b)
     x = np.array([scn.theta0, scn.omega0])
     es = []
     t0 = time.perf_counter()
@@ -51,18 +57,30 @@ def naive_qp_loop(gs, case: str, steps: int) -> tuple[float, np.ndarray]:
         a1 = f + (l1 + l2) * (x2 + DP1) + l1 * l2 * (x1 + P1) + DDP1 + dh - eps
         a2 = -f + (l1 + l2) * (DP2 - x2) + l1 * l2 * (P2 - x1) + DDP2 - dh - eps
         v = -(m.k1 * x1 + m.k2 * x2 + f + dh) / m.b
-        u = cp.Variable()
-        prob = cp.Problem(cp.Minimize(0.5 * cp.square(u - v)), [a1 + m.b * u >= 0, a2 - m.b * u >= 0])
-        prob.solve(solver=cp.CLARABEL)
-        if prob.status != cp.OPTIMAL:
-            raise RuntimeError(f"naive QP at step {k}: {prob.status}")
-        uu = float(u.value)
-        i = min(max(uu, -p.i_max), p.i_max)
+        i = min(max(solve(v, a1, a2), -p.i_max), p.i_max)
         obs.hold(i)
         es.append(x1)
         if k < steps:
             x = sp.Phi @ x + sp.Gamma * i + sp.F[k]
     return (time.perf_counter() - t0) / (steps + 1), np.array(es)
+
+
+def naive_solver(b: float):
+    """The naive reference: a new cvxpy problem of the QP (21) built and solved at every sample."""
+    def solve(v: float, a1: float, a2: float) -> float:
+        u = cp.Variable()
+        prob = cp.Problem(cp.Minimize(0.5 * cp.square(u - v)), [a1 + b * u >= 0, a2 - b * u >= 0])
+        prob.solve(solver=cp.CLARABEL)
+        if prob.status != cp.OPTIMAL:  # "optimal_inaccurate" is a failure too
+            raise RuntimeError(f"naive QP: {prob.status}")
+        return float(u.value)
+
+    return solve
+
+
+def naive_qp_loop(gs, case: str, steps: int) -> tuple[float, np.ndarray]:
+    """Seconds per sample of the per-step cvxpy QP loop (rebuilt every sample), and its e trace."""
+    return qp_reference_loop(gs, case, steps, naive_solver)
 
 
 def naive_plant_seconds_per_sample(gs, steps: int) -> float:
