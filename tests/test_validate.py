@@ -1,4 +1,7 @@
-"""Certificate validation by simulation: Theorem 1 on covered runs, V along trajectories, tampering."""
+"""Certificate validation by simulation on the sampled loop (the model gap) and the Theorem 1 comparison.
+
+The continuous loop, which the certificate certifies, is tested in test_validate_continuous.py.
+"""
 
 from __future__ import annotations
 
@@ -96,7 +99,7 @@ def test_sampled_departure_is_reported_as_the_model_gap(result) -> None:
     # the paper's DSP loop (Euler observer, Case II) leaves the certificate's decrease: pinned as a finding
     bad = [r for r in result.runs if r.certificate == "disagrees"]
     assert bad and result.status is Status.NOT_ESTABLISHED
-    n_inc, n_chk = sum(r.V_increases for r in bad), sum(r.V_samples_checked for r in bad)
+    n_inc, n_chk = sum(r.V_increases for r in bad), sum(r.judged for r in result.runs)
     assert 0 < n_inc <= n_chk
     assert "departs from the continuous-time certificate" in result.message
     assert f"{n_inc} of {n_chk} judged samples" in result.message  # the number that explains the gap
