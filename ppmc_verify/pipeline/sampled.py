@@ -12,9 +12,11 @@ For one gain set and one implementation option set (:class:`~ppmc_verify.sim.sam
 
 Verdict (the rule lives in :func:`sampled_verdict`; "Sampled data" in the report):
 
-* ``fails``  -- a verified periodic orbit other than the equilibrium (kind, period, amplitude; it
-  refutes convergence of the sampled loop at this operating condition, whatever a local
-  certificate says about a neighbourhood of the origin);
+* ``fails``  -- a verified counterexample, in this precedence: a periodic orbit other than the
+  equilibrium (kind, period, amplitude; it refutes convergence of the sampled loop at this operating
+  condition, whatever a local certificate says about a neighbourhood of the origin), the unstable
+  equilibrium, a divergence (an unbounded trajectory, :mod:`ppmc_verify.sim.escape`), an envelope
+  violation (-p1_inf < e < p2_inf of (7) left under a disturbance within Assumption 1);
 * ``holds``  -- a discrete-time certificate passed the exact check (with its domain and
   region-of-attraction level) and no verified counterexample was found;
 * ``not established`` -- otherwise.  The per-mode radii never decide it.
@@ -70,6 +72,8 @@ class SampledResult:
     orbit_trace: dict[str, list[float]] | None = None
     seconds: float = 0.0
     interpretation: tuple[str, ...] = ()
+    divergence_search: Any = None
+    envelope_search: Any = None
 
     @property
     def verdict(self) -> str:
@@ -93,6 +97,8 @@ class SampledResult:
                 "solver_status": self.synthesis.solver_status, "transitions_lmi": self.synthesis.transitions_lmi,
                 "transitions_excluded": self.synthesis.transitions_excluded, "seconds": self.synthesis.seconds},
             "interpretation": list(self.interpretation),
+            "divergence_search": None if self.divergence_search is None else self.divergence_search.to_dict(),
+            "envelope_search": None if self.envelope_search is None else self.envelope_search.to_dict(),
             "seconds": self.seconds,
         }
 
@@ -136,8 +142,14 @@ def _inner_box(cert: dict[str, Any], q: float) -> float | None:
 
 def analyse_sampled(gs: GainSet, opts: Any = None, *, starts: int = 200, steps: int = 3000,
                     enumerate_up_to: int = 2, variant: str = "pwq", half_widths: dict[str, float] | None = None,
-                    critical: bool = False, seed: int = 0) -> SampledResult:
-    """Certificate + counterexample search + (optionally) the critical-rate bracket (module docstring)."""
+                    critical: bool = False, seed: int = 0, escape: bool = True) -> SampledResult:
+    """Certificate + counterexample search + (optionally) the critical-rate bracket (module docstring).
+
+    Counterexample precedence: a verified periodic orbit, else the unstable equilibrium, else (with
+    ``escape``) a divergence, else an envelope violation under a disturbance within Assumption 1
+    (:func:`escape_counterexample`): the first found is reported -- the earlier kinds need no load and
+    refute convergence itself; the last refutes the prescribed performance (7) under a load.
+    """
     from ppmc_verify.lmi.discrete import synthesize_sampled
     from ppmc_verify.sim.orbits import default_starts, exact_data_of_sampled, replay, sampled_describe, search_orbits
     from ppmc_verify.sim.sampled_pwa import TREATMENT, build_sampled_pwa, options_for
@@ -154,6 +166,9 @@ def analyse_sampled(gs: GainSet, opts: Any = None, *, starts: int = 200, steps: 
     trace = None
     if orbit is None:
         cx = _unstable_equilibrium_cx(gs, pwa, data)
+    div_search = env_search = None
+    if orbit is None and cx is None and escape:
+        cx, div_search, env_search = escape_counterexample(gs, pwa, data)
     if orbit is not None:
         rp = replay(gs, pwa, orbit)
         cx = {**orbit.to_dict(), "replay": rp}
@@ -174,7 +189,17 @@ def analyse_sampled(gs: GainSet, opts: Any = None, *, starts: int = 200, steps: 
             if float(zb @ P @ zb) <= 0.999 * roa:
                 raise RuntimeError("internal inconsistency: a verified orbit lies in the certified region of attraction")
     status = sampled_verdict(certified, cx is not None)
-    if status is Status.FAILS and orbit is None:
+    if status is Status.FAILS and orbit is None and cx["kind"] == "divergence":
+        msg = (f"verified divergence: {cx['message']} (g = {cx['growth']['coordinate']}); replay: "
+               f"{cx['replay'].get('note', '')}")
+    elif status is Status.FAILS and orbit is None and cx["kind"] == "envelope violation":
+        dd = cx["disturbance"]
+        msg = (f"verified envelope violation under a disturbance within Assumption 1 (|d| <= {dd['max_abs_d']:.4g} <= "
+               f"delta0, |d'| <= {dd['max_abs_d_dot']:.4g} <= delta1, the load part of d): {cx['message']}; replay: "
+               f"{cx['replay'].get('note', '')}")
+        if certified:
+            msg += f"; the no-load certificate holds on {{V <= {roa:.3g}}} (it does not cover a load)"
+    elif status is Status.FAILS and orbit is None:
         msg = f"the equilibrium is unstable: {cx['message']}; replay: {cx['replay'].get('note', '')}"
     elif status is Status.FAILS:
         o = orbit
@@ -188,16 +213,18 @@ def analyse_sampled(gs: GainSet, opts: Any = None, *, starts: int = 200, steps: 
         msg = (f"discrete-time certificate passed the exact check: every state with V <= {roa:.3g} (inside the box "
                + ", ".join(f"|{k}| <= {v:.3g}" for k, v in (domain or {}).items()) + ") converges; no verified "
                f"counterexample in {search.starts} starts x {search.steps} steps and all sequences up to period "
-               f"{search.enumerated_up_to}")
+               f"{search.enumerated_up_to}" + _escape_budget(div_search, env_search))
     else:
         msg = (f"not established: no certificate ({syn.message}) and no verified counterexample "
                f"({search.periodic} of {search.starts} starts periodic, {search.other} other, {search.converged} "
-               "converged" + (f"; rejected: {search.rejected[0]}" if search.rejected else "") + ")")
+               "converged" + (f"; rejected: {search.rejected[0]}" if search.rejected else "") + ")"
+               + _escape_budget(div_search, env_search))
     res = SampledResult(
         status=status, message=msg, options=opts.to_dict(), label=opts.label(), certificate=syn.certificate if certified
         else None, check=syn.check, domain=domain, roa_level=roa,
         inner_box_fraction=_inner_box(syn.certificate, roa) if certified else None, counterexample=cx, search=search,
         synthesis=syn, mode_radii=mode_radii(gs, opts), orbit_trace=trace, seconds=time.perf_counter() - t0,
+        divergence_search=div_search, envelope_search=env_search,
         interpretation=(TREATMENT, "per-mode spectral radii are information only: a switched loop with an unstable "
                         "mode may converge, one with stable modes may oscillate"))
     if critical:
@@ -205,6 +232,34 @@ def analyse_sampled(gs: GainSet, opts: Any = None, *, starts: int = 200, steps: 
 
         res = replace(res, critical_rate=critical_rate(gs, opts), seconds=time.perf_counter() - t0)
     return res
+
+
+def escape_counterexample(gs: GainSet, pwa: Any, data: Any, *, envelope: bool = True, starts: int = 20,
+                          steps: int = 600) -> tuple[dict[str, Any] | None, Any, Any]:
+    """The two further counterexample kinds (:mod:`ppmc_verify.sim.escape`): a verified divergence from large
+    initial states, else (``envelope``) a verified envelope violation under a disturbance within Assumption 1.
+
+    Returns (counterexample dict or None, divergence search, envelope search or None).  Usable by the
+    critical-rate evaluation (``envelope=False`` keeps it to the cheap divergence search).
+    """
+    from ppmc_verify.sim.escape import divergence_counterexample, envelope_counterexample
+
+    cx, div = divergence_counterexample(gs, pwa, data, starts=starts, steps=steps)
+    env = None
+    if cx is None and envelope:
+        cx, env = envelope_counterexample(gs, pwa, data)
+    return cx, div, env
+
+
+def _escape_budget(div: Any, env: Any) -> str:
+    parts = []
+    if div is not None:
+        parts.append(f"divergence: {div.diverging} of {div.starts} large starts grow by 50x in {div.steps} steps, "
+                     f"{div.tried} claims tried, none verified")
+    if env is not None:
+        parts.append(f"envelope: {env.profiles} disturbance profiles within Assumption 1, closest approach |e| = "
+                     f"{env.best_e:.3g} rad = {100 * env.best_ratio:.3g}% of p_inf")
+    return ("; " + "; ".join(parts)) if parts else ""
 
 
 def _unstable_equilibrium_cx(gs: GainSet, pwa: Any, data: Any) -> dict[str, Any] | None:

@@ -471,6 +471,39 @@ def build_sampled_pwa(gs: GainSet, opts: SampledOptions | None = None, *, plant:
     return out
 
 
+def _series(x: float, j: int, terms: int = 40) -> float:
+    """E_j(x) = sum_k (-x)^k / (k + j)!  (E_0 = e^-x, E_1 = (1 - e^-x)/x, ...) without cancellation."""
+    if x > 5.0:
+        # closed form, E_j(x) = (-1)^j (e^-x - sum_{k<j} (-x)^k/k!) / x^j
+        return (-1) ** j * (math.exp(-x) - sum((-x) ** k / math.factorial(k) for k in range(j))) / x ** j
+    return sum((-x) ** k / math.factorial(k + j) for k in range(terms))
+
+
+def load_columns(pwa: SampledPWA) -> np.ndarray:
+    """The load input columns D (n x 2) of one period: z+ = Phi_c z + gamma_c + D [a_k, s_k].
+
+    The load enters the plant (30) as x2' = ... + a(t), a = -T_L / J_true [rad/s^2] (the load part of the
+    lumped disturbance d of (4)), here piecewise linear: a(t) = a_k + s_k (t - t_k) on a period.  The exact
+    ZOH of x1' = x2, x2' = -beta x2 + a(t) gives x+ = Phi x + [h^2 E_2, h E_1] a_k + [h^3 E_3, h^2 E_2] s_k
+    with E_j(x) = sum_k (-x)^k/(k+j)! at x = beta_true h.  The law of sample k does not see a_k, so D is the
+    same in every cell; the observer (8) sees the load through the next measurement (w and f of z+).
+    """
+    lp, o = pwa.params, pwa.options
+    h = o.h
+    x = lp.beta_true * h
+    e1, e2, e3 = _series(x, 1), _series(x, 2), _series(x, 3)
+    dx1 = np.array([h * h * e2, h ** 3 * e3])
+    dx2 = np.array([h * e1, h * h * e2])
+    dw = dx2 if o.velocity == "exact" else dx1 / h
+    df = -lp.beta * dw
+    from ppmc_verify.sim.controllers import observer_coefficients
+
+    phi, wgt = observer_coefficients(o.observer_discretisation, lp.L, h)
+    ddh = (1.0 - phi) * (dw / h - wgt * df)
+    cols = {"x1": dx1, "x2": dx2, "w_meas": dw, "d_hat": ddh}
+    return np.array([cols.get(sname, np.zeros(2)) for sname in pwa.states])
+
+
 def states_from_run(pwa: SampledPWA, run: Any) -> np.ndarray:
     """The map's state z_k at every sample of a ``simulate`` run (shape (n+1 samples, dim)).
 
@@ -521,6 +554,6 @@ def scenario_toml(x1: float, x2: float, *, start: float = 10.0, duration: float 
             f'omega = {x2!r}\n[[load]]\nfrom = 0.0\ntorque = "0"\n')
 
 
-__all__ = ["SampledOptions", "SampledPWA", "Cell", "LoopParameters", "build_sampled_pwa", "options_for",
+__all__ = ["SampledOptions", "SampledPWA", "load_columns", "Cell", "LoopParameters", "build_sampled_pwa", "options_for",
            "loop_parameters", "law_coefficients", "state_names", "at_rest_gainset", "replay_scenario",
            "scenario_toml", "states_from_run", "options_gainset", "REGIONS", "SATURATIONS", "TREATMENT"]
