@@ -32,7 +32,11 @@ def timed(fn):
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--skip-critical", action="store_true")
+    ap.add_argument("--escape-only", action="store_true")
     args = ap.parse_args()
+    if args.escape_only:
+        escape_benchmarks()
+        return
     from ppmc_verify.checker.dispatch import check_certificate
     from ppmc_verify.lmi.discrete import synthesize_sampled
     from ppmc_verify.pipeline.sampled import critical_rate
@@ -73,6 +77,48 @@ def main() -> None:
               f"{cr.refuted_up_to}, {ev} evaluations, wall {w3:.1f} s, CPU {c3:.1f} s; a 1.05-ratio log grid over the "
               f"same range: {grid} evaluations ({grid / ev:.1f}x)")
         print(f"   spectral thresholds: {cr.spectral_threshold_hz}")
+
+    escape_benchmarks()
+
+
+def escape_benchmarks() -> None:
+    """4. divergence and envelope-violation searches (sim/escape.py); interval propagation vs exact rationals."""
+    from ppmc_verify.sim.escape import dyadic_data, load_columns_exact, propagate_boxes, search_divergence
+    from ppmc_verify.sim.escape import large_starts, search_envelope_violation
+    from ppmc_verify.sim.orbits import exact_data_of_sampled
+    from ppmc_verify.sim.sampled_pwa import build_sampled_pwa, options_for
+    from ppmc_verify.theory.gainset import default_gainset
+
+    gs = default_gainset()
+    o = options_for(gs, velocity="exact", delay=0.0)
+    P = build_sampled_pwa(gs, o)
+    data = exact_data_of_sampled(P, gs)
+    r, w, c = timed(lambda: search_envelope_violation(P, data, gs))
+    print(f"4. envelope search (paper, 1 kHz): {r.profiles} profiles, found {r.claim is not None}, closest "
+          f"{100 * r.best_ratio:.3g}% of p_inf; wall {w:.2f} s, CPU {c:.2f} s")
+    gw = gs.with_updates(**{"plant.i_max": 2.0})
+    Pw = build_sampled_pwa(gw, o)
+    dw = exact_data_of_sampled(Pw, gw)
+    rw, w, c = timed(lambda: search_envelope_violation(Pw, dw, gw))
+    print(f"   envelope search (i_max = 2 A): found {rw.claim is not None} after {len(rw.claim.cells)} samples; "
+          f"wall {w:.2f} s, CPU {c:.2f} s")
+    Dq, Dr = load_columns_exact(gw, o.to_dict())
+    dd = dyadic_data(dw)
+    cl = rw.claim
+    k = 150
+    inp = [(cl.a[i], (cl.a[i + 1] - cl.a[i]) * 1000) for i in range(k)]
+    _, wi, _ = timed(lambda: propagate_boxes(dd, [0] * dd.n, cl.cells[:k], inputs=inp, D=Dq, Dr=Dr))
+    _, wx, _ = timed(lambda: propagate_boxes(dd, [0] * dd.n, cl.cells[:k], inputs=inp, D=Dq, Dr=Dr, exact=True))
+    print(f"   propagation of {k} steps: dyadic-rounded intervals {wi * 1e3:.1f} ms vs exact rationals (no rounding) "
+          f"{wx * 1e3:.1f} ms: ratio {wx / wi:.1f}x")
+    o250 = options_for(gs, rate=250.0)
+    P2 = build_sampled_pwa(gs, o250)
+    d2 = exact_data_of_sampled(P2, gs)
+    rd, w, c = timed(lambda: search_divergence(P2, d2, large_starts(P2, 20), steps=600))
+    print(f"   divergence search (250 Hz, 20 large starts x 600 steps): {rd.diverging} growing, {rd.tried} claims, "
+          f"verified {rd.claim is not None}; wall {w:.2f} s, CPU {c:.2f} s")
+    rd1, w, c = timed(lambda: search_divergence(P, data, large_starts(P, 20), steps=600))
+    print(f"   divergence search (paper, 1 kHz): {rd1.diverging} growing; wall {w:.2f} s, CPU {c:.2f} s")
 
 
 if __name__ == "__main__":

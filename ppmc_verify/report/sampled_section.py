@@ -48,11 +48,14 @@ def orbit_figure(result: Any, name: str = "") -> tuple[str, str]:
 def _row(name: str, r: Any) -> tuple[str, ...]:
     cx = r.counterexample
     if cx is not None:
-        ev = (f"{cx['kind']}, period {cx['period']}, |e| ≤ {fmt(cx['amplitude']['e'], 3)} rad, |ω| ≤ "
-              f"{fmt(cx['amplitude']['omega'], 3)} rad/s, |i| ≤ {fmt(cx['amplitude']['current'], 3)} A; "
-              f"{'attracting' if cx['attracting'] else 'not attracting'}; "
-              f"{'inside' if cx['inside_envelope'] else 'outside' if cx['inside_envelope'] is False else 'at'} the "
-              f"envelope; replayed in simulate: {'yes' if cx['replay'].get('replayed') else 'no'}")
+        if cx["period"] is None:  # divergence / envelope violation: no period, no attractivity (sim/escape.py)
+            ev = f"{cx['kind']}: {cx['message']}; replayed in simulate: {'yes' if cx['replay'].get('replayed') else 'no'}"
+        else:
+            ev = (f"{cx['kind']}, period {cx['period']}, |e| ≤ {fmt(cx['amplitude']['e'], 3)} rad, |ω| ≤ "
+                  f"{fmt(cx['amplitude']['omega'], 3)} rad/s, |i| ≤ {fmt(cx['amplitude']['current'], 3)} A; "
+                  f"{'attracting' if cx['attracting'] else 'not attracting'}; "
+                  f"{'inside' if cx['inside_envelope'] else 'outside' if cx['inside_envelope'] is False else 'at'} the "
+                  f"envelope; replayed in simulate: {'yes' if cx['replay'].get('replayed') else 'no'}")
     elif r.roa_level is not None:
         ev = (f"certificate (exact check passed), V ≤ {fmt(r.roa_level, 3)} in the box "
               + ", ".join(f"|{k}| ≤ {fmt(v, 3)}" for k, v in (r.domain or {}).items()))
