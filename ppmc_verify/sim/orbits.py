@@ -311,6 +311,11 @@ def unstable_equilibrium(data: ExactMapData, cell: int = 0, *, k_max: int = 400)
     if any(data.A[cell][i][n] != 0 or data.r[cell][i][n] != 0 for i in range(n)) or \
             not all(row[n] > 0 for row in data.rows[cell]):
         return OrbitCheck(False, "the cell is not linear with the origin in its interior")
+    # the exact powers grow in digits with every squaring (seconds at k = 256); a float spectral radius
+    # clearly below 1 means there is nothing to prove -- a hint that skips the work, never a verdict
+    rho_float = float(max(abs(np.linalg.eigvals(np.array(A, dtype=float)))))
+    if rho_float < 1.0 - 1e-6:
+        return OrbitCheck(False, f"not attempted: the floating-point spectral radius of Phi_0 is {rho_float:.6f} < 1")
     aA = _abs(A)
     up = [[aA[i][j] + data.r[cell][i][j] for j in range(n)] for i in range(n)]
     P, Pa, Pu, k = A, aA, up, 1
