@@ -114,10 +114,10 @@ def escape_benchmarks() -> None:
     o250 = options_for(gs, rate=250.0)
     P2 = build_sampled_pwa(gs, o250)
     d2 = exact_data_of_sampled(P2, gs)
-    rd, w, c = timed(lambda: search_divergence(P2, d2, large_starts(P2, 20), steps=600))
+    rd, w, c = timed(lambda: search_divergence(P2, d2, large_starts(P2, 20), steps=600, covering=True))
     print(f"   divergence search (250 Hz, 20 large starts x 600 steps): {rd.diverging} growing, {rd.tried} claims, "
-          f"verified {rd.claim is not None}; wall {w:.2f} s, CPU {c:.2f} s")
-    rd1, w, c = timed(lambda: search_divergence(P, data, large_starts(P, 20), steps=600))
+          f"verified {rd.claim is not None} (entry step {len(rd.claim.transient) if rd.claim else '-'}); wall {w:.2f} s, CPU {c:.2f} s")
+    rd1, w, c = timed(lambda: search_divergence(P, data, large_starts(P, 20), steps=600, covering=True))
     print(f"   divergence search (paper, 1 kHz): {rd1.diverging} growing; wall {w:.2f} s, CPU {c:.2f} s")
 
 

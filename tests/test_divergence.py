@@ -128,3 +128,48 @@ def test_growth_bound_is_honest(steps):
     for k in range(1, 40):
         z = [z[0] + z[1], z[1] / 2 + 1]
         assert z[0] >= chk.g_entry + (k - chk.entry_index) * DRIFT.delta
+
+
+@pytest.fixture(scope="module")
+def pmsm_250():
+    from ppmc_verify.sim.orbits import exact_data_of_sampled
+    from ppmc_verify.sim.sampled_pwa import build_sampled_pwa, options_for
+    from ppmc_verify.theory.gainset import default_gainset
+
+    g = default_gainset()
+    o = options_for(g, rate=250.0)  # Euler observer: phi = 1 - L h = 1 - 1200/250 = -3.8, |phi| > 1
+    pwa = build_sampled_pwa(g, o)
+    return g, pwa, exact_data_of_sampled(pwa, g)
+
+
+def test_pmsm_divergence_at_250_hz_is_proved_and_replayed(pmsm_250):
+    from ppmc_verify.sim.escape import divergence_counterexample
+
+    g, pwa, data = pmsm_250
+    cx, srch = divergence_counterexample(g, pwa, data)
+    assert cx is not None, srch.message
+    assert cx["kind"] == "divergence" and cx["period"] is None and cx["verified"]
+    # independent reference: the Euler observer alone multiplies d_hat by 1 - L h = -3.8 each sample, so the
+    # growing quantity is d_hat with alternating sign, and the current alternates between the two saturations
+    assert cx["growth"]["coordinate"] == "d_hat"
+    assert {c.split("/")[1] for c in cx["cells"]} == {"sat+", "sat-"}
+    assert cx["replay"]["replayed"], cx["replay"]["note"]
+    cl = srch.claim
+    from ppmc_verify.sim.escape import dyadic_data
+
+    dd = dyadic_data(data)
+    # false variants of the true claim are rejected: a growth rate 100x too large, g with the wrong sign
+    assert not verify_divergence(dd, replace(cl, delta=cl.delta * 100), covering=True).ok
+    flipped = tuple(replace(p, g=tuple(-x for x in p.g)) for p in cl.cycle)
+    assert not verify_divergence(dd, replace(cl, cycle=flipped), covering=True).ok
+    assert verify_divergence(dd, cl, covering=True).ok
+
+
+def test_covering_mode_excludes_the_other_cells():
+    d = _drift().exact_data()  # the two closed cells x1 >= 0, x1 <= 0 cover the plane
+    slab = ((F(0), F(1), -H), (F(0), F(-1), F(3)))
+    no_x1 = replace(DRIFT, cycle=(replace(DRIFT_PHASE, rows=slab),))
+    chk = verify_divergence(d, no_x1, covering=True)
+    assert not chk.ok and "meets cell left" in chk.message
+    away = replace(DRIFT, cycle=(replace(DRIFT_PHASE, rows=slab + ((F(1), F(0), -F(1, 10)),)),))
+    assert verify_divergence(d, away, covering=True).ok

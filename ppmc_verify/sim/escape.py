@@ -30,6 +30,8 @@ Both are "for all z in a polyhedron, a linear function is positive": the error t
 ``sum_j (|s|^T r)_j |zbar_j|`` is bounded by linear upper bounds ``|z_j| < U_j . zbar`` on S_i stated
 in the claim and proved first; then ``{z in S_i : L(z) <= 0}`` is shown infeasible with the exact
 rational simplex (:func:`ppmc_verify.checker.lp.feasible`, whose Farkas vector is re-verified).
+With ``covering`` (the cells cover the space, as the sampled map's do) S_i need not lie in one cell:
+it is proved disjoint from every cell whose enclosure differs from c_i's.
 By induction z_{N + kp + i} in S_i and g(z_{N+m}) >= g_0(z_N) + m delta -> infinity; a linear
 function is bounded on bounded sets, so ||z_k|| -> infinity: the sampled loop diverges from z_0.
 (This is a discrete Lyapunov-type *instability* argument -- Chetaev's idea with a linear
@@ -162,8 +164,13 @@ class DivergenceCheck:
     min_slack: Fraction | None = None
 
 
-def _phase_rows(data: ExactMapData, ph: Phase) -> list[tuple[Fraction, ...]]:
-    return [tuple(r) for r in data.rows[ph.cell]] + [tuple(r) for r in ph.rows]
+def _phase_rows(data: ExactMapData, ph: Phase, covering: bool = False) -> list[tuple[Fraction, ...]]:
+    own = [] if covering else [tuple(r) for r in data.rows[ph.cell]]
+    return own + [tuple(r) for r in ph.rows]
+
+
+def _same_map(data: ExactMapData, c: int, d: int) -> bool:
+    return data.A[c] == data.A[d] and data.r[c] == data.r[d]
 
 
 def _error_bound(data: ExactMapData, c: int, s: Sequence[Fraction], bounds: dict[int, tuple[Fraction, ...]],
@@ -182,8 +189,15 @@ def _error_bound(data: ExactMapData, c: int, s: Sequence[Fraction], bounds: dict
     return out, ""
 
 
-def verify_divergence(data: ExactMapData, claim: DivergenceClaim) -> DivergenceCheck:
-    """Check a divergence claim exactly (module docstring, "Divergence"); every failure says which hypothesis."""
+def verify_divergence(data: ExactMapData, claim: DivergenceClaim, *, covering: bool = False) -> DivergenceCheck:
+    """Check a divergence claim exactly (module docstring, "Divergence"); every failure says which hypothesis.
+
+    ``covering``: the caller asserts that the closed cells cover the state space (true for the sampled
+    map: the law's decision tree x the saturation branch).  Then S_i need not lie in one cell: it is
+    proved disjoint from every cell whose enclosure (A, r) differs from that of c_i (exact LP each), so
+    every z in S_i is mapped by a matrix within that enclosure -- e.g. a saturated phase may cross the
+    region faces (Omega0/1/2 sat+ are one affine map).  Without it S_i lies in cell c_i by construction.
+    """
     n = data.n
     if not claim.delta > 0:
         return DivergenceCheck(False, f"delta = {claim.delta}: the growth per step must be > 0")
@@ -201,7 +215,7 @@ def verify_divergence(data: ExactMapData, claim: DivergenceClaim) -> DivergenceC
             if not s > 0:
                 return DivergenceCheck(False, f"step {k} of the trajectory is not strictly inside its cell "
                                        f"{data.names[c]} (row value {float(s):.3g})")
-    for row in _phase_rows(data, claim.cycle[0]):
+    for row in _phase_rows(data, claim.cycle[0], covering):
         s = box_slack(row, boxes[N])
         if not s > 0:
             return DivergenceCheck(False, f"z_{N} is not strictly inside S_0 (cell {data.names[claim.cycle[0].cell]}; "
@@ -209,7 +223,12 @@ def verify_divergence(data: ExactMapData, claim: DivergenceClaim) -> DivergenceC
     p = len(claim.cycle)
     for i, ph in enumerate(claim.cycle):
         nxt = claim.cycle[(i + 1) % p]
-        S = _phase_rows(data, ph)
+        S = _phase_rows(data, ph, covering)
+        if covering:
+            for c in range(len(data.A)):
+                if not _same_map(data, c, ph.cell) and not _infeasible(S + [tuple(r) for r in data.rows[c]], n):
+                    return DivergenceCheck(False, f"phase {i}: S_{i} meets cell {data.names[c]}, whose map differs "
+                                           f"from that of {data.names[ph.cell]}")
         bounds = {j: tuple(U) for j, U in ph.abs_bounds}
         for j, U in bounds.items():
             if len(U) != n + 1 or not 0 <= j < n:
@@ -220,7 +239,7 @@ def verify_divergence(data: ExactMapData, claim: DivergenceClaim) -> DivergenceC
                 if not _infeasible(S + [tuple(sgn * a - u for a, u in zip(e, U))], n):
                     return DivergenceCheck(False, f"phase {i}: the stated bound on |z_{j}| does not hold on S_{i}")
         A = data.A[ph.cell]
-        for t, s in enumerate(_phase_rows(data, nxt)):
+        for t, s in enumerate(_phase_rows(data, nxt, covering)):
             err, why = _error_bound(data, ph.cell, s, bounds, f"phase {i}")
             if err is None:
                 return DivergenceCheck(False, why)
@@ -305,7 +324,7 @@ def _functionals(data: ExactMapData, cells: Sequence[int], j: int) -> list[list[
             for P in Phis[i:]:
                 T = P @ T
             li = l0 @ T
-            if np.max(np.abs(li)) > 0:
+            if np.count_nonzero(np.abs(li) > 1e-12 * np.max(np.abs(li))) > 1:  # a unit vector is a raw coordinate
                 out[i].append(li / np.max(np.abs(li)))
     return out
 
@@ -337,32 +356,53 @@ def _claims_for(Z: np.ndarray, C: np.ndarray, data: ExactMapData, j: int) -> lis
         M = 0.5 * float(np.min(y[N:K]))
         if not M > 0:
             return out
-        delta = 0.5 * float(np.min(inc))
-        phases = []
+        delta = 0.25 * float(np.min(inc))
+        # pass 1: per phase and functional, the centre m0, the tie rho to y and the residual
+        stats: list[list[tuple[float, float, float] | None]] = []
         for i in range(p):
             ks = [k for k in range(N, K) if phase_of(k) == i]
             yk = y[ks]
+            ys = float(np.max(np.abs(yk)))  # y spans many decades: fit against y / max y
+            row_stats: list[tuple[float, float, float] | None] = []
+            for fa in funcs[i]:
+                raw = np.count_nonzero(fa) == 1
+                za = Z[ks] @ np.array([float(_q(x, 12)) for x in fa])
+                X = np.column_stack([np.ones(len(ks)), yk / ys])
+                coef = np.linalg.lstsq(X, za, rcond=None)[0] if len(ks) >= 2 else np.array([za[0], 0.0])
+                m0, rho = float(coef[0]), float(coef[1]) / ys
+                res = float(np.max(np.abs(za - m0 - rho * yk)))
+                if not cone:  # a slab: the coordinate is bounded, not tied to y
+                    if not raw and abs(rho) * float(np.ptp(yk)) > 0.1 * (abs(m0) + res + 1e-12):
+                        row_stats.append(None)  # a direction that grows with y: no slab along it
+                        continue
+                    m0, rho = 0.5 * float(np.max(za) + np.min(za)), 0.0
+                    res = 0.5 * float(np.ptp(za))
+                row_stats.append((m0, rho, res))
+            stats.append(row_stats)
+        # one width per functional for all phases (a phase's slab must fit into the next one's)
+        nf = len(funcs[0])
+        width = []
+        for f_ in range(nf):
+            got = [st[f_] for st in stats if st[f_] is not None]
+            width.append(theta * max((2.0 * r_ + 1e-7 * (1.0 + abs(m_))) for m_, _, r_ in got) if got else None)
+        phases = []
+        for i in range(p):
             rows, bounds = [], []
             g = tuple(Q(sig[i]) if a == j else Q(0) for a in range(n))
             ej = [Q(0)] * (n + 1)
             ej[j] = Q(sig[i])
             rows.append(tuple(ej[:n]) + (-_q(M, 6),))  # sig z_j >= M
             bounds.append((j, tuple(ej[:n]) + (_q(1e-9 * M + 1e-12, 3),)))
-            for fa in funcs[i]:
+            for f_, fa in enumerate(funcs[i]):
+                if stats[i][f_] is None or width[f_] is None:
+                    continue
+                m0, rho, _ = stats[i][f_]
                 raw = int(np.argmax(np.abs(fa))) if np.count_nonzero(fa) == 1 else None
                 fq = [_q(x, 12) for x in fa]
-                za = Z[ks] @ np.array([float(x) for x in fq])
-                X = np.column_stack([np.ones(len(ks)), yk])
-                coef = np.linalg.lstsq(X, za, rcond=None)[0] if len(ks) >= 2 else np.array([za[0], 0.0])
-                m0, rho = float(coef[0]), float(coef[1])
-                if raw is None and not cone and abs(rho) * float(np.ptp(yk)) > 0.1 * (abs(m0) + res + 1e-12):
-                    continue  # a direction that grows with y: no slab along it
-                if not cone:  # a slab: the coordinate is bounded, not tied to y
-                    m0, rho = 0.5 * float(np.max(za) + np.min(za)), 0.0
-                res = float(np.max(np.abs(za - m0 - rho * yk)))
-                w = theta * (2.0 * res + 1e-7 * (1.0 + abs(m0)))
-                kap = theta * (0.01 * abs(rho) + (res + abs(m0) + 1e-9) / M) if cone \
-                    else 0.0  # slab (bounded coordinate) or cone (growing with y)
+                # raw coordinates get 20x wider slabs than the eigen-directions: where the eigen-rows bound them
+                # the raw rows are then implied (so invariant) and only serve the |z_j| bounds
+                w = width[f_] * (20.0 if raw is not None and len(funcs[i]) > n - 1 else 1.0)
+                kap = theta * (0.01 * abs(rho) + 1e-3 * w / M) if cone else 0.0
                 # |z_a - m0 - rho y| <= w + kap y, y = sig z_j
                 base = list(fq) + [Q(0)]
                 qm, qr, qw, qk = _q(m0), _q(rho), _q(w, 4), _q(kap, 4)
@@ -414,7 +454,7 @@ def _float_iterate(pwa: Any, data: ExactMapData, Z0: np.ndarray, steps: int, cap
 
 
 def search_divergence(pwa: Any, data: ExactMapData, starts: np.ndarray, *, steps: int = 600,
-                      max_candidates: int = 3, growth: float = 50.0) -> DivergenceSearch:
+                      max_candidates: int = 3, growth: float = 50.0, covering: bool = False) -> DivergenceSearch:
     """Find and verify a divergence claim (module docstring) from the float trajectories of ``starts``.
 
     ``pwa``: a SampledPWA or TextbookMap (``iterate_batch``).  A trajectory is a candidate when its
@@ -447,7 +487,7 @@ def search_divergence(pwa: Any, data: ExactMapData, starts: np.ndarray, *, steps
         for j in np.argsort(-last):
             for claim in _claims_for(Zi, Ci, ddata, int(j)):
                 tried += 1
-                chk = verify_divergence(ddata, claim)
+                chk = verify_divergence(ddata, claim, covering=covering)
                 if chk.ok:
                     return DivergenceSearch(claim=claim, check=chk, starts=len(starts), steps=steps,
                                             diverging=len(sizes), tried=tried, seconds=time.perf_counter() - t0,
@@ -821,9 +861,10 @@ def large_starts(pwa: Any, count: int = 20, seed: int = 1) -> np.ndarray:
 
 
 def divergence_counterexample(gainset: Any, pwa: Any, data: ExactMapData, *, starts: int = 20, steps: int = 600,
-                              replay_steps: int = 200) -> tuple[dict[str, Any] | None, DivergenceSearch]:
+                              replay_steps: int = 50) -> tuple[dict[str, Any] | None, DivergenceSearch]:
     """Search, verify and replay a divergence; the ``sampled.counterexample`` dict (or None) and the search."""
-    srch = search_divergence(pwa, data, large_starts(pwa, starts), steps=steps)
+    # the sampled map's closed cells cover the state space (decision tree x saturation branch)
+    srch = search_divergence(pwa, data, large_starts(pwa, starts), steps=steps, covering=True)
     if srch.claim is None:
         return None, srch
     from ppmc_verify.sim.sampled_pwa import options_gainset, replay_scenario, states_from_run
