@@ -8,6 +8,7 @@ witness; hand-written bounds of Assumption 1 for the refusals.
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 from fractions import Fraction as F
 
 import numpy as np
@@ -124,3 +125,33 @@ def test_analyse_sampled_reports_the_envelope_violation(weak):
     assert cx["kind"] == "envelope violation" and cx["period"] is None and cx["verified"]
     assert cx["inside_envelope"] is False and cx["replay"]["replayed"]
     assert "Assumption 1" in r.message and r.to_dict()["envelope_search"]["found"]
+
+
+def test_cli_writes_a_replay_scenario_that_parses(weak, tmp_path):
+    import json
+
+    from typer.testing import CliRunner
+
+    from ppmc_verify.cli import app
+    from ppmc_verify.sim.scenarios import loads_scenario
+
+    src = (Path(__file__).resolve().parents[1] / "ppmc_verify" / "data" / "paper-pmsm.toml").read_text()
+    gfile = tmp_path / "weak.toml"
+    gfile.write_text(src.replace("i_max = 10.0", "i_max = 2.0"))
+    out = tmp_path / "cert.json"
+    res = CliRunner().invoke(app, ["certify", "--sampled", str(gfile), "--velocity", "exact", "--delay", "0", "-o",
+                                   str(out), "--json"], catch_exceptions=False)
+    assert res.exit_code == 1, res.output
+    doc = json.loads(res.output)
+    cx = doc["sampled"]["counterexample"]
+    assert cx["kind"] == "envelope violation" and cx["period"] is None
+    scn_files = [f for f in doc["files"] if f.endswith(".toml")]
+    assert scn_files
+    text = Path(scn_files[0]).read_text()
+    scn = loads_scenario(text)
+    # the file's load is the witness: T_L = -J_true a at the knots
+    g = weak[0]
+    J_true = (1.0 + g.plant.inertia_error) * g.plant.J
+    a = cx["disturbance"]["knots"]
+    t = scn.start_time + np.arange(len(a)) / 1000.0
+    np.testing.assert_allclose(scn.load(t[1:-1]), -J_true * np.array(a[1:-1]), rtol=1e-9, atol=1e-12)

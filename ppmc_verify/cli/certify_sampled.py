@@ -42,7 +42,7 @@ def run_sampled(gs: Any, *, output: Path | None, rate: float | None, velocity: s
     cx = res.counterexample
     if cx is not None and cx.get("replay", {}).get("scenario_toml"):
         changes = cx["replay"]["gainset_changes"]
-        head = ("# replay of a verified periodic orbit of the sampled loop (ppmc-verify certify --sampled)\n"
+        head = (f"# replay of a verified {cx['kind']} of the sampled loop (ppmc-verify certify --sampled)\n"
                 "# run it with the gain set changed by: " + ", ".join(f"{k} = {v!r}" for k, v in changes.items()) + "\n")
         written.append(str(atomic_write(scn_path, head + cx["replay"]["scenario_toml"], force=force)))
     if json_output:
@@ -56,7 +56,8 @@ def run_sampled(gs: Any, *, output: Path | None, rate: float | None, velocity: s
         rows.append(["region of attraction", f"V <= {res.roa_level:.4g} inside the box "
                      + ", ".join(f"|{k}| <= {v:.4g}" for k, v in (res.domain or {}).items())])
     if cx is not None:
-        rows.append(["counterexample", f"{cx['kind']}, period {cx['period']}: {' -> '.join(cx['cells'])}"])
+        per = "" if cx["period"] is None else f", period {cx['period']}"
+        rows.append(["counterexample", f"{cx['kind']}{per}: {' -> '.join(cx['cells'])}"])
         rows.append(["replay in simulate", "reproduced" if cx["replay"].get("replayed") else
                      str(cx["replay"].get("reason", "not reproduced"))])
     for m in res.mode_radii:

@@ -786,6 +786,17 @@ def load_scenario_of(claim: EnvelopeClaim, *, rate: float, J_true: float, start:
     return scn, toml
 
 
+def _gainset_changes(o: Any) -> dict[str, Any]:
+    """The gain-set changes under which ``simulate`` runs the map's loop (as :func:`options_gainset` makes them)."""
+    out = {"reference.amplitude": 0.0, "controller.sample_rate": o.rate, "implementation.velocity": o.velocity,
+           "implementation.delay_samples": o.delay_samples, "implementation.observer_current": o.observer_current,
+           "implementation.current_bound_in_qp": o.current_bound_in_qp,
+           "implementation.observer_discretisation": o.observer_discretisation}
+    if not o.inertia_mismatch:
+        out["plant.inertia_error"] = 0.0
+    return out
+
+
 def replay_envelope(gainset: Any, pwa: Any, claim: EnvelopeClaim) -> dict[str, Any]:
     """Replay the witness in ``simulate``: the load profile as a scenario; the simulator's e must leave the envelope."""
     from ppmc_verify.sim.sampled_pwa import options_gainset
@@ -806,7 +817,7 @@ def replay_envelope(gainset: Any, pwa: Any, claim: EnvelopeClaim) -> dict[str, A
             "max_abs_e": float(np.nanmax(np.abs(e))), "max_abs_current": float(np.nanmax(np.abs(run.u_applied))),
             "note": (f"the simulator's e leaves the envelope at sample {first} (the map: sample {N})" if first is not None
                      else "the simulator's e stays inside the envelope"),
-            "scenario_toml": toml, "load_segments": len(scn.load.starts)}
+            "scenario_toml": toml, "load_segments": len(scn.load.starts), "gainset_changes": _gainset_changes(o)}
 
 
 def envelope_counterexample(gainset: Any, pwa: Any, data: ExactMapData, **kw: Any) -> tuple[dict[str, Any] | None,
@@ -867,7 +878,7 @@ def divergence_counterexample(gainset: Any, pwa: Any, data: ExactMapData, *, sta
     srch = search_divergence(pwa, data, large_starts(pwa, starts), steps=steps, covering=True)
     if srch.claim is None:
         return None, srch
-    from ppmc_verify.sim.sampled_pwa import options_gainset, replay_scenario, states_from_run
+    from ppmc_verify.sim.sampled_pwa import options_gainset, replay_scenario, scenario_toml, states_from_run
     from ppmc_verify.sim.simulate import simulate
 
     cl, chk = srch.claim, srch.check
@@ -885,7 +896,9 @@ def divergence_counterexample(gainset: Any, pwa: Any, data: ExactMapData, *, sta
         ok = bool(np.isfinite(gK) and gK >= bound * (1 - 1e-6) - 1e-9 * abs(bound))
         rp = {"replayed": ok, "samples": K, "g_at_sample": gK, "g_lower_bound": bound,
               "max_abs_e": float(np.nanmax(np.abs(run.e[:K + 1]))), "max_abs_omega": float(np.nanmax(np.abs(run.e_dot[:K + 1]))),
-              "note": f"in the simulator g(z_{K}) = {gK:.4g} >= g(z_{N}) + {replay_steps} delta = {bound:.4g}"}
+              "note": f"in the simulator g(z_{K}) = {gK:.4g} >= g(z_{N}) + {replay_steps} delta = {bound:.4g}",
+              "scenario_toml": scenario_toml(z0[0], z0[1], duration=(K + 1) / o.rate),
+              "gainset_changes": _gainset_changes(o)}
     except Exception as exc:  # an overflowing run is no replay (stated, not hidden)
         rp = {"replayed": False, "note": f"the simulator run failed: {type(exc).__name__}"}
     zN = [float(x) for x in propagate_boxes(data, cl.start, cl.transient)[-1][0]]
