@@ -106,12 +106,19 @@ def test_violation_found_verified_and_replayed(weak):
 
 
 def test_paper_configuration_reports_its_closest_approach():
+    """No violation at the paper's 1 kHz; the closest approach matches the continuous-time estimate.
+
+    Reference (by hand, continuous time, nominal inertia): under the steepest ramp d' = delta1 the observer
+    (8) lags by e_d = delta1 / L = 10 rad/s^2 and the baseline loop e'' + k2 e' + k1 e = -e_d settles at
+    |e| = delta1 / (L k1) = 12000 / (1200 * 1600) = 6.25e-3 rad, 6.25 % of p_inf.
+    """
     g = default_gainset()
-    o = options_for(g, velocity="exact", delay=0.0)
+    o = options_for(g, velocity="exact", delay=0.0, inertia_mismatch=False)
     pwa = build_sampled_pwa(g, o)
     srch = search_envelope_violation(pwa, exact_data_of_sampled(pwa, g), g)
     assert srch.claim is None
     assert 0.0 < srch.best_ratio < 1.0 and "closest approach" in srch.message
+    assert srch.best_e == pytest.approx(12000 / (1200 * 1600), rel=0.05)
 
 
 def test_analyse_sampled_reports_the_envelope_violation(weak):
