@@ -121,20 +121,8 @@ def test_paper_configuration_reports_its_closest_approach():
     assert srch.best_e == pytest.approx(12000 / (1200 * 1600), rel=0.05)
 
 
-def test_analyse_sampled_reports_the_envelope_violation(weak):
-    from ppmc_verify.pipeline.sampled import analyse_sampled
-    from ppmc_verify.status import Status
-
-    g, o, *_ = weak
-    r = analyse_sampled(g, o, starts=20, steps=600)
-    assert r.status is Status.FAILS, r.message
-    cx = r.to_dict()["counterexample"]
-    assert cx["kind"] == "envelope violation" and cx["period"] is None and cx["verified"]
-    assert cx["inside_envelope"] is False and cx["replay"]["replayed"]
-    assert "Assumption 1" in r.message and r.to_dict()["envelope_search"]["found"]
-
-
-def test_cli_writes_a_replay_scenario_that_parses(weak, tmp_path):
+def test_certify_sampled_fails_with_the_violation_and_writes_its_scenario(weak, tmp_path):
+    """analyse_sampled through the CLI: verdict, JSON keys, message, and a replay scenario file that parses."""
     import json
 
     from typer.testing import CliRunner
@@ -151,7 +139,10 @@ def test_cli_writes_a_replay_scenario_that_parses(weak, tmp_path):
     assert res.exit_code == 1, res.output
     doc = json.loads(res.output)
     cx = doc["sampled"]["counterexample"]
-    assert cx["kind"] == "envelope violation" and cx["period"] is None
+    assert cx["kind"] == "envelope violation" and cx["period"] is None and cx["verified"]
+    assert cx["inside_envelope"] is False and cx["replay"]["replayed"]
+    assert doc["sampled"]["verdict"] == "fails" and "Assumption 1" in doc["sampled"]["message"]
+    assert doc["sampled"]["envelope_search"]["found"]
     scn_files = [f for f in doc["files"] if f.endswith(".toml")]
     assert scn_files
     text = Path(scn_files[0]).read_text()
