@@ -461,8 +461,6 @@ def search_divergence(pwa: Any, data: ExactMapData, starts: np.ndarray, *, steps
     largest coordinate grows by ``growth`` (or overflows); claims follow each coordinate that grows
     monotonically on the periodic cell tail.  Only :func:`verify_divergence` decides.
     """
-    from ppmc_verify.sim.escape import dyadic_data as _dy
-
     t0 = time.perf_counter()
     starts = np.asarray(starts, dtype=float)
     if len(starts) == 0:
@@ -476,7 +474,7 @@ def search_divergence(pwa: Any, data: ExactMapData, starts: np.ndarray, *, steps
         big = float(np.max(np.abs(Z[i, K])))
         if K >= 8 and big > growth * (1.0 + float(np.max(np.abs(Z[i, 0])))):
             sizes.append((K, i))
-    ddata = _dy(data)
+    ddata = dyadic_data(data)
     tried = 0
     rejected: list[str] = []
     # shortest blow-ups first: the transient to verify is shortest there
