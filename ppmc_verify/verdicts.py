@@ -49,7 +49,7 @@ if TYPE_CHECKING:  # pragma: no cover - typing only; the verdicts load no stage
     from ppmc_verify.lmi import SynthesisResult
     from ppmc_verify.sim.sampled import SampledDataResult
     from ppmc_verify.sim.simulate import SimulationResult
-    from ppmc_verify.sim.validate import ValidationResult
+    from ppmc_verify.sim.validate import SampledValidation, ValidationResult
     from ppmc_verify.theory.conditions import ConditionResult, ConditionsReport
 
 # --------------------------------------------------------------------------- vocabulary
@@ -353,14 +353,28 @@ def theorem2(cond: "ConditionsReport | Missing | None", cert29: Verdict) -> Verd
                    evidence=_margin_text(worst), parts=parts)
 
 
+def validation_rule(statuses: Sequence[Status]) -> Status:
+    """The validation part of the Simulation claim (issue 12): each loop judged by its own certificate.
+
+    Fails if any part fails (a replayable run), holds only if every part holds, else not established."""
+    if any(st is Status.FAILS for st in statuses):
+        return Status.FAILS
+    if statuses and all(st is Status.HOLDS for st in statuses):
+        return Status.HOLDS
+    return Status.NOT_ESTABLISHED
+
+
 def simulation(ppmc_runs: "Mapping[str, CaseRun] | Missing | None",
-               validation: "ValidationResult | Missing | None" = None) -> Verdict:
+               validation: "ValidationResult | Missing | None" = None,
+               sampled_validation: "SampledValidation | Missing | None" = None) -> Verdict:
     """Simulation: the PPMC in each case never diverges, enters the envelope and never leaves it after entry.
 
-    ``validation`` is the certificate validation by simulation: ``None`` when it was not asked
-    for (no certificate, or skipped) -- then it does not enter the verdict; a :class:`Missing`
-    when it was asked for but did not produce a result -- then the verdict is not established;
-    a result -- then it must hold too.
+    The validation part (issue 12) judges each loop by its own certificate: ``validation`` the
+    continuous-time certificate (LMIs (29)) on continuous-loop runs, ``sampled_validation`` the
+    discrete-time certificate of the gain set's own options on sampled-loop runs.  Each is ``None``
+    when it was not asked for (no certificate, or skipped) -- then it does not enter the verdict; a
+    :class:`Missing` when it was asked for but did not produce a result -- then the verdict is not
+    established; a result -- then it must hold too (:func:`validation_rule`).
     """
     from ppmc_verify.sim.simulate import envelope_clearance
 
@@ -400,13 +414,19 @@ def simulation(ppmc_runs: "Mapping[str, CaseRun] | Missing | None",
                              evidence=f"min envelope clearance {fmt(c, 4)} rad"))
     evidence = f"min envelope clearance {fmt(worst[0], 4)} rad (Case {worst[1]})" if worst else ""
     a_note = f" Assumption 1 (|d| ≤ δ0, |ḋ| ≤ δ1) was exceeded in Case(s) {', '.join(assumption)}." if assumption else ""
+    vals: list[tuple[Status, str]] = []
+    for label, v in (("continuous loop, continuous-time certificate", validation),
+                     ("sampled loop, discrete-time certificate", sampled_validation)):
+        if isinstance(v, Missing):
+            vals.append((Status.NOT_ESTABLISHED, f"{label}: not available ({v.reason})"))
+        elif v is not None:
+            vals.append((v.status, f"{label}: {v.message}"))
     val: tuple[Status, str] | None = None
-    if isinstance(validation, Missing):
-        val = (Status.NOT_ESTABLISHED, f"not available ({validation.reason})")
-    elif validation is not None:
-        val = (validation.status, str(validation.message))
-    if val is not None:
-        parts.append(Verdict(claim="certificate validation by simulation", status=val[0], reason=val[1]))
+    if vals:
+        val = (validation_rule([st for st, _ in vals]), "; ".join(f"{m} [{st.value}]" for st, m in vals))
+        for st, m in vals:
+            parts.append(Verdict(claim="validation by simulation, " + m.split(":", 1)[0], status=st,
+                                 reason=m.split(":", 1)[1].strip()))
     ptuple = tuple(parts)
     if problems:
         return Verdict(claim="Simulation", status=Status.FAILS, reason="PPMC: " + "; ".join(problems) + "." + a_note,
@@ -478,6 +498,7 @@ def evaluate(
     validation: "ValidationResult | Missing | None" = None,
     sampled: "SampledDataResult | Missing | None" = None,
     sampled_verdicts: Any = None,
+    sampled_validation: "SampledValidation | Missing | None" = None,
 ) -> Verdicts:
     """All five verdicts from typed stage results (``None`` or :class:`Missing` for a stage that did not run).
 
@@ -494,7 +515,9 @@ def evaluate(
     ppmc_runs
         Case -> the PPMC :class:`~ppmc_verify.sim.simulate.SimulationResult` (or a Missing).
     validation
-        The certificate validation by simulation (see :func:`simulation`).
+        The continuous-time certificate's validation on continuous-loop runs (see :func:`simulation`).
+    sampled_validation
+        The discrete-time certificate's validation on sampled-loop runs (see :func:`simulation`).
     sampled
         :func:`ppmc_verify.sim.sampled.sampled_data_analysis` of the gain set (per-mode radii, information).
     sampled_verdicts
@@ -510,7 +533,7 @@ def evaluate(
         theorem1(conditions),
         theorem2(conditions, cert29),
         cert,
-        simulation(ppmc_runs, validation),
+        simulation(ppmc_runs, validation, sampled_validation),
         sampled_data(sampled, sampled_verdicts),
     ))
 
@@ -567,6 +590,7 @@ __all__ = [
     "lmi_rows",
     "sampled_data",
     "simulation",
+    "validation_rule",
     "theorem1",
     "theorem2",
 ]

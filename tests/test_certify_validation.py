@@ -15,6 +15,9 @@ def _run(*args: str, cwd: Path) -> subprocess.CompletedProcess:
                           timeout=600, cwd=cwd)
 
 
+pytestmark = pytest.mark.slow  # certify and check-cert --simulate each run the 21 continuous-time validation runs
+
+
 @pytest.fixture(scope="module")
 def certified(tmp_path_factory) -> Path:
     d = tmp_path_factory.mktemp("cert")
@@ -27,9 +30,15 @@ def test_certificate_carries_validation_block(certified: Path) -> None:
     data = json.loads(certified.read_text())
     block = data["validation"]
     assert block["n_runs"] == len(block["runs"]) > 0
-    # certify validates on the sampled loop: a disagreement there is the gap between the DSP loop and the
-    # certified continuous loop -- "not established", never "fails" (that needs a continuous-loop witness)
-    assert block["status"] == ("not established" if block["n_disagreements"] else "holds")
+    # certify validates on the loop the certificate certifies, the continuous-time loop (27): there a
+    # disagreement is a replayable counterexample ("fails"); "holds" needs the minimum judged fraction
+    assert block["loop"] == "continuous"
+    if block["n_disagreements"]:
+        assert block["status"] == "fails"
+    else:
+        assert block["status"] == ("holds" if block["judged_fraction"] >= block["min_judged_fraction"]
+                                   else "not established")
+    assert block["judged"] + block["samples_outside_hypotheses"] > 0
     # every run is reported with its verdicts; disagreements are counted, not hidden
     assert block["n_disagreements"] == sum(
         "disagrees" in (r.get("theorem1"), r.get("certificate")) for r in block["runs"]

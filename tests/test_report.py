@@ -151,10 +151,11 @@ def test_html_verdicts_equal_model(report, html: str) -> None:
 # The paper's configuration (Section IV), pinned: these are findings, each backed below by a
 # witness or proof taken from the stage results themselves, not by the verdict rules.
 PAPER_VERDICTS = {"Theorem 1": Status.HOLDS, "Theorem 2": Status.FAILS, "Certificate": Status.HOLDS,
-                  "Simulation": Status.NOT_ESTABLISHED, "Sampled data": Status.HOLDS}
-# Simulation: the PPMC keeps the envelope in Cases I-III, but in the certificate validation by simulation the
-# sampled loop (Euler observer, Case II) has V increase outside the continuous certificate's ultimate-bound set:
-# two models compared, the gap measured -- "not established", no counterexample to the continuous certificate.
+                  "Simulation": Status.HOLDS, "Sampled data": Status.HOLDS}
+# Simulation (issue 12): the PPMC keeps the envelope in Cases I-III, and each loop is validated by its own certificate:
+# the continuous certificate on continuous-loop runs and the own options' discrete certificate on sampled-loop runs,
+# every sample judged or counted outside the hypotheses, judged fraction above the minimum.  (Formerly "not
+# established": sampled runs were judged against the continuous certificate -- the model gap, now information.)
 
 
 def test_paper_verdicts_pinned_and_backed_by_stage_results(report) -> None:
@@ -187,10 +188,18 @@ def test_paper_verdicts_pinned_and_backed_by_stage_results(report) -> None:
         inside = (r.e >= -r.p1) & (r.e <= r.p2)
         first = int(np.argmax(inside))
         assert inside[first] and inside[first:].all(), case
-    # ... and the validation by simulation has a sampled run whose V increases outside the continuous certificate's
-    # bound set (the measured gap between the DSP loop and the certified loop, replayable from the run's name)
-    bad = [r for r in run.validation.runs if r.certificate == "disagrees"]
-    assert bad and all(r.V_increases > 0 for r in bad)
+    # ... the validation by simulation judged the continuous loop by the continuous certificate and the sampled loop
+    # by its own discrete certificate: every run accounted for sample by sample, enough of them judged, none against
+    from ppmc_verify.sim.validate import MIN_JUDGED_FRACTION
+
+    cv, sv = run.validation, run.sampled_validation
+    assert cv.continuous and all(r.continuous for r in cv.runs)
+    assert all(r.judged + r.outside_hypotheses + r.below_level == r.samples for r in cv.runs)
+    assert cv.judged / (cv.judged + cv.outside_hypotheses) >= MIN_JUDGED_FRACTION
+    assert not any(r.V_increases or r.V_negative for r in cv.runs)
+    assert sv.judged_fraction >= MIN_JUDGED_FRACTION and all(r.converged and r.V_increases == 0 for r in sv.runs)
+    # the sampled runs judged by the continuous certificate: V does increase (the model gap, information only)
+    assert sum(r.V_increases for r in run.model_gap.runs) > 0
     # Sampled data holds: the discrete-time certificate of the DSP loop (the gain set's own options) passes the
     # solver-free exact checker -- although a mode's ZOH loop has spectral radius > 1 (information, recomputed here)
     from ppmc_verify.sim.sampled import sampled_data_analysis

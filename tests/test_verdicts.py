@@ -210,6 +210,27 @@ def test_simulation_fails_only_on_a_simulated_violation() -> None:
     assert V.simulation(good, bad_val).status is Status.FAILS
 
 
+def test_simulation_validation_needs_each_loop_judged_by_its_own_certificate() -> None:
+    """Issue 12: the continuous certificate on the continuous loop and the discrete one on the sampled loop."""
+    good = {c: _run() for c in ("I", "II", "III")}
+    ok = SimpleNamespace(status=Status.HOLDS, message="every judged sample agrees")
+    fails = SimpleNamespace(status=Status.FAILS, message="spread 3: did not converge (oscillating)")
+    ne = SimpleNamespace(status=Status.NOT_ESTABLISHED, message="judged fraction 10% (minimum 50%)")
+    assert V.simulation(good, ok, ok).status is Status.HOLDS
+    # the sampled loop locking into an oscillation fails the claim although the continuous certificate agrees
+    v = V.simulation(good, ok, fails)
+    assert v.status is Status.FAILS and "oscillating" in v.reason
+    assert {p.claim: p.status for p in v.parts}["validation by simulation, sampled loop, discrete-time certificate"] \
+        is Status.FAILS
+    assert V.simulation(good, fails, ok).status is Status.FAILS
+    # too few samples judged: never "holds"
+    assert V.simulation(good, ok, ne).status is Status.NOT_ESTABLISHED
+    assert V.simulation(good, ne, ok).status is Status.NOT_ESTABLISHED
+    # asked for, produced nothing: not established
+    assert V.simulation(good, ok, Missing("sampled verdict stage failed")).status is Status.NOT_ESTABLISHED
+    assert V.validation_rule([]) is Status.NOT_ESTABLISHED
+
+
 def test_sampled_data_per_mode_radii_are_information_only() -> None:
     """An unstable mode is neither a proof nor a counterexample (issue 12): without the verdict stage, not established."""
     rows = (SimpleNamespace(mode="active", configuration="full", spectral_radius=1.3, stable=False, critical_period=8e-4),

@@ -72,9 +72,10 @@ def certify(
     certificate passed the exact check; fails: a verified periodic orbit, replayable in
     simulate; else not established).
 
-    Every PPMC certificate is then validated by simulation (unless --no-validate); the
-    outcome is stored in the file and shown, but does not change the exit code, which
-    certifies the LMIs only.  Exit 0: certified (found and passed the exact check);
+    Every PPMC certificate is then validated by simulation on the loop it certifies, the
+    continuous-time loop (27) (unless --no-validate; every sample judged or counted outside
+    its hypotheses, see docs/simulation.md); the outcome is stored in the file and shown, but
+    does not change the exit code, which certifies the LMIs only.  Exit 0: certified (found and passed the exact check);
     1: not certified; 2: bad input.
     """
     from ppmc_verify.certificate.matlab import write_mat
@@ -125,7 +126,7 @@ def certify(
                 advance(1, "validation by simulation")
                 from ppmc_verify.sim.validate import validate_certificate
 
-                validation = validate_certificate(certificate, gs)
+                validation = validate_certificate(certificate, gs, continuous=True)  # the loop (27) it certifies
                 certificate = certificate.with_validation(validation.to_dict())
             advance(1, "writing")
             written.append(str(certificate.write(out, force=force)))
@@ -180,11 +181,44 @@ def certify(
 
 
 def _print_validation(block: dict) -> None:
+    frac, mini = block.get("judged_fraction"), block.get("min_judged_fraction")
+    counts = "" if frac is None else (
+        f", {block.get('judged')} samples judged, {block.get('samples_outside_hypotheses')} outside the hypotheses, "
+        f"judged fraction {frac:.1%} (minimum {mini:.0%})" if isinstance(frac, (int, float)) and
+        isinstance(mini, (int, float)) else "")
+    loop = f"{block['loop']} loop, " if isinstance(block.get("loop"), str) else ""
     console.print(
         f"validation by simulation: {block.get('status')} -- {block.get('message')} "
-        f"({block.get('n_runs')} runs, {block.get('n_disagreements')} disagreements)",
+        f"({loop}{block.get('n_runs')} runs, {block.get('n_disagreements')} disagreements{counts})",
         markup=False, soft_wrap=True,
     )
+
+
+def _simulate_certificate(data: dict) -> dict:
+    """check-cert --simulate: the certificate judged on the loop it certifies (an exactly checked ``data``).
+
+    Kind ppmc: continuous-time runs (:func:`~ppmc_verify.sim.validate.validate_certificate`, ``continuous=True``)
+    with the ultimate bound recomputed from the verified variables.  Kind sampled: the sampled loop of the
+    certificate's own options (:func:`~ppmc_verify.sim.validate.validate_sampled`).  Returns the block without runs.
+    """
+    from ppmc_verify.sim.validate import validate_certificate, validate_sampled
+
+    if data.get("kind") == "sampled":
+        from ppmc_verify.sim.sampled_pwa import SampledOptions
+        from ppmc_verify.theory.gainset import gainset_from_dict
+
+        o = data["sampled"]["options"]
+        opts = SampledOptions(rate=float(o["rate_hz"]), velocity=o["velocity"], delay_samples=float(o["delay_samples"]),
+                              observer_current=o["observer_current"], current_bound_in_qp=bool(o["current_bound_in_qp"]),
+                              observer_discretisation=o["observer_discretisation"],
+                              inertia_mismatch=bool(o["inertia_mismatch"]))
+        gs = gainset_from_dict(data["gainset"], source="certificate gainset")
+        block = validate_sampled(gs, opts, data).to_dict()
+    else:
+        block = validate_certificate(verified_for_simulation(data), continuous=True).to_dict()
+    return {k: v for k, v in block.items() if k != "runs"} | {
+        "disagreeing_runs": [{"name": r["name"], "message": r["message"]} for r in block.get("runs", [])
+                             if "disagrees" in (r.get("theorem1"), r.get("certificate"), r.get("verdict"))]}
 
 
 @app.command("check-cert")
@@ -198,8 +232,15 @@ def check_cert(
         None, "--pwa", help="Require the certificate to be for exactly this PWA system (JSON); else exit 1.",
         show_default=False),
     simulate: bool = typer.Option(
-        False, "--simulate", help="Also re-run the validation by simulation (needs the simulation stage); it uses "
-        "the ultimate bound recomputed from the verified variables, never the stored one."
+        False, "--simulate", help="Also re-run the validation by simulation: every sample judged against this "
+        "certificate or counted as outside its hypotheses; a contradiction (replayable run) makes the exit code 1. "
+        "It uses the ultimate bound recomputed from the verified variables, never the stored one."
+    ),
+    continuous: bool = typer.Option(
+        False, "--continuous", help="--simulate: continuous-time runs. The default is the loop the certificate "
+        "certifies: continuous time for a PPMC certificate (kind ppmc, LMIs (29)), so --continuous only states it; "
+        "the sampled loop of its options for a discrete-time certificate (kind sampled), for which --continuous is "
+        "refused (exit 2): that certificate says nothing about the continuous loop."
     ),
     json_output: bool = JSON_OPT,
 ) -> None:
@@ -208,14 +249,15 @@ def check_cert(
     The verdict line names what was checked: the gains (or the system) and the SHA-256.  With
     --gainset / --pwa the certificate must be for exactly that input.  The stored validation
     block (simulation evidence) is shown labelled "stored, not re-checked"; with --simulate the
-    validation is re-run and a disagreement makes the exit code 1.  Exit 0: valid; 1: invalid
+    certificate is judged on the loop it certifies (kind ppmc: continuous time; kind sampled:
+    its options' sampled loop) and a contradiction (a replayable run) makes the exit code 1.  Exit 0: valid; 1: invalid
     (names the first failing check); 2: unreadable, malformed or beyond the documented limits.
     """
     from ppmc_verify.checker.dispatch import bind, check_certificate, read_certificate, system_file_sha256  # no numpy
     from ppmc_verify.checker.parse import safe
     from ppmc_verify.errors import CertificateFormatError
     from ppmc_verify.checker.ppmc import gainset_sha256, gains_text
-    from ppmc_verify.errors import PpmcError
+    from ppmc_verify.errors import InputError, PpmcError
 
     if gainset_file is not None and pwa_file is not None:
         raise typer.BadParameter("give --gainset or --pwa, not both")
@@ -230,6 +272,14 @@ def check_cert(
             res = check_certificate(data)
         except CertificateFormatError as exc:
             raise CertificateFormatError(f"{safe(file)}: {exc}") from None
+        if continuous and not simulate:
+            raise InputError("--continuous: selects the runs of --simulate; give --simulate too")
+        if continuous and data.get("kind") == "sampled":
+            raise InputError("--continuous: a certificate of kind 'sampled' certifies the sampled loop only; its "
+                             "validation runs the sampled loop (drop --continuous)")
+        if continuous and data.get("kind") != "ppmc":
+            raise InputError(f"--continuous: a certificate of kind {safe(str(data.get('kind')))!r} is not validated by "
+                             "simulation (only kinds ppmc and sampled are)")
         if gainset_file is not None:
             gs = load(gainset_file)
             norm = gs.normalised()
@@ -238,6 +288,7 @@ def check_cert(
         elif pwa_file is not None:
             sha, sname = system_file_sha256(pwa_file)
             res = bind(res, kind="pwa", sha256=sha, what=f"{safe(pwa_file)} (system {safe(sname)!r})")
+        rerun = _simulate_certificate(data) if simulate and res.success else None
     except PpmcError as exc:
         from ._app import err_console, error_object, shorten
 
@@ -248,11 +299,6 @@ def check_cert(
         err_console.print(f"error: {line}", markup=False, soft_wrap=True)  # the one line, as every command
         raise typer.Exit(EXIT_INPUT) from None
     stored = data.get("validation") if isinstance(data.get("validation"), dict) else None
-    rerun = None
-    if simulate and res.success:
-        from ppmc_verify.sim.validate import validate_certificate
-
-        rerun = validate_certificate(verified_for_simulation(data)).to_dict()
     failed_rerun = rerun is not None and rerun.get("status") == "fails"
     code = EXIT_OK if res.success and not failed_rerun else EXIT_FAIL
     verdict = f"{res.message} -- {res.subject}, SHA-256 {res.sha256}"
@@ -276,7 +322,7 @@ def check_cert(
         out["verdict_line"] = verdict
         out["validation"] = None if stored is None else {k: v for k, v in stored.items() if k != "runs"} | {
             "rechecked": False, "label": "stored, not re-checked"}
-        out["validation_rerun"] = None if rerun is None else {k: v for k, v in rerun.items() if k != "runs"}
+        out["validation_rerun"] = rerun
         print_json(out)
         raise typer.Exit(code)
     for c in res.checks:

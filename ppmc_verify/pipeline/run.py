@@ -116,6 +116,12 @@ class PipelineRun:
     sampled_verdicts: Any = None
     """(name, :class:`~ppmc_verify.pipeline.sampled.SampledResult`) per implementation option set (own options first)."""
     validation: "ValidationResult | None" = None
+    """The continuous-time certificate judged on continuous-loop runs (:func:`~ppmc_verify.sim.validate.validate_certificate`)."""
+    sampled_validation: Any = None
+    """The own options' discrete certificate judged on sampled-loop runs (:class:`~ppmc_verify.sim.validate.SampledValidation`;
+    a :class:`Missing` when it could not run)."""
+    model_gap: "ValidationResult | None" = None
+    """The sampled Cases I–III judged against the continuous certificate: the gap between the two models (information)."""
     variants: Mapping[str, tuple[VariantRun, ...]] | None = None
     ppc_derivation: Mapping[str, Any] | None = None
     portrait: PhasePortrait | None = None
@@ -155,7 +161,11 @@ class PipelineRun:
             validation = self.validation
         elif self.record("validation").outcome == "failed":
             validation = self.missing("validation")
+        sval: Any = self.sampled_validation
+        if sval is None and self.record("validation").outcome == "failed":
+            sval = self.missing("validation")
         return evaluate(
+            sampled_validation=sval,
             conditions=self.result_or_missing("conditions", self.conditions),
             certify=self.result_or_missing("certificate", self.certify),
             ppmc_runs=runs,
@@ -238,11 +248,32 @@ def _simulate_group(gs: GainSet, pairs: tuple[tuple[str, str], ...], duration_sc
     return out
 
 
-def _validate_task(cert_data: dict[str, Any], gs: GainSet, spread_duration: float) -> Any:
-    """Certificate validation by simulation; top level for worker processes."""
-    from ppmc_verify.sim.validate import validate_certificate
+def _validate_task(cert_data: dict[str, Any], gs: GainSet, spread_duration: float, part: int | None = None) -> Any:
+    """The continuous-time certificate judged on continuous-loop runs (the loop (27) it certifies); top level
+    for worker processes.  ``part`` 0: Cases I–III, 1: the initial-state spreads (about equal cost), None: all."""
+    from ppmc_verify.sim.validate import validate_certificate, validation_runs
+    from ppmc_verify.theory.gainset import PmsmPlant
 
-    return validate_certificate(cert_data, gs, spread_duration=spread_duration)
+    runs = None
+    if part is not None and isinstance(gs.plant, PmsmPlant):
+        runs = [r for r in validation_runs(gs, spread_duration=spread_duration) if r[0].startswith("case ") == (part == 0)]
+    return validate_certificate(cert_data, gs, continuous=True, spread_duration=spread_duration, runs=runs)
+
+
+def _noop() -> None:
+    """Forces a worker process to start (fork) before the heavy stages have run in the parent."""
+
+
+SAMPLED_VALIDATION_DURATION = 1.0
+"""Duration [s] of each sampled-loop validation run (not scaled: convergence to |e| <= 1e-6 rad must be reachable)."""
+
+
+def _validate_sampled_task(gs: GainSet, certificate: dict[str, Any] | None) -> Any:
+    """The gain set's own options' discrete certificate judged on sampled-loop runs; top level for workers."""
+    from ppmc_verify.sim.sampled_pwa import options_for
+    from ppmc_verify.sim.validate import validate_sampled
+
+    return validate_sampled(gs, options_for(gs), certificate, duration=SAMPLED_VALIDATION_DURATION)
 
 
 # Work split for two worker processes: the PPC runs share one symbolic re-derivation of (31) per
@@ -273,6 +304,7 @@ class _Build:
     pool: Any = None
     sim_futures: list[Any] | None = None
     val_future: Any = None
+    sval_future: Any = None
 
     def run(self, name: str, fn: Callable[[], Any]) -> Any:
         """Run one stage; record it; return its result or None.  Never raises for a stage error."""
@@ -312,6 +344,24 @@ class _Build:
         except Exception:  # no processes here (sandbox, platform): serial fallback
             self.pool, self.sim_futures = None, None
 
+    def start_validation_workers(self) -> None:
+        """The continuous-time validation runs (~70 s on an idle machine, 4x a sampled run) always go to two forked
+        workers when processes are available, whatever ``parallel`` says: they overlap every other stage.  The
+        workers are forked now, before the solvers and the symbolic derivations have run in this process."""
+        if "validation" in self.skip or self.pool is not None:
+            return
+        import concurrent.futures as cf
+        import multiprocessing as mp
+
+        if "fork" not in mp.get_all_start_methods():
+            return
+        try:
+            self.pool = cf.ProcessPoolExecutor(max_workers=2, mp_context=mp.get_context("fork"))
+            for f in [self.pool.submit(_noop) for _ in range(2)]:
+                f.result()
+        except Exception:  # no processes here (sandbox, platform): serial fallback
+            self.pool = None
+
     def close(self) -> None:
         if self.pool is not None:
             self.pool.shutdown(wait=True, cancel_futures=True)
@@ -323,8 +373,9 @@ class _Build:
 
         out = certify(self.gs)
         if self.pool is not None and out.certificate is not None and "validation" not in self.skip:
-            try:  # validation by simulation overlaps the remaining stages
-                self.val_future = self.pool.submit(_validate_task, out.certificate.data, self.gs, 3.0 * self.duration_scale)
+            try:  # validation by simulation overlaps the remaining stages, split over the two workers
+                self.val_future = [self.pool.submit(_validate_task, out.certificate.data, self.gs,
+                                                    3.0 * self.duration_scale, part) for part in (0, 1)]
             except Exception:
                 self.val_future = None
         return out
@@ -362,17 +413,50 @@ class _Build:
             out[case] = CaseRuns(case=case, scenario=builtin_case(case), runs=runs, errors=errors)
         return out
 
-    def validation(self) -> Any:
-        fut, self.val_future = self.val_future, None
-        if fut is not None:
+    def submit_sampled_validation(self, own: Any) -> None:
+        """Start the sampled loop's validation (its own discrete certificate) so it overlaps the later stages."""
+        if self.pool is not None and "validation" not in self.skip:
             try:
-                return fut.result()
-            except Exception:  # a broken worker: validate in this process instead
-                pass
+                self.sval_future = self.pool.submit(_validate_sampled_task, self.gs, own.certificate)
+            except Exception:
+                self.sval_future = None
+
+    def validation(self) -> tuple[Any, Any, Any]:
+        """(continuous-certificate validation, sampled-loop validation, model gap); each loop by its own certificate."""
         cert = self.out.get("certify")
-        if cert is None or cert.certificate is None:
-            raise _Skip("there is no certificate to validate")
-        return _validate_task(cert.certificate.data, self.gs, 3.0 * self.duration_scale)
+        futs, self.val_future = self.val_future, None
+        cont = None
+        if futs is not None:
+            from ppmc_verify.sim.validate import combine_validations
+
+            try:
+                cont = combine_validations([f.result() for f in futs], self.gs)
+            except Exception:  # a broken worker: validate in this process instead
+                cont = None
+        if cont is None:
+            if cert is None or cert.certificate is None:
+                raise _Skip("there is no certificate to validate")
+            cont = _validate_task(cert.certificate.data, self.gs, 3.0 * self.duration_scale)
+        own = self.out.get("sampled verdicts")
+        sampled: Any = None  # not asked for when the sampled verdict stage was skipped on request
+        sfut, self.sval_future = self.sval_future, None
+        if own:
+            if sfut is not None:
+                try:
+                    sampled = sfut.result()
+                except Exception:
+                    sampled = None
+            if sampled is None:
+                sampled = _validate_sampled_task(self.gs, own[0][1].certificate)
+        elif "sampled verdict" not in self.skip:
+            sampled = Missing("the sampled loop's validation needs the sampled verdict stage (its discrete certificate)")
+        gap = None
+        sim = self.out.get("simulation") or {}
+        if cert is not None and cert.certificate is not None and sim:
+            from ppmc_verify.sim.validate import model_gap
+
+            gap = model_gap(cert.certificate, self.gs, {case: cr.runs.get("ppmc") for case, cr in sim.items()})
+        return cont, sampled, gap
 
     def variants(self) -> dict[str, tuple[VariantRun, ...]]:
         from ppmc_verify.sim.scenarios import builtin_case
@@ -540,6 +624,7 @@ def run_pipeline(
     b = _Build(gs=gs, model=model, duration_scale=float(duration_scale), advance=progress or (lambda name: None),
                skip=frozenset(skip), parallel=bool(parallel))
     b.start_workers()
+    b.start_validation_workers()
     try:
         from ppmc_verify.theory.closedloop import closed_loop
         from ppmc_verify.theory.conditions import check_conditions
@@ -565,10 +650,13 @@ def run_pipeline(
                 rec = next((r for r in b.records if r.name == "sampled data"), None)
                 raise _Skip(f"needs the sampled data stage ({rec.outcome if rec else 'not run'}: "
                             f"{rec.message if rec else ''})")
-            return tuple(analyse_option_sets(gs, starts=60, steps=1500))
+            out = tuple(analyse_option_sets(gs, starts=60, steps=1500))
+            b.submit_sampled_validation(out[0][1])  # the gain set's own options lead
+            return out
 
         b.out["sampled verdicts"] = b.run("sampled verdict", sampled_verdicts)
-        b.out["validation"] = b.run("validation", b.validation)
+        vals = b.run("validation", b.validation)
+        b.out["validation"], b.out["sampled validation"], b.out["model gap"] = vals if vals else (None, None, None)
         b.out["variants"] = b.run("implementation variants", b.variants)
         b.out["fidelity"] = b.run("fidelity", b.fidelity)
     finally:
@@ -588,7 +676,8 @@ def run_pipeline(
         conditions=b.out.get("conditions"), derivation=b.out.get("derivation"), closed_loop=b.out.get("closed_loop"),
         certify=outcome, lmi_eigenvalues=eigs, simulation=b.out.get("simulation"), sampled=b.out.get("sampled"),
         sampled_verdicts=b.out.get("sampled verdicts"),
-        validation=b.out.get("validation"), variants=b.out.get("variants"), ppc_derivation=b.out.get("ppc_derivation"),
+        validation=b.out.get("validation"), sampled_validation=b.out.get("sampled validation"),
+        model_gap=b.out.get("model gap"), variants=b.out.get("variants"), ppc_derivation=b.out.get("ppc_derivation"),
         portrait=portrait, fidelity=b.out.get("fidelity"), certificate_file=certificate_file,
         certificate_json=certificate_json(outcome, b.out.get("validation")),
     )

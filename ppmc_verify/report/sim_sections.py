@@ -95,21 +95,67 @@ def _case_blocks(ctx: SectionContext, cr: CaseRuns) -> list[Block]:
     return blocks
 
 
+def _frac(j: int, o: int) -> str:
+    return fmt(j / (j + o), 3) if j + o else "—"
+
+
 def _validation_blocks(ctx: SectionContext) -> list[Block]:
-    """Certificate validation by simulation: V along the runs and Theorem 1 where its preconditions hold."""
+    """Validation by simulation (issue 12): each loop judged by its own certificate, every sample judged or counted."""
     v = ctx.run.validation
     if v is None:
         return [unavailable(ctx, "validation", "Certificate validation by simulation")]
-    blocks: list[Block] = [Paragraph(kind="text" if v.status is Status.HOLDS else "warning",
-                                     text=f"Certificate validation by simulation: {v.status.value} — {v.message} "
-                                     f"(ultimate-bound level {fmt(v.level)}, ε∞ = {fmt(v.eps_inf)}; {fmt(v.seconds, 3)} s).")]
-    rows = tuple((r.name, fmt(r.e0, 4), fmt(r.x0_in_Cbar), fmt(r.preconditions_hold), fmt(r.envelope_held), r.theorem1,
-                  f"{r.V_increases}/{r.V_samples_checked}", r.certificate, fmt(r.diverged)) for r in v.runs)
-    blocks.append(Table(columns=("run", "e(0) [rad]", "x(0) in C̄", "Thm 1 preconditions", "envelope held", "Theorem 1",
-                                 "V increases / checked", "certificate", "diverged"), rows=rows,
-                        caption="Each run compared with Theorem 1 (only where its preconditions hold) and with the certificate's V "
-                        "(must decrease outside its ultimate-bound set where the bound's assumptions hold)."))
+    blocks: list[Block] = [Paragraph(
+        kind="text" if v.status is Status.HOLDS else "warning",
+        text=f"Validation by simulation, {v.loop} judged by the continuous-time certificate (LMIs (29), V of (36)): "
+        f"{v.status.value} — {v.message} (ultimate-bound level c* = {fmt(v.level)} at ε∞ = {fmt(v.eps_inf)}; judged "
+        f"fraction {fmt(v.judged_fraction, 3)}, minimum {fmt(v.min_judged_fraction)}; {fmt(v.seconds, 3)} s).")]
+    rows = tuple((r.name, fmt(r.e0, 4), fmt(r.x0_in_Cbar), r.theorem1, str(r.judged), str(r.outside_hypotheses),
+                  str(r.below_level), _frac(r.judged, r.outside_hypotheses), str(r.V_increases), fmt(r.converged),
+                  r.certificate) for r in v.runs)
+    rows += (("total", "", "", "", str(v.judged), str(v.outside_hypotheses), str(v.below_level),
+              f"{fmt(v.judged_fraction, 3)} (min {fmt(v.min_judged_fraction)})", str(sum(r.V_increases for r in v.runs)),
+              "", v.status.value),)
+    blocks.append(Table(columns=("run", "e(0) [rad]", "x(0) in C̄", "Theorem 1", "judged", "outside hypotheses",
+                                 "below level", "judged fraction", "V increases", "in bound set at end", "certificate"),
+                        rows=rows,
+                        caption=f"{v.loop.capitalize()} runs judged by the continuous-time certificate: every sample interval "
+                        "is judged (V must decrease while above the ultimate-bound level scaled by the run's own |e_d| and "
+                        "|σᵢ'|), outside the certificate's hypotheses (saturated current, infeasible QP, σᵢ < 0; counted, "
+                        "not judged) or below the level (the bound set). Theorem 1 only where its preconditions hold."))
+    worst = [r for r in v.runs if r.outside_reasons]
+    if worst:
+        reasons: dict[str, int] = {}
+        for r in worst:
+            for k, n in r.outside_reasons.items():
+                reasons[k] = reasons.get(k, 0) + n
+        blocks.append(Paragraph(kind="note", text="Outside the hypotheses: " + ", ".join(
+            f"{k} ({n} intervals)" for k, n in sorted(reasons.items()))))
     blocks.extend(Paragraph(kind="note", text=str(line)) for line in v.interpretation)
+    sv = ctx.run.sampled_validation
+    if sv is not None and hasattr(sv, "runs"):
+        blocks.append(Paragraph(kind="text" if sv.status is Status.HOLDS else "warning",
+                                text=f"Validation by simulation, sampled loop (the gain set's own options) judged by its own "
+                                f"discrete-time certificate: {sv.status.value} — {sv.message} (judged fraction "
+                                f"{fmt(sv.judged_fraction, 3)}, minimum {fmt(sv.min_judged_fraction)}; {fmt(sv.seconds, 3)} s)."))
+        srows = tuple((r.name, fmt(r.x1_0, 4), fmt(r.x2_0, 4), fmt(r.in_roa), str(r.judged), str(r.outside_box),
+                       _frac(r.judged, r.outside_box), str(r.V_increases), fmt(r.converged), fmt(r.oscillating), r.verdict)
+                      for r in sv.runs)
+        blocks.append(Table(columns=("run", "e(0) [rad]", "ė(0) [rad/s]", "in proved RoA", "judged", "outside box",
+                                     "judged fraction", "V increases", "converged", "oscillating", "certificate"),
+                            rows=srows,
+                            caption="Sampled-loop runs judged sample by sample by the discrete-time certificate: inside its "
+                            "box V must decrease; outside the box (its hypotheses) counted, not judged; a run that does not "
+                            "converge or oscillates contradicts the claim."))
+    elif sv is not None:
+        blocks.append(Paragraph(kind="warning", text=f"Validation of the sampled loop: not available ({getattr(sv, 'reason', sv)})."))
+    gap = ctx.run.model_gap
+    if gap is not None:
+        n_inc = sum(r.V_increases for r in gap.runs)
+        blocks.append(Paragraph(kind="note", text=(
+            "Information, not a verdict part — the gap between the two models: the sampled-data Cases I–III judged by the "
+            f"continuous-time certificate: V increased at {n_inc} of {gap.judged} judged samples ("
+            + "; ".join(f"{r.name}: {r.V_increases} of {r.judged}" for r in gap.runs)
+            + "). The certificate is a claim about the continuous loop (27); the DSP loop has its own certificate above.")))
     return blocks
 
 

@@ -430,6 +430,17 @@ def validate_certificate(cert: Any, gainset: GainSet | None = None, *, continuou
     return _result(rows, gs, level, eps_inf, continuous, time.perf_counter() - t0)
 
 
+def combine_validations(parts: Any, gs: GainSet) -> ValidationResult:
+    """One :class:`ValidationResult` from results of disjoint run lists (e.g. computed in two worker processes):
+    the rows in order, the status re-decided on all of them; ``seconds`` is the sum of the parts' times."""
+    parts = list(parts)
+    rows = [r for p in parts for r in p.runs]
+    first = parts[0]
+    if any(p.status is Status.SKIPPED for p in parts):
+        return first
+    return _result(rows, gs, first.level, first.eps_inf, first.continuous, sum(p.seconds for p in parts))
+
+
 def _result(rows: list[ValidationRun], gs: GainSet, level: float | None, eps_inf: float | None, continuous: bool,
             seconds: float) -> ValidationResult:
     """The status of a validation of the continuous certificate from its judged runs (module docstring)."""
@@ -484,7 +495,28 @@ def _result(rows: list[ValidationRun], gs: GainSet, level: float | None, eps_inf
                             below_level=below, judged_fraction=frac, interpretation=interp)
 
 
-__all__ = ["validate_certificate", "ValidationResult", "ValidationRun", "validation_runs"]
+def model_gap(cert: Any, gs: GainSet, runs: Any) -> ValidationResult:
+    """The sampled-data runs already simulated (case -> :class:`SimulationResult`, Cases I-III) judged against the
+    continuous-time certificate: the gap between the DSP loop and the certified loop (27) -- information, never a
+    verdict part (the sampled loop's own certificate judges it, :func:`validate_sampled`).  No new simulation."""
+    from ppmc_verify.certificate.format import Certificate
+    from ppmc_verify.sim.scenarios import builtin_case
+
+    t0 = time.perf_counter()
+    c = cert if isinstance(cert, Certificate) else Certificate(cert)
+    ub = c.data.get("ultimate_bound")
+    level = eps_inf = None
+    if isinstance(ub, dict) and "level" in ub and "eps_inf" in ub:
+        level, eps_inf = float(ub["level"]), float(ub["eps_inf"])
+    bound = _bound_of(c, level, eps_inf) if level is not None else None
+    rows = [_judge(c, run, model_for(gs, builtin_case(case)), bound, f"case {case}",
+                   float(getattr(gs.plant, "inertia_error", 0.0)), float(gs.plant.i_max))
+            for case, run in runs.items() if run is not None and run.metrics is not None]
+    return _result(rows, gs, level, eps_inf, False, time.perf_counter() - t0)
+
+
+__all__ = ["validate_certificate", "ValidationResult", "ValidationRun", "validation_runs", "model_gap", "combine_validations",
+           "MIN_JUDGED_FRACTION", "V_TOL"]
 
 
 # ---- validation of the sampled-data verdict (issue 12) ------------------------------------------------
@@ -535,7 +567,9 @@ class SampledValidation:
         return self.status.success
 
     def to_dict(self) -> dict[str, Any]:
-        return {"status": self.status.value, "message": self.message, "judged_fraction": self.judged_fraction,
+        return {"status": self.status.value, "message": self.message, "loop": "sampled",
+                "judged_by": "the discrete-time certificate of the loop's own options (kind sampled)",
+                "judged": sum(r.judged for r in self.runs), "judged_fraction": self.judged_fraction,
                 "min_judged_fraction": self.min_judged_fraction, "n_runs": len(self.runs),
                 "n_disagreements": sum(r.verdict == "disagrees" for r in self.runs),
                 "samples_outside_hypotheses": sum(r.outside_box for r in self.runs),
@@ -663,4 +697,4 @@ def validate_sampled(gs: GainSet, opts: Any, certificate: dict[str, Any] | None 
                              min_judged_fraction=MIN_JUDGED_FRACTION, seconds=time.perf_counter() - t0)
 
 
-__all__ += ["validate_sampled", "SampledValidation", "SampledValidationRun", "MIN_JUDGED_FRACTION"]
+__all__ += ["validate_sampled", "SampledValidation", "SampledValidationRun"]
