@@ -88,8 +88,9 @@ def _parse(html: str) -> _Collector:
 
 @functools.lru_cache(maxsize=None)
 def session_run():
-    """One pipeline run per test session (reduced durations)."""
-    return run_pipeline(duration_scale=SCALE)
+    """One pipeline run per test session (reduced durations; the critical-rate bisection, ~2 min of synthesis, is
+    tested in test_critical_rate.py and checked in the committed full report below)."""
+    return run_pipeline(duration_scale=SCALE, skip=("critical rates",))
 
 
 @functools.lru_cache(maxsize=None)
@@ -396,6 +397,31 @@ def test_bad_duration_scale() -> None:
         build_report(skip=("nonsense",))
 
 
+def test_committed_report_states_the_critical_rates_per_option_set() -> None:
+    """Issue 12: the report gives, per implementation option set, the verdict and the critical-rate bracket."""
+    import re
+
+    from ppmc_verify.pipeline.sampled import REPORT_OPTION_SETS
+
+    path = ROOT / "reports" / "paper-pmsm.html"
+    if not path.exists():
+        pytest.skip("reports/paper-pmsm.html not generated yet")
+    text = path.read_text(encoding="utf-8")
+    i = text.find("Critical sample rate")
+    assert i > 0, "the rate table is missing: regenerate reports/ with the full pipeline"
+    table = text[text.rfind("<table", 0, i):text.find("</table>", i)]
+    cells = [re.sub(r"<[^>]+>", "", c).strip() for c in re.findall(r"<td[^>]*>(.*?)</td>", table, re.S)]
+    rows = [cells[k:k + 6] for k in range(0, len(cells), 6)]
+    names = " = ".join(r[0] for r in rows)
+    for name, _ in REPORT_OPTION_SETS:
+        assert name in names, name
+    for r in rows:
+        ref, cert = float(r[2]), float(r[3])
+        assert ref < cert, r  # the highest refuted rate lies below the lowest certified one
+        marks = dict(re.findall(r"([0-9.]+) ([CR–])", r[5]))
+        assert marks[r[2]] == "R" and marks[r[3]] == "C", r
+
+
 def test_committed_report_is_full_pipeline() -> None:
     """The committed report of the paper's configuration comes from the default (full-duration) pipeline."""
     path = ROOT / "reports" / "paper-pmsm.html"
@@ -407,6 +433,6 @@ def test_committed_report_is_full_pipeline() -> None:
     assert list(doc.verdicts) == list(VERDICT_NAMES)
     assert (ROOT / "reports" / "paper-pmsm.pdf").exists()
     # not stale: its verdicts equal those of the report built now (the cheap stages; same code paths)
-    now = build_report(skip=("simulation", "validation", "implementation variants"))
+    now = build_report(skip=("simulation", "validation", "implementation variants", "critical rates"))
     for name in ("Theorem 1", "Certificate", "Sampled data"):
         assert doc.verdicts[name] == now.verdict(name).status.value, f"{name}: regenerate reports/ (ppmc-verify report --force)"

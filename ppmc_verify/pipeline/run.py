@@ -42,7 +42,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from ppmc_verify.theory.derivation import Derivation
 
 STAGE_NAMES = ("conditions", "derivation", "closed loop", "certificate", "simulation", "sampled data", "sampled verdict",
-               "validation", "implementation variants", "fidelity")
+               "critical rates", "validation", "implementation variants", "fidelity")
 """The pipeline stages, in the order they run (each one step of the CLI's progress bar)."""
 
 CONTROLLERS = ("baseline", "ppmc", "ppc")
@@ -655,6 +655,17 @@ def run_pipeline(
             return out
 
         b.out["sampled verdicts"] = b.run("sampled verdict", sampled_verdicts)
+
+        def critical_rates() -> Any:
+            from ppmc_verify.pipeline.sampled import add_critical_rates
+
+            if b.out.get("sampled verdicts") is None:
+                raise _Skip("needs the sampled verdict stage")
+            return tuple(add_critical_rates(gs, b.out["sampled verdicts"]))
+
+        rates = b.run("critical rates", critical_rates)
+        if rates is not None:  # the same rows, each with its bracket
+            b.out["sampled verdicts"] = rates
         vals = b.run("validation", b.validation)
         b.out["validation"], b.out["sampled validation"], b.out["model gap"] = vals if vals else (None, None, None)
         b.out["variants"] = b.run("implementation variants", b.variants)

@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -228,10 +228,23 @@ def analyse_sampled(gs: GainSet, opts: Any = None, *, starts: int = 200, steps: 
         interpretation=(TREATMENT, "per-mode spectral radii are information only: a switched loop with an unstable "
                         "mode may converge, one with stable modes may oscillate"))
     if critical:
-        from dataclasses import replace
-
-        res = replace(res, critical_rate=critical_rate(gs, opts), seconds=time.perf_counter() - t0)
+        res = with_critical_rate(gs, opts, res)
     return res
+
+
+def own_rate_evaluation(res: SampledResult) -> dict[str, Any]:
+    """The bisection point that :func:`analyse_sampled` already decided at its own rate."""
+    return {"rate_hz": float(res.options["rate_hz"]), "certified": res.certificate is not None and
+            res.counterexample is None, "refuted": res.counterexample is not None, "seconds": res.seconds}
+
+
+def with_critical_rate(gs: GainSet, opts: Any, res: SampledResult, **kw: Any) -> SampledResult:
+    """``res`` (the :func:`analyse_sampled` result for ``opts``) with its critical-rate bracket; the verdict at
+    its own rate counts as one evaluation of the bisection."""
+    from dataclasses import replace
+
+    cr = critical_rate(gs, opts, known=(own_rate_evaluation(res),), **kw)
+    return replace(res, critical_rate=cr, seconds=res.seconds + cr.seconds)
 
 
 def escape_counterexample(gs: GainSet, pwa: Any, data: Any, *, envelope: bool = True, starts: int = 20,
@@ -281,67 +294,83 @@ def _unstable_equilibrium_cx(gs: GainSet, pwa: Any, data: Any) -> dict[str, Any]
                        "note": f"from e(0) = {e0:g} rad the simulated |e| grows by {grow:.3g}x"}}
 
 
+def refuted_at(gs: GainSet, pwa: Any, *, starts: int, steps: int) -> bool:
+    """A verified counterexample exists for this map: a periodic orbit (cell sequences of period 1 and the tails
+    of ``starts`` simulated trajectories) or a proved unstable equilibrium.  The critical-rate bisection's
+    refutation test; each kind is verified as in :func:`analyse_sampled`."""
+    from ppmc_verify.sim.orbits import default_starts, exact_data_of_sampled, search_orbits, unstable_equilibrium
+
+    data = exact_data_of_sampled(pwa, gs)
+    if search_orbits(pwa, data, default_starts(pwa, starts), steps=steps, enumerate_up_to=1).orbits:
+        return True
+    return unstable_equilibrium(data).ok
+
+
 def _evaluate_rate(gs: GainSet, opts: Any, rate: float, *, starts: int, steps: int) -> dict[str, Any]:
+    """One bisection point: the counterexample search first, the synthesis (feasibility only: no region-of-attraction
+    phase, the bracket needs existence) only if nothing was refuted.  Both sides are believed only when verified
+    (orbits exactly, certificates by the exact check inside :func:`~ppmc_verify.lmi.discrete.synthesize_sampled`)."""
     from dataclasses import replace
 
     from ppmc_verify.lmi.discrete import synthesize_sampled
-    from ppmc_verify.sim.orbits import default_starts, exact_data_of_sampled, search_orbits
     from ppmc_verify.sim.sampled_pwa import build_sampled_pwa
 
-    o = replace(opts, rate=float(rate))
-    pwa = build_sampled_pwa(gs, o)
-    search = search_orbits(pwa, exact_data_of_sampled(pwa, gs), default_starts(pwa, starts), steps=steps,
-                           enumerate_up_to=1)
-    refuted = bool(search.orbits)
-    if not refuted:
-        from ppmc_verify.sim.orbits import unstable_equilibrium
+    t0 = time.perf_counter()
+    pwa = build_sampled_pwa(gs, replace(opts, rate=float(rate)))
+    refuted = refuted_at(gs, pwa, starts=starts, steps=steps)
+    certified = False if refuted else synthesize_sampled(pwa, gainset=gs, phase2=False).success
+    return {"rate_hz": float(rate), "certified": bool(certified), "refuted": bool(refuted),
+            "seconds": time.perf_counter() - t0}
 
-        refuted = unstable_equilibrium(exact_data_of_sampled(pwa, gs)).ok
-    certified = False
-    if not refuted:
-        certified = synthesize_sampled(pwa, gainset=gs).success
-    return {"rate_hz": float(rate), "certified": certified, "refuted": refuted}
+
+def _brackets(evals: Sequence[dict[str, Any]]) -> dict[str, tuple[float, float]]:
+    """Under monotonicity in the rate: certified_from lies in (highest uncertified rate below the lowest certified
+    one, lowest certified], refuted_up_to in [highest refuted, lowest unrefuted rate above it)."""
+    out: dict[str, tuple[float, float]] = {}
+    cert = [e["rate_hz"] for e in evals if e["certified"]]
+    if cert:
+        below = [e["rate_hz"] for e in evals if not e["certified"] and e["rate_hz"] < min(cert)]
+        if below:
+            out["cert"] = (max(below), min(cert))
+    ref = [e["rate_hz"] for e in evals if e["refuted"]]
+    if ref:
+        above = [e["rate_hz"] for e in evals if not e["refuted"] and e["rate_hz"] > max(ref)]
+        if above:
+            out["ref"] = (max(ref), min(above))
+    return out
 
 
 def critical_rate(gs: GainSet, opts: Any, *, lo: float | None = None, hi: float | None = None, evaluations: int = 8,
-                  starts: int = 60, steps: int = 1500) -> CriticalRate:
+                  starts: int = 60, steps: int = 1500, known: Sequence[dict[str, Any]] = (),
+                  resolution: float = 1.05) -> CriticalRate:
     """Bisect (log scale) for the lowest certified and the highest refuted rate between ``lo`` and ``hi`` [Hz].
 
     Each evaluation runs the counterexample search first and the synthesis only if nothing was
-    found.  Monotonicity in the rate is assumed (stated): the bracket is [refuted_up_to,
-    certified_from]; rates in between are "not established".
+    found (:func:`_evaluate_rate`).  ``known`` are evaluations already made (e.g. at the gain set's own
+    rate by :func:`analyse_sampled`): they narrow the brackets and count towards ``evaluations``.
+    Monotonicity in the rate is assumed (stated): the bracket is [refuted_up_to, certified_from]; rates in
+    between are "not established".  The bisection halves, in log scale, the wider of the two brackets until
+    both are narrower than ``resolution`` or the budget is spent.
     """
     t0 = time.perf_counter()
     f0 = opts.rate
     lo = lo or f0 / 4.0
     hi = hi or f0 * 8.0
-    evals: list[dict[str, Any]] = []
+    evals: list[dict[str, Any]] = [dict(e) for e in known]
 
-    def ev(f: float) -> dict[str, Any]:
-        e = _evaluate_rate(gs, opts, f, starts=starts, steps=steps)
-        evals.append(e)
-        return e
+    def ev(f: float) -> None:
+        if not any(math.isclose(e["rate_hz"], f, rel_tol=1e-9) for e in evals):
+            evals.append(_evaluate_rate(gs, opts, f, starts=starts, steps=steps))
 
-    e_lo, e_hi = ev(lo), ev(hi)
-    # two brackets, each [a, b] with the property false at a and true at b (certified), resp. true at a and
-    # false at b (refuted); under monotonicity a point's result narrows both
-    cert = (lo, hi) if (e_hi["certified"] and not e_lo["certified"]) else None
-    ref = (lo, hi) if (e_lo["refuted"] and not e_hi["refuted"]) else None
+    ev(lo)
+    ev(hi)
     while len(evals) < evaluations:
-        brackets = [(br[1] / br[0], k) for k, br in (("cert", cert), ("ref", ref))
-                    if br is not None and br[1] / br[0] > 1.05]
-        if not brackets:
+        wide = [(b / a, a, b) for a, b in _brackets(evals).values() if b / a > resolution]
+        if not wide:
             break
-        _, which = max(brackets)
-        a_, b_ = cert if which == "cert" else ref
-        mid = math.sqrt(a_ * b_)
-        e = ev(mid)
-        if cert is not None:
-            cert = (cert[0], mid) if e["certified"] and mid < cert[1] else (
-                (mid, cert[1]) if not e["certified"] and mid > cert[0] else cert)
-        if ref is not None:
-            ref = (mid, ref[1]) if e["refuted"] and mid > ref[0] else (
-                (ref[0], mid) if not e["refuted"] and mid < ref[1] else ref)
+        _, a, b = max(wide)
+        ev(math.sqrt(a * b))
+    evals.sort(key=lambda e: e["rate_hz"])
     best_cert = min((e["rate_hz"] for e in evals if e["certified"]), default=None)
     best_ref = max((e["rate_hz"] for e in evals if e["refuted"]), default=None)
     spec = {m["mode"]: m["critical_rate_hz"] for m in mode_radii(gs, opts)}
@@ -360,21 +389,27 @@ PAPER_OPTION_SETS = (
 )
 
 
-REPORT_OPTION_SETS = PAPER_OPTION_SETS[:4]
-"""The report's rows: exact velocity, backward difference, one-sample delay, inertia mismatch off."""
+REPORT_OPTION_SETS = PAPER_OPTION_SETS
+"""The report's rows: exact velocity, backward-difference velocity and one-sample delay, each with the gain set's
+inertia mismatch and with the nominal inertia."""
+
+
+def option_sets(gs: GainSet, sets: Any = REPORT_OPTION_SETS, *, own_first: bool = True) -> list[tuple[str, Any]]:
+    """(name, :class:`~ppmc_verify.sim.sampled_pwa.SampledOptions`) for each named option set; with ``own_first``
+    the gain set's own options lead (they decide the Sampled-data claim)."""
+    from ppmc_verify.sim.sampled_pwa import options_for
+
+    return ([("gain set's own options", options_for(gs))] if own_first else []) + \
+        [(name, options_for(gs, **o)) for name, o in sets]
 
 
 def analyse_option_sets(gs: GainSet, sets: Any = REPORT_OPTION_SETS, *, own_first: bool = True,
                         **kw: Any) -> list[tuple[str, SampledResult]]:
-    """:func:`analyse_sampled` for each named option set; with ``own_first`` the gain set's own options lead
-    (they decide the Sampled-data claim) and a listed set with the same options reuses that result."""
-    from ppmc_verify.sim.sampled_pwa import options_for
-
+    """:func:`analyse_sampled` for each of :func:`option_sets`; a set with the same options as an earlier one
+    reuses its result (the same object)."""
     out: list[tuple[str, SampledResult]] = []
     done: dict[Any, SampledResult] = {}
-    todo = ([("gain set's own options", options_for(gs))] if own_first else []) + \
-        [(name, options_for(gs, **o)) for name, o in sets]
-    for name, o in todo:
+    for name, o in option_sets(gs, sets, own_first=own_first):
         key = tuple(sorted(o.to_dict().items()))
         if key not in done:
             done[key] = analyse_sampled(gs, o, **kw)
@@ -382,5 +417,22 @@ def analyse_option_sets(gs: GainSet, sets: Any = REPORT_OPTION_SETS, *, own_firs
     return out
 
 
+def add_critical_rates(gs: GainSet, results: Sequence[tuple[str, SampledResult]], sets: Any = REPORT_OPTION_SETS, *,
+                       own_first: bool = True, **kw: Any) -> list[tuple[str, SampledResult]]:
+    """The :func:`analyse_option_sets` results (same ``sets`` and ``own_first``) with their critical-rate
+    brackets (:func:`with_critical_rate`); a shared result is bisected once."""
+    named = option_sets(gs, sets, own_first=own_first)
+    if [n for n, _ in named] != [n for n, _ in results]:
+        raise ValueError("add_critical_rates: the results are not those of these option sets")
+    done: dict[int, SampledResult] = {}
+    out = []
+    for (name, o), (_, res) in zip(named, results):
+        if id(res) not in done:
+            done[id(res)] = with_critical_rate(gs, o, res, **kw)
+        out.append((name, done[id(res)]))
+    return out
+
+
 __all__ = ["SampledResult", "CriticalRate", "analyse_sampled", "critical_rate", "sampled_verdict", "mode_radii",
-           "analyse_option_sets", "PAPER_OPTION_SETS", "REPORT_OPTION_SETS"]
+           "analyse_option_sets", "add_critical_rates", "option_sets", "refuted_at", "with_critical_rate",
+           "PAPER_OPTION_SETS", "REPORT_OPTION_SETS"]

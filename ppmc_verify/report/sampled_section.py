@@ -66,6 +66,42 @@ def _row(name: str, r: Any) -> tuple[str, ...]:
     return (name, r.verdict, ev, radii, thr)
 
 
+def _evaluations_text(c: Any) -> str:
+    mark = {(True, False): "C", (False, True): "R", (False, False): "–"}
+    return ", ".join(f"{fmt(e['rate_hz'], 4)} {mark.get((bool(e['certified']), bool(e['refuted'])), '?')}"
+                     for e in c.evaluations)
+
+
+def rate_blocks(sets: Sequence[tuple[str, Any]]) -> list[Any]:
+    """The critical-rate table (one row per distinct result; shared option sets named together) or a note."""
+    groups: list[tuple[list[str], Any]] = []
+    for n, r in sets:
+        if r.critical_rate is None:
+            continue
+        for names, g in groups:
+            if g is r:
+                names.append(n)
+                break
+        else:
+            groups.append(([n], r))
+    if not groups:
+        return [Paragraph(kind="note", text="Critical-rate bisection not run in this report (stage 'critical rates' "
+                          "skipped; ppmc-verify certify --sampled --critical-rate computes it for one option set).")]
+    rows = []
+    for names, r in groups:
+        c = r.critical_rate
+        thr = "; ".join(f"{k} {fmt(v, 4)}" for k, v in c.spectral_threshold_hz.items())
+        rows.append((" = ".join(names), f"{r.verdict} at {fmt(r.options.get('rate_hz'), 4)} Hz",
+                     fmt(c.refuted_up_to, 4), fmt(c.certified_from, 4), thr, _evaluations_text(c)))
+    return [Table(columns=("option set", "verdict at the gain set's rate", "refuted up to [Hz]", "certified from [Hz]",
+                           "per-mode spectral threshold [Hz]", "evaluations (C certified, R refuted, – neither)"),
+                  rows=tuple(rows),
+                  caption="Critical sample rate: the highest rate with a verified counterexample and the lowest with an "
+                  "exactly checked discrete-time certificate, by log-scale bisection over [f/4, 8f] (monotonicity in "
+                  "the rate assumed; between the two the verdict is not established), next to the rate above which "
+                  "each mode's ZOH matrix alone is Schur stable -- the per-mode heuristic, which decides nothing.")]
+
+
 def sampled_verdict_section(ctx: SectionContext) -> Section:
     sid = "sampled-verdict"
     sets = getattr(ctx.run, "sampled_verdicts", None)
@@ -93,18 +129,8 @@ def sampled_verdict_section(ctx: SectionContext) -> Section:
                                       caption=f"Verified periodic orbit of the sampled loop ({n}): phase plane and two "
                                       "periods in time (applied current in red)."))
             break
-    rates = [(n, r.critical_rate) for n, r in sets if r.critical_rate is not None]
-    if rates:
-        blocks.append(Table(columns=("option set", "certified from [Hz]", "refuted up to [Hz]", "spectral threshold [Hz]"),
-                            rows=tuple((n, fmt(c.certified_from, 4), fmt(c.refuted_up_to, 4),
-                                        "; ".join(f"{k} {fmt(v, 4)}" for k, v in c.spectral_threshold_hz.items()))
-                                       for n, c in rates),
-                            caption="Critical sample rate by bisection (monotonicity in the rate assumed) next to the "
-                            "per-mode spectral-radius thresholds."))
-    else:
-        blocks.append(Paragraph(kind="note", text="Critical-rate bisection not run in this report (ppmc-verify certify "
-                                "--sampled --critical-rate; measured numbers in README)."))
+    blocks.extend(rate_blocks(sets))
     return Section(id=sid, title=TITLE, blocks=tuple(blocks), status=verdict.status)
 
 
-__all__ = ["sampled_verdict_section", "orbit_figure", "TITLE"]
+__all__ = ["sampled_verdict_section", "orbit_figure", "rate_blocks", "TITLE"]
