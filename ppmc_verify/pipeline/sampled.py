@@ -294,16 +294,20 @@ def _unstable_equilibrium_cx(gs: GainSet, pwa: Any, data: Any) -> dict[str, Any]
                        "note": f"from e(0) = {e0:g} rad the simulated |e| grows by {grow:.3g}x"}}
 
 
-def refuted_at(gs: GainSet, pwa: Any, *, starts: int, steps: int) -> bool:
-    """A verified counterexample exists for this map: a periodic orbit (cell sequences of period 1 and the tails
-    of ``starts`` simulated trajectories) or a proved unstable equilibrium.  The critical-rate bisection's
-    refutation test; each kind is verified as in :func:`analyse_sampled`."""
+def refuted_at(gs: GainSet, pwa: Any, *, starts: int, steps: int) -> str | None:
+    """The kind of a verified counterexample for this map, or None: a periodic orbit (cell sequences of period 1
+    and the tails of ``starts`` simulated trajectories), a proved unstable equilibrium, a proved divergence or an
+    envelope violation under a disturbance within Assumption 1 (:func:`escape_counterexample`).  The
+    critical-rate bisection's refutation test; each kind is verified as in :func:`analyse_sampled`."""
     from ppmc_verify.sim.orbits import default_starts, exact_data_of_sampled, search_orbits, unstable_equilibrium
 
     data = exact_data_of_sampled(pwa, gs)
     if search_orbits(pwa, data, default_starts(pwa, starts), steps=steps, enumerate_up_to=1).orbits:
-        return True
-    return unstable_equilibrium(data).ok
+        return "periodic orbit"
+    if unstable_equilibrium(data).ok:
+        return "unstable equilibrium"
+    cx, _, _ = escape_counterexample(gs, pwa, data)
+    return None if cx is None else str(cx["kind"])
 
 
 def _evaluate_rate(gs: GainSet, opts: Any, rate: float, *, starts: int, steps: int) -> dict[str, Any]:
@@ -317,9 +321,9 @@ def _evaluate_rate(gs: GainSet, opts: Any, rate: float, *, starts: int, steps: i
 
     t0 = time.perf_counter()
     pwa = build_sampled_pwa(gs, replace(opts, rate=float(rate)))
-    refuted = refuted_at(gs, pwa, starts=starts, steps=steps)
-    certified = False if refuted else synthesize_sampled(pwa, gainset=gs, phase2=False).success
-    return {"rate_hz": float(rate), "certified": bool(certified), "refuted": bool(refuted),
+    kind = refuted_at(gs, pwa, starts=starts, steps=steps)
+    certified = False if kind else synthesize_sampled(pwa, gainset=gs, phase2=False).success
+    return {"rate_hz": float(rate), "certified": bool(certified), "refuted": kind is not None, "refuted_by": kind,
             "seconds": time.perf_counter() - t0}
 
 
