@@ -70,13 +70,28 @@ def main() -> None:
     print(f"   iteration: batch of 200 starts {wb:.2f} s vs per-state loop {wl / k * 200:.1f} s (measured on {k}, "
           f"scaled): ratio {wl / k * 200 / wb:.0f}x")
     if not args.skip_critical:
+        from ppmc_verify.pipeline.sampled import PAPER_OPTION_SETS, analyse_sampled, own_rate_evaluation
+
         cr, w3, c3 = timed(lambda: critical_rate(gs, o))
         ev = len(cr.evaluations)
         grid = math.ceil(math.log(32.0) / math.log(1.05)) + 1  # f/4 .. 8 f with ratio 1.05
-        print(f"3. critical rate (exact velocity): certified_from {cr.certified_from}, refuted_up_to "
+        print(f"3. critical rate (exact velocity, cold): certified_from {cr.certified_from}, refuted_up_to "
               f"{cr.refuted_up_to}, {ev} evaluations, wall {w3:.1f} s, CPU {c3:.1f} s; a 1.05-ratio log grid over the "
               f"same range: {grid} evaluations ({grid / ev:.1f}x)")
         print(f"   spectral thresholds: {cr.spectral_threshold_hz}")
+        total_w = total_c = 0.0
+        for name, kw in PAPER_OPTION_SETS:  # what the report's 'critical rates' stage does
+            oo = options_for(gs, **kw)
+            res = analyse_sampled(gs, oo, starts=60, steps=1500)
+            c, w4, c4 = timed(lambda: critical_rate(gs, oo, known=(own_rate_evaluation(res),)))
+            total_w, total_c = total_w + w4, total_c + c4
+            marks = ", ".join(f"{e['rate_hz']:.4g} {'C' if e['certified'] else 'R' if e['refuted'] else '-'}"
+                              for e in c.evaluations)
+            thr = {k: round(v, 1) for k, v in c.spectral_threshold_hz.items() if v}
+            print(f"   {name}: {res.verdict} at {oo.rate:g} Hz; refuted up to {c.refuted_up_to}, certified from "
+                  f"{c.certified_from}; {marks}; thresholds {thr}; wall {w4:.1f} s")
+        print(f"   all six option sets (seeded with the verdict at the gain set's rate): wall {total_w:.1f} s, "
+              f"CPU {total_c:.1f} s")
 
     escape_benchmarks()
 

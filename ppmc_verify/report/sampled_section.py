@@ -114,9 +114,12 @@ def sampled_verdict_section(ctx: SectionContext) -> Section:
         "The DSP loop is written as a discrete-time piecewise-affine map on the cells {Ω0, Ω1, Ω2} × {unsaturated, "
         "saturated ±} (ZOH plant (30) with the true inertia, sampled observer, KKT law (24)), on the asymptotic "
         "envelope with the reference at rest and no load. holds: a piecewise quadratic Lyapunov function of the map "
-        "passed the exact rational check (robust to the rigorous enclosure of the ZOH exponentials); fails: a periodic "
-        "orbit verified exactly (every point strictly inside its cell) and replayed in the simulator; otherwise not "
-        "established. The per-mode spectral radii are information, never the verdict.")))
+        "passed the exact rational check (robust to the rigorous enclosure of the ZOH exponentials); fails: a verified "
+        "counterexample replayed in the simulator -- a periodic orbit (exact fixed point, every point strictly inside "
+        "its cell), an unstable equilibrium (ρ(Φ0) > 1 proved), a divergence (an invariant polyhedron on which a "
+        "linear function grows, proved by exact LPs) or an envelope violation under a load within Assumption 1 "
+        "(rigorous interval propagation); otherwise not established. The per-mode spectral radii are information, "
+        "never the verdict.")))
     blocks.append(Table(columns=("implementation option set", "verdict", "evidence", "per-mode spectral radius",
                                  "per-mode threshold rate [Hz]"),
                         rows=tuple(_row(n, r) for n, r in sets), status_column=1,
