@@ -89,3 +89,17 @@ def test_sampled_certificate_is_judged_on_its_sampled_loop(sampled_cert):
     assert rr["loop"] == "sampled" and rr["status"] == "holds", rr["message"]
     assert rr["judged_fraction"] >= rr["min_judged_fraction"] == MIN_JUDGED_FRACTION
     assert rr["judged"] > 0 and rr["n_disagreements"] == 0
+
+
+def test_the_fast_command_line_path_knows_continuous(tmp_path):
+    # `python -m ppmc_verify.cli check-cert` parses plain forms without Typer: --continuous must reach it too
+    import subprocess
+    import sys
+
+    def run(*args):
+        return subprocess.run([sys.executable, "-m", "ppmc_verify.cli", "check-cert", str(CERT), *args],
+                              capture_output=True, text=True, timeout=300, cwd=tmp_path)
+
+    assert run().returncode == 0
+    bad = run("--continuous")
+    assert bad.returncode == 2 and "--simulate" in bad.stderr and "Traceback" not in bad.stderr + bad.stdout

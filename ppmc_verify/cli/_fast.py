@@ -17,7 +17,7 @@ from pathlib import Path
 
 def check_cert_fast(argv: Sequence[str]) -> int | None:
     """Run ``check-cert`` for ``argv`` (after the command name); None if not a plain form."""
-    flags = {"--json": False, "--simulate": False, "--debug": False}
+    flags = {"--json": False, "--simulate": False, "--continuous": False, "--debug": False}
     files: list[str] = []
     after_dashes = False
     for a in argv:
@@ -37,7 +37,7 @@ def check_cert_fast(argv: Sequence[str]) -> int | None:
     debug = flags["--debug"] or os.environ.get("PPMC_VERIFY_DEBUG", "") not in ("", "0")
     try:
         check_cert(file=Path(files[0]), gainset_file=None, pwa_file=None, simulate=flags["--simulate"],
-                   json_output=flags["--json"])
+                   continuous=flags["--continuous"], json_output=flags["--json"])
         return 0
     except SystemExit as exc:
         return int(exc.code or 0)

@@ -263,7 +263,7 @@ def _judge(cert: Any, run: SimulationResult, model: Model, bound: _Bound | None,
     pre = in_cbar and sigma_ok and m.d_within_delta0 and m.d_dot_within_delta1 and not m.diverged
     held = m.violation_fraction == 0.0 and m.starts_inside
     # (10)-(11) with the observer started at the first sample: eps(t - t0) (late starts initialise d_hat)
-    ok = np.isfinite(run.e) & np.isfinite(run.e_dot) & np.isfinite(run.d_hat)
+    ok = np.isfinite(run.e) & np.isfinite(run.e_dot) & np.isfinite(run.d_hat) & np.isfinite(run.d)
     eps_t = model.eps(t - t[0]) if run.options.get("observer_init") == "zero" else np.full_like(t, model.eps.limit)
     e_d = run.d - run.d_hat
     ratio = float(np.nanmax(np.abs(e_d[ok]) / eps_t[ok])) if ok.any() else math.nan
