@@ -114,7 +114,9 @@ def test_add_critical_rates_bisects_a_shared_result_once(paper, monkeypatch):
     monkeypatch.setattr(ps, "with_critical_rate", fake)
     out = add_critical_rates(paper, results, sets)
     assert len(seen) == 1 and out[0][1] is out[1][1] and out[0][1].critical_rate.certified_from == 1.0
-    assert own_rate_evaluation(results[0][1])["rate_hz"] == 1000.0
+    own = own_rate_evaluation(results[0][1])
+    assert own["rate_hz"] == 1000.0 and own["certified"] != own["refuted"]
+    assert own["refuted_by"] == (None if results[0][1].counterexample is None else results[0][1].counterexample["kind"])
     with pytest.raises(ValueError):
         add_critical_rates(paper, results[:1], sets)
 

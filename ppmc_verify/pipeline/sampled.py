@@ -235,7 +235,8 @@ def analyse_sampled(gs: GainSet, opts: Any = None, *, starts: int = 200, steps: 
 def own_rate_evaluation(res: SampledResult) -> dict[str, Any]:
     """The bisection point that :func:`analyse_sampled` already decided at its own rate."""
     return {"rate_hz": float(res.options["rate_hz"]), "certified": res.certificate is not None and
-            res.counterexample is None, "refuted": res.counterexample is not None, "seconds": res.seconds}
+            res.counterexample is None, "refuted": res.counterexample is not None,
+            "refuted_by": None if res.counterexample is None else str(res.counterexample["kind"]), "seconds": res.seconds}
 
 
 def with_critical_rate(gs: GainSet, opts: Any, res: SampledResult, **kw: Any) -> SampledResult:
