@@ -88,8 +88,11 @@ def test_generic_plant_certifies_and_validation_is_skipped_with_reason(tmp_path:
 
 def test_report_certificate_goes_beside_the_html(tmp_path: Path) -> None:
     out = tmp_path / "elsewhere"
-    proc = _run("report", "--no-pdf", "--html", str(out / "r.html"), "--json", cwd=tmp_path)
-    assert proc.returncode == 1, proc.stderr  # the paper's configuration: Theorem 2 and Sampled data fail
+    # where the files go does not depend on the long stages (the full pipeline makes the committed report)
+    skips = [a for st in ("simulation", "critical rates", "validation", "implementation variants", "fidelity")
+             for a in ("--skip", st)]
+    proc = _run("report", "--no-pdf", "--html", str(out / "r.html"), "--json", *skips, cwd=tmp_path)
+    assert proc.returncode == 1, proc.stderr  # the paper's configuration: Theorem 2 fails
     data = json.loads(proc.stdout)
     assert data["verdict"] == "fails"
     from ppmc_verify.theory.gainset import default_gainset

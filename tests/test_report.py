@@ -216,7 +216,7 @@ def test_paper_verdicts_pinned_and_backed_by_stage_results(report) -> None:
 
 def test_parallel_build_equals_serial(report) -> None:
     """The forked-worker path gives the same verdicts and run metrics as the serial (default) path."""
-    par = build_report(duration_scale=SCALE, parallel=True, command="pytest")
+    par = build_report(duration_scale=SCALE, parallel=True, command="pytest", skip=("critical rates",))  # as session_run
     assert [(v.claim, v.status, v.reason, v.evidence) for v in par.verdicts] == [
         (v.claim, v.status, v.reason, v.evidence) for v in report.verdicts
     ]
@@ -436,3 +436,13 @@ def test_committed_report_is_full_pipeline() -> None:
     now = build_report(skip=("simulation", "validation", "implementation variants", "critical rates"))
     for name in ("Theorem 1", "Certificate", "Sampled data"):
         assert doc.verdicts[name] == now.verdict(name).status.value, f"{name}: regenerate reports/ (ppmc-verify report --force)"
+
+
+def test_report_cli_refuses_an_unknown_stage_before_any_work(tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from ppmc_verify.cli import app
+
+    res = CliRunner().invoke(app, ["report", "--skip", "critical-rates", "--html", str(tmp_path / "r.html")])
+    assert res.exit_code == 2 and "--skip = 'critical-rates'" in res.output and "critical rates" in res.output
+    assert "Traceback" not in res.output and not list(tmp_path.iterdir())

@@ -1,4 +1,4 @@
-"""`ppmc-verify report [GAINSET] [--html FILE] [--pdf FILE] [--force] [--json]`: the main job.
+"""`ppmc-verify report [GAINSET] [--html FILE] [--pdf FILE] [--skip STAGE ...] [--force] [--json]`: the main job.
 
 Runs the whole pipeline and writes a self-contained HTML report and a PDF of the
 same content (default names <name>-<hash>.html/.pdf/.certificate.json, each beside the
@@ -32,13 +32,21 @@ def report(
     observer_discretisation: str = typer.Option(None, "--observer-discretisation",
                                                 help="Override [implementation] observer_discretisation: euler, "
                                                 "exact-hold or tustin (docs/simulation.md)."),
+    skip: list[str] = typer.Option([], "--skip", help="Do not run this pipeline stage (repeatable; e.g. 'critical "
+                                   "rates'): its section and the verdicts that need it say so. Stages: conditions, "
+                                   "derivation, closed loop, certificate, simulation, sampled data, sampled verdict, "
+                                   "critical rates, validation, implementation variants, fidelity."),
     force: bool = FORCE_OPT,
     json_output: bool = JSON_OPT,
 ) -> None:
     """The whole pipeline into one verification report (HTML and PDF)."""
+    from ppmc_verify.errors import InputError
     from ppmc_verify.fileio import check_writable
     from ..report import STAGE_NAMES, build_report, write_report
 
+    for st in skip:
+        if st not in STAGE_NAMES:
+            raise InputError(f"--skip = {st!r}: not a pipeline stage; stages are {', '.join(STAGE_NAMES)}")
     gs = load(gainset)
     if observer_discretisation is not None:
         gs = gs.with_updates(**{"implementation.observer_discretisation": observer_discretisation})
@@ -63,7 +71,7 @@ def report(
     with progress(show_progress(json_output), "report", total=len(order)) as advance:
         advance(0, order[0])
         model = build_report(gs, command=command, source=str(gainset) if gainset else None, progress=finished,
-                             certificate_file=str(out_cert))
+                             certificate_file=str(out_cert), skip=tuple(skip))
         written_html, written_pdf, written_cert = write_report(model, html=out_html, pdf=out_pdf, certificate=out_cert, force=force,
                                                                verdicts=out_verdicts)
         written_verdicts = out_verdicts if model.verdicts_json is not None else None
