@@ -429,7 +429,8 @@ def test_committed_report_is_full_pipeline() -> None:
         pytest.skip("reports/paper-pmsm.html not generated yet")
     text = path.read_text(encoding="utf-8")
     doc = _parse(text)
-    assert "scaled by" not in " ".join(doc.section_text.get("cases", []))
+    # the durations' note of a scaled run, "(scaled by 0.1 from 20 s)", must not be there
+    assert not re.search(r"\(scaled by [^)]* from [^)]* s\)", " ".join(doc.section_text.get("cases", [])))
     assert list(doc.verdicts) == list(VERDICT_NAMES)
     assert (ROOT / "reports" / "paper-pmsm.pdf").exists()
     # not stale: its verdicts equal those of the report built now (the cheap stages; same code paths)
@@ -446,3 +447,9 @@ def test_report_cli_refuses_an_unknown_stage_before_any_work(tmp_path: Path) -> 
     res = CliRunner().invoke(app, ["report", "--skip", "critical-rates", "--html", str(tmp_path / "r.html")])
     assert res.exit_code == 2 and "--skip = 'critical-rates'" in res.output and "critical rates" in res.output
     assert "Traceback" not in res.output and not list(tmp_path.iterdir())
+
+
+def test_scaled_durations_are_stated_in_the_cases_section(html: str) -> None:
+    """The session report runs at SCALE: its cases section says so, in the form the full-pipeline check rejects."""
+    doc = _parse(html)
+    assert re.search(r"\(scaled by [^)]* from [^)]* s\)", " ".join(doc.section_text["cases"]))
