@@ -35,7 +35,7 @@ def run(*args: str):
 @pytest.fixture(scope="module")
 def paper_cert(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("cert") / "paper.json"
-    r = run("certify", "-o", str(out), "--mat")
+    r = run("certify", "-o", str(out), "--mat", "--no-validate")  # the validation block: test_certify_validation.py
     assert r.exit_code == 0, r.output
     return out
 

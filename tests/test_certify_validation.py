@@ -89,7 +89,8 @@ def test_generic_plant_certifies_and_validation_is_skipped_with_reason(tmp_path:
 def test_report_certificate_goes_beside_the_html(tmp_path: Path) -> None:
     out = tmp_path / "elsewhere"
     # where the files go does not depend on the long stages (the full pipeline makes the committed report)
-    skips = [a for st in ("simulation", "critical rates", "validation", "implementation variants", "fidelity")
+    skips = [a for st in ("simulation", "sampled data", "sampled verdict", "critical rates", "validation",
+                          "implementation variants", "fidelity")
              for a in ("--skip", st)]
     proc = _run("report", "--no-pdf", "--html", str(out / "r.html"), "--json", *skips, cwd=tmp_path)
     assert proc.returncode == 1, proc.stderr  # the paper's configuration: Theorem 2 fails
