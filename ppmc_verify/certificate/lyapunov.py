@@ -83,6 +83,40 @@ def _trs_max(H: np.ndarray, g: np.ndarray, const: float) -> float:
     return max(best, const + float(u @ (lam * u) + 2 * gt @ u))
 
 
+def mode_blocks(cert: Certificate) -> list[dict[str, Any]]:
+    """Per mode j of (27) (floats from the exact variables): name, ``E`` (the mode has a constraint row),
+    the basis S_j, P_j = F_j^T T F_j, Pz = S_j^T P_j S_j and the decrease / positivity matrices Q_j, Ppos_j of
+    the LMIs (29) as the certificate's variables make them."""
+    sysx = cert.system()
+    V = cert.exact_variables()
+    U = {j: V[f"U{j}"] for j, m in enumerate(sysx.modes) if m.E and f"U{j}" in V}
+    W = {j: V[f"W{j}"] for j, m in enumerate(sysx.modes) if m.E and f"W{j}" in V}
+    blocks = rx.lmi_matrices(sysx, V["T"], U, W)
+    T = np.array([[float(x) for x in r] for r in V["T"]])
+
+    def fl(m: Any) -> np.ndarray:
+        return np.array([[float(x) for x in r] for r in m])
+
+    out = []
+    for md in sysx.modes:
+        S, F = fl(md.basis), fl(md.F)
+        P = F.T @ T @ F
+        out.append({"name": md.name, "E": bool(md.E), "S": S, "P": P, "Pz": S.T @ P @ S,
+                    "Q": fl(blocks[f"decrease[{md.name}]"]), "Ppos": fl(blocks[f"positivity[{md.name}]"])})
+    return out
+
+
+def growth_level(Q: np.ndarray, Pz: np.ndarray, v: np.ndarray, scale: float = 1.0) -> float:
+    """max z^T Pz z over {z : z^T Q z <= 2 scale |v^T z|} (the set where dV/dt <= -z^T Q z + 2 scale |v^T z| may
+    be >= 0; two ellipsoids through the origin): a trust-region problem, Q positive definite (Cholesky raises
+    otherwise)."""
+    Lc = np.linalg.cholesky(Q)
+    c = scale * np.linalg.solve(Q, v)
+    rho = scale * float(v @ c)
+    K = math.sqrt(max(rho, 0.0)) * np.linalg.inv(Lc).T
+    return _trs_max(K.T @ Pz @ K, K.T @ Pz @ c, float(c @ Pz @ c))
+
+
 def ultimate_bound(cert: Certificate, eps_inf: float, *, input_index: int = 1, e_index: int = 0) -> dict[str, Any]:
     """The ultimate bound on |e| = |x1| implied by the certificate for |e_d| <= eps_inf (sigma_i' -> 0).
 
@@ -94,34 +128,17 @@ def ultimate_bound(cert: Certificate, eps_inf: float, *, input_index: int = 1, e
     on the region.  The Appendix's own bound: the balls of radius 2 lambda_max(P_j) eps / eta_j
     with eta_j = lambda_min(Q_j), (38)-(39).
     """
-    sysx = cert.system()
-    V = cert.exact_variables()
-    U = {j: V[f"U{j}"] for j, m in enumerate(sysx.modes) if m.E}
-    W = {j: V[f"W{j}"] for j, m in enumerate(sysx.modes) if m.E}
-    blocks = rx.lmi_matrices(sysx, V["T"], U, W)
-    T = np.array([[float(x) for x in r] for r in V["T"]])
     eps = float(eps_inf)
     per_mode = []
     levels = []
-    for md in sysx.modes:
-        S = np.array([[float(x) for x in r] for r in md.basis])
-        F = np.array([[float(x) for x in r] for r in md.F])
-        P = F.T @ T @ F
-        Pz = S.T @ P @ S
-        Q = np.array([[float(x) for x in r] for r in blocks[f"decrease[{md.name}]"]])
-        Ppos = np.array([[float(x) for x in r] for r in blocks[f"positivity[{md.name}]"]])
-        b = S.T @ P[:, input_index]
-        Lc = np.linalg.cholesky(Q)
-        Qi_b = np.linalg.solve(Q, b)
-        c = eps * Qi_b
-        rho = eps**2 * float(b @ Qi_b)
-        K = math.sqrt(max(rho, 0.0)) * np.linalg.inv(Lc).T
-        level = _trs_max(K.T @ Pz @ K, K.T @ Pz @ c, float(c @ Pz @ c))
+    for mb in mode_blocks(cert):
+        Q, Pz = mb["Q"], mb["Pz"]
+        level = growth_level(Q, Pz, mb["S"].T @ mb["P"][:, input_index], eps)
         eta = float(np.linalg.eigvalsh(Q)[0])
         lam_max = float(np.linalg.eigvalsh(Pz)[-1])
         levels.append(level)
-        per_mode.append({"mode": md.name, "level": level, "eta": eta, "lambda_max_P": lam_max,
-                         "appendix_radius": 2 * lam_max * eps / eta, "_S": S, "_Ppos": Ppos})
+        per_mode.append({"mode": mb["name"], "level": level, "eta": eta, "lambda_max_P": lam_max,
+                         "appendix_radius": 2 * lam_max * eps / eta, "_S": mb["S"], "_Ppos": mb["Ppos"]})
     cstar = max(levels) * (1 + 1e-6)  # the trust-region maximum is computed to ~1e-9 relative: round up
     e_bounds = []
     for pm in per_mode:

@@ -216,36 +216,20 @@ class _Bound:
 
 def _bound_of(c: Any, level: float | None, eps_inf: float | None) -> _Bound:
     """c_g and the positive definiteness of the decrease blocks of (29), from the certificate's variables."""
-    from ppmc_verify.certificate.lyapunov import _trs_max
-    from ppmc_verify.lmi import exact as rx
+    from ppmc_verify.certificate.lyapunov import growth_level, mode_blocks
 
-    sysx = c.system()
-    V = c.exact_variables()
-    U = {j: V[f"U{j}"] for j, m in enumerate(sysx.modes) if m.E and f"U{j}" in V}
-    W = {j: V[f"W{j}"] for j, m in enumerate(sysx.modes) if m.E and f"W{j}" in V}
-    blocks = rx.lmi_matrices(sysx, V["T"], U, W)
-    T = np.array([[float(x) for x in r] for r in V["T"]])
     c_g, pd = 0.0, []
-    for md in sysx.modes:
-        S = np.array([[float(x) for x in r] for r in md.basis])
-        F = np.array([[float(x) for x in r] for r in md.F])
-        P = F.T @ T @ F
-        Pz = S.T @ P @ S
-        Q = np.array([[float(x) for x in r] for r in blocks[f"decrease[{md.name}]"]])
-        Q = 0.5 * (Q + Q.T)
+    for mb in mode_blocks(c):
+        Q = 0.5 * (mb["Q"] + mb["Q"].T)
         try:
-            Lc = np.linalg.cholesky(Q)
+            np.linalg.cholesky(Q)
         except np.linalg.LinAlgError:
             pd.append(False)
             continue
         pd.append(True)
-        if not md.E:
+        if not mb["E"]:
             continue  # Omega_0: xbar_3 = 0, s' does not enter
-        g = S.T @ P[:, 2]
-        Qi_g = np.linalg.solve(Q, g)
-        rho = float(g @ Qi_g)
-        K = math.sqrt(max(rho, 0.0)) * np.linalg.inv(Lc).T
-        c_g = max(c_g, _trs_max(K.T @ Pz @ K, K.T @ Pz @ Qi_g, float(Qi_g @ Pz @ Qi_g)) * (1 + 1e-6))
+        c_g = max(c_g, growth_level(Q, mb["Pz"], mb["S"].T @ mb["P"][:, 2]) * (1 + 1e-6))
     return _Bound(level=level, eps_inf=eps_inf, c_g=c_g, q_pd=tuple(pd))
 
 
