@@ -117,3 +117,31 @@ def test_no_color_is_honoured() -> None:
     assert "\x1b[3" in coloured  # the verdict column is coloured on a colour terminal ...
     plain = _run(["check", "--no-lmi"], 80, FORCE_COLOR="1", TTY_COMPATIBLE="1", NO_COLOR="1")
     assert "\x1b[3" not in plain  # ... and not under NO_COLOR
+
+
+def test_cli_imports_without_the_standalone_click_package() -> None:
+    """A fresh `pip install .` brings typer (which vendors click from 0.20 on) but not click itself: the CLI must
+    not import it.  A finder that refuses the top-level `click` stands in for the clean environment."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "class Block:\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name == 'click' or name.startswith('click.'):\n"
+        "            raise ImportError('no click here')\n"
+        "sys.meta_path.insert(0, Block())\n"
+        "import typer\n"
+        "if not hasattr(typer, '_click'):\n"
+        "    print('SKIP old typer'); raise SystemExit(0)\n"
+        "import ppmc_verify.cli._app as a\n"
+        "import importlib\n"
+        "ctw = importlib.import_module(a.click.__name__ + '._textwrap')\n"
+        "w = ctw.TextWrapper(width=10)\n"
+        "assert w.break_on_hyphens is False, 'the hyphen patch is not on the click typer uses'\n"
+        "print('ok')\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() in ("ok", "SKIP old typer")

@@ -57,7 +57,11 @@ if TYPE_CHECKING:  # rich and the gain-set model (pydantic) are imported when fi
 def _no_hyphen_breaks() -> None:
     # Click wraps help text with break_on_hyphens=True, which splits flag names
     # ("--observer-" / "current"); a flag name must stay whole.
-    import click._textwrap as ctw
+    import importlib
+
+    # the click typer actually uses (typer._click on typer >= 0.20): a bare `import click` may be another
+    # package's dependency, or absent on a fresh install (`pip install .` brings typer, not click)
+    ctw = importlib.import_module(f"{click.__name__}._textwrap")
 
     class _Wrapper(ctw.TextWrapper):
         def __init__(self, *args: Any, **kwargs: Any) -> None:

@@ -164,8 +164,8 @@ def simulate_cmd(
     """Simulate the PMSM under the controllers: metrics table, traces, sampled-data spectral radii.
 
     Implementation choices come from the gain set's [implementation]
-    table; the --velocity/--delay/--observer-current/--observer-discretisation/--current-loop/
-    --current-loop-tau/--current-bound-in-qp flags override them
+    table; the --velocity, --delay, --observer-current, --observer-discretisation, --current-loop,
+    --current-loop-tau and --current-bound-in-qp flags override them
     (for the runs and the sampled-data analysis alike).
     """
     gs = load(gainset)
