@@ -199,47 +199,62 @@ class OrbitCheck:
     min_slack: Fraction | None = None
 
 
+def _bounded_fixed_point(data: ExactMapData, seq: Sequence[int], sign: int) -> tuple[list[Fraction], Fraction] | str:
+    """The exact solution z~ of T(z) = sign z for the composite T over ``seq`` of the midpoint maps, and the bound
+    ||z* - z~||_inf <= dnorm on the solution z* for any maps within the radii (module docstring); or why not.
+    sign = +1: a periodic point; sign = -1: an anti-periodic one (odd maps)."""
+    n = data.n
+    Mt = _compose([data.A[c] for c in seq])
+    absP = _compose([_abs(data.A[c]) for c in seq])
+    up = _compose([[[abs(x) + y for x, y in zip(ra, rr)] for ra, rr in zip(data.A[c], data.r[c])] for c in seq])
+    RM = [[u - a for u, a in zip(ur, ar)] for ur, ar in zip(up, absP)]
+    # sign z - T(z) = 0  <=>  (I - sign M_x) z = sign g
+    I_M = [[Fraction(int(i == j)) - sign * Mt[i][j] for j in range(n)] for i in range(n)]
+    g = [sign * Mt[i][n] for i in range(n)]
+    C = _inverse(I_M)
+    if C is None:
+        return (f"I - M is singular for the sequence {list(seq)}: no isolated periodic orbit" if sign > 0 else
+                f"I + M is singular for the half sequence {list(seq)}")
+    z = [sum((C[i][j] * g[j] for j in range(n)), Fraction(0)) for i in range(n)]
+    aC = _abs(C)
+    RMx = [r[:n] for r in RM[:n]]
+    RMg = [RM[i][n] for i in range(n)]
+    K = _mm(aC, RMx)
+    Knorm = max(sum(r, Fraction(0)) for r in K)
+    if Knorm >= 1:
+        return f"the enclosure is too wide to bound the orbit (||K|| = {float(Knorm):.3g} >= 1)"
+    bvec = [sum((aC[i][j] * (sum((RMx[j][l] * abs(z[l]) for l in range(n)), Fraction(0)) + RMg[j])
+                 for j in range(n)), Fraction(0)) for i in range(n)]
+    return z, (max(bvec) / (1 - Knorm) if bvec else Fraction(0))
+
+
+def _slack(row: Sequence[Fraction], z: Sequence[Fraction], dnorm: Fraction, sign: int = 1) -> Fraction:
+    """The least value of the cell row e on the box ||sign z~ - z|| <= dnorm: > 0 means strictly inside."""
+    n = len(z)
+    return (sum((row[i] * sign * z[i] for i in range(n)), Fraction(0)) + row[n]
+            - sum((abs(row[i]) for i in range(n)), Fraction(0)) * dnorm)
+
+
 def verify_orbit(data: ExactMapData, seq: Sequence[int]) -> OrbitCheck:
     """Verify a periodic orbit with cell sequence ``seq`` exactly (module docstring)."""
     p = len(seq)
-    n = data.n
     pts, deltas, slack_min = [], [], None
     for k in range(p):
         rot = list(seq[k:]) + list(seq[:k])
-        Mt = _compose([data.A[c] for c in rot])
-        absP = _compose([_abs(data.A[c]) for c in rot])
-        up = _compose([[[abs(x) + y for x, y in zip(ra, rr)] for ra, rr in zip(data.A[c], data.r[c])] for c in rot])
-        RM = [[u - a for u, a in zip(ur, ar)] for ur, ar in zip(up, absP)]
-        I_M = [[Fraction(int(i == j)) - Mt[i][j] for j in range(n)] for i in range(n)]
-        g = [Mt[i][n] for i in range(n)]
-        C = _inverse(I_M)
-        if C is None:
-            return OrbitCheck(False, f"I - M is singular for the sequence {rot}: no isolated periodic orbit")
-        z = [sum((C[i][j] * g[j] for j in range(n)), Fraction(0)) for i in range(n)]
-        aC = _abs(C)
-        RMx = [r[:n] for r in RM[:n]]
-        RMg = [RM[i][n] for i in range(n)]
-        K = _mm(aC, RMx)
-        Knorm = max(sum(r, Fraction(0)) for r in K)
-        if Knorm >= 1:
-            return OrbitCheck(False, f"the enclosure is too wide to bound the orbit (||K|| = {float(Knorm):.3g} >= 1)")
-        bvec = [sum((aC[i][j] * (sum((RMx[j][l] * abs(z[l]) for l in range(n)), Fraction(0)) + RMg[j])
-                     for j in range(n)), Fraction(0)) for i in range(n)]
-        dnorm = max(bvec) / (1 - Knorm) if bvec else Fraction(0)
-        if k == 0:
-            z0 = z
+        fp = _bounded_fixed_point(data, rot, +1)
+        if isinstance(fp, str):
+            return OrbitCheck(False, fp)
+        z, dnorm = fp
         pts.append(tuple(z))
         deltas.append(dnorm)
         for row in data.rows[rot[0]]:
-            s = sum((row[i] * z[i] for i in range(n)), Fraction(0)) + row[n] - sum((abs(row[i]) for i in range(n)),
-                                                                                      Fraction(0)) * dnorm
+            s = _slack(row, z, dnorm)
             slack_min = s if slack_min is None else min(slack_min, s)
             if not s > 0:
                 return OrbitCheck(False, f"point {k} of the orbit is not strictly inside cell {data.names[rot[0]]} "
                                   f"(a row has value {float(s):.3g} after the enclosure bound)",
                                   tuple(pts), tuple(deltas), slack_min)
-    # the points are one orbit: z_{k+1} = A_{c_k} z_k (exact for r = 0; within the bounds otherwise)
-    del z0
+    # each point is the fixed point of its rotated sequence, so the points are one orbit
     return OrbitCheck(True, f"verified: {p} points strictly inside their cells (min slack {float(slack_min):.3g}, "
                       f"enclosure bound {float(max(deltas)):.2g})", tuple(pts), tuple(deltas), slack_min)
 
@@ -257,37 +272,19 @@ def verify_antisymmetric_orbit(data: ExactMapData, half: Sequence[int]) -> Orbit
         return OrbitCheck(False, "the map is not odd (or not checked to be): no antisymmetric orbit")
     mir = data.mirror
     h = len(half)
-    n = data.n
     full = list(half) + [mir[c] for c in half]
     pts, deltas, slack_min = [], [], None
     for k in range(h):
         seq = full[k:k + h]
-        Mt = _compose([data.A[c] for c in seq])
-        absP = _compose([_abs(data.A[c]) for c in seq])
-        up = _compose([[[abs(x) + y for x, y in zip(ra, rr)] for ra, rr in zip(data.A[c], data.r[c])] for c in seq])
-        RM = [[u - a for u, a in zip(ur, ar)] for ur, ar in zip(up, absP)]
-        I_M = [[Fraction(int(i == j)) + Mt[i][j] for j in range(n)] for i in range(n)]  # T(z) = -z
-        g = [-Mt[i][n] for i in range(n)]
-        C = _inverse(I_M)
-        if C is None:
-            return OrbitCheck(False, f"I + M is singular for the half sequence {seq}")
-        z = [sum((C[i][j] * g[j] for j in range(n)), Fraction(0)) for i in range(n)]
-        aC = _abs(C)
-        RMx = [r_[:n] for r_ in RM[:n]]
-        RMg = [RM[i][n] for i in range(n)]
-        K = _mm(aC, RMx)
-        Knorm = max(sum(r_, Fraction(0)) for r_ in K)
-        if Knorm >= 1:
-            return OrbitCheck(False, f"the enclosure is too wide to bound the orbit (||K|| = {float(Knorm):.3g} >= 1)")
-        bvec = [sum((aC[i][j] * (sum((RMx[j][l] * abs(z[l]) for l in range(n)), Fraction(0)) + RMg[j])
-                     for j in range(n)), Fraction(0)) for i in range(n)]
-        dnorm = max(bvec) / (1 - Knorm)
+        fp = _bounded_fixed_point(data, seq, -1)
+        if isinstance(fp, str):
+            return OrbitCheck(False, fp)
+        z, dnorm = fp
         pts.append(tuple(z))
         deltas.append(dnorm)
         for cell, sign in ((seq[0], 1), (mir[seq[0]], -1)):
             for row in data.rows[cell]:
-                val = sum((row[i] * sign * z[i] for i in range(n)), Fraction(0)) + row[n]
-                s_ = val - sum((abs(row[i]) for i in range(n)), Fraction(0)) * dnorm
+                s_ = _slack(row, z, dnorm, sign)
                 slack_min = s_ if slack_min is None else min(slack_min, s_)
                 if not s_ > 0:
                     return OrbitCheck(False, f"point {k} (sign {sign:+d}) of the antisymmetric orbit is not strictly "
