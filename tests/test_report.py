@@ -447,6 +447,11 @@ def test_report_cli_refuses_an_unknown_stage_before_any_work(tmp_path: Path) -> 
     res = CliRunner().invoke(app, ["report", "--skip", "critical-rates", "--html", str(tmp_path / "r.html")])
     assert res.exit_code == 2 and "--skip = 'critical-rates'" in res.output and "critical rates" in res.output
     assert "Traceback" not in res.output and not list(tmp_path.iterdir())
+    # the help names every stage (it is written out there so that --help needs no pipeline import)
+    from ppmc_verify.pipeline.run import STAGE_NAMES
+
+    help_text = " ".join(CliRunner().invoke(app, ["report", "--help"], env={"COLUMNS": "200"}).output.split())
+    assert "--skip STAGE" in help_text and all(name in help_text for name in STAGE_NAMES)
 
 
 def test_scaled_durations_are_stated_in_the_cases_section(html: str) -> None:

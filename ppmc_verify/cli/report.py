@@ -32,7 +32,7 @@ def report(
     observer_discretisation: str = typer.Option(None, "--observer-discretisation",
                                                 help="Override [implementation] observer_discretisation: euler, "
                                                 "exact-hold or tustin (docs/simulation.md)."),
-    skip: list[str] = typer.Option([], "--skip", help="Do not run this pipeline stage (repeatable; e.g. 'critical "
+    skip: list[str] = typer.Option([], "--skip", metavar="STAGE", help="Do not run this pipeline stage (repeatable; e.g. 'critical "
                                    "rates'): its section and the verdicts that need it say so. Stages: conditions, "
                                    "derivation, closed loop, certificate, simulation, sampled data, sampled verdict, "
                                    "critical rates, validation, implementation variants, fidelity."),
