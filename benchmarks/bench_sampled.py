@@ -39,9 +39,11 @@ def main() -> None:
         return
     from ppmc_verify.checker.dispatch import check_certificate
     from ppmc_verify.lmi.discrete import synthesize_sampled
-    from ppmc_verify.pipeline.sampled import critical_rate
-    from ppmc_verify.sim.orbits import default_starts, exact_data_of_sampled, search_orbits
-    from ppmc_verify.sim.sampled_pwa import build_sampled_pwa, options_for
+    from ppmc_verify.sampled.critical_rate import critical_rate
+    from ppmc_verify.sampled.exact_map import exact_data_of_sampled
+    from ppmc_verify.sampled.orbits import default_starts, search_orbits
+    from ppmc_verify.sampled.pwa import build_sampled_pwa
+    from ppmc_verify.theory.implementation import options_for
     from ppmc_verify.theory.gainset import default_gainset
 
     gs = default_gainset()
@@ -70,7 +72,9 @@ def main() -> None:
     print(f"   iteration: batch of 200 starts {wb:.2f} s vs per-state loop {wl / k * 200:.1f} s (measured on {k}, "
           f"scaled): ratio {wl / k * 200 / wb:.0f}x")
     if not args.skip_critical:
-        from ppmc_verify.pipeline.sampled import PAPER_OPTION_SETS, analyse_sampled, own_rate_evaluation
+        from ppmc_verify.pipeline.sampled import PAPER_OPTION_SETS
+        from ppmc_verify.sampled.analysis import analyse_sampled
+        from ppmc_verify.sampled.critical_rate import own_rate_evaluation
 
         cr, w3, c3 = timed(lambda: critical_rate(gs, o))
         ev = len(cr.evaluations)
@@ -98,10 +102,14 @@ def main() -> None:
 
 def escape_benchmarks() -> None:
     """4. divergence and envelope-violation searches (sim/escape.py); interval propagation vs exact rationals."""
-    from ppmc_verify.sim.escape import dyadic_data, load_columns_exact, propagate_boxes, search_divergence
-    from ppmc_verify.sim.escape import large_starts, search_envelope_violation
-    from ppmc_verify.sim.orbits import exact_data_of_sampled
-    from ppmc_verify.sim.sampled_pwa import build_sampled_pwa, options_for
+    from ppmc_verify.sampled.divergence import search_divergence
+    from ppmc_verify.sampled.envelope import load_columns_exact
+    from ppmc_verify.sampled.intervals import dyadic_data, propagate_boxes
+    from ppmc_verify.sampled.divergence import large_starts
+    from ppmc_verify.sampled.envelope import search_envelope_violation
+    from ppmc_verify.sampled.exact_map import exact_data_of_sampled
+    from ppmc_verify.sampled.pwa import build_sampled_pwa
+    from ppmc_verify.theory.implementation import options_for
     from ppmc_verify.theory.gainset import default_gainset
 
     gs = default_gainset()

@@ -2,7 +2,7 @@
 
 The closed loop the other way round is on the result objects:
 :meth:`ppmc_verify.theory.closedloop.ClosedLoop.mode_statespace` (each mode of (27),
-continuous time) and :func:`ppmc_verify.sim.sampled.sampled_loop_statespace` (the
+continuous time) and :func:`ppmc_verify.sampled.modes.sampled_loop_statespace` (the
 sampled-data loops of the sampled analysis, discrete time with ``dt = T_s``).
 
 A plant is meaningful for the PPMC when it is the double-integrator-like form of (4)

@@ -30,6 +30,14 @@ class Status(str, enum.Enum):
         return self.value
 
 
+def from_evidence(*, proved: bool, refuted: bool) -> Status:
+    """The three words from the evidence: a verified witness -> FAILS, else a checked proof -> HOLDS, else
+    NOT_ESTABLISHED (a witness outranks a proof: a proof that a witness contradicts covered less than it claimed)."""
+    if refuted:
+        return Status.FAILS
+    return Status.HOLDS if proved else Status.NOT_ESTABLISHED
+
+
 def combine(statuses: "list[Status] | tuple[Status, ...]") -> Status:
     """Overall verdict of several statuses: FAILS dominates, then NOT_ESTABLISHED.
 

@@ -42,14 +42,15 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Union
 
 from ppmc_verify.numfmt import fmt
-from ppmc_verify.status import Status, combine
+from ppmc_verify.status import Status, combine, from_evidence
 
 if TYPE_CHECKING:  # pragma: no cover - typing only; the verdicts load no stage
     from ppmc_verify.pipeline.certify import CertifyOutcome
     from ppmc_verify.lmi import SynthesisResult
-    from ppmc_verify.sim.sampled import SampledDataResult
+    from ppmc_verify.sampled.modes import SampledDataResult
     from ppmc_verify.sim.simulate import SimulationResult
-    from ppmc_verify.sim.validate import SampledValidation, ValidationResult
+    from ppmc_verify.sampled.validate import SampledValidation
+    from ppmc_verify.sim.validate import ValidationResult
     from ppmc_verify.theory.conditions import ConditionResult, ConditionsReport
 
 # --------------------------------------------------------------------------- vocabulary
@@ -448,11 +449,7 @@ def sampled_rule(certified: bool, counterexample: bool) -> Status:
     """The Sampled-data rule (issue 12): fails with a verified counterexample (a periodic orbit other than the
     equilibrium, replayable), holds with a discrete-time certificate that passed the exact check, else not
     established.  A verified orbit outvotes a certificate (which proves convergence only on its own domain)."""
-    if counterexample:
-        return Status.FAILS
-    if certified:
-        return Status.HOLDS
-    return Status.NOT_ESTABLISHED
+    return from_evidence(proved=bool(certified), refuted=bool(counterexample))
 
 
 def _mode_info(res: Any) -> tuple[Verdict, ...]:
@@ -519,7 +516,7 @@ def evaluate(
     sampled_validation
         The discrete-time certificate's validation on sampled-loop runs (see :func:`simulation`).
     sampled
-        :func:`ppmc_verify.sim.sampled.sampled_data_analysis` of the gain set (per-mode radii, information).
+        :func:`ppmc_verify.sampled.modes.sampled_data_analysis` of the gain set (per-mode radii, information).
     sampled_verdicts
         :func:`ppmc_verify.pipeline.sampled.analyse_option_sets` ((name, SampledResult), own options first):
         decides Sampled data.

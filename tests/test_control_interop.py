@@ -9,7 +9,7 @@ import pytest
 from ppmc_verify.errors import InputError
 from ppmc_verify.interop import gainset_from_statespace, plant_from_statespace
 from ppmc_verify.safe_expr import parse_expression
-from ppmc_verify.sim.sampled import LoopSpec, loop_matrix, loop_statespace, sampled_loop_statespace
+from ppmc_verify.sampled.modes import LoopSpec, loop_matrix, loop_statespace, sampled_loop_statespace
 from ppmc_verify.theory.closedloop import closed_loop
 from ppmc_verify.theory.gainset import default_gainset
 from ppmc_verify.theory.model import build_model

@@ -1,7 +1,7 @@
 """The critical sampling rate (issue 12): bisection brackets, both sides verified, the report's rate table.
 
 References independent of the code under test: hand-made evaluation lists for the bracket rule; the
-per-mode ZOH spectral radius of :mod:`ppmc_verify.sim.sampled` (its own closed-form loop matrix, not the
+per-mode ZOH spectral radius of :mod:`ppmc_verify.sampled.modes` (its own closed-form loop matrix, not the
 PWA map) -- below the baseline mode's threshold the equilibrium of the switched loop is unstable, so a
 refutation must be found there; the exact checker for every certificate the bisection counts.
 """
@@ -14,10 +14,12 @@ import pytest
 
 from ppmc_verify.checker.dispatch import check_certificate
 from ppmc_verify.lmi.discrete import synthesize_sampled
-from ppmc_verify.pipeline.sampled import (CriticalRate, _brackets, _evaluate_rate, add_critical_rates,
-                                          analyse_option_sets, critical_rate, mode_radii, own_rate_evaluation)
+from ppmc_verify.pipeline.sampled import add_critical_rates, analyse_option_sets
+from ppmc_verify.sampled.analysis import CriticalRate, mode_radii
+from ppmc_verify.sampled.critical_rate import _brackets, _evaluate_rate, critical_rate, own_rate_evaluation
 from ppmc_verify.report.sampled_section import rate_blocks
-from ppmc_verify.sim.sampled_pwa import build_sampled_pwa, options_for
+from ppmc_verify.sampled.pwa import build_sampled_pwa
+from ppmc_verify.theory.implementation import options_for
 from ppmc_verify.theory.gainset import default_gainset
 
 KW = dict(starts=60, steps=1500)
@@ -80,7 +82,7 @@ def test_certified_end_is_an_exactly_checked_certificate(paper, bracket):
 
 
 def test_known_evaluations_count_and_are_not_repeated(paper, monkeypatch):
-    import ppmc_verify.pipeline.sampled as ps
+    import ppmc_verify.sampled.critical_rate as ps
 
     calls: list[float] = []
 

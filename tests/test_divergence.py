@@ -1,4 +1,4 @@
-"""Counterexample kind "divergence": unbounded trajectories of PWA maps proved (ppmc_verify.sim.escape).
+"""Counterexample kind "divergence": unbounded trajectories of PWA maps proved (ppmc_verify.sampled.divergence).
 
 References written down by hand (not by the code):
 
@@ -17,8 +17,9 @@ from fractions import Fraction as F
 import numpy as np
 import pytest
 
-from ppmc_verify.sim.escape import DivergenceClaim, Phase, propagate_boxes, search_divergence, verify_divergence
-from ppmc_verify.sim.orbits import ExactMapData, TextbookMap
+from ppmc_verify.sampled.divergence import DivergenceClaim, Phase, search_divergence, verify_divergence
+from ppmc_verify.sampled.intervals import propagate_boxes
+from ppmc_verify.sampled.exact_map import ExactMapData, TextbookMap
 
 H = F(1, 2)
 
@@ -132,8 +133,9 @@ def test_growth_bound_is_honest(steps):
 
 @pytest.fixture(scope="module")
 def pmsm_250():
-    from ppmc_verify.sim.orbits import exact_data_of_sampled
-    from ppmc_verify.sim.sampled_pwa import build_sampled_pwa, options_for
+    from ppmc_verify.sampled.exact_map import exact_data_of_sampled
+    from ppmc_verify.sampled.pwa import build_sampled_pwa
+    from ppmc_verify.theory.implementation import options_for
     from ppmc_verify.theory.gainset import default_gainset
 
     g = default_gainset()
@@ -143,7 +145,7 @@ def pmsm_250():
 
 
 def test_pmsm_divergence_at_250_hz_is_proved_and_replayed(pmsm_250):
-    from ppmc_verify.sim.escape import divergence_counterexample
+    from ppmc_verify.sampled.divergence import divergence_counterexample
 
     g, pwa, data = pmsm_250
     cx, srch = divergence_counterexample(g, pwa, data)
@@ -155,7 +157,7 @@ def test_pmsm_divergence_at_250_hz_is_proved_and_replayed(pmsm_250):
     assert {c.split("/")[1] for c in cx["cells"]} == {"sat+", "sat-"}
     assert cx["replay"]["replayed"], cx["replay"]["note"]
     cl = srch.claim
-    from ppmc_verify.sim.escape import dyadic_data
+    from ppmc_verify.sampled.intervals import dyadic_data
 
     dd = dyadic_data(data)
     # false variants of the true claim are rejected: a growth rate 100x too large, g with the wrong sign

@@ -14,10 +14,12 @@ from fractions import Fraction as F
 import numpy as np
 import pytest
 
-from ppmc_verify.sim.escape import (EnvelopeClaim, envelope_counterexample, load_columns_exact, load_scenario_of,
-                                    search_envelope_violation, verify_envelope_violation, dyadic_data)
-from ppmc_verify.sim.orbits import exact_data_of_sampled
-from ppmc_verify.sim.sampled_pwa import build_sampled_pwa, load_columns, options_for, options_gainset, states_from_run
+from ppmc_verify.sampled.envelope import EnvelopeClaim, envelope_counterexample, load_columns_exact, load_scenario_of, search_envelope_violation, verify_envelope_violation
+from ppmc_verify.sampled.intervals import dyadic_data
+from ppmc_verify.sampled.exact_map import exact_data_of_sampled
+from ppmc_verify.sampled.pwa import build_sampled_pwa, load_columns
+from ppmc_verify.sampled.replay import states_from_run
+from ppmc_verify.theory.implementation import options_for, options_gainset
 from ppmc_verify.sim.simulate import simulate
 from ppmc_verify.theory.gainset import default_gainset
 

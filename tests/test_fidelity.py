@@ -119,7 +119,7 @@ def test_delay_map_at_0_and_1_sample_is_the_whole_sample_map_and_splits_in_betwe
         np.testing.assert_allclose(m.Gc, gc, rtol=1e-13, atol=0)
         np.testing.assert_allclose(m.F, ref.F, rtol=1e-12, atol=1e-18)
     # tau = 0.37: the inputs split the whole-sample Gamma, and Gc is the ZOH integral over (1 - tau) h
-    from ppmc_verify.sim.sampled import zoh_plant_delayed
+    from ppmc_verify.sampled.modes import zoh_plant_delayed
 
     m = sample_plant_delayed(p, scn.load, t, H, 10, tau=0.37)
     np.testing.assert_allclose(m.Gp + m.Gc, ref.Gamma, rtol=1e-9)

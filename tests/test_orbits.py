@@ -1,4 +1,4 @@
-"""Counterexamples: periodic orbits of PWA maps found and verified exactly (ppmc_verify.sim.orbits).
+"""Counterexamples: periodic orbits of PWA maps found and verified exactly (ppmc_verify.sampled.orbits).
 
 The reference is a textbook map with a known stable limit cycle, written down by hand:
 
@@ -15,7 +15,8 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from ppmc_verify.sim.orbits import TextbookMap, search_orbits, verify_antisymmetric_orbit, verify_orbit
+from ppmc_verify.sampled.exact_map import TextbookMap
+from ppmc_verify.sampled.orbits import search_orbits, verify_antisymmetric_orbit, verify_orbit
 
 
 def _map(sat_level: str = "1"):
@@ -105,7 +106,7 @@ def test_neutral_family_is_verified_by_its_antisymmetric_member():
 
 
 def test_unstable_equilibrium_is_proved_and_a_stable_one_is_not():
-    from ppmc_verify.sim.orbits import unstable_equilibrium
+    from ppmc_verify.sampled.orbits import unstable_equilibrium
 
     chk = unstable_equilibrium(_map().exact_data())  # x+ = -2 x: rho = 2
     assert chk.ok and "unstable" in chk.message

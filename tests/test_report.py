@@ -203,7 +203,7 @@ def test_paper_verdicts_pinned_and_backed_by_stage_results(report) -> None:
     assert sum(r.V_increases for r in run.model_gap.runs) > 0
     # Sampled data holds: the discrete-time certificate of the DSP loop (the gain set's own options) passes the
     # solver-free exact checker -- although a mode's ZOH loop has spectral radius > 1 (information, recomputed here)
-    from ppmc_verify.sim.sampled import sampled_data_analysis
+    from ppmc_verify.sampled.modes import sampled_data_analysis
 
     own = run.sampled_verdicts[0][1]
     assert own.counterexample is None and check_certificate(json.loads(json.dumps(own.certificate))).success

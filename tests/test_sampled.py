@@ -9,8 +9,7 @@ import numpy as np
 import pytest
 
 from ppmc_verify.theory.gainset import default_gainset
-from ppmc_verify.sim.sampled import (LoopSpec, critical_period, loop_matrix, loop_specs, sampled_data_analysis,
-                                 spectral_radius, zoh_plant, zoh_plant_expm)
+from ppmc_verify.sampled.modes import LoopSpec, critical_period, loop_matrix, loop_specs, sampled_data_analysis, spectral_radius, zoh_plant, zoh_plant_expm
 from ppmc_verify.sim.scenarios import LoadProfile, Scenario
 from ppmc_verify.sim.simulate import simulate
 
@@ -144,7 +143,7 @@ def test_modes_json_names_and_keys() -> None:
 
 def test_fractional_delay_zoh_is_the_split_integral() -> None:
     from scipy.integrate import quad
-    from ppmc_verify.sim.sampled import zoh_plant_delayed
+    from ppmc_verify.sampled.modes import zoh_plant_delayed
 
     beta, b, tau = 45.1, 3125.0, 0.3
     Phi, Gp, Gc = zoh_plant_delayed(beta, b, H, tau)

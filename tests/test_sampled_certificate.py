@@ -17,7 +17,8 @@ import pytest
 from ppmc_verify.checker.dispatch import check_certificate
 from ppmc_verify.checker.discrete import sampled_map, series_enclosure
 from ppmc_verify.lmi.discrete import synthesize_sampled
-from ppmc_verify.sim.sampled_pwa import at_rest_gainset, build_sampled_pwa, options_for
+from ppmc_verify.sampled.pwa import build_sampled_pwa
+from ppmc_verify.theory.implementation import at_rest_gainset, options_for
 from ppmc_verify.theory.gainset import default_gainset
 
 

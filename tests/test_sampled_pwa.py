@@ -1,4 +1,4 @@
-"""The sampled-data PWA map (ppmc_verify.sim.sampled_pwa) against the simulator, step by step.
+"""The sampled-data PWA map (ppmc_verify.sampled.pwa) against the simulator, step by step.
 
 The reference is `simulate` (RK4 substeps for the plant, the controller's own code path for the
 observer and the KKT law); the map is built independently from the derived law's coefficients
@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from ppmc_verify.errors import InputError
-from ppmc_verify.sim.sampled_pwa import (
-    at_rest_gainset, build_sampled_pwa, options_for, replay_scenario, states_from_run, REGIONS, SATURATIONS,
-)
+from ppmc_verify.sampled.pwa import build_sampled_pwa, REGIONS, SATURATIONS
+from ppmc_verify.sampled.replay import replay_scenario, states_from_run
+from ppmc_verify.theory.implementation import at_rest_gainset, options_for
 from ppmc_verify.sim.simulate import simulate
 from ppmc_verify.theory.gainset import default_gainset
 

@@ -16,9 +16,10 @@ from typer.testing import CliRunner
 from ppmc_verify.checker.dispatch import check_certificate
 from ppmc_verify.cli import app
 from ppmc_verify.errors import InputError
-from ppmc_verify.pipeline.sampled import analyse_sampled, sampled_verdict
-from ppmc_verify.sim.sampled_pwa import options_for
-from ppmc_verify.sim.validate import MIN_JUDGED_FRACTION, validate_sampled
+from ppmc_verify.sampled.analysis import analyse_sampled, sampled_verdict
+from ppmc_verify.theory.implementation import options_for
+from ppmc_verify.sampled.validate import validate_sampled
+from ppmc_verify.sim.validate import MIN_JUDGED_FRACTION
 from ppmc_verify.status import Status
 from ppmc_verify.theory.gainset import default_gainset
 

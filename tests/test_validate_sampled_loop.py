@@ -12,10 +12,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ppmc_verify.sim.orbits import default_starts
-from ppmc_verify.sim.sampled_pwa import build_sampled_pwa, options_for, options_gainset, replay_scenario
+from ppmc_verify.sampled.orbits import default_starts
+from ppmc_verify.sampled.pwa import build_sampled_pwa
+from ppmc_verify.sampled.replay import replay_scenario
+from ppmc_verify.theory.implementation import options_for, options_gainset
 from ppmc_verify.sim.simulate import simulate
-from ppmc_verify.sim.validate import validate_sampled
+from ppmc_verify.sampled.validate import validate_sampled
 from ppmc_verify.status import Status
 from ppmc_verify.theory.gainset import default_gainset
 

@@ -201,10 +201,11 @@ def _simulate_certificate(data: dict) -> dict:
     with the ultimate bound recomputed from the verified variables.  Kind sampled: the sampled loop of the
     certificate's own options (:func:`~ppmc_verify.sim.validate.validate_sampled`).  Returns the block without runs.
     """
-    from ppmc_verify.sim.validate import validate_certificate, validate_sampled
+    from ppmc_verify.sampled.validate import validate_sampled
+    from ppmc_verify.sim.validate import validate_certificate
 
     if data.get("kind") == "sampled":
-        from ppmc_verify.sim.sampled_pwa import SampledOptions
+        from ppmc_verify.theory.implementation import SampledOptions
         from ppmc_verify.theory.gainset import gainset_from_dict
 
         o = data["sampled"]["options"]

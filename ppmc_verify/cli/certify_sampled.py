@@ -16,8 +16,9 @@ def run_sampled(gs: Any, *, output: Path | None, rate: float | None, velocity: s
     """Analyse, write the certificate (holds) or the replay scenario (fails), print, exit 0 (holds) / 1."""
     from ppmc_verify.certificate.format import Certificate
     from ppmc_verify.fileio import atomic_write, check_writable
-    from ppmc_verify.pipeline.sampled import analyse_sampled
-    from ppmc_verify.sim.sampled_pwa import options_for
+    from ppmc_verify.sampled.analysis import analyse_sampled
+    from ppmc_verify.sampled.critical_rate import with_critical_rate
+    from ppmc_verify.theory.implementation import options_for
 
     opts = options_for(gs, rate=rate, velocity=velocity, delay=delay, observer_discretisation=observer_discretisation,
                        inertia_mismatch=False if nominal_inertia else None)
@@ -27,13 +28,15 @@ def run_sampled(gs: Any, *, output: Path | None, rate: float | None, velocity: s
     check_writable([cert_path, scn_path] + ([pwa_out] if pwa_out is not None else []), force=force)  # before any work
     with progress(show_progress(json_output), "certify --sampled", total=1) as advance:
         advance(0, "map, discrete-time synthesis, counterexample search" + (", critical rate" if critical else ""))
-        res = analyse_sampled(gs, opts, critical=critical)
+        res = analyse_sampled(gs, opts)
+        if critical:
+            res = with_critical_rate(gs, opts, res)
         advance(1)
     written = []
     if pwa_out is not None:
         import json
 
-        from ppmc_verify.sim.sampled_pwa import build_sampled_pwa
+        from ppmc_verify.sampled.pwa import build_sampled_pwa
 
         written.append(str(atomic_write(pwa_out, json.dumps(build_sampled_pwa(gs, opts).to_pwa_dict(), indent=1),
                                         force=force)))

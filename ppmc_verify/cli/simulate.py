@@ -209,6 +209,12 @@ def simulate_cmd(
         advance(0, next(stages, None))
         res = run_cases(gs, scenarios, ctrls, continuous=continuous, progress=lambda n=1: advance(n, next(stages, "sampled-data analysis")),
                         **run_opts)
+        if res is not None and getattr(res, "sampled_data", None) is None:
+            from dataclasses import replace
+
+            from ppmc_verify.sampled.modes import sampled_data_analysis
+
+            res = replace(res, sampled_data=sampled_data_analysis(gs))
     if out is not None:
         paths = [out / trace_filename(r, fmt) for r in res.runs]
         check_writable(paths, force=force)

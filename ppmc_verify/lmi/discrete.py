@@ -2,7 +2,7 @@
 
 Ferrari-Trecate, Cuzzola, Mignone, Morari, "Analysis of discrete-time piecewise affine and
 hybrid systems", Automatica 38 (2002) -- the method behind MPT3's ``lyapunov('pwq')`` -- on
-the map ``zbar+ = Phibar_c zbar`` of :mod:`ppmc_verify.sim.sampled_pwa`, in the scaled
+the map ``zbar+ = Phibar_c zbar`` of :mod:`ppmc_verify.sampled.pwa`, in the scaled
 coordinates zhat = z / R of a stated box ``|z_i| <= R_i`` (the domain)::
 
     V_c(zhat) = zhatbar^T P_c zhatbar             (P_0 of the origin cell: no affine part)
@@ -125,7 +125,7 @@ def _exclude(G1full: np.ndarray, G2: np.ndarray) -> tuple[float, np.ndarray, np.
 
 def synthesize_sampled(pwa: Any, *, variant: str = "pwq", half_widths: dict[str, float] | None = None,
                        gainset: Any = None, exclude_transitions: bool = True, phase2: bool = True) -> DiscreteSynthesis:
-    """Discrete PWQ (or common quadratic) Lyapunov synthesis for a :class:`~ppmc_verify.sim.sampled_pwa.SampledPWA`.
+    """Discrete PWQ (or common quadratic) Lyapunov synthesis for a :class:`~ppmc_verify.sampled.pwa.SampledPWA`.
 
     Parameters
     ----------

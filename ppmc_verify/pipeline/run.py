@@ -33,7 +33,7 @@ from ppmc_verify.verdicts import SIMULATED_CASES, Missing, Verdicts, evaluate
 if TYPE_CHECKING:  # pragma: no cover
     from ppmc_verify.pipeline.certify import CertifyOutcome
     from ppmc_verify.sim.fidelity import FidelityStudies
-    from ppmc_verify.sim.sampled import SampledDataResult
+    from ppmc_verify.sampled.modes import SampledDataResult
     from ppmc_verify.sim.scenarios import Scenario
     from ppmc_verify.sim.simulate import SimulationResult
     from ppmc_verify.sim.validate import ValidationResult
@@ -114,7 +114,7 @@ class PipelineRun:
     simulation: Mapping[str, CaseRuns] | None = None
     sampled: "SampledDataResult | None" = None
     sampled_verdicts: Any = None
-    """(name, :class:`~ppmc_verify.pipeline.sampled.SampledResult`) per implementation option set (own options first)."""
+    """(name, :class:`~ppmc_verify.sampled.analysis.SampledResult`) per implementation option set (own options first)."""
     validation: "ValidationResult | None" = None
     """The continuous-time certificate judged on continuous-loop runs (:func:`~ppmc_verify.sim.validate.validate_certificate`)."""
     sampled_validation: Any = None
@@ -270,8 +270,8 @@ SAMPLED_VALIDATION_DURATION = 1.0
 
 def _validate_sampled_task(gs: GainSet, certificate: dict[str, Any] | None) -> Any:
     """The gain set's own options' discrete certificate judged on sampled-loop runs; top level for workers."""
-    from ppmc_verify.sim.sampled_pwa import options_for
-    from ppmc_verify.sim.validate import validate_sampled
+    from ppmc_verify.theory.implementation import options_for
+    from ppmc_verify.sampled.validate import validate_sampled
 
     return validate_sampled(gs, options_for(gs), certificate, duration=SAMPLED_VALIDATION_DURATION)
 
@@ -637,7 +637,7 @@ def run_pipeline(
         b.out["simulation"] = b.run("simulation", b.simulation)
 
         def sampled() -> Any:
-            from ppmc_verify.sim.sampled import sampled_data_analysis
+            from ppmc_verify.sampled.modes import sampled_data_analysis
 
             return sampled_data_analysis(gs)
 

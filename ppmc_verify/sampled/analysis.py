@@ -1,13 +1,13 @@
-"""The sampled-data verdict stage (issue 12): certificate, counterexample, critical rate.
+"""The sampled-data verdict of one option set (issue 12): certificate, counterexample, per-mode information.
 
-For one gain set and one implementation option set (:class:`~ppmc_verify.sim.sampled_pwa.SampledOptions`):
+For one gain set and one implementation option set (:class:`~ppmc_verify.sampled.pwa.SampledOptions`):
 
-1. the sampled loop as a discrete PWA map (:mod:`ppmc_verify.sim.sampled_pwa`);
+1. the sampled loop as a discrete PWA map (:mod:`ppmc_verify.sampled.pwa`);
 2. a discrete-time PWQ certificate (:mod:`ppmc_verify.lmi.discrete`), believed only after the
    exact check (:mod:`ppmc_verify.checker.discrete`);
-3. a counterexample search (:mod:`ppmc_verify.sim.orbits`): verified periodic orbits, replayed
+3. a counterexample search (:mod:`ppmc_verify.sampled.orbits`): verified periodic orbits, replayed
    in ``simulate``;
-4. the per-mode spectral radii and their critical rates (:mod:`ppmc_verify.sim.sampled`) as
+4. the per-mode spectral radii and their critical rates (:mod:`ppmc_verify.sampled.modes`) as
    *information* next to the verdict.
 
 Verdict (the rule lives in :func:`sampled_verdict`; "Sampled data" in the report):
@@ -15,7 +15,7 @@ Verdict (the rule lives in :func:`sampled_verdict`; "Sampled data" in the report
 * ``fails``  -- a verified counterexample, in this precedence: a periodic orbit other than the
   equilibrium (kind, period, amplitude; it refutes convergence of the sampled loop at this operating
   condition, whatever a local certificate says about a neighbourhood of the origin), the unstable
-  equilibrium, a divergence (an unbounded trajectory, :mod:`ppmc_verify.sim.escape`), an envelope
+  equilibrium, a divergence (an unbounded trajectory, :mod:`ppmc_verify.sampled.divergence`), an envelope
   violation (-p1_inf < e < p2_inf of (7) left under a disturbance within Assumption 1);
 * ``holds``  -- a discrete-time certificate passed the exact check (with its domain and
   region-of-attraction level) and no verified counterexample was found;
@@ -27,11 +27,11 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
-from ppmc_verify.status import Status
+from ppmc_verify.status import Status, from_evidence
 from ppmc_verify.theory.gainset import GainSet
 
 
@@ -104,16 +104,15 @@ class SampledResult:
 
 
 def sampled_verdict(certified: bool, counterexample: bool) -> Status:
-    """The rule of the module docstring -- :func:`ppmc_verify.verdicts.sampled_rule`, its only home."""
-    from ppmc_verify.verdicts import sampled_rule
-
-    return sampled_rule(certified, counterexample)
+    """The rule of the module docstring: :func:`ppmc_verify.status.from_evidence` (a checked proof holds, a verified
+    witness fails, else not established), which :func:`ppmc_verify.verdicts.sampled_rule` also applies."""
+    return from_evidence(proved=certified, refuted=counterexample)
 
 
 def mode_radii(gs: GainSet, opts: Any) -> tuple[dict[str, Any], ...]:
     """Per-mode spectral radius and its threshold rate for these options (information, not a verdict)."""
     from ppmc_verify.sim.plant import PmsmPlantParameters
-    from ppmc_verify.sim.sampled import LoopSpec, critical_period, spectral_radius
+    from ppmc_verify.sampled.modes import LoopSpec, critical_period, spectral_radius
 
     g = gs if opts.inertia_mismatch else gs.with_updates(**{"plant.inertia_error": 0.0})
     p = PmsmPlantParameters.from_gainset(g)
@@ -142,8 +141,9 @@ def _inner_box(cert: dict[str, Any], q: float) -> float | None:
 
 def analyse_sampled(gs: GainSet, opts: Any = None, *, starts: int = 200, steps: int = 3000,
                     enumerate_up_to: int = 2, variant: str = "pwq", half_widths: dict[str, float] | None = None,
-                    critical: bool = False, seed: int = 0, escape: bool = True) -> SampledResult:
-    """Certificate + counterexample search + (optionally) the critical-rate bracket (module docstring).
+                    seed: int = 0, escape: bool = True) -> SampledResult:
+    """Certificate + counterexample search (module docstring); the critical-rate bracket is
+    :func:`ppmc_verify.sampled.critical_rate.with_critical_rate` of the result.
 
     Counterexample precedence: a verified periodic orbit, else the unstable equilibrium, else (with
     ``escape``) a divergence, else an envelope violation under a disturbance within Assumption 1
@@ -151,8 +151,10 @@ def analyse_sampled(gs: GainSet, opts: Any = None, *, starts: int = 200, steps: 
     refute convergence itself; the last refutes the prescribed performance (7) under a load.
     """
     from ppmc_verify.lmi.discrete import synthesize_sampled
-    from ppmc_verify.sim.orbits import default_starts, exact_data_of_sampled, replay, sampled_describe, search_orbits
-    from ppmc_verify.sim.sampled_pwa import TREATMENT, build_sampled_pwa, options_for
+    from ppmc_verify.sampled.exact_map import exact_data_of_sampled
+    from ppmc_verify.sampled.orbits import default_starts, replay, sampled_describe, search_orbits
+    from ppmc_verify.sampled.pwa import TREATMENT, build_sampled_pwa
+    from ppmc_verify.theory.implementation import options_for
 
     t0 = time.perf_counter()
     opts = opts or options_for(gs)
@@ -227,36 +229,19 @@ def analyse_sampled(gs: GainSet, opts: Any = None, *, starts: int = 200, steps: 
         divergence_search=div_search, envelope_search=env_search,
         interpretation=(TREATMENT, "per-mode spectral radii are information only: a switched loop with an unstable "
                         "mode may converge, one with stable modes may oscillate"))
-    if critical:
-        res = with_critical_rate(gs, opts, res)
     return res
-
-
-def own_rate_evaluation(res: SampledResult) -> dict[str, Any]:
-    """The bisection point that :func:`analyse_sampled` already decided at its own rate."""
-    return {"rate_hz": float(res.options["rate_hz"]), "certified": res.certificate is not None and
-            res.counterexample is None, "refuted": res.counterexample is not None,
-            "refuted_by": None if res.counterexample is None else str(res.counterexample["kind"]), "seconds": res.seconds}
-
-
-def with_critical_rate(gs: GainSet, opts: Any, res: SampledResult, **kw: Any) -> SampledResult:
-    """``res`` (the :func:`analyse_sampled` result for ``opts``) with its critical-rate bracket; the verdict at
-    its own rate counts as one evaluation of the bisection."""
-    from dataclasses import replace
-
-    cr = critical_rate(gs, opts, known=(own_rate_evaluation(res),), **kw)
-    return replace(res, critical_rate=cr, seconds=res.seconds + cr.seconds)
 
 
 def escape_counterexample(gs: GainSet, pwa: Any, data: Any, *, envelope: bool = True, starts: int = 20,
                           steps: int = 600) -> tuple[dict[str, Any] | None, Any, Any]:
-    """The two further counterexample kinds (:mod:`ppmc_verify.sim.escape`): a verified divergence from large
+    """The two further counterexample kinds (:mod:`ppmc_verify.sampled.divergence`): a verified divergence from large
     initial states, else (``envelope``) a verified envelope violation under a disturbance within Assumption 1.
 
     Returns (counterexample dict or None, divergence search, envelope search or None).  Usable by the
     critical-rate evaluation (``envelope=False`` keeps it to the cheap divergence search).
     """
-    from ppmc_verify.sim.escape import divergence_counterexample, envelope_counterexample
+    from ppmc_verify.sampled.divergence import divergence_counterexample
+    from ppmc_verify.sampled.envelope import envelope_counterexample
 
     cx, div = divergence_counterexample(gs, pwa, data, starts=starts, steps=steps)
     env = None
@@ -278,8 +263,9 @@ def _escape_budget(div: Any, env: Any) -> str:
 
 def _unstable_equilibrium_cx(gs: GainSet, pwa: Any, data: Any) -> dict[str, Any] | None:
     """The counterexample 'unstable equilibrium' (rho(Phi_0) > 1 proved exactly), replayed from a tiny error."""
-    from ppmc_verify.sim.orbits import unstable_equilibrium
-    from ppmc_verify.sim.sampled_pwa import options_gainset, replay_scenario
+    from ppmc_verify.sampled.orbits import unstable_equilibrium
+    from ppmc_verify.sampled.replay import replay_scenario
+    from ppmc_verify.theory.implementation import options_gainset
     from ppmc_verify.sim.simulate import simulate
 
     chk = unstable_equilibrium(data)
@@ -300,7 +286,8 @@ def refuted_at(gs: GainSet, pwa: Any, *, starts: int, steps: int) -> str | None:
     and the tails of ``starts`` simulated trajectories), a proved unstable equilibrium, a proved divergence or an
     envelope violation under a disturbance within Assumption 1 (:func:`escape_counterexample`).  The
     critical-rate bisection's refutation test; each kind is verified as in :func:`analyse_sampled`."""
-    from ppmc_verify.sim.orbits import default_starts, exact_data_of_sampled, search_orbits, unstable_equilibrium
+    from ppmc_verify.sampled.exact_map import exact_data_of_sampled
+    from ppmc_verify.sampled.orbits import default_starts, search_orbits, unstable_equilibrium
 
     data = exact_data_of_sampled(pwa, gs)
     if search_orbits(pwa, data, default_starts(pwa, starts), steps=steps, enumerate_up_to=1).orbits:
@@ -311,133 +298,5 @@ def refuted_at(gs: GainSet, pwa: Any, *, starts: int, steps: int) -> str | None:
     return None if cx is None else str(cx["kind"])
 
 
-def _evaluate_rate(gs: GainSet, opts: Any, rate: float, *, starts: int, steps: int) -> dict[str, Any]:
-    """One bisection point: the counterexample search first, the synthesis (feasibility only: no region-of-attraction
-    phase, the bracket needs existence) only if nothing was refuted.  Both sides are believed only when verified
-    (orbits exactly, certificates by the exact check inside :func:`~ppmc_verify.lmi.discrete.synthesize_sampled`)."""
-    from dataclasses import replace
-
-    from ppmc_verify.lmi.discrete import synthesize_sampled
-    from ppmc_verify.sim.sampled_pwa import build_sampled_pwa
-
-    t0 = time.perf_counter()
-    pwa = build_sampled_pwa(gs, replace(opts, rate=float(rate)))
-    kind = refuted_at(gs, pwa, starts=starts, steps=steps)
-    certified = False if kind else synthesize_sampled(pwa, gainset=gs, phase2=False).success
-    return {"rate_hz": float(rate), "certified": bool(certified), "refuted": kind is not None, "refuted_by": kind,
-            "seconds": time.perf_counter() - t0}
-
-
-def _brackets(evals: Sequence[dict[str, Any]]) -> dict[str, tuple[float, float]]:
-    """Under monotonicity in the rate: certified_from lies in (highest uncertified rate below the lowest certified
-    one, lowest certified], refuted_up_to in [highest refuted, lowest unrefuted rate above it)."""
-    out: dict[str, tuple[float, float]] = {}
-    cert = [e["rate_hz"] for e in evals if e["certified"]]
-    if cert:
-        below = [e["rate_hz"] for e in evals if not e["certified"] and e["rate_hz"] < min(cert)]
-        if below:
-            out["cert"] = (max(below), min(cert))
-    ref = [e["rate_hz"] for e in evals if e["refuted"]]
-    if ref:
-        above = [e["rate_hz"] for e in evals if not e["refuted"] and e["rate_hz"] > max(ref)]
-        if above:
-            out["ref"] = (max(ref), min(above))
-    return out
-
-
-def critical_rate(gs: GainSet, opts: Any, *, lo: float | None = None, hi: float | None = None, evaluations: int = 8,
-                  starts: int = 60, steps: int = 1500, known: Sequence[dict[str, Any]] = (),
-                  resolution: float = 1.05) -> CriticalRate:
-    """Bisect (log scale) for the lowest certified and the highest refuted rate between ``lo`` and ``hi`` [Hz].
-
-    Each evaluation runs the counterexample search first and the synthesis only if nothing was
-    found (:func:`_evaluate_rate`).  ``known`` are evaluations already made (e.g. at the gain set's own
-    rate by :func:`analyse_sampled`): they narrow the brackets and count towards ``evaluations``.
-    Monotonicity in the rate is assumed (stated): the bracket is [refuted_up_to, certified_from]; rates in
-    between are "not established".  The bisection halves, in log scale, the wider of the two brackets until
-    both are narrower than ``resolution`` or the budget is spent.
-    """
-    t0 = time.perf_counter()
-    f0 = opts.rate
-    lo = lo or f0 / 4.0
-    hi = hi or f0 * 8.0
-    evals: list[dict[str, Any]] = [dict(e) for e in known]
-
-    def ev(f: float) -> None:
-        if not any(math.isclose(e["rate_hz"], f, rel_tol=1e-9) for e in evals):
-            evals.append(_evaluate_rate(gs, opts, f, starts=starts, steps=steps))
-
-    ev(lo)
-    ev(hi)
-    while len(evals) < evaluations:
-        wide = [(b / a, a, b) for a, b in _brackets(evals).values() if b / a > resolution]
-        if not wide:
-            break
-        _, a, b = max(wide)
-        ev(math.sqrt(a * b))
-    evals.sort(key=lambda e: e["rate_hz"])
-    best_cert = min((e["rate_hz"] for e in evals if e["certified"]), default=None)
-    best_ref = max((e["rate_hz"] for e in evals if e["refuted"]), default=None)
-    spec = {m["mode"]: m["critical_rate_hz"] for m in mode_radii(gs, opts)}
-    return CriticalRate(certified_from=best_cert, refuted_up_to=best_ref, evaluations=tuple(evals),
-                        spectral_threshold_hz=spec, seconds=time.perf_counter() - t0)
-
-
-PAPER_OPTION_SETS = (
-    ("exact velocity", {"velocity": "exact", "delay": 0.0}),
-    ("backward-difference velocity", {"velocity": "backward_difference", "delay": 0.0}),
-    ("one-sample delay", {"velocity": "exact", "delay": 1.0}),
-    ("exact velocity, nominal inertia", {"velocity": "exact", "delay": 0.0, "inertia_mismatch": False}),
-    ("backward difference, nominal inertia", {"velocity": "backward_difference", "delay": 0.0,
-                                              "inertia_mismatch": False}),
-    ("one-sample delay, nominal inertia", {"velocity": "exact", "delay": 1.0, "inertia_mismatch": False}),
-)
-
-
-REPORT_OPTION_SETS = PAPER_OPTION_SETS
-"""The report's rows: exact velocity, backward-difference velocity and one-sample delay, each with the gain set's
-inertia mismatch and with the nominal inertia."""
-
-
-def option_sets(gs: GainSet, sets: Any = REPORT_OPTION_SETS, *, own_first: bool = True) -> list[tuple[str, Any]]:
-    """(name, :class:`~ppmc_verify.sim.sampled_pwa.SampledOptions`) for each named option set; with ``own_first``
-    the gain set's own options lead (they decide the Sampled-data claim)."""
-    from ppmc_verify.sim.sampled_pwa import options_for
-
-    return ([("gain set's own options", options_for(gs))] if own_first else []) + \
-        [(name, options_for(gs, **o)) for name, o in sets]
-
-
-def analyse_option_sets(gs: GainSet, sets: Any = REPORT_OPTION_SETS, *, own_first: bool = True,
-                        **kw: Any) -> list[tuple[str, SampledResult]]:
-    """:func:`analyse_sampled` for each of :func:`option_sets`; a set with the same options as an earlier one
-    reuses its result (the same object)."""
-    out: list[tuple[str, SampledResult]] = []
-    done: dict[Any, SampledResult] = {}
-    for name, o in option_sets(gs, sets, own_first=own_first):
-        key = tuple(sorted(o.to_dict().items()))
-        if key not in done:
-            done[key] = analyse_sampled(gs, o, **kw)
-        out.append((name, done[key]))
-    return out
-
-
-def add_critical_rates(gs: GainSet, results: Sequence[tuple[str, SampledResult]], sets: Any = REPORT_OPTION_SETS, *,
-                       own_first: bool = True, **kw: Any) -> list[tuple[str, SampledResult]]:
-    """The :func:`analyse_option_sets` results (same ``sets`` and ``own_first``) with their critical-rate
-    brackets (:func:`with_critical_rate`); a shared result is bisected once."""
-    named = option_sets(gs, sets, own_first=own_first)
-    if [n for n, _ in named] != [n for n, _ in results]:
-        raise ValueError("add_critical_rates: the results are not those of these option sets")
-    done: dict[int, SampledResult] = {}
-    out = []
-    for (name, o), (_, res) in zip(named, results):
-        if id(res) not in done:
-            done[id(res)] = with_critical_rate(gs, o, res, **kw)
-        out.append((name, done[id(res)]))
-    return out
-
-
-__all__ = ["SampledResult", "CriticalRate", "analyse_sampled", "critical_rate", "sampled_verdict", "mode_radii",
-           "analyse_option_sets", "add_critical_rates", "option_sets", "refuted_at", "with_critical_rate",
-           "PAPER_OPTION_SETS", "REPORT_OPTION_SETS"]
+__all__ = ["SampledResult", "CriticalRate", "analyse_sampled", "sampled_verdict", "mode_radii", "refuted_at",
+           "escape_counterexample"]

@@ -34,160 +34,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-# ---------------------------------------------------------------- exact data of a map
-Matrix = list  # list[list[Fraction]]
-
-
-@dataclass(frozen=True)
-class ExactMapData:
-    """Rational cell rows and map midpoints A_c with entrywise radii r_c (>= |Phi_c - A_c|)."""
-
-    names: tuple[str, ...]
-    rows: tuple[Matrix, ...]
-    A: tuple[Matrix, ...]
-    r: tuple[Matrix, ...]
-    mirror: tuple[int, ...] | None = None
-    """Cell of -z for each cell (z -> -z maps cell c onto mirror[c] and the map is odd), or None."""
-
-    @property
-    def n(self) -> int:
-        return len(self.A[0]) - 1
-
-
-def exact_data_of_sampled(pwa: Any, gainset: Any) -> ExactMapData:
-    """The rigorous data of a sampled PMSM map: the checker's own re-derivation (intervals)."""
-    from ppmc_verify.checker.discrete import sampled_map
-
-    _, cells, sig = sampled_map(gainset.normalised(), pwa.options.to_dict())
-    A, r = [], []
-    for ec in cells:
-        mids = [[((x.lo + x.hi) / 2).limit_denominator(10**24) for x in row] for row in ec.Phibar]
-        A.append(mids)
-        r.append([[x.dist(m) for x, m in zip(row, mrow)] for row, mrow in zip(ec.Phibar, mids)])
-    mirror = None
-    if sig["sigma1"] == sig["sigma2"]:
-        # p1_inf = p2_inf: the law is odd (u1(-z) = -u2(z), sat+ <-> sat-), so is the map: Omega1 <-> Omega2,
-        # sat+ <-> sat-; the enclosures are checked to be mirror images exactly before this is used
-        swap = {0: 0, 1: 2, 2: 1}
-        mirror = tuple(swap[c // 3] * 3 + swap[c % 3] for c in range(len(cells)))
-        n = len(A[0]) - 1
-        sgn = [-1] * n + [1]
-        for c, m in enumerate(mirror):
-            if any(A[m][i][j] != sgn[i] * sgn[j] * A[c][i][j] or r[m][i][j] != r[c][i][j]
-                   for i in range(n + 1) for j in range(n + 1)):
-                mirror = None
-                break
-    return ExactMapData(tuple(ec.name for ec in cells), tuple(ec.rows for ec in cells), tuple(A), tuple(r), mirror)
-
-
-@dataclass(frozen=True)
-class TextbookMap:
-    """A small rational PWA map ``zbar+ = Phibar_c zbar`` on cells ``E_c zbar >= 0`` (the first cell that holds)."""
-
-    names: tuple[str, ...]
-    E: tuple[np.ndarray, ...]
-    Phibar: tuple[np.ndarray, ...]
-    exact_E: tuple[Matrix, ...]
-    exact_Phibar: tuple[Matrix, ...]
-
-    @classmethod
-    def of(cls, cells: Sequence[tuple[str, Sequence[Sequence[Any]], Sequence[Sequence[Any]]]]) -> "TextbookMap":
-        names = tuple(c[0] for c in cells)
-        eE = tuple([[Fraction(x) for x in row] for row in c[1]] for c in cells)
-        eP = tuple([[Fraction(x) for x in row] for row in c[2]] for c in cells)
-        return cls(names, tuple(np.array([[float(x) for x in r] for r in e]) for e in eE),
-                   tuple(np.array([[float(x) for x in r] for r in p]) for p in eP), eE, eP)
-
-    @property
-    def n(self) -> int:
-        return self.Phibar[0].shape[0] - 1
-
-    def cells_of(self, Z: np.ndarray) -> np.ndarray:
-        Zb = np.hstack([Z, np.ones((Z.shape[0], 1))])
-        out = np.full(Z.shape[0], len(self.names) - 1)
-        done = np.zeros(Z.shape[0], bool)
-        for c, E in enumerate(self.E):
-            inside = np.all(Zb @ E.T >= 0, axis=1) & ~done
-            out[inside] = c
-            done |= inside
-        return out
-
-    def iterate_batch(self, Z0: np.ndarray, n: int, *, keep: int | None = None) -> tuple[np.ndarray, np.ndarray]:
-        keep = n if keep is None else min(keep, n)
-        Z = np.array(Z0, dtype=float)
-        Ph = np.stack(self.Phibar)
-        outZ = np.full((Z.shape[0], keep + 1, self.n), np.nan)
-        outC = np.full((Z.shape[0], keep), -1)
-        if keep == n:
-            outZ[:, 0] = Z
-        for k in range(n):
-            C = self.cells_of(Z)
-            j = k - (n - keep)
-            Z = np.einsum("nij,nj->ni", Ph[C][:, :-1, :-1], Z) + Ph[C][:, :-1, -1]
-            if j >= 0:
-                outC[:, j] = C
-                outZ[:, j + 1] = Z
-            elif j == -1:
-                outZ[:, 0] = Z
-        return outZ, outC
-
-    def exact_data(self, mirror: tuple[int, ...] | None = None) -> ExactMapData:
-        """Exact data (radius 0); ``mirror`` declares the map odd (checked exactly: A_m = J A_c J)."""
-        zero = [[Fraction(0)] * (self.n + 1) for _ in range(self.n + 1)]
-        if mirror is not None:
-            n = self.n
-            sgn = [-1] * n + [1]
-            for c, m in enumerate(mirror):
-                if any(self.exact_Phibar[m][i][j] != sgn[i] * sgn[j] * self.exact_Phibar[c][i][j]
-                       for i in range(n + 1) for j in range(n + 1)):
-                    raise ValueError(f"mirror: cell {m} is not the mirror image of cell {c}")
-        return ExactMapData(self.names, self.exact_E, self.exact_Phibar, tuple(zero for _ in self.names), mirror)
-
-
-# ---------------------------------------------------------------- exact helpers
-def _mm(a: Matrix, b: Matrix) -> Matrix:
-    bt = list(zip(*b))
-    return [[sum((x * y for x, y in zip(r, c)), Fraction(0)) for c in bt] for r in a]
-
-
-def _abs(a: Matrix) -> Matrix:
-    return [[abs(x) for x in r] for r in a]
-
-
-def _solve(A: Matrix, b: list[Fraction]) -> list[Fraction] | None:
-    """Exact Gaussian elimination; None if singular."""
-    n = len(A)
-    M = [list(A[i]) + [b[i]] for i in range(n)]
-    for col in range(n):
-        piv = next((r for r in range(col, n) if M[r][col] != 0), None)
-        if piv is None:
-            return None
-        M[col], M[piv] = M[piv], M[col]
-        p = M[col][col]
-        for r in range(n):
-            if r != col and M[r][col] != 0:
-                f = M[r][col] / p
-                M[r] = [x - f * y for x, y in zip(M[r], M[col])]
-    return [M[i][n] / M[i][i] for i in range(n)]
-
-
-def _inverse(A: Matrix) -> Matrix | None:
-    n = len(A)
-    cols = []
-    for j in range(n):
-        e = [Fraction(int(i == j)) for i in range(n)]
-        x = _solve(A, e)
-        if x is None:
-            return None
-        cols.append(x)
-    return [[cols[j][i] for j in range(n)] for i in range(n)]
-
-
-def _compose(mats: Sequence[Matrix]) -> Matrix:
-    M = mats[0]
-    for A in mats[1:]:
-        M = _mm(A, M)
-    return M
+from ppmc_verify.sampled.exact_map import ExactMapData, TextbookMap, compose, exact_data_of_sampled, inverse, mat_abs, mat_mul
 
 
 @dataclass(frozen=True)
@@ -204,22 +51,22 @@ def _bounded_fixed_point(data: ExactMapData, seq: Sequence[int], sign: int) -> t
     ||z* - z~||_inf <= dnorm on the solution z* for any maps within the radii (module docstring); or why not.
     sign = +1: a periodic point; sign = -1: an anti-periodic one (odd maps)."""
     n = data.n
-    Mt = _compose([data.A[c] for c in seq])
-    absP = _compose([_abs(data.A[c]) for c in seq])
-    up = _compose([[[abs(x) + y for x, y in zip(ra, rr)] for ra, rr in zip(data.A[c], data.r[c])] for c in seq])
+    Mt = compose([data.A[c] for c in seq])
+    absP = compose([mat_abs(data.A[c]) for c in seq])
+    up = compose([[[abs(x) + y for x, y in zip(ra, rr)] for ra, rr in zip(data.A[c], data.r[c])] for c in seq])
     RM = [[u - a for u, a in zip(ur, ar)] for ur, ar in zip(up, absP)]
     # sign z - T(z) = 0  <=>  (I - sign M_x) z = sign g
     I_M = [[Fraction(int(i == j)) - sign * Mt[i][j] for j in range(n)] for i in range(n)]
     g = [sign * Mt[i][n] for i in range(n)]
-    C = _inverse(I_M)
+    C = inverse(I_M)
     if C is None:
         return (f"I - M is singular for the sequence {list(seq)}: no isolated periodic orbit" if sign > 0 else
                 f"I + M is singular for the half sequence {list(seq)}")
     z = [sum((C[i][j] * g[j] for j in range(n)), Fraction(0)) for i in range(n)]
-    aC = _abs(C)
+    aC = mat_abs(C)
     RMx = [r[:n] for r in RM[:n]]
     RMg = [RM[i][n] for i in range(n)]
-    K = _mm(aC, RMx)
+    K = mat_mul(aC, RMx)
     Knorm = max(sum(r, Fraction(0)) for r in K)
     if Knorm >= 1:
         return f"the enclosure is too wide to bound the orbit (||K|| = {float(Knorm):.3g} >= 1)"
@@ -313,7 +160,7 @@ def unstable_equilibrium(data: ExactMapData, cell: int = 0, *, k_max: int = 400)
     rho_float = float(max(abs(np.linalg.eigvals(np.array(A, dtype=float)))))
     if rho_float < 1.0 - 1e-6:
         return OrbitCheck(False, f"not attempted: the floating-point spectral radius of Phi_0 is {rho_float:.6f} < 1")
-    aA = _abs(A)
+    aA = mat_abs(A)
     up = [[aA[i][j] + data.r[cell][i][j] for j in range(n)] for i in range(n)]
     P, Pa, Pu, k = A, aA, up, 1
     while k <= k_max:
@@ -324,7 +171,7 @@ def unstable_equilibrium(data: ExactMapData, cell: int = 0, *, k_max: int = 400)
             return OrbitCheck(True, f"the equilibrium is unstable: |tr(Phi_0^{k})| - enclosure > n, so "
                               f"rho(Phi_0) >= {rho_lb:.4f} > 1", ((Fraction(0),) * n,), (Fraction(0),), None)
         # square (rounding the exact powers to keep the digits bounded would need outward rounding; k <= 400)
-        P, Pa, Pu, k = _mm(P, P), _mm(Pa, Pa), _mm(Pu, Pu), 2 * k
+        P, Pa, Pu, k = mat_mul(P, P), mat_mul(Pa, Pa), mat_mul(Pu, Pu), 2 * k
     return OrbitCheck(False, f"no proof that rho(Phi_0) > 1 up to k = {k_max}")
 
 
@@ -522,19 +369,14 @@ def default_starts(pwa: Any, count: int = 200, seed: int = 0) -> np.ndarray:
 
 def replay(gainset: Any, pwa: Any, orbit: PeriodicOrbit, *, steps: int = 2000) -> dict[str, Any]:
     """Replay an orbit in ``simulate``: from its start, the simulator's tail must show the orbit's cells and states."""
-    from ppmc_verify.sim.sampled_pwa import at_rest_gainset, replay_scenario, scenario_toml
+    from ppmc_verify.sampled.replay import replay_scenario, scenario_toml
+    from ppmc_verify.theory.implementation import gainset_changes, options_gainset
     from ppmc_verify.sim.simulate import simulate
 
     if orbit.start is None:
         return {"replayed": False, "reason": "found by enumeration: no simulator start locks into it"}
-    g = at_rest_gainset(gainset)
     o = pwa.options
-    g = g.with_updates(**{"controller.sample_rate": o.rate, "implementation.velocity": o.velocity,
-                          "implementation.delay_samples": o.delay_samples,
-                          "implementation.observer_current": o.observer_current,
-                          "implementation.current_bound_in_qp": o.current_bound_in_qp,
-                          "implementation.observer_discretisation": o.observer_discretisation,
-                          **({} if o.inertia_mismatch else {"plant.inertia_error": 0.0})})
+    g = options_gainset(gainset, o)
     x1, x2 = orbit.start[0], orbit.start[1]
     dur = (steps + 4 * orbit.period) / o.rate
     run = simulate(g, replay_scenario(x1, x2, duration=dur), "ppmc")
@@ -557,12 +399,7 @@ def replay(gainset: Any, pwa: Any, orbit: PeriodicOrbit, *, steps: int = 2000) -
             note = (f"the simulator locks into the same orbit shifted by {shift:.4g} rad in e (the neutral direction of "
                     "the verified family: equal velocities, equal period)")
     return {"replayed": ok, "max_relative_distance": dist, "note": note, "scenario_toml": scenario_toml(x1, x2, duration=dur),
-            "gainset_changes": {"reference.amplitude": 0.0, "controller.sample_rate": o.rate,
-                                "implementation.velocity": o.velocity, "implementation.delay_samples": o.delay_samples,
-                                "implementation.observer_current": o.observer_current,
-                                "implementation.current_bound_in_qp": o.current_bound_in_qp,
-                                "implementation.observer_discretisation": o.observer_discretisation,
-                                **({} if o.inertia_mismatch else {"plant.inertia_error": 0.0})},
+            "gainset_changes": gainset_changes(o),
             "max_abs_e_tail": float(np.max(np.abs(run.e[-4 * p:]))),
             "max_abs_current_tail": float(np.max(np.abs(run.u_applied[-4 * p:])))}
 

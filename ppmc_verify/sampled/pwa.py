@@ -55,18 +55,18 @@ sampled loop; a certificate of this map says nothing about the transient phase
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from ppmc_verify.errors import InputError
 from ppmc_verify.theory.gainset import GainSet, PmsmPlant
+from ppmc_verify.theory.implementation import SampledOptions, options_for
 
 REGIONS = ("Omega0", "Omega1", "Omega2")
 SATURATIONS = ("unsat", "sat+", "sat-")
-VELOCITIES = ("exact", "backward_difference")
-OBSERVER_DISCRETISATIONS = ("euler", "exact-hold", "tustin")
+
 
 TREATMENT = (
     "asymptotic envelope: p_i = p_i_inf, p_i' = p_i'' = 0, eps = delta1/L (sigma_i constant); reference at rest "
@@ -75,69 +75,6 @@ TREATMENT = (
     "moving reference and the load enter the real loop as exogenous inputs)."
 )
 
-
-@dataclass(frozen=True, kw_only=True)
-class SampledOptions:
-    """Implementation options of the sampled loop (interpretation 12), all explicit.
-
-    ``None`` fields of :func:`options_for` take the gain set's ``[implementation]``.
-    """
-
-    rate: float
-    velocity: str = "exact"
-    delay_samples: float = 0.0
-    observer_current: str = "saturated"
-    current_bound_in_qp: bool = False
-    observer_discretisation: str = "euler"
-    inertia_mismatch: bool = True
-
-    def __post_init__(self) -> None:
-        if not (isinstance(self.rate, (int, float)) and math.isfinite(self.rate) and self.rate > 0):
-            raise InputError(f"rate = {self.rate!r}: must be a finite number of Hz > 0")
-        if self.velocity not in VELOCITIES:
-            raise InputError(f"velocity = {self.velocity!r}: must be one of {', '.join(VELOCITIES)} "
-                             "(the encoder's quantisation is not affine; its linear part is backward_difference)")
-        if not (isinstance(self.delay_samples, (int, float)) and 0.0 <= self.delay_samples <= 1.0):
-            raise InputError(f"delay = {self.delay_samples!r}: must be a fraction of a sample, 0 <= delay <= 1")
-        if self.observer_current not in ("saturated", "commanded"):
-            raise InputError(f"observer_current = {self.observer_current!r}: must be 'saturated' or 'commanded'")
-        if self.observer_discretisation not in OBSERVER_DISCRETISATIONS:
-            raise InputError(f"observer_discretisation = {self.observer_discretisation!r}: the sampled PWA map "
-                             f"supports {', '.join(OBSERVER_DISCRETISATIONS)}")
-
-    @property
-    def h(self) -> float:
-        return 1.0 / self.rate
-
-    def label(self) -> str:
-        return (f"{self.rate:g} Hz, velocity {self.velocity}, delay {self.delay_samples}, "
-                f"inertia mismatch {'on' if self.inertia_mismatch else 'off'}, observer {self.observer_discretisation} "
-                f"fed {self.observer_current}" + (", bound in QP" if self.current_bound_in_qp else ""))
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"rate_hz": self.rate, "velocity": self.velocity, "delay_samples": self.delay_samples,
-                "observer_current": self.observer_current, "current_bound_in_qp": self.current_bound_in_qp,
-                "observer_discretisation": self.observer_discretisation, "inertia_mismatch": self.inertia_mismatch}
-
-
-def options_for(gs: GainSet, *, rate: float | None = None, velocity: str | None = None, delay: int | None = None,
-                observer_discretisation: str | None = None, inertia_mismatch: bool | None = None,
-                observer_current: str | None = None, current_bound_in_qp: bool | None = None) -> SampledOptions:
-    """The gain set's implementation options with explicit overrides (``None`` keeps the gain set's)."""
-    imp = gs.implementation
-    vel = imp.velocity if velocity is None else velocity
-    if vel == "encoder":
-        vel = "backward_difference"
-    od = imp.observer_discretisation if observer_discretisation is None else observer_discretisation
-    if getattr(imp, "current_loop", "ideal") != "ideal":
-        raise InputError(f"implementation.current_loop = {imp.current_loop!r}: the sampled PWA map models the "
-                         "ideal current loop only (i_q = sat(i_q*))")
-    return SampledOptions(
-        rate=float(gs.controller.sample_rate if rate is None else rate), velocity=vel,
-        delay_samples=float(imp.delay_samples if delay is None else delay),
-        observer_current=imp.observer_current if observer_current is None else observer_current,
-        current_bound_in_qp=imp.current_bound_in_qp if current_bound_in_qp is None else current_bound_in_qp,
-        observer_discretisation=od, inertia_mismatch=True if inertia_mismatch is None else inertia_mismatch)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -378,7 +315,7 @@ def build_sampled_pwa(gs: GainSet, opts: SampledOptions | None = None, *, plant:
         composition of ``substeps`` RK4 steps (the same arithmetic as ``simulate``, for step-by-step
         comparison; it differs from the exact ZOH by the RK4 truncation error, ~1e-12 relative).
     """
-    from ppmc_verify.sim.sampled import zoh_plant
+    from ppmc_verify.sampled.modes import zoh_plant
 
     opts = opts or options_for(gs)
     lp = loop_parameters(gs, opts)
@@ -504,56 +441,5 @@ def load_columns(pwa: SampledPWA) -> np.ndarray:
     return np.array([cols.get(sname, np.zeros(2)) for sname in pwa.states])
 
 
-def states_from_run(pwa: SampledPWA, run: Any) -> np.ndarray:
-    """The map's state z_k at every sample of a ``simulate`` run (shape (n+1 samples, dim)).
-
-    x1 = e, x2 = e', w_meas = the backward difference (x2(0) at k = 0), d_hat, the previous
-    command (0 before the first sample) and its saturation -- as the simulator holds them.
-    """
-    h = pwa.h
-    w_meas = np.concatenate([[run.e_dot[0]], np.diff(run.e) / h])
-    u_prev = np.concatenate([[0.0], run.u_cmd[:-1]])
-    cols = {"x1": run.e, "x2": run.e_dot, "w_meas": w_meas, "d_hat": run.d_hat, "u_prev": u_prev,
-            "u_prev_sat": np.clip(u_prev, -pwa.params.i_max, pwa.params.i_max)}
-    return np.column_stack([cols[s] for s in pwa.states])
-
-
-def options_gainset(gs: GainSet, opts: SampledOptions) -> GainSet:
-    """``gs`` at rest with the implementation options of ``opts`` (the gain set ``simulate`` needs to run the map's loop)."""
-    changes = {"reference.amplitude": 0.0, "controller.sample_rate": opts.rate,
-               "implementation.velocity": opts.velocity, "implementation.delay_samples": opts.delay_samples,
-               "implementation.observer_current": opts.observer_current,
-               "implementation.current_bound_in_qp": opts.current_bound_in_qp,
-               "implementation.observer_discretisation": opts.observer_discretisation}
-    if not opts.inertia_mismatch:
-        changes["plant.inertia_error"] = 0.0
-    return gs.with_updates(**changes)
-
-
-def at_rest_gainset(gs: GainSet) -> GainSet:
-    """``gs`` with the reference at rest (amplitude 0): the operating condition of the map."""
-    return gs.with_updates(**{"reference.amplitude": 0.0})
-
-
-def replay_scenario(x1: float, x2: float, *, start: float = 10.0, duration: float = 2.0, name: str = "sampled-replay"):
-    """A scenario on the asymptotic envelope (late start, no load) from error (x1, x2) [rad, rad/s].
-
-    With the reference at rest (:func:`at_rest_gainset`) theta = x1 and omega = x2; at
-    t >= 10 s the p_i and eps of the paper's gain set equal their limits to double precision.
-    """
-    from ppmc_verify.sim.scenarios import LoadProfile, Scenario
-
-    return Scenario(name=name, duration=duration, load=LoadProfile(starts=(0.0,), texts=("0",)), theta0=x1,
-                    omega0=x2, start_time=start, description="replay on the asymptotic envelope (no load)")
-
-
-def scenario_toml(x1: float, x2: float, *, start: float = 10.0, duration: float = 2.0,
-                  name: str = "sampled-replay") -> str:
-    """The replay scenario as a TOML file (``ppmc-verify simulate --case FILE``)."""
-    return (f'name = "{name}"\nduration = {duration!r}\nstart = {start!r}\n[initial]\ntheta = {x1!r}\n'
-            f'omega = {x2!r}\n[[load]]\nfrom = 0.0\ntorque = "0"\n')
-
-
-__all__ = ["SampledOptions", "SampledPWA", "load_columns", "Cell", "LoopParameters", "build_sampled_pwa", "options_for",
-           "loop_parameters", "law_coefficients", "state_names", "at_rest_gainset", "replay_scenario",
-           "scenario_toml", "states_from_run", "options_gainset", "REGIONS", "SATURATIONS", "TREATMENT"]
+__all__ = ["SampledPWA", "load_columns", "Cell", "LoopParameters", "build_sampled_pwa", "loop_parameters",
+           "law_coefficients", "state_names", "REGIONS", "SATURATIONS", "TREATMENT"]

@@ -660,20 +660,22 @@ __all__ = [
 
 @dataclass(frozen=True, kw_only=True)
 class CaseRuns:
-    """Several runs and the sampled-data analysis: what ``ppmc-verify simulate`` presents."""
+    """Several runs (and, attached by the caller, the per-mode sampled-data analysis): what ``ppmc-verify simulate``
+    presents.  ``sampled_data`` is :func:`ppmc_verify.sampled.modes.sampled_data_analysis` of the gain set, a later
+    stage than the simulator, so :func:`run_cases` leaves it None."""
 
     gainset: str
     runs: tuple[SimulationResult, ...]
-    sampled_data: Any  # sampled.SampledDataResult
     ppc_derivation: dict[str, Any]
+    sampled_data: Any = None  # ppmc_verify.sampled.modes.SampledDataResult
 
     def to_dict(self) -> dict[str, Any]:
         """The ``simulate --json`` document (docs/json-contract.md)."""
         return {
             "gainset": self.gainset,
             "runs": [r.to_dict() for r in self.runs],
-            "sampled_data": self.sampled_data.to_dict(),
-            "sampled": {"modes": self.sampled_data.modes()},
+            "sampled_data": None if self.sampled_data is None else self.sampled_data.to_dict(),
+            "sampled": {"modes": None if self.sampled_data is None else self.sampled_data.modes()},
             "ppc_derivation": self.ppc_derivation,
         }
 
@@ -687,12 +689,11 @@ def run_cases(
     progress: Any = None,
     **options: Any,
 ) -> CaseRuns:
-    """Run every (case, controller) pair and the sampled-data analysis of ``gainset``.
+    """Run every (case, controller) pair of ``gainset`` (``sampled_data`` is left to the caller, see :class:`CaseRuns`).
 
     ``progress(n)`` is called after each run (for a progress bar).
     """
     from ppmc_verify.theory.ppc_derivation import ppc_derivation_report
-    from ppmc_verify.sim.sampled import sampled_data_analysis
 
     scns = [resolve_scenario(c) for c in cases]
     for c in controllers:
@@ -705,8 +706,7 @@ def run_cases(
             if progress is not None:
                 progress(1)
     ppc = ppc_derivation_report() if "ppc" in controllers else {}
-    return CaseRuns(gainset=gainset.name, runs=tuple(runs), sampled_data=sampled_data_analysis(gainset),
-                    ppc_derivation=ppc)
+    return CaseRuns(gainset=gainset.name, runs=tuple(runs), ppc_derivation=ppc)
 
 
 __all__ += ["CaseRuns", "run_cases"]

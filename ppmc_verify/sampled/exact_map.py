@@ -1,0 +1,172 @@
+"""Exact data of a discrete PWA map: rational cell rows, map midpoints and entrywise radii (issue 12).
+
+For the sampled PMSM loop the data is the checker's own rigorous re-derivation (interval ZOH enclosures,
+:func:`ppmc_verify.checker.discrete.sampled_map`); for textbook maps it is exact (radius 0).  Every
+counterexample verifier of this package (orbits, divergence, envelope violation) reads only this data.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Any, Sequence
+
+import numpy as np
+
+# ---------------------------------------------------------------- exact data of a map
+Matrix = list  # list[list[Fraction]]
+
+
+@dataclass(frozen=True)
+class ExactMapData:
+    """Rational cell rows and map midpoints A_c with entrywise radii r_c (>= |Phi_c - A_c|)."""
+
+    names: tuple[str, ...]
+    rows: tuple[Matrix, ...]
+    A: tuple[Matrix, ...]
+    r: tuple[Matrix, ...]
+    mirror: tuple[int, ...] | None = None
+    """Cell of -z for each cell (z -> -z maps cell c onto mirror[c] and the map is odd), or None."""
+
+    @property
+    def n(self) -> int:
+        return len(self.A[0]) - 1
+
+
+def exact_data_of_sampled(pwa: Any, gainset: Any) -> ExactMapData:
+    """The rigorous data of a sampled PMSM map: the checker's own re-derivation (intervals)."""
+    from ppmc_verify.checker.discrete import sampled_map
+
+    _, cells, sig = sampled_map(gainset.normalised(), pwa.options.to_dict())
+    A, r = [], []
+    for ec in cells:
+        mids = [[((x.lo + x.hi) / 2).limit_denominator(10**24) for x in row] for row in ec.Phibar]
+        A.append(mids)
+        r.append([[x.dist(m) for x, m in zip(row, mrow)] for row, mrow in zip(ec.Phibar, mids)])
+    mirror = None
+    if sig["sigma1"] == sig["sigma2"]:
+        # p1_inf = p2_inf: the law is odd (u1(-z) = -u2(z), sat+ <-> sat-), so is the map: Omega1 <-> Omega2,
+        # sat+ <-> sat-; the enclosures are checked to be mirror images exactly before this is used
+        swap = {0: 0, 1: 2, 2: 1}
+        mirror = tuple(swap[c // 3] * 3 + swap[c % 3] for c in range(len(cells)))
+        n = len(A[0]) - 1
+        sgn = [-1] * n + [1]
+        for c, m in enumerate(mirror):
+            if any(A[m][i][j] != sgn[i] * sgn[j] * A[c][i][j] or r[m][i][j] != r[c][i][j]
+                   for i in range(n + 1) for j in range(n + 1)):
+                mirror = None
+                break
+    return ExactMapData(tuple(ec.name for ec in cells), tuple(ec.rows for ec in cells), tuple(A), tuple(r), mirror)
+
+
+@dataclass(frozen=True)
+class TextbookMap:
+    """A small rational PWA map ``zbar+ = Phibar_c zbar`` on cells ``E_c zbar >= 0`` (the first cell that holds)."""
+
+    names: tuple[str, ...]
+    E: tuple[np.ndarray, ...]
+    Phibar: tuple[np.ndarray, ...]
+    exact_E: tuple[Matrix, ...]
+    exact_Phibar: tuple[Matrix, ...]
+
+    @classmethod
+    def of(cls, cells: Sequence[tuple[str, Sequence[Sequence[Any]], Sequence[Sequence[Any]]]]) -> "TextbookMap":
+        names = tuple(c[0] for c in cells)
+        eE = tuple([[Fraction(x) for x in row] for row in c[1]] for c in cells)
+        eP = tuple([[Fraction(x) for x in row] for row in c[2]] for c in cells)
+        return cls(names, tuple(np.array([[float(x) for x in r] for r in e]) for e in eE),
+                   tuple(np.array([[float(x) for x in r] for r in p]) for p in eP), eE, eP)
+
+    @property
+    def n(self) -> int:
+        return self.Phibar[0].shape[0] - 1
+
+    def cells_of(self, Z: np.ndarray) -> np.ndarray:
+        Zb = np.hstack([Z, np.ones((Z.shape[0], 1))])
+        out = np.full(Z.shape[0], len(self.names) - 1)
+        done = np.zeros(Z.shape[0], bool)
+        for c, E in enumerate(self.E):
+            inside = np.all(Zb @ E.T >= 0, axis=1) & ~done
+            out[inside] = c
+            done |= inside
+        return out
+
+    def iterate_batch(self, Z0: np.ndarray, n: int, *, keep: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        keep = n if keep is None else min(keep, n)
+        Z = np.array(Z0, dtype=float)
+        Ph = np.stack(self.Phibar)
+        outZ = np.full((Z.shape[0], keep + 1, self.n), np.nan)
+        outC = np.full((Z.shape[0], keep), -1)
+        if keep == n:
+            outZ[:, 0] = Z
+        for k in range(n):
+            C = self.cells_of(Z)
+            j = k - (n - keep)
+            Z = np.einsum("nij,nj->ni", Ph[C][:, :-1, :-1], Z) + Ph[C][:, :-1, -1]
+            if j >= 0:
+                outC[:, j] = C
+                outZ[:, j + 1] = Z
+            elif j == -1:
+                outZ[:, 0] = Z
+        return outZ, outC
+
+    def exact_data(self, mirror: tuple[int, ...] | None = None) -> ExactMapData:
+        """Exact data (radius 0); ``mirror`` declares the map odd (checked exactly: A_m = J A_c J)."""
+        zero = [[Fraction(0)] * (self.n + 1) for _ in range(self.n + 1)]
+        if mirror is not None:
+            n = self.n
+            sgn = [-1] * n + [1]
+            for c, m in enumerate(mirror):
+                if any(self.exact_Phibar[m][i][j] != sgn[i] * sgn[j] * self.exact_Phibar[c][i][j]
+                       for i in range(n + 1) for j in range(n + 1)):
+                    raise ValueError(f"mirror: cell {m} is not the mirror image of cell {c}")
+        return ExactMapData(self.names, self.exact_E, self.exact_Phibar, tuple(zero for _ in self.names), mirror)
+
+
+# ---------------------------------------------------------------- exact helpers
+def mat_mul(a: Matrix, b: Matrix) -> Matrix:
+    bt = list(zip(*b))
+    return [[sum((x * y for x, y in zip(r, c)), Fraction(0)) for c in bt] for r in a]
+
+
+def mat_abs(a: Matrix) -> Matrix:
+    return [[abs(x) for x in r] for r in a]
+
+
+def solve(A: Matrix, b: list[Fraction]) -> list[Fraction] | None:
+    """Exact Gaussian elimination; None if singular."""
+    n = len(A)
+    M = [list(A[i]) + [b[i]] for i in range(n)]
+    for col in range(n):
+        piv = next((r for r in range(col, n) if M[r][col] != 0), None)
+        if piv is None:
+            return None
+        M[col], M[piv] = M[piv], M[col]
+        p = M[col][col]
+        for r in range(n):
+            if r != col and M[r][col] != 0:
+                f = M[r][col] / p
+                M[r] = [x - f * y for x, y in zip(M[r], M[col])]
+    return [M[i][n] / M[i][i] for i in range(n)]
+
+
+def inverse(A: Matrix) -> Matrix | None:
+    n = len(A)
+    cols = []
+    for j in range(n):
+        e = [Fraction(int(i == j)) for i in range(n)]
+        x = solve(A, e)
+        if x is None:
+            return None
+        cols.append(x)
+    return [[cols[j][i] for j in range(n)] for i in range(n)]
+
+
+def compose(mats: Sequence[Matrix]) -> Matrix:
+    M = mats[0]
+    for A in mats[1:]:
+        M = mat_mul(A, M)
+    return M
+
+
+__all__ = ["Matrix", "ExactMapData", "exact_data_of_sampled", "TextbookMap", "mat_mul", "mat_abs", "solve", "inverse", "compose"]
