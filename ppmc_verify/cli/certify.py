@@ -205,14 +205,10 @@ def _simulate_certificate(data: dict) -> dict:
     from ppmc_verify.sim.validate import validate_certificate
 
     if data.get("kind") == "sampled":
-        from ppmc_verify.theory.implementation import SampledOptions
+        from ppmc_verify.theory.implementation import options_from_dict
         from ppmc_verify.theory.gainset import gainset_from_dict
 
-        o = data["sampled"]["options"]
-        opts = SampledOptions(rate=float(o["rate_hz"]), velocity=o["velocity"], delay_samples=float(o["delay_samples"]),
-                              observer_current=o["observer_current"], current_bound_in_qp=bool(o["current_bound_in_qp"]),
-                              observer_discretisation=o["observer_discretisation"],
-                              inertia_mismatch=bool(o["inertia_mismatch"]))
+        opts = options_from_dict(data["sampled"]["options"])
         gs = gainset_from_dict(data["gainset"], source="certificate gainset")
         block = validate_sampled(gs, opts, data).to_dict()
     else:
