@@ -272,7 +272,7 @@ def test_initial_state_outside_envelope_is_not_established() -> None:
 
 
 def test_missing_or_failing_stage_is_stated(monkeypatch) -> None:
-    import ppmc_verify.sim.sampled as sampled
+    import ppmc_verify.sampled.modes as sampled
     import ppmc_verify.theory.conditions as conditions
 
     def boom(*a, **k):
