@@ -24,7 +24,7 @@ warnings.filterwarnings("ignore", message="Solution may be inaccurate")
 
 
 CHECKER_MODULES = {"ppmc_verify.checker." + m for m in
-                   ("core", "dispatch", "exact", "lp", "polyhedra", "parse", "system", "lmis", "result", "ppmc", "pwa")}
+                   ("core", "dispatch", "exact", "lp", "polyhedra", "parse", "system", "lmis", "result", "ppmc", "pwa", "domain")}
 FORBIDDEN = ("numpy", "pydantic", "cvxpy", "clarabel", "sympy", "scipy")
 
 

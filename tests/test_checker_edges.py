@@ -33,7 +33,7 @@ def cli(*args: str, cwd: Path, timeout: float = TIME_LIMIT) -> tuple[subprocess.
     env = dict(os.environ)
     env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
     env.pop("PPMC_VERIFY_DEBUG", None)
-    env["COLUMNS"] = "400"
+    env.pop("COLUMNS", None)  # a pipe: lines stay whole
     t0 = time.perf_counter()
     p = subprocess.run([sys.executable, "-m", "ppmc_verify.cli", *args], cwd=cwd, env=env, capture_output=True,
                        text=True, timeout=timeout, stdin=subprocess.DEVNULL)

@@ -632,8 +632,9 @@ def _combine(sts: list[Status]) -> Status:
 
 def check_gainset_conditions(gainset: Any) -> ConditionsCheck:
     """(17) i = 1, 2, sigma-sum, x(0) in C-bar and (28) i = 1, 2 with the smallest m, from the gain set alone."""
-    if not isinstance(gainset, dict):
-        raise CertificateFormatError("gainset: must be an object")
+    from ppmc_verify.checker.domain import check_gainset
+
+    check_gainset(gainset)  # the gain-set format's domain rules, before any arithmetic
     d = gain_data(gainset)
     rows: list[Row] = []
     for i in (1, 2):

@@ -94,31 +94,79 @@ class Iv:
         return self.lo == self.hi
 
 
+WORK_BITS = TAYLOR_BITS + 40  # significant bits kept while squaring (relative rounding, outward)
+_HALF = Fraction(1, 2)
+
+
+def _round(q: Fraction, up: bool) -> Fraction:
+    """q >= 0 rounded to WORK_BITS significant bits, down or up."""
+    if q == 0:
+        return q
+    s = WORK_BITS - (q.numerator.bit_length() - q.denominator.bit_length())
+    n, d = (q.numerator << s, q.denominator) if s >= 0 else (q.numerator, q.denominator << -s)
+    m = -((-n) // d) if up else n // d
+    return Fraction(m, 1 << s) if s >= 0 else Fraction(m << -s)
+
+
+def _series(y: Fraction, j: int) -> tuple[Fraction, Fraction]:
+    """(sum_{k<N} (-y)^k / (k + j)!, y^N / (N + j)!) for 0 <= y <= 1/2: the terms halve, the remainder is
+    at most the first omitted term (alternating, decreasing)."""
+    tol = Fraction(1, 1 << WORK_BITS)
+    s, term, k = ZERO, Fraction(1, math.factorial(j)), 0
+    while abs(term) > tol:
+        s += term
+        k += 1
+        term = term * (-y) / (k + j)
+    return s, abs(term)
+
+
+def _exp_neg(xl: Fraction, xu: Fraction) -> tuple[Fraction, Fraction]:
+    """lo <= e^{-x} <= hi for every x in [xl, xu] (0 <= xl <= xu): argument reduction
+    e^{-x} = (e^{-x/2^k})^(2^k) with x/2^k <= 1/2, the series there, k squarings rounded outward;
+    below 2^-(2 WORK_BITS) the enclosure is [0, that bound] (squaring only shrinks it)."""
+    k = 0
+    while xu > _HALF * (1 << k):
+        k += 1
+    s, r = _series(xu / (1 << k), 0)
+    lo = max(s - r, ZERO)
+    s, r = _series(xl / (1 << k), 0)
+    hi = s + r
+    floor_ = Fraction(1, 1 << (2 * WORK_BITS))
+    for _ in range(k):
+        if hi < floor_:
+            return ZERO, hi
+        lo, hi = _round(lo * lo, False), _round(hi * hi, True)
+    return lo, hi
+
+
 def series_enclosure(x: Fraction, j: int) -> Iv:
     """E_j(x) = sum_k (-x)^k / (k + j)! for rational x >= 0 (E_0 = e^{-x}), enclosed.
 
-    Remainder after N terms <= x^N / (N + j)! (module docstring); the enclosure is rounded
-    outward to multiples of 2^-TAYLOR_BITS.
+    x is first enclosed by dyadics [xl, xu] (2^-WORK_BITS apart), so the digits of x do not grow the
+    terms.  x <= 1/2: the series at xu and xl (E_j decreases in x) with the remainder bound
+    x^N / (N + j)!; x > 1/2: e^{-x} by argument reduction (:func:`_exp_neg`), then
+    E_j = (-1)^j (e^{-x} - sum_{k<j} (-x)^k / k!) / x^j with the exact x (E_1 = (1 - e^{-x}) / x, ...).  The work is O(WORK_BITS + log2 x) for every x;
+    the enclosure is rounded outward to multiples of 2^-TAYLOR_BITS.
     """
     if x < 0:
         raise CertificateFormatError(f"series enclosure needs x >= 0, got {fmt(x)}")
-    tol = Fraction(1, 2 ** TAYLOR_BITS)
-    s = ZERO
-    term = Fraction(1, math.factorial(j))  # (-x)^0 / j!
-    k = 0
-    while True:
-        s += term
-        k += 1
-        term = term * (-x) / (k + j)
-        if abs(term) <= tol and k > x:
-            break
-        if k > 10_000:
-            raise CertificateFormatError("series enclosure did not converge (argument too large)")
-    rem = abs(term)  # x^N / (N + j)! with N = k terms summed
-    scale = 2 ** TAYLOR_BITS
-    lo = Fraction(math.floor((s - rem) * scale), scale)
-    hi = Fraction(math.ceil((s + rem) * scale), scale)
-    return Iv(lo, hi)
+    if not 0 <= j <= 16:  # pragma: no cover - the maps use E_0 .. E_3
+        raise ValueError("series_enclosure: j must be 0 .. 16")
+    scale = 1 << WORK_BITS
+    xl, xu = Fraction(math.floor(x * scale), scale), Fraction(math.ceil(x * scale), scale)
+    if xu <= _HALF:
+        s, r = _series(xu, j)
+        lo = s - r
+        s, r = _series(xl, j)
+        hi = s + r
+    else:
+        e_lo, e_hi = _exp_neg(xl, xu)
+        # E_j(x) = (-1)^j (e^{-x} - T_j(x)) / x^j, T_j = sum_{k<j} (-x)^k / k! exact (E_1 = (1 - e^{-x}) / x, ...)
+        T = sum((Fraction((-x) ** k, math.factorial(k)) for k in range(j)), ZERO)
+        a, b = (e_lo - T) / x ** j, (e_hi - T) / x ** j
+        lo, hi = (a, b) if j % 2 == 0 else (-b, -a)
+    out = 1 << TAYLOR_BITS
+    return Iv(Fraction(math.floor(lo * out), out), Fraction(math.ceil(hi * out), out))
 
 
 # ---------------------------------------------------------------- the loop re-derived
@@ -170,6 +218,16 @@ def parse_options(raw: Any) -> dict[str, Any]:
         if not isinstance(raw[key], bool):
             raise CertificateFormatError(f"certificate: sampled.options.{key} must be true or false")
     return o
+
+
+def options_text(gs: dict[str, Any], opts: dict[str, Any]) -> str:
+    """What the certificate is about, for the verdict line: the gain set and every option of the loop."""
+    d = opts["delay_samples"]
+    return (f"sampled loop of gain set {safe(str(gs.get('name')), 60)!r} at {fmt(opts['rate_hz'])} Hz, velocity "
+            f"{opts['velocity']}, delay {fmt(d)} sample{'s' if d != 1 else ''}, observer "
+            f"{opts['observer_discretisation']} fed {opts['observer_current']}, current bound in the QP "
+            f"{'on' if opts['current_bound_in_qp'] else 'off'}, inertia mismatch "
+            f"{'on (true inertia (1 + inertia_error) J)' if opts['inertia_mismatch'] else 'off (nominal J)'}")
 
 
 class ExactCell:
@@ -307,7 +365,14 @@ def _rowsum_max(m: Matrix) -> Fraction:
 
 
 def _dec(x: Fraction) -> str:
-    return f"{float(x):.4g}"
+    return fmt(x, 4)  # never float(): a bound of 100-digit entries overflows binary64
+
+
+def _refuted(pd: Any, what: str) -> str:
+    """The failure of an LDL^T test with its exact witness: v^T M v = d_k <= 0 (zhat = z / R, zbar = [zhat; 1])."""
+    v = "[" + ", ".join(str(x) for x in pd.witness) + "]"
+    return (f"pivot {pd.pivot} = {_dec(pd.value)} <= 0; witness v = {v} (scaled coordinates zhat = z / R) with "
+            f"v^T M v = {_dec(pd.value)} <= 0, {what}")
 
 
 def _parse_sq(raw: Any, where: str, size: int) -> Matrix:
@@ -328,10 +393,13 @@ def check(cert: dict[str, Any], variables: dict[str, Matrix], margins: dict[str,
     """Every hypothesis of the sampled-data claim (module docstring), exactly."""
     from ppmc_verify.checker.ppmc import gainset_sha256
 
+    from ppmc_verify.checker.domain import check_gainset
+
     rec = Recorder()
     gs = cert.get("gainset")
     if not isinstance(gs, dict):
         raise CertificateFormatError("certificate: gainset must be an object for a sampled certificate")
+    check_gainset(gs)  # the gain-set format's domain rules (one line, exit 2)
     blk = cert.get("sampled")
     if not isinstance(blk, dict):
         raise CertificateFormatError("certificate: a 'sampled' certificate needs the 'sampled' object")
@@ -407,18 +475,27 @@ def check(cert: dict[str, Any], variables: dict[str, Matrix], margins: dict[str,
             M = [[P[c][i][j] - GWG[i][j] - (q if (i == j and i < n) else 0) for j in range(N)] for i in range(N)]
         pd = is_positive_definite(M)
         rec(f"positivity[{cell.name}]", pd.ok, "V_c - q |z/R|^2 - (E zbar)^T W (E zbar) > 0" if pd.ok else
-            f"pivot {pd.pivot} = {_dec(pd.value)} <= 0", None, None if pd.ok else [fmt(x) for x in pd.witness])
+            _refuted(pd, "M = P_c - Ehat_c^T W_c Ehat_c - q diag(I, 0)" if c != o else "M = P_0[:n, :n] - q I"),
+            None, None if pd.ok else [str(x) for x in pd.witness])
     # transitions
     raw_t = blk.get("transitions")
     if not isinstance(raw_t, list) or len(raw_t) > len(cells) ** 2:
         raise CertificateFormatError("certificate: sampled.transitions must be a list (one entry per cell pair)")
     seen: dict[tuple[int, int], dict[str, Any]] = {}
     for k, t in enumerate(raw_t):
-        if not isinstance(t, dict) or not isinstance(t.get("from"), int) or not isinstance(t.get("to"), int):
+        if not isinstance(t, dict) or type(t.get("from")) is not int or type(t.get("to")) is not int:
             raise CertificateFormatError(f"certificate: sampled.transitions[{k}] needs integer 'from', 'to'")
         pair = (t["from"], t["to"])
         if not all(0 <= i < len(cells) for i in pair) or pair in seen:
             raise CertificateFormatError(f"certificate: sampled.transitions[{k}]: pair {pair} out of range or repeated")
+        want = {"lmi": set() if pair == (0, 0) else {"U", "mu"}, "infeasible": {"lambda", "nu"}}.get(t.get("kind"))
+        if want is None:
+            raise CertificateFormatError(f"certificate: sampled.transitions[{k}].kind = {safe(repr(t.get('kind')), 20)}: "
+                                         "must be 'lmi' or 'infeasible'")
+        odd = sorted(set(t) ^ (want | {"from", "to", "kind"}))
+        if odd:
+            raise CertificateFormatError(f"certificate: sampled.transitions[{k}] ({t['kind']}): key {safe(odd[0], 20)!r} "
+                                         f"missing or not allowed (a {t['kind']} entry has {sorted(want) or 'no data'})")
         seen[pair] = t
     missing = [(i, j) for i in range(len(cells)) for j in range(len(cells)) if (i, j) not in seen]
     rec("transitions listed", not missing, "every pair (c, c') has a decrease LMI or an infeasibility proof" if not
@@ -483,11 +560,10 @@ def check(cert: dict[str, Any], variables: dict[str, Matrix], margins: dict[str,
         M = [[-D[a][c] - (rho if a == c else 0) for c in range(size)] for a in range(size)]
         pd = is_positive_definite(M)
         rec(f"decrease[{label}]", pd.ok, f"-(D + rho I) > 0 with rho = {_dec(rho)} absorbing the enclosure"
-            if pd.ok else f"pivot {pd.pivot} = {_dec(pd.value)} <= 0 (rho = {_dec(rho)})", None,
-            None if pd.ok else [fmt(x) for x in pd.witness])
+            if pd.ok else _refuted(pd, f"M = -D(Phitilde) - rho I, rho = {_dec(rho)}"), None,
+            None if pd.ok else [str(x) for x in pd.witness])
     notes = (f"domain: |{names[k]}| <= {_dec(R[k])}" for k in range(n))
-    res = rec.result(kind="sampled", subject=f"sampled loop of gain set {safe(str(gs.get('name')), 60)} at "
-                     f"{_dec(opts['rate_hz'])} Hz", sha256=sha, covers=COVERS,
+    res = rec.result(kind="sampled", subject=options_text(gs, opts), sha256=sha, covers=COVERS,
                      notes=(f"roa_level q = {_dec(q)} (V <= q inside the box)", *notes,
                             f"largest robustness term rho = {_dec(rho_max)}",
                             "the map is the loop on the asymptotic envelope, reference at rest, no load"))

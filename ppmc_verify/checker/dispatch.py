@@ -11,6 +11,9 @@ Modules are imported on first use, so a kind costs nothing until a file of that 
 from __future__ import annotations
 
 import importlib
+import re
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 from fractions import Fraction
 from pathlib import Path
 from typing import Any
@@ -20,6 +23,7 @@ from ppmc_verify.checker.parse import MAX_MODES, MAX_ROWS, fmatrix, frac, read_j
 from ppmc_verify.checker.result import CheckResult
 from ppmc_verify.errors import CertificateFormatError
 
+_RATIONAL_TEXT = re.compile(r"[+-]?\d+(?:\.\d+)?(?:/\d+)?")
 CERT_FORMAT = "ppmc-verify/certificate"
 CERT_VERSION = 1
 REQUIRED_KEYS = ("format", "version", "kind", "gainset", "gainset_sha256", "variant", "multipliers",
@@ -30,6 +34,103 @@ KINDS: dict[str, str] = {
     "pwa": "ppmc_verify.checker.pwa",  # a continuous-time PWA system from a file: J&R Theorem 1
     "sampled": "ppmc_verify.checker.discrete",  # the sampled-data loop at the DSP rate: discrete PWQ (issue 12)
 }
+
+
+@dataclass(frozen=True)
+class Bound:
+    """One field a certificate is about, bound to the gain set the user means (``check-cert --gainset``).
+
+    ``certificate`` / ``gainset``: a dotted path into the certificate / the normalised gain set, or
+    :class:`Fixed` for a value the checker's model of the loop fixes.  ``same``: when the two values
+    describe the same loop although they differ (default: equal; numbers compared as exact rationals).
+    """
+
+    field: str
+    certificate: "str | Fixed"
+    gainset: "str | Fixed"
+    same: Callable[[Any, Any, dict[str, Any]], bool] | None = None
+
+
+@dataclass(frozen=True)
+class Fixed:
+    value: Any
+
+
+def _same_inertia(cert: Any, gs_value: Any, gs: dict[str, Any]) -> bool:
+    # the gain set's loop runs the true inertia (1 + inertia_error) J; off is the same loop only when the error is 0
+    err = _resolve(gs, "plant.inertia_error")
+    return cert is True or (cert is False and not isinstance(err, bool) and isinstance(err, (int, float, str))
+                            and frac(err, "gainset.plant.inertia_error") == 0)
+
+
+SAMPLED_OPTIONS = (
+    Bound("rate_hz", "sampled.options.rate_hz", "controller.sample_rate"),
+    Bound("velocity", "sampled.options.velocity", "implementation.velocity"),
+    Bound("delay_samples", "sampled.options.delay_samples", "implementation.delay_samples"),
+    Bound("observer_discretisation", "sampled.options.observer_discretisation", "implementation.observer_discretisation"),
+    Bound("observer_current", "sampled.options.observer_current", "implementation.observer_current"),
+    Bound("current_bound_in_qp", "sampled.options.current_bound_in_qp", "implementation.current_bound_in_qp"),
+    Bound("inertia_mismatch", "sampled.options.inertia_mismatch", Fixed(True), _same_inertia),
+    Bound("current_loop", Fixed("ideal"), "implementation.current_loop"),  # the map models i_q = sat(i_q*) only
+)
+"""The sampled loop's options against the gain set's ``controller.sample_rate`` and ``[implementation]``.
+``velocity = "encoder"`` binds to no certificate: the map has the backward difference, not the quantiser."""
+
+BINDINGS: dict[str, tuple[str, tuple[Bound, ...]]] = {
+    "ppmc": ("gainset", ()),  # (29) depends on the gains only: the hash binds it
+    "pwa": ("pwa", ()),
+    "sampled": ("gainset", SAMPLED_OPTIONS),
+}
+"""kind -> (what ``--gainset`` / ``--pwa`` binds it to, the fields compared beyond the hash).  A new kind is one
+entry (e.g. ``"sampled-performance": ("gainset", SAMPLED_OPTIONS)``); a kind without an entry never binds."""
+
+
+def _resolve(data: Any, where: "str | Fixed") -> Any:
+    if isinstance(where, Fixed):
+        return where.value
+    node = data
+    for key in where.split("."):
+        if not isinstance(node, dict) or key not in node:
+            return None
+        node = node[key]
+    return node
+
+
+def _is_number(x: Any) -> bool:
+    return (isinstance(x, (int, float)) and not isinstance(x, bool)) or (
+        isinstance(x, str) and _RATIONAL_TEXT.fullmatch(x) is not None)
+
+
+def _equal(a: Any, b: Any) -> bool:
+    if _is_number(a) and _is_number(b):
+        try:
+            return frac(a) == frac(b)
+        except CertificateFormatError:
+            return False
+    return type(a) is type(b) and a == b
+
+
+def _leaf_diffs(a: Any, b: Any, prefix: str = "") -> list[tuple[str, Any, Any]]:
+    """(dotted key, value in a, value in b) for every leaf where two gain sets differ (sorted keys)."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        out: list[tuple[str, Any, Any]] = []
+        for k in sorted(set(a) | set(b), key=str):
+            out += _leaf_diffs(a.get(k), b.get(k), f"{prefix}{k}.")
+        return out
+    return [] if _equal(a, b) else [(prefix.rstrip("."), a, b)]
+
+
+def _show(x: Any) -> str:
+    if isinstance(x, bool):
+        return "true" if x else "false"
+    if x is None:
+        return "(absent)"
+    if _is_number(x):
+        try:
+            return str(frac(x))
+        except CertificateFormatError:
+            pass
+    return safe(str(x), 40)
 
 
 def kind_module(kind: str) -> Any:
@@ -83,7 +184,10 @@ def check_certificate(cert: dict[str, Any]) -> CheckResult:
 
     variables, margins = validate_schema(cert)
     reset_budget()
-    return kind_module(cert["kind"]).check(cert, variables, margins)
+    res = kind_module(cert["kind"]).check(cert, variables, margins)
+    fields = BINDINGS.get(cert["kind"], ("", ()))[1]
+    return replace(res, bound=tuple((b.field, _resolve(cert, b.certificate)) for b in fields),
+                   gainset=cert.get("gainset") if isinstance(cert.get("gainset"), dict) else None)
 
 
 def read_certificate(path: str | Path) -> dict[str, Any]:
@@ -113,30 +217,49 @@ def load_json(path: str | Path) -> dict[str, Any]:
     return read_certificate(path)
 
 
-def bind(result: CheckResult, *, kind: str, sha256: str, what: str) -> CheckResult:
-    """``result`` with the check that the certificate is for exactly the user's gain set / system.
+def bind(result: CheckResult, *, kind: str, sha256: str, what: str, gainset: dict[str, Any] | None = None) -> CheckResult:
+    """``result`` with the check that the certificate is for exactly what the user means.
 
-    ``sha256`` is the hash of what the user means (``--gainset G.toml``: the normalised gain set by
-    the same rule as ``gainset_sha256``; ``--pwa SYSTEM.json``: :func:`system_sha256`).  A mismatch
-    makes the certificate invalid *for that use*, whatever its own checks say.
+    ``kind``: the input's kind (``"ppmc"`` or ``"sampled"`` for a gain set, ``"pwa"`` for a system; any two
+    kinds bound to the same input type by :data:`BINDINGS` agree); ``sha256``: the hash of the input
+    (``--gainset G.toml``: the normalised gain set by the rule of ``gainset_sha256``; ``--pwa``:
+    :func:`system_sha256`).  Then every field of ``BINDINGS[kind]`` -- for kind ``sampled`` the rate,
+    velocity measurement, delay, observer discretisation and feed, current bound, inertia option and current
+    loop -- is compared with ``gainset`` (the normalised gain set; default: the certificate's own, which
+    the equal hash has just shown to be identical).  Any difference makes the certificate invalid *for
+    that use* (``invalid: binding: <field>: certificate <a>, gain set <b>``), whatever its own checks say.
     """
-    from dataclasses import replace
-
     from ppmc_verify.checker.result import Check
     from ppmc_verify.status import Status
 
-    ok = result.kind == kind and result.sha256 == sha256
-    if ok:
-        detail = f"the certificate is for {what} (SHA-256 {sha256})"
-    elif result.kind != kind:
+    mine = BINDINGS.get(str(result.kind))
+    theirs = BINDINGS.get(kind)
+    same_input = mine is not None and theirs is not None and mine[0] == theirs[0]
+    ok = same_input and result.sha256 == sha256
+    diffs: list[str] = []
+    if same_input and (ok or gainset is not None):
+        gs = gainset if gainset is not None else result.gainset
+        for b, (name, cval) in zip(mine[1], result.bound):  # type: ignore[index]
+            gval = _resolve(gs, b.gainset)
+            if not (_equal(cval, gval) or (b.same is not None and b.same(cval, gval, gs or {}))):
+                where = "" if isinstance(b.gainset, Fixed) else f" ({b.gainset} of the gain set)"
+                diffs.append(f"{name}: certificate {_show(cval)}, gain set {_show(gval)}{where}")
+        if not ok and isinstance(result.gainset, dict) and isinstance(gainset, dict):
+            diffs += [f"gainset.{k}: certificate {_show(a)}, gain set {_show(b)}"
+                      for k, a, b in _leaf_diffs(result.gainset, gainset)]
+    if ok and not diffs:
+        opts = f"; its {', '.join(n for n, _ in result.bound)} are the gain set's" if result.bound else ""
+        detail = f"the certificate is for {what} (SHA-256 {sha256}){opts}"
+    elif diffs:
+        ok = False
+        detail = diffs[0] + (f"; also {'; '.join(diffs[1:4])}" if diffs[1:] else "") + ("; ..." if diffs[4:] else "")
+    elif not same_input:
         detail = f"{what} is a {kind} input but the certificate is of kind {result.kind!r}"
     else:
         detail = (f"the certificate is for {result.subject} (SHA-256 {str(result.sha256)[:16]}...), not for {what} "
                   f"(SHA-256 {sha256[:16]}...)")
     checks = [*result.checks, Check("binding", ok, detail)]
-    if ok:
-        return replace(result, checks=checks)
-    if not result.success:  # keep the first failure, add the binding check
+    if ok or not result.success:  # a failed certificate keeps its first failure, with the binding check added
         return replace(result, checks=checks)
     return replace(result, status=Status.FAILS, checks=checks, message=f"invalid: binding: {detail}", failing="binding",
                    min_eigenvalue=None, witness=None)

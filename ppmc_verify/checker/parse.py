@@ -30,6 +30,7 @@ MAX_DIGITS = 100
 MAX_NAME = 64
 """Longest mode / system name (characters, printable only)."""
 
+_DIGIT_CAP = 10 ** MAX_DIGITS
 LIMITS = {"file_bytes": MAX_FILE_BYTES, "n": MAX_N, "modes": MAX_MODES, "rows": MAX_ROWS,
           "digits": MAX_DIGITS, "name_chars": MAX_NAME}
 
@@ -58,7 +59,8 @@ def frac(x: Any, where: str = "value") -> Fraction:
 
     Strings: ``[+-]digits[.digits][/digits]``, at most :data:`MAX_DIGITS` digits per part, no
     exponent (``"1e999999999"`` would be a denial of service).  JSON floats are binary64 values
-    (read exactly as such); JSON integers are exact.
+    (read exactly as such) and count by their exact rational: numerator and denominator at most
+    :data:`MAX_DIGITS` digits each, like every other number; JSON integers are exact.
     """
     if isinstance(x, bool) or not isinstance(x, (int, float, str)):
         raise CertificateFormatError(f"{where} = {safe(repr(x), 40)}: must be a number or a 'p/q' string")
@@ -73,9 +75,14 @@ def frac(x: Any, where: str = "value") -> Fraction:
     elif isinstance(x, int) and len(str(abs(x))) > MAX_DIGITS:
         raise CertificateFormatError(f"{where}: more than {MAX_DIGITS} digits (limit)")
     try:
-        return Fraction(x)
+        q = Fraction(x)
     except (ValueError, ZeroDivisionError, OverflowError):
         raise CertificateFormatError(f"{where} = {safe(repr(x), 40)}: not a finite rational ('p/q')") from None
+    if isinstance(x, float) and (abs(q.numerator) >= _DIGIT_CAP or q.denominator >= _DIGIT_CAP):
+        # a binary64 value is the rational m 2^e: 1e300 has 301 digits, 1e-300 a 301-digit denominator
+        raise CertificateFormatError(f"{where} = {x!r}: as an exact rational this float has more than {MAX_DIGITS} "
+                                     "digits (limit; |x| about 1e-84 .. 1e100, or write 'p/q')")
+    return q
 
 
 def fmatrix(rows: Any, where: str, *, max_rows: int | None = None, max_cols: int | None = None) -> Matrix:

@@ -16,6 +16,7 @@ import json
 from fractions import Fraction
 from typing import Any
 
+from ppmc_verify.checker.domain import check_gainset
 from ppmc_verify.checker.exact import Matrix, fmt
 from ppmc_verify.checker.lmis import check_lmis
 from ppmc_verify.checker.parse import safe
@@ -45,6 +46,7 @@ def gains_text(gainset: dict[str, Any]) -> str:
 
 def check(cert: dict[str, Any], variables: dict[str, Matrix], margins: dict[str, Fraction]) -> CheckResult:
     """The whole check of a PPMC certificate (schema already validated)."""
+    check_gainset(cert["gainset"])  # the gain-set format's domain rules (one line, exit 2)
     rec = Recorder()
     stored, sha = cert["gainset_sha256"], gainset_sha256(cert["gainset"])
     rec("gainset_sha256", stored == sha, "SHA-256 of the gain set matches" if stored == sha

@@ -35,6 +35,8 @@ class CheckResult:
     subject: str = ""
     sha256: str | None = None
     covers: str = ""
+    bound: tuple[tuple[str, Any], ...] = ()  # (field, the certificate's value) of dispatch.BINDINGS[kind]
+    gainset: Any = field(default=None, repr=False, compare=False)  # the certificate's gain set (for bind())
 
     @property
     def success(self) -> bool:

@@ -168,7 +168,7 @@ def pwa_system(data: Any, *, common: bool = False) -> ExactSystem:
         seen[mname] = k
         A = fmatrix(md["A"], f"{w}.A", max_rows=n, max_cols=n)
         F = fmatrix(md["F"], f"{w}.F", max_rows=MAX_ROWS, max_cols=n)
-        E = fmatrix(md.get("E") or [], f"{w}.E", max_rows=MAX_ROWS, max_cols=n)
+        E = [] if md.get("E") is None else fmatrix(md["E"], f"{w}.E", max_rows=MAX_ROWS, max_cols=n)
         S = None if md.get("S") is None else fmatrix(md["S"], f"{w}.S", max_rows=n, max_cols=n)
         if len(A) != n or any(len(r) != n for r in A) or any(len(r) != n for r in F + E):
             raise CertificateFormatError(f"{w}: matrix sizes do not match n = {n}")
@@ -179,7 +179,11 @@ def pwa_system(data: Any, *, common: bool = False) -> ExactSystem:
         if "contains_origin" in md and not isinstance(md["contains_origin"], bool):
             raise CertificateFormatError(f"{w}.contains_origin: must be true or false")
         modes.append(ExactMode(mname, A, F, E, S))
-    for k, b in enumerate(data.get("boundaries") or []):
+    bounds = data.get("boundaries")
+    if bounds is not None and (not isinstance(bounds, list) or len(bounds) > MAX_MODES * MAX_MODES):
+        raise CertificateFormatError(f"system.boundaries = {safe(repr(bounds), 40)}: must be a list of at most "
+                                     f"{MAX_MODES * MAX_MODES} boundaries, or absent")
+    for k, b in enumerate(bounds or []):
         if not isinstance(b, dict) or not isinstance(b.get("modes"), list) or len(b["modes"]) != 2:
             raise CertificateFormatError(f"system.boundaries[{k}]: needs 'modes' (two indices) and 'h'")
         i, j = b["modes"]

@@ -281,7 +281,7 @@ def check_cert(
             gs = load(gainset_file)
             norm = gs.normalised()
             res = bind(res, kind="sampled" if data.get("kind") == "sampled" else "ppmc", sha256=gainset_sha256(norm),
-                       what=f"{safe(gainset_file)} ({gains_text(norm)})")
+                       what=f"{safe(gainset_file)} ({gains_text(norm)})", gainset=norm)
         elif pwa_file is not None:
             sha, sname = system_file_sha256(pwa_file)
             res = bind(res, kind="pwa", sha256=sha, what=f"{safe(pwa_file)} (system {safe(sname)!r})")
