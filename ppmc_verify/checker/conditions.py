@@ -724,11 +724,33 @@ class BundleCheck:
         return not self.mismatches
 
 
+def row_label(r: Row) -> str:
+    """``(28), i = 1``, ``sigma-sum``, ``x(0) in C-bar``: a theorem row as the bundle's messages name it."""
+    if r.key == "x0":
+        return "x(0) in C-bar"
+    return r.equation if r.i is None else f"{r.equation}, i = {r.i}"
+
+
+def bundle_status(cond: ConditionsCheck, lmi29: Status | None) -> tuple[Status, str]:
+    """The theorems' verdict as the checker finds it (Theorem 1: (17); Theorem 2: (28) and (29)) and a summary.
+
+    This, never the bundle's own claims, is the status ``check-cert`` prints for a bundle: "holds" only
+    when both theorems' hypotheses are proved here (a bundle can say no more than its rows).
+    """
+    t = {r["claim"]: _STATUS_WORDS[r["status"]] for r in theorem_rows(cond, lmi29)}
+    t1 = t["Theorem 1 hypotheses: (17) i = 1, 2"]
+    t2 = t["Theorem 2 hypotheses: (28) and (29)"]
+    return _combine([t1, t2]), f"Theorem 1 {t1.value}, Theorem 2 {t2.value}"
+
+
 def check_bundle(data: Any) -> BundleCheck:
     """Re-check a ``ppmc-verify/verdicts`` bundle: recompute every condition from its gain set.
 
-    A stored "proved" / "refuted" (status holds / fails) must be what the checker finds; a stored
-    claim the checker cannot confirm is a mismatch.  A stored "not established" is never a mismatch.
+    "valid" means the bundle says all and says it right: every theorem row (17_1, 17_2, sigma, x0,
+    28_1, 28_2) exactly once (a missing row: "incomplete: row (28), i = 1 missing"; a repeated one:
+    "added"), each with the status the checker finds (a stored "not established" where the checker
+    decides is altered too), a proof word that matches its status, and the equation / i of its key.
+    An unknown key is malformed (exit 2).
     """
     if not isinstance(data, dict) or data.get("format") != BUNDLE_FORMAT:
         raise CertificateFormatError(f"verdicts: format must be {BUNDLE_FORMAT!r}")
@@ -746,6 +768,8 @@ def check_bundle(data: Any) -> BundleCheck:
         raise CertificateFormatError("verdicts: rows must be a list (at most 64)")
     cond = check_gainset_conditions(gs)
     mine = {r.key: r for r in cond.rows}
+    seen: dict[str, int] = {}
+    altered: list[str] = []
     for k, row in enumerate(rows):
         if not isinstance(row, dict) or not isinstance(row.get("key"), str):
             raise CertificateFormatError(f"verdicts: rows[{k}] needs a string 'key'")
@@ -757,9 +781,20 @@ def check_bundle(data: Any) -> BundleCheck:
             raise CertificateFormatError(f"verdicts: rows[{k}].status = {str(st)[:20]!r}: must be one of {sorted(_STATUS_WORDS)}")
         if "proof" in row and row["proof"] not in _PROOF_WORDS:
             raise CertificateFormatError(f"verdicts: rows[{k}].proof = {str(row['proof'])[:20]!r}: must be one of {sorted(_PROOF_WORDS)}")
+        seen[key] = seen.get(key, 0) + 1
+        if seen[key] == 2:
+            mism.append(f"added: row {row_label(mine[key])} listed twice")
         claimed = _STATUS_WORDS[st]
-        if claimed is not Status.NOT_ESTABLISHED and mine[key].status is not claimed:
-            mism.append(f"{key}: stored {claimed.value}, the checker finds {mine[key].status.value}")
+        if mine[key].status is not claimed:  # a stored "not established" hides a decided row: altered too
+            altered.append(f"{key}: stored {claimed.value}, the checker finds {mine[key].status.value}")
+        if "proof" in row and row["proof"] != PROOF[claimed]:
+            altered.append(f"{key}: stored status {claimed.value} with proof {row['proof']!r}")
+        for field, want in (("equation", mine[key].equation), ("i", mine[key].i)):
+            if field in row and row[field] != want:
+                altered.append(f"{key}: stored {field} {str(row[field])[:20]!r}, the row is {want!r}")
+    missing = [f"incomplete: row {row_label(r)} missing" for r in cond.rows if r.key not in seen]
+    mism[:0] = missing  # the first problem named is the first missing row
+    mism += altered
     cert = data.get("certificate")
     if cert is not None and not isinstance(cert, dict):
         raise CertificateFormatError("verdicts: certificate must be an object or null")

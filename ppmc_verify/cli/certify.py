@@ -353,7 +353,7 @@ def _print_conditions(cond, theorems) -> None:  # noqa: ANN001 - checker types, 
 
 def _check_bundle(file: Path, data: dict, gainset_file: Path | None, json_output: bool) -> None:
     """check-cert on a verdicts bundle: every stored verdict recomputed by the checker; exits."""
-    from ppmc_verify.checker.conditions import check_bundle, theorem_rows
+    from ppmc_verify.checker.conditions import bundle_status, check_bundle, theorem_rows
     from ppmc_verify.checker.dispatch import check_certificate
     from ppmc_verify.checker.parse import safe
     from ppmc_verify.checker.ppmc import gains_text
@@ -376,10 +376,11 @@ def _check_bundle(file: Path, data: dict, gainset_file: Path | None, json_output
     except CertificateFormatError:
         subject = "gains (unreadable)"
     ok = not problems
+    status, summary = bundle_status(b.conditions, None if cres is None else (Status.HOLDS if cres.success else Status.NOT_ESTABLISHED))
     line = (f"{'valid' if ok else 'invalid'}: {len(data.get('rows') or [])} stored verdicts re-checked"
-            + ("" if ok else f"; {problems[0]}") + f" -- {subject}, SHA-256 {b.sha256}")
+            + ("" if ok else f"; {problems[0]}") + f" -- the checker's theorems: {summary} -- {subject}, SHA-256 {b.sha256}")
     if json_output:
-        print_json({"valid": ok, "verdict": "valid" if ok else "invalid", "status": "holds" if ok else "fails",
+        print_json({"valid": ok, "verdict": "valid" if ok else "invalid", "status": status.value,
                     "kind": "verdicts", "message": line, "mismatches": problems, "sha256": b.sha256,
                     "conditions": b.conditions.to_dict(), "theorems": theorems,
                     "certificate": None if cres is None else cres.to_dict()})

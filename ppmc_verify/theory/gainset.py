@@ -72,6 +72,12 @@ def _strict_int(value: Any) -> Any:
     return value
 
 
+def _whole(value: float) -> float:
+    if not float(value).is_integer():
+        raise ValueError("must be a whole number (pole pairs are counted)")
+    return value
+
+
 Num = Annotated[float, BeforeValidator(_number), Field(allow_inf_nan=False), AfterValidator(_below_max)]
 Pos = Annotated[float, BeforeValidator(_number), Field(gt=0, allow_inf_nan=False), AfterValidator(_in_range)]
 NonNeg = Annotated[float, BeforeValidator(_number), Field(ge=0, allow_inf_nan=False), AfterValidator(_below_max)]
@@ -103,7 +109,7 @@ class PmsmPlant(_Section):
     model: Literal["pmsm"] = "pmsm"
     J: Pos
     B: NonNeg
-    n_p: Pos
+    n_p: Annotated[Pos, AfterValidator(_whole)]  # pole pairs are counted: 5 or 5.0, never 4.5 (stays a float: the hash)
     psi_f: Pos
     inertia_error: Annotated[float, BeforeValidator(_number), Field(gt=-1, lt=10, allow_inf_nan=False)] = 0.0
     i_max: Pos
