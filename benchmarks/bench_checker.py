@@ -28,6 +28,7 @@ import sys
 import time
 from fractions import Fraction
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -128,10 +129,84 @@ def fm_feasible(G, H, n) -> bool:
     return not any(strict for _, strict in rows)  # all coefficients 0: 0 > 0 is false for strict rows
 
 
+def edges() -> None:
+    """Issue 21: the inputs that hung or crashed, checked in process (CPU s); the sampled certificate is written
+    by ``certify --sampled`` (paper gain set, 1 kHz) into a temporary directory first."""
+    import subprocess
+    import tempfile
+
+    from ppmc_verify.errors import CertificateFormatError
+
+    tmp = Path(tempfile.mkdtemp())
+    cert = tmp / "s.json"
+    subprocess.run([sys.executable, "-m", "ppmc_verify.cli", "certify", "--sampled", "--no-validate", "-o", str(cert)],
+                   check=True, capture_output=True, cwd=tmp, env={**__import__("os").environ, "PYTHONPATH": str(ROOT)})
+    base = json.loads(cert.read_text())
+
+    def run(label: str, data: dict) -> None:
+        t0 = CLOCK()
+        try:
+            out = ck.check_certificate(data).message[:60]
+        except CertificateFormatError as exc:
+            out = f"refused (exit 2): {str(exc)[:60]}"
+        print(f"| {label} | {CLOCK() - t0:.3f} | {out} |", flush=True)
+
+    print("\n| edge input (issue 21) | check (CPU s) | answer |")
+    print("|---|---|---|")
+    run("sampled, paper gain set, 1 kHz (genuine)", base)
+    for label, rate in (("rate_hz = 1/8", "1/8"), ("rate_hz = 100-digit rational (0.075 Hz)",
+                                                    "1" + "3" * 98 + "/" + "1" + "7" * 99)):
+        d = copy.deepcopy(base)
+        d["sampled"]["options"].update(rate_hz=rate, observer_discretisation="exact-hold")
+        run(f"sampled, {label}, exact-hold observer", d)
+    n = MAX_N
+    vals = [1e300, -1e-300, 3e299, 7e-301]
+    s = {"format": "ppmc-verify/pwa", "version": 1, "name": "floats", "n": n,
+         "modes": [{"name": f"m{k}", "A": [[vals[(i + j + k) % 4] for j in range(n)] for i in range(n)],
+                    "F": [[float(i == j) for j in range(n)] for i in range(n)],
+                    "E": [[vals[(i * j + k) % 4] for j in range(n)] for i in range(MAX_ROWS)]} for k in range(MAX_MODES)]}
+    run("PWA at the limits (n = 8, 16 modes x 16 rows), JSON floats 1e+-300",
+        orthant_cert(2, 10) | {"system": s, "system_sha256": "x"})
+    from ppmc_verify.theory.bundle import FORMAT  # noqa: F401 - only to show the bundle format exists
+
+    def gs_mut(d: dict, dotted: str, v: Any) -> dict:
+        d = copy.deepcopy(d)
+        node = d["gainset"]
+        *path, last = dotted.split(".")
+        for k in path:
+            node = node[k]
+        node[last] = v
+        d["gainset_sha256"] = ck.gainset_sha256(d["gainset"])
+        return d
+
+    paper = json.loads((ROOT / "certificates" / "paper-pmsm.json").read_text())
+    for dotted, v in (("controller.L", 0), ("controller.L", 1e40), ("performance.p1.a", 5e-324)):
+        run(f"ppmc certificate, gainset.{dotted} = {v}", gs_mut(paper, dotted, v))
+        run(f"sampled certificate, gainset.{dotted} = {v}", gs_mut(base, dotted, v))
+    # corners of the gain-set domain: the checker's decider answers (a verdict or not established)
+    from ppmc_verify.checker.conditions import check_gainset_conditions
+
+    for dotted, v in (("controller.L", 1e12), ("controller.L", 1e-12), ("performance.p1.a", 1e-12),
+                      ("performance.p1.a", 1e12), ("controller.k1", 1e12), ("performance.p1.p0", 1e12),
+                      ("disturbance.delta1", 1e12), ("controller.l1", 1e-12)):
+        g = gs_mut(paper, dotted, v)["gainset"]
+        t0 = CLOCK()
+        try:
+            c = check_gainset_conditions(g)
+            out = ", ".join(f"{r.key} {r.status.value}" for r in c.rows)
+        except CertificateFormatError as exc:
+            out = f"refused (exit 2): {str(exc)[:60]}"
+        print(f"| gain conditions, gainset.{dotted} = {v:g} | {CLOCK() - t0:.3f} | {out[:90]} |", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--edges", action="store_true", help="only the issue-21 edge inputs")
     args = ap.parse_args()
+    if args.edges:
+        edges()
+        return
     print(f"limits: n <= {MAX_N}, modes <= {MAX_MODES}, rows <= {MAX_ROWS}, digits <= {MAX_DIGITS}")
     ns = [2, 4, MAX_N] if args.quick else [2, 3, 4, 6, MAX_N]
     Ds = [10, MAX_DIGITS] if args.quick else [10, 30, MAX_DIGITS // 2, MAX_DIGITS]

@@ -325,6 +325,60 @@ def certificate_cases() -> list[Case]:
     ]
 
 
+def _stored(path: str) -> dict:
+    return json.loads((ROOT / path).read_text())
+
+
+def _rehash(d: dict) -> dict:
+    import hashlib
+
+    def h(gs: dict) -> str:
+        return hashlib.sha256(json.dumps(gs, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+
+    d["gainset_sha256"] = h(d["gainset"])
+    if isinstance(d.get("certificate"), dict):
+        d["certificate"]["gainset"] = d["gainset"]
+        d["certificate"]["gainset_sha256"] = d["gainset_sha256"]
+    return d
+
+
+def checker_cases() -> list[Case]:
+    """Issue 21: gain sets outside the domain inside certificates and bundles, and schema errors of the
+    certificate and its system -- the checker's own rules, exit 2 naming the field."""
+    cmd = lambda f: ["check-cert", f]  # noqa: E731
+    out: list[Case] = []
+    for src, path in (("ppmc", "certificates/paper-pmsm.json"), ("bundle", "reports/paper-pmsm.verdicts.json")):
+        for dotted, value in (("controller.L", 0), ("controller.L", 1e40), ("performance.p1.a", 5e-324),
+                              ("plant.n_p", 4.5), ("plant.B", 5e-324), ("controller.k1", True), ("controller.k2", "x"),
+                              ("plant.inertia_error", -1), ("implementation.delay_samples", 2),
+                              ("implementation.velocity", "psychic"), ("performance.p2.p0", 0.05),
+                              ("controller.sample_rate", 1e7), ("controller.l1", [1])):
+            d = _stored(path)
+            d["gainset"] = _set(d["gainset"], dotted, value)
+            out.append(Case(f"certificate: {src} gainset {dotted} = {str(value)[:12]}", cmd("c.json"),
+                            {"c.json": json.dumps(_rehash(d))}, (dotted,)))
+    pwa = "certificates/jr1998-two-half-planes.json"
+    for name, mutate, needle in (
+        ("boundaries = 5", lambda d: d["system"].__setitem__("boundaries", 5), "boundaries"),
+        ("boundaries = [5]", lambda d: d["system"].__setitem__("boundaries", [5]), "boundaries"),
+        ("E = 0", lambda d: d["system"]["modes"][0].__setitem__("E", 0), "E"),
+        ("E = false", lambda d: d["system"]["modes"][0].__setitem__("E", False), "E"),
+        ("A = 5", lambda d: d["system"]["modes"][0].__setitem__("A", 5), "A"),
+        ("A entry 1e300", lambda d: d["system"]["modes"][0]["A"][0].__setitem__(0, 1e300), "digits"),
+        ("A entry 1e-300", lambda d: d["system"]["modes"][0]["A"][0].__setitem__(0, 1e-300), "digits"),
+        ("T entry 5e-324", lambda d: d["variables"]["T"][0].__setitem__(0, 5e-324), "digits"),
+        ("variables = []", lambda d: d.__setitem__("variables", []), "variables"),
+        ("margins entry [1]", lambda d: d["margins"].__setitem__(next(iter(d["margins"])), [1]), "margins"),
+    ):
+        d = _stored(pwa)
+        mutate(d)
+        out.append(Case(f"certificate: pwa {name}", cmd("c.json"), {"c.json": json.dumps(d)}, (needle,)))
+    d = _stored("reports/paper-pmsm.verdicts.json")
+    d["rows"] = 5
+    out.append(Case("certificate: bundle rows = 5", cmd("c.json"), {"c.json": json.dumps(d)}, ("rows",)))
+    return out
+
+
 def option_cases() -> list[Case]:
     return [
         Case("cli: unknown command", ["chek"], {}, ()),
@@ -345,7 +399,7 @@ def option_cases() -> list[Case]:
 
 
 def all_cases() -> list[Case]:
-    cases = gainset_cases() + scenario_cases() + sweep_cases() + pwa_cases() + certificate_cases() + option_cases()
+    cases = gainset_cases() + scenario_cases() + sweep_cases() + pwa_cases() + certificate_cases() + checker_cases() + option_cases()
     for i, c in enumerate(cases):
         c.json = i % 5 == 0 and c.args[0] not in ("chek",)
     return cases

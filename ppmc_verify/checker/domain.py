@@ -17,7 +17,7 @@ from typing import Any
 from ppmc_verify.checker.parse import frac, safe
 from ppmc_verify.errors import CertificateFormatError
 
-LO, HI = Fraction(1, 10**12), Fraction(10**12)  # MIN_MAGNITUDE, MAX_MAGNITUDE of the gain-set format
+LO, HI = Fraction(1e-12), Fraction(10**12)  # MIN_MAGNITUDE, MAX_MAGNITUDE of the gain-set format (as binary64)
 MAX_RATE = Fraction(10**6)  # MAX_SAMPLE_RATE
 _NORMAL = Fraction(sys.float_info.min)  # 2^-1022
 
