@@ -22,7 +22,8 @@ from ppmc_verify.sim.controllers import DiscreteObserver
 from ppmc_verify.theory.gainset import default_gainset
 from ppmc_verify.sim.plant import PmsmPlantParameters, sample_plant
 from ppmc_verify.sim.scenarios import builtin_case
-from ppmc_verify.sim.simulate import model_for, simulate, simulate_batch
+from ppmc_verify.sim.batch import simulate_batch
+from ppmc_verify.sim.simulate import model_for, simulate
 
 
 def qp_reference_loop(gs, case: str, steps: int, make_solve) -> tuple[float, np.ndarray]:

@@ -18,7 +18,7 @@ from pathlib import Path
 from ppmc_verify.sweep.executors import SerialExecutor
 from ppmc_verify.sweep.points import generate_points, point_gainset
 from ppmc_verify.sweep.run import run_sweep
-from ppmc_verify.sweep.spec import load_sweep_spec
+from ppmc_verify.sweep.load import load_sweep_spec
 from ppmc_verify.theory.conditions import batch_params, check_conditions_batch
 from ppmc_verify.theory.gainset import default_gainset
 from ppmc_verify.theory.model import build_model

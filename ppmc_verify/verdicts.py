@@ -45,7 +45,7 @@ from ppmc_verify.numfmt import fmt
 from ppmc_verify.status import Status, combine, from_evidence
 
 if TYPE_CHECKING:  # pragma: no cover - typing only; the verdicts load no stage
-    from ppmc_verify.pipeline.certify import CertifyOutcome
+    from ppmc_verify.certificate.outcome import CertifyOutcome
     from ppmc_verify.lmi import SynthesisResult
     from ppmc_verify.sampled.modes import SampledDataResult
     from ppmc_verify.sim.simulate import SimulationResult

@@ -337,7 +337,7 @@ def test_6_stored_system_hash_is_checked(tmp_path) -> None:
 
 # ---------------------------------------------------------------- 7. only verified numbers as verified
 def test_7_simulate_recomputes_the_ultimate_bound(tmp_path) -> None:
-    from ppmc_verify.cli.certify import verified_for_simulation
+    from ppmc_verify.pipeline.recheck import verified_for_simulation
 
     data = json.loads((ROOT / "certificates" / "paper-pmsm.json").read_text())
     genuine = verified_for_simulation(data).data["ultimate_bound"]

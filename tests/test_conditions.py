@@ -335,10 +335,10 @@ def test_strict_limit_not_attained() -> None:
     f = ExpSum(((1.0, 2.0), (-2.0, 1.0), (1.0, 0.0)))
     inf = infimum(f)
     assert inf.t == 0.0 and inf.attained and inf.value == 0.0
-    from ppmc_verify.theory.conditions import _raw_holds  # the exact (unguarded) decision used by the bisections
+    from ppmc_verify.theory.infimum import raw_holds  # the exact (unguarded) decision used by the bisections
 
-    assert _raw_holds(inf, strict=False) and not _raw_holds(inf, strict=True)
-    assert _raw_holds(infimum(ExpSum(((1.0, 1.0),))), strict=True)
+    assert raw_holds(inf, strict=False) and not raw_holds(inf, strict=True)
+    assert raw_holds(infimum(ExpSum(((1.0, 1.0),))), strict=True)
     # the guarded public decision does not pretend to resolve an exact 0 in floating point
     assert decide(f, strict=True)[0] is Status.NOT_ESTABLISHED
 

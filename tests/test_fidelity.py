@@ -238,7 +238,7 @@ def test_sweep_axis_observer_discretisation() -> None:
     from ppmc_verify.sweep.spec import AXIS_ALIASES
 
     assert AXIS_ALIASES["observer_discretisation"] == "implementation.observer_discretisation"
-    from ppmc_verify.sim.simulate import simulate_batch
+    from ppmc_verify.sim.batch import simulate_batch
 
     br = simulate_batch(GS.with_updates(**{"implementation.observer_discretisation": "exact-hold"}), "I", "baseline",
                         {"load_scale": [1.0]}, duration=1.5)

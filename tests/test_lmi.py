@@ -96,7 +96,7 @@ def test_scaling_is_a_congruence(model) -> None:
     """The scaled decrease LMI equals D (A^T P + P A) D / w exactly for any T (identity test)."""
     pwa = lmi.ppmc_pwa(model, "restricted-jr")
     sc = lmi.choose_scaling(pwa)
-    smodes, _ = lmi.scaling._scaled(pwa, sc)
+    smodes, _ = lmi.scaling.scaled_modes(pwa, sc)
     rng = np.random.default_rng(1)
     Tt = rng.normal(size=(3, 3))
     Tt = Tt + Tt.T
@@ -178,15 +178,15 @@ def test_piecewise_form_needed_for_some_gains_farkas_checked() -> None:
     Z = {k: np.array(v) for k, v in common.infeasibility["Z"].items()}
     assert sum(np.trace(z) for z in Z.values()) == pytest.approx(1.0, abs=1e-7)
     assert all(np.linalg.eigvalsh(z)[0] > -1e-8 for z in Z.values())
-    pwa = lmi.synthesis._common_pwa(lmi.ppmc_pwa(m, "common"), np.array([[1.0, 0, 0], [0, 1.0, 0]]))
-    smodes, _ = lmi.scaling._scaled(pwa, lmi.synthesis.replace(common.scaling))
-    layout = lmi.synthesis._Layout.of(pwa)
+    pwa = lmi.synthesis.common_pwa(lmi.ppmc_pwa(m, "common"), np.array([[1.0, 0, 0], [0, 1.0, 0]]))
+    smodes, _ = lmi.scaling.scaled_modes(pwa, lmi.synthesis.replace(common.scaling))
+    layout = lmi.structure.Layout.of(pwa)
     rng = np.random.default_rng(2)
     for _ in range(200):
         y = rng.normal(size=layout.ny)
         y[layout.offsets[1]:] = np.abs(y[layout.offsets[1]:])  # multipliers: nonnegative entries
         V = {k: np.array(v) for k, v in layout.matrices(y).items()}
-        B = lmi.synthesis._blocks_float(smodes, V, "nonneg", [md.name for md in pwa.modes])
+        B = lmi.structure.blocks_float(smodes, V, "nonneg", [md.name for md in pwa.modes])
         assert sum(np.sum(Z[k] * B[k]) for k in Z) <= 1e-6 * max(1.0, float(np.abs(y).max()))
 
 
@@ -227,13 +227,13 @@ def test_unstable_spiral_refuted_by_an_exact_dual_certificate(multipliers) -> No
     Zs = {k: ck.fmatrix(v, k) for k, v in r.infeasibility["exact"]["Z_exact"].items()}
     assert all(ck.is_positive_definite(z).ok for z in Zs.values())  # Z_k > 0 exactly (here full rank)
     Z = {k: np.array([[float(x) for x in row] for row in z]) for k, z in Zs.items()}
-    smodes, _ = lmi.scaling._scaled(pwa, r.scaling)
-    layout = lmi.synthesis._Layout.of(pwa)
+    smodes, _ = lmi.scaling.scaled_modes(pwa, r.scaling)
+    layout = lmi.structure.Layout.of(pwa)
     rng = np.random.default_rng(4)
     nn = layout.offsets[1] if multipliers == "nonneg" else layout.ny
     for _ in range(200):
         y = rng.normal(size=layout.ny)
         y[nn:] = np.abs(y[nn:])
-        B = lmi.synthesis._blocks_float(smodes, {k: np.array(v) for k, v in layout.matrices(y).items()}, multipliers,
+        B = lmi.structure.blocks_float(smodes, {k: np.array(v) for k, v in layout.matrices(y).items()}, multipliers,
                               [m.name for m in pwa.modes])
         assert sum(np.sum(Z[k] * B[k]) for k in Z) <= 1e-9 * max(1.0, float(np.abs(y).max()))

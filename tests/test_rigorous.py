@@ -313,7 +313,7 @@ from typer.testing import CliRunner  # noqa: E402
 
 from ppmc_verify.cli import app  # noqa: E402
 from ppmc_verify.theory import rigorous as rg  # noqa: E402
-from ppmc_verify.theory.bundle import write_verdicts_bundle  # noqa: E402
+from ppmc_verify.certificate.bundle import write_verdicts_bundle  # noqa: E402
 from ppmc_verify.theory.conditions import batch_params, check_conditions, check_conditions_batch  # noqa: E402
 from ppmc_verify.theory.gainset import gainset_from_dict  # noqa: E402
 from ppmc_verify.theory.model import build_model  # noqa: E402

@@ -275,7 +275,7 @@ def test_example_scenarios_load() -> None:
 @pytest.mark.parametrize("controller", ["baseline", "ppmc", "ppc"])
 def test_batch_equals_single_runs_variant_by_variant(controller) -> None:
     from ppmc_verify.sim.scenarios import LoadProfile, Scenario
-    from ppmc_verify.sim.simulate import simulate_batch
+    from ppmc_verify.sim.batch import simulate_batch
 
     var = {"plant.inertia_error": [-0.1, 0.0, 0.2], "load_scale": [1.0, 2.0, 0.5], "controller.k1": [1600, 1600, 900]}
     gs = TIGHT if controller == "ppmc" else GS  # tight envelope: the PPMC constraints are active
@@ -301,7 +301,7 @@ def test_batch_equals_single_runs_variant_by_variant(controller) -> None:
 
 
 def test_batch_rejects_unknown_keys_and_bad_values() -> None:
-    from ppmc_verify.sim.simulate import simulate_batch
+    from ppmc_verify.sim.batch import simulate_batch
 
     with pytest.raises(InputError, match="variant key"):
         simulate_batch(GS, "I", "baseline", {"controller.kx": [1.0]})
@@ -341,7 +341,7 @@ def test_late_start_scenario_and_observer_init() -> None:
 
 
 def test_batch_reports_ppc_not_applicable_in_case_ii() -> None:
-    from ppmc_verify.sim.simulate import simulate_batch
+    from ppmc_verify.sim.batch import simulate_batch
 
     br = simulate_batch(GS, "II", "ppc", {"load_scale": [1.0, 0.5]}, duration=0.2)
     assert not br.applicable.any()

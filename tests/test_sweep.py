@@ -314,10 +314,10 @@ def test_edited_finished_table_is_recomputed(toy, tmp_path):
 def test_journal_row_with_wrong_axis_values_is_rejected(tmp_path):
     spec = S.loads_sweep_spec(GRID_SPEC)
     cols = S.columns_of(spec)
-    row = ["0"] + [R._fmt(v) for v in SP.point_values(spec, 0)] + ["ok", ""] + [""] * (len(cols) - 3 - len(spec.keys))
+    row = ["0"] + [SJ.format_cell(v) for v in SP.point_values(spec, 0)] + ["ok", ""] + [""] * (len(cols) - 3 - len(spec.keys))
     assert SJ.row_is_valid(spec, cols, row)
     bad = list(row)
-    bad[1] = R._fmt(SP.point_values(spec, spec.n_points - 1)[0])  # the k1 of another point
+    bad[1] = SJ.format_cell(SP.point_values(spec, spec.n_points - 1)[0])  # the k1 of another point
     assert not SJ.row_is_valid(spec, cols, bad)
     bad = list(row)
     bad[cols.index("status")] = "okay"

@@ -43,7 +43,7 @@ def sampled_cert(tmp_path_factory) -> Path:
 
 
 def test_a_falsified_level_fails_and_exits_1(short_runs, monkeypatch):
-    import ppmc_verify.cli.certify as C
+    import ppmc_verify.pipeline.recheck as C
 
     real = C.verified_for_simulation
 

@@ -1,37 +1,35 @@
-"""Certificate files for (29): build, write, load (schema-validated).
+"""Certificate files of kinds ``ppmc`` and ``pwa`` (LMIs (29) / J&R Theorem 1): the writer.
 
 The file format (``format = "ppmc-verify/certificate"``, ``version = 1``) is
 documented in ``docs/certificate-format.md``; the schema check itself lives in
 the trusted :mod:`ppmc_verify.checker.core` (:func:`~ppmc_verify.checker.core.validate_schema`)
 so that writer and checker agree on one definition.
 
-The certify stage that fills these files is :mod:`ppmc_verify.pipeline.certify`; evaluating V
-and the ultimate bound is :mod:`ppmc_verify.certificate.lyapunov`, the MATLAB export
-:mod:`ppmc_verify.certificate.matlab`.
+The document object and loading are :mod:`ppmc_verify.certificate.document`; the table of all
+four file kinds :mod:`ppmc_verify.certificate.kinds`.  The certify stage that fills these files
+is :mod:`ppmc_verify.pipeline.certify`; evaluating V and the ultimate bound is
+:mod:`ppmc_verify.certificate.lyapunov`, the MATLAB export :mod:`ppmc_verify.certificate.matlab`.
 """
 
 from __future__ import annotations
 
 import copy
-import hashlib
-import json
-import os
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ppmc_verify.certificate.document import Certificate, load_certificate, tool_block
+from ppmc_verify.certificate.lyapunov import ultimate_bound
 from ppmc_verify.checker import core as ck
-from ppmc_verify.errors import CertificateFormatError, InputError
-from ppmc_verify.fileio import atomic_write
-from ppmc_verify.theory.gainset import GainSet
+from ppmc_verify.errors import InputError
 from ppmc_verify.status import Status
+from ppmc_verify.theory.gainset import GainSet
 
 __all__ = [
-    "Certificate",
+    "Certificate",  # the document object (ppmc_verify.certificate.document), re-exported
     "build_certificate",
-    "load_certificate",
+    "load_certificate",  # re-exported from ppmc_verify.certificate.document
+    "system_as_written",
 ]
 
 
@@ -56,64 +54,8 @@ COMMON_NOTE = (
 )
 
 
-def _tool() -> dict[str, str]:
-    from ppmc_verify import __version__
-
-    return {"name": "ppmc-verify", "version": __version__}
-
-
 def _strings(M: ck.Matrix) -> list[list[str]]:
     return [[str(x) for x in r] for r in M]
-
-
-@dataclass(frozen=True)
-class Certificate:
-    """A certificate (the JSON object in ``data``); immutable -- ``with_*`` return new ones."""
-
-    data: dict[str, Any]
-
-    @property
-    def kind(self) -> str:
-        return self.data["kind"]
-
-    @property
-    def variant(self) -> str:
-        return self.data["variant"]
-
-    def exact_variables(self) -> dict[str, ck.Matrix]:
-        return {k: ck.fmatrix(v, f"variables.{k}") for k, v in self.data["variables"].items()}
-
-    def system(self) -> ck.ExactSystem:
-        """The exact system (re-derived from the gain set, or the stored PWA data)."""
-        if self.kind == "ppmc":
-            return ck.ppmc_system(self.data["gainset"], self.variant)
-        return ck.pwa_system(self.data["system"], common=self.variant == "common")
-
-    def to_json(self) -> str:
-        return json.dumps(self.data, indent=1, allow_nan=False) + "\n"
-
-    def write(self, path: str | Path, *, force: bool = False) -> Path:
-        """Write atomically; an existing file is not replaced without ``force``."""
-        return _readable(atomic_write(path, self.to_json(), force=force))
-
-    def with_validation(self, block: dict[str, Any]) -> "Certificate":
-        """A copy with the optional ``validation`` block (simulation evidence) filled in."""
-        data = copy.deepcopy(self.data)
-        data["validation"] = block
-        return Certificate(data)
-
-    def check(self) -> ck.CheckResult:
-        return ck.check_certificate(self.data)
-
-
-def load_certificate(path: str | Path) -> Certificate:
-    """Load and validate a certificate file (schema errors -> :class:`CertificateFormatError`)."""
-    data = ck.load_json(path)
-    try:
-        ck.validate_schema(data)
-    except CertificateFormatError as exc:
-        raise CertificateFormatError(f"{path}: {exc}") from None
-    return Certificate(data)
 
 
 # ---------------------------------------------------------------- building and certifying
@@ -130,7 +72,7 @@ def build_certificate(result: Any, *, gainset: GainSet | None = None, pwa: Any =
         "kind": kind,
         "gainset": norm,
         "gainset_sha256": ck.gainset_sha256(norm) if norm is not None else None,
-        "system": _system_as_written(pwa) if kind == "pwa" else None,
+        "system": system_as_written(pwa) if kind == "pwa" else None,
         "variant": result.variant,
         "multipliers": result.multipliers,
         "interpretation": (INTERPRETATION.get(result.variant, "") + (" " + COMMON_NOTE if kind == "ppmc" else "")).strip(),
@@ -140,7 +82,7 @@ def build_certificate(result: Any, *, gainset: GainSet | None = None, pwa: Any =
         "margins": {k: str(v) for k, v in result.margins.items()},
         "normalised_margin": result.margin,
         "solver": dict(result.solver),
-        "tool": _tool(),
+        "tool": tool_block(),
         "ultimate_bound": None,
         "condition_28": condition_28 or {"evaluated": False, "note": "not evaluated"},
         "variants_tried": variants_tried or {},
@@ -150,8 +92,6 @@ def build_certificate(result: Any, *, gainset: GainSet | None = None, pwa: Any =
         data["system_sha256"] = ck.system_sha256(ck.pwa_system(data["system"]))  # the checker's canonical hash
     cert = Certificate(data)
     if kind == "ppmc":
-        from ppmc_verify.certificate.lyapunov import ultimate_bound  # it evaluates a Certificate: no top-level cycle
-
         eps_inf = gainset.disturbance.delta1 / gainset.controller.L
         try:
             cert.data["ultimate_bound"] = ultimate_bound(cert, eps_inf)
@@ -160,7 +100,7 @@ def build_certificate(result: Any, *, gainset: GainSet | None = None, pwa: Any =
     return cert
 
 
-def _system_as_written(pwa: Any) -> dict[str, Any]:
+def system_as_written(pwa: Any) -> dict[str, Any]:
     """The PWA system with its entries as the user wrote them ("1/10" stays 1/10, not the double 0.1).
 
     The loaded file is kept in ``pwa.meta["source"]``; it is used only when it still describes
@@ -176,8 +116,3 @@ def _system_as_written(pwa: Any) -> dict[str, Any]:
         except InputError:
             pass
     return pwa.to_dict()
-
-
-def _readable(p: Path) -> Path:
-    os.chmod(p, 0o644)  # certificates are meant to be shared and re-checked (mkstemp creates 0600)
-    return p

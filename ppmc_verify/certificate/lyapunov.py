@@ -7,9 +7,9 @@ from typing import Any
 
 import numpy as np
 
-from ppmc_verify.certificate.format import Certificate
+from ppmc_verify.certificate.document import Certificate
 from ppmc_verify.errors import InputError
-from ppmc_verify.lmi import exact as rx
+from ppmc_verify.checker import core as ck
 
 
 # ---------------------------------------------------------------- V and the ultimate bound
@@ -31,7 +31,7 @@ def lyapunov_value(cert: Certificate | dict[str, Any], x: Any, sigma1: Any, sigm
         raise InputError("lyapunov_value needs a PPMC certificate (kind 'ppmc')")
     sysx = c.system()
     T = np.array([[float(v) for v in r] for r in c.exact_variables()["T"]])
-    m = rx.ppmc_matrices(c.data["gainset"])
+    m = ck.ppmc_matrices(c.data["gainset"])
     E1 = np.array([float(v) for v in m["E1"]])
     E2 = np.array([float(v) for v in m["E2"]])
     X = np.atleast_2d(np.asarray(x, dtype=float))
@@ -91,7 +91,7 @@ def mode_blocks(cert: Certificate) -> list[dict[str, Any]]:
     V = cert.exact_variables()
     U = {j: V[f"U{j}"] for j, m in enumerate(sysx.modes) if m.E and f"U{j}" in V}
     W = {j: V[f"W{j}"] for j, m in enumerate(sysx.modes) if m.E and f"W{j}" in V}
-    blocks = rx.lmi_matrices(sysx, V["T"], U, W)
+    blocks = ck.lmi_matrices(sysx, V["T"], U, W)
     T = np.array([[float(x) for x in r] for r in V["T"]])
 
     def fl(m: Any) -> np.ndarray:

@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from ppmc_verify.certificate.format import Certificate, _readable
+from ppmc_verify.certificate.document import Certificate, share_readable
 from ppmc_verify.checker.exact import eye, mat_add, mat_mul, mat_t
 from ppmc_verify.fileio import atomic_write
 
@@ -230,4 +230,4 @@ def write_mat(cert: Certificate, path: str | Path, *, force: bool = False) -> Pa
 
     buf = io.BytesIO()
     savemat(buf, mat_contents(cert), do_compression=True, long_field_names=True)
-    return _readable(atomic_write(path, buf.getvalue(), force=force))
+    return share_readable(atomic_write(path, buf.getvalue(), force=force))

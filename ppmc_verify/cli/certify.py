@@ -194,30 +194,6 @@ def _print_validation(block: dict) -> None:
     )
 
 
-def _simulate_certificate(data: dict) -> dict:
-    """check-cert --simulate: the certificate judged on the loop it certifies (an exactly checked ``data``).
-
-    Kind ppmc: continuous-time runs (:func:`~ppmc_verify.sim.validate.validate_certificate`, ``continuous=True``)
-    with the ultimate bound recomputed from the verified variables.  Kind sampled: the sampled loop of the
-    certificate's own options (:func:`~ppmc_verify.sim.validate.validate_sampled`).  Returns the block without runs.
-    """
-    from ppmc_verify.sampled.validate import validate_sampled
-    from ppmc_verify.sim.validate import validate_certificate
-
-    if data.get("kind") == "sampled":
-        from ppmc_verify.theory.implementation import options_from_dict
-        from ppmc_verify.theory.gainset import gainset_from_dict
-
-        opts = options_from_dict(data["sampled"]["options"])
-        gs = gainset_from_dict(data["gainset"], source="certificate gainset")
-        block = validate_sampled(gs, opts, data).to_dict()
-    else:
-        block = validate_certificate(verified_for_simulation(data), continuous=True).to_dict()
-    return {k: v for k, v in block.items() if k != "runs"} | {
-        "disagreeing_runs": [{"name": r["name"], "message": r["message"]} for r in block.get("runs", [])
-                             if "disagrees" in (r.get("theorem1"), r.get("certificate"), r.get("verdict"))]}
-
-
 @app.command("check-cert")
 def check_cert(
     file: Path = typer.Argument(..., help="Certificate JSON file, or a verdicts bundle (<name>.verdicts.json).",
@@ -250,42 +226,13 @@ def check_cert(
     its options' sampled loop) and a contradiction (a replayable run) makes the exit code 1.  Exit 0: valid; 1: invalid
     (names the first failing check); 2: unreadable, malformed or beyond the documented limits.
     """
-    from ppmc_verify.checker.dispatch import bind, check_certificate, read_certificate, system_file_sha256  # no numpy
-    from ppmc_verify.checker.parse import safe
-    from ppmc_verify.errors import CertificateFormatError
-    from ppmc_verify.checker.ppmc import gainset_sha256, gains_text
-    from ppmc_verify.errors import InputError, PpmcError
+    from ppmc_verify.errors import PpmcError
+    from ppmc_verify.pipeline.recheck import recheck
 
     if gainset_file is not None and pwa_file is not None:
         raise typer.BadParameter("give --gainset or --pwa, not both")
-    from ppmc_verify.fileio import require_regular_file
-
     try:
-        require_regular_file(file, what="certificate")  # a FIFO would block the read; /dev/zero never ends
-        data = read_certificate(file)  # the file is read once
-        if data.get("format") == "ppmc-verify/verdicts":
-            _check_bundle(file, data, gainset_file, json_output)  # exits
-        try:
-            res = check_certificate(data)
-        except CertificateFormatError as exc:
-            raise CertificateFormatError(f"{safe(file)}: {exc}") from None
-        if continuous and not simulate:
-            raise InputError("--continuous: selects the runs of --simulate; give --simulate too")
-        if continuous and data.get("kind") == "sampled":
-            raise InputError("--continuous: a certificate of kind 'sampled' certifies the sampled loop only; its "
-                             "validation runs the sampled loop (drop --continuous)")
-        if continuous and data.get("kind") != "ppmc":
-            raise InputError(f"--continuous: a certificate of kind {safe(str(data.get('kind')))!r} is not validated by "
-                             "simulation (only kinds ppmc and sampled are)")
-        if gainset_file is not None:
-            gs = load(gainset_file)
-            norm = gs.normalised()
-            res = bind(res, kind="sampled" if data.get("kind") == "sampled" else "ppmc", sha256=gainset_sha256(norm),
-                       what=f"{safe(gainset_file)} ({gains_text(norm)})", gainset=norm)
-        elif pwa_file is not None:
-            sha, sname = system_file_sha256(pwa_file)
-            res = bind(res, kind="pwa", sha256=sha, what=f"{safe(pwa_file)} (system {safe(sname)!r})")
-        rerun = _simulate_certificate(data) if simulate and res.success else None
+        out = recheck(file, gainset_file=gainset_file, pwa_file=pwa_file, simulate=simulate, continuous=continuous)
     except PpmcError as exc:
         from ._app import err_console, error_object, shorten
 
@@ -295,33 +242,19 @@ def check_cert(
                         **error_object(exc, line, EXIT_INPUT)})
         err_console.print(f"error: {line}", markup=False, soft_wrap=True)  # the one line, as every command
         raise typer.Exit(EXIT_INPUT) from None
-    stored = data.get("validation") if isinstance(data.get("validation"), dict) else None
-    failed_rerun = rerun is not None and rerun.get("status") == "fails"
-    code = EXIT_OK if res.success and not failed_rerun else EXIT_FAIL
-    verdict = f"{res.message} -- {res.subject}, SHA-256 {res.sha256}"
-    cond = theorems = None
-    if data.get("kind") == "ppmc":  # the gain conditions too, decided by the checker itself
-        from ppmc_verify.checker.conditions import check_gainset_conditions, theorem_rows
-        from ppmc_verify.status import Status
-
-        try:
-            cond = check_gainset_conditions(data["gainset"])
-        except CertificateFormatError as exc:
-            if not json_output:
-                console.print(f"the gain conditions could not be decided: {exc}", markup=False)
-        if cond is not None:
-            theorems = theorem_rows(cond, Status.HOLDS if res.success else Status.NOT_ESTABLISHED)
+    code = EXIT_OK if out.valid else EXIT_FAIL
     if json_output:
-        out = res.to_dict()
-        if cond is not None:
-            out["conditions"] = cond.to_dict()
-            out["theorems"] = theorems
-        out["verdict_line"] = verdict
-        out["validation"] = None if stored is None else {k: v for k, v in stored.items() if k != "runs"} | {
-            "rechecked": False, "label": "stored, not re-checked"}
-        out["validation_rerun"] = rerun
-        print_json(out)
+        print_json(out.blocks)
         raise typer.Exit(code)
+    if out.kind == "verdicts":
+        _print_conditions(out.conditions, out.theorems)
+        for p in out.problems:
+            console.print(f"FAIL {p}", markup=False, soft_wrap=True)
+        console.print(out.message, markup=False, soft_wrap=True)
+        raise typer.Exit(code)
+    res = out.check
+    if out.conditions_error is not None:
+        console.print(out.conditions_error, markup=False)
     for c in res.checks:
         mark = "ok  " if c.passed else "FAIL"
         console.print(f"{mark} {c.name}: {c.detail}", markup=False, soft_wrap=True)
@@ -329,17 +262,17 @@ def check_cert(
         console.print(f"note: {note}", markup=False, soft_wrap=True)
     if res.success:
         console.print(f"valid covers: {res.covers}", markup=False, soft_wrap=True)
-    if stored is not None:
+    if out.stored_validation is not None:
         console.print("validation by simulation (stored, not re-checked):", markup=False)
-        _print_validation(stored)
+        _print_validation(out.stored_validation)
     elif res.success:
         console.print("no validation block stored (certify --no-validate, or a PWA certificate)", markup=False)
-    if rerun is not None:
+    if out.rerun is not None:
         console.print("validation by simulation, re-run now:", markup=False)
-        _print_validation(rerun)
-    if cond is not None and theorems is not None:
-        _print_conditions(cond, theorems)
-    console.print(verdict, markup=False, soft_wrap=True)  # the verdict is the last line
+        _print_validation(out.rerun)
+    if out.conditions is not None and out.theorems is not None:
+        _print_conditions(out.conditions, out.theorems)
+    console.print(out.message, markup=False, soft_wrap=True)  # the verdict is the last line
     raise typer.Exit(code)
 
 
@@ -349,69 +282,3 @@ def _print_conditions(cond, theorems) -> None:  # noqa: ANN001 - checker types, 
         console.print(f"  {r.proof:<15} {r.key}: {r.name} -- {r.detail}", markup=False, soft_wrap=True)
     for t in theorems:
         console.print(f"  {t['proof']:<15} {t['claim']}", markup=False, soft_wrap=True)
-
-
-def _check_bundle(file: Path, data: dict, gainset_file: Path | None, json_output: bool) -> None:
-    """check-cert on a verdicts bundle: every stored verdict recomputed by the checker; exits."""
-    from ppmc_verify.checker.conditions import bundle_status, check_bundle, theorem_rows
-    from ppmc_verify.checker.dispatch import check_certificate
-    from ppmc_verify.checker.parse import safe
-    from ppmc_verify.checker.ppmc import gains_text
-    from ppmc_verify.errors import CertificateFormatError
-    from ppmc_verify.status import Status
-
-    try:
-        b = check_bundle(data)
-        cres = check_certificate(b.certificate) if b.certificate is not None else None
-    except CertificateFormatError as exc:
-        raise CertificateFormatError(f"{safe(file)}: {exc}") from None
-    problems = list(b.mismatches)
-    if gainset_file is not None and load(gainset_file).sha256() != b.sha256:
-        problems.append(f"--gainset: the bundle is not for {safe(gainset_file)}")
-    if cres is not None and not cres.success:
-        problems.append(f"certificate: {cres.message}")
-    theorems = theorem_rows(b.conditions, None if cres is None else (Status.HOLDS if cres.success else Status.NOT_ESTABLISHED))
-    try:
-        subject = gains_text(data["gainset"])
-    except CertificateFormatError:
-        subject = "gains (unreadable)"
-    ok = not problems
-    status, summary = bundle_status(b.conditions, None if cres is None else (Status.HOLDS if cres.success else Status.NOT_ESTABLISHED))
-    line = (f"{'valid' if ok else 'invalid'}: {len(data.get('rows') or [])} stored verdicts re-checked"
-            + ("" if ok else f"; {problems[0]}") + f" -- the checker's theorems: {summary} -- {subject}, SHA-256 {b.sha256}")
-    if json_output:
-        print_json({"valid": ok, "verdict": "valid" if ok else "invalid", "status": status.value,
-                    "kind": "verdicts", "message": line, "mismatches": problems, "sha256": b.sha256,
-                    "conditions": b.conditions.to_dict(), "theorems": theorems,
-                    "certificate": None if cres is None else cres.to_dict()})
-        raise typer.Exit(EXIT_OK if ok else EXIT_FAIL)
-    _print_conditions(b.conditions, theorems)
-    for p in problems:
-        console.print(f"FAIL {p}", markup=False, soft_wrap=True)
-    console.print(line, markup=False, soft_wrap=True)
-    raise typer.Exit(EXIT_OK if ok else EXIT_FAIL)
-
-
-def verified_for_simulation(data: dict) -> "Certificate":
-    """The certificate for ``--simulate``: every derived number recomputed from the verified variables.
-
-    Only the exactly verified parts of ``data`` are kept (gain set, variant, variables, margins);
-    the ultimate-bound level and eps_inf are recomputed here (eps_inf = delta1 / L of the checked
-    gain set), and the stored validation block is dropped -- a file cannot switch the V check
-    off by storing a huge level.
-    """
-    from ppmc_verify.certificate.format import Certificate
-    from ppmc_verify.certificate.lyapunov import ultimate_bound
-    from ppmc_verify.theory.gainset import gainset_from_dict
-
-    keep = {k: data[k] for k in ("format", "version", "kind", "gainset", "gainset_sha256", "variant", "multipliers",
-                                 "variables", "margins") if k in data}
-    keep["ultimate_bound"] = None
-    cert = Certificate(keep)
-    if keep.get("kind") == "ppmc":
-        gs = gainset_from_dict(keep["gainset"], source="certificate gainset")
-        try:
-            keep["ultimate_bound"] = ultimate_bound(cert, gs.disturbance.delta1 / gs.controller.L)
-        except (ArithmeticError, ValueError) as exc:
-            keep["ultimate_bound"] = {"error": f"not computed: {exc}"}
-    return cert

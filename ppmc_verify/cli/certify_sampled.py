@@ -14,7 +14,7 @@ def run_sampled(gs: Any, *, output: Path | None, rate: float | None, velocity: s
                 observer_discretisation: str | None, nominal_inertia: bool, critical: bool, force: bool,
                 json_output: bool, pwa_out: Path | None = None) -> None:
     """Analyse, write the certificate (holds) or the replay scenario (fails), print, exit 0 (holds) / 1."""
-    from ppmc_verify.certificate.format import Certificate
+    from ppmc_verify.certificate.document import Certificate
     from ppmc_verify.fileio import atomic_write, check_writable
     from ppmc_verify.sampled.analysis import analyse_sampled
     from ppmc_verify.sampled.critical_rate import with_critical_rate

@@ -56,7 +56,7 @@ def report(
                                                [f"{stem}.html", f"{stem}.pdf", f"{stem}.certificate.json"], Path("reports"))
     if no_pdf:
         out_pdf = None
-    from ppmc_verify.theory.bundle import verdicts_file_for
+    from ppmc_verify.certificate.bundle import verdicts_file_for
 
     out_verdicts = Path(verdicts_file_for(out_cert))  # beside the certificate: re-checkable by check-cert
     # Refuse before the long work, not after it.

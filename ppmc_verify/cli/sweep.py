@@ -73,7 +73,7 @@ def sweep(
     from ppmc_verify.sweep.journal import count_done
     from ppmc_verify.sweep.maps import map_paths, write_maps
     from ppmc_verify.sweep.run import run_sweep
-    from ppmc_verify.sweep.spec import load_sweep_spec
+    from ppmc_verify.sweep.load import load_sweep_spec
 
     if max_points < 1:
         raise InputError(f"--max-points = {max_points}: must be an integer >= 1")

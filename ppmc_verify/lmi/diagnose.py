@@ -31,7 +31,7 @@ import numpy as np
 
 from ppmc_verify.lmi import exact as rx
 from ppmc_verify.lmi.scaling import Scaling
-from ppmc_verify.lmi.synthesis import CLARABEL_OPTIONS, SynthesisResult, _exact_blocks, _Layout
+from ppmc_verify.lmi.structure import CLARABEL_OPTIONS, Layout, SynthesisResult, exact_blocks
 from ppmc_verify.status import Status
 from ppmc_verify.theory.pwa import PWASystem
 
@@ -55,7 +55,7 @@ def _candidates(md: rx.ExactMode) -> list[tuple[str, list[Fraction]]]:
     return out
 
 
-def _diagnose(pwa: PWASystem, exact: rx.ExactSystem, layout: _Layout, multipliers: str,
+def diagnose_infeasible(pwa: PWASystem, exact: rx.ExactSystem, layout: Layout, multipliers: str,
               smodes: list[dict[str, np.ndarray]], Lscaled: dict[str, np.ndarray], nonneg: tuple[int, ...],
               t_star: float | None, common: dict[str, Any], cols: list[np.ndarray]) -> SynthesisResult:
     """No positive margin: find an exact structural direction (rank-1 Farkas certificate) or the solver's dual."""
@@ -65,7 +65,7 @@ def _diagnose(pwa: PWASystem, exact: rx.ExactSystem, layout: _Layout, multiplier
     for i in range(layout.ny):
         e = [Fraction(0)] * layout.ny
         e[i] = Fraction(1)
-        units.append(_exact_blocks(exact, layout.matrices(e, Fraction(0)), multipliers))
+        units.append(exact_blocks(exact, layout.matrices(e, Fraction(0)), multipliers))
     for j, md in enumerate(exact.modes):
         S = md.basis
         for key in (f"positivity[{md.name}]", f"decrease[{md.name}]"):
@@ -184,7 +184,7 @@ def _solve_exact(M: list[list[Fraction]], b: list[Fraction]) -> list[Fraction] |
     return x
 
 
-def _exact_farkas(far: dict[str, Any], exact_scaled: rx.ExactSystem, layout: _Layout, multipliers: str,
+def _exact_farkas(far: dict[str, Any], exact_scaled: rx.ExactSystem, layout: Layout, multipliers: str,
                   nn: set[int]) -> dict[str, Any]:
     """Turn the solver's float Farkas certificate into an exact one, or say why not.
 
@@ -209,7 +209,7 @@ def _exact_farkas(far: dict[str, Any], exact_scaled: rx.ExactSystem, layout: _La
     for i in range(layout.ny):
         e = [Fraction(0)] * layout.ny
         e[i] = Fraction(1)
-        units.append(_exact_blocks(exact_scaled, layout.matrices(e, Fraction(0)), multipliers))
+        units.append(exact_blocks(exact_scaled, layout.matrices(e, Fraction(0)), multipliers))
     unknowns = [(k, a, b) for k in Vs for a in range(len(Vs[k])) for b in range(a, len(Vs[k]))]
 
     def bil(u: list[Fraction], M: rx.Matrix, v: list[Fraction]) -> Fraction:

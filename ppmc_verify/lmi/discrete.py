@@ -293,9 +293,11 @@ def synthesize_sampled(pwa: Any, *, variant: str = "pwq", half_widths: dict[str,
                           "lambda": [_qs(_q(v) * Fraction(float(k))) for v, k in zip(lam, k_lam)],
                           "nu": [_qs(_q(v) * Fraction(float(k))) for v, k in zip(nu, rs[j])]})
     qv = _q(min(float(q.value), 1.0) * (1 - 1e-9))
-    cert = build_certificate(gainset, pwa, variant=variant, Rq=Rq, Phit=Phit_q, radii=radii, variables=variables,
-                             W=Wout, transitions=trans_out, q=qv, margin=float(m.value), solver_status=st,
-                             seconds=secs)
+    from ppmc_verify.certificate.sampled import sampled_certificate  # the file's keys live in certificate/
+
+    cert = sampled_certificate(gainset, pwa, variant=variant, Rq=Rq, Phit=Phit_q, radii=radii, variables=variables,
+                               W=Wout, transitions=trans_out, q=qv, margin=_q(float(m.value)), solver_status=st,
+                               seconds=secs)
     from ppmc_verify.checker.dispatch import validate_schema
 
     vars_exact, margins_exact = validate_schema(cert)
@@ -312,44 +314,4 @@ def synthesize_sampled(pwa: Any, *, variant: str = "pwq", half_widths: dict[str,
                              interpretation=interp, **base)
 
 
-def build_certificate(gainset: Any, pwa: Any, *, variant: str, Rq: list[Fraction], Phit: list, radii: list,
-                      variables: dict, W: dict, transitions: list, q: Fraction, margin: float, solver_status: str,
-                      seconds: float) -> dict[str, Any]:
-    """The ``kind = "sampled"`` certificate (docs/certificate-format.md, "Sampled-data certificates")."""
-    from ppmc_verify import __version__
-
-    try:
-        import clarabel
-        cver = getattr(clarabel, "__version__", "unknown")
-    except ImportError:  # pragma: no cover
-        cver = "unknown"
-    return {
-        "format": "ppmc-verify/certificate",
-        "version": 1,
-        "kind": "sampled",
-        "gainset": gainset.normalised(),
-        "gainset_sha256": gainset.sha256(),
-        "variant": variant,
-        "multipliers": "nonneg",
-        "interpretation": "discrete-time PWQ Lyapunov function of the sampled loop (Ferrari-Trecate et al. 2002) on "
-                          "the asymptotic envelope, reference at rest, no load",
-        "scaling": {"coordinates": "zhat = z / R (R = sampled.half_widths)", "rows": "exact (no row scaling stored)"},
-        "variables": variables,
-        "variables_float": {k: [[float(Fraction(x)) for x in r] for r in v] for k, v in variables.items()},
-        "margins": {"t": _qs(_q(margin))},
-        "solver": {"name": "CLARABEL", "version": cver, "status": solver_status, "time": seconds},
-        "tool": {"name": "ppmc-verify", "version": __version__},
-        "sampled": {
-            "options": pwa.options.to_dict(),
-            "states": list(pwa.states),
-            "half_widths": [_qs(r) for r in Rq],
-            "roa_level": _qs(q),
-            "cells": [{"name": c.name, "Phibar": [[_qs(x) for x in row] for row in M], "radius": _qs(r)}
-                      for c, M, r in zip(pwa.cells, Phit, radii)],
-            "W": W,
-            "transitions": transitions,
-        },
-    }
-
-
-__all__ = ["synthesize_sampled", "DiscreteSynthesis", "default_half_widths", "build_certificate"]
+__all__ = ["synthesize_sampled", "DiscreteSynthesis", "default_half_widths"]

@@ -9,8 +9,10 @@ re-derives every matrix itself.  A result computed here is evidence for the
 synthesis, never a verdict; certificates are believed only after the checker
 accepts the serialised file.
 
-The PPMC closed loop (26)-(27) in rationals is re-derived here from the gain-set
-numbers (the l^T typo fixed: l^T = [l1 l2, l1 + l2], docs/interpretations.md).
+The PPMC closed loop (26)-(27) in rationals is *not* derived here: the synthesis checks its
+rounded certificates against the trusted checker's derivation
+(:func:`ppmc_verify.checker.system.ppmc_system`), the one every command rests its (29)
+verdict on.  An independent copy survives only as the cross-check in tests/test_one_derivation.py.
 """
 
 from __future__ import annotations
@@ -149,65 +151,6 @@ class ExactSystem:
     modes: tuple[ExactMode, ...]
     boundaries: tuple[tuple[int, int, list[Fraction]], ...] = ()
     jump_coordinate: int | None = None  # PPMC: index of xbar_3, which jumps at a switch
-
-
-def ppmc_matrices(gainset: dict[str, Any]) -> dict[str, Any]:
-    """The matrices of (26)-(27) and Theorem 2, re-derived in Fractions from the gains.
-
-    A, G (26); A_bar, G_bar (27); F0, F1 = F2 with l^T = [l1 l2, l1 + l2]
-    (interpretation 5); E1 = [l1 l2 - k1, l1 + l2 - k2] = -E2 (25); E_bar_i of Theorem 2.
-    """
-    try:
-        c = gainset["controller"]
-        k1, k2, l1, l2 = (frac(c[k]) for k in ("k1", "k2", "l1", "l2"))
-    except (KeyError, TypeError):
-        raise ValueError("gainset: needs controller.k1, k2, l1, l2") from None
-    o, z = Fraction(1), Fraction(0)
-    a, b = l1 * l2, l1 + l2
-    E1 = [a - k1, b - k2]
-    E2 = [-E1[0], -E1[1]]
-    return {
-        "A": [[z, o], [-k1, -k2]],
-        "G": [[z, o], [-a, -b]],
-        "A_bar": [[z, o, z], [-k1, -k2, z], [z, z, z]],
-        "G_bar": [[z, o, z], [-a, -b, o], [z, z, z]],
-        "F0": [[-k1, -k2, z], [o, z, z], [z, o, z]],
-        "F1": [[-a, -b, o], [o, z, z], [z, o, z]],
-        "F2": [[-a, -b, o], [o, z, z], [z, o, z]],
-        "E1": E1,
-        "E2": E2,
-        "E_bar1": [[-E1[0], -E1[1], o], [z, z, -o]],
-        "E_bar2": [[-E2[0], -E2[1], -o], [z, z, o]],
-    }
-
-
-def ppmc_system(gainset: dict[str, Any], variant: str) -> ExactSystem:
-    """The PPMC closed loop (27) as a PWA system for ``variant`` (interpretations 4, 6).
-
-    xbar = [x1, x2, s] with s = -sigma_1 in Omega_1, s = sigma_2 in Omega_2 and
-    s = 0 in Omega_0; the boundaries are E_1^T x + sigma_1 = 0 (h = [E_1, -1])
-    and E_2^T x + sigma_2 = 0 (h = [E_2, 1]).  "literal": Omega_0 in R^3 as
-    printed; otherwise Omega_0 restricted to R^2 x {0}.  "common": one
-    quadratic form in x for all modes (F_j = [I_2 0]).
-    """
-    m = ppmc_matrices(gainset)
-    o, z = Fraction(1), Fraction(0)
-    S0 = None if variant == "literal" else [[o, z], [z, o], [z, z]]
-    if variant == "common":
-        F0 = F1 = F2 = [[o, z, z], [z, o, z]]
-    else:
-        F0, F1, F2 = m["F0"], m["F1"], m["F2"]
-    E1, E2 = m["E1"], m["E2"]
-    return ExactSystem(
-        name="ppmc",
-        modes=(
-            ExactMode("Omega0", m["A_bar"], F0, [], S0),
-            ExactMode("Omega1", m["G_bar"], F1, m["E_bar1"]),
-            ExactMode("Omega2", m["G_bar"], F2, m["E_bar2"]),
-        ),
-        boundaries=((0, 1, [E1[0], E1[1], -o]), (0, 2, [E2[0], E2[1], o])),
-        jump_coordinate=2,
-    )
 
 
 def lmi_matrices(system: ExactSystem, T: Matrix, U: dict[int, Matrix], W: dict[int, Matrix]) -> dict[str, Matrix]:

@@ -13,9 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from ppmc_verify.lmi import exact as rx
-from ppmc_verify.lmi.synthesis import SynthesisResult, _common_pwa, synthesize
-from ppmc_verify.status import Status
+from ppmc_verify.checker.system import ppmc_system
+from ppmc_verify.lmi.synthesis import SynthesisResult, common_pwa, synthesize
 from ppmc_verify.theory.pwa import PWASystem
 
 
@@ -33,18 +32,19 @@ def ppmc_pwa(model: Any, variant: str) -> PWASystem:
 def synthesize_ppmc(model: Any, variant: str, **kw: Any) -> SynthesisResult:
     """One variant of (29) for the PPMC closed loop of ``model`` (docs/interpretations.md).
 
-    The rounded certificate is checked against an exact re-derivation of (27) from the
-    gain-set numbers (:func:`ppmc_verify.lmi.exact.ppmc_system`), not against the float
-    closed loop the solver saw.
+    The rounded certificate is checked against the trusted checker's exact re-derivation of
+    (27) from the gain-set numbers (:func:`ppmc_verify.checker.system.ppmc_system`, the same
+    derivation ``certify`` and ``check-cert`` use), not against the float closed loop the
+    solver saw.
     """
     if variant not in VARIANTS:
         raise ValueError(f"variant = {variant!r}: must be one of {', '.join(VARIANTS)}")
     gs = model.gainset.normalised()
     pwa = ppmc_pwa(model, variant)
-    ex = rx.ppmc_system(gs, variant)
+    ex = ppmc_system(gs, variant)  # the checker's derivation: the one that decides the written file too
     if variant == "common":
         Fc = np.array([[1.0, 0, 0], [0, 1.0, 0]])
-        return synthesize(_common_pwa(pwa, Fc), multipliers="nonneg", variant="common", exact=ex, _common=True, **kw)
+        return synthesize(common_pwa(pwa, Fc), multipliers="nonneg", variant="common", exact=ex, _common=True, **kw)
     mult = "nonneg" if variant == "restricted-jr" else "pd"
     return synthesize(pwa, multipliers=mult, variant=variant, exact=ex, **kw)
 

@@ -83,7 +83,7 @@ def choose_scaling(pwa: PWASystem, *, enabled: bool = True) -> Scaling:
     )
 
 
-def _scaled(pwa: PWASystem, sc: Scaling) -> tuple[list[dict[str, np.ndarray]], list[np.ndarray]]:
+def scaled_modes(pwa: PWASystem, sc: Scaling) -> tuple[list[dict[str, np.ndarray]], list[np.ndarray]]:
     """Scaled float mode data and the column scalings C_j of the scaled bases S~_j = D^-1 S_j C_j."""
     d = 2.0 ** np.array(sc.state, dtype=float)
     w = 2.0**sc.time

@@ -51,14 +51,16 @@ from __future__ import annotations
 import math
 import time
 import warnings
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from fractions import Fraction
 from typing import Any, Literal
 
 import numpy as np
 
 from ppmc_verify.lmi import exact as rx
-from ppmc_verify.lmi.scaling import Scaling, _scaled, choose_scaling
+from ppmc_verify.lmi.diagnose import diagnose_infeasible
+from ppmc_verify.lmi.scaling import Scaling, choose_scaling, scaled_modes
+from ppmc_verify.lmi.structure import CLARABEL_OPTIONS, Layout, SynthesisResult, basis_float, blocks_float
 from ppmc_verify.status import Status
 from ppmc_verify.theory.pwa import PWASystem
 
@@ -86,10 +88,6 @@ SOLVER_STATUS: dict[str, tuple[bool, str]] = {
 }
 
 MARGIN_TOL = 1e-7
-# Clarabel with default tolerances; static regularisation 1e-7 instead of 1e-8 because on these
-# small, badly scaled SDPs the default stalls at "AlmostSolved" on a few percent of gain sets
-# (measured: 4/43 -> 0/43).  The exact check, not the solver, decides what is certified.
-CLARABEL_OPTIONS: dict[str, Any] = {"static_regularization_constant": 1e-7}  # phase-1 margins below this (scaled problem, |y| <= 1) are "no margin"
 
 
 # ---------------------------------------------------------------- exact systems and the checker
@@ -117,105 +115,6 @@ def exact_system(pwa: PWASystem, *, jump_coordinate: int | None = None) -> rx.Ex
     modes = tuple(rx.ExactMode(m.name, _fr(m.A), _fr(m.F), _fr(m.E) if m.E.size else [], _fr(m.S)) for m in pwa.modes)
     bounds = tuple((b.modes[0], b.modes[1], [Fraction(float(x)) for x in b.h]) for b in pwa.boundaries)
     return rx.ExactSystem(pwa.name, modes, bounds, jump_coordinate)
-
-
-# ---------------------------------------------------------------- the LMI structure
-@dataclass(frozen=True)
-class _Layout:
-    """The free-variable vector y: T's upper triangle, then (U_j, W_j) of each mode with a region."""
-
-    names: tuple[str, ...]
-    sizes: tuple[int, ...]
-    offsets: tuple[int, ...]
-    ny: int
-
-    @staticmethod
-    def of(pwa: PWASystem) -> "_Layout":
-        names, sizes = ["T"], [pwa.t_size]
-        for j, m in enumerate(pwa.modes):
-            if m.E.shape[0]:
-                names += [f"U{j}", f"W{j}"]
-                sizes += [m.E.shape[0]] * 2
-        offs, o = [], 0
-        for s in sizes:
-            offs.append(o)
-            o += s * (s + 1) // 2
-        return _Layout(tuple(names), tuple(sizes), tuple(offs), o)
-
-    def unit(self, i: int) -> tuple[str, int, int, int]:
-        for name, s, o in zip(self.names, self.sizes, self.offsets):
-            if o <= i < o + s * (s + 1) // 2:
-                k = i - o
-                for a in range(s):
-                    for b in range(a, s):
-                        if k == 0:
-                            return name, s, a, b
-                        k -= 1
-        raise IndexError(i)
-
-    def matrices(self, y: Any, zero: Any = 0.0) -> dict[str, list[list[Any]]]:
-        out = {}
-        for name, s, o in zip(self.names, self.sizes, self.offsets):
-            M = [[zero] * s for _ in range(s)]
-            k = o
-            for a in range(s):
-                for b in range(a, s):
-                    M[a][b] = M[b][a] = y[k]
-                    k += 1
-            out[name] = M
-        return out
-
-    def vector(self, mats: dict[str, Any]) -> list[Any]:
-        y = []
-        for name, s in zip(self.names, self.sizes):
-            M = mats[name]
-            y += [M[a][b] for a in range(s) for b in range(a, s)]
-        return y
-
-
-def _blocks_float(modes: list[dict[str, np.ndarray]], V: dict[str, np.ndarray], multipliers: str,
-                  names: list[str]) -> dict[str, np.ndarray]:
-    out = {}
-    T = V["T"]
-    for j, (m, nm) in enumerate(zip(modes, names)):
-        S, A, F, E = m["S"], m["A"], m["F"], m["E"]
-        P = F.T @ T @ F
-        pos, dec = P, A.T @ P + P @ A
-        if E.size:
-            pos = pos - E.T @ V[f"W{j}"] @ E
-            dec = dec + E.T @ V[f"U{j}"] @ E
-        out[f"positivity[{nm}]"] = S.T @ pos @ S
-        out[f"decrease[{nm}]"] = -(S.T @ dec @ S)
-    if multipliers == "pd":
-        for j, m in enumerate(modes):
-            if m["E"].size:
-                out[f"pd[U{j}]"] = V[f"U{j}"]
-                out[f"pd[W{j}]"] = V[f"W{j}"]
-    return out
-
-
-def _basis_float(layout: _Layout, modes: list[dict[str, np.ndarray]], multipliers: str,
-                 names: list[str]) -> dict[str, np.ndarray]:
-    """Coefficient matrices: block k = sum_i y_i L_k,i, returned as (d_k^2, ny) arrays (column-major vec)."""
-    cols: dict[str, list[np.ndarray]] = {}
-    for i in range(layout.ny):
-        e = np.zeros(layout.ny)
-        e[i] = 1.0
-        V = {k: np.array(v, dtype=float) for k, v in layout.matrices(e).items()}
-        for k, B in _blocks_float(modes, V, multipliers, names).items():
-            cols.setdefault(k, []).append(B.reshape(-1, order="F"))
-    return {k: np.stack(v, axis=1) for k, v in cols.items()}
-
-
-def _exact_blocks(system: rx.ExactSystem, V: dict[str, rx.Matrix], multipliers: str) -> dict[str, rx.Matrix]:
-    U = {j: V[f"U{j}"] for j, m in enumerate(system.modes) if m.E}
-    W = {j: V[f"W{j}"] for j, m in enumerate(system.modes) if m.E}
-    out = rx.lmi_matrices(system, V["T"], U, W)
-    if multipliers == "pd":
-        for j in U:
-            out[f"pd[U{j}]"] = U[j]
-            out[f"pd[W{j}]"] = W[j]
-    return out
 
 
 # ---------------------------------------------------------------- the compiled (DPP) problems
@@ -292,48 +191,6 @@ def _problem(dims: dict[str, int], ny: int, nonneg: tuple[int, ...]) -> _Problem
     return _CACHE[key]
 
 
-# ---------------------------------------------------------------- results
-@dataclass(frozen=True, kw_only=True)
-class SynthesisResult:
-    """Outcome of an LMI synthesis (the shape of scipy's OptimizeResult).
-
-    Attributes
-    ----------
-    status : HOLDS = certificate found and passed the exact check; FAILS = infeasible with
-        evidence (``structural_direction`` or ``infeasibility``); NOT_ESTABLISHED otherwise.
-    variant, multipliers, message : what was solved and the one-line verdict.
-    margin : the normalised margin: the phase-1 max margin t* of the scaled problem with all
-        variables bounded by max_i |y_i| <= 1 (dimensionless; <= 0 when infeasible).
-    margins : stated margin of every LMI (exact rationals, original coordinates).
-    variables : T, U_j, W_j (numpy, original coordinates); ``exact_variables`` the same as Fractions.
-    solver : name, version, status, time [s], max margin of the scaled problem.
-    scaling : the :class:`Scaling` used.
-    structural_direction : for a structural infeasibility: the LMI, the exact vector v, the explanation.
-    infeasibility : otherwise, the Farkas certificate of the solver and its residuals.
-    check : the exact check (:class:`ppmc_verify.checker.core.CheckResult`) of the certificate.
-    """
-
-    status: Status
-    variant: str
-    multipliers: str
-    message: str
-    margin: float | None = None
-    margins: dict[str, Fraction] = field(default_factory=dict)
-    variables: dict[str, np.ndarray] = field(default_factory=dict)
-    exact_variables: dict[str, rx.Matrix] = field(default_factory=dict, repr=False)
-    solver: dict[str, Any] = field(default_factory=dict)
-    scaling: Scaling | None = None
-    structural_direction: dict[str, Any] | None = None
-    infeasibility: dict[str, Any] | None = None
-    check: Any = field(default=None, repr=False)  # the checker's CheckResult of the rounded certificate
-    system: PWASystem | None = field(default=None, repr=False, compare=False)
-    common: bool = False
-
-    @property
-    def success(self) -> bool:
-        return self.status is Status.HOLDS
-
-
 def _solver_info() -> dict[str, Any]:
     import clarabel
 
@@ -346,7 +203,7 @@ def _round(x: float, nonneg: bool) -> Fraction:
     return max(f, Fraction(0)) if nonneg else f
 
 
-def _map_back(layout: _Layout, ytil: list[Fraction], sc: Scaling, pwa: PWASystem) -> dict[str, rx.Matrix]:
+def _map_back(layout: Layout, ytil: list[Fraction], sc: Scaling, pwa: PWASystem) -> dict[str, rx.Matrix]:
     V = layout.matrices(ytil, Fraction(0))
     two = Fraction(2)
     R = [two**k for k in sc.F_rows]
@@ -369,7 +226,7 @@ def _margin_down(x: float) -> Fraction:
     return Fraction(math.floor(x / 10.0**e)) * (Fraction(10) ** e)
 
 
-def _common_pwa(pwa: PWASystem, F_common: np.ndarray | None) -> PWASystem:
+def common_pwa(pwa: PWASystem, F_common: np.ndarray | None) -> PWASystem:
     Fc = np.eye(pwa.n) if F_common is None else np.asarray(F_common, dtype=float)
     modes = tuple(replace(m, F=Fc.copy()) for m in pwa.modes)
     return PWASystem(name=pwa.name, modes=modes, boundaries=pwa.boundaries, description=pwa.description, meta=pwa.meta)
@@ -409,7 +266,7 @@ def synthesize(
         raise ValueError(f"multipliers = {multipliers!r}: must be 'nonneg' or 'pd'")
     variant = variant or multipliers
     exact = exact if exact is not None else exact_system(pwa)
-    layout = _Layout.of(pwa)
+    layout = Layout.of(pwa)
     sc0 = choose_scaling(pwa, enabled=scale)
     names = [m.name for m in pwa.modes]
     nonneg = tuple(range(layout.offsets[1], layout.ny)) if (multipliers == "nonneg" and sign_constraints and len(layout.names) > 1) else ()
@@ -418,8 +275,8 @@ def synthesize(
     attempts = []
     for shift in ((0, 1, -1, 2, -2) if scale else (0,)):
         sc = replace(sc0, time=sc0.time + shift)
-        smodes, cols = _scaled(pwa, sc)
-        L = _basis_float(layout, smodes, multipliers, names)
+        smodes, cols = scaled_modes(pwa, sc)
+        L = basis_float(layout, smodes, multipliers, names)
         dims = {k: int(round(math.sqrt(v.shape[0]))) for k, v in L.items()}
         prob = _problem(dims, layout.ny, nonneg)
         info = prob.solve(L, headroom=headroom)
@@ -440,15 +297,13 @@ def synthesize(
         if not diagnose:
             return SynthesisResult(status=Status.NOT_ESTABLISHED, margin=t_star,
                                    message=f"no positive margin (max margin {t_star:.3g} in scaled coordinates)", **common)
-        from ppmc_verify.lmi.diagnose import _diagnose  # diagnose builds SynthesisResults: imported here, not at the top
-
-        return _diagnose(pwa, exact, layout, multipliers, smodes, L, nonneg, t_star, common, cols)
+        return diagnose_infeasible(pwa, exact, layout, multipliers, smodes, L, nonneg, t_star, common, cols)
     # round, map back exactly, state margins, check exactly
     nn = set(nonneg)
     ytil = [_round(v, i in nn) for i, v in enumerate(info["y"])]
     V = _map_back(layout, ytil, sc, pwa)
     Vf_scaled = {k: np.array(v, dtype=float) for k, v in layout.matrices([float(x) for x in ytil]).items()}
-    Bs = _blocks_float(smodes, Vf_scaled, multipliers, names)
+    Bs = blocks_float(smodes, Vf_scaled, multipliers, names)
     w = 2.0**sc.time
     margins: dict[str, Fraction] = {}
     for k, B in Bs.items():
@@ -490,7 +345,7 @@ def synthesize_common(pwa: PWASystem, *, F_common: np.ndarray | None = None, mul
     With the S-procedure of ``multipliers``; the baseline that shows whether the piecewise
     form was needed.
     """
-    sys_c = _common_pwa(pwa, F_common)
+    sys_c = common_pwa(pwa, F_common)
     kw.setdefault("variant", "common")
     if "exact" in kw and kw["exact"] is not None:
         ex = kw["exact"]

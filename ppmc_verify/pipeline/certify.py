@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from fractions import Fraction
 from typing import Any
 
-from ppmc_verify.certificate.format import Certificate, build_certificate
+from ppmc_verify.certificate.format import build_certificate
+from ppmc_verify.certificate.outcome import CertifyOutcome
 from ppmc_verify.checker import core as ck
 from ppmc_verify.errors import InputError
 from ppmc_verify.status import Status
@@ -44,22 +45,6 @@ def _condition_28(gs: GainSet) -> dict[str, Any]:
         "note": "Theorem 2 needs (28) and (29); this certificate covers (29) only. The J&R multipliers are "
         "valid only where sigma_i(t) >= 0, i.e. where (17) holds.",
     }
-
-
-@dataclass(frozen=True, kw_only=True)
-class CertifyOutcome:
-    """Result of :func:`certify`: status HOLDS iff a certificate was found and passed the exact check."""
-
-    status: Status
-    message: str
-    variant: str | None
-    results: dict[str, Any] = field(default_factory=dict)
-    certificate: Certificate | None = None
-    check: ck.CheckResult | None = None
-
-    @property
-    def success(self) -> bool:
-        return self.status is Status.HOLDS
 
 
 def _sprocedure_rows(pwa: Any) -> Any:
@@ -112,9 +97,9 @@ def _common_factor(pwa: Any) -> Any:
     """F of the PWA ``common`` variant, as the checker defines it (the coordinates every mode keeps)."""
     import numpy as np
 
-    from ppmc_verify.certificate.format import _system_as_written
+    from ppmc_verify.certificate.format import system_as_written
 
-    F = ck.common_factor(ck.pwa_system(_system_as_written(pwa)).modes, pwa.n)
+    F = ck.common_factor(ck.pwa_system(system_as_written(pwa)).modes, pwa.n)
     return np.array([[float(x) for x in r] for r in F])
 
 

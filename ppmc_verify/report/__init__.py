@@ -20,7 +20,7 @@ from pathlib import Path
 from collections.abc import Callable, Sequence
 
 from ppmc_verify.pipeline.run import STAGE_NAMES, PipelineRun, StageRecord, run_pipeline
-from ppmc_verify.theory.bundle import verdicts_bundle, verdicts_file_for
+from ppmc_verify.certificate.bundle import verdicts_bundle, verdicts_file_for
 from ppmc_verify.theory.gainset import GainSet
 from ppmc_verify.verdicts import CLAIMS as VERDICT_NAMES
 from ppmc_verify.verdicts import Verdict

@@ -119,7 +119,7 @@ class ReportModel:
     """The certificate file's text (written next to the report by the CLI), None without a certificate."""
     certificate_file: str | None = None
     verdicts_json: str | None = field(default=None, repr=False)
-    """The verdicts bundle's text (:mod:`ppmc_verify.theory.bundle`, re-checkable by ``check-cert``), written beside."""
+    """The verdicts bundle's text (:mod:`ppmc_verify.certificate.bundle`, re-checkable by ``check-cert``), written beside."""
     verdicts_file: str | None = None
 
     @property

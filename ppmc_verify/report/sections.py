@@ -248,7 +248,7 @@ def versions() -> tuple[tuple[str, str], ...]:
 
 def _recheck(run: Any) -> str:
     """The one command that re-checks every verdict: check-cert on the verdicts bundle written beside the report."""
-    from ppmc_verify.theory.bundle import recheck_command, verdicts_file_for
+    from ppmc_verify.certificate.bundle import recheck_command, verdicts_file_for
 
     f = verdicts_file_for(run.certificate_file)
     if f is None:

@@ -18,7 +18,7 @@ import numpy as np
 from ppmc_verify.errors import InputError
 from ppmc_verify.sim.plant import PmsmPlantParameters
 from ppmc_verify.sim.scenarios import Scenario, check_sample_budget
-from ppmc_verify.sim.simulate import DIVERGENCE_E, DIVERGENCE_W, SimulationOptions, _d_hat0, _resolve_inputs
+from ppmc_verify.sim.simulate import DIVERGENCE_E, DIVERGENCE_W, SimulationOptions, d_hat0, resolve_inputs
 from ppmc_verify.theory.gainset import GainSet
 from ppmc_verify.theory.model import build_model
 
@@ -102,7 +102,7 @@ def simulate_batch(
     from ppmc_verify.theory.closedloop import closed_loop
     from ppmc_verify.theory.ppc_derivation import ppc_functions
 
-    scn, base = _resolve_inputs(scenario, controller, options, overrides)
+    scn, base = resolve_inputs(scenario, controller, options, overrides)
     if base.continuous:
         raise InputError("simulate_batch: continuous = True is not batched; use simulate()")
     gs0 = scn.gainset_for(gainset)
@@ -192,7 +192,7 @@ def simulate_batch(
     th = np.array([g.initial.theta for g in gss])  # the state at the first sample (scenario's start)
     om = np.array([g.initial.omega for g in gss])
     th_prev_meas = None
-    dh = np.array([_d_hat0(p, scn, opts) for p in plants])
+    dh = np.array([d_hat0(p, scn, opts) for p in plants])
     x2p = fp = up_obs = None
     prev_cmd = np.zeros(N)
     alive = np.ones(N, bool)

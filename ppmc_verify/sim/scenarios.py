@@ -47,7 +47,7 @@ import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
 
 from ppmc_verify.errors import ExpressionError, InputError
-from ppmc_verify.theory.gainset import GainSet, Num, Performance as PerformanceTable, Pos, _format_error
+from ppmc_verify.theory.gainset import GainSet, Num, Performance as PerformanceTable, Pos, format_validation_error
 from ppmc_verify.fileio import parse_toml, read_text_file
 from ppmc_verify.safe_expr import parse_expression
 
@@ -255,7 +255,7 @@ def scenario_from_dict(data: dict[str, Any], *, source: str = "scenario") -> Sce
         table = _ScenarioTable.model_validate(data)
     except ValidationError as exc:
         fields: dict[str, Any] = {}
-        err = ScenarioError(_format_error(exc, source, _ScenarioTable, fields=fields).replace(f"{source}: : ", f"{source}: "))
+        err = ScenarioError(format_validation_error(exc, source, _ScenarioTable, fields=fields).replace(f"{source}: : ", f"{source}: "))
         err.key, err.value, err.rule = fields.get("key"), fields.get("value"), fields.get("rule")  # for --json
         raise err from None
     texts = []

@@ -227,7 +227,7 @@ def _trace_buffers(size: int) -> tuple[list[float], list[float], list[float], li
     nan = [math.nan] * size
     return nan[:], nan[:], nan[:], nan[:], nan[:], [0] * size, [True] * size
 
-def _resolve_inputs(
+def resolve_inputs(
     scenario: Any, controller: str, options: "SimulationOptions | None", overrides: dict[str, Any]
 ) -> tuple[Scenario, "SimulationOptions"]:
     """The scenario and the options (defaults, then keyword overrides) of a simulate call."""
@@ -268,7 +268,7 @@ def simulate(
         ``current_bound_in_qp``, ``delay_samples``, ``velocity``, ``encoder_lines``,
         ``ppc_variant``, ``duration``).
     """
-    scn, base = _resolve_inputs(scenario, controller, options, overrides)
+    scn, base = resolve_inputs(scenario, controller, options, overrides)
     initial_from = scn.initial_source
     scn = scn.resolved_for(gainset)  # the gain set's [initial] unless the scenario sets the state
     if continuous:
@@ -296,7 +296,7 @@ def simulate(
     return replace(res, interpretation=(*res.interpretation, note))
 
 
-def _d_hat0(params: PmsmPlantParameters, scn: Scenario, opts: SimulationOptions) -> float:
+def d_hat0(params: PmsmPlantParameters, scn: Scenario, opts: SimulationOptions) -> float:
     """Initial observer estimate: 0 (the paper) or, with ``observer_init = "load"``, the part of d at the
     first sample that does not depend on the current: -(B/J_true - B/J) w0 - T_L(t0)/J_true (exact for the
     nominal inertia; used for runs that start late, as if the observer had converged)."""
@@ -322,7 +322,7 @@ def _run_sampled(model, params, scn, ctrl, t, h, opts) -> dict[str, Any]:
     ref1 = (-A * w * np.sin(w * t)).tolist()
     ref2 = (-A * w * w * np.cos(w * t)).tolist()
     fr, b = params.friction, params.b
-    obs = DiscreteObserver(model.L, h, b, _d_hat0(params, scn, opts), discretisation=opts.observer_discretisation)
+    obs = DiscreteObserver(model.L, h, b, d_hat0(params, scn, opts), discretisation=opts.observer_discretisation)
     imax = params.i_max
     sat_obs = opts.observer_current == "saturated"
     vel = opts.velocity
@@ -422,7 +422,7 @@ def _run_continuous(model, params, scn, ctrl, t, h, opts) -> dict[str, np.ndarra
         return om, -frt * om + bt * i_app - iJ * TL, observer_rhs(L, z, x2, f, b, i_app if sat_obs else u)
 
     th, om = scn.theta0, scn.omega0
-    z = _d_hat0(params, scn, opts) - L * (om - tf.reference(float(t[0]))[1])  # d_hat(t0) = 0 or the load part
+    z = d_hat0(params, scn, opts) - L * (om - tf.reference(float(t[0]))[1])  # d_hat(t0) = 0 or the load part
     theta, omega, ucmd, uapp, dhat, mode, feas = _trace_buffers(n + 1)
     diverged_at = not_applicable_at = None
     stop_on_ill = isinstance(ctrl, Ppc)
@@ -710,21 +710,6 @@ def run_cases(
 
 
 __all__ += ["CaseRuns", "run_cases"]
-
-
-# ---- vectorised batch simulation: ppmc_verify/sim/batch.py (importable from here)
-
-_BATCH_NAMES = frozenset({"BATCH_KEYS", "BatchResult", "simulate_batch"})
-
-
-def __getattr__(name: str) -> Any:
-    if name in _BATCH_NAMES:
-        from ppmc_verify.sim import batch
-
-        return getattr(batch, name)
-    raise AttributeError(f"module 'ppmc_verify.sim.simulate' has no attribute {name!r}")
-
-
 
 
 def envelope_clearance(result: SimulationResult) -> float | None:

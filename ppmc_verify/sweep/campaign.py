@@ -39,7 +39,8 @@ from ppmc_verify.errors import InputError
 from ppmc_verify.theory.gainset import GainSet
 from ppmc_verify.theory.model import build_model
 from ppmc_verify.sweep.journal import SweepTable
-from ppmc_verify.sweep.spec import STATUS_ERROR, STATUS_INVALID, STATUS_OK, SweepSpec, sweep_spec_from_dict
+from ppmc_verify.sweep.load import sweep_spec_from_dict
+from ppmc_verify.sweep.spec import STATUS_ERROR, STATUS_INVALID, STATUS_OK, SweepSpec
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -14,7 +14,7 @@ import numpy as np
 from ppmc_verify.errors import InputError, PpmcError
 from ppmc_verify.theory.gainset import GainSet
 from ppmc_verify.sweep.points import Point, scenario_values
-from ppmc_verify.sweep.spec import LOAD_DEFAULTS, SweepSpec
+from ppmc_verify.sweep.spec import LOAD_DEFAULTS, SCENARIO_TO_BATCH, SweepSpec, simulation_batch_plan
 from ppmc_verify.verdicts import ADMISSIBLE
 
 
@@ -65,13 +65,13 @@ def columns_of(spec: SweepSpec) -> tuple[str, ...]:
     return tuple(cols)
 
 
-def _one_line(exc: BaseException) -> str:
+def one_line(exc: BaseException) -> str:
     text = str(exc).strip().splitlines()
     return (type(exc).__name__ + ": " + (text[0] if text else "")) if not isinstance(exc, PpmcError) else (text[0] if text else type(exc).__name__)
 
 
 def _missing_stage(kind: str, module: str, exc: BaseException) -> InputError:
-    return InputError(f"compute = {kind!r}: the stage ppmc_verify.{module} is not available ({_one_line(exc)})")
+    return InputError(f"compute = {kind!r}: the stage ppmc_verify.{module} is not available ({one_line(exc)})")
 
 
 COND_KEYS = ("17_1", "17_2", "sigma", "28_1", "28_2")
@@ -297,59 +297,16 @@ def min_envelope_margin(e: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> float:
     return float(np.min(tail[np.isfinite(tail)]))
 
 
-_SIM_SCENARIO_TO_BATCH = {"theta0": "initial.theta", "omega0": "initial.omega", "load_scale": "load_scale"}
-
-
-def simulation_batch_plan(spec: SweepSpec) -> tuple[bool, str]:
-    """Whether the simulations of ``spec`` go through :func:`~ppmc_verify.sim.simulate.simulate_batch`.
-
-    Decided from the spec alone (never from a block), so every point of a sweep takes
-    the same path.  ``[simulation].batch``: ``"auto"`` (default) batches when every
-    axis can be batched -- gain-set keys of ``simulate.BATCH_KEYS`` (except
-    ``initial.*``, which the scenario overrides), ``scenario.theta0/omega0/load_scale``,
-    and any key that is constant per group (the other gain-set keys: each distinct
-    combination is one batch call) -- and ``continuous`` is false; ``true`` requires it,
-    ``false`` runs :func:`~ppmc_verify.sim.simulate.simulate` point by point.  A sine load
-    (``scenario.load_amplitude/frequency/offset``) changes the scenario per point and is
-    not batched.  Returns (batched, reason).
-    """
-    mode = spec.simulation.get("batch", "auto")
-    if mode not in ("auto", True, False):
-        raise InputError(f"simulation.batch = {mode!r}: must be \"auto\", true or false")
-    if mode is False:
-        return False, "simulation.batch = false"
-    try:
-        from ppmc_verify.sim.simulate import BATCH_KEYS, simulate_batch  # noqa: F401
-    except ImportError:
-        reason = "simulate_batch is not available"
-        if mode is True:
-            raise InputError(f"simulation.batch = true: {reason}") from None
-        return False, reason
-    reason = ""
-    if spec.simulation.get("continuous", False):
-        reason = "continuous-time runs are not batched"
-    for a in spec.axes:
-        if a.is_scenario and a.key.split(".", 1)[1] not in _SIM_SCENARIO_TO_BATCH:
-            reason = f"axis {a.key} changes the scenario per point"
-        elif a.key.startswith("initial."):
-            reason = f"axis {a.key} (the scenario sets the initial state; use scenario.theta0/omega0)"
-        elif a.key in ("implementation.delay_samples", "implementation.current_loop", "implementation.current_loop_tau"):
-            reason = f"axis {a.key} (fractional delay and current loop are simulated point by point)"
-    if reason and mode is True:
-        raise InputError(f"simulation.batch = true: {reason}")
-    return (not reason), (reason or "all axes batched or grouped")
-
-
 def _batch_rows(gainsets: Sequence[GainSet], spec: SweepSpec, points: Sequence[Point], base: GainSet,
                 controller: str, duration: float | None) -> list[dict[str, Any]]:
     """Simulate a block with simulate_batch: one call per group of equal non-batched values."""
     from ppmc_verify.theory.model import build_model
-    from ppmc_verify.sim.simulate import BATCH_KEYS, simulate_batch
+    from ppmc_verify.sim.batch import BATCH_KEYS, simulate_batch
 
     # batched specs have no per-point scenario changes; no state in the scenario: the base's [initial]
     scn = point_scenario(spec, points[0]).resolved_for(base)
     batched = [k for k in spec.keys if (k in BATCH_KEYS and not k.startswith("initial.")) or
-               (k.startswith("scenario.") and k.split(".", 1)[1] in _SIM_SCENARIO_TO_BATCH)]
+               (k.startswith("scenario.") and k.split(".", 1)[1] in SCENARIO_TO_BATCH)]
     grouped = [k for k in spec.keys if k not in batched]
     groups: dict[tuple[Any, ...], list[int]] = {}
     for j, p in enumerate(points):
@@ -363,7 +320,7 @@ def _batch_rows(gainsets: Sequence[GainSet], spec: SweepSpec, points: Sequence[P
         variants: dict[str, Any] = {}
         for k in batched:
             col = [dict(zip(spec.keys, points[j].values))[k] for j in idx]
-            variants[k if not k.startswith("scenario.") else _SIM_SCENARIO_TO_BATCH[k.split(".", 1)[1]]] = np.array(col, dtype=float)
+            variants[k if not k.startswith("scenario.") else SCENARIO_TO_BATCH[k.split(".", 1)[1]]] = np.array(col, dtype=float)
         if "initial.theta" not in variants:
             variants["initial.theta"] = np.full(len(idx), float(scn.theta0))
         if "initial.omega" not in variants:

@@ -29,7 +29,40 @@ from ppmc_verify.theory.gainset import GainSet, default_gainset
 from ppmc_verify.sweep.spec import SWEEP_FORMAT, SWEEP_FORMAT_VERSION, SweepSpec
 
 
-def _header_line(spec_hash: str, spec: SweepSpec, *, rows_sha256: str | None = None) -> str:
+def _fmt_float(v: Any) -> str:
+    f = float(v)
+    return "nan" if f != f else repr(f)
+
+
+# the common cell types by exact type (one dict look-up instead of an isinstance chain per cell)
+_FAST_FMT: dict[type, Any] = {
+    float: _fmt_float, np.float64: _fmt_float, bool: lambda v: "true" if v else "false",
+    np.bool_: lambda v: "true" if v else "false", int: lambda v: str(v), np.int64: lambda v: str(int(v)),
+    type(None): lambda v: "",
+}
+
+
+def format_cell(v: Any) -> str:
+    """The journal's text of one cell (round-trips through :func:`typed_cell`)."""
+    fast = _FAST_FMT.get(type(v))
+    if fast is not None:
+        return fast(v)
+    if v is None:
+        return ""
+    if isinstance(v, (bool, np.bool_)):
+        return "true" if v else "false"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        f = float(v)
+        if math.isnan(f):
+            return "nan"
+        return repr(f)
+    s = str(getattr(v, "value", v)) if not isinstance(v, str) else v
+    return s.replace("\r", " ").replace("\n", " ")
+
+
+def header_line(spec_hash: str, spec: SweepSpec, *, rows_sha256: str | None = None) -> str:
     """The first line: the journal's (``journal=blocks``) or, with ``rows_sha256``, the finished table's."""
     tail = f" rows_sha256={rows_sha256}" if rows_sha256 is not None else " journal=blocks"
     name = "".join(c if c.isprintable() and not c.isspace() else "_" for c in spec.name)
@@ -42,14 +75,14 @@ def _digest(text: str) -> str:
 
 def block_text(rows: Iterable[Sequence[str]]) -> str:
     """A block as appended to the journal: its CSV rows and the digest line that vouches for them."""
-    text = _csv_text(rows)
+    text = csv_text(rows)
     return text + f"# block rows={text.count(chr(10))} sha256={_digest(text)[:16]}\n"
 
 
 def table_text(spec_hash: str, spec: SweepSpec, columns: Sequence[str], ordered: Sequence[Sequence[str]]) -> str:
     """The finished table: header with the digest of its rows, columns, rows in id order."""
-    body = _csv_text(ordered)
-    return _header_line(spec_hash, spec, rows_sha256=_digest(body)) + _csv_text([columns]) + body
+    body = csv_text(ordered)
+    return header_line(spec_hash, spec, rows_sha256=_digest(body)) + csv_text([columns]) + body
 
 
 def _parse_header(line: str) -> dict[str, str]:
@@ -145,7 +178,6 @@ def _read_existing(path: Path, raw: bytes | None = None) -> _Existing | None:
 def row_is_valid(spec: SweepSpec, columns: Sequence[str], fields: Sequence[str]) -> bool:
     """A journal row names a point of ``spec`` with that point's axis values and a known status."""
     from ppmc_verify.sweep.points import point_values
-    from ppmc_verify.sweep.run import _fmt
     from ppmc_verify.sweep.spec import STATUS_ERROR, STATUS_INVALID, STATUS_OK
 
     if len(fields) != len(columns) or columns[0] != "point_id":
@@ -159,13 +191,13 @@ def row_is_valid(spec: SweepSpec, columns: Sequence[str], fields: Sequence[str])
     index = {c: j for j, c in enumerate(columns)}
     for key, value in zip(spec.keys, point_values(spec, pid)):
         j = index.get(key)
-        if j is None or fields[j] != _fmt(value):
+        if j is None or fields[j] != format_cell(value):
             return False
     j = index.get("status")
     return j is not None and fields[j] in (STATUS_OK, STATUS_INVALID, STATUS_ERROR)
 
 
-def _csv_text(rows: Iterable[Sequence[str]]) -> str:
+def csv_text(rows: Iterable[Sequence[str]]) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     for r in rows:
@@ -200,7 +232,7 @@ class SweepTable:
         return np.array(out, dtype=float)
 
 
-def _typed(s: str) -> Any:
+def typed_cell(s: str) -> Any:
     if s == "":
         return None
     if s == "true":
@@ -223,7 +255,7 @@ def read_sweep_table(path: str | Path) -> SweepTable:
     if ex is None or not ex.header:
         raise InputError(f"'{path}' is not a ppmc-verify sweep table (first line must be '# {SWEEP_FORMAT} ...')")
     ids = sorted(ex.rows)
-    return SweepTable(ex.columns, tuple(tuple(_typed(x) for x in ex.rows[i]) for i in ids))
+    return SweepTable(ex.columns, tuple(tuple(typed_cell(x) for x in ex.rows[i]) for i in ids))
 
 
 def prepare_output(
@@ -275,7 +307,7 @@ def count_done(spec: SweepSpec, gainset: GainSet | None, out: str | Path | None)
     return sum(1 for i in ex.rows if 0 <= i < spec.n_points)
 
 
-def _open_locked(path: Path) -> Any:
+def open_locked(path: Path) -> Any:
     """Open the journal (binary, append) under an exclusive POSIX record lock.
 
     Two sweeps on one file would interleave their rows.  ``fcntl.lockf`` locks
@@ -298,5 +330,5 @@ def _open_locked(path: Path) -> Any:
     return fh
 
 
-def _close_journal(fh: Any) -> None:
+def close_journal(fh: Any) -> None:
     fh.close()

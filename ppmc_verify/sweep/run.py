@@ -60,51 +60,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from ppmc_verify.errors import GainSetError, InputError
 from ppmc_verify.theory.gainset import GainSet, default_gainset
-from ppmc_verify.sweep.evaluators import _one_line, columns_of, get_evaluator
-from ppmc_verify.sweep.journal import (SweepTable, _close_journal, _csv_text, _header_line, _open_locked, _typed, block_text,
-                                       prepare_output, row_is_valid, table_text)
+from ppmc_verify.sweep.evaluators import columns_of, get_evaluator, one_line
+from ppmc_verify.sweep.journal import (SweepTable, block_text, close_journal, csv_text, format_cell, header_line, open_locked,
+                                       prepare_output, row_is_valid, table_text, typed_cell)
 from ppmc_verify.sweep.points import Point, point_gainset, point_values
 from ppmc_verify.sweep.spec import STATUS_ERROR, STATUS_INVALID, STATUS_OK, SweepSpec
 
 
 FSYNC_INTERVAL = 1.0
 """Seconds between fsyncs of the journal (and one at the end)."""
-
-
-def _fmt_float(v: Any) -> str:
-    f = float(v)
-    return "nan" if f != f else repr(f)
-
-
-# the common cell types by exact type (one dict look-up instead of an isinstance chain per cell)
-_FAST_FMT: dict[type, Any] = {
-    float: _fmt_float, np.float64: _fmt_float, bool: lambda v: "true" if v else "false",
-    np.bool_: lambda v: "true" if v else "false", int: lambda v: str(v), np.int64: lambda v: str(int(v)),
-    type(None): lambda v: "",
-}
-
-
-def _fmt(v: Any) -> str:
-    fast = _FAST_FMT.get(type(v))
-    if fast is not None:
-        return fast(v)
-    if v is None:
-        return ""
-    if isinstance(v, (bool, np.bool_)):
-        return "true" if v else "false"
-    if isinstance(v, (int, np.integer)):
-        return str(int(v))
-    if isinstance(v, (float, np.floating)):
-        f = float(v)
-        if math.isnan(f):
-            return "nan"
-        return repr(f)
-    s = str(getattr(v, "value", v)) if not isinstance(v, str) else v
-    return s.replace("\r", " ").replace("\n", " ")
 
 
 @dataclass(frozen=True)
@@ -148,7 +114,7 @@ def evaluate_chunk(task: ChunkTask) -> list[list[str]]:
         try:
             valid.append((p, point_gainset(base, spec, p)))
         except GainSetError as exc:
-            row["status"], row["message"] = STATUS_INVALID, _one_line(exc)
+            row["status"], row["message"] = STATUS_INVALID, one_line(exc)
     for kind in spec.compute:
         ev = get_evaluator(kind, spec)
         live = [(p, g) for p, g in valid if rows[p.id]["status"] == STATUS_OK]
@@ -164,10 +130,10 @@ def evaluate_chunk(task: ChunkTask) -> list[list[str]]:
                 try:
                     pairs.append(((p, g), ev.evaluate([g], spec, [p], **kw)[0]))
                 except Exception as exc1:  # noqa: BLE001 - recorded in the table, never silently dropped
-                    rows[p.id]["status"], rows[p.id]["message"] = STATUS_ERROR, f"{kind}: {_one_line(exc1)}"
+                    rows[p.id]["status"], rows[p.id]["message"] = STATUS_ERROR, f"{kind}: {one_line(exc1)}"
         for (p, _), res in pairs:
             rows[p.id].update(res)
-    return [[_fmt(rows[p.id].get(c)) for c in task.columns] for p in sorted(task.points, key=lambda q: q.id)]
+    return [[format_cell(rows[p.id].get(c)) for c in task.columns] for p in sorted(task.points, key=lambda q: q.id)]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -195,7 +161,7 @@ class SweepResult:
     @functools.cached_property
     def table(self) -> SweepTable:
         """The rows in id order, typed (built on first access)."""
-        return SweepTable(self.columns, tuple(tuple(_typed(x) for x in r) for r in self.rows_text))
+        return SweepTable(self.columns, tuple(tuple(typed_cell(x) for x in r) for r in self.rows_text))
 
     @property
     def status(self) -> str:
@@ -317,21 +283,21 @@ def run_sweep(
         check_output_directory(journal)  # a parent that is a file, a read-only directory: one line
         journal.parent.mkdir(parents=True, exist_ok=True)
         existed = journal.exists()
-        fh = _open_locked(journal)
+        fh = open_locked(journal)
         try:
             fh.seek(0)
             ex = prepare_output(journal, spec, spec_hash, resume=resume, force=force, raw=fh.read())
             if ex is not None and ex.columns and ex.columns != columns:
                 raise InputError(f"--out '{journal}': its columns differ from this version's; use another --out or --force")
         except BaseException:
-            _close_journal(fh)
+            close_journal(fh)
             if not existed:
                 journal.unlink(missing_ok=True)
             raise
         # "a+b": every write appends, after the truncation below (to the last complete line).
         if ex is None or not ex.columns:
             fh.truncate(0)
-            fh.write((_header_line(spec_hash, spec) + _csv_text([columns])).encode("utf-8"))
+            fh.write((header_line(spec_hash, spec) + csv_text([columns])).encode("utf-8"))
         else:
             done = {i: r for i, r in ex.rows.items() if row_is_valid(spec, columns, r)}
             n_rejected = ex.rejected + (len(ex.rows) - len(done))
@@ -340,7 +306,7 @@ def run_sweep(
                 # a finished table (or an earlier version's file) continues as a journal:
                 # its trusted rows become one block with a digest, the header says so
                 fh.truncate(0)
-                fh.write((_header_line(spec_hash, spec) + _csv_text([columns])).encode("utf-8"))
+                fh.write((header_line(spec_hash, spec) + csv_text([columns])).encode("utf-8"))
                 if done:
                     fh.write(block_text(done[i] for i in sorted(done)).encode("utf-8"))
         fh.flush()
@@ -387,7 +353,7 @@ def run_sweep(
                 fh.flush()
                 os.fsync(fh.fileno())
             finally:
-                _close_journal(fh)
+                close_journal(fh)
     elapsed = time.perf_counter() - t0
 
     ordered = [done[i] for i in sorted(done)]
@@ -426,7 +392,7 @@ def _write_parquet(path: Path, columns: Sequence[str], rows: Sequence[Sequence[s
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    data = {c: [_typed(r[j]) for r in rows] for j, c in enumerate(columns)}
+    data = {c: [typed_cell(r[j]) for r in rows] for j, c in enumerate(columns)}
     tmp = path.with_name(f".{path.name}.tmp")
     pq.write_table(pa.table(data), tmp)
     os.replace(tmp, path)

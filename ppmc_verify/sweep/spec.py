@@ -58,13 +58,11 @@ import json
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ppmc_verify.errors import ExpressionError, InputError
-from ppmc_verify.fileio import parse_toml, read_text_file
 from ppmc_verify.safe_expr import evaluate_number
 from ppmc_verify.theory.gainset import GainSet, default_gainset
 
@@ -204,8 +202,6 @@ class SweepSpec:
             return self.chunk_size
         # Conditions alone are one vectorised numpy pass: big blocks.  An LMI point costs ~0.05 s,
         # a single simulation ~0.1 s; a batched simulation call has ~1 s fixed cost: 64 per call.
-        from ppmc_verify.sweep.evaluators import simulation_batch_plan  # the evaluators import this module
-
         if "simulation" in self.compute and simulation_batch_plan(self)[0]:
             return 64
         if "lmi" in self.compute:
@@ -237,8 +233,6 @@ class SweepSpec:
         data = self.as_dict()
         data.pop("maps")
         if "simulation" in self.compute:  # the path (batched or not) changes the digits
-            from ppmc_verify.sweep.evaluators import simulation_batch_plan
-
             data["simulation_batched"] = simulation_batch_plan(self)[0]
         from ppmc_verify import __version__
 
@@ -356,15 +350,16 @@ def _parse_axis(key: str, raw: Any, base: Mapping[str, Any], source: str, max_po
     return Axis(key=full, kind=kind, low=lo, high=hi)
 
 
-def sweep_spec_from_dict(
+def parse_sweep_spec(
     data: Mapping[str, Any], *, source: str = "sweep spec", default_name: str = "sweep", gainset: GainSet | None = None,
     max_points: int = MAX_POINTS,
 ) -> SweepSpec:
-    """Validate plain data (parsed TOML) into a :class:`SweepSpec`.
+    """Parse plain data (parsed TOML) into a :class:`SweepSpec` (the file's grammar).
 
     Axis keys are checked against ``gainset`` (default: the embedded one); the number of
-    points against ``max_points`` (:data:`MAX_POINTS`); the options of every evaluator
-    (``[simulation]`` case, controller, ..., ``[lmi]`` variants) here, not at run time.
+    points against ``max_points`` (:data:`MAX_POINTS`).  The options of every evaluator
+    (``[simulation]`` case, controller, ..., ``[lmi]`` variants) are checked by
+    :func:`ppmc_verify.sweep.load.sweep_spec_from_dict`, which every loader goes through.
     """
     if not isinstance(data, Mapping):
         raise InputError(f"{source}: top level must be a table")
@@ -482,25 +477,7 @@ def sweep_spec_from_dict(
         lmi=lmi,
         campaign=campaign,
     )
-    _check_options(spec, source)
     return spec
-
-
-def _check_options(spec: SweepSpec, source: str) -> None:
-    """Every evaluator validates its options now (a bad case would otherwise make every row 'error')."""
-    from ppmc_verify.sweep.evaluators import get_evaluator, simulation_batch_plan
-
-    try:
-        for kind in spec.compute:
-            get_evaluator(kind, spec)
-        if "simulation" in spec.compute:
-            simulation_batch_plan(spec)
-            from ppmc_verify.sim.scenarios import resolve_scenario
-
-            resolve_scenario(str(spec.simulation.get("case", "I")))
-    except InputError as exc:
-        text = str(exc)
-        raise type(exc)(text if text.startswith(source) else f"{source}: {text}") from None
 
 
 def _short(value: Any) -> str:
@@ -529,15 +506,45 @@ def _options(raw: Any, where: str, allowed: set[str]) -> dict[str, Any]:
     return dict(sorted(raw.items()))
 
 
-def loads_sweep_spec(text: str, *, source: str = "sweep spec", default_name: str = "sweep", gainset: GainSet | None = None,
-                     max_points: int = MAX_POINTS) -> SweepSpec:
-    """Parse TOML text into a :class:`SweepSpec`."""
-    data = parse_toml(text, source=source)
-    return sweep_spec_from_dict(data, source=source, default_name=default_name, gainset=gainset, max_points=max_points)
+# ---------------------------------------------------------------- how the simulations run (from the spec alone)
+SCENARIO_TO_BATCH = {"theta0": "initial.theta", "omega0": "initial.omega", "load_scale": "load_scale"}
 
 
-def load_sweep_spec(path: str | Path, *, gainset: GainSet | None = None, max_points: int = MAX_POINTS) -> SweepSpec:
-    """Load and validate a sweep spec file (a regular file of at most 1 MiB; docs/limits.md)."""
-    p = Path(path)
-    text = read_text_file(p, what="sweep spec")
-    return loads_sweep_spec(text, source=str(p), default_name=p.stem, gainset=gainset, max_points=max_points)
+def simulation_batch_plan(spec: SweepSpec) -> tuple[bool, str]:
+    """Whether the simulations of ``spec`` go through :func:`~ppmc_verify.sim.batch.simulate_batch`.
+
+    Decided from the spec alone (never from a block), so every point of a sweep takes
+    the same path.  ``[simulation].batch``: ``"auto"`` (default) batches when every
+    axis can be batched -- gain-set keys of ``simulate.BATCH_KEYS`` (except
+    ``initial.*``, which the scenario overrides), ``scenario.theta0/omega0/load_scale``,
+    and any key that is constant per group (the other gain-set keys: each distinct
+    combination is one batch call) -- and ``continuous`` is false; ``true`` requires it,
+    ``false`` runs :func:`~ppmc_verify.sim.simulate.simulate` point by point.  A sine load
+    (``scenario.load_amplitude/frequency/offset``) changes the scenario per point and is
+    not batched.  Returns (batched, reason).
+    """
+    mode = spec.simulation.get("batch", "auto")
+    if mode not in ("auto", True, False):
+        raise InputError(f"simulation.batch = {mode!r}: must be \"auto\", true or false")
+    if mode is False:
+        return False, "simulation.batch = false"
+    try:
+        from ppmc_verify.sim.batch import BATCH_KEYS, simulate_batch  # noqa: F401
+    except ImportError:
+        reason = "simulate_batch is not available"
+        if mode is True:
+            raise InputError(f"simulation.batch = true: {reason}") from None
+        return False, reason
+    reason = ""
+    if spec.simulation.get("continuous", False):
+        reason = "continuous-time runs are not batched"
+    for a in spec.axes:
+        if a.is_scenario and a.key.split(".", 1)[1] not in SCENARIO_TO_BATCH:
+            reason = f"axis {a.key} changes the scenario per point"
+        elif a.key.startswith("initial."):
+            reason = f"axis {a.key} (the scenario sets the initial state; use scenario.theta0/omega0)"
+        elif a.key in ("implementation.delay_samples", "implementation.current_loop", "implementation.current_loop_tau"):
+            reason = f"axis {a.key} (fractional delay and current loop are simulated point by point)"
+    if reason and mode is True:
+        raise InputError(f"simulation.batch = true: {reason}")
+    return (not reason), (reason or "all axes batched or grouped")

@@ -65,7 +65,7 @@ import numpy as np
 
 from ppmc_verify.errors import SolverError
 from ppmc_verify.theory.cbar import barrier_values, value_ok, x0_in_C_bar
-from ppmc_verify.theory.infimum import Infimum, _raw_holds, decide, exp_roots, infimum, stationary_points
+from ppmc_verify.theory.infimum import Infimum, raw_holds, decide, exp_roots, infimum, stationary_points
 from ppmc_verify.theory.gainset import GainSet
 from ppmc_verify.theory.model import ExpSum, Model, build_model, linear_combination
 from ppmc_verify.status import Status, combine
@@ -424,7 +424,7 @@ _KEYS: tuple[tuple[str, int | None], ...] = (("(17)", 1), ("(17)", 2), ("sigma-s
 
 def _holds_raw(model: Model, key: tuple[str, int | None], m: float) -> bool:
     s = _spec(model, key, m)
-    return _raw_holds(infimum(s.lhs - s.rhs), s.strict)
+    return raw_holds(infimum(s.lhs - s.rhs), s.strict)
 
 
 def _largest(holds: Callable[[float], bool], current: float, rtol: float = 1e-12) -> float | None:
@@ -489,7 +489,7 @@ def _L_can_fix(model: Model, key: tuple[str, int | None], m: float) -> bool:
     at0 = float(s.lhs(0.0)) - float(s.rhs(0.0))
     if at0 < 0.0 or (s.strict and at0 == 0.0):
         return False
-    return _raw_holds(infimum(s.lhs), strict=False)
+    return raw_holds(infimum(s.lhs), strict=False)
 
 
 def _fixes(model: Model, key: tuple[str, int | None], m: float) -> tuple[dict[str, float | None], str]:

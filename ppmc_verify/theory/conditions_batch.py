@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike
 
 from ppmc_verify.errors import InputError
 from ppmc_verify.status import Status
-from ppmc_verify.theory.infimum import _EPS, ROUNDING_FACTOR
+from ppmc_verify.theory.infimum import MACHINE_EPS, ROUNDING_FACTOR
 from ppmc_verify.theory.gainset import GainSet
 from ppmc_verify.theory.model import Model, Performance, build_model
 
@@ -245,7 +245,7 @@ def check_conditions_batch(params: Mapping[str, ArrayLike], *, confirm_band: flo
     out: dict[str, np.ndarray] = {}
 
     def store(name: str, value, t, attained, scale, lhs: Callable[[np.ndarray], np.ndarray], lhs_lim, rhs, rhs_lim):
-        tol = ROUNDING_FACTOR * _EPS * scale
+        tol = ROUNDING_FACTOR * MACHINE_EPS * scale
         finite = np.isfinite(t)
         tf = np.where(finite, t, 0.0)
         out[f"margin_{name}"] = value

@@ -343,7 +343,7 @@ def _short(value: Any) -> str:
     return text if len(text) <= 80 else text[:60] + f"...({len(text)} chars)"
 
 
-def _format_error(exc: ValidationError, source: str, model: Any = None, *, fields: dict[str, Any] | None = None) -> str:
+def format_validation_error(exc: ValidationError, source: str, model: Any = None, *, fields: dict[str, Any] | None = None) -> str:
     model = model or GainSet
     errors = exc.errors(include_url=False)
     # An unknown key first: a typo ("kl" for k1) also makes the right key "missing", and the
@@ -402,7 +402,7 @@ def _validated(cls: Any, data: dict[str, Any], *, source: str) -> Any:
         return cls.model_validate(data)
     except ValidationError as exc:
         fields: dict[str, Any] = {}
-        err = GainSetError(_format_error(exc, source, model=cls, fields=fields))
+        err = GainSetError(format_validation_error(exc, source, model=cls, fields=fields))
         err.key, err.value, err.rule = fields.get("key"), fields.get("value"), fields.get("rule")
         raise err from None
 
@@ -415,7 +415,7 @@ def gainset_from_dict(data: dict[str, Any], *, source: str = "gain set") -> Gain
         return GainSet.model_validate(data)
     except ValidationError as exc:
         fields: dict[str, Any] = {}
-        err = GainSetError(_format_error(exc, source, fields=fields))
+        err = GainSetError(format_validation_error(exc, source, fields=fields))
         err.key, err.value, err.rule = fields.get("key"), fields.get("value"), fields.get("rule")  # for --json
         raise err from None
 

@@ -18,7 +18,7 @@ from ppmc_verify.errors import SolverError
 from ppmc_verify.status import Status
 from ppmc_verify.theory.model import ExpSum
 
-_EPS = float(np.finfo(float).eps)
+MACHINE_EPS = float(np.finfo(float).eps)
 ROUNDING_FACTOR = 64.0
 """|margin| <= ROUNDING_FACTOR * eps_machine * sum_j |c_j| is 'within rounding'."""
 
@@ -93,7 +93,7 @@ def exp_roots(f: ExpSum) -> tuple[float, ...]:
             hi = _upper_bracket(g, lo)
         from scipy.optimize import brentq  # local: keeps `import ppmc_verify.cli` light
 
-        out.append(float(brentq(g, lo, hi, xtol=1e-300, rtol=4.0 * _EPS, maxiter=400)))
+        out.append(float(brentq(g, lo, hi, xtol=1e-300, rtol=4.0 * MACHINE_EPS, maxiter=400)))
     return tuple(sorted(set(out)))
 
 
@@ -129,7 +129,7 @@ class Infimum:
 
     @property
     def tolerance(self) -> float:
-        return ROUNDING_FACTOR * _EPS * self.scale
+        return ROUNDING_FACTOR * MACHINE_EPS * self.scale
 
 
 def infimum(f: ExpSum) -> Infimum:
@@ -151,7 +151,7 @@ def infimum(f: ExpSum) -> Infimum:
     return Infimum(value=vals[k], t=cands[k], attained=True, candidates=cands, scale=scale)
 
 
-def _raw_holds(inf: Infimum, strict: bool) -> bool:
+def raw_holds(inf: Infimum, strict: bool) -> bool:
     """The decision in exact terms: f >= 0, or f > 0 (a non-attained infimum 0 still gives f > 0)."""
     if strict:
         return inf.value > 0.0 or (inf.value == 0.0 and not inf.attained)
