@@ -449,6 +449,11 @@ def print_json(data: Any) -> None:
     sys.stdout.write(json.dumps(_jsonable(data), indent=2, allow_nan=False) + "\n")
 
 
+def claims_of(verdicts: Any) -> dict[str, str]:
+    """The ``claims`` block of a command that decides several claims: claim -> status (docs/json-contract.md)."""
+    return {v.claim: v.status.value for v in verdicts}
+
+
 def show_progress(json_output: bool) -> bool:
     """A progress bar only on a terminal and never with --json."""
     return (not json_output) and sys.stdout.isatty()

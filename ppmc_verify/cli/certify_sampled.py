@@ -52,7 +52,7 @@ def run_sampled(gs: Any, *, output: Path | None, rate: float | None, velocity: s
         block = res.to_dict()
         if block["critical_rate_hz"] is None:
             block["critical_rate_hz"] = {"certified_from": None, "refuted_up_to": None, "computed": False}
-        print_json({"sampled": block, "files": written})
+        print_json({"verdict": res.verdict, "sampled": block, "files": written})  # the Sampled data claim
         raise typer.Exit(EXIT_OK if res.status.success else EXIT_FAIL)
     rows = [["options", res.label], ["verdict", res.verdict], ["evidence", res.message]]
     if res.roa_level is not None:

@@ -20,7 +20,8 @@ if TYPE_CHECKING:  # the stages (cvxpy, pydantic, rich) are imported only when t
 
     from ppmc_verify.theory.conditions import ConditionResult, ConditionsReport
     from ppmc_verify.verdicts import Verdicts
-from ._app import EXIT_FAIL, EXIT_OK, GAINSET_ARG, JSON_OPT, Term, app, console, edge, kv_table, load, print_json
+from ._app import (EXIT_FAIL, EXIT_OK, GAINSET_ARG, JSON_OPT, Term, app, claims_of, console, edge, kv_table, load,
+                   print_json)
 
 _STYLE = {Status.HOLDS: "green", Status.FAILS: "red", Status.NOT_ESTABLISHED: "yellow", Status.SKIPPED: "dim"}
 
@@ -94,7 +95,9 @@ def check(
 
     res = run_check(build_model(load(gainset)), lmi=lmi)
     if json_output:
-        print_json(res.to_dict())
+        doc = res.to_dict()  # "verdict" (both theorems) at the top level already
+        doc["claims"] = claims_of(res.verdicts)
+        print_json(doc)
     else:
         render_report(res.table, verdicts=res.verdicts)
     raise typer.Exit(EXIT_OK if res.success else EXIT_FAIL)

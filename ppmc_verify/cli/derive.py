@@ -123,7 +123,7 @@ def derive(
     if pwa_out is not None:
         atomic_write(pwa_out, cl.pwa(variant.value).to_json(indent=2) + "\n", force=force)
     if json_output or fmt is Format.json:
-        doc = cl.to_dict()
+        doc = {"verdict": "holds" if cl.derivation.all_passed else "fails", **cl.to_dict()}  # the sympy proofs
         if pwa_out is not None:
             doc["pwa_out"] = str(pwa_out)
             doc["pwa_variant"] = variant.value

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import typer
 
-from ._app import (EXIT_FAIL, EXIT_OK, FORCE_OPT, GAINSET_ARG, JSON_OPT, app, beside_first, console, edge, load, output_stem,
-                   print_json, progress, show_progress)
+from ._app import (EXIT_FAIL, EXIT_OK, FORCE_OPT, GAINSET_ARG, JSON_OPT, app, beside_first, claims_of, console, edge, load,
+                   output_stem, print_json, progress, show_progress)
 
 
 @app.command("report")
@@ -82,6 +82,7 @@ def report(
         data["pdf"] = str(written_pdf) if written_pdf else None
         data["certificate"] = str(written_cert) if written_cert else None
         data["verdicts_bundle"] = str(written_verdicts) if written_verdicts else None
+        data["claims"] = claims_of(model.verdicts)  # "verdict" (all five claims) is at the top level already
         print_json(data)
     else:
         for v in model.verdicts:

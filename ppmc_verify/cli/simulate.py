@@ -227,7 +227,8 @@ def simulate_cmd(
                 studies[st] = run_study(st, gs, cases, duration)
                 advance(1)
     if json_output:
-        doc = res.to_dict()
+        sim = _simulation_verdict(res)
+        doc = {"verdict": sim.status.value, "verdicts": [sim.to_dict()], **res.to_dict()}
         if out is not None:
             for run, p in zip(doc["runs"], paths):
                 run["trace_file"] = str(p)
@@ -241,6 +242,16 @@ def simulate_cmd(
         if out is not None:
             console.print(f"traces written to {out}/ ({len(res.runs)} {fmt} files)")
     raise typer.Exit(EXIT_OK)
+
+
+def _simulation_verdict(res: CaseRuns):  # noqa: ANN202 - a verdicts.Verdict, imported lazily
+    """The Simulation claim (:func:`ppmc_verify.verdicts.simulation`) on the PPMC runs shown (none: not established)."""
+    from ppmc_verify.verdicts import Missing, simulation
+
+    ppmc = {r.case: r for r in res.runs if r.controller == "ppmc" and not r.continuous}
+    if not ppmc:  # the claim is about the sampled loop under the PPMC
+        return simulation(Missing("no sampled-data PPMC run (--controller without ppmc, or --continuous)"))
+    return simulation(ppmc)
 
 
 STUDIES = ("fidelity", "sensitivity", "assumption1")

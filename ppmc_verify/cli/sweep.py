@@ -123,7 +123,7 @@ def sweep(
         written = write_maps(result.table, sp, maps, force=force)
     camp = summarise_campaign(result.table, sp, gainset_name=gs.name) if sp.campaign is not None else None
     if json_output:
-        data = result.summary()
+        data = {"verdict": "not established", **result.summary()}  # a sweep tabulates points; it decides no claim
         data["maps"] = [str(p) for p in written]
         if camp is not None:
             data["campaign"] = camp.as_dict()
