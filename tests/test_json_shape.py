@@ -36,6 +36,7 @@ def _commands(tmp: Path) -> dict[str, list[str]]:
         "check": ["check", "--no-lmi", "--json"],
         "derive": ["derive", "--json"],
         "certify": ["certify", "--no-validate", "--json", "-o", str(tmp / "c.json")],
+        "certify --sampled": ["certify", "--sampled", "--json", "-o", str(tmp / "s.json")],
         "check-cert": ["check-cert", str(ROOT / "certificates" / "paper-pmsm.json"), "--json"],
         "simulate": ["simulate", "--case", "I", "--controller", "ppmc", "--duration", "0.3", "--json"],
         "report": ["report", "--no-pdf", "--html", str(tmp / "r.html"), "--json", *sum((["--skip", s] for s in FAST_REPORT_SKIP), [])],
@@ -45,7 +46,7 @@ def _commands(tmp: Path) -> dict[str, list[str]]:
 
 def test_every_command_is_walked(tmp_path: Path) -> None:
     names = {c.name or c.callback.__name__ for c in app.registered_commands}
-    assert names == set(_commands(tmp_path)), names
+    assert names == {k.split(" ")[0] for k in _commands(tmp_path)}, names
 
 
 @pytest.fixture(scope="module")
@@ -54,7 +55,7 @@ def docs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, dict]:
     return {name: _json(args, 0, 1) for name, args in _commands(tmp).items()}
 
 
-@pytest.mark.parametrize("name", ["check", "derive", "simulate", "report", "sweep"])
+@pytest.mark.parametrize("name", ["check", "derive", "simulate", "report", "sweep", "certify --sampled"])
 def test_the_top_level_verdict_is_a_status(docs: dict[str, dict], name: str) -> None:
     assert docs[name]["verdict"] in STATUSES, docs[name]["verdict"]
 
@@ -93,3 +94,8 @@ def test_derive_verdict_is_the_sympy_proofs(docs: dict[str, dict]) -> None:
 
 def test_a_sweep_decides_no_claim(docs: dict[str, dict]) -> None:
     assert docs["sweep"]["verdict"] == "not established"
+
+
+def test_certify_sampled_verdict_is_the_sampled_block(docs: dict[str, dict]) -> None:
+    doc = docs["certify --sampled"]
+    assert doc["verdict"] == doc["sampled"]["verdict"]
