@@ -50,3 +50,14 @@ def test_only_the_table_dispatches_on_kind_strings_in_the_cli_and_pipeline() -> 
         text = path.read_text(encoding="utf-8")
         for needle in ('get("kind") ==', 'get("kind") !=', 'get("format") ==', '"ppmc-verify/verdicts"'):
             assert needle not in text, f"{path.name} dispatches on {needle}"
+
+
+def test_the_system_comes_from_where_the_table_says() -> None:
+    from ppmc_verify.certificate.document import Certificate
+    from ppmc_verify.checker import core as ck
+    from ppmc_verify.errors import CertificateFormatError
+
+    data, _ = read_file(ROOT / "certificates" / "paper-pmsm.json")
+    assert Certificate(data).system() == ck.ppmc_system(data["gainset"], data["variant"])
+    with pytest.raises(CertificateFormatError, match="not about a continuous-time"):
+        Certificate({**data, "kind": "sampled"}).system()

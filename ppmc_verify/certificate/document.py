@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ppmc_verify.certificate.kinds import KINDS
 from ppmc_verify.checker import core as ck
 from ppmc_verify.errors import CertificateFormatError
 from ppmc_verify.fileio import atomic_write
@@ -41,10 +42,13 @@ class Certificate:
         return {k: ck.fmatrix(v, f"variables.{k}") for k, v in self.data["variables"].items()}
 
     def system(self) -> ck.ExactSystem:
-        """The exact system (re-derived from the gain set, or the stored PWA data)."""
-        if self.kind == "ppmc":
+        """The exact continuous-time system (re-derived from the gain set, or the stored PWA data)."""
+        source = KINDS[self.kind].system if self.kind in KINDS else None
+        if source == "gainset":
             return ck.ppmc_system(self.data["gainset"], self.variant)
-        return ck.pwa_system(self.data["system"], common=self.variant == "common")
+        if source == "stored":
+            return ck.pwa_system(self.data["system"], common=self.variant == "common")
+        raise CertificateFormatError(f"certificate: kind {self.kind!r} is not about a continuous-time PWA system")
 
     def to_json(self) -> str:
         return json.dumps(self.data, indent=1, allow_nan=False) + "\n"

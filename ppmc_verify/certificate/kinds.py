@@ -43,6 +43,9 @@ class FileKind:
     loop : the loop ``check-cert --simulate`` runs: "continuous" (the loop (27) of kind ppmc),
         "sampled" (the certificate's own sampled loop) or None (not validated by simulation).
     gain_conditions : the checker also decides the gain conditions (17), (28) of its gain set.
+    system : where the system it is about comes from: "gainset" (the loop (27) re-derived from the
+        stored gain set), "stored" (the PWA system stored in the file), "map" (the sampled loop's
+        discrete map in its ``sampled`` block) or None (a bundle: no system).
     writer : "module:function" that writes it (resolved by :func:`writer`).
     doc : the docs page that documents the layout.
     """
@@ -53,19 +56,20 @@ class FileKind:
     binds: str
     loop: str | None
     gain_conditions: bool
+    system: str | None
     writer: str
     doc: str
 
 
 KINDS: dict[str, FileKind] = {
     "ppmc": FileKind("ppmc", CERT_FORMAT, CERT_VERSION, binds="gainset", loop="continuous", gain_conditions=True,
-                     writer="ppmc_verify.certificate.format:build_certificate", doc="docs/certificate-format.md"),
-    "pwa": FileKind("pwa", CERT_FORMAT, CERT_VERSION, binds="pwa", loop=None, gain_conditions=False,
+                     system="gainset", writer="ppmc_verify.certificate.format:build_certificate", doc="docs/certificate-format.md"),
+    "pwa": FileKind("pwa", CERT_FORMAT, CERT_VERSION, binds="pwa", loop=None, gain_conditions=False, system="stored",
                     writer="ppmc_verify.certificate.format:build_certificate", doc="docs/certificate-format.md"),
     "sampled": FileKind("sampled", CERT_FORMAT, CERT_VERSION, binds="gainset", loop="sampled", gain_conditions=False,
-                        writer="ppmc_verify.certificate.sampled:sampled_certificate", doc="docs/certificate-format.md"),
+                        system="map", writer="ppmc_verify.certificate.sampled:sampled_certificate", doc="docs/certificate-format.md"),
     "verdicts": FileKind("verdicts", BUNDLE_FORMAT, 1, binds="gainset", loop=None, gain_conditions=True,
-                         writer="ppmc_verify.certificate.bundle:write_verdicts_bundle", doc="docs/rigorous-verdicts.md"),
+                         system=None, writer="ppmc_verify.certificate.bundle:write_verdicts_bundle", doc="docs/rigorous-verdicts.md"),
 }
 
 
