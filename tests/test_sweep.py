@@ -630,10 +630,10 @@ duration = 1.2
 
 
 def test_batched_simulation_sweep_matches_single_variant_batches_and_simulate(tmp_path):
-    import ppmc_verify.sim.simulate as sim
-    if not hasattr(sim, "simulate_batch"):
-        pytest.skip("simulate_batch not available")
     import dataclasses
+
+    import ppmc_verify.sim.simulate as sim
+    from ppmc_verify.sim.batch import simulate_batch
 
     from ppmc_verify.sim.scenarios import BUILTIN_CASES, LoadProfile
 
@@ -647,7 +647,7 @@ def test_batched_simulation_sweep_matches_single_variant_batches_and_simulate(tm
         vel, ie, ls, th0 = (row[k] for k in spec.keys)
         g = gs.with_updates(**{"implementation.velocity": vel})
         # the same point alone in its batch: the block's other points must not matter
-        one = sim.simulate_batch(g, case, "ppmc", {"plant.inertia_error": [ie], "load_scale": [ls], "initial.theta": [th0],
+        one = simulate_batch(g, case, "ppmc", {"plant.inertia_error": [ie], "load_scale": [ls], "initial.theta": [th0],
                                                    "initial.omega": [0.0]}, duration=1.2)
         assert row["sim.max_violation"] == (None if not np.isfinite(one.max_violation[0]) else float(one.max_violation[0]))
         assert row["sim.rms_error_ss"] == float(one.rms_error_ss[0])
