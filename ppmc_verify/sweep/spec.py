@@ -515,7 +515,7 @@ def simulation_batch_plan(spec: SweepSpec) -> tuple[bool, str]:
 
     Decided from the spec alone (never from a block), so every point of a sweep takes
     the same path.  ``[simulation].batch``: ``"auto"`` (default) batches when every
-    axis can be batched -- gain-set keys of ``simulate.BATCH_KEYS`` (except
+    axis can be batched -- gain-set keys of ``sim.batch.BATCH_KEYS`` (except
     ``initial.*``, which the scenario overrides), ``scenario.theta0/omega0/load_scale``,
     and any key that is constant per group (the other gain-set keys: each distinct
     combination is one batch call) -- and ``continuous`` is false; ``true`` requires it,
