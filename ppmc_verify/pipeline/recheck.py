@@ -128,7 +128,8 @@ def recheck(file: Path, *, gainset_file: Path | None = None, pwa_file: Path | No
     line = f"{res.message} -- {res.subject}, SHA-256 {res.sha256}"
     cond = theorems = cond_error = None
     if kind is not None and kind.gain_conditions:  # the gain conditions too, decided by the checker itself
-        from ppmc_verify.checker.conditions import check_gainset_conditions, theorem_rows
+        from ppmc_verify.checker.bundle import theorem_rows
+        from ppmc_verify.checker.conditions import check_gainset_conditions
 
         try:
             cond = check_gainset_conditions(data["gainset"])
@@ -154,7 +155,7 @@ def recheck(file: Path, *, gainset_file: Path | None = None, pwa_file: Path | No
 
 def recheck_bundle(file: Path, data: dict[str, Any], *, gainset_file: Path | None = None) -> RecheckResult:
     """A verdicts bundle: every stored verdict recomputed by the checker (and the embedded certificate checked)."""
-    from ppmc_verify.checker.conditions import bundle_status, check_bundle, theorem_rows
+    from ppmc_verify.checker.bundle import bundle_status, check_bundle, theorem_rows
     from ppmc_verify.checker.dispatch import check_certificate
     from ppmc_verify.checker.parse import safe
     from ppmc_verify.checker.ppmc import gains_text
