@@ -18,7 +18,8 @@ import numpy as np
 from ppmc_verify.errors import InputError
 from ppmc_verify.sim.plant import PmsmPlantParameters
 from ppmc_verify.sim.scenarios import Scenario, check_sample_budget
-from ppmc_verify.sim.simulate import DIVERGENCE_E, DIVERGENCE_W, SimulationOptions, d_hat0, resolve_inputs
+from ppmc_verify.sim.simulate import (DIVERGENCE_E, DIVERGENCE_W, SimulationOptions, d_hat0, divergence_bound,
+                                      resolve_inputs)
 from ppmc_verify.theory.gainset import GainSet
 from ppmc_verify.theory.model import build_model
 
@@ -223,9 +224,12 @@ def simulate_batch(
         tr_u = np.full((N, n + 1), np.nan)
         tr_m = np.zeros((N, n + 1), np.int8)
     e = th - ref0[0]
+    div_bound = divergence_bound(P1[0], P2[0], e)  # the stated bound of `diverged` (simulate.divergence_bound)
+    over_bound = np.zeros(N, bool)
     for k in range(n + 1):
         tk = t[k]
         e = th - ref0[k]
+        over_bound |= alive & (np.abs(e) > div_bound)
         ok = alive & (np.abs(e) < DIVERGENCE_E) & (np.abs(om) < DIVERGENCE_W)
         alive = ok
         if not alive.any():
@@ -326,7 +330,7 @@ def simulate_batch(
             rms_error_ss=np.where(ss_cnt > 0, np.sqrt(ss_sq / np.maximum(ss_cnt, 1)), np.nan),
             max_current=max_cur, saturated_fraction=sat_cnt / np.maximum(n_alive, 1),
             active_fraction=act_cnt / np.maximum(n_alive, 1) if controller == "ppmc" else np.full(N, np.nan),
-            max_abs_d=max_d, max_abs_d_dot=max_dd, diverged=~alive & ~ppc_na, e_final=np.where(alive, e, np.nan),
+            max_abs_d=max_d, max_abs_d_dot=max_dd, diverged=(~alive & ~ppc_na) | over_bound, e_final=np.where(alive, e, np.nan),
             infeasible_fraction=infeas_cnt / np.maximum(n_alive, 1) if controller == "ppmc" else np.full(N, np.nan),
             d_within_delta0=max_d <= col(lambda m: m.delta0),
             d_dot_within_delta1=max_dd <= col(lambda m: m.delta1),

@@ -25,7 +25,10 @@ Metrics (``Metrics``)
 * active_fraction (PPMC: mode 1 or 2), ill_defined_at (PPC), max_abs_d, max_abs_d_dot
   (backward differences over a sample, so current steps count) against delta0, delta1 and
   the a-priori bound of the scenario's load and the inertia mismatch;
-* diverged: a non-finite state or |e| > 1e3 rad or |w| > 1e5 rad/s (the run stops there).
+* diverged: the error leaves the stated bound |e| > divergence_bound = 10 max(p1(0), p2(0), |e(0)|) [rad]
+  (ten times the widest the envelope or the initial error ever is: far outside anything the controller was
+  designed for), or grows without bound as far as a run can tell: a non-finite state, |e| > 1e3 rad or
+  |w| > 1e5 rad/s (the run stops there); diverged_at is the first such sample.
 """
 
 from __future__ import annotations
@@ -47,6 +50,12 @@ from ppmc_verify.sim.scenarios import Scenario, check_sample_budget, resolve_sce
 CONTROLLERS = ("baseline", "ppmc", "ppc")
 DIVERGENCE_E = 1e3
 DIVERGENCE_W = 1e5
+DIVERGENCE_FACTOR = 10.0
+
+
+def divergence_bound(p1_0: Any, p2_0: Any, e0: Any) -> Any:
+    """The stated bound of ``diverged`` [rad]: DIVERGENCE_FACTOR x max(p1(0), p2(0), |e(0)|) (works on arrays)."""
+    return DIVERGENCE_FACTOR * np.maximum(np.maximum(p1_0, p2_0), np.abs(e0))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -154,6 +163,8 @@ class Metrics:
     d_dot_bound_apriori: float
     diverged: bool
     diverged_at: float | None
+    divergence_bound: float = math.nan
+    """[rad]: ``diverged`` means |e| exceeded it (or the run blew up and stopped)."""
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -526,8 +537,9 @@ def _finish(gs, model, params, scn, controller, ctrl, opts, t, h, raw) -> Simula
             ill_defined_at=getattr(ctrl, "ill_defined_at", None), diverged_at=diverged_at, valid=valid,
             apriori=apriori_disturbance_bound(gs, scn), window=opts.window, outside_between=out_dense,
         )
-        if diverged_at is not None:
-            message = f"diverged at t = {diverged_at:.4g} s"
+        if metrics.diverged:
+            message = (f"diverged at t = {metrics.diverged_at:.4g} s (|e| > {metrics.divergence_bound:.4g} rad"
+                       + (", the run stopped" if diverged_at is not None else "") + ")")
     interp = [
         "plant: PMSM (30) with J_true = (1 + inertia_error) J, ideal current loop, i_q* saturated at +-i_max",
         f"integration: RK4, {opts.substeps} substeps per sample" + (" (controller inside the integrator)" if opts.continuous else " (ZOH)"),
@@ -613,6 +625,10 @@ def compute_metrics(*, model: Model, t, e, p1, p2, u_cmd, mode, feasible, d, d_d
     mad = _nanmax(np.abs(d[v]))
     madd = _nanmax(np.abs(d_dot[v]))
     madd_s = _nanmax(np.abs(d_dot_smooth[v]))
+    bound = float(divergence_bound(p1[0], p2[0], e[0])) if len(e) and np.isfinite(e[0]) else math.inf
+    over = np.flatnonzero(v & (np.abs(np.where(v, e, 0.0)) > bound))
+    first_over = float(t[over[0]]) if over.size else None
+    div_at = [x for x in (first_over, None if diverged_at is None else float(diverged_at)) if x is not None]
     return Metrics(
         violation_fraction=violation_fraction,
         max_violation=max_violation,
@@ -641,8 +657,9 @@ def compute_metrics(*, model: Model, t, e, p1, p2, u_cmd, mode, feasible, d, d_d
         d_dot_within_delta1=bool(madd <= model.delta1),
         d_bound_apriori=float(apriori[0]),
         d_dot_bound_apriori=float(apriori[1]),
-        diverged=diverged_at is not None,
-        diverged_at=None if diverged_at is None else float(diverged_at),
+        diverged=bool(div_at),
+        diverged_at=min(div_at) if div_at else None,
+        divergence_bound=bound,
     )
 
 
