@@ -1,6 +1,6 @@
 """The verdicts stage: the only place where stage results become verdicts.
 
-Five claims are decided for a gain set, each a frozen :class:`Verdict` with sub-rows:
+Six claims are decided for a gain set, each a frozen :class:`Verdict` with sub-rows:
 
 ========================  =====================================================================
 claim                     rule (stage results it reads)
@@ -16,8 +16,11 @@ claim                     rule (stage results it reads)
 ``Simulation``            the PPMC in Cases I–III never diverges, enters the envelope and never
                           leaves it after entry; a certificate validation by simulation that ran
                           must hold too.
-``Sampled data``          :func:`sampled_rule` on the sampled-data verdict stage: a verified
-                          periodic orbit of the DSP loop's PWA map fails it, a discrete-time
+``Prescribed performance  :func:`performance` (issue 22): the envelope (7) for all t under every load in W
+(DSP rate)``              for the loop as it runs; fails with a verified counterexample (first the actuator
+                          authority's ramp), holds only with a checked sampled-performance certificate.
+``Sampled stability       :func:`sampled_rule` on the sampled-data verdict stage: a verified
+(at rest)``               periodic orbit of the DSP loop's PWA map fails it, a discrete-time
                           certificate that passed the exact check holds it; the per-mode ZOH
                           spectral radii are shown as information only.
 ========================  =====================================================================
@@ -55,8 +58,33 @@ if TYPE_CHECKING:  # pragma: no cover - typing only; the verdicts load no stage
 
 # --------------------------------------------------------------------------- vocabulary
 
-CLAIMS = ("Theorem 1", "Theorem 2", "Certificate", "Simulation", "Sampled data")
-"""The five claims, in the order every output lists them."""
+PERFORMANCE = "Prescribed performance (DSP rate)"
+SAMPLED_STABILITY = "Sampled stability (at rest)"
+CLAIMS = (PERFORMANCE, "Theorem 1", "Theorem 2", "Certificate", "Simulation", SAMPLED_STABILITY)
+"""The six claims, in the order every output lists them: the design verdict first (issue 22), the paper's theorems."""
+
+GATES = {"design": (PERFORMANCE,), "all": CLAIMS}
+"""``--gate`` words: ``design`` (the default) is the claim a deployed loop needs; ``all`` every claim."""
+
+
+def resolve_gates(words: "Sequence[str] | None", available: Sequence[str] = CLAIMS) -> tuple[str, ...]:
+    """The claims gated by ``--gate`` words (repeatable: ``design``, ``all`` or a claim name, case-insensitive).
+
+    Raises :class:`~ppmc_verify.errors.InputError` naming the word and the allowed values.
+    """
+    from ppmc_verify.errors import InputError
+
+    out: list[str] = []
+    for w in (words or ["design"]):
+        key = str(w).strip()
+        names = GATES.get(key.lower())
+        if names is None:
+            hit = [c for c in available if c.lower() == key.lower()]
+            if not hit:
+                raise InputError(f"--gate = {key!r}: must be design, all or a claim name ({', '.join(available)})")
+            names = tuple(hit)
+        out.extend(n for n in names if n in available and n not in out)
+    return tuple(out)
 
 ADMISSIBLE = ("restricted-jr", "restricted-pd")
 """Variants of (29) whose certificate establishes (29) as Theorem 2 needs it, in the order tried.
@@ -137,6 +165,10 @@ class Verdicts:
             if v.claim == claim:
                 return v
         raise KeyError(claim)
+
+    def gated(self, claims: Sequence[str]) -> "Verdicts":
+        """The verdicts of the gated claims present here (``--gate``; missing claims are left out)."""
+        return Verdicts(items=tuple(v for v in self.items if v.claim in claims))
 
     def only(self, *claims: str) -> "Verdicts":
         """The verdicts of ``claims`` only (e.g. ``check`` decides Theorems 1 and 2)."""
@@ -468,7 +500,7 @@ def sampled_data(res: "SampledDataResult | Missing | None", verdict_sets: Any = 
     info = _mode_info(res)
     if _missing(verdict_sets) or not verdict_sets:
         why = _why(verdict_sets, "sampled verdict") if _missing(verdict_sets) else "the sampled-data verdict stage did not run"
-        return Verdict(claim="Sampled data", status=Status.NOT_ESTABLISHED,
+        return Verdict(claim=SAMPLED_STABILITY, status=Status.NOT_ESTABLISHED,
                        reason=f"{why}; per-mode spectral radii are neither a proof nor a counterexample", parts=info)
     name, first = verdict_sets[0]
     cx = first.counterexample
@@ -483,7 +515,27 @@ def sampled_data(res: "SampledDataResult | Missing | None", verdict_sets: Any = 
         evidence = ""
     parts = tuple(Verdict(claim=n, status=sampled_rule(r.certificate is not None, r.counterexample is not None),
                           reason=str(r.message)) for n, r in verdict_sets) + info
-    return Verdict(claim="Sampled data", status=status, reason=f"{name}: {first.message}", evidence=evidence, parts=parts)
+    return Verdict(claim=SAMPLED_STABILITY, status=status, reason=f"{name}: {first.message}", evidence=evidence,
+                   parts=parts)
+
+
+def performance(res: Any) -> Verdict:
+    """Prescribed performance (DSP rate): the :class:`~ppmc_verify.sampled.performance.PerformanceResult` of the
+    gain set's own options (issue 22).  fails only with its verified counterexample, holds only with a certificate
+    that passed the exact check; the actuator authority is a sub-row (by name)."""
+    if _missing(res) or res is None:
+        why = _why(res, "prescribed performance") if _missing(res) else "the prescribed-performance stage did not run"
+        return Verdict(claim=PERFORMANCE, status=Status.NOT_ESTABLISHED, reason=why)
+    cx = res.counterexample
+    cert = res.certificate
+    status = from_evidence(proved=bool(cert is not None and cert.get("valid")),
+                           refuted=bool(cx is not None and cx.get("verified")))
+    a = res.authority
+    parts = (Verdict(claim="actuator authority", status=Status.HOLDS if a.holds else Status.FAILS, reason=a.message,
+                     evidence=f"b_true i_max = {fmt(a.b_i_max, 6)} vs delta0 = {fmt(a.worst_load, 6)} rad/s^2"),)
+    evidence = ("" if cx is None else f"envelope violation under a load in W: e(t) outside from t* = {fmt(cx['t_star'], 6)} s"
+                f" (simulated exit at {fmt(cx['t_exit'], 5)} s)")
+    return Verdict(claim=PERFORMANCE, status=status, reason=res.reason, evidence=evidence, parts=parts)
 
 
 def evaluate(
@@ -496,6 +548,7 @@ def evaluate(
     sampled: "SampledDataResult | Missing | None" = None,
     sampled_verdicts: Any = None,
     sampled_validation: "SampledValidation | Missing | None" = None,
+    performance_result: Any = None,
 ) -> Verdicts:
     """All five verdicts from typed stage results (``None`` or :class:`Missing` for a stage that did not run).
 
@@ -519,7 +572,10 @@ def evaluate(
         :func:`ppmc_verify.sampled.modes.sampled_data_analysis` of the gain set (per-mode radii, information).
     sampled_verdicts
         :func:`ppmc_verify.pipeline.sampled.analyse_option_sets` ((name, SampledResult), own options first):
-        decides Sampled data.
+        decides Sampled stability (at rest).
+    performance_result
+        :func:`ppmc_verify.sampled.performance.analyse_performance` of the gain set's own options: decides
+        Prescribed performance (DSP rate).
     """
     cert = certificate(certify) if not _missing(certify) or lmi is None else None
     cert29 = cert if cert is not None else lmi_29(lmi)
@@ -527,6 +583,7 @@ def evaluate(
         cert = Verdict(claim="Certificate", status=Status.NOT_ESTABLISHED,
                        reason="no certificate file was produced (the LMIs were solved without export)")
     return Verdicts(items=(
+        performance(performance_result),
         theorem1(conditions),
         theorem2(conditions, cert29),
         cert,
@@ -575,6 +632,11 @@ __all__ = [
     "ADMISSIBLE",
     "AUTO_ORDER",
     "CLAIMS",
+    "PERFORMANCE",
+    "SAMPLED_STABILITY",
+    "GATES",
+    "resolve_gates",
+    "performance",
     "INFORMATIONAL",
     "LMI_NOTES",
     "Missing",

@@ -140,11 +140,15 @@ def test_certify_sampled_fails_with_the_violation_and_writes_its_scenario(weak, 
                                    str(out), "--json"], catch_exceptions=False)
     assert res.exit_code == 1, res.output
     doc = json.loads(res.output)
-    cx = doc["sampled"]["counterexample"]
+    st = doc["sampled"]["stability"]  # issue 22: today's at-rest block
+    cx = st["counterexample"]
     assert cx["kind"] == "envelope violation" and cx["period"] is None and cx["verified"]
     assert cx["inside_envelope"] is False and cx["replay"]["replayed"]
-    assert doc["sampled"]["verdict"] == "fails" and "Assumption 1" in doc["sampled"]["message"]
-    assert doc["sampled"]["envelope_search"]["found"]
+    assert st["verdict"] == "fails" and "Assumption 1" in st["message"]
+    assert st["envelope_search"]["found"]
+    # b_true i_max = 6250 < delta0 = 8000: the design verdict fails by actuator authority too
+    perf = doc["sampled"]["performance"]
+    assert doc["sampled"]["verdict"] == perf["verdict"] == "fails" and not perf["actuator_authority"]["holds"]
     scn_files = [f for f in doc["files"] if f.endswith(".toml")]
     assert scn_files
     text = Path(scn_files[0]).read_text()

@@ -90,10 +90,17 @@ def test_validation_fails_on_the_saturated_oscillation(paper, one_sample_delay, 
 
 def test_cli_certify_sampled_json_and_check_cert(tmp_path, paper):
     out = tmp_path / "s.json"
+    # issue 22: the exit code follows --gate; the at-rest claim holds, the design verdict is not established
     res = runner.invoke(app, ["certify", "--sampled", "--velocity", "exact", "--delay", "0", "-o", str(out), "--json"],
                         catch_exceptions=False)
+    assert res.exit_code == 1, res.output
+    top = json.loads(res.output)["sampled"]
+    assert top["verdict"] == top["performance"]["verdict"] == "not established"
+    assert top["gate"]["claims"] == ["Prescribed performance (DSP rate)"]
+    res = runner.invoke(app, ["certify", "--sampled", "--velocity", "exact", "--delay", "0", "-o", str(out), "--json",
+                              "--force", "--gate", "Sampled stability (at rest)"], catch_exceptions=False)
     assert res.exit_code == 0, res.output
-    d = json.loads(res.output)["sampled"]
+    d = json.loads(res.output)["sampled"]["stability"]
     assert d["verdict"] == "holds" and d["counterexample"] is None
     assert set(d["certificate"]) >= {"domain", "roa_level"} and d["certificate"]["roa_level"] > 0
     assert set(d["critical_rate_hz"]) >= {"certified_from", "refuted_up_to"}
@@ -108,6 +115,8 @@ def test_cli_certify_sampled_json_and_check_cert(tmp_path, paper):
 
 
 def test_cli_bad_sampled_options_are_one_line_exit_2():
+    res = runner.invoke(app, ["certify", "--sampled", "--gate", "Theorem 9"])
+    assert res.exit_code == 2 and "--gate" in res.output and "Traceback" not in res.output
     res = runner.invoke(app, ["certify", "--sampled", "--velocity", "magic"])
     assert res.exit_code == 2 and "velocity" in res.output and "Traceback" not in res.output
     res = runner.invoke(app, ["certify", "--delay", "1"])

@@ -37,7 +37,9 @@ def short_runs(monkeypatch):
 @pytest.fixture(scope="module")
 def sampled_cert(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("s") / "exact.json"
-    res = runner.invoke(app, ["certify", "--sampled", "--velocity", "exact", "--delay", "0", "-o", str(out)])
+    # the at-rest certificate is what these tests need: gate on that claim (issue 22: the default gate is the design verdict)
+    res = runner.invoke(app, ["certify", "--sampled", "--velocity", "exact", "--delay", "0", "-o", str(out),
+                              "--gate", "Sampled stability (at rest)"])
     assert res.exit_code == 0, res.output
     return out
 

@@ -63,14 +63,18 @@ def certify(
                                   "bisection (certified_from, refuted_up_to; about a minute)."),
     pwa_out: Path | None = typer.Option(None, "--pwa-out", help="--sampled: also write the sampled loop's discrete "
                                         "PWA map (ppmc-verify/pwa with time = discrete).", show_default=False),
+    gate: list[str] = typer.Option([], "--gate", metavar="CLAIM", help="--sampled: exit 0 iff every gated claim holds "
+                                   "(repeatable): design (default: Prescribed performance (DSP rate)), all (with "
+                                   "Sampled stability (at rest)) or a claim name."),
     force: bool = FORCE_OPT,
     json_output: bool = JSON_OPT,
 ) -> None:
     """Synthesise a piecewise quadratic Lyapunov function (29), export it, and check it exactly.
 
-    With --sampled: the sampled-data loop at the DSP rate instead (holds: a discrete-time
-    certificate passed the exact check; fails: a verified periodic orbit, replayable in
-    simulate; else not established).
+    With --sampled: the sampled-data loop at the DSP rate instead: the design verdict "Prescribed
+    performance (DSP rate)" (docs/prescribed-performance.md) and "Sampled stability (at rest)"
+    (holds: a discrete-time certificate passed the exact check; fails: a verified counterexample,
+    replayable in simulate; else not established); the exit code follows --gate (default design).
 
     Every PPMC certificate is then validated by simulation on the loop it certifies, the
     continuous-time loop (27) (unless --no-validate; every sample judged or counted outside
@@ -94,11 +98,11 @@ def certify(
 
         run_sampled(load(gainset), output=output, rate=rate, velocity=velocity, delay=delay,
                     observer_discretisation=observer_discretisation, nominal_inertia=nominal_inertia,
-                    critical=critical, force=force, json_output=json_output, pwa_out=pwa_out)  # exits
+                    critical=critical, force=force, json_output=json_output, pwa_out=pwa_out, gate=gate)  # exits
     elif any(v is not None for v in (rate, velocity, delay, observer_discretisation, pwa_out)) or nominal_inertia \
-            or critical:
+            or critical or gate:
         raise typer.BadParameter("--rate, --velocity, --delay, --observer-discretisation, --nominal-inertia, "
-                                 "--critical-rate and --pwa-out need --sampled")
+                                 "--critical-rate, --pwa-out and --gate need --sampled")
     system = load_pwa(pwa) if pwa is not None else None
     gs = None if system is not None else load(gainset)
     name = system.name if system is not None else gs.name

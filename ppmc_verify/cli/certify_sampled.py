@@ -12,22 +12,29 @@ from ._app import EXIT_FAIL, EXIT_OK, console, kv_table, output_stem, print_json
 
 def run_sampled(gs: Any, *, output: Path | None, rate: float | None, velocity: str | None, delay: float | None,
                 observer_discretisation: str | None, nominal_inertia: bool, critical: bool, force: bool,
-                json_output: bool, pwa_out: Path | None = None) -> None:
-    """Analyse, write the certificate (holds) or the replay scenario (fails), print, exit 0 (holds) / 1."""
+                json_output: bool, pwa_out: Path | None = None, gate: list[str] | None = None) -> None:
+    """Analyse, write the certificate (holds) or the replay scenario (fails), print; exit 0 iff every gated claim
+    holds (``gate``: design = Prescribed performance (DSP rate), the default; all; or a claim name), else 1."""
     from ppmc_verify.certificate.document import Certificate
     from ppmc_verify.fileio import atomic_write, check_writable
     from ppmc_verify.sampled.analysis import analyse_sampled
     from ppmc_verify.sampled.critical_rate import with_critical_rate
+    from ppmc_verify.sampled.performance import CLAIM as PERF, analyse_performance
+    from ppmc_verify.status import combine
     from ppmc_verify.theory.implementation import options_for
+    from ppmc_verify.verdicts import SAMPLED_STABILITY, resolve_gates
 
+    gates = resolve_gates(gate, (PERF, SAMPLED_STABILITY))
     opts = options_for(gs, rate=rate, velocity=velocity, delay=delay, observer_discretisation=observer_discretisation,
                        inertia_mismatch=False if nominal_inertia else None)
     stem = f"{output_stem(gs.name, gs.sha256())}-sampled"
     cert_path = output if output is not None else Path("certificates") / f"{stem}.json"
     scn_path = cert_path.with_name(cert_path.stem + "-orbit.toml")
-    check_writable([cert_path, scn_path] + ([pwa_out] if pwa_out is not None else []), force=force)  # before any work
+    perf_path = cert_path.with_name(cert_path.stem + "-envelope-violation.toml")
+    check_writable([cert_path, scn_path, perf_path] + ([pwa_out] if pwa_out is not None else []), force=force)  # before any work
     with progress(show_progress(json_output), "certify --sampled", total=1) as advance:
         advance(0, "map, discrete-time synthesis, counterexample search" + (", critical rate" if critical else ""))
+        perf = analyse_performance(gs, opts, toml_name=f"{gs.name}-envelope-violation")
         res = analyse_sampled(gs, opts)
         if critical:
             res = with_critical_rate(gs, opts, res)
@@ -48,12 +55,26 @@ def run_sampled(gs: Any, *, output: Path | None, rate: float | None, velocity: s
         head = (f"# replay of a verified {cx['kind']} of the sampled loop (ppmc-verify certify --sampled)\n"
                 "# run it with the gain set changed by: " + ", ".join(f"{k} = {v!r}" for k, v in changes.items()) + "\n")
         written.append(str(atomic_write(scn_path, head + cx["replay"]["scenario_toml"], force=force)))
+    perf_file = None
+    if perf.scenario_toml is not None:
+        from ppmc_verify.theory.implementation import gainset_changes
+
+        changes = {k: v for k, v in gainset_changes(opts).items() if k != "reference.amplitude"}
+        head = ("# replay of a verified envelope violation of the loop as it runs (ppmc-verify certify --sampled)\n"
+                "# the gain set changed by: " + ", ".join(f"{k} = {v!r}" for k, v in changes.items()) + "\n")
+        perf_file = str(atomic_write(perf_path, head + perf.scenario_toml, force=force))
+        written.append(perf_file)
+    statuses = {PERF: perf.status, SAMPLED_STABILITY: res.status}
+    gated = combine([statuses[c] for c in gates])
     if json_output:
         block = res.to_dict()
         if block["critical_rate_hz"] is None:
             block["critical_rate_hz"] = {"certified_from": None, "refuted_up_to": None, "computed": False}
-        print_json({"verdict": res.verdict, "sampled": block, "files": written})  # the Sampled data claim
-        raise typer.Exit(EXIT_OK if res.status.success else EXIT_FAIL)
+        pblock = perf.to_dict(replay_path=perf_file)
+        print_json({"verdict": gated.value, "sampled": {"verdict": pblock["verdict"], "performance": pblock, "stability": block,
+                                "options": block["options"], "gate": {"claims": list(gates), "verdict": gated.value}},
+                    "files": written})
+        raise typer.Exit(EXIT_OK if gated.success else EXIT_FAIL)
     rows = [["options", res.label], ["verdict", res.verdict], ["evidence", res.message]]
     if res.roa_level is not None:
         rows.append(["region of attraction", f"V <= {res.roa_level:.4g} inside the box "
@@ -70,8 +91,19 @@ def run_sampled(gs: Any, *, output: Path | None, rate: float | None, velocity: s
         cr = res.critical_rate
         rows.append(["critical rate", f"certified from {cr.certified_from} Hz, refuted up to {cr.refuted_up_to} Hz "
                      f"({len(cr.evaluations)} evaluations)"])
-    kv_table(console, f"Sampled data: {gs.name}", ["item", "value"], rows)
+    kv_table(console, f"{SAMPLED_STABILITY}: {gs.name}", ["item", "value"], rows)
+    a = perf.authority
+    prow = [["verdict", perf.verdict], ["reason", perf.reason],
+            ["actuator authority", f"{'holds' if a.holds else 'fails'}: {a.message}"],
+            ["horizon", f"{perf.horizon_s:.4g} s"]]
+    if perf.counterexample is not None:
+        pc = perf.counterexample
+        prow.append(["counterexample", f"load [t, T_L] = {pc['load_profile_exact']}; outside from t* = "
+                     f"{pc['t_star']:.6g} s; simulated exit t = {pc['t_exit']} s, e = {pc['e_exit']}"])
+    kv_table(console, f"{PERF}: {gs.name}", ["item", "value"], prow)
     for f in written:
         console.print(f"wrote {f}", markup=False)
-    console.print(f"Sampled data: {res.verdict} -- {res.message}", markup=False, soft_wrap=True)
-    raise typer.Exit(EXIT_OK if res.status.success else EXIT_FAIL)
+    console.print(f"{PERF}: {perf.verdict} -- {perf.reason}", markup=False, soft_wrap=True)
+    console.print(f"{SAMPLED_STABILITY}: {res.verdict} -- {res.message}", markup=False, soft_wrap=True)
+    console.print(f"overall: {gated.value} (gated by: {', '.join(gates)})", markup=False)
+    raise typer.Exit(EXIT_OK if gated.success else EXIT_FAIL)

@@ -41,7 +41,8 @@ def _verdict_cell(row: ConditionResult) -> str:
     return f"[{_STYLE.get(row.status, '')}]{text}[/]"
 
 
-def render_report(report: ConditionsReport, out: Term | Console | None = None, verdicts: Verdicts | None = None) -> None:
+def render_report(report: ConditionsReport, out: Term | Console | None = None, verdicts: Verdicts | None = None,
+                  after_theorem1: str | None = None) -> None:
     """Render a :class:`ConditionsReport` (whatever rows it carries) as a table, then the verdicts (if given)."""
     out = out if isinstance(out, Term) else (Term(fixed=out) if out is not None else console)
     headers = ["condition", "equation", "i", "worst t [s]", "value", "required", "margin", "verdict", "proof"]
@@ -78,8 +79,21 @@ def render_report(report: ConditionsReport, out: Term | Console | None = None, v
         return
     for v in verdicts:
         out.print(f"{v.claim}: {v.status.value} -- {v.reason}", markup=False, soft_wrap=True)
+        if v.claim == "Theorem 1" and after_theorem1:
+            out.print(after_theorem1, markup=True, highlight=False, soft_wrap=True)
     style = "green" if verdicts.success else "red"
     out.print(f"[bold {style}]verdict: {'holds' if verdicts.success else 'fails'}[/] (both theorems must hold)", soft_wrap=True)
+
+
+DESIGN_NOTE = ("check is the fast gain-condition check of the paper's theorems (continuous time, no current limit); the "
+               "design verdict \"Prescribed performance (DSP rate)\" needs `ppmc-verify certify --sampled` or "
+               "`ppmc-verify report`")
+
+
+def _authority(gs):  # noqa: ANN001, ANN202 -- the sampled stage is imported only when the command runs
+    from ppmc_verify.sampled.performance import actuator_authority
+
+    return actuator_authority(gs)
 
 
 @app.command()
@@ -93,11 +107,20 @@ def check(
     from ppmc_verify.pipeline.run import run_check
     from ppmc_verify.theory.model import build_model
 
-    res = run_check(build_model(load(gainset)), lmi=lmi)
+    gs = load(gainset)
+    res = run_check(build_model(gs), lmi=lmi)
+    auth = _authority(gs)
     if json_output:
         doc = res.to_dict()  # "verdict" (both theorems) at the top level already
         doc["claims"] = claims_of(res.verdicts)
+        doc["actuator_authority"] = auth.to_dict()
+        doc["design_verdict"] = DESIGN_NOTE
         print_json(doc)
     else:
-        render_report(res.table, verdicts=res.verdicts)
+        style = "green" if auth.holds else "red"
+        line = (f"  [{style}]actuator authority: {'holds' if auth.holds else 'FAILS'}[/] -- {auth.message}"
+                + ("" if auth.holds else " (Theorem 1's model has no current limit; the loop as it runs cannot meet "
+                                         "the envelope under this load class)"))
+        render_report(res.table, verdicts=res.verdicts, after_theorem1=line)
+        console.print(DESIGN_NOTE, markup=False, soft_wrap=True)
     raise typer.Exit(EXIT_OK if res.success else EXIT_FAIL)

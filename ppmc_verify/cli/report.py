@@ -34,12 +34,15 @@ def report(
                                                 "exact-hold or tustin (docs/simulation.md)."),
     skip: list[str] = typer.Option([], "--skip", metavar="STAGE", help="Do not run this pipeline stage (repeatable; e.g. 'critical "
                                    "rates'): its section and the verdicts that need it say so. Stages: conditions, "
-                                   "derivation, closed loop, certificate, simulation, sampled data, sampled verdict, "
+                                   "prescribed performance, derivation, closed loop, certificate, simulation, sampled data, sampled verdict, "
                                    "critical rates, validation, implementation variants, fidelity."),
+    gate: list[str] = typer.Option([], "--gate", metavar="CLAIM", help="Decide the overall verdict and the exit code "
+                                   "on this claim (repeatable): design (default: Prescribed performance (DSP rate)), "
+                                   "all (every claim) or a claim name."),
     force: bool = FORCE_OPT,
     json_output: bool = JSON_OPT,
 ) -> None:
-    """The whole pipeline into one verification report (HTML and PDF)."""
+    """The whole pipeline into one verification report (HTML and PDF); exit 0 iff every gated claim holds."""
     from ppmc_verify.errors import InputError
     from ppmc_verify.fileio import check_writable
     from ..report import STAGE_NAMES, build_report, write_report
@@ -47,6 +50,9 @@ def report(
     for st in skip:
         if st not in STAGE_NAMES:
             raise InputError(f"--skip = {st!r}: not a pipeline stage; stages are {', '.join(STAGE_NAMES)}")
+    from ppmc_verify.verdicts import resolve_gates
+
+    gates = resolve_gates(gate)
     gs = load(gainset)
     if observer_discretisation is not None:
         gs = gs.with_updates(**{"implementation.observer_discretisation": observer_discretisation})
@@ -72,6 +78,9 @@ def report(
         advance(0, order[0])
         model = build_report(gs, command=command, source=str(gainset) if gainset else None, progress=finished,
                              certificate_file=str(out_cert), skip=tuple(skip))
+        from dataclasses import replace
+
+        model = replace(model, gate=gates)
         written_html, written_pdf, written_cert = write_report(model, html=out_html, pdf=out_pdf, certificate=out_cert, force=force,
                                                                verdicts=out_verdicts)
         written_verdicts = out_verdicts if model.verdicts_json is not None else None
@@ -87,7 +96,7 @@ def report(
     else:
         for v in model.verdicts:
             console.print(f"{v.claim:<12} {v.status.value:<16} {v.reason}", markup=False, soft_wrap=True)
-        console.print(f"overall: {model.status.value}", markup=False)
+        console.print(f"overall: {model.status.value} (gated by: {', '.join(model.gate)})", markup=False)
         for p in (written_html, written_pdf, written_cert, written_verdicts):
             if p is not None:
                 console.print(f"wrote {p}", markup=False)

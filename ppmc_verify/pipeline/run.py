@@ -41,7 +41,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from ppmc_verify.theory.conditions import ConditionsReport
     from ppmc_verify.theory.derivation import Derivation
 
-STAGE_NAMES = ("conditions", "derivation", "closed loop", "certificate", "simulation", "sampled data", "sampled verdict",
+STAGE_NAMES = ("conditions", "prescribed performance", "derivation", "closed loop", "certificate", "simulation", "sampled data", "sampled verdict",
                "critical rates", "validation", "implementation variants", "fidelity")
 """The pipeline stages, in the order they run (each one step of the CLI's progress bar)."""
 
@@ -113,6 +113,8 @@ class PipelineRun:
     """Smallest eigenvalue of every LMI block of the certificate (floats of the checker's exact blocks)."""
     simulation: Mapping[str, CaseRuns] | None = None
     sampled: "SampledDataResult | None" = None
+    performance: Any = None
+    """:class:`~ppmc_verify.sampled.performance.PerformanceResult` of the gain set's own options (issue 22)."""
     sampled_verdicts: Any = None
     """(name, :class:`~ppmc_verify.sampled.analysis.SampledResult`) per implementation option set (own options first)."""
     validation: "ValidationResult | None" = None
@@ -172,6 +174,7 @@ class PipelineRun:
             validation=validation,
             sampled=self.result_or_missing("sampled data", self.sampled),
             sampled_verdicts=self.result_or_missing("sampled verdict", self.sampled_verdicts),
+            performance_result=self.result_or_missing("prescribed performance", self.performance),
         )
 
 
@@ -631,6 +634,14 @@ def run_pipeline(
         from ppmc_verify.theory.derivation import derive
 
         b.out["conditions"] = b.run("conditions", lambda: check_conditions(model))
+
+        def performance() -> Any:
+            from ppmc_verify.sampled.performance import analyse_performance
+            from ppmc_verify.theory.implementation import options_for
+
+            return analyse_performance(gs, options_for(gs))
+
+        b.out["performance"] = b.run("prescribed performance", performance)
         b.out["derivation"] = b.run("derivation", derive)
         b.out["closed_loop"] = b.run("closed loop", lambda: closed_loop(model))
         b.out["certify"] = b.run("certificate", b.certificate)
@@ -686,7 +697,7 @@ def run_pipeline(
         gainset=gs, model=model, source=src, duration_scale=float(duration_scale), records=tuple(b.records),
         conditions=b.out.get("conditions"), derivation=b.out.get("derivation"), closed_loop=b.out.get("closed_loop"),
         certify=outcome, lmi_eigenvalues=eigs, simulation=b.out.get("simulation"), sampled=b.out.get("sampled"),
-        sampled_verdicts=b.out.get("sampled verdicts"),
+        sampled_verdicts=b.out.get("sampled verdicts"), performance=b.out.get("performance"),
         validation=b.out.get("validation"), sampled_validation=b.out.get("sampled validation"),
         model_gap=b.out.get("model gap"), variants=b.out.get("variants"), ppc_derivation=b.out.get("ppc_derivation"),
         portrait=portrait, fidelity=b.out.get("fidelity"), certificate_file=certificate_file,

@@ -121,15 +121,22 @@ class ReportModel:
     verdicts_json: str | None = field(default=None, repr=False)
     """The verdicts bundle's text (:mod:`ppmc_verify.certificate.bundle`, re-checkable by ``check-cert``), written beside."""
     verdicts_file: str | None = None
+    gate: tuple[str, ...] = ("Prescribed performance (DSP rate)",)
+    """The claims the overall verdict (and the exit code) is decided on (``--gate``; default the design verdict)."""
 
     @property
     def verdicts(self) -> tuple[Verdict, ...]:
-        """The five verdicts in order (Theorem 1, Theorem 2, Certificate, Simulation, Sampled data)."""
+        """The verdicts in :data:`ppmc_verify.verdicts.CLAIMS` order (the design verdict first)."""
         return self.verdict_set.items
 
     @property
     def status(self) -> Status:
-        """HOLDS only if every verdict holds."""
+        """HOLDS only if every gated verdict holds (:attr:`gate`)."""
+        return self.verdict_set.gated(self.gate).status
+
+    @property
+    def status_all(self) -> Status:
+        """HOLDS only if every verdict holds (``--gate all``)."""
         return self.verdict_set.status
 
     @property
@@ -151,6 +158,7 @@ class ReportModel:
             "gainset": self.gainset_name,
             "gainset_sha256": self.gainset_sha256,
             "verdict": self.status.value,
+            "gate": list(self.gate),
             "verdicts": [v.to_dict() for v in self.verdicts],
             "stages": [{"name": s.name, "outcome": s.outcome, "seconds": s.seconds, "message": s.message} for s in self.stages],
             "duration_scale": self.duration_scale,

@@ -16,7 +16,7 @@ from ppmc_verify.status import Status
 
 from .model import FigureBlock, Paragraph, Section, SectionContext, Table, unavailable_section
 
-TITLE = "Sampled data: the loop as it runs (discrete-time certificate or verified counterexample)"
+TITLE = "Sampled stability (at rest): the DSP loop's map on the asymptotic envelope (discrete-time certificate or verified counterexample)"
 
 
 def orbit_figure(result: Any, name: str = "") -> tuple[str, str]:
@@ -107,7 +107,7 @@ def sampled_verdict_section(ctx: SectionContext) -> Section:
     sets = getattr(ctx.run, "sampled_verdicts", None)
     if not sets:
         return unavailable_section(ctx, sid, TITLE, "sampled verdict")
-    verdict = ctx.verdicts["Sampled data"]
+    verdict = ctx.verdicts["Sampled stability (at rest)"]
     blocks: list[Any] = [Paragraph(kind="text" if verdict.holds else "warning",
                                    text=f"Verdict: {verdict.status.value} — {verdict.reason}.")]
     blocks.append(Paragraph(text=(

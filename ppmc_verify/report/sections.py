@@ -288,8 +288,11 @@ class SectionSpec:
     build: Callable[[SectionContext], Section]
 
 
+from ppmc_verify.report.performance_section import performance_section  # noqa: E402
+
 SECTIONS: tuple[SectionSpec, ...] = (
     SectionSpec("gainset", gainset_section),
+    SectionSpec("performance", performance_section),
     SectionSpec("interpretations", interpretations_section),
     SectionSpec("derivation", derivation_section),
     SectionSpec("conditions", conditions_section),

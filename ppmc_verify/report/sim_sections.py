@@ -206,7 +206,7 @@ def sampled_section(ctx: SectionContext) -> Section:
     res = ctx.run.sampled
     if res is None:
         return unavailable_section(ctx, "sampled-data", title, "sampled data", extra=tuple(_variants_blocks(ctx)))
-    verdict = ctx.verdicts["Sampled data"]
+    verdict = ctx.verdicts["Sampled stability (at rest)"]
     blocks: list[Block] = [Paragraph(kind="text" if verdict.holds else "warning", text=f"Verdict: {verdict.status.value} — {verdict.reason}.")]
     h = float(res.sample_period)
     rows = tuple((r.mode, f"K1 = {fmt(r.K1)}, K2 = {fmt(r.K2)}", r.model, fmt(r.spectral_radius, 5),

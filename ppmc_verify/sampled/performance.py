@@ -59,14 +59,23 @@ def actuator_authority(gs: Any) -> ActuatorAuthority:
     b_true i_max < delta0 the ramp load is a proved counterexample (:func:`authority_counterexample`); the
     reference and friction terms are the peak acceleration the reference needs, stated as a design margin."""
     p = gs.plant
-    Jt = (1.0 + p.inertia_error) * p.J
-    b_i = 1.5 * p.n_p * p.psi_f / Jt * p.i_max
     A, W = abs(gs.reference.amplitude), gs.reference.omega
-    ref, fric = A * W * W, p.B / Jt * A * W
+    if getattr(p, "model", "pmsm") != "pmsm":  # generic plant (4): b u_max, friction inside g (not bounded here)
+        if p.u_max is None:
+            return ActuatorAuthority(holds=True, b_i_max=math.inf, worst_load=gs.disturbance.delta0,
+                                     reference_need=A * W * W, friction_need=0.0, margin=math.inf,
+                                     message="plant.u_max is not set: no actuator limit is modelled")
+        Jt, b_i, fric = None, p.b * p.u_max, 0.0
+    else:
+        Jt = (1.0 + p.inertia_error) * p.J
+        b_i = 1.5 * p.n_p * p.psi_f / Jt * p.i_max
+        fric = p.B / Jt * A * W
+    ref = A * W * W
     d0 = gs.disturbance.delta0
     margin = b_i - ref - fric - d0
     ok = margin > 0
-    msg = (f"b_true i_max = {b_i:.6g} rad/s^2 (b_true = K_t/J_true with J_true = {Jt:.6g}) "
+    what = "b u_max" if Jt is None else f"b_true i_max = {b_i:.6g} rad/s^2 (b_true = K_t/J_true with J_true = {Jt:.6g})"
+    msg = (f"{what} "
            f"{'>' if ok else '<='} delta0 + |A| Omega^2 + beta_true |A| Omega = {d0:.6g} + {ref:.4g} + {fric:.4g}"
            + ("" if ok else ": the motor cannot cancel an admissible load while tracking the reference"))
     return ActuatorAuthority(holds=ok, b_i_max=b_i, worst_load=d0, reference_need=ref, friction_need=fric,
