@@ -151,8 +151,11 @@ def test_html_verdicts_equal_model(report, html: str) -> None:
 
 # The paper's configuration (Section IV), pinned: these are findings, each backed below by a
 # witness or proof taken from the stage results themselves, not by the verdict rules.
-PAPER_VERDICTS = {"Theorem 1": Status.HOLDS, "Theorem 2": Status.FAILS, "Certificate": Status.HOLDS,
-                  "Simulation": Status.HOLDS, "Sampled data": Status.HOLDS}
+PAPER_VERDICTS = {"Prescribed performance (DSP rate)": Status.NOT_ESTABLISHED, "Theorem 1": Status.HOLDS,
+                  "Theorem 2": Status.FAILS, "Certificate": Status.HOLDS, "Simulation": Status.HOLDS,
+                  "Sampled stability (at rest)": Status.HOLDS}
+# Prescribed performance (issue 22): the actuator authority holds (b_true i_max = 31 250 > delta0 = 8000), no
+# counterexample and no sampled-performance certificate: not established.  The overall verdict is gated by it.
 # Simulation (issue 12): the PPMC keeps the envelope in Cases I-III, and each loop is validated by its own certificate:
 # the continuous certificate on continuous-loop runs and the own options' discrete certificate on sampled-loop runs,
 # every sample judged or counted outside the hypotheses, judged fraction above the minimum.  (Formerly "not
@@ -167,7 +170,10 @@ def test_paper_verdicts_pinned_and_backed_by_stage_results(report) -> None:
     from ppmc_verify.checker.core import check_certificate
 
     assert {v.claim: v.status for v in report.verdicts} == PAPER_VERDICTS
-    assert report.status is Status.FAILS and not report.success
+    assert report.status is Status.NOT_ESTABLISHED and not report.success  # gated by the design verdict
+    assert report.gate == ("Prescribed performance (DSP rate)",) and report.status_all is Status.FAILS
+    perf = session_run().performance
+    assert perf.authority.holds and perf.counterexample is None and perf.certificate is None
     run = session_run()
     model = build_model(default_gainset())
     # Theorem 1: (17) has positive margins for i = 1, 2; x(0) inside C-bar by hand: e(0) = -1.5 pi, p1(0) = 2 pi + 0.1
@@ -281,8 +287,8 @@ def test_missing_or_failing_stage_is_stated(monkeypatch) -> None:
     monkeypatch.setattr(sampled, "sampled_data_analysis", boom)
     monkeypatch.setattr(conditions, "check_conditions", boom)
     rep = build_report(skip=("simulation", "validation", "certificate", "implementation variants"))
-    assert rep.verdict("Sampled data").status is Status.NOT_ESTABLISHED
-    assert "synthetic failure" in rep.verdict("Sampled data").reason
+    assert rep.verdict("Sampled stability (at rest)").status is Status.NOT_ESTABLISHED
+    assert "synthetic failure" in rep.verdict("Sampled stability (at rest)").reason
     assert rep.verdict("Theorem 1").status is Status.NOT_ESTABLISHED
     assert "synthetic failure" in rep.verdict("Theorem 1").reason
     text = render_html(rep)
@@ -376,6 +382,18 @@ def test_cli_refuses_before_work_and_json(tmp_path: Path, report, monkeypatch) -
     assert data["html"] == str(h) and data["pdf"] is None
     assert [v["name"] for v in data["verdicts"]] == list(VERDICT_NAMES)
     assert [v["status"] for v in data["verdicts"]] == [v.status.value for v in report.verdicts]
+    assert data["gate"] == ["Prescribed performance (DSP rate)"]
+    # --gate (issue 22): all = every claim; a claim name; a bad word is one line, exit 2
+    res = runner.invoke(app, ["report", "--html", str(h), "--no-pdf", "--cert", str(tmp_path / "c.json"), "--force",
+                              "--gate", "all"])
+    assert res.exit_code == (0 if report.status_all is Status.HOLDS else 1), res.output
+    assert "gated by: " + ", ".join(VERDICT_NAMES) in res.output
+    res = runner.invoke(app, ["report", "--html", str(h), "--no-pdf", "--cert", str(tmp_path / "c.json"), "--force",
+                              "--gate", "theorem 1", "--json"])
+    assert res.exit_code == (0 if report.verdict("Theorem 1").holds else 1)
+    assert json.loads(res.stdout)["gate"] == ["Theorem 1"]
+    res = runner.invoke(app, ["report", "--gate", "Theorem 3"])
+    assert res.exit_code == 2 and "--gate" in res.output and "Traceback" not in res.output
     assert h.read_text().startswith("<!DOCTYPE html>")
 
 
@@ -435,7 +453,7 @@ def test_committed_report_is_full_pipeline() -> None:
     assert (ROOT / "reports" / "paper-pmsm.pdf").exists()
     # not stale: its verdicts equal those of the report built now (the cheap stages; same code paths)
     now = build_report(skip=("simulation", "validation", "implementation variants", "critical rates"))
-    for name in ("Theorem 1", "Certificate", "Sampled data"):
+    for name in ("Prescribed performance (DSP rate)", "Theorem 1", "Certificate", "Sampled stability (at rest)"):
         assert doc.verdicts[name] == now.verdict(name).status.value, f"{name}: regenerate reports/ (ppmc-verify report --force)"
 
 

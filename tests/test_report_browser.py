@@ -183,4 +183,5 @@ def test_committed_report_loads_offline(browser) -> None:
     if not path.exists():
         pytest.skip("reports/paper-pmsm.html not generated yet")
     seen = _open_and_check(browser, path, "committed-report-screenshot.png")
-    assert [name for name, _ in seen["verdicts"]] == ["Theorem 1", "Theorem 2", "Certificate", "Simulation", "Sampled data"]
+    assert [name for name, _ in seen["verdicts"]] == ["Prescribed performance (DSP rate)", "Theorem 1", "Theorem 2",
+                                                      "Certificate", "Simulation", "Sampled stability (at rest)"]
