@@ -315,12 +315,11 @@ def analyse_performance(gs: Any, opts: Any, *, toml_name: str = "envelope-violat
         return PerformanceResult(status=Status.FAILS, reason=reason, authority=auth, horizon_s=max(H, ts),
                                  counterexample=block, scenario_toml=toml)
     srch = _falsify(gs_run, H)
-    why = ("no sampled-performance certificate: the robust invariant set of the asymptotic loop and the verified "
-           "transient are not produced by this version")
+    why = "no sampled-performance certificate (not produced by this version)"
     if not auth.holds:
         why = f"actuator authority fails ({auth.message}) but b_true i_max >= delta0, so the ramp bound proves nothing; " + why
-    reason = (f"{why}; falsification: {srch['runs']} ramp-and-hold loads in W over {H:.3g} s (delta0/delta1 + "
-              f"settling), closest approach max(e/p2, -e/p1) = {srch['closest_approach']:.3g}"
+    reason = (f"{why}; {srch['runs']} ramp loads in W over {H:.3g} s came within "
+              f"{srch['closest_approach']:.3g} of the envelope (simulated)"
               + (f", simulated exits at {srch['simulated_exits_s']} s (not verified)" if srch["simulated_exits_s"] else ""))
     return PerformanceResult(status=Status.NOT_ESTABLISHED, reason=reason, authority=auth, horizon_s=H, search=srch)
 
