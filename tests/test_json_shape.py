@@ -70,14 +70,15 @@ def test_certify_verdict_is_the_certificate_verdict(docs: dict[str, dict]) -> No
 
 
 @pytest.mark.parametrize("name, claims", [("check", {"Theorem 1", "Theorem 2"}),
-                                          ("report", {"Theorem 1", "Theorem 2", "Certificate", "Simulation",
-                                                      "Sampled data"})])
+                                          ("report", {"Prescribed performance (DSP rate)", "Theorem 1", "Theorem 2",
+                                                      "Certificate", "Simulation", "Sampled stability (at rest)"})])
 def test_claims_where_a_command_decides_several(docs: dict[str, dict], name: str, claims: set[str]) -> None:
     doc = docs[name]
     assert set(doc["claims"]) == claims
     assert doc["claims"] == {v["claim"]: v["status"] for v in doc["verdicts"]}
     # the top-level verdict is their combination: holds only if all hold, fails if one fails
-    st = set(doc["claims"].values())
+    # (report: of the claims it is gated on, ``--gate``; the default is the design verdict)
+    st = {doc["claims"][c] for c in doc.get("gate", doc["claims"])}
     want = "holds" if st == {"holds"} else "fails" if "fails" in st else "not established"
     assert doc["verdict"] == want
 
