@@ -90,7 +90,10 @@ def _parse(html: str) -> _Collector:
 def session_run():
     """One pipeline run per test session (reduced durations; the critical-rate bisection, ~2 min of synthesis, is
     tested in test_critical_rate.py and checked in the committed full report below)."""
-    return run_pipeline(duration_scale=SCALE, skip=("critical rates",))
+    from conftest import PAPER_SCALE, paper_pipeline_run
+
+    assert PAPER_SCALE == SCALE
+    return paper_pipeline_run()
 
 
 @functools.lru_cache(maxsize=None)
@@ -221,14 +224,27 @@ def test_paper_verdicts_pinned_and_backed_by_stage_results(report) -> None:
 
 
 def test_parallel_build_equals_serial(report) -> None:
-    """The forked-worker path gives the same verdicts and run metrics as the serial (default) path."""
-    par = build_report(duration_scale=SCALE, parallel=True, command="pytest", skip=("critical rates",))  # as session_run
-    assert [(v.claim, v.status, v.reason, v.evidence) for v in par.verdicts] == [
-        (v.claim, v.status, v.reason, v.evidence) for v in report.verdicts
+    """The forked-worker path (the session's run, default) gives the same verdicts and run metrics as everything in
+    this process (workers=0).  The sampled stages' tasks are compared on the option set that decides the Sampled
+    data claim (the other five sets are the same task with other options)."""
+    from ppmc_verify.pipeline.run import SAMPLED_SEARCH
+    from ppmc_verify.sampled.analysis import analyse_sampled
+    from ppmc_verify.theory.implementation import options_for
+
+    assert session_run().records and any(r.name == "sampled verdict" and r.outcome == "ok" for r in session_run().records)
+    ser = build_report(duration_scale=SCALE, workers=0, command="pytest", cache=False,
+                       skip=("sampled data", "sampled verdict", "critical rates"))
+    assert [(v.claim, v.status, v.reason, v.evidence) for v in ser.verdicts if v.claim != "Sampled data"] == [
+        (v.claim, v.status, v.reason, v.evidence) for v in report.verdicts if v.claim != "Sampled data"
     ]
-    tp = next(b for b in par.section("cases").blocks if isinstance(b, B.Table))
+    tp = next(b for b in ser.section("cases").blocks if isinstance(b, B.Table))
     ts = next(b for b in report.section("cases").blocks if isinstance(b, B.Table))
     assert tp.rows == ts.rows
+    gs = default_gainset()
+    here = analyse_sampled(gs, options_for(gs), **SAMPLED_SEARCH)
+    there = dict(session_run().sampled_verdicts)["gain set's own options"]
+    assert (here.status, here.message, here.counterexample, here.certificate) == (
+        there.status, there.message, there.counterexample, there.certificate)
 
 
 def test_conditions_table_matches_api(report) -> None:
@@ -246,7 +262,7 @@ def test_conditions_table_matches_api(report) -> None:
 def test_script_in_gainset_name_is_escaped() -> None:
     evil = "<script>alert('x')</script> & \"q\""
     gs = default_gainset().with_updates(name=evil)
-    rep = build_report(gs, skip=("simulation", "sampled data", "validation", "certificate"))
+    rep = build_report(gs, skip=("simulation", "sampled data", "validation", "certificate", "implementation variants"))
     text = render_html(rep)
     assert "<script>" not in text
     assert "&lt;script&gt;alert(" in text

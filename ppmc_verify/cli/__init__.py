@@ -7,7 +7,7 @@ library raises :class:`~ppmc_verify.errors.PpmcError` on bad input, which the
 
 from __future__ import annotations
 
-from . import check, derive, certify, simulate, report, sweep  # noqa: F401  (register commands)
+from . import cache, check, derive, certify, simulate, report, sweep  # noqa: F401  (register commands)
 from ._app import app
 
 

@@ -155,6 +155,10 @@ console = Term()
 err_console = Term(stderr=True, wrap=False)  # errors: one line, whatever the width
 
 
+TABLE_COLUMNS = 100
+"""Width of a table when the output is not a terminal and COLUMNS is not set."""
+
+
 def kv_table(out: Term, title: str, headers: list[str], rows: list[list[str]], *, justify: dict[str, str] | None = None,
              markup_cols: tuple[int, ...] = (), head_cols: int = 1) -> None:
     """A table when it fits the width, else each row as a stacked block of ``key: value`` pairs.
@@ -169,6 +173,11 @@ def kv_table(out: Term, title: str, headers: list[str], rows: list[list[str]], *
 
     width = out.layout_width
     con = out.make()
+    if width is None:  # not a terminal and no COLUMNS: a table is laid out for 100 columns
+        from rich.console import Console
+
+        width = TABLE_COLUMNS
+        con = Console(file=con.file, highlight=False, width=width, soft_wrap=False, no_color=True)
     table = Table(title=escape(title))
     for h in headers:
         table.add_column(escape(h), justify=(justify or {}).get(h, "left"), no_wrap=True)  # type: ignore[arg-type]
@@ -457,6 +466,25 @@ def claims_of(verdicts: Any) -> dict[str, str]:
 def show_progress(json_output: bool) -> bool:
     """A progress bar only on a terminal and never with --json."""
     return (not json_output) and sys.stdout.isatty()
+
+
+def stage_lines(total: int, *, enabled: bool) -> Callable[[str], None]:
+    """``done(name)``: one line per finished stage on stderr, ``[3/11] critical rates … 12.4 s`` (the time since the
+    previous line), for a log or a pipe where a progress bar cannot be drawn; a no-op unless ``enabled``."""
+    import time
+
+    if not enabled:
+        return lambda name: None
+    state = {"i": 0, "t": time.perf_counter()}
+
+    def done(name: str) -> None:
+        now = time.perf_counter()
+        state["i"] += 1
+        sys.stderr.write(f"[{state['i']}/{total}] {name} … {now - state['t']:.1f} s\n")
+        sys.stderr.flush()
+        state["t"] = now
+
+    return done
 
 
 @contextmanager

@@ -15,7 +15,7 @@ from pathlib import Path
 import typer
 
 from ._app import (EXIT_FAIL, EXIT_OK, FORCE_OPT, GAINSET_ARG, JSON_OPT, app, beside_first, claims_of, console, edge, load,
-                   output_stem, print_json, progress, show_progress)
+                   output_stem, print_json, progress, show_progress, stage_lines)
 
 
 @app.command("report")
@@ -39,6 +39,9 @@ def report(
     gate: list[str] = typer.Option([], "--gate", metavar="CLAIM", help="Decide the overall verdict and the exit code "
                                    "on this claim (repeatable): design (default: Prescribed performance (DSP rate)), "
                                    "all (every claim) or a claim name."),
+    no_cache: bool = typer.Option(False, "--no-cache", help="Neither read nor write the results cache (every stage "
+                                  "computed afresh; `ppmc-verify cache clear` empties it)."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress on stderr."),
     force: bool = FORCE_OPT,
     json_output: bool = JSON_OPT,
 ) -> None:
@@ -74,10 +77,17 @@ def report(
         i = order.index(name) if name in order else len(order) - 2
         advance(1, order[i + 1] if i + 1 < len(order) else None)
 
-    with progress(show_progress(json_output), "report", total=len(order)) as advance:
+    lines = stage_lines(len(order), enabled=not quiet and not sys.stderr.isatty())
+    bar = show_progress(json_output) and not quiet and sys.stderr.isatty()
+    with progress(bar, "report", total=len(order)) as advance:
         advance(0, order[0])
-        model = build_report(gs, command=command, source=str(gainset) if gainset else None, progress=finished,
-                             certificate_file=str(out_cert), skip=tuple(skip))
+
+        def step(name: str) -> None:
+            finished(name)
+            lines(name)
+
+        model = build_report(gs, command=command, source=str(gainset) if gainset else None, progress=step,
+                             certificate_file=str(out_cert), skip=tuple(skip), cache=not no_cache)
         from dataclasses import replace
 
         model = replace(model, gate=gates)
@@ -85,6 +95,7 @@ def report(
                                                                verdicts=out_verdicts)
         written_verdicts = out_verdicts if model.verdicts_json is not None else None
         advance(1)
+        lines("writing")
     if json_output:
         data = model.to_dict()
         data["html"] = str(written_html) if written_html else None

@@ -1,17 +1,19 @@
 """Run every stage of the pipeline for one gain set: the typed results the verdicts and the report read.
 
-:func:`run_pipeline` runs, in order, the stages of :data:`STAGE_NAMES` (conditions,
-derivation, closed loop, certificate, simulation of Cases I–III, sampled-data analysis,
-certificate validation by simulation, implementation variants) and returns a frozen
-:class:`PipelineRun`: one typed field per stage result, ``None`` when the stage produced
-nothing, and a :class:`StageRecord` per stage saying how it went (ok / skipped / failed,
-wall time, message).  A failing stage never stops the others: its exception becomes the
-record's message, and :meth:`PipelineRun.missing` hands the verdicts a
-:class:`~ppmc_verify.verdicts.Missing` with that reason.
+:func:`run_pipeline` runs the stages of :data:`STAGES` (one table: name, the function that gives
+the stage's result, and the work it starts early in worker processes) and returns a frozen
+:class:`PipelineRun`: one typed field per stage result, ``None`` when the stage produced nothing,
+and a :class:`StageRecord` per stage saying how it went (ok / skipped / failed, seconds, message).
+A failing stage never stops the others: its exception becomes the record's message, and
+:meth:`PipelineRun.missing` hands the verdicts a :class:`~ppmc_verify.verdicts.Missing` with that reason.
 
-The runner decides nothing (:mod:`ppmc_verify.verdicts` does) and renders nothing
-(:mod:`ppmc_verify.report` does).  Optionally (``parallel=True``) the Case I–III runs and the
-certificate validation run in two forked worker processes, overlapping the other stages.
+Orchestration only: the stage math is in its stage (theory/, pipeline/certify.py, sim/, sampled/),
+the verdicts in :mod:`ppmc_verify.verdicts`, the presentation in :mod:`ppmc_verify.report`.  The
+stages that do not depend on each other (Cases I–III, the sampled verdict and critical rate of each
+option set, the implementation variants, both validations) run in forked workers
+(:mod:`ppmc_verify.pipeline.workers`) while this process runs the others in table order; a task gives
+the same result wherever it runs.  With :mod:`ppmc_verify.pipeline.cache` the results of a stage are
+taken from the user's cache when the same gain set, options and tool version computed them before.
 """
 
 from __future__ import annotations
@@ -23,9 +25,11 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
 
-import numpy as np
 
 from ppmc_verify.errors import InputError
+from ppmc_verify.pipeline.workers import Task, Workers
+from ppmc_verify.sim.portrait import PhasePortrait, phase_portrait
+from ppmc_verify.sim.variants import CONTINUOUS_CASE, VARIANT_CASES, VariantRun, implementation_variants
 from ppmc_verify.theory.gainset import GainSet, load_gainset
 from ppmc_verify.theory.model import Model, build_model
 from ppmc_verify.verdicts import SIMULATED_CASES, Missing, Verdicts, evaluate
@@ -41,13 +45,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from ppmc_verify.theory.conditions import ConditionsReport
     from ppmc_verify.theory.derivation import Derivation
 
-STAGE_NAMES = ("conditions", "prescribed performance", "derivation", "closed loop", "certificate", "simulation", "sampled data", "sampled verdict",
-               "critical rates", "validation", "implementation variants", "fidelity")
-"""The pipeline stages, in the order they run (each one step of the CLI's progress bar)."""
-
 CONTROLLERS = ("baseline", "ppmc", "ppc")
-VARIANT_CASES = ("II", "III")
-CONTINUOUS_CASE = "II"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -69,31 +67,6 @@ class CaseRuns:
     runs: Mapping[str, "SimulationResult"]
     errors: Mapping[str, str]
 
-
-@dataclass(frozen=True, kw_only=True)
-class VariantRun:
-    """The PPMC in one case with one implementation choice changed alone (docs/interpretations.md, item 12)."""
-
-    label: str
-    options: Mapping[str, Any]
-    result: "SimulationResult | None"
-    error: str | None = None
-
-
-@dataclass(frozen=True, kw_only=True)
-class PhasePortrait:
-    """The numbers of the Fig. 6-like phase plane: ranges, trajectories of the derived loop, V on a grid."""
-
-    x1_range: tuple[float, float]
-    x2_range: tuple[float, float]
-    trajectories: tuple[np.ndarray, ...] = ()
-    trajectories_note: str = ""
-    """Why there are no trajectories (empty when there are)."""
-    level_grid: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-    level_values: tuple[float, ...] = ()
-    level_note: str = ""
-    """Why there are no level sets of V (empty when there are)."""
-    bound_level: float | None = None
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -178,7 +151,7 @@ class PipelineRun:
         )
 
 
-# --------------------------------------------------------------------------- stage helpers
+# --------------------------------------------------------------------------- worker tasks (top level: picklable)
 
 
 def certificate_json(outcome: "CertifyOutcome | None", validation: "ValidationResult | None" = None) -> str | None:
@@ -195,41 +168,16 @@ def certificate_json(outcome: "CertifyOutcome | None", validation: "ValidationRe
     return cert.to_json()
 
 
-def lmi_block_eigenvalues(cert: Any) -> dict[str, float]:
-    """Smallest eigenvalue (float) of every LMI block of ``cert``, from the checker's own exact blocks."""
-    from ppmc_verify.checker import core as ck
-
-    sysx = cert.system()
-    V = cert.exact_variables()
-    U = {j: V[f"U{j}"] for j, m in enumerate(sysx.modes) if m.E and f"U{j}" in V}
-    W = {j: V[f"W{j}"] for j, m in enumerate(sysx.modes) if m.E and f"W{j}" in V}
-    out = {}
-    for name, M in ck.lmi_matrices(sysx, V["T"], U, W).items():
-        A = np.array([[float(x) for x in r] for r in M], dtype=float)
-        out[name] = float(np.linalg.eigvalsh(0.5 * (A + A.T))[0]) if A.size else math.nan
-    return out
-
-
-def implementation_variants(gs: GainSet) -> list[tuple[str, dict[str, Any]]]:
-    """The gain set's [implementation] and each single alternative (docs/interpretations.md, item 12), plus no ZOH."""
-    imp = gs.implementation
-    out: list[tuple[str, dict[str, Any]]] = [("gain set's choices (default)", {})]
-    other_obs = "commanded" if imp.observer_current == "saturated" else "saturated"
-    out.append((f"observer fed the {other_obs} current", {"observer_current": other_obs}))
-    out.append((f"current bound in the QP: {'no' if imp.current_bound_in_qp else 'yes'}", {"current_bound_in_qp": not imp.current_bound_in_qp}))
-    out.append((f"computation delay {1 - imp.delay_samples} sample", {"delay_samples": 1 - imp.delay_samples}))
-    for vel in ("exact", "backward_difference", "encoder"):
-        if vel != imp.velocity:
-            out.append((f"velocity: {vel}" + (f" ({imp.encoder_lines} lines ×4)" if vel == "encoder" else ""), {"velocity": vel}))
-    out.append(("continuous-time controller (no ZOH)", {"continuous": True}))
-    return out
+def _timed(fn: Callable[..., Any], *args: Any) -> tuple[Any, float]:
+    t0 = time.perf_counter()
+    return fn(*args), time.perf_counter() - t0
 
 
 def _simulate_group(gs: GainSet, pairs: tuple[tuple[str, str], ...], duration_scale: float) -> list[tuple[str, str, Any, str | None]]:
     """Run (case, controller) pairs of the built-in cases; (case, controller, result or None, error or None).
 
-    Top level so that worker processes can run it.  A PPC run also returns the re-derivation
-    report of (31) (cached in the process by the PPC runs, so nearly free).
+    A PPC run also returns the re-derivation report of (31) (cached in the process by the PPC
+    runs, so nearly free).
     """
     from ppmc_verify.sim.scenarios import builtin_case
     from ppmc_verify.sim.simulate import simulate
@@ -252,8 +200,8 @@ def _simulate_group(gs: GainSet, pairs: tuple[tuple[str, str], ...], duration_sc
 
 
 def _validate_task(cert_data: dict[str, Any], gs: GainSet, spread_duration: float, part: int | None = None) -> Any:
-    """The continuous-time certificate judged on continuous-loop runs (the loop (27) it certifies); top level
-    for worker processes.  ``part`` 0: Cases I–III, 1: the initial-state spreads (about equal cost), None: all."""
+    """The continuous-time certificate judged on continuous-loop runs (the loop (27) it certifies).
+    ``part`` 0: Cases I–III, 1: the initial-state spreads (about equal cost), None: all."""
     from ppmc_verify.sim.validate import validate_certificate, validation_runs
     from ppmc_verify.theory.gainset import PmsmPlant
 
@@ -263,24 +211,49 @@ def _validate_task(cert_data: dict[str, Any], gs: GainSet, spread_duration: floa
     return validate_certificate(cert_data, gs, continuous=True, spread_duration=spread_duration, runs=runs)
 
 
-def _noop() -> None:
-    """Forces a worker process to start (fork) before the heavy stages have run in the parent."""
-
-
 SAMPLED_VALIDATION_DURATION = 1.0
 """Duration [s] of each sampled-loop validation run (not scaled: convergence to |e| <= 1e-6 rad must be reachable)."""
 
+SAMPLED_SEARCH = {"starts": 60, "steps": 1500}
+"""The counterexample-search budget of the sampled verdict per option set."""
+
 
 def _validate_sampled_task(gs: GainSet, certificate: dict[str, Any] | None) -> Any:
-    """The gain set's own options' discrete certificate judged on sampled-loop runs; top level for workers."""
-    from ppmc_verify.theory.implementation import options_for
+    """The gain set's own options' discrete certificate judged on sampled-loop runs."""
     from ppmc_verify.sampled.validate import validate_sampled
+    from ppmc_verify.theory.implementation import options_for
 
     return validate_sampled(gs, options_for(gs), certificate, duration=SAMPLED_VALIDATION_DURATION)
 
 
-# Work split for two worker processes: the PPC runs share one symbolic re-derivation of (31) per
-# process, the PPMC runs one derivation of (24); grouping by controller keeps each cold start once.
+def _validate_sampled_after(analysed: tuple[Any, float], gs: GainSet) -> tuple[Any, float]:
+    return _timed(_validate_sampled_task, gs, analysed[0].certificate)
+
+
+def _analyse_set(gs: GainSet, opts: Any) -> tuple[Any, float]:
+    """The sampled verdict of one option set (:func:`~ppmc_verify.sampled.analysis.analyse_sampled`)."""
+    from ppmc_verify.sampled.analysis import analyse_sampled
+
+    return _timed(lambda: analyse_sampled(gs, opts, **SAMPLED_SEARCH))
+
+
+def _rate_set(analysed: tuple[Any, float], gs: GainSet, name: str, kw: Any) -> tuple[Any, float]:
+    """The critical-rate bracket of one option set: :func:`~ppmc_verify.pipeline.sampled.add_critical_rates` of that
+    set alone (``kw`` None: the gain set's own options)."""
+    from ppmc_verify.pipeline.sampled import add_critical_rates
+
+    sets, own = (((name, kw),), False) if kw is not None else ((), True)
+    return _timed(lambda: add_critical_rates(gs, [(name, analysed[0])], sets, own_first=own)[0][1])
+
+
+def _variants_task(gs: GainSet, case: str, duration_scale: float) -> tuple[Any, float]:
+    from ppmc_verify.sim.variants import variant_runs
+
+    return _timed(variant_runs, gs, case, duration_scale)
+
+
+# Work split for the workers: the PPC runs share one symbolic re-derivation of (31) per process,
+# the PPMC runs one derivation of (24); grouping by controller keeps each cold start once.
 _SIM_GROUPS: tuple[tuple[tuple[str, str], ...], ...] = (
     tuple((case, "ppc") for case in SIMULATED_CASES),
     tuple((case, "ppmc") for case in SIMULATED_CASES),
@@ -292,8 +265,11 @@ class _Skip(Exception):
     """A stage cannot run for want of an input (recorded as skipped with the reason)."""
 
 
+# --------------------------------------------------------------------------- the run's scratch space
+
+
 @dataclass
-class _Build:
+class _Run:
     """Mutable scratch space of one run; the result is the frozen :class:`PipelineRun`."""
 
     gs: GainSet
@@ -301,24 +277,27 @@ class _Build:
     duration_scale: float
     advance: Callable[[str], None]
     skip: frozenset[str]
-    parallel: bool
+    workers: Workers
+    cache: Any = None
     records: list[StageRecord] = field(default_factory=list)
     out: dict[str, Any] = field(default_factory=dict)
-    pool: Any = None
-    sim_futures: list[Any] | None = None
-    val_future: Any = None
-    sval_future: Any = None
+    tasks: dict[str, Any] = field(default_factory=dict)
+    worker_seconds: dict[str, float] = field(default_factory=dict)
 
-    def run(self, name: str, fn: Callable[[], Any]) -> Any:
-        """Run one stage; record it; return its result or None.  Never raises for a stage error."""
+    def wants(self, *names: str) -> bool:
+        return not any(n in self.skip for n in names)
+
+    def run(self, stage: "Stage") -> None:
+        """Run one stage; record it; keep its result.  Never raises for a stage error."""
+        name = stage.name
         t0 = time.perf_counter()
         out = None
         if name in self.skip:
             rec = StageRecord(name=name, outcome="skipped", seconds=0.0, message="skipped on request (skip=...)")
         else:
             try:
-                out = fn()
-                rec = StageRecord(name=name, outcome="ok", seconds=time.perf_counter() - t0)
+                out = stage.run(self)
+                rec = StageRecord(name=name, outcome="ok", seconds=self._seconds(name, t0))
             except _Skip as exc:
                 rec = StageRecord(name=name, outcome="skipped", seconds=time.perf_counter() - t0, message=str(exc))
             except Exception as exc:  # a failed stage becomes a stated failure, never a crash
@@ -326,233 +305,283 @@ class _Build:
                 where = f" (at {tb[-1].filename.rsplit('/', 1)[-1]}:{tb[-1].lineno})" if tb else ""
                 rec = StageRecord(name=name, outcome="failed", seconds=time.perf_counter() - t0,
                                   message=f"{type(exc).__name__}: {exc}{where}")
+        self.out[stage.key] = out
         self.records.append(rec)
         self.advance(name)
-        return out
 
-    # ---- parallel plumbing
-    def start_workers(self) -> None:
-        """Start the Case I–III runs in worker processes (fork) so they overlap the other stages; serial fallback."""
-        if "simulation" in self.skip or not self.parallel:
-            return
-        import concurrent.futures as cf
-        import multiprocessing as mp
-        import os
+    def _seconds(self, name: str, t0: float) -> float:
+        """The stage's own work: its tasks' time where they ran in workers, else its time here."""
+        return self.worker_seconds.get(name, time.perf_counter() - t0)
 
-        if "fork" not in mp.get_all_start_methods():
-            return
-        try:
-            self.pool = cf.ProcessPoolExecutor(max_workers=max(1, min(2, os.cpu_count() or 1)), mp_context=mp.get_context("fork"))
-            self.sim_futures = [self.pool.submit(_simulate_group, self.gs, pairs, self.duration_scale) for pairs in _SIM_GROUPS]
-        except Exception:  # no processes here (sandbox, platform): serial fallback
-            self.pool, self.sim_futures = None, None
-
-    def start_validation_workers(self) -> None:
-        """The continuous-time validation runs (~70 s on an idle machine, 4x a sampled run) always go to two forked
-        workers when processes are available, whatever ``parallel`` says: they overlap every other stage.  The
-        workers are forked now, before the solvers and the symbolic derivations have run in this process."""
-        if "validation" in self.skip or self.pool is not None:
-            return
-        import concurrent.futures as cf
-        import multiprocessing as mp
-
-        if "fork" not in mp.get_all_start_methods():
-            return
-        try:
-            self.pool = cf.ProcessPoolExecutor(max_workers=2, mp_context=mp.get_context("fork"))
-            for f in [self.pool.submit(_noop) for _ in range(2)]:
-                f.result()
-        except Exception:  # no processes here (sandbox, platform): serial fallback
-            self.pool = None
-
-    def close(self) -> None:
-        if self.pool is not None:
-            self.pool.shutdown(wait=True, cancel_futures=True)
-            self.pool = None
-
-    # ---- the stages
-    def certificate(self) -> Any:
-        from ppmc_verify.pipeline.certify import certify
-
-        out = certify(self.gs)
-        if self.pool is not None and out.certificate is not None and "validation" not in self.skip:
-            try:  # validation by simulation overlaps the remaining stages, split over the two workers
-                self.val_future = [self.pool.submit(_validate_task, out.certificate.data, self.gs,
-                                                    3.0 * self.duration_scale, part) for part in (0, 1)]
-            except Exception:
-                self.val_future = None
-        return out
-
-    def simulation(self) -> dict[str, CaseRuns]:
-        from ppmc_verify.sim.scenarios import builtin_case
-
-        done: dict[tuple[str, str], tuple[Any, str | None]] = {}
-
-        def take(rows: list[tuple[str, str, Any, str | None]]) -> None:
-            for case, ctrl, res, err in rows:
-                if case == "*":
-                    self.out["ppc_derivation"] = res
-                else:
-                    done[(case, ctrl)] = (res, err)
-
-        for fut in self.sim_futures or ():
-            try:
-                take(fut.result())
-            except Exception:  # a broken worker: those runs are redone serially below
-                pass
-        self.sim_futures = None
-        out: dict[str, CaseRuns] = {}
-        for case in SIMULATED_CASES:
-            runs: dict[str, Any] = {}
-            errors: dict[str, str] = {}
-            for ctrl in CONTROLLERS:
-                if (case, ctrl) not in done:
-                    take(_simulate_group(self.gs, ((case, ctrl),), self.duration_scale))
-                res, err = done[(case, ctrl)]
-                if res is not None:
-                    runs[ctrl] = res
-                else:
-                    errors[ctrl] = str(err)
-            out[case] = CaseRuns(case=case, scenario=builtin_case(case), runs=runs, errors=errors)
-        return out
-
-    def submit_sampled_validation(self, own: Any) -> None:
-        """Start the sampled loop's validation (its own discrete certificate) so it overlaps the later stages."""
-        if self.pool is not None and "validation" not in self.skip:
-            try:
-                self.sval_future = self.pool.submit(_validate_sampled_task, self.gs, own.certificate)
-            except Exception:
-                self.sval_future = None
-
-    def validation(self) -> tuple[Any, Any, Any]:
-        """(continuous-certificate validation, sampled-loop validation, model gap); each loop by its own certificate."""
-        cert = self.out.get("certify")
-        futs, self.val_future = self.val_future, None
-        cont = None
-        if futs is not None:
-            from ppmc_verify.sim.validate import combine_validations
-
-            try:
-                cont = combine_validations([f.result() for f in futs], self.gs)
-            except Exception:  # a broken worker: validate in this process instead
-                cont = None
-        if cont is None:
-            if cert is None or cert.certificate is None:
-                raise _Skip("there is no certificate to validate")
-            cont = _validate_task(cert.certificate.data, self.gs, 3.0 * self.duration_scale)
-        own = self.out.get("sampled verdicts")
-        sampled: Any = None  # not asked for when the sampled verdict stage was skipped on request
-        sfut, self.sval_future = self.sval_future, None
-        if own:
-            if sfut is not None:
-                try:
-                    sampled = sfut.result()
-                except Exception:
-                    sampled = None
-            if sampled is None:
-                sampled = _validate_sampled_task(self.gs, own[0][1].certificate)
-        elif "sampled verdict" not in self.skip:
-            sampled = Missing("the sampled loop's validation needs the sampled verdict stage (its discrete certificate)")
-        gap = None
-        sim = self.out.get("simulation") or {}
-        if cert is not None and cert.certificate is not None and sim:
-            from ppmc_verify.sim.validate import model_gap
-
-            gap = model_gap(cert.certificate, self.gs, {case: cr.runs.get("ppmc") for case, cr in sim.items()})
-        return cont, sampled, gap
-
-    def variants(self) -> dict[str, tuple[VariantRun, ...]]:
-        from ppmc_verify.sim.scenarios import builtin_case
-        from ppmc_verify.sim.simulate import simulate
-
-        out: dict[str, tuple[VariantRun, ...]] = {}
-        for case in VARIANT_CASES:
-            scn = builtin_case(case)
-            rows = []
-            for label, kw in implementation_variants(self.gs):
-                if kw.get("continuous") and case != CONTINUOUS_CASE:
-                    continue  # the continuous-time mode is ~4x a sampled run: one case shows the sampled-data effect
-                try:
-                    rows.append(VariantRun(label=label, options=kw,
-                                           result=simulate(self.gs, scn, "ppmc", duration=scn.duration * self.duration_scale, **kw)))
-                except Exception as exc:  # an option the simulator refuses is reported, not fatal
-                    rows.append(VariantRun(label=label, options=kw, result=None, error=f"{type(exc).__name__}: {exc}"))
-            out[case] = tuple(rows)
-        return out
+    def take(self, stage: str, tasks: Sequence[Task]) -> list[Any]:
+        """The results of a stage's timed tasks ((value, seconds) each); their seconds are the stage's."""
+        vals = [t.result() for t in tasks]
+        self.worker_seconds[stage] = self.worker_seconds.get(stage, 0.0) + sum(s for _, s in vals)
+        return [v for v, _ in vals]
 
 
-    def fidelity(self) -> Any:
-        from ppmc_verify.sim.fidelity import fidelity_studies
-
-        sim = self.out.get("simulation") or {}
-        ppmc = {case: cr.runs["ppmc"] for case, cr in sim.items() if "ppmc" in cr.runs}
-        if not ppmc:  # its default column and Assumption 1 are the simulation stage's PPMC runs
-            raise _Skip("the simulation stage has no PPMC runs to compare the implementation choices with")
-        cont = {}
-        for case, rows in (self.out.get("variants") or {}).items():
-            for vr in rows:
-                if vr.options.get("continuous") and vr.result is not None:
-                    cont[(case, "ppmc")] = vr.result
-        # the observer comparison reuses the variants stage's continuous-time run (15 sampled runs' worth)
-        return fidelity_studies(self.gs, duration_scale=self.duration_scale, ppmc_runs=ppmc, continuous_runs=cont,
-                                observer_cases=tuple(case for case, _ in cont))
+# --------------------------------------------------------------------------- the stages
 
 
-def phase_portrait(model: Model, cl: "ClosedLoop | None", outcome: "CertifyOutcome | None") -> PhasePortrait:
-    """The numbers behind the Fig. 6-like phase plane (constant performance functions, t → ∞).
+def _start_simulation(r: _Run) -> None:
+    r.tasks["simulation"] = [r.workers.submit(_timed, _simulate_group, r.gs, pairs, r.duration_scale)
+                             for pairs in _SIM_GROUPS]
 
-    Ranges from the envelope and the switching surfaces; trajectories of the derived closed loop
-    (:func:`ppmc_verify.theory.closedloop.frozen_time_trajectories`); the certificate's V of (36)
-    on a grid (:func:`ppmc_verify.certificate.lyapunov.lyapunov_value`).
+
+def _simulation(r: _Run) -> dict[str, CaseRuns]:
+    from ppmc_verify.sim.scenarios import builtin_case
+
+    done: dict[tuple[str, str], tuple[Any, str | None]] = {}
+    for rows in r.take("simulation", r.tasks.pop("simulation", ())):
+        for case, ctrl, res, err in rows:
+            if case == "*":
+                r.out["ppc_derivation"] = res
+            else:
+                done[(case, ctrl)] = (res, err)
+    out: dict[str, CaseRuns] = {}
+    for case in SIMULATED_CASES:
+        runs: dict[str, Any] = {}
+        errors: dict[str, str] = {}
+        for ctrl in CONTROLLERS:
+            res, err = done.get((case, ctrl), (None, "not run"))
+            if res is not None:
+                runs[ctrl] = res
+            else:
+                errors[ctrl] = str(err)
+        out[case] = CaseRuns(case=case, scenario=builtin_case(case), runs=runs, errors=errors)
+    return out
+
+
+def _sampled_data(r: _Run) -> Any:
+    from ppmc_verify.sampled.modes import sampled_data_analysis
+
+    return sampled_data_analysis(r.gs)
+
+
+def _start_sampled(r: _Run) -> None:
+    """One task per distinct option set (the sampled verdict), each chained to its critical rate and, for the
+    gain set's own options, to the sampled loop's validation."""
+    from ppmc_verify.pipeline.sampled import REPORT_OPTION_SETS
+    from ppmc_verify.theory.implementation import options_for
+
+    if not r.wants("sampled data", "sampled verdict"):
+        return
+    named = [("gain set's own options", options_for(r.gs), None)] + \
+        [(name, options_for(r.gs, **kw), kw) for name, kw in REPORT_OPTION_SETS]
+    first: dict[Any, tuple[Task, Task | None]] = {}
+    rows = []
+    cached = _cached_rates(r, [name for name, _, _ in named]) if r.wants("critical rates") else None
+    for name, o, kw in named:
+        key = tuple(sorted(o.to_dict().items()))
+        if key not in first:  # the same options share one result (as analyse_option_sets does)
+            a = r.workers.submit(_analyse_set, r.gs, o)
+            c = r.workers.then(a, _rate_set, r.gs, name, kw) if r.wants("critical rates") and cached is None else None
+            first[key] = (a, c)
+        rows.append((name, key))
+    r.tasks["cached rates"] = cached
+    r.tasks["sampled"] = (rows, first)
+    if r.wants("validation"):
+        own = first[rows[0][1]][0]
+        r.tasks["sampled validation"] = r.workers.then(own, _validate_sampled_after, r.gs)
+
+
+def _sampled_rows(r: _Run, index: int, stage: str) -> tuple[tuple[str, Any], ...]:
+    rows, first = r.tasks["sampled"]
+    keys = list(dict.fromkeys(k for _, k in rows))
+    vals = dict(zip(keys, r.take(stage, [first[k][index] for k in keys])))
+    return tuple((name, vals[k]) for name, k in rows)
+
+
+def _sampled_verdicts(r: _Run) -> Any:
+    if r.out.get("sampled") is None:  # one sampled-data analysis: the verdict stage goes with it
+        rec = next((x for x in r.records if x.name == "sampled data"), None)
+        raise _Skip(f"needs the sampled data stage ({rec.outcome if rec else 'not run'}: "
+                    f"{rec.message if rec else ''})")
+    return _sampled_rows(r, 0, "sampled verdict")
+
+
+def _rates_key() -> dict[str, Any]:
+    from ppmc_verify.pipeline.sampled import REPORT_OPTION_SETS
+
+    return {"option_sets": [[name, kw] for name, kw in REPORT_OPTION_SETS], "search": SAMPLED_SEARCH}
+
+
+def _cached_rates(r: _Run, names: list[str]) -> dict[str, Any] | None:
+    """The critical-rate brackets of a previous run of the same gain set, options and tool version, or None.
+
+    A bracket is information (the report's rate table; no verdict rests on it), so the cached JSON is
+    used as it is once it parses into one :class:`~ppmc_verify.sampled.analysis.CriticalRate` per row.
     """
-    s1, s2 = float(model.sigma1.limit), float(model.sigma2.limit)
-    p1, p2 = model.p1.p_inf, model.p2.p_inf
-    E1 = np.asarray(model.E1, dtype=float)
-    half = 3.0 * max(p1, p2)
-    x2h = 2.5 * (abs(E1[0]) * half + max(abs(s1), abs(s2))) / abs(E1[1]) if abs(E1[1]) > 0 else model.l1 * max(p1, p2)
-    traj: tuple[np.ndarray, ...] = ()
-    tnote = ""
-    if cl is None:
-        tnote = "no trajectories: the closed-loop stage has no result"
-    else:
-        from ppmc_verify.theory.closedloop import frozen_time_trajectories
+    from ppmc_verify.sampled.analysis import CriticalRate
 
-        starts = np.array([[sx * half * 0.95, sy * x2h * 0.9] for sx in (-1, -0.5, 0.5, 1) for sy in (-1, 1)]
-                          + [[-0.95 * half, 0.0], [0.95 * half, 0.0]])
-        # Slowest closed-loop time constant of A and G sets the horizon; the step resolves the fastest.
-        eig = np.concatenate([np.linalg.eigvals(cl.A), np.linalg.eigvals(cl.G)])
-        re = np.abs(eig.real[eig.real < 0])
-        t_end = min(6.0 / re.min(), 2.0) if re.size else 0.5
-        dt = min(0.4 / re.max(), t_end / 200) if re.size else t_end / 2000  # RK4 is stable to 2.8/lambda
-        try:
-            traj = frozen_time_trajectories(cl, starts, t_end, dt)
-        except Exception as exc:
-            tnote = f"trajectories could not be computed: {type(exc).__name__}: {exc}"
-    grid = None
-    values: tuple[float, ...] = ()
-    lnote = ""
-    bound = None
-    if outcome is None or outcome.certificate is None:
-        lnote = "no certificate is available" if outcome is None else f"no certificate ({outcome.message})"
-    else:
-        from ppmc_verify.certificate.lyapunov import lyapunov_value
+    if r.cache is None:
+        return None
+    payload = r.cache.load(r.gs.sha256(), "critical rates", _rates_key())
+    if payload is None:
+        return None
+    try:
+        if not isinstance(payload, dict) or sorted(payload) != sorted(set(names)):
+            raise ValueError("rows")
+        out = {}
+        for name, d in payload.items():
+            num = (int, float)
+            if not (all(d[k] is None or isinstance(d[k], num) for k in ("certified_from", "refuted_up_to"))
+                    and isinstance(d["seconds"], num) and isinstance(d["evaluations"], list)
+                    and all(isinstance(e, dict) for e in d["evaluations"])
+                    and isinstance(d["spectral_threshold_hz"], dict)):
+                raise ValueError(name)
+            out[name] = CriticalRate(certified_from=d["certified_from"], refuted_up_to=d["refuted_up_to"],
+                                     evaluations=tuple(dict(e) for e in d["evaluations"]),
+                                     spectral_threshold_hz=dict(d["spectral_threshold_hz"]), seconds=float(d["seconds"]))
+        return out
+    except (KeyError, TypeError, ValueError, AttributeError):  # not ours: recomputed
+        r.cache.reject("critical rates")
+        return None
 
-        cert = outcome.certificate
-        GX, GY = np.meshgrid(np.linspace(-half, half, 161), np.linspace(-x2h, x2h, 161))
-        try:
-            val, _ = lyapunov_value(cert, np.column_stack([GX.ravel(), GY.ravel()]), s1, s2)
-            GV = np.asarray(val, dtype=float).reshape(GX.shape)
-            finite = GV[np.isfinite(GV)]
-            if finite.size:
-                qs = np.quantile(finite, [0.02, 0.08, 0.2, 0.4, 0.7])
-                values = tuple(sorted(set(float(q) for q in qs if q > 0)))
-                grid = (GX, GY, GV)
-        except Exception as exc:
-            lnote = f"level sets of V could not be evaluated: {type(exc).__name__}: {exc}"
-        ub = cert.data.get("ultimate_bound") or {}
-        bound = float(ub["level"]) if isinstance(ub, dict) and "level" in ub and grid is not None else None
-    return PhasePortrait(x1_range=(-half, half), x2_range=(-x2h, x2h), trajectories=traj, trajectories_note=tnote,
-                         level_grid=grid, level_values=values, level_note=lnote, bound_level=bound)
+
+def _critical_rates(r: _Run) -> Any:
+    from dataclasses import replace
+
+    if r.out.get("sampled verdicts") is None:
+        raise _Skip("needs the sampled verdict stage")
+    cached = r.tasks.get("cached rates")
+    if cached is not None:
+        done: dict[int, Any] = {}
+        rates = []
+        for name, res in r.out["sampled verdicts"]:
+            if id(res) not in done:  # a shared result keeps one object (as add_critical_rates does)
+                cr = cached[name]
+                done[id(res)] = replace(res, critical_rate=cr, seconds=res.seconds + cr.seconds)
+            rates.append((name, done[id(res)]))
+        rates = tuple(rates)
+    else:
+        rates = _sampled_rows(r, 1, "critical rates")
+        if r.cache is not None and all(res.critical_rate is not None for _, res in rates):
+            r.cache.store(r.gs.sha256(), "critical rates", _rates_key(),
+                          {name: res.critical_rate.to_dict() for name, res in rates})
+    r.out["sampled verdicts"] = rates  # the same rows, each with its bracket
+    return rates
+
+
+def _certificate(r: _Run) -> Any:
+    from ppmc_verify.pipeline.certify import certify
+
+    out = certify(r.gs)
+    if out.certificate is not None and r.wants("validation"):
+        # validation by simulation overlaps the remaining stages, split over the workers
+        r.tasks["validation"] = [r.workers.submit(_timed, _validate_task, out.certificate.data, r.gs,
+                                                  3.0 * r.duration_scale, part) for part in (0, 1)]
+    return out
+
+
+def _validation(r: _Run) -> tuple[Any, Any, Any]:
+    """(continuous-certificate validation, sampled-loop validation, model gap); each loop by its own certificate."""
+    from ppmc_verify.sim.validate import combine_validations
+
+    cert = r.out.get("certify")
+    tasks = r.tasks.pop("validation", None)
+    if tasks is None:
+        raise _Skip("there is no certificate to validate")
+    cont = combine_validations(r.take("validation", tasks), r.gs)
+    own = r.out.get("sampled verdicts")
+    sampled: Any = None  # not asked for when the sampled verdict stage was skipped on request
+    stask = r.tasks.pop("sampled validation", None)
+    if own and stask is not None:
+        sampled = r.take("validation", [stask])[0]
+    elif own:
+        sampled = _validate_sampled_task(r.gs, own[0][1].certificate)
+    elif r.wants("sampled verdict"):
+        sampled = Missing("the sampled loop's validation needs the sampled verdict stage (its discrete certificate)")
+    gap = None
+    sim = r.out.get("simulation") or {}
+    if cert is not None and cert.certificate is not None and sim:
+        from ppmc_verify.sim.validate import model_gap
+
+        gap = model_gap(cert.certificate, r.gs, {case: cr.runs.get("ppmc") for case, cr in sim.items()})
+    r.out["sampled validation"], r.out["model gap"] = sampled, gap
+    return cont
+
+
+def _start_variants(r: _Run) -> None:
+    r.tasks["variants"] = [r.workers.submit(_variants_task, r.gs, case, r.duration_scale) for case in VARIANT_CASES]
+
+
+def _variants(r: _Run) -> dict[str, tuple[VariantRun, ...]]:
+    return dict(zip(VARIANT_CASES, r.take("implementation variants", r.tasks.pop("variants", ()))))
+
+
+def _fidelity(r: _Run) -> Any:
+    from ppmc_verify.sim.fidelity import fidelity_studies
+
+    sim = r.out.get("simulation") or {}
+    ppmc = {case: cr.runs["ppmc"] for case, cr in sim.items() if "ppmc" in cr.runs}
+    if not ppmc:  # its default column and Assumption 1 are the simulation stage's PPMC runs
+        raise _Skip("the simulation stage has no PPMC runs to compare the implementation choices with")
+    cont = {}
+    for case, rows in (r.out.get("variants") or {}).items():
+        for vr in rows:
+            if vr.options.get("continuous") and vr.result is not None:
+                cont[(case, "ppmc")] = vr.result
+    # the observer comparison reuses the variants stage's continuous-time run (15 sampled runs' worth)
+    return fidelity_studies(r.gs, duration_scale=r.duration_scale, ppmc_runs=ppmc, continuous_runs=cont,
+                            observer_cases=tuple(case for case, _ in cont))
+
+
+def _conditions(r: _Run) -> Any:
+    from ppmc_verify.theory.conditions import check_conditions
+
+    return check_conditions(r.model)
+
+
+def _performance(r: _Run) -> Any:
+    """The claim "Prescribed performance (DSP rate)" for the gain set's own options (issue 22)."""
+    from ppmc_verify.sampled.performance import analyse_performance
+    from ppmc_verify.theory.implementation import options_for
+
+    return analyse_performance(r.gs, options_for(r.gs))
+
+
+def _derivation(r: _Run) -> Any:
+    from ppmc_verify.theory.derivation import derive
+
+    return derive()
+
+
+def _closed_loop(r: _Run) -> Any:
+    from ppmc_verify.theory.closedloop import closed_loop
+
+    return closed_loop(r.model)
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One row of :data:`STAGES`: ``run`` gives the result (stored under ``key``), ``start`` (optional) submits
+    the stage's work to the workers before any stage runs, so that it overlaps the stages before it."""
+
+    name: str
+    key: str
+    run: Callable[[_Run], Any]
+    start: Callable[[_Run], None] | None = None
+
+
+STAGES: tuple[Stage, ...] = (
+    Stage("conditions", "conditions", _conditions),
+    Stage("prescribed performance", "performance", _performance),
+    Stage("derivation", "derivation", _derivation),
+    Stage("closed loop", "closed_loop", _closed_loop),
+    Stage("certificate", "certify", _certificate),
+    Stage("simulation", "simulation", _simulation, _start_simulation),
+    Stage("sampled data", "sampled", _sampled_data),
+    Stage("sampled verdict", "sampled verdicts", _sampled_verdicts, _start_sampled),
+    Stage("critical rates", "critical rates", _critical_rates),
+    Stage("validation", "validation", _validation),
+    Stage("implementation variants", "variants", _variants, _start_variants),
+    Stage("fidelity", "fidelity", _fidelity),
+)
+"""The pipeline, in the order its stages are recorded (and shown); a new stage is one row."""
+
+STAGE_NAMES = tuple(s.name for s in STAGES)
+"""The pipeline stages, in the order they run (each one step of the CLI's progress)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -595,6 +624,7 @@ def run_check(model: Model | GainSet, *, lmi: bool = True) -> CheckRun:
     return CheckRun(table=table, verdicts=verdicts)
 
 
+
 def run_pipeline(
     gainset: GainSet | str | None = None,
     *,
@@ -602,16 +632,20 @@ def run_pipeline(
     source: str | None = None,
     progress: Callable[[str], None] | None = None,
     skip: Sequence[str] = (),
-    parallel: bool = False,
+    parallel: bool | None = None,
     certificate_file: str | None = None,
+    workers: int | None = None,
+    cache: bool = True,
 ) -> PipelineRun:
     """Run every stage on ``gainset`` (a GainSet, a TOML path, or None for the paper's) and collect the results.
 
     ``duration_scale`` in (0, 1] scales every scenario's duration (tests use 0.1); ``skip``
-    names stages of :data:`STAGE_NAMES` not to run; ``parallel`` overlaps the simulations in
-    two forked processes (identical results; off by default, see benchmarks/README.md);
-    ``progress`` is called with each stage's name when it finishes.  Raises
-    :class:`~ppmc_verify.errors.InputError` for a bad gain set or option, never for a stage.
+    names stages of :data:`STAGE_NAMES` not to run; ``workers`` is the number of forked worker
+    processes for the independent stages (default :func:`~ppmc_verify.pipeline.workers.default_workers`,
+    0: everything in this process; identical results either way; ``parallel`` is the former flag, ignored);
+    ``cache`` takes and stores the cacheable stages' results in the user's cache
+    (:mod:`ppmc_verify.pipeline.cache`); ``progress`` is called with each stage's name when it finishes.
+    Raises :class:`~ppmc_verify.errors.InputError` for a bad gain set or option, never for a stage.
     """
     if not (isinstance(duration_scale, (int, float)) and math.isfinite(duration_scale) and 0 < duration_scale <= 1.0):
         raise InputError(f"duration_scale = {duration_scale!r}: must be a number in (0, 1]")
@@ -624,95 +658,60 @@ def run_pipeline(
     else:
         gs, src = gainset, source or "GainSet object"
     model = build_model(gs)
-    b = _Build(gs=gs, model=model, duration_scale=float(duration_scale), advance=progress or (lambda name: None),
-               skip=frozenset(skip), parallel=bool(parallel))
-    b.start_workers()
-    b.start_validation_workers()
-    try:
-        from ppmc_verify.theory.closedloop import closed_loop
-        from ppmc_verify.theory.conditions import check_conditions
-        from ppmc_verify.theory.derivation import derive
+    n = workers
+    from ppmc_verify.pipeline.cache import ResultsCache
 
-        b.out["conditions"] = b.run("conditions", lambda: check_conditions(model))
-
-        def performance() -> Any:
-            from ppmc_verify.sampled.performance import analyse_performance
-            from ppmc_verify.theory.implementation import options_for
-
-            return analyse_performance(gs, options_for(gs))
-
-        b.out["performance"] = b.run("prescribed performance", performance)
-        b.out["derivation"] = b.run("derivation", derive)
-        b.out["closed_loop"] = b.run("closed loop", lambda: closed_loop(model))
-        b.out["certify"] = b.run("certificate", b.certificate)
-        b.out["simulation"] = b.run("simulation", b.simulation)
-
-        def sampled() -> Any:
-            from ppmc_verify.sampled.modes import sampled_data_analysis
-
-            return sampled_data_analysis(gs)
-
-        b.out["sampled"] = b.run("sampled data", sampled)
-
-        def sampled_verdicts() -> Any:
-            from ppmc_verify.pipeline.sampled import analyse_option_sets
-
-            if b.out.get("sampled") is None:  # one sampled-data analysis: the verdict stage goes with it
-                rec = next((r for r in b.records if r.name == "sampled data"), None)
-                raise _Skip(f"needs the sampled data stage ({rec.outcome if rec else 'not run'}: "
-                            f"{rec.message if rec else ''})")
-            out = tuple(analyse_option_sets(gs, starts=60, steps=1500))
-            b.submit_sampled_validation(out[0][1])  # the gain set's own options lead
-            return out
-
-        b.out["sampled verdicts"] = b.run("sampled verdict", sampled_verdicts)
-
-        def critical_rates() -> Any:
-            from ppmc_verify.pipeline.sampled import add_critical_rates
-
-            if b.out.get("sampled verdicts") is None:
-                raise _Skip("needs the sampled verdict stage")
-            return tuple(add_critical_rates(gs, b.out["sampled verdicts"]))
-
-        rates = b.run("critical rates", critical_rates)
-        if rates is not None:  # the same rows, each with its bracket
-            b.out["sampled verdicts"] = rates
-        vals = b.run("validation", b.validation)
-        b.out["validation"], b.out["sampled validation"], b.out["model gap"] = vals if vals else (None, None, None)
-        b.out["variants"] = b.run("implementation variants", b.variants)
-        b.out["fidelity"] = b.run("fidelity", b.fidelity)
-    finally:
-        b.close()
-    outcome = b.out.get("certify")
+    with Workers(n) as pool:
+        r = _Run(gs=gs, model=model, duration_scale=float(duration_scale), advance=progress or (lambda name: None),
+                 skip=frozenset(skip), workers=pool, cache=ResultsCache(enabled=cache) if cache else None)
+        for st in STAGES:
+            if st.start is not None and st.name not in r.skip:
+                st.start(r)
+        for st in STAGES:
+            r.run(st)
+    outcome = r.out.get("certify")
     eigs = None
     if outcome is not None and outcome.certificate is not None:
+        from ppmc_verify.certificate.eigenvalues import lmi_block_eigenvalues
+
         try:
             eigs = lmi_block_eigenvalues(outcome.certificate)
         except Exception:  # the section says the eigenvalues are missing; the verdict does not use them
             eigs = None
     t0 = time.perf_counter()
-    portrait = phase_portrait(model, b.out.get("closed_loop"), outcome)
-    b.records.append(StageRecord(name="phase portrait", outcome="ok", seconds=time.perf_counter() - t0))
+    portrait = phase_portrait(model, r.out.get("closed_loop"), outcome)
+    r.records.append(StageRecord(name="phase portrait", outcome="ok", seconds=time.perf_counter() - t0))
     return PipelineRun(
-        gainset=gs, model=model, source=src, duration_scale=float(duration_scale), records=tuple(b.records),
-        conditions=b.out.get("conditions"), derivation=b.out.get("derivation"), closed_loop=b.out.get("closed_loop"),
-        certify=outcome, lmi_eigenvalues=eigs, simulation=b.out.get("simulation"), sampled=b.out.get("sampled"),
-        sampled_verdicts=b.out.get("sampled verdicts"), performance=b.out.get("performance"),
-        validation=b.out.get("validation"), sampled_validation=b.out.get("sampled validation"),
-        model_gap=b.out.get("model gap"), variants=b.out.get("variants"), ppc_derivation=b.out.get("ppc_derivation"),
-        portrait=portrait, fidelity=b.out.get("fidelity"), certificate_file=certificate_file,
-        certificate_json=certificate_json(outcome, b.out.get("validation")),
+        gainset=gs, model=model, source=src, duration_scale=float(duration_scale), records=tuple(r.records),
+        conditions=r.out.get("conditions"), derivation=r.out.get("derivation"), closed_loop=r.out.get("closed_loop"),
+        certify=outcome, lmi_eigenvalues=eigs, simulation=r.out.get("simulation"), sampled=r.out.get("sampled"),
+        sampled_verdicts=r.out.get("sampled verdicts"), performance=r.out.get("performance"),
+        validation=r.out.get("validation"), sampled_validation=r.out.get("sampled validation"),
+        model_gap=r.out.get("model gap"), variants=r.out.get("variants"), ppc_derivation=r.out.get("ppc_derivation"),
+        portrait=portrait, fidelity=r.out.get("fidelity"), certificate_file=certificate_file,
+        certificate_json=certificate_json(outcome, r.out.get("validation")),
     )
 
 
+def lmi_block_eigenvalues(cert: Any) -> dict[str, float]:
+    """Moved to :func:`ppmc_verify.certificate.eigenvalues.lmi_block_eigenvalues` (kept here for callers)."""
+    from ppmc_verify.certificate.eigenvalues import lmi_block_eigenvalues as f
+
+    return f(cert)
+
+
 __all__ = [
+    "CONTINUOUS_CASE",
     "CONTROLLERS",
     "CaseRuns",
     "CheckRun",
     "PhasePortrait",
     "PipelineRun",
+    "STAGES",
     "STAGE_NAMES",
+    "Stage",
     "StageRecord",
+    "VARIANT_CASES",
     "VariantRun",
     "certificate_json",
     "implementation_variants",

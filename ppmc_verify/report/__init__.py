@@ -71,19 +71,21 @@ def build_report(
     progress: Callable[[str], None] | None = None,
     certificate_file: str | None = None,
     skip: Sequence[str] = (),
-    parallel: bool = False,
+    parallel: bool | None = None,
+    workers: int | None = None,
+    cache: bool = True,
 ) -> ReportModel:
     """Run the whole pipeline on ``gainset`` (:func:`ppmc_verify.pipeline.run.run_pipeline`) and present it.
 
     ``gainset`` is a GainSet, a TOML path, or None for the paper's configuration;
     ``duration_scale`` in (0, 1] scales the simulated durations (recorded in the report);
     ``skip`` names stages of :data:`STAGE_NAMES` not to run (their sections and verdicts say so);
-    ``parallel`` overlaps the simulations in two forked processes; ``progress`` is called with
+    ``workers``/``cache``/``parallel`` as in :func:`~ppmc_verify.pipeline.run.run_pipeline`; ``progress`` is called with
     each stage's name; ``certificate_file`` is the name the certificate will be written to.
     Never raises for a failed stage; raises :class:`~ppmc_verify.errors.InputError` for bad input.
     """
     run = run_pipeline(gainset, duration_scale=duration_scale, source=source, progress=progress, skip=skip,
-                       parallel=parallel, certificate_file=certificate_file)
+                       parallel=parallel, certificate_file=certificate_file, workers=workers, cache=cache)
     model = report_from_run(run, command=command)
     if progress is not None:
         progress("figures")

@@ -56,6 +56,8 @@ resumes as soon as x1 is back inside.  The first such instant is reported as
 from __future__ import annotations
 
 import math
+
+import numpy as np
 from dataclasses import dataclass
 from typing import Callable
 
@@ -187,6 +189,7 @@ class Ppmc(Controller):
                 GAIN_ARGS != ("k1", "k2", "l1", "l2", "b"):  # pragma: no cover - interface guard
             raise RuntimeError(f"derivation argument order changed: {LAW_ARGS} + {GAIN_ARGS}")
         self.loop = closed_loop(model)
+        self._model = model
         self.u_bound = u_bound
         self.exact_law = exact_law
         D = self.loop.derivation
@@ -199,6 +202,33 @@ class Ppmc(Controller):
     def _exact(self, t, x1, x2, f, d_hat):
         out = self.loop.law(t, x1, x2, f, d_hat, u_bound=self.u_bound)
         return float(out.u), int(out.mode), bool(out.feasible)
+
+    def time_values(self, t: "np.ndarray") -> list[list[float]]:
+        """p1, p1', p1'', p2, p2', p2'', epsilon at the times ``t`` (vectorised), for :meth:`command_tv`: the
+        time-only arguments of the law, computed once per integrator node instead of at every evaluation."""
+        m = self._model
+        return [np.asarray(fn(t), dtype=float).ravel().tolist()
+                for fn in (m.p1.p, m.p1.dp, m.p1.ddp, m.p2.p, m.p2.dp, m.p2.ddp, m.eps)]
+
+    def command_tv(self, t, x1, x2, f, d_hat, tv):
+        """:meth:`command` with the time-only arguments ``tv`` (7 floats, :meth:`time_values` at ``t``) given."""
+        if self.exact_law:
+            return self._exact(t, x1, x2, f, d_hat)
+        a = (x1, x2, f, d_hat, *tv, *self._gains)
+        F = self._f
+        if F["sigma_sum"](*a) < 0:
+            self.delegated += 1
+            return self._exact(t, x1, x2, f, d_hat)
+        if F["s1"](*a) < 0:
+            u, mode = F["u1"](*a), 1
+        elif F["s2"](*a) < 0:
+            u, mode = F["u2"](*a), 2
+        else:
+            u, mode = F["u0"](*a), 0
+        if self.u_bound is not None and not abs(u) < self.u_bound:
+            self.delegated += 1
+            return self._exact(t, x1, x2, f, d_hat)
+        return float(u), mode, True
 
     def command(self, t, x1, x2, f, d_hat):
         if self.exact_law:

@@ -432,6 +432,44 @@ def _run_continuous(model, params, scn, ctrl, t, h, opts) -> dict[str, np.ndarra
         x2, f, dh, u, i_app, _, _ = control(tt, th, om, z)
         return om, -frt * om + bt * i_app - iJ * TL, observer_rhs(L, z, x2, f, b, i_app if sat_obs else u)
 
+    tv_of = getattr(ctrl, "time_values", None)
+    if tv_of is not None:
+        # The law's time-only arguments and the reference at every node, computed once (vectorised) instead of
+        # at each of the 4 S evaluations per sample: a node is a sample, a substep's start, middle or end.
+        ref = model.reference
+        tnodes = {"s": t, "0": t[:-1, None] + np.arange(S) * hs}
+        tnodes["m"], tnodes["1"] = tnodes["0"] + 0.5 * hs, tnodes["0"] + hs
+        nodes = {key: (list(zip(*tv_of(tt))), ref(tt).ravel().tolist(), ref(tt, 1).ravel().tolist(),
+                       ref(tt, 2).ravel().tolist()) for key, tt in tnodes.items()}
+        cmd_tv = ctrl.command_tv
+
+        def control_at(tt, th, om, z, nd, i):
+            tvs, r0, r1, r2 = nd
+            x1, x2 = th - r0[i], om - r1[i]
+            f = -fr * om - r2[i]
+            dh = z + L * x2
+            u, md, ok = cmd_tv(tt, x1, x2, f, dh, tvs[i])
+            i_app = imax if u > imax else (-imax if u < -imax else u)
+            return x2, f, dh, u, i_app, md, ok
+
+        def rhs_at(tt, th, om, z, TL, nd, i):
+            x2, f, dh, u, i_app, _, _ = control_at(tt, th, om, z, nd, i)
+            return om, -frt * om + bt * i_app - iJ * TL, observer_rhs(L, z, x2, f, b, i_app if sat_obs else u)
+
+        return _continuous_loop(model, params, scn, ctrl, t, h, opts, w0, wm, w1, tf,
+                                lambda tk, k, th, om, z: control_at(tk, th, om, z, nodes["s"], k),
+                                lambda tj, k, j, node, th, om, z, TL: rhs_at(tj, th, om, z, TL, nodes[node], k * S + j))
+    return _continuous_loop(model, params, scn, ctrl, t, h, opts, w0, wm, w1, tf,
+                            lambda tk, k, th, om, z: control(tk, th, om, z),
+                            lambda tj, k, j, node, th, om, z, TL: rhs(tj, th, om, z, TL))
+
+
+def _continuous_loop(model, params, scn, ctrl, t, h, opts, w0, wm, w1, tf, control_k, rhs_node) -> dict[str, np.ndarray]:
+    """RK4 over each sample's S substeps with the controller evaluated at every node (``rhs_node``)."""
+    n = len(t) - 1
+    S = opts.substeps
+    hs = h / S
+    L = model.L
     th, om = scn.theta0, scn.omega0
     z = d_hat0(params, scn, opts) - L * (om - tf.reference(float(t[0]))[1])  # d_hat(t0) = 0 or the load part
     theta, omega, ucmd, uapp, dhat, mode, feas = _trace_buffers(n + 1)
@@ -445,7 +483,7 @@ def _run_continuous(model, params, scn, ctrl, t, h, opts) -> dict[str, np.ndarra
         if not (abs(th - rd0) < DIVERGENCE_E and abs(om) < DIVERGENCE_W and math.isfinite(z)):
             diverged_at = tk
             break
-        _, _, dh, u, i_app, md, ok = control(tk, th, om, z)
+        _, _, dh, u, i_app, md, ok = control_k(tk, k, th, om, z)
         if stop_on_ill and md == -1:
             not_applicable_at = tk
             mode[k], feas[k] = md, ok
@@ -457,10 +495,10 @@ def _run_continuous(model, params, scn, ctrl, t, h, opts) -> dict[str, np.ndarra
         W0, WM, W1 = w0[k], wm[k], w1[k]
         for j in range(S):
             tj = tk + j * hs
-            a1, b1, c1 = rhs(tj, th, om, z, W0[j])
-            a2, b2, c2 = rhs(tj + 0.5 * hs, th + 0.5 * hs * a1, om + 0.5 * hs * b1, z + 0.5 * hs * c1, WM[j])
-            a3, b3, c3 = rhs(tj + 0.5 * hs, th + 0.5 * hs * a2, om + 0.5 * hs * b2, z + 0.5 * hs * c2, WM[j])
-            a4, b4, c4 = rhs(tj + hs, th + hs * a3, om + hs * b3, z + hs * c3, W1[j])
+            a1, b1, c1 = rhs_node(tj, k, j, "0", th, om, z, W0[j])
+            a2, b2, c2 = rhs_node(tj + 0.5 * hs, k, j, "m", th + 0.5 * hs * a1, om + 0.5 * hs * b1, z + 0.5 * hs * c1, WM[j])
+            a3, b3, c3 = rhs_node(tj + 0.5 * hs, k, j, "m", th + 0.5 * hs * a2, om + 0.5 * hs * b2, z + 0.5 * hs * c2, WM[j])
+            a4, b4, c4 = rhs_node(tj + hs, k, j, "1", th + hs * a3, om + hs * b3, z + hs * c3, W1[j])
             th += hs / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
             om += hs / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4)
             z += hs / 6.0 * (c1 + 2 * c2 + 2 * c3 + c4)
