@@ -155,10 +155,6 @@ console = Term()
 err_console = Term(stderr=True, wrap=False)  # errors: one line, whatever the width
 
 
-TABLE_COLUMNS = 100
-"""Width of a table when the output is not a terminal and COLUMNS is not set."""
-
-
 def kv_table(out: Term, title: str, headers: list[str], rows: list[list[str]], *, justify: dict[str, str] | None = None,
              markup_cols: tuple[int, ...] = (), head_cols: int = 1) -> None:
     """A table when it fits the width, else each row as a stacked block of ``key: value`` pairs.
@@ -173,11 +169,6 @@ def kv_table(out: Term, title: str, headers: list[str], rows: list[list[str]], *
 
     width = out.layout_width
     con = out.make()
-    if width is None:  # not a terminal and no COLUMNS: a table is laid out for 100 columns
-        from rich.console import Console
-
-        width = TABLE_COLUMNS
-        con = Console(file=con.file, highlight=False, width=width, soft_wrap=False, no_color=True)
     table = Table(title=escape(title))
     for h in headers:
         table.add_column(escape(h), justify=(justify or {}).get(h, "left"), no_wrap=True)  # type: ignore[arg-type]

@@ -128,9 +128,9 @@ def certify(
             certificate = outcome.certificate
             if validate and system is None:
                 advance(1, "validation by simulation")
-                from ppmc_verify.sim.validate import validate_certificate
+                from ppmc_verify.pipeline.run import validate_continuous
 
-                validation = validate_certificate(certificate, gs, continuous=True)  # the loop (27) it certifies
+                validation = validate_continuous(certificate, gs)  # the loop (27) it certifies, in two workers
                 certificate = certificate.with_validation(validation.to_dict())
             advance(1, "writing")
             written.append(str(certificate.write(out, force=force)))

@@ -211,6 +211,18 @@ def _validate_task(cert_data: dict[str, Any], gs: GainSet, spread_duration: floa
     return validate_certificate(cert_data, gs, continuous=True, spread_duration=spread_duration, runs=runs)
 
 
+def validate_continuous(cert: Any, gs: GainSet, *, spread_duration: float = 3.0, workers: int | None = None) -> Any:
+    """:func:`~ppmc_verify.sim.validate.validate_certificate` on the continuous loop, its runs split over the
+    workers (Cases I–III | the spreads) and combined (:func:`~ppmc_verify.sim.validate.combine_validations`):
+    the same runs, rows and judgement as one call, in about half the time on two cores."""
+    from ppmc_verify.sim.validate import combine_validations
+
+    data = cert.data if hasattr(cert, "data") else cert
+    with Workers(workers) as pool:
+        tasks = [pool.submit(_validate_task, data, gs, spread_duration, part) for part in (0, 1)]
+        return combine_validations([t.result() for t in tasks], gs)
+
+
 SAMPLED_VALIDATION_DURATION = 1.0
 """Duration [s] of each sampled-loop validation run (not scaled: convergence to |e| <= 1e-6 rad must be reachable)."""
 
@@ -719,4 +731,5 @@ __all__ = [
     "phase_portrait",
     "run_check",
     "run_pipeline",
+    "validate_continuous",
 ]
