@@ -232,19 +232,33 @@ def test_parallel_build_equals_serial(report) -> None:
     from ppmc_verify.theory.implementation import options_for
 
     assert session_run().records and any(r.name == "sampled verdict" and r.outcome == "ok" for r in session_run().records)
-    ser = build_report(duration_scale=SCALE, workers=0, command="pytest", cache=False,
-                       skip=("sampled data", "sampled verdict", "critical rates"))
-    assert [(v.claim, v.status, v.reason, v.evidence) for v in ser.verdicts if v.claim != "Sampled data"] == [
-        (v.claim, v.status, v.reason, v.evidence) for v in report.verdicts if v.claim != "Sampled data"
+    ser_run = run_pipeline(duration_scale=SCALE, workers=0, cache=False,
+                           skip=("sampled data", "sampled verdict", "critical rates"))
+    ser = report_from_run(ser_run, command="pytest")
+    same = ("Theorem 1", "Theorem 2", "Certificate")  # Simulation and Sampled data read the skipped sampled stages
+    assert [(v.claim, v.status, v.reason, v.evidence) for v in ser.verdicts if v.claim in same] == [
+        (v.claim, v.status, v.reason, v.evidence) for v in report.verdicts if v.claim in same
     ]
+
+    def judged(v):
+        d = v.to_dict()
+        d.pop("seconds", None)
+        for r in d.get("runs", []):
+            r.pop("seconds", None)
+        return d
+
+    assert judged(ser_run.validation) == judged(session_run().validation)  # the continuous validation, run by run
+    assert ser_run.sampled_validation is None
     tp = next(b for b in ser.section("cases").blocks if isinstance(b, B.Table))
     ts = next(b for b in report.section("cases").blocks if isinstance(b, B.Table))
     assert tp.rows == ts.rows
     gs = default_gainset()
     here = analyse_sampled(gs, options_for(gs), **SAMPLED_SEARCH)
     there = dict(session_run().sampled_verdicts)["gain set's own options"]
-    assert (here.status, here.message, here.counterexample, here.certificate) == (
-        there.status, there.message, there.counterexample, there.certificate)
+    assert (here.status, here.message, here.counterexample) == (there.status, there.message, there.counterexample)
+    # both certificates passed the exact check (the solver's digits may differ between processes)
+    assert (here.certificate is None) == (there.certificate is None)
+    assert here.certificate is None or (here.check.success and there.check.success)
 
 
 def test_conditions_table_matches_api(report) -> None:
