@@ -135,3 +135,47 @@ def test_certificate_for_other_gains_is_rejected(low_gain_cert):
     cert["gainset"]["controller"]["k1"] = 4000.0  # the hash no longer matches, and the map changes
     res = check_certificate(cert)
     assert not res.success
+
+
+# ---------------------------------------------------------------- the box follows the loop (issue 23)
+def _sim_reach(g, opts, e0):
+    """max |omega| and |d_hat| the *simulator* (not the map) reaches from rest at e(0) = e0 (an independent reference)."""
+    from ppmc_verify.sampled.replay import replay_scenario
+    from ppmc_verify.sim.simulate import simulate
+    from ppmc_verify.theory.implementation import options_gainset
+
+    run = simulate(options_gainset(g, opts), replay_scenario(e0, 0.0, duration=1.0), "ppmc")
+    return float(np.max(np.abs(run.e_dot)))
+
+
+@pytest.mark.parametrize("L, rate", [(1200.0, 2000.0), (300.0, 1300.0)])
+def test_backward_difference_certificates_that_exist_are_found(L, rate):
+    """Issue 23: backward-difference velocity at 2 kHz (paper's gains) and L = 300 at 1300 Hz were 'not established'
+    on the fixed box (|omega| <= 312 rad/s); certificates on a box that follows the loop exist.  The trusted checker
+    decides, and the box must contain what the simulator reaches from rest in the envelope."""
+    g = default_gainset().with_updates(**{"controller.L": L})
+    o = options_for(g, velocity="backward_difference", delay=0.0, rate=rate)
+    res = synthesize_sampled(build_sampled_pwa(g, o), gainset=g, phase2=False)
+    assert res.success, res.message
+    assert check_certificate(copy.deepcopy(res.certificate)).success
+    hw = dict(zip(res.certificate["sampled"]["states"], (float(Fraction(x)) for x in res.certificate["sampled"]["half_widths"])))
+    p_inf = g.performance.p1.p_inf
+    assert hw["x1"] >= 2 * p_inf * (1 - 1e-6)
+    for e0 in (-p_inf, p_inf):
+        assert _sim_reach(g, o, e0) < hw["x2"]
+    assert res.box != "default" and res.boxes_tried[0]["box"] == "default" and res.boxes_tried[0]["status"] != "holds"
+
+
+def test_scs_fallback_is_decided_by_the_exact_check(low_gain_cert):
+    """A second solver's result is believed only after the trusted check (and only its 'optimal')."""
+    from ppmc_verify.lmi.discrete import synthesize_on_box
+
+    g = _low_gain()
+    hw = dict(zip(low_gain_cert.certificate["sampled"]["states"], low_gain_cert.half_widths))
+    res = synthesize_on_box(build_sampled_pwa(g), gainset=g, half_widths=hw, solver="SCS", phase2=False)
+    if res.solver_status != "optimal":
+        assert not res.success
+    else:
+        assert res.check is not None and res.success == res.check.success
+    if res.success:
+        assert res.certificate["solver"]["name"] == "SCS" and check_certificate(copy.deepcopy(res.certificate)).success

@@ -81,6 +81,9 @@ class DiscreteSynthesis:
     solver_status: str | None = None
     seconds: float = 0.0
     interpretation: tuple[str, ...] = field(default=())
+    box: str = "given"  # which of the boxes tried (:func:`candidate_boxes`) carries the certificate
+    boxes_tried: tuple[dict[str, Any], ...] = ()  # each box tried: label, half widths, outcome
+    solver: str = "CLARABEL"
 
     @property
     def success(self) -> bool:
@@ -123,9 +126,85 @@ def _exclude(G1full: np.ndarray, G2: np.ndarray) -> tuple[float, np.ndarray, np.
     return float(res.fun), np.clip(x[:a], 0, None), np.clip(x[a:a + b], 0, None)
 
 
+REACH_FACTORS = (8.0, 4.0, 2.0)  # boxes tried after the default one: these multiples of the reached states
+
+
+def reached_states(pwa: Any, *, starts: int = 21, seconds: float = 3.0) -> dict[str, float] | None:
+    """max |z_i| along the map's trajectories from rest across the envelope (e(0) in [-p1_inf, p2_inf], omega = 0,
+    observer at 0), over ``seconds`` of loop time; ``None`` if one of them does not stay finite (no box follows)."""
+    lp = pwa.params
+    Z0 = np.array([pwa.initial_state(e, 0.0) for e in np.linspace(-lp.p1_inf, lp.p2_inf, starts)])
+    Z, _ = pwa.iterate_batch(Z0, max(10, int(seconds * pwa.options.rate)))
+    if not np.all(np.isfinite(Z)):
+        return None
+    top = np.max(np.abs(Z), axis=(0, 1))
+    return {s: float(v) for s, v in zip(pwa.states, top)}
+
+
+def candidate_boxes(pwa: Any) -> list[tuple[str, dict[str, float]]]:
+    """The boxes :func:`synthesize_sampled` tries, largest claim first: the default box (:func:`default_half_widths`),
+    then |x1| <= 2 p_inf with every other state within k times what the loop reaches from rest in the envelope
+    (:func:`reached_states`), k in :data:`REACH_FACTORS`.  A box is stated with the certificate it carries."""
+    out = [("default", default_half_widths(pwa))]
+    reach = reached_states(pwa)
+    if reach is None:
+        return out
+    lp = pwa.params
+    pinf = max(lp.p1_inf, lp.p2_inf)
+    floor = {"x1": pinf, "x2": 1e-3, "w_meas": 1e-3, "d_hat": 1e-3, "u_prev": 1e-4, "u_prev_sat": 1e-4}
+    for k in REACH_FACTORS:
+        hw = {s: (2.0 * pinf if s == "x1" else k * max(reach[s], floor[s])) for s in pwa.states}
+        if all(hw[s] <= out[0][1][s] for s in pwa.states):
+            out.append((f"reach x{k:g}", hw))
+    return out
+
+
 def synthesize_sampled(pwa: Any, *, variant: str = "pwq", half_widths: dict[str, float] | None = None,
-                       gainset: Any = None, exclude_transitions: bool = True, phase2: bool = True) -> DiscreteSynthesis:
-    """Discrete PWQ (or common quadratic) Lyapunov synthesis for a :class:`~ppmc_verify.sampled.pwa.SampledPWA`.
+                       gainset: Any = None, exclude_transitions: bool = True, phase2: bool = True,
+                       fallback: bool = True) -> DiscreteSynthesis:
+    """:func:`synthesize_on_box` on ``half_widths``, or (``None``) on each of :func:`candidate_boxes` in turn until one
+    carries a certificate that passes the exact check.  For each box Clarabel first; with ``fallback``, SCS when
+    Clarabel does not end ``optimal`` (only SCS's ``optimal`` counts, and its rounded certificate is believed
+    only after the exact check, like Clarabel's).  The result states the box used and every box tried."""
+    boxes = candidate_boxes(pwa) if half_widths is None else [("given", dict(half_widths))]
+    tried: list[dict[str, Any]] = []
+    last: DiscreteSynthesis | None = None
+    t0 = time.perf_counter()
+    # Clarabel on every box first; SCS only on the boxes where Clarabel did not end 'optimal'
+    inaccurate: list[tuple[str, dict[str, float]]] = []
+    plan = [(b, "CLARABEL") for b in boxes]
+    while plan:
+        (label, hw), solver = plan.pop(0)
+        r = synthesize_on_box(pwa, variant=variant, half_widths=hw, gainset=gainset,
+                              exclude_transitions=exclude_transitions, phase2=phase2, solver=solver)
+        tried.append({"box": label, "half_widths": dict(zip(pwa.states, r.half_widths)), "solver": solver,
+                      "solver_status": r.solver_status, "status": r.status.value, "margin": r.margin})
+        if last is None or r.success or (r.margin or -1.0) > (last.margin or -1.0):
+            last, box = r, label
+        if r.success:
+            break
+        if solver == "CLARABEL" and r.solver_status not in SOLVER_OK:
+            inaccurate.append((label, hw))
+        if not plan and fallback and inaccurate:
+            plan = [(b, "SCS") for b in inaccurate]
+            inaccurate = []
+            fallback = False
+    from dataclasses import replace
+
+    assert last is not None
+    msg = last.message if last.success or len(boxes) == 1 else (
+        f"no certificate on any of {len(boxes)} boxes ({', '.join(b for b, _ in boxes)}); last: {last.message}")
+    interp = last.interpretation + ((f"box '{box}' of {len(boxes)} tried ({', '.join(b for b, _ in boxes)})",)
+                                    if len(boxes) > 1 else ())
+    return replace(last, message=msg, box=box, boxes_tried=tuple(tried), interpretation=interp,
+                   seconds=time.perf_counter() - t0)
+
+
+def synthesize_on_box(pwa: Any, *, variant: str = "pwq", half_widths: dict[str, float] | None = None,
+                      gainset: Any = None, exclude_transitions: bool = True, phase2: bool = True,
+                      solver: str = "CLARABEL") -> DiscreteSynthesis:
+    """Discrete PWQ (or common quadratic) Lyapunov synthesis for a :class:`~ppmc_verify.sampled.pwa.SampledPWA`
+    on one box (``half_widths``).
 
     Parameters
     ----------
@@ -135,6 +214,8 @@ def synthesize_sampled(pwa: Any, *, variant: str = "pwq", half_widths: dict[str,
     gainset : the gain set the map was built from (written into the certificate; required).
     exclude_transitions : drop the transitions an LP excludes inside the box (their Farkas multipliers go
         into the certificate); ``False`` keeps an LMI for every pair (the naive reference of the benchmark).
+    solver : ``"CLARABEL"`` (default) or ``"SCS"`` (the fallback of :func:`synthesize_sampled`); only the
+        status ``optimal`` counts, and the exact check decides either way.
     """
     import cvxpy as cp
 
@@ -230,8 +311,9 @@ def synthesize_sampled(pwa: Any, *, variant: str = "pwq", half_widths: dict[str,
         D = Ph.T @ Pv[j] @ Ph - Pv[i] + G.T @ U @ G + boxq
         cons.append(-0.5 * (D + D.T) - m * np.eye(N) >> 0)
     prob = cp.Problem(cp.Maximize(tvar), cons)
+    opts_solver = {"eps_abs": 1e-7, "eps_rel": 1e-7, "max_iters": 5000} if solver == "SCS" else {}
     try:
-        prob.solve(solver="CLARABEL")
+        prob.solve(solver=solver, **opts_solver)
         st = str(prob.status)
     except Exception as exc:  # noqa: BLE001 - a solver failure is a verdict input, reported
         st = f"solver_error ({type(exc).__name__})"
@@ -241,7 +323,7 @@ def synthesize_sampled(pwa: Any, *, variant: str = "pwq", half_widths: dict[str,
         saved = {v: v.value for v in prob.variables()}
         p2 = cp.Problem(cp.Maximize(q), cons + [m >= 0.5 * t1])
         try:
-            p2.solve(solver="CLARABEL")
+            p2.solve(solver=solver, **opts_solver)
             st2 = str(p2.status)
         except Exception as exc:  # noqa: BLE001
             st2 = f"solver_error ({type(exc).__name__})"
@@ -304,6 +386,10 @@ def synthesize_sampled(pwa: Any, *, variant: str = "pwq", half_widths: dict[str,
     res = check_sampled(cert, vars_exact, margins_exact)
     secs = time.perf_counter() - t0
     cert["solver"]["time"] = secs
+    if solver != "CLARABEL":
+        import scs
+
+        cert["solver"].update(name=solver, version=getattr(scs, "__version__", "unknown"))
     if not res.success:
         return DiscreteSynthesis(status=Status.NOT_ESTABLISHED, message=f"the rounded certificate fails the exact check "
                                  f"({res.failing}): {res.message}", certificate=cert, check=res, margin=float(m.value),
@@ -311,7 +397,8 @@ def synthesize_sampled(pwa: Any, *, variant: str = "pwq", half_widths: dict[str,
     return DiscreteSynthesis(status=Status.HOLDS, message=f"discrete-time {variant} certificate: exact check passed "
                              f"({len(res.checks)} checks), roa_level q = {float(qv):.4g} in the box",
                              certificate=cert, check=res, margin=float(m.value), roa_level=float(qv), seconds=secs,
-                             interpretation=interp, **base)
+                             interpretation=interp, solver=solver, **base)
 
 
-__all__ = ["synthesize_sampled", "DiscreteSynthesis", "default_half_widths"]
+__all__ = ["synthesize_sampled", "synthesize_on_box", "DiscreteSynthesis", "default_half_widths", "candidate_boxes",
+           "reached_states"]
