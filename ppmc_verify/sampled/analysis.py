@@ -74,6 +74,7 @@ class SampledResult:
     interpretation: tuple[str, ...] = ()
     divergence_search: Any = None
     envelope_search: Any = None
+    roa: Any = None  # :class:`~ppmc_verify.lmi.discrete_roa.RegionOfAttraction` of the certificate (issue 23)
 
     @property
     def verdict(self) -> str:
@@ -88,7 +89,10 @@ class SampledResult:
             "counterexample": self.counterexample,
             "certificate": None if self.certificate is None or self.roa_level is None else
             {"domain": self.domain, "roa_level": self.roa_level, "inner_box_fraction": self.inner_box_fraction,
-             "valid": bool(self.check is not None and self.check.success)},
+             "valid": bool(self.check is not None and self.check.success),
+             "box": getattr(self.synthesis, "box", None),
+             "boxes_tried": [dict(b) for b in getattr(self.synthesis, "boxes_tried", ())],
+             "roa": None if self.roa is None else self.roa.to_dict()},
             "critical_rate_hz": None if self.critical_rate is None else self.critical_rate.to_dict(),
             "modes": [dict(m) for m in self.mode_radii],
             "search": None if self.search is None else self.search.to_dict(),
@@ -179,6 +183,19 @@ def analyse_sampled(gs: GainSet, opts: Any = None, *, starts: int = 200, steps: 
                  "current": [pwa.current(z) for z in pts], "t": (np.arange(len(pts)) / opts.rate).tolist()}
     certified = syn.success
     roa = syn.roa_level if certified else None
+    region = None
+    if certified:
+        from ppmc_verify.lmi.discrete import reached_states
+        from ppmc_verify.lmi.discrete_roa import region_of_attraction
+
+        reach = reached_states(pwa)
+        if reach is not None:
+            region, with_roa = region_of_attraction(syn.certificate, pwa,
+                                                    dict(reach, x1=max(pwa.params.p1_inf, pwa.params.p2_inf)))
+            if with_roa is not None:  # the escape-set region passed its exact check: the certificate carries it
+                from dataclasses import replace as _replace
+
+                syn = _replace(syn, certificate=with_roa)
     domain = dict(zip(pwa.states, syn.half_widths)) if syn.half_widths else None
     if certified and orbit is not None:
         # consistency: a verified orbit cannot lie in the proved region of attraction
@@ -213,7 +230,9 @@ def analyse_sampled(gs: GainSet, opts: Any = None, *, starts: int = 200, steps: 
             msg += f"; a local certificate holds on {{V <= {roa:.3g}}} (the orbit lies outside it)"
     elif status is Status.HOLDS:
         msg = (f"discrete-time certificate passed the exact check: every state with V <= {roa:.3g} (inside the box "
-               + ", ".join(f"|{k}| <= {v:.3g}" for k, v in (domain or {}).items()) + ") converges; no verified "
+               + ", ".join(f"|{k}| <= {v:.3g}" for k, v in (domain or {}).items()) + ") converges"
+               + (f"; region of attraction (escape level, exact check): {region.message}" if region is not None and
+                  region.success else "") + "; no verified "
                f"counterexample in {search.starts} starts x {search.steps} steps and all sequences up to period "
                f"{search.enumerated_up_to}" + _escape_budget(div_search, env_search))
     else:
@@ -225,7 +244,7 @@ def analyse_sampled(gs: GainSet, opts: Any = None, *, starts: int = 200, steps: 
         status=status, message=msg, options=opts.to_dict(), label=opts.label(), certificate=syn.certificate if certified
         else None, check=syn.check, domain=domain, roa_level=roa,
         inner_box_fraction=_inner_box(syn.certificate, roa) if certified else None, counterexample=cx, search=search,
-        synthesis=syn, mode_radii=mode_radii(gs, opts), orbit_trace=trace, seconds=time.perf_counter() - t0,
+        synthesis=syn, mode_radii=mode_radii(gs, opts), orbit_trace=trace, seconds=time.perf_counter() - t0, roa=region,
         divergence_search=div_search, envelope_search=env_search,
         interpretation=(TREATMENT, "per-mode spectral radii are information only: a switched loop with an unstable "
                         "mode may converge, one with stable modes may oscillate"))
