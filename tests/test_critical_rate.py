@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import numpy as np
 import pytest
 
 from ppmc_verify.checker.dispatch import check_certificate
@@ -86,7 +87,7 @@ def test_known_evaluations_count_and_are_not_repeated(paper, monkeypatch):
 
     calls: list[float] = []
 
-    def fake(gs, opts, rate, *, starts, steps):  # a monotone truth: refuted below 600 Hz, certified from 900 Hz
+    def fake(gs, opts, rate, *, starts, steps, warm=None):  # a monotone truth: refuted below 600 Hz, certified from 900 Hz
         calls.append(rate)
         return _e(rate, rate >= 900, rate < 600)
 
@@ -141,3 +142,31 @@ def test_rate_table_shows_each_bracket_once():
     assert row["evaluations (C certified, R refuted, – neither)"] == "250 R, 823 R, 917 –, 1139 C"
     (note,) = rate_blocks([("delay", _R("fails", None))])
     assert "not run" in note.text
+
+
+def test_nominal_inertia_twins_are_computed_once_when_inertia_error_is_zero(paper, monkeypatch):
+    """Issue 23: with inertia_error = 0 the 'nominal inertia' sets are the same loop (J_true = J): one computation,
+    one object; with the paper's inertia_error = -0.1 they are different loops."""
+    import ppmc_verify.pipeline.sampled as ps
+    from ppmc_verify.pipeline.sampled import PAPER_OPTION_SETS
+    from ppmc_verify.sampled.pwa import build_sampled_pwa
+
+    calls: list[dict] = []
+
+    def fake(gs, o, **kw):
+        calls.append(o.to_dict())
+        return object()
+
+    monkeypatch.setattr(ps, "analyse_sampled", fake)
+    g0 = paper.with_updates(**{"plant.inertia_error": 0.0})
+    out = analyse_option_sets(g0, PAPER_OPTION_SETS, own_first=False)
+    assert len(calls) == 3 and len(out) == 6
+    for k in range(3):
+        assert out[k][1] is out[k + 3][1]
+        # the twins really are the same map (an independent check of the key's claim)
+        a = build_sampled_pwa(g0, options_for(g0, **PAPER_OPTION_SETS[k][1]))
+        b = build_sampled_pwa(g0, options_for(g0, **PAPER_OPTION_SETS[k + 3][1]))
+        assert all(np.array_equal(x.Phibar, y.Phibar) for x, y in zip(a.cells, b.cells))
+    calls.clear()
+    out = analyse_option_sets(paper, PAPER_OPTION_SETS, own_first=False)
+    assert len(calls) == 6

@@ -161,12 +161,15 @@ def candidate_boxes(pwa: Any) -> list[tuple[str, dict[str, float]]]:
 
 def synthesize_sampled(pwa: Any, *, variant: str = "pwq", half_widths: dict[str, float] | None = None,
                        gainset: Any = None, exclude_transitions: bool = True, phase2: bool = True,
-                       fallback: bool = True) -> DiscreteSynthesis:
+                       fallback: bool = True, prefer_box: str | None = None) -> DiscreteSynthesis:
     """:func:`synthesize_on_box` on ``half_widths``, or (``None``) on each of :func:`candidate_boxes` in turn until one
     carries a certificate that passes the exact check.  For each box Clarabel first; with ``fallback``, SCS when
     Clarabel does not end ``optimal`` (only SCS's ``optimal`` counts, and its rounded certificate is believed
-    only after the exact check, like Clarabel's).  The result states the box used and every box tried."""
+    only after the exact check, like Clarabel's).  The result states the box used and every box tried.
+    ``prefer_box`` (a label of :func:`candidate_boxes`, e.g. the box of the previous rate in a bisection) is tried
+    first: the warm start of :func:`ppmc_verify.sampled.critical_rate.critical_rate`."""
     boxes = candidate_boxes(pwa) if half_widths is None else [("given", dict(half_widths))]
+    boxes.sort(key=lambda b: b[0] != prefer_box)
     tried: list[dict[str, Any]] = []
     last: DiscreteSynthesis | None = None
     t0 = time.perf_counter()

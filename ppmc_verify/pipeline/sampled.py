@@ -38,14 +38,24 @@ def option_sets(gs: GainSet, sets: Any = REPORT_OPTION_SETS, *, own_first: bool 
         [(name, options_for(gs, **o)) for name, o in sets]
 
 
+def same_loop_key(gs: GainSet, o: Any) -> tuple:
+    """Options that give the same sampled loop get the same key: with ``plant.inertia_error = 0`` the inertia
+    mismatch flag changes nothing (J_true = J), so a "nominal inertia" set is the set without it."""
+    d = o.to_dict()
+    if gs.plant.inertia_error == 0:
+        d["inertia_mismatch"] = True
+    return tuple(sorted(d.items()))
+
+
 def analyse_option_sets(gs: GainSet, sets: Any = REPORT_OPTION_SETS, *, own_first: bool = True,
                         **kw: Any) -> list[tuple[str, SampledResult]]:
-    """:func:`analyse_sampled` for each of :func:`option_sets`; a set with the same options as an earlier one
-    reuses its result (the same object)."""
+    """:func:`analyse_sampled` for each of :func:`option_sets`; a set with the same loop as an earlier one
+    (:func:`same_loop_key`: the same options, or the nominal-inertia twin when ``inertia_error = 0``) reuses its
+    result -- the same object, computed once; the report's tables show such sets as one row ("a = b")."""
     out: list[tuple[str, SampledResult]] = []
     done: dict[Any, SampledResult] = {}
     for name, o in option_sets(gs, sets, own_first=own_first):
-        key = tuple(sorted(o.to_dict().items()))
+        key = same_loop_key(gs, o)
         if key not in done:
             done[key] = analyse_sampled(gs, o, **kw)
         out.append((name, done[key]))
@@ -68,4 +78,4 @@ def add_critical_rates(gs: GainSet, results: Sequence[tuple[str, SampledResult]]
     return out
 
 
-__all__ = ["analyse_option_sets", "add_critical_rates", "option_sets", "PAPER_OPTION_SETS", "REPORT_OPTION_SETS"]
+__all__ = ["same_loop_key", "analyse_option_sets", "add_critical_rates", "option_sets", "PAPER_OPTION_SETS", "REPORT_OPTION_SETS"]

@@ -44,9 +44,19 @@ class CriticalRate:
     evaluations: tuple[dict[str, Any], ...] = ()
     spectral_threshold_hz: dict[str, float | None] = field(default_factory=dict)
     seconds: float = 0.0
+    resolution: float = 1.01  # the goal certified_from / refuted_up_to
+    reason: str | None = None  # why the two ends do not meet (None when they do)
+
+    @property
+    def width(self) -> float | None:
+        """certified_from / refuted_up_to (the bracket's ratio), when both ends exist."""
+        if self.certified_from is None or self.refuted_up_to is None:
+            return None
+        return self.certified_from / self.refuted_up_to
 
     def to_dict(self) -> dict[str, Any]:
         return {"certified_from": self.certified_from, "refuted_up_to": self.refuted_up_to,
+                "width": self.width, "resolution": self.resolution, "reason": self.reason,
                 "spectral_threshold_hz": dict(self.spectral_threshold_hz),
                 "evaluations": [dict(e) for e in self.evaluations], "seconds": self.seconds}
 
@@ -149,10 +159,11 @@ def analyse_sampled(gs: GainSet, opts: Any = None, *, starts: int = 200, steps: 
     """Certificate + counterexample search (module docstring); the critical-rate bracket is
     :func:`ppmc_verify.sampled.critical_rate.with_critical_rate` of the result.
 
-    Counterexample precedence: a verified periodic orbit, else the unstable equilibrium, else (with
-    ``escape``) a divergence, else an envelope violation under a disturbance within Assumption 1
-    (:func:`escape_counterexample`): the first found is reported -- the earlier kinds need no load and
-    refute convergence itself; the last refutes the prescribed performance (7) under a load.
+    Counterexamples are ranked by what they tell the user (:func:`rank_counterexamples`): an attracting
+    periodic orbit or an attracting neutral family, else (with ``escape``) a verified divergence, else the
+    unstable equilibrium, else a saddle orbit, else an envelope violation under a disturbance within
+    Assumption 1; the others found are listed in ``also_found``.  The first kinds need no load and refute
+    convergence itself; the last refutes the prescribed performance (7) under a load.
     """
     from ppmc_verify.lmi.discrete import synthesize_sampled
     from ppmc_verify.sampled.exact_map import exact_data_of_sampled
@@ -167,20 +178,17 @@ def analyse_sampled(gs: GainSet, opts: Any = None, *, starts: int = 200, steps: 
     data = exact_data_of_sampled(pwa, gs)
     search = search_orbits(pwa, data, default_starts(pwa, starts, seed), steps=steps, enumerate_up_to=enumerate_up_to,
                            describe=sampled_describe(pwa))
-    orbit = search.orbits[0] if search.orbits else None
-    cx = None
-    trace = None
-    if orbit is None:
-        cx = _unstable_equilibrium_cx(gs, pwa, data)
-    div_search = env_search = None
-    if orbit is None and cx is None and escape:
-        cx, div_search, env_search = escape_counterexample(gs, pwa, data)
+    found = search.orbits[0] if search.orbits else None
+    orbit, cx, trace, also = rank_counterexamples(gs, pwa, data, found, escape=escape)
+    div_search, env_search = also.pop("divergence_search", None), also.pop("envelope_search", None)
     if orbit is not None:
         rp = replay(gs, pwa, orbit)
         cx = {**orbit.to_dict(), "replay": rp}
         pts = np.array(orbit.states)
         trace = {"e": pts[:, 0].tolist(), "omega": pts[:, 1].tolist(),
                  "current": [pwa.current(z) for z in pts], "t": (np.arange(len(pts)) / opts.rate).tolist()}
+    if cx is not None and also.get("also_found"):
+        cx = {**cx, "also_found": also["also_found"]}
     certified = syn.success
     roa = syn.roa_level if certified else None
     region = None
@@ -197,15 +205,17 @@ def analyse_sampled(gs: GainSet, opts: Any = None, *, starts: int = 200, steps: 
 
                 syn = _replace(syn, certificate=with_roa)
     domain = dict(zip(pwa.states, syn.half_widths)) if syn.half_widths else None
-    if certified and orbit is not None:
+    if certified and found is not None:
         # consistency: a verified orbit cannot lie in the proved region of attraction
         from fractions import Fraction
 
         S = np.append(np.array(syn.half_widths), 1.0)
-        for z, c in zip(orbit.states, orbit.cells):
+        for z, c in zip(found.states, found.cells):
             zb = np.append(np.array(z), 1.0) / S
             P = np.array([[float(Fraction(x)) for x in r] for r in syn.certificate["variables"][f"P{c}"]])
-            if float(zb @ P @ zb) <= 0.999 * roa:
+            inside_box = bool(np.all(np.abs(zb[:-1]) <= 1.0))
+            if float(zb @ P @ zb) <= 0.999 * roa or (region is not None and region.success and inside_box and
+                                                     float(zb @ P @ zb) <= 0.999 * region.level):
                 raise RuntimeError("internal inconsistency: a verified orbit lies in the certified region of attraction")
     status = sampled_verdict(certified, cx is not None)
     if status is Status.FAILS and orbit is None and cx["kind"] == "divergence":
@@ -222,7 +232,8 @@ def analyse_sampled(gs: GainSet, opts: Any = None, *, starts: int = 200, steps: 
         msg = f"the equilibrium is unstable: {cx['message']}; replay: {cx['replay'].get('note', '')}"
     elif status is Status.FAILS:
         o = orbit
-        msg = (f"verified periodic orbit, period {o.period} ({'attracting' if o.attracting else 'not attracting'}, "
+        att = "attracting" if o.attracting else (o.family_description if o.neutral else "not attracting")
+        msg = (f"verified periodic orbit, period {o.period} ({att}, "
                f"{'inside' if o.inside_envelope else ('outside' if o.inside_envelope is False else 'at the edge of')} "
                f"the envelope): |e| <= {o.amplitude['e']:.3g} rad, |omega| <= {o.amplitude['omega']:.3g} rad/s, "
                f"|i| <= {o.amplitude['current']:.3g} A")
@@ -240,6 +251,8 @@ def analyse_sampled(gs: GainSet, opts: Any = None, *, starts: int = 200, steps: 
                f"({search.periodic} of {search.starts} starts periodic, {search.other} other, {search.converged} "
                "converged" + (f"; rejected: {search.rejected[0]}" if search.rejected else "") + ")"
                + _escape_budget(div_search, env_search))
+    if status is Status.FAILS and cx.get("also_found"):
+        msg += "; also found (ranked lower): " + "; ".join(cx["also_found"])
     res = SampledResult(
         status=status, message=msg, options=opts.to_dict(), label=opts.label(), certificate=syn.certificate if certified
         else None, check=syn.check, domain=domain, roa_level=roa,
@@ -249,6 +262,46 @@ def analyse_sampled(gs: GainSet, opts: Any = None, *, starts: int = 200, steps: 
         interpretation=(TREATMENT, "per-mode spectral radii are information only: a switched loop with an unstable "
                         "mode may converge, one with stable modes may oscillate"))
     return res
+
+
+def rank_counterexamples(gs: GainSet, pwa: Any, data: Any, orbit: Any, *,
+                         escape: bool = True) -> tuple[Any, dict[str, Any] | None, None, dict[str, Any]]:
+    """Choose the counterexample to show, by what it tells the user (issue 23).
+
+    1. an orbit that attracts (monodromy radius < 1), or a neutral family that random starts lock into in
+       simulation (``family.attracting``): what the loop does from a region of states;
+    2. a verified divergence (an unbounded trajectory);
+    3. the unstable equilibrium;
+    4. a saddle orbit (verified, but nothing converges to it);
+    5. an envelope violation under a load within Assumption 1.
+
+    Returns (the orbit to show or None, the counterexample dict if not an orbit, None, extras) with extras
+    ``also_found`` (the other verified kinds, one line each) and the searches run.
+    """
+    extras: dict[str, Any] = {"also_found": []}
+    if orbit is not None and (orbit.attracting or orbit.family_attracting):
+        return orbit, None, None, extras
+    from ppmc_verify.sampled.divergence import divergence_counterexample
+    from ppmc_verify.sampled.envelope import envelope_counterexample
+
+    dcx = None
+    if escape:
+        dcx, extras["divergence_search"] = divergence_counterexample(gs, pwa, data)
+    ue = _unstable_equilibrium_cx(gs, pwa, data)
+    saddle = None if orbit is None else (f"periodic orbit, period {orbit.period}, not attracting (|e| <= "
+                                         f"{orbit.amplitude['e']:.3g} rad)")
+    if dcx is not None:
+        extras["also_found"] += [x for x in ("unstable equilibrium" if ue else None, saddle) if x]
+        return None, dcx, None, extras
+    if ue is not None:
+        extras["also_found"] += [saddle] if saddle else []
+        return None, ue, None, extras
+    if orbit is not None:
+        return orbit, None, None, extras
+    if escape:
+        cx, extras["envelope_search"] = envelope_counterexample(gs, pwa, data)
+        return None, cx, None, extras
+    return None, None, None, extras
 
 
 def escape_counterexample(gs: GainSet, pwa: Any, data: Any, *, envelope: bool = True, starts: int = 20,
@@ -305,17 +358,30 @@ def refuted_at(gs: GainSet, pwa: Any, *, starts: int, steps: int) -> str | None:
     and the tails of ``starts`` simulated trajectories), a proved unstable equilibrium, a proved divergence or an
     envelope violation under a disturbance within Assumption 1 (:func:`escape_counterexample`).  The
     critical-rate bisection's refutation test; each kind is verified as in :func:`analyse_sampled`."""
+    return refutation(gs, pwa, starts=starts, steps=steps)[0]
+
+
+def refutation(gs: GainSet, pwa: Any, *, starts: int, steps: int,
+               warm: Any = ()) -> tuple[str | None, tuple[int, ...] | None]:
+    """:func:`refuted_at` with its orbit's cell sequence; ``warm`` are cell sequences of orbits verified at a nearby
+    rate (the bisection's warm start): each is verified exactly at this rate first, and a verified one refutes
+    without the search."""
     from ppmc_verify.sampled.exact_map import exact_data_of_sampled
-    from ppmc_verify.sampled.orbits import default_starts, search_orbits, unstable_equilibrium
+    from ppmc_verify.sampled.orbits import default_starts, search_orbits, unstable_equilibrium, verify_orbit
 
     data = exact_data_of_sampled(pwa, gs)
-    if search_orbits(pwa, data, default_starts(pwa, starts), steps=steps, enumerate_up_to=1).orbits:
-        return "periodic orbit"
+    for seq in warm:
+        chk = verify_orbit(data, seq)
+        if chk.ok and not all(x == 0 for p in chk.points for x in p):
+            return "periodic orbit", tuple(seq)
+    found = search_orbits(pwa, data, default_starts(pwa, starts), steps=steps, enumerate_up_to=1).orbits
+    if found:
+        return "periodic orbit", tuple(found[0].cells)
     if unstable_equilibrium(data).ok:
-        return "unstable equilibrium"
+        return "unstable equilibrium", None
     cx, _, _ = escape_counterexample(gs, pwa, data)
-    return None if cx is None else str(cx["kind"])
+    return (None if cx is None else str(cx["kind"])), None
 
 
-__all__ = ["SampledResult", "CriticalRate", "analyse_sampled", "sampled_verdict", "mode_radii", "refuted_at",
+__all__ = ["SampledResult", "CriticalRate", "analyse_sampled", "rank_counterexamples", "sampled_verdict", "mode_radii", "refuted_at", "refutation",
            "escape_counterexample"]

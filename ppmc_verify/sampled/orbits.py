@@ -213,10 +213,27 @@ class PeriodicOrbit:
     inside_envelope: bool | None
     start: tuple[float, ...] | None = None  # an initial state (simulator-compatible) that locks into it
     found_by: str = "enumeration"
+    locked: int = 0  # random starts of the search whose tail is this cell sequence
+    of: int = 0  # random starts of the search
 
     @property
     def period(self) -> int:
         return len(self.cells)
+
+    @property
+    def neutral(self) -> bool:
+        """A monodromy eigenvalue on the unit circle within 1e-9 (floats): a family of orbits (e.g. every sample
+        saturated, the position neutral), not an isolated one; the orbit alone is then neither attracting nor not."""
+        return any(abs(abs(x) - 1.0) < 1e-9 for x in self.monodromy_eigenvalues)
+
+    @property
+    def family_attracting(self) -> bool:
+        """A neutral family is attracting as a set when random starts lock into it in simulation."""
+        return self.neutral and self.locked > 0
+
+    @property
+    def family_description(self) -> str:
+        return f"neutral family; attracts {self.locked} of {self.of} random starts in simulation"
 
     def to_dict(self) -> dict[str, Any]:
         return {"kind": "periodic orbit", "period": self.period, "cells": list(self.cell_names),
@@ -224,7 +241,10 @@ class PeriodicOrbit:
                 "inside_envelope": self.inside_envelope, "attracting": self.attracting,
                 "monodromy_spectral_radius": max((abs(x) for x in self.monodromy_eigenvalues), default=0.0),
                 "verified": self.verified, "message": self.message, "found_by": self.found_by,
-                "start": None if self.start is None else list(self.start)}
+                "start": None if self.start is None else list(self.start),
+                "family": None if not self.neutral else {
+                    "kind": "neutral family", "attracting": self.family_attracting, "attracts_starts": self.locked,
+                    "starts": self.of, "description": self.family_description}}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -280,6 +300,7 @@ def search_orbits(pwa: Any, data: ExactMapData, starts: np.ndarray, *, steps: in
             if ok:
                 cands.setdefault(seq, ("enumeration", None))
     conv = div = per = oth = 0
+    locks: dict[tuple[int, ...], int] = {}
     if len(starts):
         keep = min(4 * max_period + 8, steps)
         Z, C = pwa.iterate_batch(np.asarray(starts, dtype=float), steps, keep=keep)
@@ -297,6 +318,7 @@ def search_orbits(pwa: Any, data: ExactMapData, starts: np.ndarray, *, steps: in
                 if np.array_equal(tail[-3 * p:], np.tile(tail[-p:], 3)) and \
                         np.allclose(Z[i, -1], Z[i, -1 - p], rtol=1e-6, atol=1e-9):
                     seq = _canonical(tail[-p:])
+                    locks[seq] = locks.get(seq, 0) + 1
                     if seq not in cands or cands[seq][1] is None:
                         cands[seq] = ("simulation", tuple(float(x) for x in starts[i]))
                     found = True
@@ -331,8 +353,8 @@ def search_orbits(pwa: Any, data: ExactMapData, starts: np.ndarray, *, steps: in
                                     monodromy_eigenvalues=tuple(complex(x) for x in eig),
                                     attracting=bool(np.max(np.abs(eig)) < 1.0 - 1e-9), amplitude=amp,
                                     inside_envelope=inside,
-                                    start=start, found_by=how))
-    orbits.sort(key=lambda o: (not o.attracting, o.start is None, o.period))
+                                    start=start, found_by=how, locked=locks.get(tuple(seq), 0), of=len(starts)))
+    orbits.sort(key=lambda o: (not (o.attracting or o.family_attracting), o.start is None, o.period))
     return OrbitSearch(orbits=tuple(orbits), starts=len(starts), steps=steps, enumerated_up_to=enumerate_up_to,
                        sequences_tried=tried, converged=conv, diverged=div, periodic=per, other=oth,
                        seconds=time.perf_counter() - t0, rejected=tuple(rejected))

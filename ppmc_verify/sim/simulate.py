@@ -679,7 +679,9 @@ def compute_metrics(*, model: Model, t, e, p1, p2, u_cmd, mode, feasible, d, d_d
         rms_error_ss=rms_error_ss,
         t_ss=float(t_ss),
         t_ss_end=float(min(t_ss_end, float(t[v][-1]) if v.any() else t_ss_end)),
-        max_current=float(np.max(np.abs(uc))) if uc.size else math.nan,
+        # a command that overflowed (a diverging observer drives i_q* to +-inf, then inf - inf = NaN) is not
+        # "undefined": the largest finite |i_q*| is reported (a lower bound; > 1e300 says the command diverged)
+        max_current=float(np.max(np.abs(uc[np.isfinite(uc)]))) if np.isfinite(uc).any() else math.nan,
         saturated_fraction=float(np.sum(np.abs(uc) > i_max) / nv),
         active_fraction=active,
         active1_fraction=a1f,
