@@ -7,8 +7,9 @@ Run:  python benchmarks/bench_sampled.py [--skip-critical]
    the exact check alone;
 2. the counterexample search (one-sample delay): budget (starts x steps, enumerated sequences) and time,
    the vectorised map iteration against the per-state Python loop (the same map, the same budget per start);
-3. the critical-rate bisection (exact velocity): time and evaluations, against the number of evaluations a
-   log grid needs for the same bracket ratio (computed, not run); goal < 60 s.
+3. the critical-rate bisection of the six option sets to 1 % (issue 23), against today's (issue-12) bisection
+   (default box only, 8 evaluations, 5 % per side) as the reference; goals < 60 s per bracket, < 3 min for six;
+   the certificate + region of attraction of the own options, goal < 10 s.
 """
 
 from __future__ import annotations
@@ -21,6 +22,10 @@ import numpy as np
 
 WALL = time.perf_counter
 CPU = time.process_time
+
+
+def _pct(w):
+    return "-" if w is None else f"{100 * (w - 1):.0f} %"
 
 
 def timed(fn):
@@ -71,33 +76,79 @@ def main() -> None:
     _, wb, _ = timed(lambda: Pd.iterate_batch(starts, 3000, keep=100))
     print(f"   iteration: batch of 200 starts {wb:.2f} s vs per-state loop {wl / k * 200:.1f} s (measured on {k}, "
           f"scaled): ratio {wl / k * 200 / wb:.0f}x")
+    from ppmc_verify.lmi.discrete import reached_states
+    from ppmc_verify.lmi.discrete_roa import region_of_attraction
+
+    def cert_and_roa():
+        s = synthesize_sampled(P, gainset=gs)
+        return s, region_of_attraction(s.certificate, P, dict(reached_states(P), x1=0.1))[0]
+
+    (rs, roa), w, c = timed(cert_and_roa)
+    print(f"   certificate + region of attraction (escape level, inner box, both exactly checked): box {rs.box}, "
+          f"{roa.message}; wall {w:.2f} s, CPU {c:.2f} s (goal < 10 s)")
     if not args.skip_critical:
         from ppmc_verify.pipeline.sampled import PAPER_OPTION_SETS
         from ppmc_verify.sampled.analysis import analyse_sampled
         from ppmc_verify.sampled.critical_rate import own_rate_evaluation
 
-        cr, w3, c3 = timed(lambda: critical_rate(gs, o))
-        ev = len(cr.evaluations)
-        grid = math.ceil(math.log(32.0) / math.log(1.05)) + 1  # f/4 .. 8 f with ratio 1.05
-        print(f"3. critical rate (exact velocity, cold): certified_from {cr.certified_from}, refuted_up_to "
-              f"{cr.refuted_up_to}, {ev} evaluations, wall {w3:.1f} s, CPU {c3:.1f} s; a 1.05-ratio log grid over the "
-              f"same range: {grid} evaluations ({grid / ev:.1f}x)")
-        print(f"   spectral thresholds: {cr.spectral_threshold_hz}")
-        total_w = total_c = 0.0
+        total = {"new": [0.0, 0.0], "ref": [0.0, 0.0]}
         for name, kw in PAPER_OPTION_SETS:  # what the report's 'critical rates' stage does
             oo = options_for(gs, **kw)
             res = analyse_sampled(gs, oo, starts=60, steps=1500)
-            c, w4, c4 = timed(lambda: critical_rate(gs, oo, known=(own_rate_evaluation(res),)))
-            total_w, total_c = total_w + w4, total_c + c4
+            known = (own_rate_evaluation(res),)
+            c, w4, c4 = timed(lambda: critical_rate(gs, oo, known=known))
+            r, w5, c5 = timed(lambda: reference_bisection(gs, oo, known=known))
+            total["new"][0] += w4
+            total["new"][1] += c4
+            total["ref"][0] += w5
+            total["ref"][1] += c5
             marks = ", ".join(f"{e['rate_hz']:.4g} {'C' if e['certified'] else 'R' if e['refuted'] else '-'}"
                               for e in c.evaluations)
-            thr = {k: round(v, 1) for k, v in c.spectral_threshold_hz.items() if v}
-            print(f"   {name}: {res.verdict} at {oo.rate:g} Hz; refuted up to {c.refuted_up_to}, certified from "
-                  f"{c.certified_from}; {marks}; thresholds {thr}; wall {w4:.1f} s")
-        print(f"   all six option sets (seeded with the verdict at the gain set's rate): wall {total_w:.1f} s, "
-              f"CPU {total_c:.1f} s")
+            print(f"3. {name}: {res.verdict} at {oo.rate:g} Hz; refuted up to {c.refuted_up_to:.5g}, certified from "
+                  f"{c.certified_from:.5g} (width {100 * (c.width - 1):.2f} %, {len(c.evaluations)} evaluations, "
+                  f"wall {w4:.1f} s, CPU {c4:.1f} s){'; ' + c.reason if c.reason else ''}\n   {marks}\n"
+                  f"   reference (issue-12 bisection: default box only, 8 evaluations, 5 %): refuted up to "
+                  f"{r['refuted_up_to']}, certified from {r['certified_from']} (width "
+                  f"{_pct(r['width'])}), wall {w5:.1f} s")
+        print(f"   all six option sets: wall {total['new'][0]:.1f} s, CPU {total['new'][1]:.1f} s (goal < 180 s); "
+              f"reference wall {total['ref'][0]:.1f} s, CPU {total['ref'][1]:.1f} s")
 
     escape_benchmarks()
+
+
+def reference_bisection(gs, opts, *, known=(), evaluations=8, resolution=1.05, starts=60, steps=1500):
+    """Today's (issue-12) bisection, the reference: the default box only (no box family, no SCS), no warm start,
+    each of the two brackets halved until 5 % or 8 evaluations."""
+    from dataclasses import replace
+
+    from ppmc_verify.lmi.discrete import default_half_widths, synthesize_on_box
+    from ppmc_verify.sampled.analysis import refuted_at
+    from ppmc_verify.sampled.critical_rate import _brackets
+    from ppmc_verify.sampled.pwa import build_sampled_pwa
+
+    evals = [dict(e) for e in known]
+
+    def ev(f):
+        if any(math.isclose(e["rate_hz"], f, rel_tol=1e-9) for e in evals):
+            return
+        pwa = build_sampled_pwa(gs, replace(opts, rate=float(f)))
+        kind = refuted_at(gs, pwa, starts=starts, steps=steps)
+        ok = False if kind else synthesize_on_box(pwa, gainset=gs, phase2=False,
+                                                  half_widths=default_half_widths(pwa)).success
+        evals.append({"rate_hz": f, "certified": ok, "refuted": kind is not None})
+
+    ev(opts.rate / 4)
+    ev(opts.rate * 8)
+    while len(evals) < evaluations:
+        wide = [(b / a, a, b) for a, b in _brackets(evals).values() if b / a > resolution]
+        if not wide:
+            break
+        _, a, b = max(wide)
+        ev(math.sqrt(a * b))
+    c = min((e["rate_hz"] for e in evals if e["certified"]), default=None)
+    r = max((e["rate_hz"] for e in evals if e["refuted"]), default=None)
+    return {"certified_from": None if c is None else round(c, 1), "refuted_up_to": None if r is None else round(r, 1),
+            "width": None if c is None or r is None else c / r}
 
 
 def escape_benchmarks() -> None:

@@ -170,3 +170,31 @@ def test_nominal_inertia_twins_are_computed_once_when_inertia_error_is_zero(pape
     calls.clear()
     out = analyse_option_sets(paper, PAPER_OPTION_SETS, own_first=False)
     assert len(calls) == 6
+
+
+def test_bracket_to_one_percent_with_both_ends_verified(paper):
+    """Issue 23: the bisection runs until certified_from / refuted_up_to <= 1.01; the lower end is re-refuted and
+    the upper end re-certified (trusted checker) independently of the bisection's own bookkeeping."""
+    from ppmc_verify.sampled.analysis import refuted_at
+
+    o = options_for(paper, velocity="exact", delay=0.0)
+    cr = critical_rate(paper, o, lo=800.0, hi=1000.0, evaluations=12, **KW)
+    assert cr.width is not None and cr.width <= 1.01 and cr.reason is None, (cr.reason, cr.evaluations)
+    assert refuted_at(paper, build_sampled_pwa(paper, replace(o, rate=cr.refuted_up_to)), **KW) is not None
+    syn = synthesize_sampled(build_sampled_pwa(paper, replace(o, rate=cr.certified_from)), gainset=paper, phase2=False)
+    assert syn.success and check_certificate(syn.certificate).success
+
+
+def test_ends_that_cannot_meet_say_why(paper, monkeypatch):
+    import ppmc_verify.sampled.critical_rate as ps
+
+    def fake(gs, opts, rate, *, starts, steps, warm=None):  # refuted below 600 Hz, certified from 900, neither between
+        return dict(_e(rate, rate >= 900, rate < 600), why_not="no positive margin")
+
+    monkeypatch.setattr(ps, "_evaluate_rate", fake)
+    o = options_for(paper, velocity="exact", delay=0.0)
+    cr = critical_rate(paper, o, evaluations=40, resolution=1.01)
+    assert 600 / 1.01 <= cr.refuted_up_to < 600 and 900 <= cr.certified_from <= 900 * 1.01
+    assert cr.reason.startswith("the ends cannot meet") and "no positive margin" in cr.reason
+    small = critical_rate(paper, o, evaluations=5, resolution=1.01)
+    assert small.reason.startswith("evaluation budget (5) spent")

@@ -90,15 +90,17 @@ def _brackets(evals: Sequence[dict[str, Any]]) -> dict[str, tuple[float, float]]
 
 
 def _gaps(evals: Sequence[dict[str, Any]]) -> list[tuple[float, float]]:
-    """The open intervals between consecutive evaluated rates from the highest refuted to the lowest certified one
-    (split by the rates where neither was found)."""
+    """The intervals where the bisection can still move an end: (highest refuted, lowest rate above it where neither
+    was found) and (highest such rate, lowest certified), or (highest refuted, lowest certified) when no rate in
+    between is undecided.  Under the monotonicity assumption a rate between two undecided ones is undecided too
+    (refuted rates are closed downwards, certified ones upwards), so it is not evaluated."""
     ref = [e["rate_hz"] for e in evals if e["refuted"]]
     cert = [e["rate_hz"] for e in evals if e["certified"]]
     if not ref or not cert:
         return []
     a, b = max(ref), min(cert)
-    pts = sorted({a, b} | {e["rate_hz"] for e in evals if a < e["rate_hz"] < b})
-    return list(zip(pts[:-1], pts[1:]))
+    mid = sorted(e["rate_hz"] for e in evals if a < e["rate_hz"] < b)
+    return [(a, b)] if not mid else [(a, mid[0]), (mid[-1], b)]
 
 
 def critical_rate(gs: GainSet, opts: Any, *, lo: float | None = None, hi: float | None = None, evaluations: int = 24,
