@@ -91,14 +91,21 @@ def rate_blocks(sets: Sequence[tuple[str, Any]]) -> list[Any]:
     for names, r in groups:
         c = r.critical_rate
         thr = "; ".join(f"{k} {fmt(v, 4)}" for k, v in c.spectral_threshold_hz.items())
+        w = getattr(c, "width", None)
+        width = "–" if w is None else f"{100 * (w - 1):.2g} %"
+        if getattr(c, "reason", None):
+            width += f" ({c.reason})"
         rows.append((" = ".join(names), f"{r.verdict} at {fmt(r.options.get('rate_hz'), 4)} Hz",
-                     fmt(c.refuted_up_to, 4), fmt(c.certified_from, 4), thr, _evaluations_text(c)))
+                     fmt(c.refuted_up_to, 4), fmt(c.certified_from, 4), width, thr, _evaluations_text(c)))
     return [Table(columns=("option set", "verdict at the gain set's rate", "refuted up to [Hz]", "certified from [Hz]",
-                           "per-mode spectral threshold [Hz]", "evaluations (C certified, R refuted, – neither)"),
+                           "width", "per-mode spectral threshold [Hz]",
+                           "evaluations (C certified, R refuted, – neither)"),
                   rows=tuple(rows),
                   caption="Critical sample rate: the highest rate with a verified counterexample and the lowest with an "
-                  "exactly checked discrete-time certificate, by log-scale bisection over [f/4, 8f] (monotonicity in "
-                  "the rate assumed; between the two the verdict is not established), next to the rate above which "
+                  "exactly checked discrete-time certificate, by log-scale bisection over [f/4, 8f] until the two are "
+                  "within 1 % or the reason is stated (monotonicity in the rate assumed; between the two the verdict "
+                  "is not established); option sets with the same loop (e.g. nominal inertia when inertia_error = 0) "
+                  "are computed once and named together; next to them the rate above which "
                   "each mode's ZOH matrix alone is Schur stable -- the per-mode heuristic, which decides nothing.")]
 
 
