@@ -118,3 +118,17 @@ def test_claimed_sets_against_the_float_map(own):
     Z, _ = P.iterate_batch(Zi[:200], 3000)
     assert np.all(np.abs(Z) <= R[None, None, :] * (1 + 1e-12))
     assert np.max(np.abs(Z[:, -1])) < 1e-6
+
+
+def test_check_cert_rechecks_the_region_of_attraction(own, tmp_path):
+    """``check-cert FILE`` (the dispatch, not only the tool) re-checks a claimed region of attraction: a file
+    whose level was raised is invalid, the file as written is valid."""
+    import json
+
+    from ppmc_verify.checker.dispatch import check_certificate
+
+    cert = copy.deepcopy(own[3])
+    assert check_certificate(json.loads(json.dumps(cert))).success
+    cert["sampled"]["roa"]["level"] = str(Fraction(cert["sampled"]["roa"]["level"]) * 4)
+    res = check_certificate(json.loads(json.dumps(cert)))
+    assert not res.success and res.failing.startswith("escape[")

@@ -184,7 +184,13 @@ def check_certificate(cert: dict[str, Any]) -> CheckResult:
 
     variables, margins = validate_schema(cert)
     reset_budget()
-    res = kind_module(cert["kind"]).check(cert, variables, margins)
+    if cert["kind"] == "sampled" and isinstance(cert.get("sampled"), dict) and "roa" in cert["sampled"]:
+        # a claimed region of attraction is part of the certificate: the base check and every roa hypothesis
+        from ppmc_verify.checker.sampled_roa import check_roa
+
+        res = check_roa(cert, variables, margins)
+    else:
+        res = kind_module(cert["kind"]).check(cert, variables, margins)
     fields = BINDINGS.get(cert["kind"], ("", ()))[1]
     return replace(res, bound=tuple((b.field, _resolve(cert, b.certificate)) for b in fields),
                    gainset=cert.get("gainset") if isinstance(cert.get("gainset"), dict) else None)

@@ -42,26 +42,26 @@ MARGIN_MIN = 1e-9  # a phase-1 margin at or below this (scaled, |y| <= 1) is "no
 LP_INFEASIBLE_TOL = -1e-7  # Farkas bound below this: the transition is excluded (the checker re-decides)
 
 
-def _q(x: float, den: int = 10**14) -> Fraction:
+def to_q(x: float, den: int = 10**14) -> Fraction:
     return Fraction(float(x)).limit_denominator(den)
 
 
-def _qs(x: Fraction) -> str:
+def q_text(x: Fraction) -> str:
     return f"{x.numerator}/{x.denominator}" if x.denominator != 1 else str(x.numerator)
 
 
 def _qmat(a: np.ndarray, den: int = 10**14) -> list[list[str]]:
-    return [[_qs(_q(v, den)) for v in row] for row in np.atleast_2d(a)]
+    return [[q_text(to_q(v, den)) for v in row] for row in np.atleast_2d(a)]
 
 
-def _qmat_scaled(a: np.ndarray, k: np.ndarray, den: int = 10**14) -> list[list[str]]:
+def qmat_scaled(a: np.ndarray, k: np.ndarray, den: int = 10**14) -> list[list[str]]:
     """Round the multiplier of the *row-scaled* problem, then map it back exactly: (k_a k_b) a_ab with k powers of 2.
 
     Rounding after the back-map would put an absolute error of 1/den on entries that multiply rows of
     size 1e5-1e6 (the law's gains in the checker's rows): 1e-14 x (6e5)^2 ~ 4e-3, more than the margin.
     """
     kf = [Fraction(float(x)) for x in k]
-    return [[_qs(_q(v, den) * kf[i] * kf[j]) for j, v in enumerate(row)] for i, row in enumerate(np.atleast_2d(a))]
+    return [[q_text(to_q(v, den) * kf[i] * kf[j]) for j, v in enumerate(row)] for i, row in enumerate(np.atleast_2d(a))]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -100,7 +100,7 @@ def default_half_widths(pwa: Any) -> dict[str, float]:
     return {s: R[s] for s in pwa.states}
 
 
-def _pow2_row_scale(row: np.ndarray) -> float:
+def pow2_row_scale(row: np.ndarray) -> float:
     m = float(np.max(np.abs(row)))
     return 1.0 if m == 0 else 2.0 ** (-int(np.round(np.log2(m))))
 
@@ -230,7 +230,7 @@ def synthesize_on_box(pwa: Any, *, variant: str = "pwq", half_widths: dict[str, 
         raise ValueError(f"variant = {variant!r}: must be 'pwq' or 'common'")
     Rd = default_half_widths(pwa) if half_widths is None else dict(half_widths)
     R = np.array([float(Rd[s]) for s in pwa.states])
-    Rq = [_q(r, 10**6) for r in R]
+    Rq = [to_q(r, 10**6) for r in R]
     R = np.array([float(r) for r in Rq])
     n = pwa.n
     N = n + 1
@@ -252,7 +252,7 @@ def synthesize_on_box(pwa: Any, *, variant: str = "pwq", half_widths: dict[str, 
     Ehat_exact = [[[x * (Rq[j] if j < n else 1) for j, x in enumerate(row)] for row in ec.rows] for ec in exact_cells]
     Eh = [np.array([[float(x) for x in row] for row in E]) for E in Ehat_exact]
     # row scaling (powers of two) for conditioning; multipliers are mapped back exactly
-    rs = [np.array([_pow2_row_scale(r) for r in E]) for E in Eh]
+    rs = [np.array([pow2_row_scale(r) for r in E]) for E in Eh]
     Ehs = [E * k[:, None] for E, k in zip(Eh, rs)]
     box = np.vstack([np.hstack([-np.eye(n), np.ones((n, 1))]), np.hstack([np.eye(n), np.ones((n, 1))])])
     # transitions: LP exclusion
@@ -362,7 +362,7 @@ def synthesize_on_box(pwa: Any, *, variant: str = "pwq", half_widths: dict[str, 
         variables[f"P{c}"] = _qmat(Pm)
     Wout = {}
     for c, W in Wv.items():
-        Wout[str(c)] = _qmat_scaled(np.clip(0.5 * (W.value + W.value.T), 0, None), rs[c])
+        Wout[str(c)] = qmat_scaled(np.clip(0.5 * (W.value + W.value.T), 0, None), rs[c])
     trans_out = []
     for (i, j) in trans_lmi:
         if i == o and j == o:
@@ -370,18 +370,18 @@ def synthesize_on_box(pwa: Any, *, variant: str = "pwq", half_widths: dict[str, 
             continue
         U = Uv[(i, j)].value
         k_sc = np.concatenate([rs[i], rs[j]])
-        trans_out.append({"from": i, "to": j, "kind": "lmi", "U": _qmat_scaled(np.clip(0.5 * (U + U.T), 0, None), k_sc),
-                          "mu": [_qs(_q(v)) for v in np.clip(muv[(i, j)].value, 0, None)]})
+        trans_out.append({"from": i, "to": j, "kind": "lmi", "U": qmat_scaled(np.clip(0.5 * (U + U.T), 0, None), k_sc),
+                          "mu": [q_text(to_q(v)) for v in np.clip(muv[(i, j)].value, 0, None)]})
     for (i, j), (lam, nu) in sorted(excluded.items()):
         k_lam = np.concatenate([rs[i], np.ones(len(lam) - len(rs[i]))])
         trans_out.append({"from": i, "to": j, "kind": "infeasible",
-                          "lambda": [_qs(_q(v) * Fraction(float(k))) for v, k in zip(lam, k_lam)],
-                          "nu": [_qs(_q(v) * Fraction(float(k))) for v, k in zip(nu, rs[j])]})
-    qv = _q(min(float(q.value), 1.0) * (1 - 1e-9))
+                          "lambda": [q_text(to_q(v) * Fraction(float(k))) for v, k in zip(lam, k_lam)],
+                          "nu": [q_text(to_q(v) * Fraction(float(k))) for v, k in zip(nu, rs[j])]})
+    qv = to_q(min(float(q.value), 1.0) * (1 - 1e-9))
     from ppmc_verify.certificate.sampled import sampled_certificate  # the file's keys live in certificate/
 
     cert = sampled_certificate(gainset, pwa, variant=variant, Rq=Rq, Phit=Phit_q, radii=radii, variables=variables,
-                               W=Wout, transitions=trans_out, q=qv, margin=_q(float(m.value)), solver_status=st,
+                               W=Wout, transitions=trans_out, q=qv, margin=to_q(float(m.value)), solver_status=st,
                                seconds=secs)
     from ppmc_verify.checker.dispatch import validate_schema
 

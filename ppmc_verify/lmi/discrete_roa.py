@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from ppmc_verify.lmi.discrete import _pow2_row_scale, _q, _qmat_scaled, _qs, SOLVER_OK
+from ppmc_verify.lmi.discrete import pow2_row_scale, to_q, qmat_scaled, q_text, SOLVER_OK
 
 LP_EMPTY_TOL = -1e-7
 
@@ -69,7 +69,7 @@ def _farkas(G: np.ndarray, beta: np.ndarray) -> np.ndarray | None:
 
 
 def _rows(E: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    k = np.array([_pow2_row_scale(r) for r in E])
+    k = np.array([pow2_row_scale(r) for r in E])
     return E * k[:, None], k
 
 
@@ -136,7 +136,7 @@ def region_of_attraction(cert: dict[str, Any], pwa: Any, shape: dict[str, float]
         return fail(f"escape level: solver error ({type(exc).__name__})")
     if str(pa.status) not in SOLVER_OK or gam.value is None or not float(gam.value) > 0:
         return fail(f"escape level: solver status {pa.status!r}, gamma = {gam.value}")
-    g_cert = _q(0.97 * float(gam.value))
+    g_cert = to_q(0.97 * float(gam.value))
     pb = cp.Problem(cp.Maximize(delta), cons + [gam == float(g_cert)])
     pb.solve(solver="CLARABEL")
     if str(pb.status) not in SOLVER_OK or not float(delta.value) > 0:
@@ -144,11 +144,11 @@ def region_of_attraction(cert: dict[str, Any], pwa: Any, shape: dict[str, float]
     escape_out = []
     for (c, k, s), (lam, ks) in esc_lp.items():
         escape_out.append({"cell": c, "coord": k, "side": s, "kind": "infeasible",
-                           "lambda": [_qs(_q(v) * Fraction(float(kk))) for v, kk in zip(lam, ks)]})
+                           "lambda": [q_text(to_q(v) * Fraction(float(kk))) for v, kk in zip(lam, ks)]})
     for (c, k, s), (_, ks) in esc_G.items():
         U = Ue[(c, k, s)].value
         escape_out.append({"cell": c, "coord": k, "side": s, "kind": "lmi",
-                           "U": _qmat_scaled(np.clip(0.5 * (U + U.T), 0, None), ks)})
+                           "U": qmat_scaled(np.clip(0.5 * (U + U.T), 0, None), ks)})
     gam_f = float(g_cert)
     # ---- inner box: bisection on s
     sig = np.array([float(shape[st]) for st in blk["states"]])
@@ -163,7 +163,7 @@ def region_of_attraction(cert: dict[str, Any], pwa: Any, shape: dict[str, float]
             Gs, ks = _rows(np.vstack([Eh[c], ib]))
             lam = _farkas(Gs, beta)
             if lam is not None:
-                out.append({"kind": "infeasible", "lambda": [_qs(_q(v) * Fraction(float(kk))) for v, kk in zip(lam, ks)]})
+                out.append({"kind": "infeasible", "lambda": [q_text(to_q(v) * Fraction(float(kk))) for v, kk in zip(lam, ks)]})
             else:
                 out.append(None)
                 lmis.append((c, Gs, ks))
@@ -184,7 +184,7 @@ def region_of_attraction(cert: dict[str, Any], pwa: Any, shape: dict[str, float]
             return None
         for c, _, ks in lmis:
             U = Us[c].value
-            out[c] = {"kind": "lmi", "U": _qmat_scaled(np.clip(0.5 * (U + U.T), 0, None), ks)}
+            out[c] = {"kind": "lmi", "U": qmat_scaled(np.clip(0.5 * (U + U.T), 0, None), ks)}
         return out
 
     lo, hi = 0.0, s_hi
@@ -205,11 +205,11 @@ def region_of_attraction(cert: dict[str, Any], pwa: Any, shape: dict[str, float]
     if best is None:
         return fail(f"escape level gamma = {gam_f:.4g}, but no inner box of the shape down to s = {hi:.3g}")
     s_best, cells_out = best
-    b = [_q(s_best * x, 10**9) for x in sig]
+    b = [to_q(s_best * x, 10**9) for x in sig]
     b = [min(x, Fraction(blk['half_widths'][j])) for j, x in enumerate(b)]
     out_cert = dict(cert)
-    out_cert["sampled"] = dict(blk, roa={"level": _qs(g_cert), "escape": escape_out,
-                                         "inner_box": {"half_widths": [_qs(x) for x in b], "cells": cells_out}})
+    out_cert["sampled"] = dict(blk, roa={"level": q_text(g_cert), "escape": escape_out,
+                                         "inner_box": {"half_widths": [q_text(x) for x in b], "cells": cells_out}})
     vv, mm = validate_schema(out_cert)
     res = check_roa(out_cert, vv, mm)
     ib_d = {st: float(x) for st, x in zip(blk["states"], b)}
