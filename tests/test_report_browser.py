@@ -185,3 +185,33 @@ def test_committed_report_loads_offline(browser) -> None:
     seen = _open_and_check(browser, path, "committed-report-screenshot.png")
     assert [name for name, _ in seen["verdicts"]] == ["Prescribed performance (DSP rate)", "Theorem 1", "Theorem 2",
                                                       "Certificate", "Simulation", "Sampled stability (at rest)"]
+
+
+def test_verdict_box_overall_above_the_fold(browser, report, html, tmp_path: Path) -> None:
+    """At 1280 x 900 (a laptop browser window) the overall verdict and every claim's word are visible without scrolling."""
+    path = tmp_path / "report.html"
+    path.write_text(html, encoding="utf-8")
+    cdp = Cdp(_page_ws(browser))
+    try:
+        cdp.call("Page.enable")
+        cdp.call("Emulation.setDeviceMetricsOverride", width=1280, height=900, deviceScaleFactor=1, mobile=False)
+        cdp.events.clear()
+        cdp.call("Page.navigate", url=path.resolve().as_uri())
+        cdp.wait_for("Page.loadEventFired")
+        js = ("JSON.stringify({inner: [innerWidth, innerHeight], scroll: scrollY, "
+              "overall: document.querySelector('#verdicts .overall').getBoundingClientRect().bottom, "
+              "text: document.querySelector('#verdicts .overall').textContent, "
+              "glance: Array.from(document.querySelectorAll('#verdicts ul.glance li')).map("
+              "li => [li.textContent.trim(), li.getBoundingClientRect().bottom])})")
+        seen = json.loads(cdp.call("Runtime.evaluate", expression=js, returnByValue=True)["result"]["value"])
+        shot = cdp.call("Page.captureScreenshot", format="png")
+        ARTIFACTS.mkdir(exist_ok=True)
+        (ARTIFACTS / "report-above-the-fold.png").write_bytes(base64.b64decode(shot["data"]))
+    finally:
+        cdp.close()
+    assert seen["inner"] == [1280, 900] and seen["scroll"] == 0
+    assert f"Overall: {report.status.value}" in " ".join(seen["text"].split())
+    assert 0 < seen["overall"] <= 900, seen
+    # one entry per verdict, in order, each with its word, all above the fold
+    assert [t for t, _ in seen["glance"]] == [f"{v.claim} {v.status.value}" for v in report.verdicts]
+    assert all(0 < b <= 900 for _, b in seen["glance"]), seen["glance"]

@@ -27,6 +27,7 @@ from ppmc_verify.verdicts import Verdict
 from .model import ReportModel, Section, SectionContext
 from .render import render_html, render_pdf
 from .sections import SECTION_IDS, build_sections, versions
+from .verdict_box import verdict_box
 
 
 def report_from_run(run: PipelineRun, *, command: str | None = None) -> ReportModel:
@@ -44,6 +45,7 @@ def report_from_run(run: PipelineRun, *, command: str | None = None) -> ReportMo
         sections=build_sections(ctx), stages=run.records, generated=generated, command=cmd, versions=ctx.versions,
         duration_scale=run.duration_scale, certificate_json=run.certificate_json, certificate_file=run.certificate_file,
         verdicts_json=_verdicts_json(run), verdicts_file=verdicts_file_for(run.certificate_file),
+        box=verdict_box(verdicts, run),
     )
 
 

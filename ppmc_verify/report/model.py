@@ -123,6 +123,17 @@ class ReportModel:
     verdicts_file: str | None = None
     gate: tuple[str, ...] = ("Prescribed performance (DSP rate)",)
     """The claims the overall verdict (and the exit code) is decided on (``--gate``; default the design verdict)."""
+    box: tuple[Any, ...] = ()
+    """The verdict box's rows (:func:`~ppmc_verify.report.verdict_box.verdict_box`); empty: built from the verdicts."""
+
+    @property
+    def box_rows(self) -> tuple[Any, ...]:
+        """The rows of the verdict box, one per verdict in order."""
+        if self.box:
+            return self.box
+        from .verdict_box import verdict_box
+
+        return verdict_box(self.verdicts)
 
     @property
     def verdicts(self) -> tuple[Verdict, ...]:
