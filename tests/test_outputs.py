@@ -34,11 +34,15 @@ def test_beside_first_rule() -> None:
     d = ["a.html", "a.pdf", "a.cert.json"]
     assert beside_first([None, None, None], d, Path("reports")) == [Path("reports/a.html"), Path("reports/a.pdf"),
                                                                     Path("reports/a.cert.json")]
+    # the first output given anchors the others, whichever it is, and gives them its stem (issue 25)
     assert beside_first([Path("out/x.html"), None, None], d, Path("reports")) == [
-        Path("out/x.html"), Path("out/a.pdf"), Path("out/a.cert.json")]
-    # the first output given anchors the others, whichever it is
-    assert beside_first([None, Path("p/y.pdf"), None], d, Path("reports"))[0] == Path("p/a.html")
-    assert beside_first([None, None, Path("c/z.json")], d, Path("reports"))[:2] == [Path("c/a.html"), Path("c/a.pdf")]
+        Path("out/x.html"), Path("out/x.pdf"), Path("out/x.cert.json")]
+    assert beside_first([None, Path("p/y.pdf"), None], d, Path("reports"))[0] == Path("p/y.html")
+    assert beside_first([None, None, Path("c/z.cert.json")], d, Path("reports"))[:2] == [Path("c/z.html"), Path("c/z.pdf")]
+    # a name without the slot's suffix gives its plain stem; dots inside a stem survive
+    assert beside_first([None, None, Path("c/z.json")], d, Path("reports"))[:2] == [Path("c/z.html"), Path("c/z.pdf")]
+    assert beside_first([Path("o/run.v2.html"), None], ["g.1-ab.html", "g.1-ab.pdf"], Path("r")) == [
+        Path("o/run.v2.html"), Path("o/run.v2.pdf")]
 
 
 def test_no_shipped_file_at_a_default_output() -> None:
@@ -72,10 +76,17 @@ def test_report_outputs_beside_the_first_given(tmp_path: Path, monkeypatch: pyte
 
     monkeypatch.setattr(fio, "check_writable", fake_check)
     CliRunner().invoke(app, ["report", "--pdf", str(tmp_path / "sub" / "r.pdf")])
+    # the HTML and the certificate and verdicts bundle go beside the PDF, the first output named, with its stem
+    assert seen["paths"] == [tmp_path / "sub" / "r.html", tmp_path / "sub" / "r.pdf",
+                             tmp_path / "sub" / "r.certificate.json", tmp_path / "sub" / "r.verdicts.json"]
+    # issue 25: `report --html ../r2/r.html` writes ../r2/r.pdf, not <name>-<hash>.pdf
+    CliRunner().invoke(app, ["report", "--html", str(tmp_path / "r2" / "r.html")])
+    assert seen["paths"] == [tmp_path / "r2" / "r.html", tmp_path / "r2" / "r.pdf",
+                             tmp_path / "r2" / "r.certificate.json", tmp_path / "r2" / "r.verdicts.json"]
+    # with nothing given, the defaults carry the gain set's name and hash in reports/
+    CliRunner().invoke(app, ["report"])
     stem = output_stem(default_gainset().name, default_gainset().sha256())
-    # the HTML and the certificate and verdicts bundle go beside the PDF, the first output named
-    assert seen["paths"] == [tmp_path / "sub" / f"{stem}.html", tmp_path / "sub" / "r.pdf",
-                             tmp_path / "sub" / f"{stem}.certificate.json", tmp_path / "sub" / f"{stem}.verdicts.json"]
+    assert seen["paths"][:2] == [Path("reports") / f"{stem}.html", Path("reports") / f"{stem}.pdf"]
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess:

@@ -418,15 +418,29 @@ def output_stem(name: str, sha256: str) -> str:
     return f"{safe}-{sha256[:8]}"
 
 
-def beside_first(given: Sequence[Path | None], defaults: Sequence[str], fallback_dir: Path) -> list[Path]:
-    """The output rule of every command: an output not given goes beside the first one given.
+def beside_first(given: Sequence[Path | None], defaults: Sequence[str], fallback_dir: Path,
+                 stem: str | None = None) -> list[Path]:
+    """The output rule of every command: an output not given goes beside the first one given, with its stem.
 
-    ``given`` are the user's paths in the command's order (None: not given), ``defaults``
-    the default file names; with nothing given, everything goes to ``fallback_dir``.
+    ``given`` are the user's paths in the command's order (None: not given), ``defaults`` the
+    default file names ``<stem><suffix>``; with nothing given, everything goes to ``fallback_dir``
+    under the default names.  ``--html ../r2/r.html`` makes the PDF ``../r2/r.pdf`` and the
+    certificate ``../r2/r.certificate.json``.  ``stem`` is the default names' common stem
+    (inferred from ``defaults`` when None).
     """
-    anchor = next((p for p in given if p is not None), None)
-    where = anchor.parent if anchor is not None else fallback_dir
-    return [p if p is not None else where / d for p, d in zip(given, defaults)]
+    if stem is None:
+        prefix = os.path.commonprefix(list(defaults)) if len(defaults) > 1 else ""
+        stem = prefix[: prefix.rindex(".")] if "." in prefix else ""
+    suffixes = [d[len(stem):] if stem and d.startswith(stem) else d for d in defaults]
+    slot = next((i for i, p in enumerate(given) if p is not None), None)
+    if slot is None:
+        return [fallback_dir / d for d in defaults]
+    anchor = Path(given[slot])  # type: ignore[arg-type]
+    own = suffixes[slot]
+    new_stem = anchor.name[: -len(own)] if (stem and own and anchor.name.endswith(own) and len(anchor.name) > len(own)) \
+        else (anchor.stem if stem else None)
+    return [p if p is not None else anchor.parent / ((new_stem + sfx) if new_stem else d)
+            for p, d, sfx in zip(given, defaults, suffixes)]
 
 
 def _jsonable(obj: Any) -> Any:

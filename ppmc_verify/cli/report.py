@@ -1,8 +1,8 @@
 """`ppmc-verify report [GAINSET] [--html FILE] [--pdf FILE] [--skip STAGE ...] [--force] [--json]`: the main job.
 
 Runs the whole pipeline and writes a self-contained HTML report and a PDF of the
-same content (default names <name>-<hash>.html/.pdf/.certificate.json, each beside the
-first output given, in reports/ when none is).  Existing
+same content (default names <name>-<hash>.html/.pdf/.certificate.json in reports/; when
+one output is given the others go beside it with its stem: --html r2/r.html writes r2/r.pdf).  Existing
 files are refused before any work unless --force.  Exit 0 when every verdict
 holds, 1 when some verdict fails or is not established, 2 on bad input.
 """
@@ -22,12 +22,12 @@ from ._app import (EXIT_FAIL, EXIT_OK, FORCE_OPT, GAINSET_ARG, JSON_OPT, app, be
 @edge
 def report(
     gainset: Path = GAINSET_ARG,
-    html: Path = typer.Option(None, "--html", help="HTML output file; default <name>-<hash>.html beside the first "
-                              "output given, else in reports/ (hash: the gain set's SHA-256, 8 digits).", show_default=False),
-    pdf: Path = typer.Option(None, "--pdf", help="PDF output file; default <name>-<hash>.pdf beside the first output "
-                             "given.", show_default=False),
-    cert: Path = typer.Option(None, "--cert", help="Certificate file; default <name>-<hash>.certificate.json beside "
-                              "the first output given.", show_default=False),
+    html: Path = typer.Option(None, "--html", help="HTML output file; default the first output given with .html, "
+                              "else reports/<name>-<hash>.html (hash: the gain set's SHA-256, 8 digits).", show_default=False),
+    pdf: Path = typer.Option(None, "--pdf", help="PDF output file; default the first output given with .pdf "
+                             "(--html r.html: r.pdf).", show_default=False),
+    cert: Path = typer.Option(None, "--cert", help="Certificate file; default the first output given with "
+                              ".certificate.json.", show_default=False),
     no_pdf: bool = typer.Option(False, "--no-pdf", help="Write no PDF (HTML only)."),
     observer_discretisation: str = typer.Option(None, "--observer-discretisation",
                                                 help="Override [implementation] observer_discretisation: euler, "
@@ -60,9 +60,10 @@ def report(
     if observer_discretisation is not None:
         gs = gs.with_updates(**{"implementation.observer_discretisation": observer_discretisation})
     stem = output_stem(gs.name, gs.sha256())
-    # every output not given goes beside the first one given (reports/ when none is)
+    # every output not given goes beside the first one given, with its stem (reports/ when none is)
     out_html, out_pdf, out_cert = beside_first([html, None if no_pdf else pdf, cert],
-                                               [f"{stem}.html", f"{stem}.pdf", f"{stem}.certificate.json"], Path("reports"))
+                                               [f"{stem}.html", f"{stem}.pdf", f"{stem}.certificate.json"], Path("reports"),
+                                               stem=stem)
     if no_pdf:
         out_pdf = None
     from ppmc_verify.certificate.bundle import verdicts_file_for
