@@ -197,8 +197,8 @@ def _matlab_value(v: Any) -> Any:
 
 def _readme(cert: Certificate, mode_names: list[str], ppmc: bool) -> str:
     names = ("A, G: (26); E1, E2: the vectors of (25); Abar = A_bar (mode Omega0) and Gbar = G_bar (Omega1, Omega2) "
-             "of (27); Ebar1, Ebar2: the region matrices of (29b); F0..F2 of Theorem 2 (l^T = [l1 l2, l1 + l2]); "
-             if ppmc else "A{j}, E{j}: the PWA system's mode matrices and region rows; F{j}: continuity matrices; ")
+             "of (27); Ebar1, Ebar2: the region matrices of (29b); F0..F2 of Theorem 2 (l^T = [l1 l2, l1 + l2])"
+             if ppmc else "A{j}, E{j}: the PWA system's mode matrices and region rows; F{j}: continuity matrices")
     lmis = []
     for j, name in enumerate(mode_names):
         w = f"E{j}' W{j} E{j}" if not ppmc else (f"Ebar{j}' W{j} Ebar{j}" if j else "")

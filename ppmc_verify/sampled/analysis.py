@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Mapping
 
 import numpy as np
 
@@ -153,6 +153,14 @@ def _inner_box(cert: dict[str, Any], q: float) -> float | None:
     return math.sqrt(q / (n * lam))
 
 
+
+def _finding_message(finding: str, cx: Mapping[str, Any]) -> str:
+    """``"<finding>: <the counterexample's message>; replay: <note>"``, the finding said once (the orbit search's
+    own message may already open with it)."""
+    text = str(cx["message"])
+    body = text if text.startswith(finding) else f"{finding}: {text}"
+    return f"{body}; replay: {cx['replay'].get('note', '')}"
+
 def analyse_sampled(gs: GainSet, opts: Any = None, *, starts: int = 200, steps: int = 3000,
                     enumerate_up_to: int = 2, variant: str = "pwq", half_widths: dict[str, float] | None = None,
                     seed: int = 0, escape: bool = True) -> SampledResult:
@@ -229,7 +237,7 @@ def analyse_sampled(gs: GainSet, opts: Any = None, *, starts: int = 200, steps: 
         if certified:
             msg += f"; the no-load certificate holds on {{V <= {roa:.3g}}} (it does not cover a load)"
     elif status is Status.FAILS and orbit is None:
-        msg = f"the equilibrium is unstable: {cx['message']}; replay: {cx['replay'].get('note', '')}"
+        msg = _finding_message("the equilibrium is unstable", cx)
     elif status is Status.FAILS:
         o = orbit
         att = "attracting" if o.attracting else (o.family_description if o.neutral else "not attracting")

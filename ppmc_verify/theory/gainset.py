@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
@@ -36,6 +37,9 @@ _RANGE_RULE = f"must lie within {MIN_MAGNITUDE:g} .. {MAX_MAGNITUDE:g} (docs/lim
 _MAX_RULE = f"must be at most {MAX_MAGNITUDE:g} in magnitude (docs/limits.md)"
 
 
+_WITH_UNIT = re.compile(r"^\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*(?P<unit>[^\W\d][\w/^*.°%-]*)\s*$")
+
+
 def _number(value: Any) -> Any:
     # Strings are arithmetic; booleans are not numbers (pydantic would coerce them).
     if isinstance(value, bool):
@@ -44,6 +48,10 @@ def _number(value: Any) -> Any:
         try:
             return evaluate_number(value, where="value")
         except ExpressionError as exc:
+            m = _WITH_UNIT.match(value)
+            if m and m.group("unit") not in ("pi", "e"):  # "8 A": a number with its unit written after it
+                raise ValueError(f"numbers carry no units (write {value[:m.start('unit')].strip()}; each key's unit is "
+                                 "in docs/gainset-format.md)") from None
             raise ValueError(str(exc).split(": ", 1)[-1]) from None
     if isinstance(value, int) and abs(value) > MAX_MAGNITUDE:  # before float(): 10**400 overflows it
         raise ValueError(_MAX_RULE)
@@ -365,7 +373,7 @@ def format_validation_error(exc: ValidationError, source: str, model: Any = None
             typos = [str(k) for k in given if k not in known and did_you_mean(str(k), ["model"])]
             if typos:  # `mdoel = "pmsm"`: the typo is what the user must see
                 bad = f"{loc}.{typos[0]}" if loc else typos[0]
-                out.update(key=bad, value=_short(given[typos[0]]), rule="unknown key did you mean 'model'?")
+                out.update(key=bad, value=_short(given[typos[0]]), rule="unknown key; did you mean 'model'?")
                 return f"{source}: unknown key '{bad}' (value {_short(given[typos[0]])}); did you mean 'model'?"
             out.update(key=tag_key, value=None, rule="missing key")
             return f"{source}: missing key '{tag_key}': must be 'pmsm' or 'generic'"
@@ -376,7 +384,7 @@ def format_validation_error(exc: ValidationError, source: str, model: Any = None
     if kind == "extra_forbidden":
         allowed = _allowed_keys(model, loc_t[:-1])
         hint = did_you_mean(str(loc_t[-1]), allowed)
-        out.update(value=_short(err["input"]), rule="unknown key" + hint)
+        out.update(value=_short(err["input"]), rule="unknown key" + (";" + hint if hint else ""))
         doc = " (docs/gainset-format.md)" if model is GainSet else ""
         return (f"{source}: unknown key '{loc}' (value {_short(err['input'])});{hint or ''} allowed: "
                 f"{', '.join(allowed) if allowed else '(none)'}{doc}")
@@ -386,7 +394,7 @@ def format_validation_error(exc: ValidationError, source: str, model: Any = None
         extras = [str(e["loc"][-1]) for e in errors if e["type"] == "extra_forbidden" and tuple(e["loc"][:-1]) == parent]
         hint = did_you_mean(str(loc_t[-1]), extras)
         hint = hint.replace(" did you mean", " given as") if hint else ""
-        out.update(value=None, rule="missing key" + hint)
+        out.update(value=None, rule="missing key" + (";" + hint if hint else ""))
         return f"{source}: missing key '{loc}': {msg.lower()}{(';' + hint) if hint else ''}"
     value = err.get("input")
     if isinstance(value, dict):
