@@ -98,6 +98,7 @@ def test_report_certificate_goes_beside_the_html(tmp_path: Path) -> None:
     assert data["verdict"] == "fails"
     from ppmc_verify.theory.gainset import default_gainset
 
-    stem = f"paper-pmsm-{default_gainset().sha256()[:8]}"  # default names carry the gain set's short hash
-    assert Path(data["certificate"]).parent == out and (out / f"{stem}.certificate.json").exists()
+    assert default_gainset().name == "paper-pmsm"
+    # the certificate takes the stem of the HTML given (issue 25: --html r.html writes r.certificate.json)
+    assert Path(data["certificate"]) == out / "r.certificate.json" and (out / "r.certificate.json").exists()
     assert not (tmp_path / "reports").exists()  # nothing written where it was not asked for

@@ -136,8 +136,8 @@ def test_modes_json_names_and_keys() -> None:
     modes = sampled_data_analysis(gs, critical=False).to_dict()["modes"]
     names = [m["model"] for m in modes if m["mode"] == "active"]
     assert names == ["double-integrator", "pmsm-nominal", "pmsm-true-inertia", "pmsm-true-inertia+observer(tustin)",
-                     "pmsm-true-inertia+observer(tustin)+velocity(backward_difference)",
-                     "pmsm-true-inertia+observer(tustin)+velocity(backward_difference)+delay(0.5)"]
+                     "pmsm-true-inertia+observer(tustin)+velocity(backward-difference)",
+                     "pmsm-true-inertia+observer(tustin)+velocity(backward-difference)+delay(0.5)"]  # one spelling (issue 25)
     assert all({"model", "spectral_radius", "critical_rate_hz"} <= set(m) for m in modes)
 
 

@@ -25,7 +25,7 @@ from ppmc_verify.theory.gainset import default_gainset
 OPTION_SETS = [
     (vel, delay, mis, oc, bq, od)
     for (vel, delay, mis), (oc, bq), od in zip(
-        itertools.product(("exact", "backward_difference"), (0.0, 1.0, 0.4), (True, False)),
+        itertools.product(("exact", "backward-difference"), (0.0, 1.0, 0.4), (True, False)),
         itertools.cycle([("saturated", False), ("commanded", True), ("commanded", False), ("saturated", True)]),
         itertools.cycle(["euler", "exact-hold", "tustin"]))
 ]
@@ -69,7 +69,7 @@ def test_map_equals_simulate_step_by_step(vel, delay, mis, oc, bq, od):
 
 
 def test_exact_zoh_map_is_the_rk4_map_within_truncation():
-    g = _gs("backward_difference", 0.4, True, "saturated", False)
+    g = _gs("backward-difference", 0.4, True, "saturated", False)
     Pz, Pr = build_sampled_pwa(g), build_sampled_pwa(g, plant="rk4")
     for cz, cr in zip(Pz.cells, Pr.cells):
         # RK4 truncation (~(beta h_s)^4 / 120 per substep), amplified by the observer's 1/h difference
@@ -89,7 +89,7 @@ def test_every_cell_is_exercised():
 
 
 def test_batch_iteration_equals_single():
-    g = _gs("backward_difference", 1, True, "saturated", False)
+    g = _gs("backward-difference", 1, True, "saturated", False)
     P = build_sampled_pwa(g)
     rng = np.random.default_rng(3)
     Z0 = np.array([P.initial_state(rng.uniform(-0.1, 0.1), rng.uniform(-40, 40)) for _ in range(5)])

@@ -113,3 +113,19 @@ def test_report_box_has_no_skipped_information_and_no_repeats(report, html: str)
         if any(p.word == "fails" for p in r.parts if p.group == "comparison") and r.status is not Status.FAILS:
             assert r.note.startswith("Only “gain set's own options” decides this verdict")
             assert any("Only “gain set" in n for n in box.notes)
+
+
+def test_roundoff_is_not_shown_as_data(report, html: str) -> None:
+    """x(0) = [-3π/2, ė(0)] with ė(0) = sin's rounding (~1e-16): printed as 0, the other entry to 6 digits."""
+    import math
+
+    from ppmc_verify.report.model import matrix_text
+
+    assert matrix_text([[-1.5 * math.pi, -4.53254e-16]], 6, relative=True) == "[-4.71239, 0]"
+    assert matrix_text([[1.0, 1e-15]]) == "[1, 0]"  # 64 ulp of the scale: round-off in any matrix
+    assert matrix_text([[1e5, 1e-3], [2.0, 3.0]]) == "[100000, 0.001; 2, 3]"  # a small entry that is data stays
+    assert matrix_text([[0.0, 0.0]]) == "[0, 0]"
+    kv = [b for s in report.sections for b in s.blocks if b.block == "keyvalues"]
+    x0 = [v for blk in kv for k, v in blk.items if k.startswith("x(0)")]
+    assert x0 and all("e-1" not in v for v in x0), x0
+    assert not re.search(r"x\(0\) = \[[^\]]*e-1[5-7]", html)

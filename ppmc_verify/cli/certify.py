@@ -50,8 +50,8 @@ def certify(
         "certificate checked exactly, or a verified counterexample); see docs/sampled-data.md."),
     rate: float | None = typer.Option(None, "--rate", help="--sampled: sample rate [Hz] (default: the gain set's).",
                                       show_default=False),
-    velocity: str | None = typer.Option(None, "--velocity", help="--sampled: exact | backward_difference (default: "
-                                        "the gain set's; encoder counts as backward_difference).", show_default=False),
+    velocity: str | None = typer.Option(None, "--velocity", help="--sampled: exact | backward-difference (default: "
+                                        "the gain set's; encoder counts as backward-difference).", show_default=False),
     delay: float | None = typer.Option(None, "--delay", help="--sampled: computation delay as a fraction of a "
                                        "sample, 0..1 (default: the gain set's).", show_default=False),
     observer_discretisation: str | None = typer.Option(

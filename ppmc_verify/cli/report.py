@@ -32,8 +32,9 @@ def report(
     observer_discretisation: str = typer.Option(None, "--observer-discretisation",
                                                 help="Override [implementation] observer_discretisation: euler, "
                                                 "exact-hold or tustin (docs/simulation.md)."),
-    skip: list[str] = typer.Option([], "--skip", metavar="STAGE", help="Do not run this pipeline stage (repeatable; e.g. 'critical "
-                                   "rates'): its section and the verdicts that need it say so. Stages: conditions, "
+    skip: list[str] = typer.Option([], "--skip", metavar="STAGE", help="Do not run this pipeline stage (repeatable; e.g. "
+                                   "critical-rates): its section and the verdicts that need it say so; '-' or '_' "
+                                   "may stand for a space. Stages: conditions, "
                                    "prescribed performance, derivation, closed loop, certificate, simulation, sampled data, sampled verdict, "
                                    "critical rates, validation, implementation variants, fidelity."),
     gate: list[str] = typer.Option([], "--gate", metavar="CLAIM", help="Decide the overall verdict and the exit code "
@@ -50,9 +51,10 @@ def report(
     from ppmc_verify.fileio import check_writable
     from ..report import STAGE_NAMES, build_report, write_report
 
-    for st in skip:
-        if st not in STAGE_NAMES:
-            raise InputError(f"--skip = {st!r}: not a pipeline stage; stages are {', '.join(STAGE_NAMES)}")
+    from ppmc_verify.names import canonical_stage
+
+    skip = [canonical_stage(st, STAGE_NAMES) for st in skip]  # 'critical-rates' names the stage 'critical rates'
+
     from ppmc_verify.verdicts import resolve_gates
 
     gates = resolve_gates(gate)

@@ -138,7 +138,7 @@ def simulate_cmd(
     out: Path = typer.Option(None, "--out", help="Directory for the traces (one file per run)."),
     fmt: str = typer.Option("csv", "--format", help="Trace format: csv or npz."),
     velocity: str = typer.Option(None, "--velocity", help="Override [implementation] velocity: exact, "
-                                 "backward_difference or encoder."),
+                                 "backward-difference or encoder."),
     delay: float = typer.Option(None, "--delay", help="Override [implementation] delay_samples: the computation "
                                 "delay as a fraction of the sample period, 0 to 1."),
     observer_current: str = typer.Option(None, "--observer-current", help="Override: saturated or commanded."),

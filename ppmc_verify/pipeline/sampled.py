@@ -15,10 +15,10 @@ from ppmc_verify.theory.gainset import GainSet
 
 PAPER_OPTION_SETS = (
     ("exact velocity", {"velocity": "exact", "delay": 0.0}),
-    ("backward-difference velocity", {"velocity": "backward_difference", "delay": 0.0}),
+    ("backward-difference velocity", {"velocity": "backward-difference", "delay": 0.0}),
     ("one-sample delay", {"velocity": "exact", "delay": 1.0}),
     ("exact velocity, nominal inertia", {"velocity": "exact", "delay": 0.0, "inertia_mismatch": False}),
-    ("backward difference, nominal inertia", {"velocity": "backward_difference", "delay": 0.0,
+    ("backward difference, nominal inertia", {"velocity": "backward-difference", "delay": 0.0,
                                               "inertia_mismatch": False}),
     ("one-sample delay, nominal inertia", {"velocity": "exact", "delay": 1.0, "inertia_mismatch": False}),
 )

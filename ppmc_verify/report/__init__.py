@@ -86,6 +86,9 @@ def build_report(
     each stage's name; ``certificate_file`` is the name the certificate will be written to.
     Never raises for a failed stage; raises :class:`~ppmc_verify.errors.InputError` for bad input.
     """
+    from ppmc_verify.names import canonical_stage
+
+    skip = tuple(canonical_stage(s, STAGE_NAMES, flag="skip") for s in skip)  # 'critical-rates' is 'critical rates'
     run = run_pipeline(gainset, duration_scale=duration_scale, source=source, progress=progress, skip=skip,
                        parallel=parallel, certificate_file=certificate_file, workers=workers, cache=cache)
     model = report_from_run(run, command=command)

@@ -11,6 +11,7 @@ Blocks a section may hold (the ``block`` field tells the template which one):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -214,14 +215,27 @@ def unavailable_section(ctx: SectionContext, id: str, title: str, stage: str, ex
                    blocks=(unavailable(ctx, stage, "This section"), *extra))
 
 
-def matrix_text(M: Any, digits: int = 8) -> str:
-    """A numeric matrix as one line, rows separated by ';'."""
+def matrix_text(M: Any, digits: int = 8, *, relative: bool = False) -> str:
+    """A numeric matrix as one line, rows separated by ';'.
+
+    An entry below the round-off of the matrix's scale (64 ulp of its largest entry) prints as 0:
+    x(0) = [-3π/2, -4.5e-16] is [-4.71239, 0], the second entry being sin(3π/2)'s rounding, not data.
+    With ``relative`` an entry below ``digits`` significant digits of the largest one prints as 0 too
+    (a state vector, whose entries share one scale).
+    """
     import numpy as np
 
     from ppmc_verify.numfmt import fmt
 
     A = np.atleast_2d(np.asarray(M, dtype=float))
-    return "[" + "; ".join(", ".join(fmt(v, digits) for v in row) for row in A) + "]"
+    finite = np.abs(A[np.isfinite(A)])
+    scale = float(finite.max()) if finite.size else 0.0
+    floor = max(64 * np.finfo(float).eps * scale, 0.5 * 10.0 ** (-digits) * scale if relative else 0.0)
+
+    def one(v: float) -> str:
+        return "0" if (math.isfinite(v) and abs(v) < floor) else fmt(v, digits)
+
+    return "[" + "; ".join(", ".join(one(float(v)) for v in row) for row in A) + "]"
 
 
 __all__ += ["SectionContext", "matrix_text", "unavailable", "unavailable_section"]

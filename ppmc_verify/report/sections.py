@@ -69,7 +69,7 @@ def gainset_section(ctx: SectionContext) -> Section:
         ("b = 1.5 n_p ψ_f / J (nominal) [rad/s² per A]", fmt(m.b, 8)),
         ("E_1 = [l1 l2 − k1, l1 + l2 − k2]", matrix_text([m.E1], 8)),
         ("ε(∞) = δ1 / L [rad/s²]", fmt(m.eps.limit, 8)),
-        ("x(0) = [e(0), ė(0)] [rad, rad/s]", matrix_text([m.x0], 6)),
+        ("x(0) = [e(0), ė(0)] [rad, rad/s]", matrix_text([m.x0], 6, relative=True)),
     )
     return Section(id="gainset", title="Gain set", blocks=(
         KeyValues(items=(("name", gs.name), ("source", ctx.run.source), ("SHA-256 of the normalised gain set", gs.sha256()))),

@@ -100,7 +100,7 @@ class LoopSpec:
     b_true: float
     beta_true: float
     L: float | None  # None: no observer (d_hat = 0)
-    velocity: str = "exact"  # or "backward_difference"
+    velocity: str = "exact"  # or "backward-difference"
     delay: float = 0.0  # samples, 0 <= delay <= 1
     observer: str = "exact-hold"  # discretisation of (8): euler | exact-hold | tustin
 
@@ -267,7 +267,7 @@ class SampledDataResult:
 
 
 def _velocity_kind(velocity: str) -> str:
-    return "exact" if velocity == "exact" else "backward_difference"
+    return "exact" if velocity == "exact" else "backward-difference"
 
 
 def loop_specs(gs: GainSet, K1: float, K2: float) -> dict[str, tuple[str, LoopSpec]]:
@@ -312,7 +312,7 @@ def sampled_data_analysis(gs: GainSet, *, critical: bool = True) -> SampledDataR
     variants = []
     p = PmsmPlantParameters.from_gainset(gs)
     for obs in OBSERVER_DISCRETISATIONS:
-        for vel in ("exact", "backward_difference"):
+        for vel in ("exact", "backward-difference"):
             for delay in (0.0, 0.5, 1.0):
                 row: dict[str, Any] = {"observer_discretisation": obs, "velocity": vel, "delay_samples": delay,
                                        "model": f"pmsm-true-inertia+observer({obs})+velocity({vel})+delay({delay:g})"}

@@ -118,7 +118,7 @@ def loop_parameters(gs: GainSet, opts: SampledOptions) -> LoopParameters:
 
 def state_names(opts: SampledOptions) -> tuple[str, ...]:
     names = ["x1", "x2"]
-    if opts.velocity == "backward_difference":
+    if opts.velocity == "backward-difference":
         names.append("w_meas")
     names.append("d_hat")
     if opts.delay_samples > 0:

@@ -6,7 +6,7 @@ everything else at the default -- one choice changed at a time -- so that no sin
 can silently move a conclusion.  The choices (docs/simulation.md):
 
 * observer discretisation: euler | exact-hold | tustin;
-* measured velocity: exact | backward_difference | encoder;
+* measured velocity: exact | backward-difference | encoder;
 * DOB input (the current the observer is fed): saturated | commanded;
 * computation delay: 0 | 0.5 | 1 sample;
 * sample rate: 800 Hz | 1 kHz | 2 kHz (the gain set's rate replaced; L h = 1.5 at 800 Hz keeps
@@ -39,7 +39,7 @@ def default_choices(gs: GainSet) -> dict[str, list[tuple[str, dict[str, Any]]]]:
     out: dict[str, list[tuple[str, dict[str, Any]]]] = {
         "observer discretisation": [(o, {"observer_discretisation": o}) for o in ("euler", "exact-hold", "tustin")
                                     if o != imp.observer_discretisation],
-        "velocity": [(v, {"velocity": v}) for v in ("exact", "backward_difference", "encoder") if v != imp.velocity],
+        "velocity": [(v, {"velocity": v}) for v in ("exact", "backward-difference", "encoder") if v != imp.velocity],
         "DOB input": [(c, {"observer_current": c}) for c in ("saturated", "commanded") if c != imp.observer_current],
         "delay": [(f"{d:g} sample", {"delay_samples": d}) for d in (0.0, 0.5, 1.0) if d != imp.delay_samples],
         "sample rate": [(f"{r:g} Hz", {"gainset": {"controller.sample_rate": r}}) for r in (800.0, 1000.0, 2000.0)

@@ -42,6 +42,7 @@ import numpy as np
 from ppmc_verify.sim.controllers import (OBSERVER_DISCRETISATIONS, DiscreteObserver, Ppc, TimeFunctions, make_controller,
                                         observer_rhs)
 from ppmc_verify.errors import InputError
+from ppmc_verify.names import OPTION_VALUES, canonical_option
 from ppmc_verify.theory.gainset import GainSet
 from ppmc_verify.theory.model import Model, build_model
 from ppmc_verify.sim.plant import PmsmPlantParameters, sample_plant_delayed
@@ -85,13 +86,13 @@ class SimulationOptions:
             substeps=self.substeps,
             observer_current=imp.observer_current if self.observer_current is None else self.observer_current,
             observer_discretisation=(imp.observer_discretisation if self.observer_discretisation is None
-                                     else self.observer_discretisation),
+                                     else canonical_option("observer_discretisation", self.observer_discretisation)),
             current_loop=imp.current_loop if self.current_loop is None else self.current_loop,
             current_loop_tau=imp.current_loop_tau if self.current_loop_tau is None else self.current_loop_tau,
             window=self.window,
             current_bound_in_qp=imp.current_bound_in_qp if self.current_bound_in_qp is None else self.current_bound_in_qp,
             delay_samples=imp.delay_samples if self.delay_samples is None else self.delay_samples,
-            velocity=imp.velocity if self.velocity is None else self.velocity,
+            velocity=imp.velocity if self.velocity is None else canonical_option("velocity", self.velocity),
             encoder_lines=imp.encoder_lines if self.encoder_lines is None else self.encoder_lines,
             ppc_variant=self.ppc_variant,
             exact_law=self.exact_law,
@@ -119,8 +120,8 @@ class SimulationOptions:
             if not (isinstance(w, (tuple, list)) and len(w) == 2 and all(math.isfinite(float(v)) for v in w)
                     and float(w[0]) < float(w[1])):
                 raise InputError(f"window = {w!r}: must be (T0, T1) with T0 < T1, finite [s]")
-        if opts.velocity not in ("exact", "backward_difference", "encoder"):
-            raise InputError(f"velocity = {opts.velocity!r}: must be exact, backward_difference or encoder")
+        if opts.velocity not in OPTION_VALUES["velocity"]:
+            raise InputError(f"velocity = {opts.velocity!r}: must be " + ", ".join(OPTION_VALUES["velocity"]))
         if not (isinstance(opts.substeps, int) and opts.substeps >= 1):
             raise InputError(f"substeps = {opts.substeps!r}: must be an integer >= 1")
         if opts.observer_init not in ("zero", "load"):

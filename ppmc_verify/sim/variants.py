@@ -37,7 +37,7 @@ def implementation_variants(gs: GainSet) -> list[tuple[str, dict[str, Any]]]:
     out.append((f"observer fed the {other_obs} current", {"observer_current": other_obs}))
     out.append((f"current bound in the QP: {'no' if imp.current_bound_in_qp else 'yes'}", {"current_bound_in_qp": not imp.current_bound_in_qp}))
     out.append((f"computation delay {1 - imp.delay_samples} sample", {"delay_samples": 1 - imp.delay_samples}))
-    for vel in ("exact", "backward_difference", "encoder"):
+    for vel in ("exact", "backward-difference", "encoder"):
         if vel != imp.velocity:
             out.append((f"velocity: {vel}" + (f" ({imp.encoder_lines} lines ×4)" if vel == "encoder" else ""), {"velocity": vel}))
     out.append(("continuous-time controller (no ZOH)", {"continuous": True}))

@@ -6,7 +6,7 @@ inertia error (``plant.inertia_error``), the load (``scenario.load_amplitude``,
 ``scenario.load_frequency``, ``scenario.load_offset``), the initial state
 (``scenario.theta0``, ``scenario.omega0``) and, as grid or choice axes, the
 measurement (``implementation.velocity`` = ``encoder`` -- 2500 lines x4 by
-default, ``implementation.encoder_lines`` -- or ``backward_difference``).  It
+default, ``implementation.encoder_lines`` -- or ``backward-difference``).  It
 runs on the same executors, with the same seeds and the same resumable table.
 
 :func:`summarise_campaign` then counts the runs whose metric (default
@@ -236,7 +236,7 @@ def default_campaign_data(gs: GainSet, *, samples: int = 200, seed: int = 2026, 
         "seed": seed,
         "samples": samples,
         "axes": {
-            "implementation.velocity": {"list": ["encoder", "backward_difference"]},
+            "implementation.velocity": {"list": ["encoder", "backward-difference"]},
             "plant.inertia_error": {"uniform": [-0.3, 0.3]},
             "scenario.load_amplitude": {"uniform": [0.0, 0.15]},
             "scenario.load_frequency": {"loguniform": [0.1, 10.0]},

@@ -21,6 +21,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
+from ppmc_verify.names import canonical_option
 from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, StrictBool, ValidationError, model_validator
 
 from ppmc_verify.errors import ExpressionError, GainSetError
@@ -71,6 +72,11 @@ def _below_max(value: float) -> float:
     if abs(value) > MAX_MAGNITUDE:
         raise ValueError(_MAX_RULE)
     return value
+
+
+def _spelling(key: str) -> Any:
+    """Read an alias of an option value as its canonical spelling (ppmc_verify.names: backward_difference)."""
+    return BeforeValidator(lambda v: canonical_option(key, v))
 
 
 def _strict_int(value: Any) -> Any:
@@ -217,19 +223,20 @@ class Ppc(_Section):
 class Implementation(_Section):
     """The implementation choices the paper leaves open (interpretation 12), with defaults."""
 
-    observer_current: Literal["saturated", "commanded"] = "saturated"
-    observer_discretisation: Literal["euler", "exact-hold", "tustin"] = "euler"
+    observer_current: Annotated[Literal["saturated", "commanded"], _spelling("observer_current")] = "saturated"
+    observer_discretisation: Annotated[Literal["euler", "exact-hold", "tustin"], _spelling("observer_discretisation")] = "euler"
     """How the DSP discretises the observer (8) (docs/simulation.md); the default is the option whose
     sampled loop is measured closest to the continuous-time loop (``sim.fidelity``)."""
     current_bound_in_qp: StrictBool = False
     delay_samples: Annotated[float, BeforeValidator(_number), Field(ge=0, le=1, allow_inf_nan=False)] = 0.0
     """Computation delay as a fraction of the sample period, 0 <= tau <= 1 (exact ZOH with delay)."""
-    current_loop: Literal["ideal", "first-order"] = "ideal"
+    current_loop: Annotated[Literal["ideal", "first-order"], _spelling("current_loop")] = "ideal"
     """'ideal': i_q = sat(i_q*); 'first-order': i_q' = (sat(i_q*) - i_q) / current_loop_tau."""
     current_loop_tau: Pos = 1e-4
-    velocity: Literal["exact", "backward_difference", "encoder"] = "exact"
+    velocity: Annotated[Literal["exact", "backward-difference", "encoder"], _spelling("velocity")] = "exact"
+    """'backward_difference' is accepted for 'backward-difference' (ppmc_verify.names)."""
     encoder_lines: Annotated[int, BeforeValidator(_strict_int), Field(gt=0, le=10**7)] = 2500
-    infeasible_fallback: Literal["midpoint", "baseline", "c1", "c2"] = "midpoint"
+    infeasible_fallback: Annotated[Literal["midpoint", "baseline", "c1", "c2"], _spelling("infeasible_fallback")] = "midpoint"
 
 
 class GainSet(_Section):

@@ -16,9 +16,11 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from ppmc_verify.errors import InputError
+from ppmc_verify.names import canonical_option, certificate_spelling
 from ppmc_verify.theory.gainset import GainSet
 
-VELOCITIES = ("exact", "backward_difference")
+VELOCITIES = ("exact", "backward-difference")
+"""The velocity measurements of the sampled map (ppmc_verify.names: 'backward_difference' is read as an alias)."""
 OBSERVER_DISCRETISATIONS = ("euler", "exact-hold", "tustin")
 
 
@@ -38,11 +40,13 @@ class SampledOptions:
     inertia_mismatch: bool = True
 
     def __post_init__(self) -> None:
+        for key in ("velocity", "observer_discretisation", "observer_current"):  # an alias reads as the canonical word
+            object.__setattr__(self, key, canonical_option(key, getattr(self, key)))
         if not (isinstance(self.rate, (int, float)) and math.isfinite(self.rate) and self.rate > 0):
             raise InputError(f"rate = {self.rate!r}: must be a finite number of Hz > 0")
         if self.velocity not in VELOCITIES:
             raise InputError(f"velocity = {self.velocity!r}: must be one of {', '.join(VELOCITIES)} "
-                             "(the encoder's quantisation is not affine; its linear part is backward_difference)")
+                             "(the encoder's quantisation is not affine; its linear part is backward-difference)")
         if not (isinstance(self.delay_samples, (int, float)) and 0.0 <= self.delay_samples <= 1.0):
             raise InputError(f"delay = {self.delay_samples!r}: must be a fraction of a sample, 0 <= delay <= 1")
         if self.observer_current not in ("saturated", "commanded"):
@@ -61,7 +65,9 @@ class SampledOptions:
                 f"fed {self.observer_current}" + (", bound in QP" if self.current_bound_in_qp else ""))
 
     def to_dict(self) -> dict[str, Any]:
-        return {"rate_hz": self.rate, "velocity": self.velocity, "delay_samples": self.delay_samples,
+        """The ``sampled.options`` block of a certificate (its values in the file format's spelling,
+        :data:`ppmc_verify.names.CERTIFICATE_SPELLING`; :func:`options_from_dict` reads it back)."""
+        return {"rate_hz": self.rate, "velocity": certificate_spelling("velocity", self.velocity), "delay_samples": self.delay_samples,
                 "observer_current": self.observer_current, "current_bound_in_qp": self.current_bound_in_qp,
                 "observer_discretisation": self.observer_discretisation, "inertia_mismatch": self.inertia_mismatch}
 
@@ -71,9 +77,9 @@ def options_for(gs: GainSet, *, rate: float | None = None, velocity: str | None 
                 observer_current: str | None = None, current_bound_in_qp: bool | None = None) -> SampledOptions:
     """The gain set's implementation options with explicit overrides (``None`` keeps the gain set's)."""
     imp = gs.implementation
-    vel = imp.velocity if velocity is None else velocity
-    if vel == "encoder":
-        vel = "backward_difference"
+    vel = imp.velocity if velocity is None else canonical_option("velocity", velocity)
+    if vel == "encoder":  # the quantiser is not affine: the map models its linear part
+        vel = "backward-difference"
     od = imp.observer_discretisation if observer_discretisation is None else observer_discretisation
     if getattr(imp, "current_loop", "ideal") != "ideal":
         raise InputError(f"implementation.current_loop = {imp.current_loop!r}: the sampled PWA map models the "
