@@ -137,7 +137,7 @@ def test_cli_default_campaign_json(tmp_path):
     c = data["campaign"]
     assert data["n_points"] == 4 and c["overall"]["n"] + c["n_error"] + c["n_invalid"] == 4
     assert 0.0 <= c["overall"]["ci_low"] <= c["overall"]["ci_high"] <= 1.0
-    assert {g["group"]["implementation.velocity"] for g in c["groups"]} == {"encoder", "backward_difference"}
+    assert {g["group"]["implementation.velocity"] for g in c["groups"]} == {"encoder", "backward-difference"}
     r = CliRunner().invoke(app, ["sweep", "--campaign", "--samples", "0"])
     assert r.exit_code == 2 and "--samples = 0" in r.stderr
 

@@ -30,8 +30,13 @@ def _axes(fig):
     return {ax.get_label(): ax for ax in fig.axes}
 
 
-@pytest.mark.parametrize("e_ss", [0.02, 0.08, 0.3])
-def test_steady_state_panel_contains_the_envelope_within_5x(e_ss: float) -> None:
+@pytest.mark.parametrize("e_ss", [0.005, 0.02, 0.08, 0.3])
+def test_steady_state_panel_shows_the_data_and_where_the_envelope_is(e_ss: float) -> None:
+    """Issue 25: a ±0.005 rad error is not drawn as a thin wiggle on the envelope's ±0.2 rad scale.
+
+    Where the error stays well inside the envelope, the panel is on the error's own scale and its
+    title states the envelope's distance; otherwise the envelope is inside the panel (within 5x).
+    """
     traces = _traces(e_ss)
     fig = F.draw_case(traces, i_max=10.0)
     ax = _axes(fig)["steady-state"]
@@ -40,15 +45,54 @@ def test_steady_state_panel_contains_the_envelope_within_5x(e_ss: float) -> None
     t = traces[0].t
     m = (t >= t0) & (t <= t1)
     env = max(traces[0].p1[m].max(), traces[0].p2[m].max())
+    env_near = min(traces[0].p1[m].min(), traces[0].p2[m].min())
     p_inf = 0.1
-    assert lo <= -env and hi >= env  # the envelope is inside the panel ...
-    assert hi - lo <= 5 * 2 * env and max(-lo, hi) <= 5 * p_inf  # ... and the panel within 5x of it
-    # the error is visible: it uses a good part of the range unless it is clipped at 5 p_inf
     e_max = max(np.abs(tr.e[m]).max() for tr in traces)
-    if e_max <= 5 * p_inf:
-        assert hi >= e_max
+    title = ax.get_title(loc="left")
+    if 1.25 * e_max < env_near:  # the data's own scale: the error fills most of the panel
+        assert hi >= e_max and -lo >= e_max and max(-lo, hi) <= 1.6 * e_max, (lo, hi, e_max)
+        assert "envelope at ±0.1 rad" in title
+        ratio = float(title.split("= ")[-1].split("×")[0])
+        assert ratio == pytest.approx(env_near / e_max, rel=0.05)
+    else:
+        assert lo <= -env and hi >= env  # the envelope is inside the panel ...
+        assert hi - lo <= 5 * 2 * env and max(-lo, hi) <= 5 * p_inf  # ... and the panel within 5x of it
+        if e_max <= 5 * p_inf:
+            assert hi >= e_max
+        assert "envelope at" not in title
     w = F.case_windows(traces)
-    assert w.steady_clipped == (1.15 * e_max > 5 * p_inf)
+    assert w.steady_off_scale == (1.25 * e_max < env_near)
+    assert w.steady_clipped == (not w.steady_off_scale and 1.15 * e_max > 5 * p_inf)
+    assert e_ss != 0.005 or w.steady_off_scale  # the issue's case is on its own scale
+
+
+@pytest.mark.parametrize("switch", [None, 10.0])
+def test_panel_letters_run_in_order_without_gaps_and_titles_do_not_touch(switch) -> None:
+    import re
+
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    traces = _traces(0.02, t_end=20.0, n=8001, switch=switch)
+    fig = F.draw_case(traces, i_max=10.0, load_switch=switch)
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    r = canvas.get_renderer()
+    letters = []
+    for ax in fig.axes:
+        title = ax.get_title(loc="left")
+        mt = re.match(r"\(([a-z])\) ", title)
+        assert mt, (ax.get_label(), title)
+        letters.append(mt.group(1))
+    assert sorted(letters) == [chr(ord("a") + k) for k in range(len(letters))]  # a, b, c, ... once each, no gap
+    assert len(letters) == (9 if switch else 8)
+    # reading order: left to right within a row, rows top to bottom
+    pos = sorted(((-round(ax.get_position().y1, 2), ax.get_position().x0, ax.get_title(loc="left")[1]) for ax in fig.axes))
+    assert [p[2] for p in pos] == sorted(letters)
+    # no two titles overlap (Case III's three zoomed panels share one row)
+    boxes = [ax._left_title.get_window_extent(r) for ax in fig.axes]  # the loc="left" title's Text
+    for i in range(len(boxes)):
+        for j in range(i + 1, len(boxes)):
+            assert not boxes[i].overlaps(boxes[j]), (fig.axes[i].get_label(), fig.axes[j].get_label())
 
 
 def test_steady_state_window_starts_after_the_transient() -> None:
@@ -139,8 +183,13 @@ def test_real_case_run_steady_panel() -> None:
     lo, hi = ax.get_ylim()
     p_inf = max(r.p1[-1], r.p2[-1])
     m = (r.t >= ax.get_xlim()[0]) & (r.t <= ax.get_xlim()[1])
-    assert hi >= max(r.p1[m].max(), r.p2[m].max()) and -lo >= max(r.p1[m].max(), r.p2[m].max())
-    assert hi <= 5 * p_inf
+    e_max = float(np.abs(r.e[m]).max())
+    near = float(min(r.p1[m].min(), r.p2[m].min()))
+    if "envelope at" in ax.get_title(loc="left"):  # on the error's own scale, the envelope's distance stated
+        assert 1.25 * e_max < near and e_max <= hi <= 1.6 * e_max
+    else:
+        assert hi >= max(r.p1[m].max(), r.p2[m].max()) and -lo >= max(r.p1[m].max(), r.p2[m].max())
+        assert hi <= 5 * p_inf
 
 
 def test_decimation_keeps_each_bins_extremes_and_gaps() -> None:

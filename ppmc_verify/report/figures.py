@@ -522,11 +522,21 @@ class CaseWindows:
     transient: tuple[float, float]
     steady: tuple[float, float]
     steady_ylim: float
-    """Half-height of the steady-state panel: about 2 p_inf, more when the error is larger (at most 5 p_inf)."""
+    """Half-height of the steady-state panel: the error's own range (1.25 max |e|) when the envelope lies beyond it,
+    else about 2 p_inf, more when the error is larger (at most 5 p_inf)."""
     steady_clipped: bool
     switch: tuple[float, float] | None
     switch_ylim: float | None
     p_inf: float
+    steady_e_max: float = 0.0
+    """max |e| over the steady state (every controller)."""
+    steady_envelope: float = 0.0
+    """The envelope's nearest distance from 0 over the steady state, min over t of min(p1, p2)."""
+
+    @property
+    def steady_off_scale(self) -> bool:
+        """The steady-state panel is on the error's own scale and the envelope lies beyond it (its distance is stated)."""
+        return 0.0 < self.steady_e_max and 1.25 * self.steady_e_max < self.steady_envelope
 
 
 def case_windows(traces: Sequence[Trace], load_switch: float | None = None) -> CaseWindows:
@@ -563,8 +573,15 @@ def case_windows(traces: Sequence[Trace], load_switch: float | None = None) -> C
         seg = np.abs(np.asarray(x.e, float)[m])
         if seg.size and np.isfinite(seg).any():
             e_ss = max(e_ss, float(np.nanmax(seg)))
+    env_ss = 0.0
+    if tr.p1 is not None and tr.p2 is not None:
+        m = (t >= steady[0]) & (t <= steady[1])
+        if m.any():
+            env_ss = float(np.nanmin(np.minimum(np.asarray(tr.p1, float)[m], np.asarray(tr.p2, float)[m])))
     want = max(2.0 * p_inf, 1.15 * e_ss)
     ylim = min(want, 5.0 * p_inf)
+    if 0.0 < e_ss and 1.25 * e_ss < env_ss:  # a thin wiggle at the envelope's scale: show the data's own
+        ylim = want = 1.25 * e_ss
     switch = switch_ylim = None
     if load_switch is not None and 0 < load_switch < t_end:
         span = min(0.1 * t_end, max(0.05 * t_end, 10 * (t[1] - t[0]) if len(t) > 1 else 0.1))
@@ -577,7 +594,8 @@ def case_windows(traces: Sequence[Trace], load_switch: float | None = None) -> C
                 e_sw = max(e_sw, float(np.nanmax(seg)))
         switch_ylim = max(1.2 * p_inf, 1.15 * e_sw)
     return CaseWindows(t_end=t_end, transient=(0.0, t_tr), steady=steady, steady_ylim=ylim,
-                       steady_clipped=want > ylim, switch=switch, switch_ylim=switch_ylim, p_inf=p_inf)
+                       steady_clipped=want > ylim, switch=switch, switch_ylim=switch_ylim, p_inf=p_inf,
+                       steady_e_max=e_ss, steady_envelope=env_ss)
 
 
 def _plot_controllers(ax, traces: Sequence[Trace], attr: str, window: tuple[float, float] | None = None) -> None:
@@ -601,18 +619,35 @@ def _plot_envelope(ax, tr: Trace, window: tuple[float, float] | None = None, lab
                 label=r"envelope $-p_1(t),\ p_2(t)$" if (label and k == 0) else None)
 
 
+CASE_PANELS = ("error-full", "transient", "steady-state", "switch", "velocity", "current-applied-transient",
+               "current-applied", "current-command-transient", "current-command")
+"""The panels of :func:`draw_case` in reading order (the switch panel only in a case with a load switch)."""
+
+
+def case_panel_letters(with_switch: bool) -> dict[str, str]:
+    """Panel label -> its letter: a, b, c, ... in :data:`CASE_PANELS` order, with no gap and no letter twice."""
+    panels = [p for p in CASE_PANELS if with_switch or p != "switch"]
+    out = {p: chr(ord("a") + k) for k, p in enumerate(panels)}
+    out.setdefault("switch", "")
+    return out
+
+
 def draw_case(traces: Sequence[Trace], *, i_max: float | None = None, load_switch: float | None = None) -> Figure:
     """Figs. 3-5 and more: the full run and zoomed panels of one case (axes labelled for tests).
 
-    Panels (axes labels in parentheses): (a) error over the whole run ("error-full",
-    symlog when the transient dwarfs the envelope); (b) the transient ("transient");
-    (c) the steady state at about +-2 p_inf with the envelope ("steady-state"); in a case
-    with a load switch (d) the switch ("switch"); then the angular velocity
-    ("velocity"), the applied current after saturation ("current-applied") and the
-    unsaturated command i_q* ("current-command"), drawn separately.
+    Panels (axes labels in parentheses), lettered in reading order with no gap (:func:`case_panel_letters`):
+    (a) error over the whole run ("error-full", symlog when the transient dwarfs the envelope);
+    (b) the transient ("transient"); (c) the steady state ("steady-state") on the error's own
+    scale, the envelope's distance stated in its title when it lies beyond (else at about
+    +-2 p_inf with the envelope); in a case with a load switch (d) the switch ("switch"); then
+    the angular velocity ("velocity"), the applied current after saturation over its transient
+    and the whole run ("current-applied-transient", "current-applied") and the unsaturated
+    command i_q* likewise ("current-command-transient", "current-command").  8.0 in high at
+    7.0 in wide: with its heading and caption it fits one printed A4 page.
     """
     w = case_windows(traces, load_switch)
-    fig = new_figure(7.0, 9.6)
+    L = case_panel_letters(w.switch is not None)
+    fig = new_figure(7.0, 8.0)
     gs = fig.add_gridspec(5, 6, height_ratios=[1.0, 1.0, 0.9, 0.9, 0.9])
     ax_full = fig.add_subplot(gs[0, :], label="error-full")
     if w.switch is not None:
@@ -633,20 +668,24 @@ def draw_case(traces: Sequence[Trace], *, i_max: float | None = None, load_switc
     emax = max((float(np.nanmax(np.abs(x.e))) if np.isfinite(x.e).any() else 0.0) for x in traces)
     if emax > 50 * w.p_inf:
         ax_full.set_yscale("symlog", linthresh=w.p_inf)
-        ax_full.set_title(r"(a) tracking error $e$, whole run (symmetric log scale: linear within $\pm p_\infty$)", loc="left")
+        ax_full.set_title(f"({L['error-full']}) " + r"tracking error $e$, whole run (symmetric log scale: linear within "
+                          r"$\pm p_\infty$)", loc="left")
     else:
-        ax_full.set_title(r"(a) tracking error $e$, whole run", loc="left")
+        ax_full.set_title(f"({L['error-full']}) " + r"tracking error $e$, whole run", loc="left")
     ax_full.set_ylabel("e [rad]")
 
-    titles = {"transient": f"(b) transient, 0-{w.transient[1]:.3g} s",
-              "steady-state": f"(c) steady state, {w.steady[0]:.3g}-{w.steady[1]:.3g} s",
-              "switch": f"(d) switch at {load_switch:.3g} s" if load_switch is not None else ""}
+    steady_title = f"({L['steady-state']}) steady state, {w.steady[0]:.2g}–{w.steady[1]:.3g} s"
+    if w.steady_off_scale:  # the panel is on the error's scale: say how far the envelope is
+        steady_title += f"\nenvelope at ±{w.steady_envelope:.2g} rad = {w.steady_envelope / w.steady_e_max:.0f}× max|e|"
+    titles = {"transient": f"({L['transient']}) transient, 0–{w.transient[1]:.2g} s",
+              "steady-state": steady_title,
+              "switch": f"({L['switch']}) load switch, {load_switch:.3g} s" if load_switch is not None else ""}
     for ax in zooms:
         win = {"transient": w.transient, "steady-state": w.steady, "switch": w.switch}[ax.get_label()]
         _plot_controllers(ax, traces, "e", win)
         _plot_envelope(ax, ref, win, label=False)
         ax.set_xlim(*win)
-        ax.set_title(titles[ax.get_label()], loc="left")
+        ax.set_title(titles[ax.get_label()], loc="left", fontsize=8 if (len(zooms) == 3 or w.steady_off_scale) else None)
         ax.set_xlabel("t [s]")
         ax.set_ylabel("e [rad]")
     # the transient at the envelope's scale (Case II starts outside it: then the error's own range)
@@ -668,7 +707,7 @@ def draw_case(traces: Sequence[Trace], *, i_max: float | None = None, load_switc
         xs, ys = _decimate(ref.t, ref.omega_ref)
         ax_w.plot(xs, ys, color="k", ls=":", lw=0.9, label=r"reference $\dot\theta_d$", zorder=5)
     ax_w.set_ylabel(r"$\omega$ [rad/s]")
-    ax_w.set_title(r"(e) angular velocity $\omega$ and reference $\dot\theta_d$", loc="left")
+    ax_w.set_title(f"({L['velocity']}) " + r"angular velocity $\omega$ and reference $\dot\theta_d$", loc="left")
 
     have_applied = any(x.u_applied is not None for x in traces)
     # the currents' own transient: up to 5x the last sample beyond the bound (Case II: milliseconds)
@@ -701,10 +740,10 @@ def draw_case(traces: Sequence[Trace], *, i_max: float | None = None, load_switc
     for ax in (ax_ic0, ax_ic):
         ax.set_ylabel(r"$i_q^*$ [A]")
         ax.set_xlabel("t [s]")
-    ax_ia0.set_title(f"(f) applied, 0-{cur_win[1]:.2g} s", loc="left")
-    ax_ia.set_title(r"(f) applied current $i_q$ (saturated), whole run", loc="left")
-    ax_ic0.set_title(f"(g) command, 0-{cur_win[1]:.2g} s", loc="left")
-    ax_ic.set_title(r"(g) unsaturated command $i_q^*$, whole run", loc="left")
+    ax_ia0.set_title(f"({L['current-applied-transient']}) applied, 0–{cur_win[1]:.2g} s", loc="left")
+    ax_ia.set_title(f"({L['current-applied']}) " + r"applied current $i_q$ (saturated), whole run", loc="left")
+    ax_ic0.set_title(f"({L['current-command-transient']}) command, 0–{cur_win[1]:.2g} s", loc="left")
+    ax_ic.set_title(f"({L['current-command']}) " + r"unsaturated command $i_q^*$, whole run", loc="left")
     ax_ia0.tick_params(labelbottom=False)
     ax_full.set_xlim(0.0, w.t_end)
     if load_switch is not None:
@@ -734,7 +773,9 @@ def case_figure(traces: Sequence[Trace], *, i_max: float | None = None, load_swi
 
 
 __all__ = [
+    "CASE_PANELS",
     "COLOURS",
+    "case_panel_letters",
     "ConditionCurves",
     "PhasePlaneData",
     "Trace",

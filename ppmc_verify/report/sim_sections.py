@@ -52,14 +52,19 @@ def _case_blocks(ctx: SectionContext, cr: CaseRuns) -> list[Block]:
     if traces:
         sw = next((x for x in scn.load.switch_times if 0 < x <= dur), None)
         svg, png = F.case_figure(traces, i_max=getattr(ctx.run.gainset.plant, "i_max", None), load_switch=sw)
+        L = F.case_panel_letters(sw is not None)
+        w = F.case_windows(traces, sw)
+        steady = ("the steady state on the error's own scale (the envelope, beyond it, is stated in the panel's title)"
+                  if w.steady_off_scale else "the steady state at about ±2 p∞ with the envelope")
         blocks.append(FigureBlock(id=f"fig-case-{cr.case}", svg=svg, png=png,
-                                  caption=f"Case {cr.case} (like Fig. {_FIG_NUMBER.get(cr.case, '?')}): (a) tracking error "
-                                  "with the envelope −p1 ≤ e ≤ p2 over the whole run; zoomed: (b) the transient, (c) the "
-                                  "steady state at about ±2 p∞ with the envelope"
-                                  + (", (d) the load switch" if sw is not None else "")
-                                  + "; (e) angular velocity and reference; (f) the applied current after the saturation "
-                                  "|i_q| ≤ i_max; (g) the controller's unsaturated command i_q* (what 'max |i_q*|' in the "
-                                  "table measures) — each over its transient and the whole run. "
+                                  caption=f"Case {cr.case} (like Fig. {_FIG_NUMBER.get(cr.case, '?')}): "
+                                  f"({L['error-full']}) tracking error with the envelope −p1 ≤ e ≤ p2 over the whole run; "
+                                  f"zoomed: ({L['transient']}) the transient, ({L['steady-state']}) {steady}"
+                                  + (f", ({L['switch']}) the load switch" if sw is not None else "")
+                                  + f"; ({L['velocity']}) angular velocity and reference; ({L['current-applied-transient']}, "
+                                  f"{L['current-applied']}) the applied current after the saturation |i_q| ≤ i_max over its "
+                                  f"transient and the whole run; ({L['current-command-transient']}, {L['current-command']}) "
+                                  "the controller's unsaturated command i_q* (what 'max |i_q*|' in the table measures), likewise. "
                                   + ", ".join(F.LABELS[t.controller] for t in traces)
                                   + " drawn with their own line styles."))
     # Metrics as rows, controllers as columns: fits a printed page.
