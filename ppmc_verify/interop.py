@@ -1,4 +1,4 @@
-"""python-control interop: a gain set from a ``control.StateSpace`` plant.
+"""python-control interop: a gain set from a ``control.StateSpace`` (or ``control.TransferFunction``) plant.
 
 The closed loop the other way round is on the result objects:
 :meth:`ppmc_verify.theory.closedloop.ClosedLoop.mode_statespace` (each mode of (27),
@@ -28,9 +28,12 @@ __all__ = ["gainset_from_statespace", "plant_from_statespace"]
 def plant_from_statespace(sys: Any, *, rtol: float = 1e-9) -> tuple[float, float, float]:
     """``(g1, g2, b)`` of xi2' = g1 xi1 + g2 xi2 + b u for a python-control plant (module docstring).
 
-    With O = [C; C A] (observability matrix): y' = C A x needs C B = 0, and then
-    y'' = C A^2 O^-1 [y, y'] + C A B u, so [g1, g2] = C A^2 O^-1 and b = C A B.
+    ``sys`` is a ``control.StateSpace`` or a ``control.TransferFunction`` (converted with
+    ``control.ss``: any realisation gives the same (g1, g2, b)).  With O = [C; C A]
+    (observability matrix): y' = C A x needs C B = 0, and then y'' = C A^2 O^-1 [y, y'] + C A B u,
+    so [g1, g2] = C A^2 O^-1 and b = C A B.
     """
+    sys = _as_statespace(sys)
     try:
         A, B, C, D = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (sys.A, sys.B, sys.C, sys.D))
     except AttributeError:
@@ -58,19 +61,43 @@ def plant_from_statespace(sys: Any, *, rtol: float = 1e-9) -> tuple[float, float
     return float(g1), float(g2), b
 
 
+def _as_statespace(sys: Any) -> Any:
+    """A transfer function as a state-space realisation (``control.ss``); anything else unchanged."""
+    if hasattr(sys, "num") and hasattr(sys, "den") and not hasattr(sys, "A"):
+        import control  # optional interop; only a TransferFunction needs it here
+
+        try:
+            return control.ss(sys)
+        except (ValueError, TypeError, control.ControlMIMONotImplemented if hasattr(control, "ControlMIMONotImplemented")
+                else ValueError) as exc:
+            raise InputError(f"plant = {type(sys).__name__}: cannot be realised as a state space ({exc}); it must be a "
+                             "proper SISO transfer function such as b/(s^2 + beta s)") from None
+    return sys
+
+
+def _user_name(sys: Any) -> str | None:
+    """The system's own name, None for python-control's generated ``sys[3]``."""
+    import re
+
+    name = getattr(sys, "name", None)
+    return name if isinstance(name, str) and name and not re.fullmatch(r"sys\[\d+\](\$\w+)*", name) else None
+
+
 def gainset_from_statespace(sys: Any, *, base: GainSet | None = None, name: str | None = None,
                             u_max: float | None = None) -> GainSet:
     """A generic-plant gain set whose plant is ``sys`` (module docstring); the rest from ``base``.
 
+    ``sys`` is a ``control.StateSpace`` or ``control.TransferFunction`` (e.g. ``control.tf([b], [1, beta, 0])``).
+    The gain set's name is ``name``, else the system's own name, else ``statespace-plant``.
     ``base`` defaults to the paper's gain set (its gains, performance functions,
     disturbance bounds, reference); ``u_max`` is the input bound, if any.
     """
     g1, g2, b = plant_from_statespace(sys)
     data = (base or default_gainset()).normalised()
-    data["name"] = name or (getattr(sys, "name", None) or "statespace-plant")
+    data["name"] = name or _user_name(sys) or "statespace-plant"
     # repr() keeps every digit; the safe expression parser reads it back exactly
     plant: dict[str, Any] = {"model": "generic", "b": b, "g": f"({g1!r})*xi1 + ({g2!r})*xi2"}
     if u_max is not None:
         plant["u_max"] = u_max
     data["plant"] = plant
-    return gainset_from_dict(data, source="gain set from control.StateSpace")
+    return gainset_from_dict(data, source=f"gain set from control.{type(sys).__name__}")

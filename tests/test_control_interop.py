@@ -118,3 +118,30 @@ def test_gainset_from_statespace_any_realisation() -> None:
 def test_gainset_from_statespace_refuses_other_plants(sys, match: str) -> None:
     with pytest.raises(InputError, match=match):
         plant_from_statespace(sys)
+
+
+def test_gainset_from_a_transfer_function() -> None:
+    """Issue 25: a TransferFunction is converted (control.ss); b/(s^2 + beta s) gives b and g = -beta xi2."""
+    b, beta = 340.0, 2.5
+    tf = control.tf([b], [1.0, beta, 0.0])
+    g1, g2, bb = plant_from_statespace(tf)
+    assert bb == pytest.approx(b, rel=1e-9) and g2 == pytest.approx(-beta, rel=1e-9) and abs(g1) < 1e-9
+    gs = gainset_from_statespace(tf, u_max=5.0)
+    assert gs.plant.model == "generic" and gs.plant.b == pytest.approx(b) and gs.name == "statespace-plant"
+    g = parse_expression(gs.plant.g, variables=("xi1", "xi2"))
+    assert float(g(xi1=1.0, xi2=2.0)) == pytest.approx(-beta * 2.0, rel=1e-9)
+    named = control.tf([b], [1.0, beta, 0.0], name="my-axis")
+    assert gainset_from_statespace(named).name == "my-axis"
+    with pytest.raises(InputError, match="C B"):  # a zero: relative degree 1, refused as for a StateSpace
+        gainset_from_statespace(control.tf([1.0, 1.0], [1.0, 3.0, 2.0]))
+
+
+def test_sampled_loop_statespace_is_named_with_named_signals() -> None:
+    gs = default_gainset()
+    sd = sampled_loop_statespace(gs, "active", "full")
+    assert sd.name.startswith(f"{gs.name} active mode, ") and "Hz" in sd.name
+    assert not sd.name.startswith("sys[")
+    assert sd.input_labels == ["d"] and sd.output_labels == ["e", "i_applied"]
+    assert sd.state_labels[:2] == ["x1", "x2"] and len(sd.state_labels) == sd.nstates
+    # signals addressable by name, as python-control users do
+    assert control.poles(sd["e", "d"]).size == sd.nstates

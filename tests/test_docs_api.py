@@ -17,7 +17,8 @@ def _blocks() -> list[str]:
 def test_api_doc_has_an_example_per_task() -> None:
     code = "\n".join(_blocks())
     for needle in ("load_gainset", "with_updates", "check_conditions", "run_check", "derive()", "certify(",
-                   "check_file", "simulate(", "build_report"):
+                   "check_file", "simulate(", "build_report", "mode_statespace", "sampled_loop_statespace",
+                   "gainset_from_statespace"):
         assert needle in code, needle
 
 
@@ -32,3 +33,17 @@ def test_api_doc_examples_run(capsys) -> None:
         os.chdir(cwd)
     out = capsys.readouterr().out
     assert "Input should be greater than 0" in out  # the refused k1 = -5
+
+
+def test_report_time_claims_cite_the_benchmarks() -> None:
+    """Issue 25: README said about 5 min, docs/api.md 20-30 s (measured: 97 s idle). Both now cite the measurements."""
+    bench = (ROOT / "benchmarks" / "README.md").read_text(encoding="utf-8")
+    headings = re.findall(r"^#+ (.+?)(?: \(|$)", bench, flags=re.M)
+    for doc in ("README.md", "docs/api.md"):
+        text = (ROOT / doc).read_text(encoding="utf-8")
+        flat = " ".join(text.split())
+        assert "about 5 minutes" not in flat and "20–30 s" not in flat, doc
+        m = re.search(r"measured in benchmarks/README\.md[ ,(]+sections? ((?:\"[^\"]+\"(?: and )?)+)", flat)
+        assert m, f"{doc}: the report's time is not cited from benchmarks/README.md"
+        for name in re.findall(r"\"([^\"]+)\"", m.group(1)):
+            assert any(h.startswith(name) for h in headings), (doc, name)

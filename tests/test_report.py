@@ -117,9 +117,15 @@ def html(report) -> str:
     return session_html()
 
 
+@functools.lru_cache(maxsize=None)
+def session_pdf() -> bytes:
+    """The PDF of the session report, rendered once (shared with test_report_layout.py)."""
+    return render_pdf(session_report())
+
+
 @pytest.fixture(scope="session")
 def pdf(report, html) -> bytes:
-    return render_pdf(report)
+    return session_pdf()
 
 
 def test_html_parses_and_holds_every_section(report, html: str) -> None:

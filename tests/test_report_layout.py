@@ -99,3 +99,70 @@ def test_pdf_pages_hold_every_equation_and_line(report_html: Path) -> None:
                     over.append((k, kind, getattr(box, "text", "")[:40], round(edge - right, 1)))
     assert n_math > 20
     assert over == [], f"past the right margin of a PDF page: {over[:5]}"
+
+
+def _pdf_pages(pdf: bytes, tmp: Path) -> list[str]:
+    """The text of every PDF page (poppler's pdftotext), whitespace removed and NFKC-normalised, for searching."""
+    import shutil
+    import subprocess
+    import unicodedata
+
+    exe = shutil.which("pdftotext")
+    if exe is None:
+        pytest.fail("pdftotext (poppler-utils) is not installed; the PDF layout test cannot run")
+    f = tmp / "report.pdf"
+    f.write_bytes(pdf)
+    out = subprocess.run([exe, "-enc", "UTF-8", str(f), "-"], capture_output=True, text=True, timeout=120, check=True).stdout
+    return ["".join(unicodedata.normalize("NFKC", page).split()) for page in out.split("\f")]
+
+
+def _pages_of(pages: list[str], text: str) -> list[int]:
+    import unicodedata
+
+    needle = "".join(unicodedata.normalize("NFKC", text).split())
+    return [k for k, p in enumerate(pages, start=1) if needle in p]
+
+
+def test_pdf_keeps_headings_figures_and_captions_together(tmp_path: Path) -> None:
+    """Issue 25: a case's heading and its figure on one page; no caption split over two pages (poppler's text)."""
+    from test_report import session_pdf, session_report
+
+    rep = session_report()
+    pages = _pdf_pages(session_pdf(), tmp_path)
+    captions, checked = [], 0
+    for s in rep.sections:
+        for b in s.blocks:
+            if b.block in ("figure", "table") and b.caption:
+                captions.append(b.caption)
+    assert len(captions) > 10
+    for cap in captions:
+        words = cap.split()
+        head, tail = " ".join(words[:8]), " ".join(words[-8:])
+        where_head, where_tail = _pages_of(pages, head), _pages_of(pages, tail)
+        if not where_head or not where_tail:
+            continue  # text the PDF's fonts spell differently (math): the others decide
+        checked += 1
+        assert set(where_head) & set(where_tail), f"caption split over pages {where_head} / {where_tail}: {head!r}"
+    assert checked >= 0.8 * len(captions), (checked, len(captions))
+    # every sub-heading (the cases) is on the page of its figure's caption, i.e. with its figure
+    n = 0
+    for s in rep.sections:
+        blocks = list(s.blocks)
+        for i, b in enumerate(blocks):
+            if b.block != "heading":
+                continue
+            fig = next((x for x in blocks[i + 1:] if x.block == "figure"), None)
+            if fig is None or any(x.block == "heading" for x in blocks[i + 1:blocks.index(fig)]):
+                continue
+            at = _pages_of(pages, b.text)
+            cap = _pages_of(pages, " ".join(fig.caption.split()[:8]))
+            assert at and cap and at[0] in cap, f"{b.text!r} on page {at}, its figure's caption on {cap}"
+            n += 1
+    assert n >= 3  # Cases I, II, III
+    # a section heading is never the last line of its page
+    for k, s in enumerate(rep.sections, start=1):
+        title = f"{k}. {s.title}"
+        for pg in _pages_of(pages, title):
+            body = pages[pg - 1]
+            after = body[body.index("".join(title.split())) + len("".join(title.split())):]
+            assert len(after.replace("ppmc-verifyreport—page", "")) > 60, f"{title!r} ends page {pg}"

@@ -6,7 +6,7 @@ nothing here decides a verdict -- :attr:`ReportModel.verdicts` is the
 :class:`~ppmc_verify.verdicts.Verdicts` of :mod:`ppmc_verify.verdicts`, taken as is.
 
 Blocks a section may hold (the ``block`` field tells the template which one):
-:class:`Paragraph`, :class:`Table`, :class:`FigureBlock`, :class:`MathBlock`, :class:`KeyValues`.
+:class:`Paragraph`, :class:`Heading`, :class:`Table`, :class:`FigureBlock`, :class:`MathBlock`, :class:`KeyValues`.
 """
 
 from __future__ import annotations
@@ -27,6 +27,16 @@ class Paragraph:
     text: str
     kind: Literal["text", "note", "warning", "unavailable"] = "text"
     block: str = "paragraph"
+
+
+@dataclass(frozen=True, kw_only=True)
+class Heading:
+    """A sub-heading inside a section; in print it stays on the page of what follows it (its lead and figure)."""
+
+    text: str
+    lead: str = ""
+    """A sentence printed under the heading, kept with it."""
+    block: str = "heading"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -88,7 +98,7 @@ class KeyValues:
     block: str = "keyvalues"
 
 
-Block = Paragraph | Table | FigureBlock | MathBlock | KeyValues
+Block = Paragraph | Heading | Table | FigureBlock | MathBlock | KeyValues
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -179,7 +189,7 @@ class ReportModel:
         }
 
 
-__all__ = ["Block", "FigureBlock", "KeyValues", "MathBlock", "MathLine", "MathMatrix", "Paragraph", "ReportModel", "Section",
+__all__ = ["Block", "FigureBlock", "Heading", "KeyValues", "MathBlock", "MathLine", "MathMatrix", "Paragraph", "ReportModel", "Section",
            "StageRecord", "Table"]
 
 

@@ -12,7 +12,7 @@ from ppmc_verify.pipeline.run import CONTINUOUS_CASE, CONTROLLERS, CaseRuns
 from ppmc_verify.sim.simulate import envelope_clearance
 from ppmc_verify.status import Status
 from . import figures as F
-from .model import Block, FigureBlock, Paragraph, Section, SectionContext, Table, unavailable, unavailable_section
+from .model import Block, FigureBlock, Heading, Paragraph, Section, SectionContext, Table, unavailable, unavailable_section
 
 _METRIC_COLUMNS = (
     ("violation_fraction", "violation fraction", 4),
@@ -37,9 +37,14 @@ def _case_blocks(ctx: SectionContext, cr: CaseRuns) -> list[Block]:
     scn = cr.scenario
     scale = ctx.run.duration_scale
     dur = float(scn.duration) * scale
-    blocks.append(Paragraph(text=f"Case {cr.case}: {scn.description or f'Case {cr.case}'}. Duration {fmt(dur)} s"
-                            + (f" (scaled by {fmt(scale)} from {fmt(scn.duration)} s)" if scale != 1.0 else "")
-                            + "; sampled-data controller at the DSP rate with ZOH; plant with the true inertia."))
+    desc = scn.description or ""
+    if desc.startswith(f"Case {cr.case} ") or desc.startswith(f"Case {cr.case}:"):  # "Case I (...): ..." names itself
+        desc = desc[len(f"Case {cr.case}"):].lstrip(" :")
+    title, _, rest = desc.partition(": ") if desc.startswith("(") else ("", "", desc)
+    blocks.append(Heading(text=f"Case {cr.case} {title}".strip() + f" (like Fig. {_FIG_NUMBER.get(cr.case, '?')})",
+                          lead=(f"{rest}. " if rest else "") + f"Duration {fmt(dur)} s"
+                          + (f" (scaled by {fmt(scale)} from {fmt(scn.duration)} s)" if scale != 1.0 else "")
+                          + "; sampled-data controller at the DSP rate with ZOH; plant with the true inertia."))
     traces = []
     for ctrl in CONTROLLERS:
         r = cr.runs.get(ctrl)

@@ -133,13 +133,14 @@ def loop_matrix(spec: LoopSpec, h: float) -> np.ndarray:
     return np.vstack([xn[0], xn[1], x1, wm, dh, a, u])
 
 
-def loop_statespace(spec: LoopSpec, h: float) -> Any:
+def loop_statespace(spec: LoopSpec, h: float, *, name: str | None = None) -> Any:
     """One sampled-data loop as a discrete-time ``control.StateSpace`` with ``dt = h``.
 
     A = :func:`loop_matrix`, states ``STATE_NAMES``; one input, a disturbance
     acceleration d [rad/s^2] held over the period (it enters the plant (30) like
     b_true u, so its ZOH column is Gamma / b_true); outputs e = x1 [rad] and the
-    applied current [A].  Needs python-control.
+    applied current [A]; ``name`` the system's name (default: its gains, velocity, delay and
+    rate; '.' becomes '_', which python-control requires).  Needs python-control.
     """
     import control  # optional interop; not needed by any command
 
@@ -149,12 +150,20 @@ def loop_statespace(spec: LoopSpec, h: float) -> Any:
     C = np.zeros((2, 7))
     C[0, 0] = 1.0
     C[1, STATE_NAMES.index("applied_prev")] = 1.0
+    label = name or (f"sampled loop K1={spec.K1:g}, K2={spec.K2:g}, velocity {spec.velocity}, delay {spec.delay:g}, "
+                     f"at {1.0 / h:g} Hz")
+    label = label.replace(".", "_")  # python-control refuses '.' in a system name (it separates subsystem signals)
     return control.ss(loop_matrix(spec, h), B, C, np.zeros((2, 1)), dt=h, inputs=["d"], outputs=["e", "i_applied"],
-                      states=list(STATE_NAMES))
+                      states=list(STATE_NAMES), name=label)
 
 
 def sampled_loop_statespace(gs: GainSet, mode: str = "active", configuration: str = "full") -> Any:
-    """The sampled-data loop of ``mode`` (baseline or active) in one configuration, ``dt = T_s``."""
+    """The sampled-data loop of ``mode`` (baseline or active) in one configuration, ``dt = T_s``.
+
+    A discrete-time ``control.StateSpace`` named ``"<gain set> <mode> mode, <model> at <rate> Hz"``; input ``d``
+    (disturbance acceleration [rad/s^2]), outputs ``e`` [rad] and ``i_applied`` [A], states :data:`STATE_NAMES`
+    (:func:`loop_statespace`).
+    """
     c = gs.controller
     gains = {"baseline": (c.k1, c.k2), "active": (c.l1 * c.l2, c.l1 + c.l2)}
     if mode not in gains or configuration not in CONFIGURATIONS:
@@ -162,7 +171,8 @@ def sampled_loop_statespace(gs: GainSet, mode: str = "active", configuration: st
 
         raise InputError(f"mode = {mode!r}, configuration = {configuration!r}: mode must be baseline or active, "
                          f"configuration one of {', '.join(CONFIGURATIONS)}")
-    return loop_statespace(loop_specs(gs, *gains[mode])[configuration][1], 1.0 / c.sample_rate)
+    model, spec = loop_specs(gs, *gains[mode])[configuration]
+    return loop_statespace(spec, 1.0 / c.sample_rate, name=f"{gs.name} {mode} mode, {model} at {c.sample_rate:g} Hz")
 
 
 def spectral_radius(spec: LoopSpec, h: float) -> float:
