@@ -128,4 +128,4 @@ def test_roundoff_is_not_shown_as_data(report, html: str) -> None:
     kv = [b for s in report.sections for b in s.blocks if b.block == "keyvalues"]
     x0 = [v for blk in kv for k, v in blk.items if k.startswith("x(0)")]
     assert x0 and all("e-1" not in v for v in x0), x0
-    assert not re.search(r"x\(0\) = \[[^\]]*e-1[5-7]", html)
+    assert not re.search(r"x\(0\) = [[(][^\])]*e-1[5-7]", html)  # the key-value list and the conditions table

@@ -111,6 +111,14 @@ INTERPRETATION: tuple[str, ...] = (
 # --------------------------------------------------------------------------- Theorem 2's m
 
 
+
+def _state_text(x: Any) -> str:
+    """A state vector to 6 digits, an entry below the round-off of the vector's scale as 0 (ė(0) = -4.5e-16 is sin's
+    rounding, not data)."""
+    vals = [float(v) for v in x]
+    floor = 64 * 2.220446049250313e-16 * max((abs(v) for v in vals), default=0.0)
+    return "(" + ", ".join("0" if abs(v) < floor else f"{v:.6g}" for v in vals) + ")"
+
 def lyapunov_P_G(l1: float, l2: float) -> np.ndarray:
     """P_G with G^T P_G + P_G G = -I_2, G = [[0, 1], [-l1 l2, -(l1 + l2)]] of (26).
 
@@ -634,7 +642,7 @@ def _initial_rows(model: Model) -> tuple[ConditionResult, ...]:
             ConditionResult(
                 equation="initial", i=i, name=f"{name} > 0",
                 status=status, worst_t=0.0, value=v, required=0.0, margin=v, relative_margin=None, strict=True,
-                in_verdict=False, detail=f"{name} = {v:.6g} at x(0) = ({model.x0[0]:.6g}, {model.x0[1]:.6g}); {note}",
+                in_verdict=False, detail=f"{name} = {v:.6g} at x(0) = {_state_text(model.x0)}; {note}",
                 proof=proof, infimum_enclosure=(_dec(q, "down"), _dec(q, "up")),
             )
         )
