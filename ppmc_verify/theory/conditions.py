@@ -108,16 +108,16 @@ INTERPRETATION: tuple[str, ...] = (
 )
 
 
-# --------------------------------------------------------------------------- Theorem 2's m
-
-
-
 def _state_text(x: Any) -> str:
     """A state vector to 6 digits, an entry below the round-off of the vector's scale as 0 (ė(0) = -4.5e-16 is sin's
     rounding, not data)."""
     vals = [float(v) for v in x]
     floor = 64 * 2.220446049250313e-16 * max((abs(v) for v in vals), default=0.0)
     return "(" + ", ".join("0" if abs(v) < floor else f"{v:.6g}" for v in vals) + ")"
+
+
+# --------------------------------------------------------------------------- Theorem 2's m
+
 
 def lyapunov_P_G(l1: float, l2: float) -> np.ndarray:
     """P_G with G^T P_G + P_G G = -I_2, G = [[0, 1], [-l1 l2, -(l1 + l2)]] of (26).
