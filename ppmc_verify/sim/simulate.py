@@ -84,10 +84,11 @@ class SimulationOptions:
         opts = SimulationOptions(
             continuous=self.continuous,
             substeps=self.substeps,
-            observer_current=imp.observer_current if self.observer_current is None else self.observer_current,
+            observer_current=(imp.observer_current if self.observer_current is None
+                              else canonical_option("observer_current", self.observer_current)),
             observer_discretisation=(imp.observer_discretisation if self.observer_discretisation is None
                                      else canonical_option("observer_discretisation", self.observer_discretisation)),
-            current_loop=imp.current_loop if self.current_loop is None else self.current_loop,
+            current_loop=imp.current_loop if self.current_loop is None else canonical_option("current_loop", self.current_loop),
             current_loop_tau=imp.current_loop_tau if self.current_loop_tau is None else self.current_loop_tau,
             window=self.window,
             current_bound_in_qp=imp.current_bound_in_qp if self.current_bound_in_qp is None else self.current_bound_in_qp,
