@@ -498,8 +498,9 @@ def test_report_cli_refuses_an_unknown_stage_before_any_work(tmp_path: Path) -> 
 
     from ppmc_verify.cli import app
 
-    res = CliRunner().invoke(app, ["report", "--skip", "critical-rates", "--html", str(tmp_path / "r.html")])
-    assert res.exit_code == 2 and "--skip = 'critical-rates'" in res.output and "critical rates" in res.output
+    # (issue 25: 'critical-rates' is now an accepted spelling of the stage 'critical rates', tests/test_names.py)
+    res = CliRunner().invoke(app, ["report", "--skip", "critical-ratez", "--html", str(tmp_path / "r.html")])
+    assert res.exit_code == 2 and "--skip = 'critical-ratez'" in res.output and "'critical rates'" in res.output
     assert "Traceback" not in res.output and not list(tmp_path.iterdir())
     # the help names every stage (it is written out there so that --help needs no pipeline import)
     from ppmc_verify.pipeline.run import STAGE_NAMES

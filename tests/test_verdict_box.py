@@ -125,7 +125,7 @@ def test_roundoff_is_not_shown_as_data(report, html: str) -> None:
     assert matrix_text([[1.0, 1e-15]]) == "[1, 0]"  # 64 ulp of the scale: round-off in any matrix
     assert matrix_text([[1e5, 1e-3], [2.0, 3.0]]) == "[100000, 0.001; 2, 3]"  # a small entry that is data stays
     assert matrix_text([[0.0, 0.0]]) == "[0, 0]"
-    kv = [b for s in report.sections for b in s.blocks if b.block == "keyvalues"]
-    x0 = [v for blk in kv for k, v in blk.items if k.startswith("x(0)")]
+    tables = [b for s in report.sections for b in s.blocks if b.block == "table"]
+    x0 = [row[1] for t in tables for row in t.rows if row and str(row[0]).startswith("x(0)")]
     assert x0 and all("e-1" not in v for v in x0), x0
-    assert not re.search(r"x\(0\) = [[(][^\])]*e-1[5-7]", html)  # the key-value list and the conditions table
+    assert not re.search(r"x\(0\) = [[(][^\])]*e-1[5-7]", html)  # the derived quantities and the conditions table
