@@ -74,8 +74,8 @@ def delay1_toml(work) -> Path:
 def swapped_cert(work, delay1_toml) -> Path:
     """certify --sampled with --delay 0 for a gain set whose [implementation] says delay_samples = 1."""
     out = work / "delay0.json"
-    p, _ = cli("certify", "--sampled", str(delay1_toml), "--delay", "0", "--no-validate", "-o", str(out), cwd=work,
-               timeout=300)
+    p, _ = cli("certify", "--sampled", str(delay1_toml), "--delay", "0", "--no-validate", "-o", str(out),
+               "--gate", "Sampled stability (at rest)", cwd=work, timeout=300)  # the at-rest certificate decides
     assert p.returncode == 0 and out.exists(), p.stdout[-3000:] + p.stderr[-2000:]
     return out
 
@@ -85,7 +85,8 @@ def own_cert(work) -> tuple[Path, Path]:
     g = work / "paper.toml"
     g.write_text(PAPER_TOML)
     out = work / "own.json"
-    p, _ = cli("certify", "--sampled", str(g), "--no-validate", "-o", str(out), cwd=work, timeout=300)
+    p, _ = cli("certify", "--sampled", str(g), "--no-validate", "-o", str(out), "--gate", "Sampled stability (at rest)",
+               cwd=work, timeout=300)
     assert p.returncode == 0 and out.exists(), p.stdout[-3000:] + p.stderr[-2000:]
     return out, g
 

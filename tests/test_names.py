@@ -123,3 +123,18 @@ def test_docs_and_help_use_the_one_spelling_and_document_the_alias() -> None:
         if p.name in ("gainset-format.md", "certificate-format.md"):  # where the alias is documented
             continue
         assert "backward_difference" not in text, p.name
+
+
+@pytest.mark.parametrize("spelling", ["backward_difference", "backward-difference", "Backward Difference"])
+def test_stored_gainset_keeps_the_certificate_spelling(spelling: str) -> None:
+    """What is hashed and embedded in certificates is the certificate format's spelling, which the trusted checker
+    reads (its own domain rules): every spelling of an option gives the same SHA-256 and a stored gain set the
+    checker accepts -- the alias layer must not turn a valid user file into one the checker refuses."""
+    from ppmc_verify.checker.domain import check_gainset
+
+    ref = default_gainset().with_updates(**{"implementation.velocity": "backward_difference"})
+    gs = default_gainset().with_updates(**{"implementation.velocity": spelling})
+    assert gs.implementation.velocity == "backward-difference"  # the one spelling, in the object and the report
+    assert gs.normalised()["implementation"]["velocity"] == "backward_difference"
+    assert gs.sha256() == ref.sha256()
+    check_gainset(gs.normalised())  # raises on a value outside the checker's domain

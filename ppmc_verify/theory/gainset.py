@@ -253,8 +253,21 @@ class GainSet(_Section):
     implementation: Implementation = Implementation()
 
     def normalised(self) -> dict[str, Any]:
-        """The gain set as plain data with the TOML's keys, numbers evaluated."""
-        return self.model_dump(mode="json", by_alias=True)
+        """The gain set as plain data with the TOML's keys, numbers evaluated.
+
+        Words are stored in the certificate format's spelling (:data:`ppmc_verify.names.CERTIFICATE_SPELLING`:
+        ``backward_difference``): this is what is hashed and embedded in certificates and bundles, which the
+        trusted checker reads, so the hash does not depend on how the user spelled an option.
+        """
+        from ppmc_verify.names import CERTIFICATE_SPELLING
+
+        data = self.model_dump(mode="json", by_alias=True)
+        imp = data.get("implementation")
+        if isinstance(imp, dict):
+            for key, table in CERTIFICATE_SPELLING.items():
+                if imp.get(key) in table:
+                    imp[key] = table[imp[key]]
+        return data
 
     def sha256(self) -> str:
         """SHA-256 of the canonical JSON of :meth:`normalised` (sorted keys)."""
