@@ -92,10 +92,10 @@ def test_report_certificate_goes_beside_the_html(tmp_path: Path) -> None:
     skips = [a for st in ("simulation", "sampled data", "sampled verdict", "critical rates", "validation",
                           "implementation variants", "fidelity")
              for a in ("--skip", st)]
-    proc = _run("report", "--no-pdf", "--html", str(out / "r.html"), "--json", *skips, cwd=tmp_path)
-    assert proc.returncode == 1, proc.stderr  # the paper's configuration: Theorem 2 fails
+    proc = _run("report", "--no-pdf", "--html", str(out / "r.html"), "--json", "--gate", "all", *skips, cwd=tmp_path)
+    assert proc.returncode == 1, proc.stderr  # the paper's configuration, every claim gating: Theorem 2 fails
     data = json.loads(proc.stdout)
-    assert data["verdict"] == "fails"
+    assert data["verdict"] == "fails" and data["claims"]["Theorem 2"] == "fails"
     from ppmc_verify.theory.gainset import default_gainset
 
     assert default_gainset().name == "paper-pmsm"
