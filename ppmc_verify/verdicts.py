@@ -8,11 +8,18 @@ claim                     rule (stage results it reads)
 ``Theorem 1``             (17) for i = 1, 2 on [0, ∞) (conditions) and x(0) ∈ C̄ (Theorem 1's
                           hypothesis, :func:`ppmc_verify.theory.cbar.x0_in_C_bar`).  x(0)
                           outside C̄ makes Theorem 1 inapplicable from that state: *not
-                          established*, never *fails* (docs/interpretations.md, item 13).
+                          established* -- unless e(0) is outside the envelope (h1(0) < 0 or
+                          h2(0) < 0, exactly): then the conclusion fails at t = 0, with that
+                          witness (docs/interpretations.md, item 13).
 ``Theorem 2``             (28) for i = 1, 2 with the smallest admissible m (conditions) and an
-                          exactly checked certificate of (29) in an :data:`ADMISSIBLE` variant.
+                          exactly checked certificate of (29) in an :data:`ADMISSIBLE` variant,
+                          with the certificate's own hypotheses (below).
 ``Certificate``           the certify stage found a certificate of (29) in an admissible
-                          variant and the *written* file passed the exact rational check.
+                          variant and the *written* file passed the exact rational check; as a
+                          claim about the loop it rests on :func:`loop_hypotheses` (the QP (21)
+                          feasible for all t, and (17) for the J&R multipliers): a hypothesis
+                          that fails or is undecided leaves the claim *not established*, the
+                          failing hypothesis named in the reason and a part.
 ``Simulation``            the PPMC in Cases I–III never diverges, enters the envelope and never
                           leaves it after entry; a certificate validation by simulation that ran
                           must hold too.
@@ -30,6 +37,11 @@ only with a witness (a negative margin at a stated t, an unstable mode, a simula
 violation), otherwise ``not established``.  A stage that did not run is passed as a
 :class:`Missing` with its reason, and every claim that needs it is *not established* with
 that reason.
+
+Each claim names the hypotheses it rests on in :data:`HYPOTHESES`; a hypothesis appears as a
+part of the verdict (claim ``hypothesis …``) with its own status, so a failed one is visible.
+A new claim is one function here and one entry in :data:`CLAIMS` (and :data:`HYPOTHESES`).
+The exit code of every command that decides claims is :func:`exit_code`'s.
 
 Callers: ``ppmc-verify check`` (Theorems 1 and 2 from the conditions and the LMI results),
 ``certify`` (the Certificate claim), ``report`` (all five, from
@@ -49,6 +61,7 @@ from ppmc_verify.status import Status, combine, from_evidence
 
 if TYPE_CHECKING:  # pragma: no cover - typing only; the verdicts load no stage
     from ppmc_verify.certificate.outcome import CertifyOutcome
+    from ppmc_verify.checker.result import CheckResult
     from ppmc_verify.lmi import SynthesisResult
     from ppmc_verify.sampled.modes import SampledDataResult
     from ppmc_verify.sim.simulate import SimulationResult
@@ -85,6 +98,18 @@ def resolve_gates(words: "Sequence[str] | None", available: Sequence[str] = CLAI
             names = tuple(hit)
         out.extend(n for n in names if n in available and n not in out)
     return tuple(out)
+
+HYPOTHESES: dict[str, tuple[str, ...]] = {
+    "Theorem 1": ("(17), i = 1, 2 on [0, ∞)", "x(0) ∈ C̄ (h1, h2, φ1, ψ1 > 0 at t = 0)", "Assumption 1 (δ0, δ1)"),
+    "Theorem 2": ("(28), i = 1, 2 with the smallest admissible m", "(29) certified in an admissible variant",
+                  "the certificate's hypotheses (see Certificate)", "Assumption 1 (δ0, δ1)"),
+    "Certificate": ("(29) certified in an admissible variant, the written file exactly checked",
+                    "sigma-sum: the QP (21) is feasible for all t, so the loop is the PWA system (26)-(27)",
+                    "(17), i = 1, 2, for J&R multipliers: σ_i ≥ 0, so Ē_i x̄_i ≥ 0 on Ω_i (interpretations, item 6)"),
+    "Simulation": ("the PPMC runs of Cases I-III", "each validation run judged by its own loop's certificate"),
+    "Sampled data": ("the sampled-data verdict stage at the gain set's own options",),
+}
+"""What each claim rests on (the rule's text; the verdict shows each as a part with its status)."""
 
 ADMISSIBLE = ("restricted-jr", "restricted-pd")
 """Variants of (29) whose certificate establishes (29) as Theorem 2 needs it, in the order tried.
@@ -280,6 +305,13 @@ def theorem1(cond: "ConditionsReport | Missing | None") -> Verdict:
     parts = (*(_row_verdict(r) for r in rows), x0_part)
     st17 = combine([r.status for r in rows])
     worst = _worst(rows)
+    outside = [r for r in init if _outside_envelope(r)]
+    if outside and st17 is not Status.FAILS:  # a witness against the conclusion itself, at t = 0
+        w = ", ".join(f"{r.name.split(' ')[0]} = {fmt(r.value, 4)}" for r in outside)
+        return Verdict(claim="Theorem 1", status=Status.FAILS,
+                       reason=f"e(0) is outside the envelope at t = 0 ({w} < 0, exactly): the prescribed performance "
+                       f"constraints fail at t = 0 whatever the gains (x(0) ∉ C̄, Theorem 1's hypothesis; (17): "
+                       f"{st17.value}).", evidence=f"witness t = 0: {w}", parts=parts)
     if st17 is not Status.HOLDS:
         bad = [r for r in rows if r.status is not Status.HOLDS]
         reason = "(17) fails for " + ", ".join(f"i = {r.i}" for r in bad) + "; " + (bad[0].detail if bad else "")
@@ -298,16 +330,80 @@ def theorem1(cond: "ConditionsReport | Missing | None") -> Verdict:
                    evidence=_margin_text(worst), parts=parts)
 
 
-def lmi_29(results: "Mapping[str, SynthesisResult] | None") -> Verdict:
+def _outside_envelope(r: "ConditionResult") -> bool:
+    """An initial row h1(0) or h2(0) that the conditions stage proved negative (its exact value's upper end < 0).
+
+    h1 = e + p1 and h2 = p2 - e: a negative one puts e(0) outside the envelope -p1(0) < e(0) < p2(0).
+    φ1(0), ψ1(0) ≤ 0 only take x(0) out of C̄ (Theorem 1's hypothesis): no witness against the envelope.
+    """
+    if not r.name.startswith(("h1(0)", "h2(0)")) or r.proof_word != "refuted" or r.infimum_enclosure is None:
+        return False
+    try:
+        return float(r.infimum_enclosure[1]) < 0.0
+    except ValueError:  # pragma: no cover - the stage writes decimal strings
+        return False
+
+
+def _ms(t: Any) -> str:
+    try:
+        return f"{float(t) * 1e3:.4g} ms"
+    except (TypeError, ValueError):
+        return "?"
+
+
+def loop_hypotheses(cond: "ConditionsReport | Missing | None", variant: str | None) -> tuple[Verdict, ...]:
+    """The hypotheses under which a certificate of (29) in ``variant`` speaks about the PPMC loop (rows of ``cond``).
+
+    * sigma-sum (σ1 + σ2 ≥ 0 for all t): the QP (21) is feasible, so (24)-(26) is the loop and (27)
+      its augmentation (docs/interpretations.md, item 1);
+    * (17) for i = 1, 2 when the multipliers are J&R's (``restricted-jr``): their S-procedure uses
+      Ē_i x̄_i ≥ 0 componentwise on Ω_i, whose last row is σ_i ≥ 0 (item 6).  The printed PD
+      multipliers need no cell membership.
+
+    Each is a part ``hypothesis …`` with the conditions stage's status and witness; ``()`` when the
+    conditions are not available (a PWA system from a file has none).
+    """
+    if _missing(cond) or variant is None:
+        return ()
+    need = _rows(cond, "sigma-sum") + (_rows(cond, "(17)") if variant == "restricted-jr" else [])
+    out = []
+    for r in need:
+        where = f"; witness t = {_ms(r.witness_t)}" if r.status is Status.FAILS and r.witness_t is not None else ""
+        out.append(Verdict(claim=f"hypothesis {_label(r)}", status=r.status,
+                           reason=("σ_i ≥ 0 for the J&R S-procedure cells of (29b)" if r.equation == "(17)" else
+                                   "the QP (21) feasible for all t: the loop is the PWA system (26)-(27)") + where,
+                           evidence=_margin_text(r)))
+    return tuple(out)
+
+
+def _hypotheses_text(hyps: Sequence[Verdict]) -> str:
+    """'(17), i = 2 fails (witness t = 1.622 ms)' for the hypotheses that do not hold; '' when all hold."""
+    bad = [h for h in hyps if h.status is not Status.HOLDS]
+    return "; ".join(f"{h.claim.removeprefix('hypothesis ')} {h.status.value}"
+                     + (f" ({h.reason.split('; ', 1)[1]})" if "; witness" in h.reason else "") for h in bad)
+
+
+def lmi_29(results: "Mapping[str, SynthesisResult] | None",
+           conditions: "ConditionsReport | Missing | None" = None) -> Verdict:
     """(29) from the LMI stage's results per variant: holds iff an :data:`ADMISSIBLE` variant is certified.
 
     A :class:`~ppmc_verify.lmi.synthesis.SynthesisResult` holds only after solver status
-    'optimal' and a passed exact re-check (synthesis refuses everything else).
+    'optimal' and a passed exact re-check (synthesis refuses everything else).  With
+    ``conditions`` (Theorem 2's use) a certified variant counts only with its
+    :func:`loop_hypotheses`: the first certified variant whose hypotheses hold decides.
     """
     if not results:
         return Verdict(claim="(29)", status=Status.NOT_ESTABLISHED, reason="the LMIs (29) were not solved")
     certified = [v for v in ADMISSIBLE if v in results and results[v].status is Status.HOLDS]
+    usable = [v for v in certified if not _hypotheses_text(loop_hypotheses(conditions, v))]
+    if certified and not usable:
+        v = certified[0]
+        return Verdict(claim="(29)", status=Status.NOT_ESTABLISHED,
+                       reason=f"certified by {', '.join(certified)}, but the hypothesis "
+                       f"{_hypotheses_text(loop_hypotheses(conditions, v))} for the loop",
+                       evidence=f"normalised margin {fmt(results[v].margin, 3)}", parts=loop_hypotheses(conditions, v))
     if certified:
+        certified = usable
         r = results[certified[0]]
         return Verdict(claim="(29)", status=Status.HOLDS, reason=f"certified by {certified[0]} ({r.message})",
                        evidence=f"normalised margin {fmt(r.margin, 3)}")
@@ -318,10 +414,16 @@ def lmi_29(results: "Mapping[str, SynthesisResult] | None") -> Verdict:
         f"{v}: {results[v].message}" for v in ADMISSIBLE if v in results))
 
 
-def certificate(outcome: "CertifyOutcome | Missing | None", *, admissible: Sequence[str] | None = ADMISSIBLE) -> Verdict:
-    """Certificate: a certificate of (29) in an admissible variant whose written file passed the exact check.
+def certificate(outcome: "CertifyOutcome | Missing | None", *, admissible: Sequence[str] | None = ADMISSIBLE,
+                conditions: "ConditionsReport | Missing | None" = None) -> Verdict:
+    """Certificate: a certificate of (29) in an admissible variant whose written file passed the exact check,
+    and the hypotheses under which it speaks about the loop (:func:`loop_hypotheses`).
 
     ``admissible=None`` for a PWA system from a file, where every variant's LMIs are the claim.
+    ``conditions``: the conditions stage's report; default the one the certify stage carries
+    (``outcome.conditions``).  A hypothesis that does not hold leaves the claim *not established*
+    (the certificate stays valid for the PWA system (27); a failed hypothesis is no witness that
+    the loop misbehaves), named in the reason and as a part.
     """
     if _missing(outcome):
         return Verdict(claim="Certificate", status=Status.NOT_ESTABLISHED, reason=_why(outcome, "certificate"))
@@ -341,12 +443,22 @@ def certificate(outcome: "CertifyOutcome | Missing | None", *, admissible: Seque
     solve_parts = tuple(Verdict(claim=f"(29), {v}", status=r.status, reason=r.message,
                                 evidence="" if r.margin is None else f"normalised margin {fmt(r.margin, 3)}")
                         for v, r in outcome.results.items())
-    parts = (*solve_parts, check_part)
+    cond = conditions if conditions is not None else getattr(outcome, "conditions", None)
+    hyps = loop_hypotheses(cond, outcome.variant) if admissible is not None else ()
+    parts = (*solve_parts, check_part, *hyps)
     if outcome.status is Status.HOLDS and checked:
         if admissible is not None and outcome.variant not in admissible:
             return Verdict(claim="Certificate", status=Status.NOT_ESTABLISHED,
                            reason=f"the {outcome.variant} certificate passed the exact check, but that variant does not establish "
                            f"(29) (admissible: {', '.join(admissible)}).", evidence=evidence, parts=parts)
+        bad = _hypotheses_text(hyps)
+        if bad:
+            return Verdict(claim="Certificate", status=Status.NOT_ESTABLISHED,
+                           reason=f"LMIs (29) certified ({outcome.variant}) and the written certificate passed the exact "
+                           f"rational check: it is valid for the PWA system (27); but its hypothesis {bad}, so where it fails "
+                           "the closed loop is not covered by the certificate and the ultimate bound is not established "
+                           "for the loop.", evidence=evidence.replace("ultimate bound", "ultimate bound of (27), not the loop's"),
+                           parts=parts)
         return Verdict(claim="Certificate", status=Status.HOLDS,
                        reason=f"LMIs (29) certified ({outcome.variant}) and the written certificate passed the exact rational check.",
                        evidence=evidence, parts=parts)
@@ -376,7 +488,8 @@ def theorem2(cond: "ConditionsReport | Missing | None", cert29: Verdict) -> Verd
                        evidence=_margin_text(_worst(bad)), parts=parts)
     if cert29.status is not Status.HOLDS:
         return Verdict(claim="Theorem 2", status=Status.FAILS if cert29.status is Status.FAILS else Status.NOT_ESTABLISHED,
-                       reason=f"(28) {st28.value}; the LMIs (29) are not certified: {cert29.reason}",
+                       reason=f"(28) {st28.value}; the certificate of (29) does not establish it ({cert29.status.value}): "
+                       f"{cert29.reason}",
                        evidence=_margin_text(worst), parts=parts)
     if st28 is Status.HOLDS:
         return Verdict(claim="Theorem 2", status=Status.HOLDS,
@@ -389,12 +502,9 @@ def theorem2(cond: "ConditionsReport | Missing | None", cert29: Verdict) -> Verd
 def validation_rule(statuses: Sequence[Status]) -> Status:
     """The validation part of the Simulation claim (issue 12): each loop judged by its own certificate.
 
-    Fails if any part fails (a replayable run), holds only if every part holds, else not established."""
-    if any(st is Status.FAILS for st in statuses):
-        return Status.FAILS
-    if statuses and all(st is Status.HOLDS for st in statuses):
-        return Status.HOLDS
-    return Status.NOT_ESTABLISHED
+    Fails if any part fails (a replayable run), holds only if every part holds, else not established:
+    "all must hold", :func:`ppmc_verify.status.combine`."""
+    return combine(statuses)
 
 
 def simulation(ppmc_runs: "Mapping[str, CaseRun] | Missing | None",
@@ -484,6 +594,14 @@ def sampled_rule(certified: bool, counterexample: bool) -> Status:
     return from_evidence(proved=bool(certified), refuted=bool(counterexample))
 
 
+def _sampled_status(r: Any) -> Status:
+    """:func:`sampled_rule` on one option set's SampledResult: only an exactly checked certificate proves, only a
+    verified orbit or escape (``counterexample["verified"]``) refutes."""
+    cx = r.counterexample
+    return sampled_rule(bool(r.check is not None and r.check.success and r.certificate is not None),
+                        cx is not None and bool(cx.get("verified")))
+
+
 def _mode_info(res: Any) -> tuple[Verdict, ...]:
     if _missing(res) or res is None:
         return ()
@@ -504,8 +622,7 @@ def sampled_data(res: "SampledDataResult | Missing | None", verdict_sets: Any = 
                        reason=f"{why}; per-mode spectral radii are neither a proof nor a counterexample", parts=info)
     name, first = verdict_sets[0]
     cx = first.counterexample
-    status = sampled_rule(bool(first.check is not None and first.check.success and first.certificate is not None),
-                          cx is not None and bool(cx.get("verified")))
+    status = _sampled_status(first)
     if cx is not None:
         evidence = (f"{cx['kind']}, period {cx['period']}, |e| <= {fmt(cx['amplitude']['e'], 3)} rad, |i| <= "
                     f"{fmt(cx['amplitude']['current'], 3)} A, {'inside' if cx['inside_envelope'] else 'not inside'} the envelope")
@@ -513,8 +630,7 @@ def sampled_data(res: "SampledDataResult | Missing | None", verdict_sets: Any = 
         evidence = f"discrete certificate, roa_level {fmt(first.roa_level, 3)} in its box"
     else:
         evidence = ""
-    parts = tuple(Verdict(claim=n, status=sampled_rule(r.certificate is not None, r.counterexample is not None),
-                          reason=str(r.message)) for n, r in verdict_sets) + info
+    parts = tuple(Verdict(claim=n, status=_sampled_status(r), reason=str(r.message)) for n, r in verdict_sets) + info
     return Verdict(claim=SAMPLED_STABILITY, status=status, reason=f"{name}: {first.message}", evidence=evidence,
                    parts=parts)
 
@@ -577,8 +693,8 @@ def evaluate(
         :func:`ppmc_verify.sampled.performance.analyse_performance` of the gain set's own options: decides
         Prescribed performance (DSP rate).
     """
-    cert = certificate(certify) if not _missing(certify) or lmi is None else None
-    cert29 = cert if cert is not None else lmi_29(lmi)
+    cert = certificate(certify, conditions=conditions) if not _missing(certify) or lmi is None else None
+    cert29 = cert if cert is not None else lmi_29(lmi, conditions)
     if cert is None:
         cert = Verdict(claim="Certificate", status=Status.NOT_ESTABLISHED,
                        reason="no certificate file was produced (the LMIs were solved without export)")
@@ -590,6 +706,52 @@ def evaluate(
         simulation(ppmc_runs, validation, sampled_validation),
         sampled_data(sampled, sampled_verdicts),
     ))
+
+
+# --------------------------------------------------------------------------- a checked file, and exit codes
+
+
+def from_check(result: "CheckResult", *, claim: str = "Certificate") -> Verdicts:
+    """The verdict of the trusted checker on one file (:class:`ppmc_verify.checker.result.CheckResult`).
+
+    HOLDS when every exact check passed; FAILS when one failed -- the checker names the check and,
+    where there is one, an exact witness (a point or vector in rationals), so the refutation
+    replays; anything else (a result without a status) is NOT_ESTABLISHED.  Each check is a part.
+    """
+    st = result.status if result.status in (Status.HOLDS, Status.FAILS) else Status.NOT_ESTABLISHED
+    evidence = ""
+    if st is Status.FAILS:
+        evidence = f"first failing check: {result.failing}" if result.failing else ""
+        if result.witness:
+            evidence += f"; witness {', '.join(result.witness[:4])}{' …' if len(result.witness) > 4 else ''}"
+        if result.min_eigenvalue is not None:
+            evidence += f"; min eigenvalue {fmt(result.min_eigenvalue, 4)}"
+    parts = tuple(Verdict(claim=c.name, status=Status.HOLDS if c.passed else Status.FAILS, reason=c.detail)
+                  for c in result.checks)
+    reason = result.message + (f" -- {result.subject}" if result.subject else "")
+    return Verdicts(items=(Verdict(claim=claim, status=st, reason=reason, evidence=evidence.lstrip("; "), parts=parts),))
+
+
+EXIT_HOLDS, EXIT_NOT_HOLDS = 0, 1
+"""The exit codes a decision sets (bad input is 2, an internal error 3: the CLI's, not a verdict's)."""
+
+
+def _status_of(x: "Status | Verdict | Verdicts") -> Status:
+    return x if isinstance(x, Status) else x.status
+
+
+def exit_code(*decided: "Status | Verdict | Verdicts", refutable: Sequence["Status | Verdict | Verdicts"] = ()) -> int:
+    """0 iff every ``decided`` claim holds and no ``refutable`` evidence fails, else 1.
+
+    ``decided``: what the command decides (``check``: both theorems; ``report``: all five claims;
+    ``certify``: the Certificate claim; ``check-cert``: :func:`from_check`).  ``refutable``:
+    evidence that can only take the exit code to 1 (``check-cert --simulate``: a contradiction
+    found by the re-run, a replayable run; a re-run that decided nothing leaves the exit code alone).
+    With nothing decided the exit code is 1: nothing holds.
+    """
+    holds = bool(decided) and combine([_status_of(d) for d in decided]) is Status.HOLDS
+    refuted = any(_status_of(r) is Status.FAILS for r in refutable)
+    return EXIT_HOLDS if holds and not refuted else EXIT_NOT_HOLDS
 
 
 # --------------------------------------------------------------------------- the (29) rows of `check`
@@ -637,6 +799,9 @@ __all__ = [
     "GATES",
     "resolve_gates",
     "performance",
+    "EXIT_HOLDS",
+    "EXIT_NOT_HOLDS",
+    "HYPOTHESES",
     "INFORMATIONAL",
     "LMI_NOTES",
     "Missing",
@@ -645,6 +810,9 @@ __all__ = [
     "Verdicts",
     "certificate",
     "evaluate",
+    "exit_code",
+    "from_check",
+    "loop_hypotheses",
     "lmi_29",
     "lmi_rows",
     "sampled_data",

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from ppmc_verify.fileio import atomic_write
+from ppmc_verify.status import Status, from_proof_word, proof_word
 from ppmc_verify.theory.conditions import ConditionsReport
 from ppmc_verify.theory.gainset import GainSet
 
@@ -45,10 +46,10 @@ def bundle_rows(report: ConditionsReport) -> list[dict[str, Any]]:
                      "worst_t_is_limit": r.worst_t_is_limit, "witness_t": r.witness_t})
     init = [r for r in report.rows if r.equation == "initial"]
     if init:
-        st = "holds" if all(r.holds for r in init) else "fails"
-        proofs = {r.proof_word for r in init}
-        proof = ("proved" if st == "holds" else "refuted") if proofs <= {"proved", "refuted"} else "not established"
-        rows.append({"key": "x0", "equation": "initial", "i": None, "name": "x(0) in C-bar", "status": st,
+        st = Status.HOLDS if all(r.holds for r in init) else Status.FAILS
+        decided = all(from_proof_word(r.proof_word) is not Status.NOT_ESTABLISHED for r in init)
+        proof = proof_word(st if decided else Status.NOT_ESTABLISHED)
+        rows.append({"key": "x0", "equation": "initial", "i": None, "name": "x(0) in C-bar", "status": st.value,
                      "proof": proof, "strict": True,
                      "values": {r.name.split(" ")[0]: r.value for r in init}})
     return rows

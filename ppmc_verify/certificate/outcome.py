@@ -27,6 +27,9 @@ class CertifyOutcome:
     results: dict[str, Any] = field(default_factory=dict)
     certificate: Certificate | None = None
     check: ck.CheckResult | None = None
+    conditions: Any = None
+    """The conditions stage's report for the gain set (``None`` for a PWA system): the Certificate claim's
+    hypotheses are read from it (:func:`ppmc_verify.verdicts.loop_hypotheses`)."""
 
     @property
     def success(self) -> bool:

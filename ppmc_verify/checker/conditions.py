@@ -45,7 +45,8 @@ from fractions import Fraction
 from typing import Any
 
 from ppmc_verify.errors import CertificateFormatError
-from ppmc_verify.status import Status
+from ppmc_verify.status import PROOF_WORDS, Status
+from ppmc_verify.status import combine as _combine  # "all must hold": the one rule (ppmc_verify/status.py)
 
 PRECISIONS = (96, 192, 384)
 """Working bits tried in turn; the documented limit is the last.  Resolution: a condition whose
@@ -538,7 +539,7 @@ def _eps(d: GainData, scale: Fraction) -> Terms:
     return [(-scale * (d.delta0 - d.delta1 / d.L), d.L), (-scale * d.delta1 / d.L, Fraction(0))]
 
 
-PROOF = {Status.HOLDS: "proved", Status.FAILS: "refuted", Status.NOT_ESTABLISHED: "not established"}
+PROOF = PROOF_WORDS  # the one vocabulary (ppmc_verify/status.py)
 
 
 @dataclass(frozen=True)
@@ -620,14 +621,6 @@ class ConditionsCheck:
                 "initial": {k: dec(v) for k, v in self.initial.items()},
                 "m_enclosure": [dec(self.m[0], "down"), dec(self.m[1], "up")],
                 "theorem1_17": self.theorem1().value, "theorem2_28": self.theorem2_conditions().value}
-
-
-def _combine(sts: list[Status]) -> Status:
-    if any(s is Status.FAILS for s in sts):
-        return Status.FAILS
-    if all(s is Status.HOLDS for s in sts):
-        return Status.HOLDS
-    return Status.NOT_ESTABLISHED
 
 
 def check_gainset_conditions(gainset: Any) -> ConditionsCheck:

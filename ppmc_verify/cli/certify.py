@@ -87,7 +87,7 @@ def certify(
     from ppmc_verify.theory.pwa import load_pwa
     from ppmc_verify.pipeline.certify import certify as run
     from ppmc_verify.verdicts import ADMISSIBLE
-    from ppmc_verify.verdicts import certificate as certificate_verdict
+    from ppmc_verify.verdicts import certificate as certificate_verdict, exit_code
 
     if pwa is not None and gainset is not None:
         raise typer.BadParameter("give either a GAINSET or --pwa, not both")
@@ -157,7 +157,7 @@ def certify(
             "validation": None if validation is None else {
                 k: v for k, v in validation.to_dict().items() if k != "runs"},
         })
-        raise typer.Exit(EXIT_OK if verdict.holds else EXIT_FAIL)
+        raise typer.Exit(exit_code(verdict))
     kv_table(console, f"LMI (29) synthesis for {name}", ["variant", "status", "margin", "detail"],
              [[v, r.status.value, "-" if r.margin is None else f"{r.margin:.3g}", r.message]
               for v, r in outcome.results.items()])
@@ -181,7 +181,7 @@ def certify(
 
             console.print(f"MATLAB/Octave check of the .mat: ppmc_check_cert('{mat_path.name}') with {check_script_path()}",
                           markup=False)
-    raise typer.Exit(EXIT_OK if verdict.holds else EXIT_FAIL)
+    raise typer.Exit(exit_code(verdict))
 
 
 def _print_validation(block: dict) -> None:

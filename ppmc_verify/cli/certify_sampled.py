@@ -7,7 +7,7 @@ from typing import Any
 
 import typer
 
-from ._app import EXIT_FAIL, EXIT_OK, console, kv_table, output_stem, print_json, progress, show_progress
+from ._app import console, kv_table, output_stem, print_json, progress, show_progress
 
 
 def run_sampled(gs: Any, *, output: Path | None, rate: float | None, velocity: str | None, delay: float | None,
@@ -17,6 +17,7 @@ def run_sampled(gs: Any, *, output: Path | None, rate: float | None, velocity: s
     holds (``gate``: design = Prescribed performance (DSP rate), the default; all; or a claim name), else 1."""
     from ppmc_verify.certificate.document import Certificate
     from ppmc_verify.fileio import atomic_write, check_writable
+    from ppmc_verify.verdicts import exit_code
     from ppmc_verify.sampled.analysis import analyse_sampled
     from ppmc_verify.sampled.critical_rate import with_critical_rate
     from ppmc_verify.sampled.performance import CLAIM as PERF, analyse_performance
@@ -74,7 +75,7 @@ def run_sampled(gs: Any, *, output: Path | None, rate: float | None, velocity: s
         print_json({"verdict": gated.value, "sampled": {"verdict": pblock["verdict"], "performance": pblock, "stability": block,
                                 "options": block["options"], "gate": {"claims": list(gates), "verdict": gated.value}},
                     "files": written})
-        raise typer.Exit(EXIT_OK if gated.success else EXIT_FAIL)
+        raise typer.Exit(exit_code(gated))
     rows = [["options", res.label], ["verdict", res.verdict], ["evidence", res.message]]
     if res.roa_level is not None:
         rows.append(["region of attraction", f"V <= {res.roa_level:.4g} inside the box "
@@ -106,4 +107,4 @@ def run_sampled(gs: Any, *, output: Path | None, rate: float | None, velocity: s
     console.print(f"{PERF}: {perf.verdict} -- {perf.reason}", markup=False, soft_wrap=True)
     console.print(f"{SAMPLED_STABILITY}: {res.verdict} -- {res.message}", markup=False, soft_wrap=True)
     console.print(f"overall: {gated.value} (gated by: {', '.join(gates)})", markup=False)
-    raise typer.Exit(EXIT_OK if gated.success else EXIT_FAIL)
+    raise typer.Exit(exit_code(gated))

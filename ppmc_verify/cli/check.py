@@ -20,8 +20,7 @@ if TYPE_CHECKING:  # the stages (cvxpy, pydantic, rich) are imported only when t
 
     from ppmc_verify.theory.conditions import ConditionResult, ConditionsReport
     from ppmc_verify.verdicts import Verdicts
-from ._app import (EXIT_FAIL, EXIT_OK, GAINSET_ARG, JSON_OPT, Term, app, claims_of, console, edge, kv_table, load,
-                   print_json)
+from ._app import GAINSET_ARG, JSON_OPT, Term, app, claims_of, console, edge, kv_table, load, print_json
 
 _STYLE = {Status.HOLDS: "green", Status.FAILS: "red", Status.NOT_ESTABLISHED: "yellow", Status.SKIPPED: "dim"}
 
@@ -105,6 +104,7 @@ def check(
 ) -> None:
     """Theorem 1/2: (17), sigma1+sigma2 >= 0, initial state, (28), LMIs (29); exit 0 both theorems hold, 1 not."""
     from ppmc_verify.pipeline.run import run_check
+    from ppmc_verify.verdicts import exit_code
     from ppmc_verify.theory.model import build_model
 
     gs = load(gainset)
@@ -123,4 +123,4 @@ def check(
                                          "the envelope under this load class)"))
         render_report(res.table, verdicts=res.verdicts, after_theorem1=line)
         console.print(DESIGN_NOTE, markup=False, soft_wrap=True)
-    raise typer.Exit(EXIT_OK if res.success else EXIT_FAIL)
+    raise typer.Exit(exit_code(res.verdicts))

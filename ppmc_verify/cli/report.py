@@ -14,7 +14,7 @@ from pathlib import Path
 
 import typer
 
-from ._app import (EXIT_FAIL, EXIT_OK, FORCE_OPT, GAINSET_ARG, JSON_OPT, app, beside_first, claims_of, console, edge, load,
+from ._app import (FORCE_OPT, GAINSET_ARG, JSON_OPT, app, beside_first, claims_of, console, edge, load,
                    output_stem, print_json, progress, show_progress, stage_lines)
 
 
@@ -47,8 +47,8 @@ def report(
     json_output: bool = JSON_OPT,
 ) -> None:
     """The whole pipeline into one verification report (HTML and PDF); exit 0 iff every gated claim holds."""
-    from ppmc_verify.errors import InputError
     from ppmc_verify.fileio import check_writable
+    from ppmc_verify.verdicts import exit_code
     from ..report import STAGE_NAMES, build_report, write_report
 
     from ppmc_verify.names import canonical_stage
@@ -114,4 +114,4 @@ def report(
         for p in (written_html, written_pdf, written_cert, written_verdicts):
             if p is not None:
                 console.print(f"wrote {p}", markup=False)
-    raise typer.Exit(EXIT_OK if model.success else EXIT_FAIL)
+    raise typer.Exit(exit_code(model.status))

@@ -27,12 +27,7 @@ from ppmc_verify.verdicts import AUTO_ORDER  # admissible variants of (29) first
 PWA_AUTO_ORDER = ("nonneg", "pd", "common")
 
 
-def _condition_28(gs: GainSet) -> dict[str, Any]:
-    try:
-        from ppmc_verify.theory.conditions import check_conditions
-    except ImportError:  # pragma: no cover
-        return {"evaluated": False, "note": "ppmc_verify.theory.conditions is not available; (28) not evaluated"}
-    rep = check_conditions(gs, fixes=False)
+def _condition_28(gs: GainSet, rep: Any) -> dict[str, Any]:
     rows = [r for r in rep.rows if r.equation == "(28)"]
     sig = [r for r in rep.rows if r.equation == "(17)"]
     return {
@@ -143,7 +138,10 @@ def certify(gainset: GainSet | None = None, *, variant: str = "auto", pwa: Any =
 
         def synth(v: str) -> Any:
             return results[v]
-    c28 = _condition_28(gs) if gs else None
+    from ppmc_verify.theory.conditions import check_conditions
+
+    rep = check_conditions(gs, fixes=False) if gs else None
+    c28 = _condition_28(gs, rep) if gs else None
     for v in order:
         results[v] = synth(v)
         if not results[v].success:
@@ -153,11 +151,11 @@ def certify(gainset: GainSet | None = None, *, variant: str = "auto", pwa: Any =
         check = ck.check_certificate(json.loads(cert.to_json()))  # check what is written, not what is in memory
         if check.success:
             return CertifyOutcome(status=Status.HOLDS, message=f"certified ({v}): {results[v].message}",
-                                  variant=v, results=results, certificate=cert, check=check)
+                                  variant=v, results=results, certificate=cert, check=check, conditions=rep)
         checks[v] = check
         results[v] = _refused(v, f"the exported certificate fails the exact check: {check.message}", results[v])
     msgs = "; ".join(f"{v}: {r.status.value} ({r.message})" for v, r in results.items())
-    out = _not_certified(msgs, results)
+    out = replace(_not_certified(msgs, results), conditions=rep)
     last = next(reversed(checks.values()), None) if checks else None
     return replace(out, check=last) if last is not None else out
 

@@ -23,13 +23,14 @@ import time
 import traceback
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Any
 
 
 from ppmc_verify.errors import InputError
 from ppmc_verify.pipeline.workers import Task, Workers
 from ppmc_verify.sim.portrait import PhasePortrait, phase_portrait
 from ppmc_verify.sim.variants import CONTINUOUS_CASE, VARIANT_CASES, VariantRun, implementation_variants
+from ppmc_verify.status import StageOutcome
 from ppmc_verify.theory.gainset import GainSet, load_gainset
 from ppmc_verify.theory.model import Model, build_model
 from ppmc_verify.verdicts import SIMULATED_CASES, Missing, Verdicts, evaluate
@@ -53,7 +54,7 @@ class StageRecord:
     """How one stage went: ``ok``, ``skipped`` (on request or for want of an input) or ``failed`` (the message says why)."""
 
     name: str
-    outcome: Literal["ok", "skipped", "failed"]
+    outcome: StageOutcome  # the words and their translation: ppmc_verify/status.py (STAGE_WORDS)
     seconds: float
     message: str = ""
 

@@ -103,7 +103,8 @@ SCENARIO_AXES: dict[str, str] = {
 #: Defaults of the sinusoidal load when only some of its parameters are swept (Case I's load).
 LOAD_DEFAULTS = {"load_amplitude": 0.05, "load_frequency": 1.0, "load_offset": 0.1}
 
-STATUS_OK, STATUS_INVALID, STATUS_ERROR = "ok", "invalid", "error"
+# the words of a sweep point and their translation: ppmc_verify/status.py (POINT_WORDS)
+from ppmc_verify.status import POINT_ERROR as STATUS_ERROR, POINT_INVALID as STATUS_INVALID, POINT_OK as STATUS_OK  # noqa: E402
 BASE_COLUMNS = ("point_id", "status", "message")
 
 _SPEC_KEYS = {"name", "compute", "seed", "samples", "chunk_size", "axes", "maps", "simulation", "lmi", "campaign"}

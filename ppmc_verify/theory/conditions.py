@@ -68,7 +68,7 @@ from ppmc_verify.theory.cbar import barrier_values, value_ok, x0_in_C_bar
 from ppmc_verify.theory.infimum import Infimum, raw_holds, decide, exp_roots, infimum, stationary_points
 from ppmc_verify.theory.gainset import GainSet
 from ppmc_verify.theory.model import ExpSum, Model, build_model, linear_combination
-from ppmc_verify.status import Status, combine
+from ppmc_verify.status import Status, combine, proof_word
 
 __all__ = [
     "Infimum",
@@ -214,7 +214,7 @@ class ConditionResult:
     def proof_word(self) -> str:
         if self.proof is not None:
             return self.proof
-        return {Status.HOLDS: "proved", Status.FAILS: "refuted"}.get(self.status, "not established")
+        return proof_word(self.status)
 
     @property
     def holds(self) -> bool:
@@ -637,7 +637,8 @@ def _initial_rows(model: Model) -> tuple[ConditionResult, ...]:
         status = Status.HOLDS if value_ok(v) else Status.FAILS
         q = exact[name]  # the same value in exact rationals of the numbers given: the proof
         # the float rule (theory/cbar.py) and the exact value can differ only within rounding of 0
-        proof = ("proved" if q > 0 else "refuted") if (q > 0) == (status is Status.HOLDS) else "not established"
+        proof = proof_word((Status.HOLDS if q > 0 else Status.FAILS) if (q > 0) == (status is Status.HOLDS)
+                           else Status.NOT_ESTABLISHED)
         rows.append(
             ConditionResult(
                 equation="initial", i=i, name=f"{name} > 0",

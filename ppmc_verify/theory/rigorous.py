@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
 
+from ppmc_verify.status import PROOF_WORDS as PROOF_WORD  # the one vocabulary (status.py)
 from ppmc_verify.status import Status
 
 __all__ = ["PRECISIONS", "Proof", "decide", "condition_terms", "m_ball", "prove_conditions", "PROOF_WORD"]
@@ -39,8 +40,6 @@ PRECISIONS = (96, 192, 384)
 """Working precisions (bits) tried in turn; the last is the documented limit."""
 MAX_NODES = 4000
 _TAIL_BITS = 64
-
-PROOF_WORD = {Status.HOLDS: "proved", Status.FAILS: "refuted", Status.NOT_ESTABLISHED: "not established"}
 
 # (a, b, r): coefficient a + b (1 + m), rate r -- all exact rationals
 Term = tuple[Fraction, Fraction, Fraction]
