@@ -115,3 +115,40 @@ def test_the_parts_of_the_sampled_claim_follow_the_same_rule() -> None:
                               ("delay", _res(cert=False, orbit={**_ORBIT, "verified": False})),
                               ("rejected", unchecked)])
     assert [p.status for p in v.parts] == [Status.HOLDS, Status.NOT_ESTABLISHED, Status.NOT_ESTABLISHED]
+
+
+# ---------------------------------------------------------------- checker/exact.py: rank, nullspace, the pivot index
+
+
+def _matvec(a, v):
+    return [sum((x * y for x, y in zip(r, v)), F(0)) for r in a]
+
+
+@pytest.mark.parametrize("a, rk", [([], 0), ([[F(0), F(1)]], 1), ([[F(0), F(0), F(2)], [F(0), F(3), F(1)]], 2),
+                                   ([[F(1), F(2)], [F(2), F(4)]], 1)])
+def test_rank_against_hand_values(a, rk) -> None:
+    """Kills rank's `continue` -> `break` (a zero first column) and the empty-matrix guards."""
+    from ppmc_verify.checker.exact import rank
+
+    assert rank(a) == rk
+
+
+@pytest.mark.parametrize("a, ncols, dim", [([[F(2), F(4)]], None, 1), ([[F(1), F(1), F(1)], [F(1), F(2), F(3)]], None, 1),
+                                           ([[F(3), F(0), F(0)], [F(0), F(5), F(0)]], None, 1), ([], 2, 2),
+                                           ([[F(1), F(0)]], 2, 1)])
+def test_nullspace_vectors_are_null_and_span_the_kernel(a, ncols, dim) -> None:
+    """A v = 0 exactly for every basis vector, and dim = n - rank (rank-nullity, by hand above)."""
+    from ppmc_verify.checker.exact import nullspace, rank
+
+    basis = nullspace(a, ncols)
+    n = ncols if ncols is not None else len(a[0])
+    assert len(basis) == dim == n - rank(a)
+    for v in basis:
+        assert len(v) == n and any(x != 0 for x in v)
+        assert all(x == 0 for x in _matvec(a, v))
+
+
+def test_the_failing_pivot_is_named() -> None:
+    m = [[F(2), F(0), F(0)], [F(0), F(3), F(0)], [F(0), F(0), F(-1)]]
+    r = is_positive_definite(m)
+    assert (r.ok, r.pivot, r.value) == (False, 2, F(-1))
