@@ -152,3 +152,10 @@ def test_the_failing_pivot_is_named() -> None:
     m = [[F(2), F(0), F(0)], [F(0), F(3), F(0)], [F(0), F(0), F(-1)]]
     r = is_positive_definite(m)
     assert (r.ok, r.pivot, r.value) == (False, 2, F(-1))
+
+
+def test_nullspace_of_no_rows_and_no_columns_is_empty() -> None:
+    """The empty matrix without ``ncols`` has 0 columns: the kernel is R^0, no basis vector (kills the default guards)."""
+    from ppmc_verify.checker.exact import nullspace
+
+    assert nullspace([]) == []
