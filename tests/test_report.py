@@ -300,8 +300,9 @@ def test_script_in_gainset_name_is_escaped() -> None:
     assert "/" not in h.name and "<" not in h.name and h.suffix == ".html" and p.suffix == ".pdf"
 
 
-def test_initial_state_outside_envelope_is_not_established() -> None:
-    """x(0) outside C-bar: Theorem 1 does not apply from it -- 'not established', never 'holds' or 'fails'."""
+def test_initial_state_outside_envelope_fails_at_t0() -> None:
+    """e(0) outside the envelope (h1(0) < 0): the conclusion fails at t = 0 with that witness (issue 20; was
+    'not established' under the earlier reading of docs/interpretations.md item 13), never 'holds'."""
     import math
 
     gs = default_gainset().with_updates(**{"performance.p1.p0": 1.0})
@@ -309,8 +310,9 @@ def test_initial_state_outside_envelope_is_not_established() -> None:
     assert -1.5 * math.pi + 1.1 < 0
     rep = build_report(gs, skip=("simulation", "validation", "implementation variants", "sampled data", "certificate"))
     v = rep.verdict("Theorem 1")
-    assert v.status is Status.NOT_ESTABLISHED
-    assert "outside" in v.reason and "h1(0)" in v.reason
+    assert v.status is Status.FAILS
+    assert "outside" in v.reason and "h1(0)" in v.reason and "t = 0" in v.reason
+    assert f"{-1.5 * math.pi + 1.1:.4g}" in v.evidence
 
 
 def test_missing_or_failing_stage_is_stated(monkeypatch) -> None:
