@@ -622,7 +622,7 @@ def run_check(model: Model | GainSet, *, lmi: bool = True) -> CheckRun:
     Without ``lmi`` (29) is not solved, so Theorem 2 is not established (the table still shows (28)).
     """
     from ppmc_verify.theory.conditions import check_conditions
-    from ppmc_verify.verdicts import LMI_NOTES, lmi_rows
+    from ppmc_verify.pipeline.lmi_rows import LMI_NOTES, lmi_rows
 
     m = model if isinstance(model, Model) else build_model(model)
     cond = check_conditions(m)
