@@ -1,4 +1,4 @@
-"""The four file kinds the tool writes and re-checks, in one table (untrusted side).
+"""The five file kinds the tool writes and re-checks, in one table (untrusted side).
 
 =========  =============================  ==================================================
 kind       ``format`` (and ``kind``)      what it certifies
@@ -7,6 +7,8 @@ ppmc       ppmc-verify/certificate, ppmc  LMIs (29) for the PPMC loop (27) of a 
 pwa        ppmc-verify/certificate, pwa   J&R Theorem 1 for a PWA system from a file
 sampled    ppmc-verify/certificate,       the sampled-data loop at the DSP rate (discrete
            sampled                        PWQ, issue 12)
+sampled-   ppmc-verify/certificate,       a robust invariant set of the sampled loop with
+perform.   sampled-performance            reference and load (issue 22)
 verdicts   ppmc-verify/verdicts           every gain-condition verdict of a report
 =========  =============================  ==================================================
 
@@ -68,6 +70,10 @@ KINDS: dict[str, FileKind] = {
                     writer="ppmc_verify.certificate.format:build_certificate", doc="docs/certificate-format.md"),
     "sampled": FileKind("sampled", CERT_FORMAT, CERT_VERSION, binds="gainset", loop="sampled", gain_conditions=False,
                         system="map", writer="ppmc_verify.certificate.sampled:sampled_certificate", doc="docs/certificate-format.md"),
+    "sampled-performance": FileKind("sampled-performance", CERT_FORMAT, CERT_VERSION, binds="gainset", loop=None,
+                                    gain_conditions=False, system="map",
+                                    writer="ppmc_verify.certificate.performance:performance_certificate",
+                                    doc="docs/prescribed-performance.md"),
     "verdicts": FileKind("verdicts", BUNDLE_FORMAT, 1, binds="gainset", loop=None, gain_conditions=True,
                          system=None, writer="ppmc_verify.certificate.bundle:write_verdicts_bundle", doc="docs/rigorous-verdicts.md"),
 }

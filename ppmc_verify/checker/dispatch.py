@@ -33,6 +33,7 @@ KINDS: dict[str, str] = {
     "ppmc": "ppmc_verify.checker.ppmc",  # the PPMC loop (27) of a gain set: LMIs (29)
     "pwa": "ppmc_verify.checker.pwa",  # a continuous-time PWA system from a file: J&R Theorem 1
     "sampled": "ppmc_verify.checker.discrete",  # the sampled-data loop at the DSP rate: discrete PWQ (issue 12)
+    "sampled-performance": "ppmc_verify.checker.performance_cert",  # robust invariant set, moving reference, load (22)
 }
 
 
@@ -80,6 +81,7 @@ BINDINGS: dict[str, tuple[str, tuple[Bound, ...]]] = {
     "ppmc": ("gainset", ()),  # (29) depends on the gains only: the hash binds it
     "pwa": ("pwa", ()),
     "sampled": ("gainset", SAMPLED_OPTIONS),
+    "sampled-performance": ("gainset", SAMPLED_OPTIONS),
 }
 """kind -> (what ``--gainset`` / ``--pwa`` binds it to, the fields compared beyond the hash).  A new kind is one
 entry (e.g. ``"sampled-performance": ("gainset", SAMPLED_OPTIONS)``); a kind without an entry never binds."""

@@ -1,0 +1,324 @@
+"""Check a ``kind = "sampled-performance"`` certificate: a robust invariant set of the asymptotic loop (issue 22).
+
+The claim certified.  The sampled loop exactly as ``simulate`` runs it (ZOH at the rate, the true inertia and
+friction, the observer as discretised, the velocity and delay options), with the gain set's reference
+theta_d = A cos(Omega t), its envelope (7) and **every** load in W (|T_L| <= J_true delta0,
+|dT_L/dt| <= J_true delta1).  Let a = -T_L/J_true (the load's acceleration of the true rotor) and
+zeta_k = [z_k; a(t_k)] with z the state of :mod:`ppmc_verify.checker.discrete` (x1 = e, x2 = e', (w_meas),
+d_hat, (u_prev), (u_prev_sat)).  With E = {zeta : zhat^T P zhat <= 1}, zhat = zeta / R:
+
+    if zeta_k is in E at a sample t_k >= T0, then zeta_j is in E for every later sample and
+    -p1(t) < e(t) < p2(t) for every t >= t_k, at and between the samples.
+
+Hypotheses checked here, exactly (``fractions``), on the map re-derived from the gain set:
+
+(ii)  **E lies in the linear cell** Omega0/unsat for every t >= T0: with sigma_i(t) >= sigma_i^lo (bounded below
+      for t >= T0 from (7) and (11)), max_E (-/+ E1^T x) < sigma_i^lo and max_E |u0| + (reference part) < i_max.
+      Max over E of c^T zeta is sqrt(chat^T P^-1 chat); ``sqrt(.) < r`` is decided without roots as
+      [[P, chat], [chat^T, r^2]] > 0 (exact LDL^T).  On Omega0/unsat the law (24) is u = u0 = -(k1 x1 + k2 x2m
+      + f + d_hat)/b (no p_i there), so one period is *linear*:
+
+          zeta+ = A zeta + B w,   w = [s, v, alpha, j, q1, q2, (cw), cf],  |w_i| <= W_i
+
+      s: the chord slope of a over the period (|s| <= delta1; a+ = a + h s); v, alpha, j: theta_d', theta_d'',
+      theta_d''' at t_k (|A| Omega, |A| Omega^2, |A| Omega^3); q1, q2: what the ZOH of a general load in W and
+      of the reference adds beyond their linear parts on the period (|q2| <= delta1 h^2/4 + M2 h^3/6,
+      |q1| <= delta1 h^3/4 + M2 h^4/24, M2 = |A| Omega^4 + beta_true |A| Omega^3); cw: the backward-difference
+      velocity's reference error (|cw| <= h |A| Omega^2); cf: the change of theta_d'' + beta theta_d' over the
+      period (|cf| <= h (|A| Omega^3 + beta |A| Omega^2)).  A, B are interval matrices (the ZOH and observer
+      exponentials enclosed by :func:`~ppmc_verify.checker.discrete.series_enclosure`).
+(i)   **invariance** (S-procedure): with lambda, mu_i, nu, kappa >= 0 and
+          M = diag(lambda P + nu e_a e_a^T, diag(mu)) + kappa v v^T - [A B]^T P [A B]   (scaled coordinates),
+      v^T [zhat; what] = (a + h s)/R_a, the checker proves M - rho I > 0 for the midpoint map (rho bounds the
+      enclosure's effect, as in checker/discrete.py) and 1 - lambda - sum mu_i - (nu + kappa)(delta0/R_a)^2 >= 0.
+      Then zeta in E, |a| <= delta0, |a+| <= delta0, |w_i| <= W_i imply zeta+ in E.
+(iii) **inside the envelope, between samples too**: for tau in [0, h],
+          e(t_k + tau) = x1 + g1 x2 + b_true (c_p u_prev_sat + c_u u0) + (c_p + c_u)(a - alpha - beta_true v) + r,
+      with g1 in [0, h], c_p, c_u >= 0, c_p + c_u <= h^2/2 (c_p = 0 without delay) and
+      |r| <= h^3/6 (delta1 + |A| Omega^3 + beta_true |A| Omega^2); the support of E is convex in these
+      coefficients, so its maximum is at the vertices, each checked: max_E + input part + |r| < min(p1_inf, p2_inf).
+
+Nothing of the writer's map is read: only P, R, T0 and the multipliers.
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+from typing import Any
+
+from ppmc_verify.checker.discrete import Iv, parse_options, series_enclosure, state_names
+from ppmc_verify.checker.exact import ZERO, Matrix, fmt, is_positive_definite
+from ppmc_verify.checker.parse import fmatrix, frac, safe
+from ppmc_verify.checker.result import CheckResult, Recorder
+from ppmc_verify.errors import CertificateFormatError
+
+VARIANTS = ("ellipsoid",)
+MULTIPLIERS = ("nonneg",)
+FORMAT_VERSION = 1  # of the ``sampled`` block of this kind
+COVERS = ("the sampled loop with the gain set's reference and envelope under every load in W, from the time T0 on: "
+          "once [z; a] is in the ellipsoid E at a sample t_k >= T0 it stays in E, inside the linear cell "
+          "Omega0/unsat, and -p1(t) < e(t) < p2(t) for all t >= t_k (at and between samples); the transient from the "
+          "initial state to E is NOT part of this certificate")
+
+
+def _num(g: Any, path: str) -> Fraction:
+    node = g
+    for key in path.split("."):
+        if not isinstance(node, dict) or key not in node:
+            raise CertificateFormatError(f"certificate: gainset.{path} is missing")
+        node = node[key]
+    return frac(node, f"gainset.{path}")
+
+
+def _exp_hi(x: Fraction) -> Fraction:
+    """An upper bound of e^{-x}, x >= 0."""
+    from ppmc_verify.checker.performance import exp_neg
+
+    return exp_neg(x).hi
+
+
+class PerfMap:
+    """The linear map of one period on Omega0/unsat with its exogenous inputs (module docstring), as interval forms
+    over the variables [zeta; w]; ``rows`` are exact forms (cell tests), ``bounds`` the |w_i| <= W_i."""
+
+    def __init__(self, states: list[str], inputs: list[str], bounds: dict[str, Fraction], succ: list[list[Iv]],
+                 u0: list[Iv], s_rows: list[tuple[list[Fraction], Fraction]], vertices: list[tuple[list[Iv], Fraction]],
+                 h: Fraction, consts: dict[str, Fraction]) -> None:
+        self.states, self.inputs, self.bounds, self.succ, self.u0 = states, inputs, bounds, succ, u0
+        self.s_rows, self.vertices, self.h, self.consts = s_rows, vertices, h, consts
+
+
+def performance_map(gainset: dict[str, Any], raw_opts: Any, T0: Fraction) -> PerfMap:
+    """The map, the cell rows for t >= T0 and the intersample vertex functionals, from the gain set alone."""
+    o = parse_options(raw_opts)
+    J, B = _num(gainset, "plant.J"), _num(gainset, "plant.B")
+    Kt = Fraction(3, 2) * _num(gainset, "plant.n_p") * _num(gainset, "plant.psi_f")
+    Jt = (1 + _num(gainset, "plant.inertia_error")) * J if o["inertia_mismatch"] else J
+    if not (J > 0 and Jt > 0 and B >= 0 and Kt > 0):
+        raise CertificateFormatError("certificate: gainset plant parameters must be positive")
+    b, beta, bt, betat = Kt / J, B / J, Kt / Jt, B / Jt
+    im = _num(gainset, "plant.i_max")
+    k1, k2, l1, l2, L = (_num(gainset, f"controller.{k}") for k in ("k1", "k2", "l1", "l2", "L"))
+    d0, d1 = _num(gainset, "disturbance.delta0"), _num(gainset, "disturbance.delta1")
+    A, W = abs(_num(gainset, "reference.amplitude")), abs(_num(gainset, "reference.omega"))
+    h, tau = 1 / o["rate_hz"], o["delay_samples"]
+    bd = o["velocity"] == "backward_difference"
+    M2 = A * W ** 4 + betat * A * W ** 3
+    bounds = {"s": d1, "v": A * W, "alpha": A * W ** 2, "j": A * W ** 3,
+              "q1": d1 * h ** 3 / 4 + M2 * h ** 4 / 24, "q2": d1 * h ** 2 / 4 + M2 * h ** 3 / 6,
+              "cw": h * A * W ** 2 if bd else ZERO, "cf": h * (A * W ** 3 + beta * A * W ** 2)}
+    inputs = [k for k in ("s", "v", "alpha", "j", "q1", "q2", "cw", "cf") if bounds[k] > 0]
+    states = state_names(o) + ["a"]
+    allv = states + inputs
+    N = len(allv)
+    ix = {s: i for i, s in enumerate(allv)}
+    zero = [Iv(0)] * N
+
+    def var(s: str) -> list[Iv]:
+        v = list(zero)
+        if s in ix:  # an input with bound 0 is absent: its form is 0
+            v[ix[s]] = Iv(1)
+        return v
+
+    def lin(*terms: tuple[Any, list[Iv]]) -> list[Iv]:
+        out = list(zero)
+        for c, f in terms:
+            out = [x + c * y for x, y in zip(out, f)]
+        return out
+
+    x1, x2, dh, a = var("x1"), var("x2"), var("d_hat"), var("a")
+    wm = var("w_meas") if bd else x2
+    g_nom = lin((1, var("alpha")), (beta, var("v")))  # theta_d'' + beta theta_d' at t_k: f = -beta w - g_nom
+    f = lin((-beta, wm), (-1, g_nom))
+    u0 = lin((-k1 / b, x1), (-k2 / b, wm), (-1 / b, f), (-1 / b, dh))
+    delayed = tau > 0
+    prev_sat = var("u_prev_sat") if delayed else list(zero)
+    prev_cmd = (var("u_prev") if "u_prev" in ix else prev_sat) if delayed else list(zero)
+    u_obs = lin((tau, prev_sat if o["observer_current"] == "saturated" else prev_cmd), (1 - tau, u0))
+
+    def zoh(t: Fraction) -> tuple[list[list[Iv]], list[Iv]]:
+        xx = betat * t
+        g1, g2 = t * series_enclosure(xx, 1), t * t * series_enclosure(xx, 2)
+        return [[Iv(1), g1], [Iv(0), series_enclosure(xx, 0)]], [bt * g2, bt * g1]
+
+    Phi, _ = zoh(h)
+    Phl, Gc = zoh((1 - tau) * h)
+    _, Gme = zoh(tau * h)
+    Gp = [Phl[0][0] * Gme[0] + Phl[0][1] * Gme[1], Phl[1][0] * Gme[0] + Phl[1][1] * Gme[1]]
+    xx = betat * h
+    e1, e2, e3 = (series_enclosure(xx, k) for k in (1, 2, 3))
+    D0, D1 = [h * h * e2, h * e1], [h ** 3 * e3, h * h * e2]  # ZOH of a(t) = a_k + s (t - t_k): x1, x2 parts
+    acc0 = lin((1, a), (-1, var("alpha")), (-betat, var("v")))  # a - g_true at t_k, g_true = theta_d'' + beta_t theta_d'
+    acc1 = lin((1, var("s")), (-1, var("j")), (-betat, var("alpha")))  # its slope
+    x1n = lin((Phi[0][0], x1), (Phi[0][1], x2), (Gp[0], prev_sat), (Gc[0], u0), (D0[0], acc0), (D1[0], acc1),
+              (1, var("q1")))
+    x2n = lin((Phi[1][0], x1), (Phi[1][1], x2), (Gp[1], prev_sat), (Gc[1], u0), (D0[1], acc0), (D1[1], acc1),
+              (1, var("q2")))
+    wmn = lin((1 / h, x1n), (-1 / h, x1), (1, var("cw"))) if bd else x2n
+    fn = lin((-beta, wmn), (-1, g_nom), (-1, var("cf")))
+    od = o["observer_discretisation"]
+    if od == "euler":
+        phi, w = Iv(1 - L * h), ZERO
+    elif od == "exact-hold":
+        phi, w = series_enclosure(L * h, 0), Fraction(1, 2)
+    else:
+        phi, w = Iv((1 - L * h / 2) / (1 + L * h / 2)), Fraction(1, 2)
+    dhn = lin((phi, dh), (1 - phi, lin((1 / h, wmn), (-1 / h, wm), (-w, fn), (w - 1, f), (-b, u_obs))))
+    nxt = {"x1": x1n, "x2": x2n, "w_meas": wmn, "d_hat": dhn, "u_prev": u0, "u_prev_sat": u0,
+           "a": lin((1, a), (h, var("s")))}
+    succ = [nxt[s] for s in states]
+    # cell rows of Omega0 for t >= T0: s1 = E^T [x1, x2m] + sigma1 >= 0, s2 = -E^T [x1, x2m] + sigma2 >= 0
+    eps_hi = max(d1 / L, (d0 - d1 / L) * _exp_hi(L * T0) + d1 / L)
+    s_rows = []
+    for side, sgn in (("p1", 1), ("p2", -1)):
+        p0, pinf, ai = (_num(gainset, f"performance.{side}.{k}") for k in ("p0", "p_inf", "a"))
+        c = p0 * (l1 * l2 - (l1 + l2) * ai + ai * ai)
+        sig_lo = l1 * l2 * pinf + min(ZERO, c) * _exp_hi(ai * T0) - eps_hi
+        row = [ZERO] * N
+        row[ix["x1"]] += sgn * (l1 * l2 - k1)
+        row[ix["w_meas" if bd else "x2"]] += sgn * (l1 + l2 - k2)
+        s_rows.append((row, sig_lo))
+    # intersample vertices (g1, c_p, c_u) of e(t_k + tau)
+    H2 = h * h / 2
+    rem = h ** 3 / 6 * (d1 + A * W ** 3 + betat * A * W ** 2)
+    corners = [(ZERO, ZERO)] + [(H2, ZERO)] * delayed + [(ZERO, H2)]
+    vertices = []
+    for g1 in (ZERO, h):
+        for cp, cu in corners:
+            form = lin((1, x1), (g1, x2), (bt * cp, prev_sat), (bt * cu, u0), (cp + cu, acc0))
+            vertices.append((form, rem if (g1, cp, cu) != (ZERO, ZERO, ZERO) else ZERO))
+    consts = {"i_max": im, "delta0": d0, "delta1": d1, "h": h, "p_min": min(_num(gainset, "performance.p1.p_inf"),
+                                                                               _num(gainset, "performance.p2.p_inf"))}
+    return PerfMap(states, inputs, bounds, succ, u0, s_rows, vertices, h, consts)
+
+
+def _mid(f: list[Iv]) -> list[Fraction]:
+    return [(x.lo + x.hi) / 2 for x in f]
+
+
+def _rad(f: list[Iv]) -> list[Fraction]:
+    return [(x.hi - x.lo) / 2 for x in f]
+
+
+def _inside(P: Matrix, c: list[Fraction], r: Fraction) -> tuple[bool, str]:
+    """max over {zhat^T P zhat <= 1} of chat^T zhat < r, i.e. r > 0 and [[P, c], [c^T, r^2]] > 0 (exact)."""
+    if not r > 0:
+        return False, f"the room r = {fmt(r)} is not > 0"
+    n = len(P)
+    Mb = [P[i][:] + [c[i]] for i in range(n)] + [c + [r * r]]
+    pd = is_positive_definite(Mb)
+    return pd.ok, ("[[P, c], [c^T, r^2]] > 0: max_E c^T zeta < r = " + fmt(r)) if pd.ok else (
+        f"[[P, c], [c^T, r^2]] is not > 0 (pivot {pd.pivot}): max_E c^T zeta >= r = {fmt(r)}")
+
+
+def check(cert: dict[str, Any], variables: dict[str, Matrix], margins: dict[str, Fraction]) -> CheckResult:
+    """(i)-(iii) of the module docstring, exactly."""
+    from ppmc_verify.checker.discrete import options_text
+    from ppmc_verify.checker.domain import check_gainset
+    from ppmc_verify.checker.ppmc import gainset_sha256
+
+    rec = Recorder()
+    gs = cert.get("gainset")
+    if not isinstance(gs, dict):
+        raise CertificateFormatError("certificate: gainset must be an object for a sampled-performance certificate")
+    check_gainset(gs)
+    blk = cert.get("sampled")
+    if not isinstance(blk, dict):
+        raise CertificateFormatError("certificate: a 'sampled-performance' certificate needs the 'sampled' object")
+    if blk.get("format_version") != FORMAT_VERSION or isinstance(blk.get("format_version"), bool):
+        raise CertificateFormatError(f"certificate: sampled.format_version must be {FORMAT_VERSION}")
+    opts = parse_options(blk.get("options"))
+    sha = gainset_sha256(gs)
+    rec("gainset hash", sha == cert.get("gainset_sha256"), f"SHA-256 of the gain set {sha[:12]}...")
+    T0 = frac(blk.get("T0"), "sampled.T0")
+    if T0 < 0:
+        raise CertificateFormatError("certificate: sampled.T0 must be >= 0")
+    pm = performance_map(gs, blk.get("options"), T0)
+    if blk.get("states") != pm.states or blk.get("inputs") != pm.inputs:
+        raise CertificateFormatError(f"certificate: sampled.states/inputs must be {pm.states} / {pm.inputs} (the "
+                                     "options and the gain set give these)")
+    m, p = len(pm.states), len(pm.inputs)
+    R = blk.get("half_widths")
+    if not isinstance(R, list) or len(R) != m:
+        raise CertificateFormatError(f"certificate: sampled.half_widths must list {m} numbers")
+    R = [frac(x, f"sampled.half_widths[{i}]") for i, x in enumerate(R)]
+    if not all(x > 0 for x in R):
+        raise CertificateFormatError("certificate: sampled.half_widths must be > 0")
+    S = R + [pm.bounds[k] for k in pm.inputs]  # zhat = zeta / R, what = w / W
+    P = variables.get("P")
+    if P is None or len(P) != m or any(len(r) != m for r in P):
+        raise CertificateFormatError(f"certificate: variables.P must be {m} x {m}")
+    rec("symmetric[P]", all(P[i][j] == P[j][i] for i in range(m) for j in range(m)), "P = P^T")
+    mult = blk.get("multipliers")
+    if not isinstance(mult, dict) or set(mult) != {"lambda", "mu", "nu", "kappa"}:
+        raise CertificateFormatError("certificate: sampled.multipliers must have lambda, mu, nu, kappa")
+    lam, nu, kap = (frac(mult[k], f"sampled.multipliers.{k}") for k in ("lambda", "nu", "kappa"))
+    if not isinstance(mult["mu"], list) or len(mult["mu"]) != p:
+        raise CertificateFormatError(f"certificate: sampled.multipliers.mu must list {p} numbers (one per input)")
+    mu = [frac(x, f"sampled.multipliers.mu[{i}]") for i, x in enumerate(mult["mu"])]
+    rec("multipliers >= 0", all(x >= 0 for x in [lam, nu, kap, *mu]), "lambda, mu, nu, kappa >= 0")
+    ia = pm.states.index("a")
+    da = pm.consts["delta0"] / R[ia]
+    c0 = 1 - lam - sum(mu, ZERO) - (nu + kap) * da * da
+    rec("S-procedure constant", c0 >= 0, f"1 - lambda - sum mu - (nu + kappa)(delta0/R_a)^2 = {fmt(c0)} >= 0")
+    # (i) invariance, scaled: C = S_zeta^-1 [A B] S
+    Cm = [[x * S[j] / R[i] for j, x in enumerate(_mid(pm.succ[i]))] for i in range(m)]
+    Cr = [[x * S[j] / R[i] for j, x in enumerate(_rad(pm.succ[i]))] for i in range(m)]
+    q = m + p
+    PC = [[sum((P[i][k] * Cm[k][j] for k in range(m)), ZERO) for j in range(q)] for i in range(m)]
+    CPC = [[sum((Cm[k][i] * PC[k][j] for k in range(m)), ZERO) for j in range(q)] for i in range(q)]
+    v = [ZERO] * q
+    v[ia] = Fraction(1)
+    v[m + pm.inputs.index("s")] = pm.h * pm.bounds["s"] / R[ia] if "s" in pm.inputs else ZERO
+    M = [[-CPC[i][j] + kap * v[i] * v[j] for j in range(q)] for i in range(q)]
+    for i in range(m):
+        for j in range(m):
+            M[i][j] += lam * P[i][j]
+    M[ia][ia] += nu
+    for k in range(p):
+        M[m + k][m + k] += mu[k]
+    aP = [[abs(x) for x in r] for r in P]
+    aC = [[abs(x) for x in r] for r in Cm]
+    # |d(C^T P C)| <= |C|^T |P| r + r^T |P| |C| + r^T |P| r, entrywise; rho = max row sum >= its 2-norm
+    aPr = [[sum((aP[i][k] * Cr[k][j] for k in range(m)), ZERO) for j in range(q)] for i in range(m)]
+    T1 = [[sum((aC[k][i] * aPr[k][j] for k in range(m)), ZERO) for j in range(q)] for i in range(q)]
+    T3 = [[sum((Cr[k][i] * aPr[k][j] for k in range(m)), ZERO) for j in range(q)] for i in range(q)]
+    rho = max(sum((T1[i][j] + T1[j][i] + T3[i][j] for j in range(q)), ZERO) for i in range(q))
+    pd = is_positive_definite([[M[i][j] - (rho if i == j else 0) for j in range(q)] for i in range(q)])
+    rec("invariance", pd.ok, f"M - rho I > 0 with rho = {fmt(rho)} (the map's enclosure): E is invariant for every "
+        "load in W and every reference term" if pd.ok else f"M - rho I is not > 0 (pivot {pd.pivot}, value "
+        f"{fmt(pd.value)}): no invariance proof", None, None if pd.ok else [str(x) for x in pd.witness])
+
+    def scaled(form: list[Fraction]) -> tuple[list[Fraction], Fraction]:
+        """(zeta part in scaled coordinates, worst input part sum |c_i| W_i)."""
+        return [form[i] * R[i] for i in range(m)], sum((abs(form[m + k]) * pm.bounds[pm.inputs[k]]
+                                                        for k in range(p)), ZERO)
+
+    # (ii) the cell: s1, s2 > 0 and |u0| < i_max on E for every t >= T0
+    for name, (row, sig) in zip(("s1 > 0 (C1 inactive)", "s2 > 0 (C2 inactive)"), pm.s_rows):
+        cz, _ = scaled(row)
+        ok, d = _inside(P, [-x for x in cz], sig)
+        rec(f"cell: {name}", ok, f"sigma^lo = {fmt(sig)} for t >= T0 = {fmt(T0)} s; " + d)
+    if any(x.lo != x.hi for x in pm.u0):  # pragma: no cover - u0 is rational by construction
+        raise CertificateFormatError("internal: u0 is not exact")
+    cz, wpart = scaled(_mid(pm.u0))
+    ok, d = _inside(P, cz, pm.consts["i_max"] - wpart)
+    rec("cell: |u0| < i_max (unsaturated)", ok, f"reference part {fmt(wpart)} A; " + d)
+    # (iii) the envelope at and between the samples
+    worst = ZERO
+    for k, (form, r) in enumerate(pm.vertices):
+        if any(x.lo != x.hi for x in form):  # pragma: no cover - the vertex coefficients are rational
+            raise CertificateFormatError("internal: an intersample functional is not exact")
+        cz, wpart = scaled(_mid(form))
+        extra = wpart + r
+        worst = max(worst, extra)
+        ok, d = _inside(P, cz, pm.consts["p_min"] - extra)
+        rec(f"envelope[vertex {k}]", ok, f"|e| < min(p1_inf, p2_inf) = {fmt(pm.consts['p_min'])} rad; input and "
+            f"remainder part {fmt(extra)} rad; " + d)
+    return rec.result(kind="sampled-performance", subject=options_text(gs, opts), sha256=sha, covers=COVERS,
+                      notes=(f"T0 = {fmt(T0)} s; lambda = {fmt(lam)}", f"states {pm.states}, half-widths "
+                             + ", ".join(fmt(x, 4) for x in R), f"inputs {pm.inputs}",
+                             f"largest intersample input/remainder term {fmt(worst)} rad"))
+
+
+__all__ = ["check", "performance_map", "PerfMap", "VARIANTS", "COVERS", "FORMAT_VERSION"]
