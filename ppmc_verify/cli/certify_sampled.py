@@ -32,7 +32,8 @@ def run_sampled(gs: Any, *, output: Path | None, rate: float | None, velocity: s
     cert_path = output if output is not None else Path("certificates") / f"{stem}.json"
     scn_path = cert_path.with_name(cert_path.stem + "-orbit.toml")
     perf_path = cert_path.with_name(cert_path.stem + "-envelope-violation.toml")
-    check_writable([cert_path, scn_path, perf_path] + ([pwa_out] if pwa_out is not None else []), force=force)  # before any work
+    perf_cert_path = cert_path.with_name(cert_path.stem + "-performance.json")
+    check_writable([cert_path, scn_path, perf_path, perf_cert_path] + ([pwa_out] if pwa_out is not None else []), force=force)  # before any work
     with progress(show_progress(json_output), "certify --sampled", total=1) as advance:
         advance(0, "map, discrete-time synthesis, counterexample search" + (", critical rate" if critical else ""))
         perf = analyse_performance(gs, opts, toml_name=f"{gs.name}-envelope-violation")
@@ -65,6 +66,10 @@ def run_sampled(gs: Any, *, output: Path | None, rate: float | None, velocity: s
                 "# the gain set changed by: " + ", ".join(f"{k} = {v!r}" for k, v in changes.items()) + "\n")
         perf_file = str(atomic_write(perf_path, head + perf.scenario_toml, force=force))
         written.append(perf_file)
+    perf_cert_file = None
+    if perf.certificate_document is not None:  # the checked partial proof (robust invariant set), for check-cert
+        perf_cert_file = str(Certificate(perf.certificate_document).write(perf_cert_path, force=force))
+        written.append(perf_cert_file)
     statuses = {PERF: perf.status, SAMPLED_STABILITY: res.status}
     gated = combine([statuses[c] for c in gates])
     if json_output:
@@ -72,6 +77,8 @@ def run_sampled(gs: Any, *, output: Path | None, rate: float | None, velocity: s
         if block["critical_rate_hz"] is None:
             block["critical_rate_hz"] = {"certified_from": None, "refuted_up_to": None, "computed": False}
         pblock = perf.to_dict(replay_path=perf_file)
+        if perf_cert_file is not None:
+            pblock["certificate"]["file"] = perf_cert_file
         print_json({"verdict": gated.value, "sampled": {"verdict": pblock["verdict"], "performance": pblock, "stability": block,
                                 "options": block["options"], "gate": {"claims": list(gates), "verdict": gated.value}},
                     "files": written})

@@ -15,9 +15,12 @@ the error stays strictly inside (-p1(t), p2(t)) for all t >= 0, at and between t
   controller-independent counterexample: :func:`ppmc_verify.checker.performance.verify_authority_counterexample`
   proves, exactly, that e(t) < -p1(t) from a stated t* on, whatever the controller does with |i| <= i_max.
   It is written as a scenario TOML that ``simulate --case FILE`` replays.
-* **holds** -- needs a ``sampled-performance`` certificate the checker re-checks (a robust invariant set of the
-  asymptotic loop plus the verified transient); not produced yet, so never "holds".
-* **not established** -- otherwise, with what was tried (the falsification runs, their closest approach).
+* **holds** -- needs a ``sampled-performance`` certificate the checker re-checks for the asymptotic loop (a
+  robust invariant set, :mod:`ppmc_verify.lmi.invariant`, checked by :mod:`ppmc_verify.checker.performance_cert`)
+  **and** the verified transient from the initial state into it; the transient is not verified by this version,
+  so never "holds".
+* **not established** -- otherwise, with what was proved (the invariant set, checked) and what was tried (the
+  falsification runs, their closest approach).
 """
 
 from __future__ import annotations
@@ -240,6 +243,7 @@ class PerformanceResult:
     margins: dict[str, dict[str, Any]] = field(default_factory=dict)
     search: dict[str, Any] | None = None
     scenario_toml: str | None = None
+    certificate_document: dict[str, Any] | None = None  # the checked sampled-performance certificate (partial proof)
 
     @property
     def verdict(self) -> str:
@@ -287,7 +291,35 @@ def _falsify(gs_run: Any, horizon: float) -> dict[str, Any]:
             "profiles": "ramp at J_true delta1 to +-J_true delta0, held"}
 
 
-def analyse_performance(gs: Any, opts: Any, *, toml_name: str = "envelope-violation") -> PerformanceResult:
+def invariant_certificate(gs_run: Any, opts: Any, T0: Fraction) -> tuple[dict[str, Any] | None, Any, str]:
+    """(document, checker result, message): the robust invariant set of the asymptotic loop, believed only after
+    the exact check; (None, None, why) when no candidate was found or the check refused it."""
+    from ppmc_verify.certificate.performance import performance_certificate
+    from ppmc_verify.checker.dispatch import check_certificate
+    from ppmc_verify.lmi.invariant import synthesise
+
+    try:
+        sol = synthesise(gs_run.normalised(), opts.to_dict(), T0=T0)
+    except Exception as exc:  # noqa: BLE001 - a failed synthesis is no proof, never a crash of the verdict
+        return None, None, f"invariant-set synthesis failed ({type(exc).__name__}: {exc})"
+    if not sol.ok:
+        return None, None, sol.message
+    import json
+
+    doc = json.loads(json.dumps(performance_certificate(gs_run, opts, sol)))
+    res = check_certificate(doc)
+    if not res.success:
+        return None, res, f"the invariant-set candidate was refused by the exact check ({res.message})"
+    return doc, res, f"robust invariant set certified (|e| <= {sol.e_extent:.4g} rad at the samples)"
+
+
+def certificate_T0(gs: Any) -> Fraction:
+    """The time from which the invariant set's cell test is made: the settling time 5/min(a1, a2), rounded up."""
+    return Fraction(math.ceil(settling_time(gs) * 1000), 1000)
+
+
+def analyse_performance(gs: Any, opts: Any, *, toml_name: str = "envelope-violation",
+                        invariant: bool = True) -> PerformanceResult:
     """The verdict on the claim for the gain set under ``opts`` (module docstring)."""
     gs_run = run_gainset(gs, opts)
     auth = actuator_authority(gs_run)
@@ -315,15 +347,39 @@ def analyse_performance(gs: Any, opts: Any, *, toml_name: str = "envelope-violat
         return PerformanceResult(status=Status.FAILS, reason=reason, authority=auth, horizon_s=max(H, ts),
                                  counterexample=block, scenario_toml=toml)
     srch = _falsify(gs_run, H)
-    why = "no sampled-performance certificate (not produced by this version)"
+    doc = None
+    cert_block = None
+    why = "no sampled-performance certificate"
+    if invariant:
+        T0 = certificate_T0(gs_run)
+        doc, chk, msg = invariant_certificate(gs_run, opts, T0)
+        if doc is not None:
+            ext = _e_extent(doc)
+            why = (f"robust invariant set certified (checked exactly): once [e, e', d_hat, ...; a] is in the ellipsoid "
+                   f"E at a sample t >= T0 = {float(T0):.4g} s, |e| <= {ext:.4g} rad < p_inf at and between the "
+                   "samples for every load in W; the transient from x(0) into E is not verified")
+            cert_block = {"file": None, "kind": "sampled-performance", "method": "robust invariant ellipsoid of the "
+                          "linear cell (S-procedure, exact LDL^T); transient not verified", "horizon_s": H,
+                          "T0": float(T0), "e_extent": ext, "covers": "asymptotic loop only (partial proof)",
+                          "check": chk.message}
+        else:
+            why = f"no sampled-performance certificate ({msg})"
     if not auth.holds:
         why = f"actuator authority fails ({auth.message}) but b_true i_max >= delta0, so the ramp bound proves nothing; " + why
     reason = (f"{why}; {srch['runs']} ramp loads in W over {H:.3g} s came within "
               f"{srch['closest_approach']:.3g} of the envelope (simulated)"
               + (f", simulated exits at {srch['simulated_exits_s']} s (not verified)" if srch["simulated_exits_s"] else ""))
-    return PerformanceResult(status=Status.NOT_ESTABLISHED, reason=reason, authority=auth, horizon_s=H, search=srch)
+    return PerformanceResult(status=Status.NOT_ESTABLISHED, reason=reason, authority=auth, horizon_s=H, search=srch,
+                             certificate=cert_block, certificate_document=doc)
 
 
-__all__ = ["CLAIM", "LOAD_CLASS", "ActuatorAuthority", "actuator_authority", "authority_counterexample",
+def _e_extent(doc: dict[str, Any]) -> float:
+    """max over E of |e| at the samples [rad] (float, for the message; the checker proved the bound < p_inf)."""
+    P = np.array([[float(Fraction(x)) for x in r] for r in doc["variables"]["P"]])
+    R0 = float(Fraction(doc["sampled"]["half_widths"][0]))
+    return float(math.sqrt(np.linalg.inv(P)[0, 0]) * R0)
+
+
+__all__ = ["CLAIM", "LOAD_CLASS", "invariant_certificate", "certificate_T0", "ActuatorAuthority", "actuator_authority", "authority_counterexample",
            "PerformanceResult", "analyse_performance", "horizon_s", "scenario_toml", "replay_counterexample",
            "run_gainset"]
