@@ -206,3 +206,22 @@ def test_simulated_loads_in_W_from_E_stay_in_E(paper, cert):
             assert np.all(V[k0:] <= 1.0 + 1e-9)
             assert np.all(np.abs(run.e[k0:]) < 0.1)
     assert entered >= 1
+
+
+def test_disturbance_scale_refuted_end_is_a_verified_ramp_just_above_the_authority_limit():
+    """The refuted end: b_true i_max < scale delta0 (hand-derived: 1.5 n_p psi_f / J_true i_max / delta0), the
+    counterexample at that scale checked exactly; below the limit the ramp proves nothing (None)."""
+    from ppmc_verify.sampled.brackets import _scaled, brackets
+    from ppmc_verify.sampled.performance import authority_counterexample, run_gainset
+
+    gs = load_gainset(ROOT / "examples" / "servo-weak-motor.toml")
+    o = options_for(gs)
+    g = run_gainset(gs, o)
+    p = gs.plant
+    limit = 1.5 * p.n_p * p.psi_f / ((1 + p.inertia_error) * p.J) * p.i_max / gs.disturbance.delta0
+    b = brackets(g, o, invariant_ok=False, refute=authority_counterexample)["disturbance_scale"]
+    assert limit < b["refuted"] <= limit * 1.0021
+    cx = authority_counterexample(_scaled(g, b["refuted"]), t_cap=3600.0)
+    assert cx is not None and cx["check"].success
+    assert authority_counterexample(_scaled(g, limit * 0.99)) is None
+    assert b["certified"] is None and "not verified" in b["reason"]

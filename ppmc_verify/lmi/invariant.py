@@ -13,6 +13,7 @@ Objective: minimise trace(P) in the scaled coordinates zhat = zeta / R (the larg
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
@@ -118,11 +119,13 @@ def synthesise(gainset: dict[str, Any], opts: dict[str, Any], *, T0: Fraction) -
             cons.append(cp.bmat([[P, c.reshape(-1, 1)], [c.reshape(1, -1), np.array([[rr]])]]) >> 0)
         prob = cp.Problem(cp.Minimize(cp.trace(P)), cons)
         try:
-            prob.solve(solver=cp.CLARABEL)
+            with warnings.catch_warnings():  # "may be inaccurate" is a status, checked below
+                warnings.simplefilter("ignore", UserWarning)
+                prob.solve(solver=cp.CLARABEL)
         except cp.error.SolverError as exc:  # a failed solve is no candidate
             last = f"lambda = {lam}: solver error {exc}"
             continue
-        if prob.status != "optimal":  # optimal_inaccurate is a failure
+        if prob.status != "optimal":  # optimal_inaccurate is a failure (cvxpy warns; the status decides)
             last = f"lambda = {lam}: {prob.status}"
             continue
         best = (lam, P.value, mu.value, nu.value, ka.value, prob.status)

@@ -291,35 +291,8 @@ def _falsify(gs_run: Any, horizon: float) -> dict[str, Any]:
             "profiles": "ramp at J_true delta1 to +-J_true delta0, held"}
 
 
-def invariant_certificate(gs_run: Any, opts: Any, T0: Fraction) -> tuple[dict[str, Any] | None, Any, str]:
-    """(document, checker result, message): the robust invariant set of the asymptotic loop, believed only after
-    the exact check; (None, None, why) when no candidate was found or the check refused it."""
-    from ppmc_verify.certificate.performance import performance_certificate
-    from ppmc_verify.checker.dispatch import check_certificate
-    from ppmc_verify.lmi.invariant import synthesise
-
-    try:
-        sol = synthesise(gs_run.normalised(), opts.to_dict(), T0=T0)
-    except Exception as exc:  # noqa: BLE001 - a failed synthesis is no proof, never a crash of the verdict
-        return None, None, f"invariant-set synthesis failed ({type(exc).__name__}: {exc})"
-    if not sol.ok:
-        return None, None, sol.message
-    import json
-
-    doc = json.loads(json.dumps(performance_certificate(gs_run, opts, sol)))
-    res = check_certificate(doc)
-    if not res.success:
-        return None, res, f"the invariant-set candidate was refused by the exact check ({res.message})"
-    return doc, res, f"robust invariant set certified (|e| <= {sol.e_extent:.4g} rad at the samples)"
-
-
-def certificate_T0(gs: Any) -> Fraction:
-    """The time from which the invariant set's cell test is made: the settling time 5/min(a1, a2), rounded up."""
-    return Fraction(math.ceil(settling_time(gs) * 1000), 1000)
-
-
 def analyse_performance(gs: Any, opts: Any, *, toml_name: str = "envelope-violation",
-                        invariant: bool = True) -> PerformanceResult:
+                        invariant: bool = True, margins: bool = True) -> PerformanceResult:
     """The verdict on the claim for the gain set under ``opts`` (module docstring)."""
     gs_run = run_gainset(gs, opts)
     auth = actuator_authority(gs_run)
@@ -344,13 +317,16 @@ def analyse_performance(gs: Any, opts: Any, *, toml_name: str = "envelope-violat
                                "|i_q| <= i_max; the simulator's e first leaves the envelope at t = "
                                + ("n/a" if rp["t_exit"] is None else f"{rp['t_exit']:.6g} s"))}
         reason = f"actuator authority fails: {auth.message}; {block['statement']}"
+        mg = _margins(gs_run, opts, False) if margins else {}
         return PerformanceResult(status=Status.FAILS, reason=reason, authority=auth, horizon_s=max(H, ts),
-                                 counterexample=block, scenario_toml=toml)
+                                 counterexample=block, scenario_toml=toml, margins=mg)
     srch = _falsify(gs_run, H)
     doc = None
     cert_block = None
     why = "no sampled-performance certificate"
     if invariant:
+        from ppmc_verify.sampled.invariant_set import certificate_T0, invariant_certificate
+
         T0 = certificate_T0(gs_run)
         doc, chk, msg = invariant_certificate(gs_run, opts, T0)
         if doc is not None:
@@ -369,8 +345,15 @@ def analyse_performance(gs: Any, opts: Any, *, toml_name: str = "envelope-violat
     reason = (f"{why}; {srch['runs']} ramp loads in W over {H:.3g} s came within "
               f"{srch['closest_approach']:.3g} of the envelope (simulated)"
               + (f", simulated exits at {srch['simulated_exits_s']} s (not verified)" if srch["simulated_exits_s"] else ""))
+    mg = _margins(gs_run, opts, doc is not None) if margins else {}
     return PerformanceResult(status=Status.NOT_ESTABLISHED, reason=reason, authority=auth, horizon_s=H, search=srch,
-                             certificate=cert_block, certificate_document=doc)
+                             certificate=cert_block, certificate_document=doc, margins=mg)
+
+
+def _margins(gs_run: Any, opts: Any, invariant_ok: bool) -> dict[str, dict[str, Any]]:
+    from ppmc_verify.sampled.brackets import brackets
+
+    return brackets(gs_run, opts, invariant_ok=invariant_ok, refute=authority_counterexample)
 
 
 def _e_extent(doc: dict[str, Any]) -> float:
@@ -380,6 +363,6 @@ def _e_extent(doc: dict[str, Any]) -> float:
     return float(math.sqrt(np.linalg.inv(P)[0, 0]) * R0)
 
 
-__all__ = ["CLAIM", "LOAD_CLASS", "invariant_certificate", "certificate_T0", "ActuatorAuthority", "actuator_authority", "authority_counterexample",
+__all__ = ["CLAIM", "LOAD_CLASS", "ActuatorAuthority", "actuator_authority", "authority_counterexample",
            "PerformanceResult", "analyse_performance", "horizon_s", "scenario_toml", "replay_counterexample",
            "run_gainset"]
