@@ -1,0 +1,50 @@
+"""The sampled-performance certificate (issue 22): synthesis, exact check and the margin brackets.
+
+    PYTHONPATH=. python benchmarks/bench_performance_cert.py
+
+Targets: certificate < 60 s, exact check < 10 s, brackets < 5 min for the three option sets of the paper.
+No naive reference is timed (there is no slower route to the same proof in the tool).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+from ppmc_verify.certificate.performance import performance_certificate
+from ppmc_verify.checker.dispatch import check_certificate
+from ppmc_verify.lmi.invariant import synthesise
+from ppmc_verify.sampled.brackets import brackets
+from ppmc_verify.sampled.invariant_set import certificate_T0
+from ppmc_verify.sampled.performance import authority_counterexample, run_gainset
+from ppmc_verify.theory.gainset import load_gainset
+from ppmc_verify.theory.implementation import options_for
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def main() -> None:
+    gs = load_gainset(ROOT / "examples" / "paper-pmsm.toml")
+    for name, kw in (("own", {}), ("backward-difference", {"velocity": "backward_difference"}),
+                     ("one-sample delay", {"delay": 1})):
+        o = options_for(gs, **kw)
+        g = run_gainset(gs, o)
+        t = time.perf_counter()
+        sol = synthesise(g.normalised(), o.to_dict(), T0=certificate_T0(g))
+        ts = time.perf_counter() - t
+        doc = json.loads(json.dumps(performance_certificate(g, o, sol)))
+        t = time.perf_counter()
+        res = check_certificate(doc)
+        tc = time.perf_counter() - t
+        t = time.perf_counter()
+        b = brackets(g, o, invariant_ok=res.success, refute=authority_counterexample)
+        tb = time.perf_counter() - t
+        print(f"{name:20s} synth {ts:6.2f} s (lambda {sol.lam}, |e| <= {sol.e_extent:.4g})  check {tc:6.3f} s "
+              f"({res.verdict})  brackets {tb:6.2f} s: scale refuted {b['disturbance_scale']['refuted']}, inv. set "
+              f"to scale {b['disturbance_scale']['invariant_set_certified']:.4g}, rate >= "
+              f"{b['sample_rate_hz']['invariant_set_certified']}, delay <= {b['delay_samples']['invariant_set_certified']}")
+
+
+if __name__ == "__main__":
+    main()
