@@ -116,7 +116,7 @@ def _states_from_run(run, gs, o, pm):
     v = -A * W * np.sin(W * t)
     cols = {"x1": run.e, "x2": run.omega - v, "d_hat": run.d_hat, "a": -np.asarray(run.T_L) / Jt,
             "u_prev_sat": run.u_applied}
-    if o.velocity == "backward_difference":
+    if "w_meas" in pm.states:  # backward-difference velocity (any spelling)
         th = np.asarray(run.theta)
         cols["w_meas"] = np.concatenate([[run.omega[0] - v[0]], np.diff(th) / o.h - v[1:]])
     return np.column_stack([np.asarray(cols[s], dtype=float) for s in pm.states])
