@@ -182,7 +182,10 @@ def test_paper_verdicts_pinned_and_backed_by_stage_results(report) -> None:
     assert report.status is Status.NOT_ESTABLISHED and not report.success  # gated by the design verdict
     assert report.gate == ("Prescribed performance (DSP rate)",) and report.status_all is Status.FAILS
     perf = session_run().performance
-    assert perf.authority.holds and perf.counterexample is None and perf.certificate is None
+    assert perf.authority.holds and perf.counterexample is None
+    # the robust invariant set of the asymptotic loop is checked, but it is a partial proof (no transient): no "holds"
+    assert perf.certificate is not None and "partial" in perf.certificate["covers"]
+    assert perf.certificate["check"].startswith("valid")
     run = session_run()
     model = build_model(default_gainset())
     # Theorem 1: (17) has positive margins for i = 1, 2; x(0) inside C-bar by hand: e(0) = -1.5 pi, p1(0) = 2 pi + 0.1
