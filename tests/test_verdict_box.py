@@ -129,3 +129,15 @@ def test_roundoff_is_not_shown_as_data(report, html: str) -> None:
     x0 = [row[1] for t in tables for row in t.rows if row and str(row[0]).startswith("x(0)")]
     assert x0 and all("e-1" not in v for v in x0), x0
     assert not re.search(r"x\(0\) = [[(][^\])]*e-1[5-7]", html)  # the derived quantities and the conditions table
+
+
+def test_hypothesis_parts_do_not_repeat_their_row_name() -> None:
+    """A Certificate claim's hypothesis part is labelled 'hypothesis (17), i = 1' and its evidence is the conditions
+    row's margin text '(17), i = 1: margin ...': the box shows the margin once, without the repeated name."""
+    from ppmc_verify.report.verdict_box import strip_label
+
+    assert strip_label("hypothesis (17), i = 1", "(17), i = 1: margin 9990, relative 999") == "margin 9990, relative 999"
+    assert strip_label("hypothesis sigma-sum", "sigma-sum: margin 2e4") == "margin 2e4"
+    assert strip_label("(17), i = 1", "(17), i = 1: margin 9990") == "margin 9990"
+    # a label that merely shares a word keeps the evidence whole
+    assert strip_label("hypothesis sigma-sum", "margin 2e4 (sigma-sum)") == "margin 2e4 (sigma-sum)"

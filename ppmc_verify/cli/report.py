@@ -108,8 +108,9 @@ def report(
         data["claims"] = claims_of(model.verdicts)  # "verdict" (all five claims) is at the top level already
         print_json(data)
     else:
+        width = max(len(v.claim) for v in model.verdicts)
         for v in model.verdicts:
-            console.print(f"{v.claim:<12} {v.status.value:<16} {v.reason}", markup=False, soft_wrap=True)
+            console.print(f"{v.claim:<{width}}  {v.status.value:<16} {v.reason}", markup=False, soft_wrap=True)
         console.print(f"overall: {model.status.value} (gated by: {', '.join(model.gate)})", markup=False)
         for p in (written_html, written_pdf, written_cert, written_verdicts):
             if p is not None:

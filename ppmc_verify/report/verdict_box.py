@@ -67,9 +67,14 @@ def is_information(v: Verdict) -> bool:
 
 
 def strip_label(label: str, evidence: str) -> str:
-    """``evidence`` without a leading ``"<label>: "`` (the verdicts stage's margin texts name their row)."""
-    head = label.strip() + ":"
-    return evidence[len(head):].lstrip() if evidence.startswith(head) else evidence
+    """``evidence`` without a leading ``"<label>: "`` (the verdicts stage's margin texts name their row), also when
+    the label only ends with the row's name (``hypothesis (17), i = 1`` with ``(17), i = 1: margin …``)."""
+    words = label.strip().split(" ")
+    for k in range(len(words)):
+        head = " ".join(words[k:]) + ":"
+        if evidence.startswith(head):
+            return evidence[len(head):].lstrip()
+    return evidence
 
 
 def _part(p: Verdict, group: str = "") -> BoxPart:
