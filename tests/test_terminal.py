@@ -74,11 +74,20 @@ def _cached(monkeypatch: pytest.MonkeyPatch, module: str, name: str) -> None:
 def test_check_at_80_columns(monkeypatch: pytest.MonkeyPatch) -> None:
     _cached(monkeypatch, "ppmc_verify.pipeline.run", "run_check")
     narrow = _run(["check"], 80)
-    wide = _run(["check"], None)
+    wide = _run(["check"], 400)
+    piped = _run(["check"], None)
     _assert_fits(narrow)
     _assert_numbers(narrow, wide)
-    # the wide (piped) form keeps the table; the narrow one folds it into key/value blocks
+    # COLUMNS is honoured: a wide layout keeps the table; at 80 columns it folds into key/value blocks
     assert "┃ condition" in wide and "margin: " in narrow
+    # Off a terminal with no COLUMNS, tables are laid out for 100 columns (issue 24: "Tables default to 100
+    # columns when not on a terminal"; this replaces the former rule that a pipe keeps every table whole):
+    # the conditions table is wider, so it is folded as at 80 columns, and no folded row is over 100 columns.
+    # Prose lines (notes, interpretation) stay whole in a pipe, so only the table's part is measured.
+    assert "┃ condition" not in piped and "margin: " in piped
+    table_part = piped.split("\n* not counted")[0]
+    _assert_fits(table_part, 100)
+    _assert_numbers(piped, wide)
     assert "7.6848e+10" in narrow  # the number the issue saw split as '7.6848e+1' / '0'
     assert "-4.53254e-16" not in narrow  # round-off of e'(0) printed as 0
 
@@ -87,7 +96,7 @@ def test_simulate_at_80_columns(monkeypatch: pytest.MonkeyPatch) -> None:
     _cached(monkeypatch, "ppmc_verify.sim.simulate", "run_cases")
     args = ["simulate", "--case", "II", "--controller", "ppmc"]
     narrow = _run(args, 80)
-    wide = _run(args, None)
+    wide = _run(args, 400)
     _assert_fits(narrow)
     _assert_numbers(narrow, wide)
     # the unsaturated command and the applied current are two labelled columns

@@ -89,6 +89,18 @@ def term_width(stderr: bool = False) -> int | None:
     return None
 
 
+PIPED_TABLE_WIDTH = 100
+"""The width a table is laid out for when the output is not a terminal and ``COLUMNS`` is unset (issue 24):
+a table wider than this is folded into key/value blocks as at 80 columns; prose lines are still kept whole."""
+
+
+def table_width(out: "Term") -> int:
+    """The width :func:`kv_table` fits a table to: the layout width (``COLUMNS`` or the terminal's), else
+    :data:`PIPED_TABLE_WIDTH`."""
+    w = out.layout_width
+    return w if w is not None else PIPED_TABLE_WIDTH
+
+
 def wrap_plain(text: str, width: int | None) -> str:
     """Wrap plain text at spaces only (numbers and flag names are never split).
 
@@ -157,7 +169,8 @@ err_console = Term(stderr=True, wrap=False)  # errors: one line, whatever the wi
 
 def kv_table(out: Term, title: str, headers: list[str], rows: list[list[str]], *, justify: dict[str, str] | None = None,
              markup_cols: tuple[int, ...] = (), head_cols: int = 1) -> None:
-    """A table when it fits the width, else each row as a stacked block of ``key: value`` pairs.
+    """A table when it fits the width (:func:`table_width`: 100 columns off a terminal), else each row as a
+    stacked block of ``key: value`` pairs.
 
     The first ``head_cols`` columns name the block; the pairs are packed on lines up to the width and a
     value is never split.  ``markup_cols`` are cells holding Rich markup (a coloured verdict).
@@ -167,14 +180,14 @@ def kv_table(out: Term, title: str, headers: list[str], rows: list[list[str]], *
     from rich.table import Table
     from rich.text import Text
 
-    width = out.layout_width
+    width = table_width(out)
     con = out.make()
     table = Table(title=escape(title))
     for h in headers:
         table.add_column(escape(h), justify=(justify or {}).get(h, "left"), no_wrap=True)  # type: ignore[arg-type]
     for r in rows:
         table.add_row(*[c if i in markup_cols else escape(c) for i, c in enumerate(r)])
-    if width is None or Measurement.get(con, con.options.update_width(1_000_000), table).maximum <= width:
+    if Measurement.get(con, con.options.update_width(1_000_000), table).maximum <= width:
         con.print(table)
         return
     con.print(Text(wrap_plain(title, width), style="bold"), soft_wrap=True)
