@@ -40,6 +40,7 @@ import numpy as np
 import scipy.linalg
 
 from ppmc_verify.theory.gainset import GainSet
+from ppmc_verify.theory.implementation import map_velocity
 from ppmc_verify.sim.plant import PmsmPlantParameters
 from ppmc_verify.status import Status
 
@@ -276,15 +277,11 @@ class SampledDataResult:
         }
 
 
-def _velocity_kind(velocity: str) -> str:
-    return "exact" if velocity == "exact" else "backward-difference"
-
-
 def loop_specs(gs: GainSet, K1: float, K2: float) -> dict[str, tuple[str, LoopSpec]]:
     """The cumulative models of the module docstring for gains (K1, K2): ``{configuration: (model, spec)}``."""
     p = PmsmPlantParameters.from_gainset(gs)
     imp = gs.implementation
-    vel = _velocity_kind(imp.velocity)
+    vel = map_velocity(imp.velocity)  # the options' owner decides the map's velocity (theory/implementation)
     obs = imp.observer_discretisation
     common = dict(K1=K1, K2=K2, b=p.b, beta=p.friction)
     true = dict(b_true=p.b_true, beta_true=p.friction_true)

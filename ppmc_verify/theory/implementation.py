@@ -72,14 +72,19 @@ class SampledOptions:
                 "observer_discretisation": self.observer_discretisation, "inertia_mismatch": self.inertia_mismatch}
 
 
+def map_velocity(velocity: str) -> str:
+    """The sampled map's velocity for a gain set's ``implementation.velocity``: the encoder's quantiser is not
+    affine, so the map models its linear part (backward-difference); the one place this is decided."""
+    vel = canonical_option("velocity", velocity)
+    return "backward-difference" if vel == "encoder" else vel
+
+
 def options_for(gs: GainSet, *, rate: float | None = None, velocity: str | None = None, delay: int | None = None,
                 observer_discretisation: str | None = None, inertia_mismatch: bool | None = None,
                 observer_current: str | None = None, current_bound_in_qp: bool | None = None) -> SampledOptions:
     """The gain set's implementation options with explicit overrides (``None`` keeps the gain set's)."""
     imp = gs.implementation
-    vel = imp.velocity if velocity is None else canonical_option("velocity", velocity)
-    if vel == "encoder":  # the quantiser is not affine: the map models its linear part
-        vel = "backward-difference"
+    vel = map_velocity(imp.velocity if velocity is None else velocity)
     od = imp.observer_discretisation if observer_discretisation is None else observer_discretisation
     if getattr(imp, "current_loop", "ideal") != "ideal":
         raise InputError(f"implementation.current_loop = {imp.current_loop!r}: the sampled PWA map models the "
@@ -126,5 +131,5 @@ def options_from_dict(o: Mapping[str, Any]) -> SampledOptions:
                           inertia_mismatch=bool(o["inertia_mismatch"]))
 
 
-__all__ = ["SampledOptions", "options_for", "options_from_dict", "options_gainset", "gainset_changes",
+__all__ = ["SampledOptions", "map_velocity", "options_for", "options_from_dict", "options_gainset", "gainset_changes",
            "at_rest_gainset", "VELOCITIES", "OBSERVER_DISCRETISATIONS"]
