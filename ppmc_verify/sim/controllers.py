@@ -59,7 +59,7 @@ import math
 
 import numpy as np
 from dataclasses import dataclass
-from typing import Callable
+from typing import Any, Callable
 
 from ppmc_verify.theory.model import ExpSum, Model
 
@@ -209,6 +209,64 @@ class Ppmc(Controller):
         m = self._model
         return [np.asarray(fn(t), dtype=float).ravel().tolist()
                 for fn in (m.p1.p, m.p1.dp, m.p1.ddp, m.p2.p, m.p2.dp, m.p2.ddp, m.eps)]
+
+    def node_terms(self, t: "np.ndarray") -> "tuple[Any, ...] | None":
+        """The law's time-only parts at the times ``t`` for :meth:`node_law`, or None (then :meth:`command_tv`).
+
+        (24)-(25) are affine in (x1, x2, f, d_hat) with gain-only coefficients
+        (:meth:`~ppmc_verify.theory.derivation.Derivation.affine_split`): sigma1 + sigma2 depends on time only, and
+        s1, s2, u0, u1, u2 are a time part plus four products (:meth:`node_law`).  Returns (sigma_sum < 0 per node, then
+        (time part per node, 4 coefficients) for s1, s2, u0, u1, u2).
+        """
+        if self.exact_law:
+            return None
+        D = self.loop.derivation
+        splits = [D.affine_split(n) for n in ("sigma_sum", "s1", "s2", "u0", "u1", "u2")]
+        if any(sp is None for sp in splits):
+            return None
+        tv = [np.asarray(fn(t), dtype=float).ravel() for fn in
+              (self._model.p1.p, self._model.p1.dp, self._model.p1.ddp, self._model.p2.p, self._model.p2.dp,
+               self._model.p2.ddp, self._model.eps)]
+        out: list[Any] = []
+        for i, (c0, c) in enumerate(splits):
+            base = np.broadcast_to(np.asarray(c0(*tv, *self._gains), dtype=float), tv[0].shape)
+            coef = tuple(float(x) for x in c(*self._gains))
+            if i == 0:  # sigma_sum: time only (its state coefficients are 0 exactly, else no split is used)
+                if any(coef):
+                    return None
+                out.append((base < 0).tolist())
+            else:
+                out.append((base.tolist(), coef))
+        return tuple(out)
+
+    def node_law(self, terms: "tuple[Any, ...]") -> "Callable[..., tuple[float, int, bool]]":
+        """:meth:`command_tv` at node ``i`` of :meth:`node_terms`: ``law(t, x1, x2, f, d_hat, i)``, the same region
+        rule and delegation to the exact law, without evaluating the generated functions per call (the time parts
+        and coefficients are bound once)."""
+        neg, (S1, a1), (S2, a2), (U0, b0), (U1, b1), (U2, b2) = terms
+        a10, a11, a12, a13 = a1
+        a20, a21, a22, a23 = a2
+        b00, b01, b02, b03 = b0
+        b10, b11, b12, b13 = b1
+        b20, b21, b22, b23 = b2
+        ub, exact = self.u_bound, self._exact
+
+        def law(t: float, x1: float, x2: float, f: float, d_hat: float, i: int) -> tuple[float, int, bool]:
+            if neg[i]:
+                self.delegated += 1
+                return exact(t, x1, x2, f, d_hat)
+            if S1[i] + a10 * x1 + a11 * x2 + a12 * f + a13 * d_hat < 0:
+                u, mode = U1[i] + b10 * x1 + b11 * x2 + b12 * f + b13 * d_hat, 1
+            elif S2[i] + a20 * x1 + a21 * x2 + a22 * f + a23 * d_hat < 0:
+                u, mode = U2[i] + b20 * x1 + b21 * x2 + b22 * f + b23 * d_hat, 2
+            else:
+                u, mode = U0[i] + b00 * x1 + b01 * x2 + b02 * f + b03 * d_hat, 0
+            if ub is not None and not abs(u) < ub:
+                self.delegated += 1
+                return exact(t, x1, x2, f, d_hat)
+            return u, mode, True
+
+        return law
 
     def command_tv(self, t, x1, x2, f, d_hat, tv):
         """:meth:`command` with the time-only arguments ``tv`` (7 floats, :meth:`time_values` at ``t``) given."""

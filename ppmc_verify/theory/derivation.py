@@ -216,6 +216,32 @@ class Derivation:
         except KeyError:
             raise KeyError(f"no generated function {name!r}; have {sorted(self._numeric)}") from None
 
+    def affine_split(self, name: str) -> "tuple[Callable[..., Any], Callable[..., Any]] | None":
+        """Law expression ``name`` (``u0, u1, u2, s1, s2, sigma_sum``) split as ``c0 + c . (x1, x2, f, d_hat)``.
+
+        (24)-(25) are affine in the state with coefficients that depend on the gains only, so a simulation can
+        evaluate the time-only part ``c0`` once per integrator node (vectorised) and the rest as four products.
+        Returns ``(c0, c)``: ``c0(p1, dp1, ddp1, p2, dp2, ddp2, epsilon, *GAIN_ARGS)`` (numpy) and
+        ``c(*GAIN_ARGS) -> 4 coefficients``; None when the expression is not of that form (then the generated
+        function :meth:`numeric` is the only evaluation).  sympy proves the split: ``expr - c0 - c.x == 0``.
+        """
+        key = ("affine", name)
+        if key in self._numeric:
+            return self._numeric[key]  # type: ignore[return-value]
+        exprs = {"u0": self.solutions[0][0], "u1": self.solutions[1][0], "u2": self.solutions[2][0],
+                 "s1": self.switching[0], "s2": self.switching[1], "sigma_sum": self.sigma_sum}
+        expr = sp.expand(exprs[name])
+        state, time_syms = _LAW_SYMS[:4], _LAW_SYMS[4:]
+        coeffs = [sp.expand(sp.diff(expr, x)) for x in state]
+        c0 = sp.expand(expr.subs({x: 0 for x in state}))
+        split: Any = None
+        if all(not (c.free_symbols & set(_LAW_SYMS)) for c in coeffs) and \
+                sp.expand(expr - c0 - sum(c * x for c, x in zip(coeffs, state))) == 0:
+            split = (sp.lambdify(time_syms + _GAIN_SYMS, c0, modules="numpy", cse=True),
+                     sp.lambdify(_GAIN_SYMS, tuple(coeffs), modules="math"))
+        self._numeric[key] = split  # type: ignore[index]
+        return split
+
     def symbolic_forms(self) -> dict[str, str]:
         """The derived forms as strings (for ``derive --format json``)."""
         out: dict[str, str] = {

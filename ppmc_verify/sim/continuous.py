@@ -1,0 +1,171 @@
+"""The continuous-time loop (27) of :func:`ppmc_verify.sim.simulate.simulate` (``continuous=True``): the certified loop.
+
+RK4 with the controller evaluated at every integrator node (no zero-order hold, exact velocity).  The law's
+time-only parts are computed once per node, vectorised: with the PPMC law split as affine in the state
+(:meth:`~ppmc_verify.theory.derivation.Derivation.affine_split`, proved by sympy) each evaluation is a few
+products (:meth:`~ppmc_verify.sim.controllers.Ppmc.node_law`); else the generated functions are called with the
+precomputed time arguments, else the controller's ``command``.  Split out of simulate.py (module size).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ppmc_verify.sim.controllers import Ppc, TimeFunctions, observer_rhs
+
+DIVERGENCE_E = 1e3
+DIVERGENCE_W = 1e5
+"""A run stops as diverged when |e| [rad] or |omega| [rad/s] reaches these (both loops)."""
+
+
+def trace_buffers(size: int) -> tuple[list[float], list[float], list[float], list[float], list[float], list[int], list[bool]]:
+    """Per-sample buffers (theta, omega, u_cmd, u_applied, d_hat, mode, feasible); NaN marks a sample not reached."""
+    nan = [math.nan] * size
+    return nan[:], nan[:], nan[:], nan[:], nan[:], [0] * size, [True] * size
+
+
+def run_continuous(model, params, scn, ctrl, t, h, opts, d_hat_start: float = 0.0) -> dict[str, np.ndarray]:
+    """The continuous-time loop (27) over the sample grid ``t``: RK4 with ``opts.substeps`` substeps per sample and the
+    controller evaluated at every node (no hold), the observer started at ``d_hat_start``; the raw traces :func:`~ppmc_verify.sim.simulate.simulate` finishes."""
+    n = len(t) - 1
+    S = opts.substeps
+    hs = h / S
+    tf = TimeFunctions.of(model)
+    fr, b, L = params.friction, params.b, model.L
+    frt, bt, iJ = params.friction_true, params.b_true, 1.0 / params.J_true
+    imax = params.i_max
+    sat_obs = opts.observer_current == "saturated"
+    # load at the RK4 nodes: start (right limit), middle, end (left limit) of each substep
+    ts = t[0] + (np.arange(n * S) * hs).reshape(n, S)
+    w0 = scn.load(ts, False).tolist()
+    wm = scn.load(ts + 0.5 * hs, False).tolist()
+    w1 = scn.load(ts + hs, True).tolist()
+    cmd = ctrl.command
+
+    def control(tt, th, om, z):
+        rd0, rd1, rd2 = tf.reference(tt)
+        x1, x2 = th - rd0, om - rd1
+        f = -fr * om - rd2
+        dh = z + L * x2
+        u, md, ok = cmd(tt, x1, x2, f, dh)
+        i_app = imax if u > imax else (-imax if u < -imax else u)
+        return x2, f, dh, u, i_app, md, ok
+
+    def rhs(tt, th, om, z, TL):
+        x2, f, dh, u, i_app, _, _ = control(tt, th, om, z)
+        return om, -frt * om + bt * i_app - iJ * TL, observer_rhs(L, z, x2, f, b, i_app if sat_obs else u)
+
+    tv_of = getattr(ctrl, "time_values", None)
+    if tv_of is not None:
+        # The law's time-only arguments and the reference at every node, computed once (vectorised) instead of
+        # at each of the 4 S evaluations per sample: a node is a sample, a substep's start, middle or end.
+        ref = model.reference
+        tnodes = {"s": t, "0": t[:-1, None] + np.arange(S) * hs}
+        tnodes["m"], tnodes["1"] = tnodes["0"] + 0.5 * hs, tnodes["0"] + hs
+        terms_of = getattr(ctrl, "node_terms", None)
+        pre = {key: terms_of(tt.ravel()) for key, tt in tnodes.items()} if terms_of is not None else {}
+        if pre and all(v is not None for v in pre.values()):
+            # The law is affine in the state (theory/derivation.affine_split): its time parts per node, so each of
+            # the 4 S evaluations per sample is a few products instead of the generated functions' calls.
+            laws = {key: ctrl.node_law(pre[key]) for key in tnodes}
+            refs = {key: (ref(tt).ravel().tolist(), ref(tt, 1).ravel().tolist(), ref(tt, 2).ravel().tolist(), laws[key])
+                    for key, tt in tnodes.items()}
+            rs = refs["s"]
+
+            def control_pre(tk, k, th, om, z):
+                r0, r1, r2, law = rs
+                x1, x2 = th - r0[k], om - r1[k]
+                f = -fr * om - r2[k]
+                dh = z + L * x2
+                u, md, ok = law(tk, x1, x2, f, dh, k)
+                i_app = imax if u > imax else (-imax if u < -imax else u)
+                return x2, f, dh, u, i_app, md, ok
+
+            def rhs_pre(tj, k, j, node, th, om, z, TL):
+                r0, r1, r2, law = refs[node]
+                i = k * S + j
+                x2 = om - r1[i]
+                f = -fr * om - r2[i]
+                u = law(tj, th - r0[i], x2, f, z + L * x2, i)[0]
+                i_app = imax if u > imax else (-imax if u < -imax else u)
+                return om, -frt * om + bt * i_app - iJ * TL, observer_rhs(L, z, x2, f, b, i_app if sat_obs else u)
+
+            return continuous_loop(model, params, scn, ctrl, t, h, opts, w0, wm, w1, tf, control_pre, rhs_pre,
+                                   d_hat_start)
+        nodes = {key: (list(zip(*tv_of(tt))), ref(tt).ravel().tolist(), ref(tt, 1).ravel().tolist(),
+                       ref(tt, 2).ravel().tolist()) for key, tt in tnodes.items()}
+        cmd_tv = ctrl.command_tv
+
+        def control_at(tt, th, om, z, nd, i):
+            tvs, r0, r1, r2 = nd
+            x1, x2 = th - r0[i], om - r1[i]
+            f = -fr * om - r2[i]
+            dh = z + L * x2
+            u, md, ok = cmd_tv(tt, x1, x2, f, dh, tvs[i])
+            i_app = imax if u > imax else (-imax if u < -imax else u)
+            return x2, f, dh, u, i_app, md, ok
+
+        def rhs_at(tt, th, om, z, TL, nd, i):
+            x2, f, dh, u, i_app, _, _ = control_at(tt, th, om, z, nd, i)
+            return om, -frt * om + bt * i_app - iJ * TL, observer_rhs(L, z, x2, f, b, i_app if sat_obs else u)
+
+        return continuous_loop(model, params, scn, ctrl, t, h, opts, w0, wm, w1, tf,
+                                lambda tk, k, th, om, z: control_at(tk, th, om, z, nodes["s"], k),
+                                lambda tj, k, j, node, th, om, z, TL: rhs_at(tj, th, om, z, TL, nodes[node], k * S + j),
+                                d_hat_start)
+    return continuous_loop(model, params, scn, ctrl, t, h, opts, w0, wm, w1, tf,
+                            lambda tk, k, th, om, z: control(tk, th, om, z),
+                            lambda tj, k, j, node, th, om, z, TL: rhs(tj, th, om, z, TL), d_hat_start)
+
+
+def continuous_loop(model, params, scn, ctrl, t, h, opts, w0, wm, w1, tf, control_k, rhs_node,
+                    d_hat_start: float = 0.0) -> dict[str, np.ndarray]:
+    """RK4 over each sample's S substeps with the controller evaluated at every node (``rhs_node``)."""
+    n = len(t) - 1
+    S = opts.substeps
+    hs = h / S
+    L = model.L
+    th, om = scn.theta0, scn.omega0
+    z = d_hat_start - L * (om - tf.reference(float(t[0]))[1])  # d_hat(t0) = 0 or the load part
+    theta, omega, ucmd, uapp, dhat, mode, feas = trace_buffers(n + 1)
+    diverged_at = not_applicable_at = None
+    stop_on_ill = isinstance(ctrl, Ppc)
+    dense = np.full((n, S), np.nan)  # theta at the substep ends (dense output between samples)
+    for k in range(n + 1):
+        tk = t[k]
+        theta[k], omega[k] = th, om
+        rd0 = tf.reference(tk)[0]
+        if not (abs(th - rd0) < DIVERGENCE_E and abs(om) < DIVERGENCE_W and math.isfinite(z)):
+            diverged_at = tk
+            break
+        _, _, dh, u, i_app, md, ok = control_k(tk, k, th, om, z)
+        if stop_on_ill and md == -1:
+            not_applicable_at = tk
+            mode[k], feas[k] = md, ok
+            break
+        ucmd[k], uapp[k], dhat[k], mode[k], feas[k] = u, i_app, dh, md, ok
+        if k == n:
+            break
+        dk = dense[k]
+        W0, WM, W1 = w0[k], wm[k], w1[k]
+        for j in range(S):
+            tj = tk + j * hs
+            a1, b1, c1 = rhs_node(tj, k, j, "0", th, om, z, W0[j])
+            a2, b2, c2 = rhs_node(tj + 0.5 * hs, k, j, "m", th + 0.5 * hs * a1, om + 0.5 * hs * b1, z + 0.5 * hs * c1, WM[j])
+            a3, b3, c3 = rhs_node(tj + 0.5 * hs, k, j, "m", th + 0.5 * hs * a2, om + 0.5 * hs * b2, z + 0.5 * hs * c2, WM[j])
+            a4, b4, c4 = rhs_node(tj + hs, k, j, "1", th + hs * a3, om + hs * b3, z + hs * c3, W1[j])
+            th += hs / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
+            om += hs / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4)
+            z += hs / 6.0 * (c1 + 2 * c2 + 2 * c3 + c4)
+            dk[j] = th
+    return {
+        "theta": np.array(theta), "omega": np.array(omega), "u_cmd": np.array(ucmd), "u_applied": np.array(uapp),
+        "d_hat": np.array(dhat), "mode": np.array(mode), "feasible": np.array(feas), "diverged_at": diverged_at,
+        "not_applicable_at": not_applicable_at, "i_q": np.array(uapp), "dense_nodes": (np.arange(S) + 1) * hs,
+        "dense_theta": dense,
+    }
+
+
+__all__ = ["DIVERGENCE_E", "DIVERGENCE_W", "continuous_loop", "run_continuous", "trace_buffers"]
