@@ -257,6 +257,23 @@ def _recheck(run: Any) -> str:
             "and checks the embedded certificate of (29); each verdict proved, refuted or not established)")
 
 
+def _machine() -> str:
+    """Where this build ran (the stage times below are this build's own): cores, CPU model, load average."""
+    import os
+
+    model = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            model = next((ln.split(":", 1)[1].strip() for ln in fh if ln.startswith("model name")), model)
+    except OSError:
+        pass
+    try:
+        load = "load average " + " ".join(f"{x:.2f}" for x in os.getloadavg()) + " (1, 5, 15 min) when written"
+    except (OSError, AttributeError):
+        load = "load average not available"
+    return f"{os.cpu_count() or '?'} cores, {model or 'CPU model not available'}; {load}"
+
+
 def reproducibility_section(ctx: SectionContext) -> Section:
     run = ctx.run
     stage_rows = tuple((s.name, s.outcome, f"{s.seconds:.2f}", s.message) for s in run.records)
@@ -271,9 +288,12 @@ def reproducibility_section(ctx: SectionContext) -> Section:
             ("re-check every verdict", _recheck(run)),
             ("python", sys.version.split()[0]),
             ("platform", platform.platform()),
+            ("machine", _machine()),
         )),
         Table(columns=("package", "version"), rows=ctx.versions, caption="Tool and dependency versions."),
-        Table(columns=("stage", "outcome", "time [s]", "message"), rows=stage_rows, caption="Pipeline stages of this build."),
+        Table(columns=("stage", "outcome", "time [s]", "message"), rows=stage_rows,
+              caption="Pipeline stages of this build (measured in this run, on the machine above; "
+                      "benchmarks/bench_pipeline.py measures cold and warm runs)."),
     ))
 
 
