@@ -8,8 +8,12 @@
 #
 # The tree (tracked and untracked, not ignored files; or `git archive $MUTATION_REV` when that is set) is copied to
 # $MUTATION_DIR (default /tmp/ppmc-mutation), so the checkout is never mutated and a rerun is incremental.  The
-# configuration is pyproject.toml's [tool.mutmut]; test files of its selection that do not exist in the copy are
-# dropped (so an older revision can be measured).  MUTATION_CHILDREN (default 1) bounds the parallel mutants: the
+# configuration is pyproject.toml's [tool.mutmut]; when every file given has an entry in [tool.ppmc-mutation.tests],
+# the union of those entries is the test selection instead (a fast, targeted one per module) and the entries of
+# [tool.ppmc-mutation.deselect] are deselected too.  A test file of the selection that does not exist in the copy is
+# written there empty, so the selection -- and mutmut's cache -- stays the same when the file is added: measure
+# "before" into a fresh $MUTATION_DIR, add the kill tests, rerun into the same directory, and mutmut re-tests only the
+# survivors of the functions the new tests reach ("after").  MUTATION_CHILDREN (default 1) bounds the parallel mutants: the
 # project's machine is shared.  Last lines: killed / survived / total and the score; `cd $MUTATION_DIR &&
 # mutmut results` lists the survivors, `mutmut show <name>` shows one.
 set -euo pipefail
@@ -27,9 +31,18 @@ import re, sys, tomllib
 from pathlib import Path
 conf = tomllib.loads(Path(sys.argv[1]).read_text())["tool"]["mutmut"]
 dest, only = Path(sys.argv[2]), sys.argv[3:]
+own = tomllib.loads(Path(sys.argv[1]).read_text())["tool"].get("ppmc-mutation", {})
 if only:
     conf["only_mutate"] = only
-conf["pytest_add_cli_args_test_selection"] = [t for t in conf["pytest_add_cli_args_test_selection"] if (dest / t).exists()]
+    per = own.get("tests", {})
+    if all(f in per for f in only):
+        conf["pytest_add_cli_args_test_selection"] = list(dict.fromkeys(t for f in only for t in per[f]))
+        for f in only:
+            for test in own.get("deselect", {}).get(f, []):
+                conf["pytest_add_cli_args"] += ["--deselect", test]
+for t in conf["pytest_add_cli_args_test_selection"]:
+    if not (dest / t).exists():
+        (dest / t).write_text('"""Placeholder: this test file does not exist in the measured tree."""\n')
 text = re.sub(r"\n\[tool\.mutmut\]\n(?:(?!\n\[).)*", "\n", (dest / "pyproject.toml").read_text(), flags=re.S)
 def val(v):
     return "[" + ", ".join(f'"{x}"' for x in v) + "]" if isinstance(v, list) else f'"{v}"'

@@ -85,9 +85,9 @@ VALID, INVALID, MALFORMED = "valid", "invalid", "malformed"
 CHECK_WORDS: Mapping[str, Status] = {VALID: Status.HOLDS, INVALID: Status.FAILS, MALFORMED: Status.NOT_ESTABLISHED}
 """A certificate file: passed every exact check, failed one (with its witness), or could not be read."""
 
-AGREES, DISAGREES, NOT_COVERED = "agrees", "disagrees", "not covered"
+AGREES, DISAGREES, NOT_COVERED, NOT_RUN = "agrees", "disagrees", "not covered", "skipped"
 RUN_WORDS: Mapping[str, Status] = {AGREES: Status.HOLDS, DISAGREES: Status.FAILS, NOT_COVERED: Status.NOT_ESTABLISHED,
-                                   "skipped": Status.SKIPPED}
+                                   NOT_RUN: Status.SKIPPED}
 """One simulated run judged against a claim: a replayable disagreement is the witness."""
 
 CERTIFIED = "certified"

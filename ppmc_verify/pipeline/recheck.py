@@ -28,7 +28,7 @@ from typing import Any
 
 from ppmc_verify.certificate.kinds import KINDS, FileKind, read_file
 from ppmc_verify.errors import CertificateFormatError, InputError
-from ppmc_verify.status import Status
+from ppmc_verify.status import DISAGREES, Status
 
 __all__ = ["RecheckResult", "recheck", "recheck_bundle", "simulate_certificate", "verified_for_simulation"]
 
@@ -212,7 +212,7 @@ def simulate_certificate(data: dict[str, Any], kind: FileKind | None) -> dict[st
         block = validate_certificate(verified_for_simulation(data), continuous=True).to_dict()
     return {k: v for k, v in block.items() if k != "runs"} | {
         "disagreeing_runs": [{"name": r["name"], "message": r["message"]} for r in block.get("runs", [])
-                             if "disagrees" in (r.get("theorem1"), r.get("certificate"), r.get("verdict"))]}
+                             if DISAGREES in (r.get("theorem1"), r.get("certificate"), r.get("verdict"))]}
 
 
 def verified_for_simulation(data: dict[str, Any]) -> Any:

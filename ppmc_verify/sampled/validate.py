@@ -16,7 +16,7 @@ import numpy as np
 
 from ppmc_verify.sim.simulate import simulate
 from ppmc_verify.sim.validate import MIN_JUDGED_FRACTION
-from ppmc_verify.status import Status
+from ppmc_verify.status import AGREES, DISAGREES, NOT_COVERED, Status
 from ppmc_verify.theory.gainset import GainSet
 
 
@@ -43,7 +43,7 @@ class SampledValidationRun:
     oscillating: bool
     max_abs_e_tail: float
     max_abs_current_tail: float
-    verdict: str  # "agrees" | "disagrees" | "not covered"
+    verdict: str  # a word of status.RUN_WORDS: AGREES | DISAGREES | NOT_COVERED
     message: str
 
     def to_dict(self) -> dict[str, Any]:
@@ -70,7 +70,7 @@ class SampledValidation:
                 "judged_by": "the discrete-time certificate of the loop's own options (kind sampled)",
                 "judged": sum(r.judged for r in self.runs), "judged_fraction": self.judged_fraction,
                 "min_judged_fraction": self.min_judged_fraction, "n_runs": len(self.runs),
-                "n_disagreements": sum(r.verdict == "disagrees" for r in self.runs),
+                "n_disagreements": sum(r.verdict == DISAGREES for r in self.runs),
                 "samples_outside_hypotheses": sum(r.outside_box for r in self.runs),
                 "runs": [r.to_dict() for r in self.runs], "seconds": self.seconds}
 
@@ -170,17 +170,17 @@ def validate_sampled(gs: GainSet, opts: Any, certificate: dict[str, Any] | None 
         if in_roa and outside:
             msgs.append(f"started in the proved region of attraction but left the box at {outside} samples")
         if inc or not conv or (in_roa and outside):
-            verdict = "disagrees"
+            verdict = DISAGREES
         elif judged == 0:
-            verdict = "not covered"
+            verdict = NOT_COVERED
         else:
-            verdict = "agrees"
+            verdict = AGREES
         runs.append(SampledValidationRun(
             name=name, x1_0=x1, x2_0=x2, in_roa=in_roa, samples=n, judged=judged, outside_box=outside,
             V_increases=inc, first_increase_t=t_inc, converged=conv, oscillating=osc, max_abs_e_tail=e_tail,
             max_abs_current_tail=cur_tail, verdict=verdict, message="; ".join(msgs) or "no disagreement"))
     frac_j = jud / tot if tot else 0.0
-    dis = [r for r in runs if r.verdict == "disagrees"]
+    dis = [r for r in runs if r.verdict == DISAGREES]
     mode = f"sampled loop at {opts.rate:g} Hz ({opts.label()})"
     if dis:
         status = Status.FAILS

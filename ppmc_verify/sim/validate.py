@@ -75,7 +75,7 @@ from ppmc_verify.theory.gainset import GainSet, PmsmPlant, gainset_from_dict
 from ppmc_verify.theory.model import Model
 from ppmc_verify.sim.scenarios import BUILTIN_CASES, Scenario
 from ppmc_verify.sim.simulate import SimulationResult, model_for, simulate
-from ppmc_verify.status import Status
+from ppmc_verify.status import AGREES, DISAGREES, NOT_COVERED, NOT_RUN, Status
 
 MIN_JUDGED_FRACTION = 0.5
 """A validation "holds" only if at least this fraction of the simulated samples was judged against the
@@ -113,7 +113,7 @@ class ValidationRun:
     entry_time: float | None
     observer_bound_held: bool
     max_e_d_over_eps: float
-    theorem1: str  # "agrees" | "disagrees" | "not covered"
+    theorem1: str  # a word of status.RUN_WORDS: AGREES | DISAGREES | NOT_COVERED
     samples: int  # sample intervals of the run
     judged: int  # V must decrease over the interval
     outside_hypotheses: int  # counted, not judged (saturation, infeasible QP, (17), ...)
@@ -128,7 +128,7 @@ class ValidationRun:
     level_final: float | None
     converged: bool | None  # ends in the bound set (None: the run's tail is outside the hypotheses)
     oscillating: bool
-    certificate: str  # "agrees" | "disagrees" | "not covered" | "skipped"
+    certificate: str  # a word of status.RUN_WORDS (NOT_RUN: no certificate to judge)
     diverged: bool
     message: str
 
@@ -168,7 +168,7 @@ class ValidationResult:
 
     @property
     def disagreements(self) -> tuple[ValidationRun, ...]:
-        return tuple(r for r in self.runs if "disagrees" in (r.theorem1, r.certificate))
+        return tuple(r for r in self.runs if DISAGREES in (r.theorem1, r.certificate))
 
     def to_dict(self) -> dict[str, Any]:
         """The certificate's ``validation`` block."""
@@ -251,11 +251,11 @@ def _judge(cert: Any, run: SimulationResult, model: Model, bound: _Bound | None,
     eps_t = model.eps(t - t[0]) if run.options.get("observer_init") == "zero" else np.full_like(t, model.eps.limit)
     e_d = run.d - run.d_hat
     ratio = float(np.nanmax(np.abs(e_d[ok]) / eps_t[ok])) if ok.any() else math.nan
-    th1 = ("agrees" if held else "disagrees") if pre else "not covered"
+    th1 = (AGREES if held else DISAGREES) if pre else NOT_COVERED
     msgs = []
-    if th1 == "disagrees":
+    if th1 == DISAGREES:
         msgs.append(f"Theorem 1's preconditions held but the envelope was left (max violation {m.max_violation:.3g} rad)")
-    cst = "skipped"
+    cst = NOT_RUN
     n_int = max(n_all - 1, 0)
     judged = outside = below = n_inc = n_neg = 0
     reasons: dict[str, int] = {}
@@ -323,7 +323,7 @@ def _judge(cert: Any, run: SimulationResult, model: Model, bound: _Bound | None,
         elif conv is None:
             msgs.append("ends outside the hypotheses (" + ", ".join(k for k in reasons) + "): convergence not judged")
         bad = n_inc or n_neg or osc or ((m.diverged or not good[-1]) and hyp[0])
-        cst = "disagrees" if bad else ("agrees" if judged else "not covered")
+        cst = DISAGREES if bad else (AGREES if judged else NOT_COVERED)
     if not msgs:
         msgs.append("no disagreement")
     frac = judged / (judged + outside) if judged + outside else None
@@ -428,7 +428,7 @@ def combine_validations(parts: Any, gs: GainSet) -> ValidationResult:
 def _result(rows: list[ValidationRun], gs: GainSet, level: float | None, eps_inf: float | None, continuous: bool,
             seconds: float) -> ValidationResult:
     """The status of a validation of the continuous certificate from its judged runs (module docstring)."""
-    dis = [r for r in rows if "disagrees" in (r.theorem1, r.certificate)]
+    dis = [r for r in rows if DISAGREES in (r.theorem1, r.certificate)]
     jud, out, below = (sum(getattr(r, k) for r in rows) for k in ("judged", "outside_hypotheses", "below_level"))
     frac = jud / (jud + out) if jud + out else 0.0
     mode = "continuous-time" if continuous else f"sampled-data ({gs.controller.sample_rate:g} Hz, ZOH)"
@@ -459,7 +459,7 @@ def _result(rows: list[ValidationRun], gs: GainSet, level: float | None, eps_inf
         msg = f"{len(rows)} {mode} runs: the certificate has no ultimate_bound level, no sample could be judged"
     elif frac >= MIN_JUDGED_FRACTION and jud > 0:
         status = Status.HOLDS
-        msg = (f"{len(rows)} {mode} runs: no disagreement ({sum(r.theorem1 == 'agrees' for r in rows)} covered by "
+        msg = (f"{len(rows)} {mode} runs: no disagreement ({sum(r.theorem1 == AGREES for r in rows)} covered by "
                f"Theorem 1; V decreased at every judged sample; {counts})")
     else:
         status = Status.NOT_ESTABLISHED
