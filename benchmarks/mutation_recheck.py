@@ -1,0 +1,66 @@
+"""Re-run the survivors of a finished ``benchmarks/mutation.sh`` run against new kill tests, in one process.
+
+    python benchmarks/mutation_recheck.py [--partial] $MUTATION_DIR tests/test_mutation_kills_verdicts.py [more tests]
+
+A survivor of the "before" run passed every old test of the selection; this script activates each survivor in turn
+(mutmut's own switch, ``set_mutant_under_test``, on the mutated copy in ``$MUTATION_DIR/mutants``) and runs only the
+given test files on it (``pytest.main``, in process: no interpreter start per mutant).  A non-zero pytest exit is a
+kill.  After = the before run's killed + the survivors killed here (adding tests cannot revive a killed mutant).
+The mutmut whole-file rerun (benchmarks/mutation.sh into the same directory) gives the same numbers, slower: every
+re-tested survivor then re-runs the old tests' fixtures too.  Prints one line per survivor (``killed``/``survived``)
+and the totals; writes ``$MUTATION_DIR/recheck.json``.  ``--partial``: the before run was stopped (a rerun of
+mutation.sh into the same directory resumes it); the survivors found so far are re-run, the unchecked are counted.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+
+
+def main(argv: list[str]) -> int:
+    partial = argv[:1] == ["--partial"]
+    argv = argv[1:] if partial else argv
+    mdir = Path(argv[0]).resolve()
+    tests = [str(Path(t).resolve()) for t in argv[1:]]
+    os.environ.pop("PYTHONPATH", None)
+    sys.path.insert(0, str(mdir / "mutants"))
+    os.chdir(mdir)
+    import pytest
+    from mutmut.mutation.trampoline import set_mutant_under_test
+
+    import ppmc_verify
+
+    if not ppmc_verify.__file__.startswith(str(mdir / "mutants")):
+        raise SystemExit(f"ppmc_verify imports from {ppmc_verify.__file__}, not the mutated copy")
+    before: dict[str, int | None] = {}
+    for meta in (mdir / "mutants").rglob("*.py.meta"):
+        before.update(json.loads(meta.read_text())["exit_code_by_key"])
+    pending = [k for k, v in before.items() if v is None]
+    if pending and not partial:
+        raise SystemExit(f"{len(pending)} mutants not checked yet: let benchmarks/mutation.sh finish first")
+    survivors = sorted(k for k, v in before.items() if v == 0)
+    killed_before = sum(v == 1 for v in before.values())
+    set_mutant_under_test("")
+    if pytest.main([*tests, "-q", "-p", "no:cacheprovider"]) != 0:
+        raise SystemExit("the new tests fail on the unmutated code")
+    result: dict[str, str] = {}
+    for name in survivors:
+        set_mutant_under_test(name)
+        rc = pytest.main([*tests, "-x", "-q", "-p", "no:cacheprovider", "--no-header", "--tb=no", "-p", "no:warnings"])
+        result[name] = "killed" if rc != 0 else "survived"
+        print(f"{name}: {result[name]}", flush=True)
+    set_mutant_under_test("")
+    k_new = sum(v == "killed" for v in result.values())
+    k, s = killed_before + k_new, len(survivors) - k_new
+    print(f"unchecked (before run stopped): {len(pending)}; no tests: {sum(v == 33 for v in before.values())}")
+    print(f"before: killed {killed_before}, survived {len(survivors)}, score {killed_before / max(1, killed_before + len(survivors)):.1%}")
+    print(f"after: killed {k}, survived {s}, score {k / max(1, k + s):.1%} (killed / (killed + survived))")
+    (mdir / "recheck.json").write_text(json.dumps({"tests": argv[1:], "result": result}, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
