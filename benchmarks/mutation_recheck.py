@@ -42,22 +42,26 @@ def main(argv: list[str]) -> int:
     if pending and not partial:
         raise SystemExit(f"{len(pending)} mutants not checked yet: let benchmarks/mutation.sh finish first")
     survivors = sorted(k for k, v in before.items() if v == 0)
+    untested = sorted(k for k, v in before.items() if v == 33)  # "no tests": no old test reached the function
     killed_before = sum(v == 1 for v in before.values())
     set_mutant_under_test("")
     if pytest.main([*tests, "-q", "-p", "no:cacheprovider"]) != 0:
         raise SystemExit("the new tests fail on the unmutated code")
     result: dict[str, str] = {}
-    for name in survivors:
+    for name in survivors + untested:
         set_mutant_under_test(name)
         rc = pytest.main([*tests, "-x", "-q", "-p", "no:cacheprovider", "--no-header", "--tb=no", "-p", "no:warnings"])
         result[name] = "killed" if rc != 0 else "survived"
         print(f"{name}: {result[name]}", flush=True)
     set_mutant_under_test("")
-    k_new = sum(v == "killed" for v in result.values())
+    k_new = sum(result[n] == "killed" for n in survivors)
+    k_untested = sum(result[n] == "killed" for n in untested)
     k, s = killed_before + k_new, len(survivors) - k_new
-    print(f"unchecked (before run stopped): {len(pending)}; no tests: {sum(v == 33 for v in before.values())}")
+    print(f"unchecked (before run stopped): {len(pending)}; no tests before: {len(untested)}, killed now {k_untested}")
     print(f"before: killed {killed_before}, survived {len(survivors)}, score {killed_before / max(1, killed_before + len(survivors)):.1%}")
     print(f"after: killed {k}, survived {s}, score {k / max(1, k + s):.1%} (killed / (killed + survived))")
+    k2, s2 = k + k_untested, s + len(untested) - k_untested
+    print(f"after, the no-tests mutants counted too: killed {k2}, survived {s2}, score {k2 / max(1, k2 + s2):.1%}")
     (mdir / "recheck.json").write_text(json.dumps({"tests": argv[1:], "result": result}, indent=1) + "\n")
     return 0
 

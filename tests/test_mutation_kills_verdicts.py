@@ -412,3 +412,37 @@ def test_from_check_evidence() -> None:
     ok = V.from_check(_check(H, failing="x", mineig=1.0), claim="Sampled")
     assert ok["Sampled"].status is H and ok["Sampled"].evidence == "" and ok["Sampled"].reason == "m"
     assert V.from_check(_check(S))["Certificate"].status is N  # no status of the checker's: nothing is established
+
+
+def test_evaluate_hands_every_stage_to_its_rule() -> None:
+    sig_fails = _cond(_row("(17)", 1, H, margin=1.0), _row("(28)", 1, H, margin=1.0),
+                      _row("sigma-sum", None, F, margin=-1.0))
+    lmi = {"restricted-pd": _synth(H, 0.5, "pd ok")}
+    # Theorem 2's (29) from the LMIs rests on the loop hypotheses of these conditions: sigma-sum fails here
+    assert V.evaluate(conditions=sig_fails, lmi=lmi)["Theorem 2"].status is N
+    o = _outcome(H, "restricted-pd", True)  # the outcome carries no conditions: evaluate's decide
+    assert V.evaluate(conditions=sig_fails, certify=o)["Certificate"].status is N
+    auth = SimpleNamespace(holds=True, message="ok", b_i_max=2.0, worst_load=1.0)
+    perf = SimpleNamespace(certificate={"valid": True}, counterexample=None, authority=auth, reason="certified")
+    good = {c: _run() for c in ("I", "II", "III")}
+    bad = SimpleNamespace(status=F, message="a run disagrees")
+    ok = SimpleNamespace(status=H, message="agrees")
+    cert = SimpleNamespace(check=SimpleNamespace(success=True), certificate={}, counterexample=None, roa_level=0.5,
+                           message="certified")
+    rows = (SimpleNamespace(mode="active", configuration="full", spectral_radius=0.5, critical_period=0.5),)
+    vs = V.evaluate(conditions=sig_fails, ppmc_runs=good, validation=ok, sampled_validation=bad,
+                    performance_result=perf, sampled=SimpleNamespace(rows=rows), sampled_verdicts=[("own", cert)])
+    assert vs[V.PERFORMANCE].status is H and vs["Simulation"].status is F
+    assert vs[V.SAMPLED_STABILITY].status is H and len(vs[V.SAMPLED_STABILITY].parts) == 2
+    assert V.evaluate(conditions=sig_fails, ppmc_runs=good, validation=bad)["Simulation"].status is F
+
+
+def test_the_worst_row_decides_the_evidence() -> None:
+    h_small = _row("(17)", 1, H, margin=0.1, relative_margin=0.5)
+    h_big = _row("(17)", 2, H, margin=0.05, relative_margin=0.75)  # smaller margin, larger relative one
+    n = _row("(17)", 1, N, margin=5.0)
+    f = _row("(17)", 2, F, margin=9.0)
+    assert V._worst([h_big, h_small]) is h_small  # the relative margin decides when there is one
+    assert V._worst([h_small, n]) is n and V._worst([n, f, h_small]) is f and V._worst([]) is None
+    nan = _row("(17)", 1, H, margin=float("nan"))
+    assert V._worst([nan, h_small]) is h_small and V._worst([_row("(17)", 1, H), h_small]) is h_small
