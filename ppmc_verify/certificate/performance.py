@@ -15,7 +15,7 @@ from ppmc_verify.certificate.document import tool_block
 from ppmc_verify.certificate.sampled import rational_text
 from ppmc_verify.checker.dispatch import CERT_FORMAT, CERT_VERSION
 
-__all__ = ["INTERPRETATION", "performance_certificate"]
+__all__ = ["INTERPRETATION", "INTERPRETATION_FULL", "performance_certificate"]
 
 INTERPRETATION = ("robust positively invariant ellipsoid of the sampled loop on the linear cell Omega0/unsat, with "
                   "the load (state a, slope input s) and the reference as bounded exogenous inputs, inside the "
@@ -30,12 +30,19 @@ def _solver_version() -> str:
     return getattr(clarabel, "__version__", "unknown")
 
 
-def performance_certificate(gainset: Any, opts: Any, sol: Any) -> dict[str, Any]:
+INTERPRETATION_FULL = ("the transient from the initial state enclosed by exact zonotopes (parameters below; the checker "
+                       "re-runs the propagation) up to t_N >= T0 and handed over into the robust positively invariant "
+                       "ellipsoid E of the sampled loop on the linear cell Omega0/unsat (load and reference as bounded "
+                       "exogenous inputs): inside the envelope for all t >= 0")
+
+
+def performance_certificate(gainset: Any, opts: Any, sol: Any, transient: dict[str, Any] | None = None) -> dict[str, Any]:
     """The ``kind = "sampled-performance"`` document for the gain set, the options (:class:`SampledOptions`) and the
-    rational solution ``sol`` (:class:`ppmc_verify.lmi.invariant.InvariantSolution`)."""
+    rational solution ``sol`` (:class:`ppmc_verify.lmi.invariant.InvariantSolution`); with ``transient`` (the
+    parameters of :func:`ppmc_verify.sampled.transient.find_transient`) it is format_version 2, the whole claim."""
     P = [[rational_text(x) for x in row] for row in sol.P]
     mult = sol.multipliers
-    return {
+    doc = {
         "format": CERT_FORMAT,
         "version": CERT_VERSION,
         "kind": "sampled-performance",
@@ -43,7 +50,7 @@ def performance_certificate(gainset: Any, opts: Any, sol: Any) -> dict[str, Any]
         "gainset_sha256": gainset.sha256(),
         "variant": "ellipsoid",
         "multipliers": "nonneg",
-        "interpretation": INTERPRETATION,
+        "interpretation": INTERPRETATION if transient is None else INTERPRETATION_FULL,
         "scaling": {"coordinates": "zhat = zeta / R (R = sampled.half_widths), what = w / W (W: the checker's bounds)"},
         "variables": {"P": P},
         "variables_float": {"P": [[float(x) for x in row] for row in sol.P]},
@@ -61,3 +68,7 @@ def performance_certificate(gainset: Any, opts: Any, sol: Any) -> dict[str, Any]
                             "nu": rational_text(mult["nu"]), "kappa": rational_text(mult["kappa"])},
         },
     }
+    if transient is not None:
+        doc["sampled"]["format_version"] = 2
+        doc["sampled"]["transient"] = dict(transient)
+    return doc

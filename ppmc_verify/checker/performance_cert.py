@@ -54,11 +54,16 @@ from ppmc_verify.errors import CertificateFormatError
 
 VARIANTS = ("ellipsoid",)
 MULTIPLIERS = ("nonneg",)
-FORMAT_VERSION = 1  # of the ``sampled`` block of this kind
+FORMAT_VERSION = 2  # of the ``sampled`` block of this kind: 2 = E and the transient, 1 = E alone (partial)
+FORMAT_VERSIONS = (1, 2)
 COVERS = ("the sampled loop with the gain set's reference and envelope under every load in W, from the time T0 on: "
           "once [z; a] is in the ellipsoid E at a sample t_k >= T0 it stays in E, inside the linear cell "
           "Omega0/unsat, and -p1(t) < e(t) < p2(t) for all t >= t_k (at and between samples); the transient from the "
           "initial state to E is NOT part of this certificate")
+COVERS_FULL = ("the sampled loop with the gain set's reference, envelope and initial state under every load in W: "
+               "-p1(t) < e(t) < p2(t) for ALL t >= 0, at and between the samples (the transient from x(0) enclosed "
+               "by exact zonotopes up to t_N >= T0 and handed over into the robust invariant ellipsoid E, which "
+               "keeps it inside from t_N on)")
 
 
 def _num(g: Any, path: str) -> Fraction:
@@ -225,8 +230,12 @@ def check(cert: dict[str, Any], variables: dict[str, Matrix], margins: dict[str,
     blk = cert.get("sampled")
     if not isinstance(blk, dict):
         raise CertificateFormatError("certificate: a 'sampled-performance' certificate needs the 'sampled' object")
-    if blk.get("format_version") != FORMAT_VERSION or isinstance(blk.get("format_version"), bool):
-        raise CertificateFormatError(f"certificate: sampled.format_version must be {FORMAT_VERSION}")
+    version = blk.get("format_version")
+    if version not in FORMAT_VERSIONS or isinstance(version, bool):
+        raise CertificateFormatError(f"certificate: sampled.format_version must be one of {list(FORMAT_VERSIONS)}")
+    if (version == 2) != ("transient" in blk):
+        raise CertificateFormatError("certificate: sampled.transient is required with format_version 2 and not "
+                                     "allowed with 1")
     opts = parse_options(blk.get("options"))
     sha = gainset_sha256(gs)
     rec("gainset hash", sha == cert.get("gainset_sha256"), f"SHA-256 of the gain set {sha[:12]}...")
@@ -315,10 +324,18 @@ def check(cert: dict[str, Any], variables: dict[str, Matrix], margins: dict[str,
         ok, d = _inside(P, cz, pm.consts["p_min"] - extra)
         rec(f"envelope[vertex {k}]", ok, f"|e| < min(p1_inf, p2_inf) = {fmt(pm.consts['p_min'])} rad; input and "
             f"remainder part {fmt(extra)} rad; " + d)
-    return rec.result(kind="sampled-performance", subject=options_text(gs, opts), sha256=sha, covers=COVERS,
-                      notes=(f"T0 = {fmt(T0)} s; lambda = {fmt(lam)}", f"states {pm.states}, half-widths "
-                             + ", ".join(fmt(x, 4) for x in R), f"inputs {pm.inputs}",
-                             f"largest intersample input/remainder term {fmt(worst)} rad"))
+    notes = (f"T0 = {fmt(T0)} s; lambda = {fmt(lam)}", f"states {pm.states}, half-widths "
+             + ", ".join(fmt(x, 4) for x in R), f"inputs {pm.inputs}",
+             f"largest intersample input/remainder term {fmt(worst)} rad")
+    if version == 2:
+        from ppmc_verify.checker.transient import check_transient
+
+        tr = check_transient(rec, gs, blk.get("options"), P, R, T0, blk["transient"])
+        if "t_N" in tr:
+            notes += (f"transient: handover at t_N = {fmt(tr['t_N'])} s, worst envelope room {float(tr['worst_room']):.6g}"
+                      f" rad, {tr['generators']} generators at t_N, A = {float(tr['A']):.4g}, Q = {float(tr['Q']):.4g}",)
+    return rec.result(kind="sampled-performance", subject=options_text(gs, opts), sha256=sha,
+                      covers=COVERS_FULL if version == 2 else COVERS, notes=notes)
 
 
-__all__ = ["check", "performance_map", "PerfMap", "VARIANTS", "COVERS", "FORMAT_VERSION"]
+__all__ = ["check", "performance_map", "PerfMap", "VARIANTS", "COVERS", "COVERS_FULL", "FORMAT_VERSION", "FORMAT_VERSIONS"]

@@ -1,0 +1,506 @@
+"""The transient of "Prescribed performance (DSP rate)" (issue 22, part B): from the initial state into E.
+
+Claim checked.  For the sampled loop exactly as ``simulate`` runs it (the map of
+:mod:`ppmc_verify.checker.performance_cert`, but with the *whole* law (24) and the current saturation, the
+time-varying envelope (7) and observer bound (11)), from the gain set's initial state, for **every** load in W:
+the error stays strictly inside (-p1(t), p2(t)) on [0, t_N] at and between the samples, and the state
+zeta_N = [z_N; a_N] lies in the certificate's invariant ellipsoid E at t_N = N h >= T0.  With E's own proof
+(invariance, cell, envelope for t >= T0) that is "for all t >= 0".
+
+Method: a zonotope Z_k = {c + G xi : |xi|_inf <= 1} with every coordinate a multiple of 2^-B (B =
+``rounding_bits``), propagated by this module, deterministically, in integers (exact dyadic rationals):
+
+* **the law at sample k** -- s1 = (l1 l2 - k1) x1 + (l1 + l2 - k2) x2m + sigma1(t_k),
+  s2 = -(l1 l2 - k1) x1 - (l1 + l2 - k2) x2m + sigma2(t_k) (= b(u0 - u1), b(u2 - u0) of (24)-(25)),
+  sigma_i(t) = l1 l2 p_i + (l1 + l2) p_i' + p_i'' - eps(t) of (11) and (25), enclosed by intervals
+  (e^{-a t_k} by powers of the enclosure of e^{-a h}, rounded outward); the KKT solution is
+  u = u0 - min(s1, 0)/b + min(s2, 0)/b (s1 + s2 = sigma1 + sigma2 > 0 is checked: never both negative),
+  u_sat = min(max(u, -i_max), i_max);
+* **a scalar piecewise-linear phi of an affine form y** (min(., 0), the saturation): with [l, u] the exact range
+  of y over the set and any slope lam, phi(y) - lam y is piecewise linear with kinks at phi's breakpoints, so
+  its exact range [mn, mx] on [l, u] is attained at l, u or a kink inside: phi(y) in lam y + (mx + mn)/2 +
+  (mx - mn)/2 eta with a fresh symbol eta (lam = the chord slope; a set in one piece needs none);
+* **the period** -- z+ = C [z; u_sat; u; w; 1] with C the interval matrix of the ZOH and the observer
+  (exponentials enclosed by :func:`~ppmc_verify.checker.discrete.series_enclosure`), the load a as a state
+  with a+ = a + h s, the exogenous inputs w = [s, v, alpha, j, q1, q2, (cw), cf] of performance_cert (each a
+  fresh symbol of radius W_i per step; the reference's terms are treated as free in their bounds, conservative);
+  a_0 = 0, so |a_k| <= delta1 t_k is implied.  Every product with an interval coefficient [m - r, m + r] is
+  m x + r |x| eta; every rounding to the grid adds its bound to a fresh symbol of that row (a box);
+* **order reduction** -- above ``order_limit`` generators the smallest (by sum_i |g_i| / R_i) are replaced by
+  the axis box of their row sums (sound: the box contains their Minkowski sum);
+* **envelope** at step k, for every tau in [0, h]: e(t_k + tau) = x1 + g1 x2 + b_true(c_p u_prev_sat +
+  c_u u_sat) + (c_p + c_u)(a - alpha - beta_true v) + r (performance_cert (iii)), max over the set at the 4
+  (6 with delay) vertices of (g1, c_p, c_u) plus |r| < p_i(t_{k+1}) (p_i decreasing), each side;
+* **handover** -- Z_N in E: with zhat = zeta / R, A = chat^T P chat and Q = sum_ij |(Ghat^T P Ghat)_ij|,
+  max_Z zhat^T P zhat <= (sqrt(A) + sqrt(Q))^2 (|xi_j| <= 1), and sqrt(A) + sqrt(Q) <= 1 is decided without
+  roots: 1 + A - Q >= 0 and 4 A <= (1 + A - Q)^2.
+
+Only the parameters (N, B, order limit) are read; the map, the initial state and every set are recomputed here.
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+from typing import Any, Iterator
+
+from ppmc_verify.checker.discrete import Iv, parse_options, series_enclosure, state_names
+from ppmc_verify.checker.exact import ZERO, Matrix, fmt
+from ppmc_verify.checker.parse import frac
+from ppmc_verify.errors import CertificateFormatError
+
+MAX_STEPS = 200_000
+BITS_RANGE = (24, 256)
+ORDER_RANGE = (4, 400)
+
+
+def _num(g: Any, path: str) -> Fraction:
+    node = g
+    for key in path.split("."):
+        if not isinstance(node, dict) or key not in node:
+            raise CertificateFormatError(f"certificate: gainset.{path} is missing")
+        node = node[key]
+    return frac(node, f"gainset.{path}")
+
+
+class TransientMap:
+    """The period's interval forms over V = states + [u_sat, u_cmd] + inputs + [one], the law's exact forms, the
+    intersample vertex forms and the constants of sigma_i(t), p_i(t), from the gain set alone."""
+
+    def __init__(self, gainset: dict[str, Any], raw_opts: Any) -> None:
+        o = parse_options(raw_opts)
+        self.opts = o
+        g = gainset
+        J, B = _num(g, "plant.J"), _num(g, "plant.B")
+        Kt = Fraction(3, 2) * _num(g, "plant.n_p") * _num(g, "plant.psi_f")
+        Jt = (1 + _num(g, "plant.inertia_error")) * J if o["inertia_mismatch"] else J
+        if not (J > 0 and Jt > 0 and B >= 0 and Kt > 0):
+            raise CertificateFormatError("certificate: gainset plant parameters must be positive")
+        b, beta, bt, betat = Kt / J, B / J, Kt / Jt, B / Jt
+        self.b, self.i_max = b, _num(g, "plant.i_max")
+        k1, k2, l1, l2, L = (_num(g, f"controller.{k}") for k in ("k1", "k2", "l1", "l2", "L"))
+        d0, d1 = _num(g, "disturbance.delta0"), _num(g, "disturbance.delta1")
+        A, W = abs(_num(g, "reference.amplitude")), abs(_num(g, "reference.omega"))
+        h, tau = 1 / o["rate_hz"], o["delay_samples"]
+        self.h = h
+        bd = o["velocity"] == "backward_difference"
+        M2 = A * W ** 4 + betat * A * W ** 3
+        bounds = {"s": d1, "v": A * W, "alpha": A * W ** 2, "j": A * W ** 3,
+                  "q1": d1 * h ** 3 / 4 + M2 * h ** 4 / 24, "q2": d1 * h ** 2 / 4 + M2 * h ** 3 / 6,
+                  "cw": h * A * W ** 2 if bd else ZERO, "cf": h * (A * W ** 3 + beta * A * W ** 2)}
+        self.inputs = [k for k in ("s", "v", "alpha", "j", "q1", "q2", "cw", "cf") if bounds[k] > 0]
+        self.bounds = bounds
+        self.states = state_names(o) + ["a"]
+        self.V = self.states + ["u_sat", "u_cmd"] + self.inputs + ["one"]
+        ix = {s: i for i, s in enumerate(self.V)}
+        zero = [Iv(0)] * len(self.V)
+
+        def var(s: str) -> list[Iv]:
+            v = list(zero)
+            if s in ix:
+                v[ix[s]] = Iv(1)
+            return v
+
+        def lin(*terms: tuple[Any, list[Iv]]) -> list[Iv]:
+            out = list(zero)
+            for c, f in terms:
+                out = [x + c * y for x, y in zip(out, f)]
+            return out
+
+        x1, x2, dh, a = var("x1"), var("x2"), var("d_hat"), var("a")
+        wm = var("w_meas") if bd else x2
+        us, uc = var("u_sat"), var("u_cmd")
+        g_nom = lin((1, var("alpha")), (beta, var("v")))  # theta_d'' + beta theta_d' at t_k: f = -beta w - g_nom
+        f = lin((-beta, wm), (-1, g_nom))
+        self.u0 = lin((-k1 / b, x1), (-k2 / b, wm), (-1 / b, f), (-1 / b, dh))
+        E1 = [l1 * l2 - k1, l1 + l2 - k2]
+        self.s_lin = [lin((E1[0], x1), (E1[1], wm)), lin((-E1[0], x1), (-E1[1], wm))]
+        delayed = tau > 0
+        prev_sat = var("u_prev_sat") if delayed else list(zero)
+        prev_cmd = (var("u_prev") if "u_prev" in ix else prev_sat) if delayed else list(zero)
+        if o["observer_current"] == "saturated":
+            u_obs = lin((tau, prev_sat), (1 - tau, us))
+        else:
+            cmd = us if o["current_bound_in_qp"] else uc
+            u_obs = lin((tau, prev_cmd), (1 - tau, cmd))
+
+        def zoh(t: Fraction) -> tuple[list[list[Iv]], list[Iv]]:
+            xx = betat * t
+            g1, g2 = t * series_enclosure(xx, 1), t * t * series_enclosure(xx, 2)
+            return [[Iv(1), g1], [Iv(0), series_enclosure(xx, 0)]], [bt * g2, bt * g1]
+
+        Phi, _ = zoh(h)
+        Phl, Gc = zoh((1 - tau) * h)
+        _, Gme = zoh(tau * h)
+        Gp = [Phl[0][0] * Gme[0] + Phl[0][1] * Gme[1], Phl[1][0] * Gme[0] + Phl[1][1] * Gme[1]]
+        xx = betat * h
+        e1, e2, e3 = (series_enclosure(xx, k) for k in (1, 2, 3))
+        D0, D1 = [h * h * e2, h * e1], [h ** 3 * e3, h * h * e2]  # ZOH of a(t) = a_k + s (t - t_k)
+        acc0 = lin((1, a), (-1, var("alpha")), (-betat, var("v")))
+        acc1 = lin((1, var("s")), (-1, var("j")), (-betat, var("alpha")))
+        x1n = lin((Phi[0][0], x1), (Phi[0][1], x2), (Gp[0], prev_sat), (Gc[0], us), (D0[0], acc0), (D1[0], acc1),
+                  (1, var("q1")))
+        x2n = lin((Phi[1][0], x1), (Phi[1][1], x2), (Gp[1], prev_sat), (Gc[1], us), (D0[1], acc0), (D1[1], acc1),
+                  (1, var("q2")))
+        wmn = lin((1 / h, x1n), (-1 / h, x1), (1, var("cw"))) if bd else x2n
+        fn = lin((-beta, wmn), (-1, g_nom), (-1, var("cf")))
+        od = o["observer_discretisation"]
+        if od == "euler":
+            phi, w = Iv(1 - L * h), ZERO
+        elif od == "exact-hold":
+            phi, w = series_enclosure(L * h, 0), Fraction(1, 2)
+        else:
+            phi, w = Iv((1 - L * h / 2) / (1 + L * h / 2)), Fraction(1, 2)
+        dhn = lin((phi, dh), (1 - phi, lin((1 / h, wmn), (-1 / h, wm), (-w, fn), (w - 1, f), (-b, u_obs))))
+        nxt = {"x1": x1n, "x2": x2n, "w_meas": wmn, "d_hat": dhn, "u_prev": uc, "u_prev_sat": us,
+               "a": lin((1, a), (h, var("s")))}
+        self.succ = [nxt[s] for s in self.states]
+        H2 = h * h / 2
+        self.rem = h ** 3 / 6 * (d1 + A * W ** 3 + betat * A * W ** 2)
+        corners = [(ZERO, ZERO)] + [(H2, ZERO)] * delayed + [(ZERO, H2)]
+        self.vertices = []
+        for g1 in (ZERO, h):
+            for cp, cu in corners:
+                form = lin((1, x1), (g1, x2), (bt * cp, prev_sat), (bt * cu, us), (cp + cu, acc0))
+                self.vertices.append((form, self.rem if (g1, cp, cu) != (ZERO, ZERO, ZERO) else ZERO))
+        # sigma_i(t) = l1 l2 p_inf + p0 (l1 l2 - (l1 + l2) a + a^2) e^{-a t} - eps(t),
+        # eps(t) = (delta0 - delta1/L) e^{-L t} + delta1/L (11); p_i(t) = p0 e^{-a t} + p_inf (7)
+        self.sides = []
+        for side in ("p1", "p2"):
+            p0, pinf, ai = (_num(g, f"performance.{side}.{k}") for k in ("p0", "p_inf", "a"))
+            if not (p0 > 0 and pinf > 0 and ai > 0):
+                raise CertificateFormatError(f"certificate: gainset.performance.{side}: p0, p_inf, a must be > 0")
+            self.sides.append({"p0": p0, "p_inf": pinf, "a": ai, "c": p0 * (l1 * l2 - (l1 + l2) * ai + ai * ai),
+                               "base": l1 * l2 * pinf})
+        self.eps = (d0 - d1 / L, d1 / L, L)
+        th0, om0 = _num(g, "initial.theta"), _num(g, "initial.omega")
+        x0 = {"x1": th0 - _num(g, "reference.amplitude"), "x2": om0, "w_meas": om0, "d_hat": ZERO, "u_prev": ZERO,
+              "u_prev_sat": ZERO, "a": ZERO}  # theta_d(0) = A, theta_d'(0) = 0; d_hat(0) = 0, no current before 0
+        self.x0 = [x0[s] for s in self.states]
+
+
+# ---------------------------------------------------------------- integer affine forms on the grid 2^-B
+class _Grid:
+    """Affine forms f = f[0] + sum_j f[j] eta_j (|eta_j| <= 1), integers in units of 2^-B; fresh symbols are
+    appended (``self.S`` counts them).  Every result is rounded down to the grid and the rounding's bound (and
+    every interval coefficient's radius times |x|) goes to one fresh symbol of the result."""
+
+    def __init__(self, B: int, S: int) -> None:
+        self.B, self.one, self.S = B, 1 << B, S
+
+    def fresh(self, r: int) -> list[int]:
+        """A new symbol with radius r (units) as a form."""
+        self.S += 1
+        f = [0] * (self.S + 1)
+        f[self.S] = r
+        return f
+
+    def q(self, x: Fraction, up: bool = False) -> int:
+        n = x.numerator << self.B
+        return -((-n) // x.denominator) if up else n // x.denominator
+
+    def coef(self, c: Iv | Fraction) -> tuple[int, int]:
+        """(mid, rad) on the grid with [mid - rad, mid + rad] containing the coefficient's interval."""
+        lo, hi = (c.lo, c.hi) if isinstance(c, Iv) else (c, c)
+        a, z = self.q(lo), self.q(hi, up=True)
+        m = (a + z) // 2
+        return m, max(z - m, m - a)
+
+    @staticmethod
+    def mag(f: list[int]) -> int:
+        return abs(f[0]) + sum(abs(x) for x in f[1:])
+
+    def lin(self, terms: list[tuple[tuple[int, int], list[int]]]) -> list[int]:
+        n = self.S + 1
+        acc = [0] * n
+        err = 0
+        for (m, r), f in terms:
+            if m:
+                for i, x in enumerate(f):
+                    if x:
+                        acc[i] += m * x
+            if r:
+                err += r * self.mag(f)
+        out = [x >> self.B for x in acc]
+        bound = -((-err) >> self.B) + sum(1 for x, y in zip(acc, out) if x != y << self.B)
+        if bound:
+            out += [0] * (self.S - len(out) + 1)
+            self.S += 1
+            out.append(bound)
+        return out
+
+    def pad(self, f: list[int]) -> list[int]:
+        return f + [0] * (self.S + 1 - len(f))
+
+    def pwl(self, y: list[int], kinks: list[int], phi: Any) -> list[int]:
+        """phi(y) for a piecewise-linear phi with breakpoints ``kinks`` (module docstring)."""
+        mg = sum(abs(x) for x in y[1:])
+        lo, hi = y[0] - mg, y[0] + mg
+        inside = [k for k in kinks if lo < k < hi]
+        if not inside:  # one linear piece over the whole set (phi is continuous): slope y + offset exactly
+            s0, o0 = phi(Fraction(lo + hi, 2), piece=True)
+            return self.lin([((s0 << self.B, 0), y), ((o0, 0), [self.one])])
+        lam = Fraction(phi(hi) - phi(lo), hi - lo)
+        lm = self.q(lam)
+        pts = [lo, hi] + inside
+        res = [(phi(p) << self.B) - lm * p for p in pts]  # units 2^-2B
+        mn, mx = min(res), max(res)
+        c_lo, c_hi = mn >> self.B, -((-mx) >> self.B)
+        cm = (c_lo + c_hi) // 2
+        rad = max(c_hi - cm, cm - c_lo)
+        out = self.lin([((lm, 0), y), ((cm, 0), [self.one])])
+        out = self.pad(out)
+        return [a + b for a, b in zip(out, self.fresh(rad))] if rad else out
+
+
+def _min0(v: int, piece: bool = False) -> Any:
+    if piece:
+        return (1, 0) if v < 0 else (0, 0)
+    return min(v, 0)
+
+
+def _clip(im: int) -> Any:
+    def f(v: int, piece: bool = False) -> Any:
+        if piece:
+            return (0, im) if v >= im else ((0, -im) if v <= -im else (1, 0))
+        return max(-im, min(im, v))
+    return f
+
+
+class _ExpPow:
+    """lo <= e^{-x t_k} <= hi for t_k = k h, by powers of the enclosure of e^{-x h} (outward, 2^-Q grid)."""
+
+    def __init__(self, x: Fraction, Q: int) -> None:
+        e = series_enclosure(x, 0)
+        self.Q = Q
+        self.blo, self.bhi = (e.lo.numerator << Q) // e.lo.denominator, -((-(e.hi.numerator << Q)) // e.hi.denominator)
+        self.lo = self.hi = 1 << Q
+
+    def step(self) -> None:
+        self.lo = (self.lo * self.blo) >> self.Q
+        self.hi = -((-(self.hi * self.bhi)) >> self.Q)
+
+    def iv(self) -> tuple[Fraction, Fraction]:
+        return Fraction(self.lo, 1 << self.Q), Fraction(self.hi, 1 << self.Q)
+
+
+VBITS = 40  # the reduction direction v is rounded to multiples of 2^-VBITS
+
+
+def _reduce(G: list[list[int]], K: int, m: int, ia: int, v: list[int], wgt: list[int]) -> list[list[int]]:
+    """Keep the K - m generators largest in the coordinates y = T^-1 g, T = [e_i (i != a), v] (v_a = 1: T is
+    invertible, T^-1 g = g - v g_a off a), and replace the others by the box T diag(sum_j |y_j|) (sound for any
+    v: sum xi_j g_j = T sum xi_j y_j).  v is the load's steady-state direction, so the observer's tracking of the
+    load survives the boxing; y is enclosed on the grid (ceil)."""
+    one = 1 << VBITS
+
+    def y(g: list[int]) -> list[int]:
+        return [abs(g[ia]) if i == ia else -((-abs(g[i] * one - v[i] * g[ia])) >> VBITS) for i in range(m)]
+
+    ys = [y(g) for g in G]
+    keyed = sorted(range(len(G)), key=lambda j: (sum(x * w for x, w in zip(ys[j], wgt)), j))
+    cut = len(G) - (K - m)
+    box = [sum(ys[j][i] for j in keyed[:cut]) for i in range(m)]
+    out = [G[j] for j in sorted(keyed[cut:])]
+    for r in range(m):
+        if box[r] and r != ia:
+            out.append([box[r] if i == r else 0 for i in range(m)])
+    if box[ia]:
+        ra = -((-box[ia]) >> VBITS)  # box_a <= ra 2^VBITS: the generator ra v is exact on the grid
+        out.append([ra * v[i] for i in range(m)])
+    return out
+
+
+def propagate(tm: TransientMap, N: int, B: int, K: int, R: list[Fraction],
+              direction: list[Fraction] | None = None) -> Iterator[dict[str, Any]]:
+    """Yield, for k = 0..N, the step's record: {k, t, c, G (the set before the period k), env_margin (the worst
+    room p_i(t_{k+1}) - max side of e on [t_k, t_{k+1}], units rad, None at k = N), sigma_sum_lo, cells}.
+    Stops (last record with ``stop``) at the first failed test."""
+    g = _Grid(B, 0)
+    m = len(tm.states)
+    c = [g.q(x) for x in tm.x0]  # floor on the grid; a value off the grid gets a generator of one unit
+    G: list[list[int]] = [[1 if i == j else 0 for i in range(m)] for j in range(m) if c[j] != tm.x0[j] * g.one]
+    succ = [[g.coef(x) for x in row] for row in tm.succ]
+    u0 = [g.coef(x) for x in tm.u0]
+    s_lin = [[g.coef(x) for x in row] for row in tm.s_lin]
+    verts = [([g.coef(x) for x in f], g.q(r, up=True)) for f, r in tm.vertices]
+    inv_b = g.coef(Fraction(1) / tm.b)
+    im = g.q(tm.i_max)  # a grid value <= i_max: the clip's kinks are then inside-or-at the true ones
+    if im != tm.i_max * g.one:
+        raise CertificateFormatError("certificate: the transient check needs i_max on the rounding grid (a dyadic "
+                                     "rational with at most rounding_bits fractional bits)")
+    Q = B + 24
+    ex = [_ExpPow(sd["a"] * tm.h, Q) for sd in tm.sides]
+    exL = _ExpPow(tm.eps[2] * tm.h, Q)
+    ia = tm.states.index("a")
+    vdir = [0] * m if direction is None else [(Fraction(x) * (1 << VBITS)).__floor__() for x in direction]
+    vdir[ia] = 1 << VBITS
+    wgt = [max(1, (1 << (B + 40)) // max(1, g.q(r))) for r in R]  # ~ 2^40 / R_i
+    one = [g.one]
+    for k in range(N + 1):
+        t = k * tm.h
+        rec: dict[str, Any] = {"k": k, "t": t, "c": list(c), "G": [list(v) for v in G]}
+        if k == N:
+            yield rec
+            return
+        g.S = len(G)
+        X = [[c[i]] + [v[i] for v in G] for i in range(m)]
+        forms = {s: X[i] for i, s in enumerate(tm.states)}
+        for name in tm.inputs:
+            forms[name] = g.fresh(g.q(tm.bounds[name], up=True))
+        forms["one"] = one
+        # sigma_i(t_k), its interval as a centre and a fresh symbol
+        eL = exL.iv()
+        eps_lo = tm.eps[0] * eL[0] + tm.eps[1] if tm.eps[0] >= 0 else tm.eps[0] * eL[1] + tm.eps[1]
+        eps_hi = tm.eps[0] * eL[1] + tm.eps[1] if tm.eps[0] >= 0 else tm.eps[0] * eL[0] + tm.eps[1]
+        sig = []
+        for sd, e in zip(tm.sides, ex):
+            lo_e, hi_e = e.iv()
+            cl, ch = (sd["c"] * lo_e, sd["c"] * hi_e) if sd["c"] >= 0 else (sd["c"] * hi_e, sd["c"] * lo_e)
+            sig.append((sd["base"] + cl - eps_hi, sd["base"] + ch - eps_lo))
+        rec["sigma_sum_lo"] = sig[0][0] + sig[1][0]
+        if not rec["sigma_sum_lo"] > 0:
+            rec["stop"] = f"sigma1 + sigma2 >= {fmt(rec['sigma_sum_lo'])} is not > 0 (the QP (21) may be infeasible)"
+            yield rec
+            return
+
+        def val(row: list[tuple[int, int]]) -> list[int]:
+            return g.lin([(cf, forms[v]) for cf, v in zip(row, tm.V) if (cf[0] or cf[1]) and v in forms])
+
+        s_forms = []
+        for row, (slo, shi) in zip(s_lin, sig):
+            base = val(row)
+            a, z = g.q(slo), g.q(shi, up=True)
+            cm = (a + z) // 2
+            f = g.pad(g.lin([((g.one, 0), base), ((cm, 0), one)]))
+            s_forms.append([p + q for p, q in zip(f, g.fresh(max(z - cm, cm - a)))])
+        m1, m2 = (g.pwl(g.pad(sf), [0], _min0) for sf in s_forms)
+        uq = g.lin([((g.one, 0), val(u0)), ((-inv_b[0], inv_b[1]), m1), (inv_b, m2)])
+        uq = g.pad(uq)
+        cells = []
+        for sf, nm in zip(s_forms, ("C1", "C2")):
+            mg = g.mag(sf) - abs(sf[0])
+            cells.append(nm + (" inactive" if sf[0] - mg >= 0 else (" active" if sf[0] + mg <= 0 else " straddled")))
+        mg = g.mag(uq) - abs(uq[0])
+        cells.append("unsaturated" if -im <= uq[0] - mg and uq[0] + mg <= im else "saturation reached")
+        rec["cells"] = cells
+        forms["u_cmd"] = uq
+        forms["u_sat"] = g.pwl(uq, [-im, im], _clip(im))
+        # the envelope on [t_k, t_{k+1}] against p_i(t_{k+1})
+        for e in ex:
+            e.step()
+        exL.step()
+        room = None
+        for f_row, r in verts:
+            f = val(f_row)
+            mg = g.mag(f) - abs(f[0])
+            hi_e, lo_e = f[0] + mg + r, f[0] - mg - r
+            for sd, e, side in ((tm.sides[1], ex[1], hi_e), (tm.sides[0], ex[0], -lo_e)):
+                p_lo = sd["p0"] * e.iv()[0] + sd["p_inf"]
+                rm = p_lo - Fraction(side, g.one)
+                room = rm if room is None else min(room, rm)
+        rec["env_margin"] = room
+        if not room > 0:
+            rec["stop"] = f"the error may reach the envelope on [{fmt(t)}, {fmt(t + tm.h)}] s (room {fmt(room, 4)} rad)"
+            yield rec
+            return
+        yield rec
+        rows = [g.pad(val(row)) for row in succ]
+        S = g.S
+        rows = [r + [0] * (S + 1 - len(r)) for r in rows]
+        c = [r[0] for r in rows]
+        G = [[rows[i][j] for i in range(m)] for j in range(1, S + 1)]
+        G = [v for v in G if any(v)]
+        if len(G) > K:
+            G = _reduce(G, K, m, ia, vdir, wgt)
+
+def hull(rec: dict[str, Any], B: int) -> list[tuple[Fraction, Fraction]]:
+    """The interval hull of a step's set (per coordinate)."""
+    out = []
+    for i, ci in enumerate(rec["c"]):
+        r = sum(abs(v[i]) for v in rec["G"])
+        out.append((Fraction(ci - r, 1 << B), Fraction(ci + r, 1 << B)))
+    return out
+
+
+def in_ellipsoid(c: list[int], G: list[list[int]], B: int, P: Matrix, R: list[Fraction]) -> tuple[bool, Fraction, Fraction]:
+    """(Z in E by the sufficient test of the module docstring, A, Q)."""
+    m = len(c)
+    ch = [Fraction(c[i], 1 << B) / R[i] for i in range(m)]
+    A = sum((ch[i] * P[i][j] * ch[j] for i in range(m) for j in range(m)), ZERO)
+    Gh = [[Fraction(v[i], 1 << B) / R[i] for i in range(m)] for v in G]
+    PG = [[sum((P[i][j] * gv[j] for j in range(m)), ZERO) for i in range(m)] for gv in Gh]
+    Q = ZERO
+    for a in range(len(Gh)):
+        for b2 in range(len(Gh)):
+            Q += abs(sum((Gh[a][i] * PG[b2][i] for i in range(m)), ZERO))
+    s = 1 + A - Q
+    return s >= 0 and 4 * A <= s * s, A, Q
+
+
+KEYS = {"method", "horizon_steps", "rounding_bits", "order_limit", "reduction_direction"}
+
+
+def parse_params(raw: Any, m: int, ia: int) -> tuple[int, int, int, list[Fraction]]:
+    """(N, B, K, v) from the certificate's ``sampled.transient`` block (``t_N``, ``notes``: informative)."""
+    if not isinstance(raw, dict) or not KEYS <= set(raw) or set(raw) - KEYS - {"t_N", "notes"}:
+        raise CertificateFormatError("certificate: sampled.transient must be an object with method, horizon_steps, "
+                                     "rounding_bits, order_limit, reduction_direction (t_N, notes informative)")
+    if raw.get("method") != "zonotope":
+        raise CertificateFormatError("certificate: sampled.transient.method must be 'zonotope'")
+    vals = []
+    for key, (lo, hi) in (("horizon_steps", (1, MAX_STEPS)), ("rounding_bits", BITS_RANGE), ("order_limit", ORDER_RANGE)):
+        v = raw.get(key)
+        if type(v) is not int or not lo <= v <= hi:
+            raise CertificateFormatError(f"certificate: sampled.transient.{key} = {v!r}: must be an integer in "
+                                         f"[{lo}, {hi}]")
+        vals.append(v)
+    d = raw["reduction_direction"]
+    if not isinstance(d, list) or len(d) != m:
+        raise CertificateFormatError(f"certificate: sampled.transient.reduction_direction must list {m} numbers")
+    v = [frac(x, f"sampled.transient.reduction_direction[{i}]") for i, x in enumerate(d)]
+    if v[ia] != 1 or any(abs(x) > 10 ** 6 for x in v):
+        raise CertificateFormatError("certificate: sampled.transient.reduction_direction: the load's entry must be 1 "
+                                     "and every entry at most 1e6 in size")
+    return vals[0], vals[1], vals[2], v
+
+
+def check_transient(rec: Any, gs: dict[str, Any], raw_opts: Any, P: Matrix, R: list[Fraction], T0: Fraction,
+                    raw: Any) -> dict[str, Any]:
+    """Record the transient's checks on ``rec`` (a Recorder); returns the numbers for the notes."""
+    tm = TransientMap(gs, raw_opts)
+    m = len(tm.states)
+    N, B, K, v = parse_params(raw, m, tm.states.index("a"))
+    if K < m + 1:
+        raise CertificateFormatError(f"certificate: sampled.transient.order_limit must be > {m} (the state dimension)")
+    tN = N * tm.h
+    rec("transient: horizon", tN >= T0, f"t_N = N h = {fmt(tN)} s >= T0 = {fmt(T0)} s (E's proof starts at T0)")
+    qp = not tm.opts["current_bound_in_qp"]
+    rec("transient: law modelled", qp, "the law (24) without the current bound in the QP (the option "
+        "current_bound_in_qp changes the QP; not modelled by the transient check)")
+    if not qp:
+        return {}
+    worst, last, stop, sat_steps, straddles = None, None, None, 0, 0
+    for r in propagate(tm, N, B, K, R, v):
+        last = r
+        if "stop" in r:
+            stop = r
+            break
+        if r["k"] < N:
+            worst = r["env_margin"] if worst is None else min(worst, r["env_margin"])
+            sat_steps += r["cells"][2] != "unsaturated"
+            straddles += sum("straddled" in x for x in r["cells"][:2])
+    size = ", ".join(f"{s} in [{float(lo):.4g}, {float(hi):.4g}]" for s, (lo, hi) in zip(tm.states, hull(last, B)))
+    if stop is not None:
+        rec("transient: propagation", False, f"stopped at step {stop['k']} (t = {float(stop['t']):.6g} s): "
+            f"{stop['stop']}; the set there: {size}")
+        return {"stopped_at": float(stop["t"])}
+    rec("transient: envelope", worst is not None and worst > 0, f"-p1(t) < e(t) < p2(t) on [0, {fmt(tN)}] s at and "
+        f"between the samples, for every load in W: worst room {float(worst):.6g} rad")
+    ok, A, Q = in_ellipsoid(last["c"], last["G"], B, P, R)
+    rec("transient: handover Z_N in E", ok, f"(sqrt(A) + sqrt(Q))^2 <= 1 with A = chat^T P chat = {float(A):.6g}, "
+        f"Q = sum |Ghat^T P Ghat| = {float(Q):.6g} at t_N = {fmt(tN)} s; the set there: {size}")
+    return {"t_N": tN, "worst_room": worst, "A": A, "Q": Q, "size": size, "saturated_steps": sat_steps,
+            "straddled_constraints": straddles, "generators": len(last["G"])}
+
+
+__all__ = ["TransientMap", "propagate", "hull", "in_ellipsoid", "check_transient", "parse_params"]

@@ -1,0 +1,119 @@
+"""The transient of "Prescribed performance (DSP rate)" (issue 22, part B): the producer's side.
+
+The trusted checker (:mod:`ppmc_verify.checker.transient`) propagates exact zonotopes of the sampled loop from
+the gain set's initial state and decides every inclusion itself; the certificate carries only the parameters
+(horizon N, rounding bits B, order limit K and the reduction direction v).  This module chooses them: v is the
+load's steady-state direction of the asymptotic map (numpy; any v is sound, a good one keeps the observer's
+tracking of the load through the order reduction), then the checker's own propagation is run with the handover
+test at every sample from T0 on, and the first N that passes is the certificate's horizon.  The full document is
+believed only after :func:`ppmc_verify.checker.dispatch.check_certificate` passes.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+from dataclasses import dataclass, field
+from fractions import Fraction
+from typing import Any
+
+import numpy as np
+
+ORDER_LIMITS = (40, 120)
+ROUNDING_BITS = 64
+
+
+@dataclass(frozen=True, kw_only=True)
+class TransientSearch:
+    """The parameters found (``params``) or why none were (``message`` names the step, time and set size)."""
+
+    ok: bool
+    message: str
+    params: dict[str, Any] | None = None
+    seconds: float = 0.0
+    numbers: dict[str, Any] = field(default_factory=dict)
+
+
+def steady_direction(tm: Any) -> list[Fraction]:
+    """The states' response to a constant unit load a on the linear cell (u = u0), a-entry 1 (floats, rounded)."""
+    V, m = tm.V, len(tm.states)
+
+    def mid(f: list[Any]) -> np.ndarray:
+        return np.array([float((x.lo + x.hi) / 2) for x in f])
+
+    C = np.array([mid(r) for r in tm.succ])
+    u0 = mid(tm.u0)
+    M = C[:, :m] + np.outer(C[:, V.index("u_sat")] + C[:, V.index("u_cmd")], u0[:m])
+    ia = tm.states.index("a")
+    o = [i for i in range(m) if i != ia]
+    v = np.zeros(m)
+    v[o] = np.linalg.solve(np.eye(len(o)) - M[np.ix_(o, o)], M[o, ia])
+    v[ia] = 1.0
+    return [Fraction(float(f"{x:.12g}")) if i != ia else Fraction(1) for i, x in enumerate(v)]
+
+
+def find_transient(doc: dict[str, Any], *, max_factor: float = 3.0) -> TransientSearch:
+    """Parameters under which the checker's propagation from x(0) stays inside the envelope and enters E (the
+    ``sampled-performance`` document ``doc`` of format 1, already checked) at a sample t_N >= T0."""
+    from ppmc_verify.certificate.sampled import rational_text
+    from ppmc_verify.checker.transient import TransientMap, hull, in_ellipsoid, propagate
+
+    t0 = time.perf_counter()
+    blk = doc["sampled"]
+    tm = TransientMap(doc["gainset"], blk["options"])
+    P = [[Fraction(x) for x in r] for r in doc["variables"]["P"]]
+    R = [Fraction(x) for x in blk["half_widths"]]
+    T0 = Fraction(blk["T0"])
+    k0 = math.ceil(T0 / tm.h)
+    kmax = math.ceil(k0 * max_factor)
+    v = steady_direction(tm)
+    why = ""
+    for K in ORDER_LIMITS:
+        worst, last = None, None
+        for r in propagate(tm, kmax, ROUNDING_BITS, K, R, v):
+            last = r
+            if "stop" in r:
+                break
+            if r["k"] >= k0:
+                ok, A, Q = in_ellipsoid(r["c"], r["G"], ROUNDING_BITS, P, R)
+                if ok:
+                    params = {"method": "zonotope", "horizon_steps": r["k"], "rounding_bits": ROUNDING_BITS,
+                              "order_limit": K, "reduction_direction": [rational_text(x) for x in v],
+                              "t_N": rational_text(r["t"])}
+                    return TransientSearch(ok=True, message=f"Z_N in E at t_N = {float(r['t']):.6g} s", params=params,
+                                           seconds=time.perf_counter() - t0,
+                                           numbers={"t_N": float(r["t"]), "worst_room": float(worst),
+                                                    "A": float(A), "Q": float(Q), "order_limit": K})
+            if r["k"] < kmax:
+                worst = r["env_margin"] if worst is None else min(worst, r["env_margin"])
+        size = ", ".join(f"{s} in [{float(lo):.4g}, {float(hi):.4g}]" for s, (lo, hi) in zip(tm.states, hull(last, ROUNDING_BITS)))
+        if "stop" in last:
+            why = (f"the enclosure stopped at step {last['k']} (t = {float(last['t']):.6g} s, order limit {K}): "
+                   f"{last['stop']}; the set there: {size}")
+        else:
+            why = f"the enclosure did not enter E by t = {float(last['t']):.6g} s (order limit {K}); the set there: {size}"
+    return TransientSearch(ok=False, message=why, seconds=time.perf_counter() - t0)
+
+
+def transient_certificate(doc: dict[str, Any]) -> tuple[dict[str, Any] | None, Any, TransientSearch]:
+    """(format-2 document, checker result, search): the invariant-set document ``doc`` with the transient, believed
+    only after the exact check; (None, result or None, search) otherwise."""
+    from ppmc_verify.certificate.performance import INTERPRETATION_FULL
+    from ppmc_verify.checker.dispatch import check_certificate
+
+    srch = find_transient(doc)
+    if not srch.ok:
+        return None, None, srch
+    full = copy.deepcopy(doc)
+    full["sampled"]["format_version"] = 2
+    full["sampled"]["transient"] = srch.params
+    full["interpretation"] = INTERPRETATION_FULL
+    res = check_certificate(full)
+    if not res.success:
+        return None, res, TransientSearch(ok=False, message=f"the transient candidate was refused by the exact check "
+                                          f"({res.message})", seconds=srch.seconds)
+    return full, res, srch
+
+
+__all__ = ["TransientSearch", "find_transient", "steady_direction", "transient_certificate", "ORDER_LIMITS"]
