@@ -33,7 +33,7 @@ Method: a zonotope Z_k = {c + G xi : |xi|_inf <= 1} with every coordinate a mult
   (6 with delay) vertices of (g1, c_p, c_u) plus |r| < p_i(t_{k+1}) (p_i decreasing), each side;
 * **handover** -- Z_N in E: with zhat = zeta / R, A = chat^T P chat and Q = sum_ij |(Ghat^T P Ghat)_ij|,
   max_Z zhat^T P zhat <= (sqrt(A) + sqrt(Q))^2 (|xi_j| <= 1), and sqrt(A) + sqrt(Q) <= 1 is decided without
-  roots: 1 + A - Q >= 0 and 4 A <= (1 + A - Q)^2.
+  roots: A <= 1 (so 1 - sqrt(A) >= 0), 1 + A - Q >= 0 and 4 A <= (1 + A - Q)^2.
 
 Only the parameters (N, B, order limit) are read; the map, the initial state and every set are recomputed here.
 """
@@ -301,12 +301,14 @@ def _reduce(G: list[list[int]], K: int, m: int, ia: int, v: list[int], wgt: list
     cut = len(G) - (K - m)
     box = [sum(ys[j][i] for j in keyed[:cut]) for i in range(m)]
     out = [G[j] for j in sorted(keyed[cut:])]
+    if box[ia]:  # box_a v, rounded down on the grid: the error (< 1 unit) goes to the axis boxes
+        out.append([box[ia] if i == ia else (box[ia] * v[i]) >> VBITS for i in range(m)])
+        for i in range(m):
+            if i != ia and (box[ia] * v[i]) % one:
+                box[i] += 1
     for r in range(m):
         if box[r] and r != ia:
             out.append([box[r] if i == r else 0 for i in range(m)])
-    if box[ia]:
-        ra = -((-box[ia]) >> VBITS)  # box_a <= ra 2^VBITS: the generator ra v is exact on the grid
-        out.append([ra * v[i] for i in range(m)])
     return out
 
 
@@ -433,8 +435,8 @@ def in_ellipsoid(c: list[int], G: list[list[int]], B: int, P: Matrix, R: list[Fr
     for a in range(len(Gh)):
         for b2 in range(len(Gh)):
             Q += abs(sum((Gh[a][i] * PG[b2][i] for i in range(m)), ZERO))
-    s = 1 + A - Q
-    return s >= 0 and 4 * A <= s * s, A, Q
+    s = 1 + A - Q  # sqrt(A) + sqrt(Q) <= 1  <=>  A <= 1 and 2 sqrt(A) <= 1 + A - Q
+    return A <= 1 and s >= 0 and 4 * A <= s * s, A, Q
 
 
 KEYS = {"method", "horizon_steps", "rounding_bits", "order_limit", "reduction_direction"}

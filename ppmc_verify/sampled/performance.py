@@ -15,10 +15,10 @@ the error stays strictly inside (-p1(t), p2(t)) for all t >= 0, at and between t
   controller-independent counterexample: :func:`ppmc_verify.checker.performance.verify_authority_counterexample`
   proves, exactly, that e(t) < -p1(t) from a stated t* on, whatever the controller does with |i| <= i_max.
   It is written as a scenario TOML that ``simulate --case FILE`` replays.
-* **holds** -- needs a ``sampled-performance`` certificate the checker re-checks for the asymptotic loop (a
-  robust invariant set, :mod:`ppmc_verify.lmi.invariant`, checked by :mod:`ppmc_verify.checker.performance_cert`)
-  **and** the verified transient from the initial state into it; the transient is not verified by this version,
-  so never "holds".
+* **holds** -- a ``sampled-performance`` certificate of format 2 the checker re-checks: a robust invariant set of
+  the asymptotic loop (:mod:`ppmc_verify.lmi.invariant`, checked by :mod:`ppmc_verify.checker.performance_cert`)
+  **and** the transient from the initial state into it (exact zonotopes re-run by
+  :mod:`ppmc_verify.checker.transient`; parameters chosen by :mod:`ppmc_verify.sampled.transient`).
 * **not established** -- otherwise, with what was proved (the invariant set, checked) and what was tried (the
   falsification runs, their closest approach).
 """
@@ -330,14 +330,33 @@ def analyse_performance(gs: Any, opts: Any, *, toml_name: str = "envelope-violat
         T0 = certificate_T0(gs_run)
         doc, chk, msg = invariant_certificate(gs_run, opts, T0)
         if doc is not None:
+            from ppmc_verify.sampled.transient import transient_certificate
+
             ext = _e_extent(doc)
+            full, fchk, tr = transient_certificate(doc)
+            if full is not None:
+                n = tr.numbers
+                reason = (f"proved (checked exactly): from x(0), for every load in W, the zonotope enclosure of the "
+                          f"sampled loop stays inside the envelope on [0, {n['t_N']:.4g}] s at and between the samples "
+                          f"(worst room {n['worst_room']:.4g} rad) and lies in the robust invariant ellipsoid E at "
+                          f"t_N = {n['t_N']:.4g} s >= T0 = {float(T0):.4g} s; from E, |e| <= {ext:.4g} rad < p_inf "
+                          f"for all later t; {srch['runs']} ramp loads in W (simulated) came within "
+                          f"{srch['closest_approach']:.3g} of the envelope")
+                cert_block = {"file": None, "kind": "sampled-performance", "method": "exact zonotope transient "
+                              "(order limit %d, 2^-%d grid) handed over into a robust invariant ellipsoid "
+                              "(S-procedure, exact LDL^T)" % (tr.params["order_limit"], tr.params["rounding_bits"]),
+                              "horizon_s": n["t_N"], "T0": float(T0), "t_N": n["t_N"], "e_extent": ext,
+                              "transient_worst_room": n["worst_room"], "covers": "all t >= 0", "check": fchk.message}
+                mg = _margins(gs_run, opts, True) if margins else {}
+                return PerformanceResult(status=Status.HOLDS, reason=reason, authority=auth, horizon_s=n["t_N"],
+                                         search=srch, certificate=cert_block, certificate_document=full, margins=mg)
             why = (f"robust invariant set certified (checked exactly): once [e, e', d_hat, ...; a] is in the ellipsoid "
                    f"E at a sample t >= T0 = {float(T0):.4g} s, |e| <= {ext:.4g} rad < p_inf at and between the "
-                   "samples for every load in W; the transient from x(0) into E is not verified")
+                   f"samples for every load in W; the transient from x(0) into E is not verified: {tr.message}")
             cert_block = {"file": None, "kind": "sampled-performance", "method": "robust invariant ellipsoid of the "
                           "linear cell (S-procedure, exact LDL^T); transient not verified", "horizon_s": H,
                           "T0": float(T0), "e_extent": ext, "covers": "asymptotic loop only (partial proof)",
-                          "check": chk.message}
+                          "check": chk.message, "transient": tr.message}
         else:
             why = f"no sampled-performance certificate ({msg})"
     if not auth.holds:
