@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from ppmc_verify.checker.dispatch import check_certificate
-from ppmc_verify.checker.transient import TransientMap, hull, propagate
+from ppmc_verify.checker.transient import TransientMap, direction_basis, hull, propagate
 from ppmc_verify.sampled.performance import run_gainset
 from ppmc_verify.sampled.transient import steady_direction, transient_certificate
 from ppmc_verify.theory.gainset import load_gainset
@@ -101,17 +101,17 @@ def test_a_finer_grid_still_holds(full):
 
 
 def test_the_reduction_direction_dropped_is_rejected(full):
-    res = check_certificate(_tampered(full, reduction_direction=["0", "0", "0", "1"]))
+    res = check_certificate(_tampered(full, reduction_basis=[[str(int(i == j)) for j in range(4)] for i in range(4)]))
     assert not res.success and res.failing.startswith("transient"), res.message
 
 
 def test_an_order_limit_cut_is_rejected(full):
-    res = check_certificate(_tampered(full, order_limit=5))
+    res = check_certificate(_tampered(full, order_limit=9))
     assert not res.success and res.failing == "transient: handover Z_N in E"
 
 
 @pytest.mark.parametrize("bad", [{"rounding_bits": 100000}, {"order_limit": 2}, {"horizon_steps": -1},
-                                 {"method": "box"}, {"reduction_direction": ["0", "0", "0", "2"]}])
+                                 {"method": "box"}, {"reduction_basis": [["1", "0"], ["0", "1"]]}, {"reduction_basis": [["0"] * 4] * 4}])
 def test_malformed_transient_parameters_are_format_errors(full, bad):
     from ppmc_verify.errors import CertificateFormatError
 
@@ -203,7 +203,7 @@ def test_the_zonotopes_contain_dense_simulations(paper, which):
     tm = TransientMap(g.normalised(), o.to_dict())
     B, N = 64, 400
     H = []
-    for r in propagate(tm, N, B, 40, [Fraction(1)] * len(tm.states), steady_direction(tm)):
+    for r in propagate(tm, N, B, 40, [Fraction(1)] * len(tm.states), direction_basis(steady_direction(tm), tm.states.index("a"))):
         H.append(np.array([[float(lo), float(hi)] for lo, hi in hull(r, B)]))
         if "stop" in r:
             break

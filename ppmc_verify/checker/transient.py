@@ -26,8 +26,9 @@ Method: a zonotope Z_k = {c + G xi : |xi|_inf <= 1} with every coordinate a mult
   fresh symbol of radius W_i per step; the reference's terms are treated as free in their bounds, conservative);
   a_0 = 0, so |a_k| <= delta1 t_k is implied.  Every product with an interval coefficient [m - r, m + r] is
   m x + r |x| eta; every rounding to the grid adds its bound to a fresh symbol of that row (a box);
-* **order reduction** -- above ``order_limit`` generators the smallest (by sum_i |g_i| / R_i) are replaced by
-  the axis box of their row sums (sound: the box contains their Minkowski sum);
+* **order reduction** -- above ``order_limit`` generators the smallest, measured in the coordinates of the
+  certificate's ``reduction_basis`` T (rounded to 2^-40; any invertible T is sound), are replaced by the box
+  T diag(sum_j |T^-1 g_j|) (:class:`Basis`; it contains their Minkowski sum);
 * **envelope** at step k, for every tau in [0, h]: e(t_k + tau) = x1 + g1 x2 + b_true(c_p u_prev_sat +
   c_u u_sat) + (c_p + c_u)(a - alpha - beta_true v) + r (performance_cert (iii)), max over the set at the 4
   (6 with delay) vertices of (g1, c_p, c_u) plus |r| < p_i(t_{k+1}) (p_i decreasing), each side;
@@ -283,37 +284,77 @@ class _ExpPow:
         return Fraction(self.lo, 1 << self.Q), Fraction(self.hi, 1 << self.Q)
 
 
-VBITS = 40  # the reduction direction v is rounded to multiples of 2^-VBITS
+VBITS = 40  # the reduction basis T is rounded to multiples of 2^-VBITS
 
 
-def _reduce(G: list[list[int]], K: int, m: int, ia: int, v: list[int], wgt: list[int]) -> list[list[int]]:
-    """Keep the K - m generators largest in the coordinates y = T^-1 g, T = [e_i (i != a), v] (v_a = 1: T is
-    invertible, T^-1 g = g - v g_a off a), and replace the others by the box T diag(sum_j |y_j|) (sound for any
-    v: sum xi_j g_j = T sum xi_j y_j).  v is the load's steady-state direction, so the observer's tracking of the
-    load survives the boxing; y is enclosed on the grid (ceil)."""
-    one = 1 << VBITS
+class Basis:
+    """The order reduction's box directions: the columns of T (rounded to the 2^-VBITS grid: T_d), with its exact
+    inverse enclosed as S 2^-VBITS + [-Eb, Eb] 2^-VBITS.  Sound for any invertible T: for the boxed generators,
+    sum_j xi_j g_j = T_d sum_j xi_j y_j with y_j = T_d^-1 g_j, so it lies in T_d diag(r) box, r = sum_j |y_j|."""
 
-    def y(g: list[int]) -> list[int]:
-        return [abs(g[ia]) if i == ia else -((-abs(g[i] * one - v[i] * g[ia])) >> VBITS) for i in range(m)]
+    def __init__(self, T: list[list[Fraction]]) -> None:
+        one = 1 << VBITS
+        m = len(T)
+        self.Td = [[(T[i][j] * one).__floor__() for j in range(m)] for i in range(m)]
+        inv = _inverse([[Fraction(x, one) for x in row] for row in self.Td])
+        self.S = [[(x * one).__floor__() for x in row] for row in inv]
+        self.Eb = [[(abs(inv[i][j] * one - self.S[i][j])).__ceil__() for j in range(m)] for i in range(m)]
+        self.m = m
 
-    ys = [y(g) for g in G]
+    def y(self, g: list[int]) -> list[int]:
+        """|T_d^-1 g| entrywise, enclosed upward (grid units)."""
+        out = []
+        for Si, Ei in zip(self.S, self.Eb):
+            v = abs(sum(a * b for a, b in zip(Si, g))) + sum(e * abs(b) for e, b in zip(Ei, g))
+            out.append(-((-v) >> VBITS))
+        return out
+
+    def boxes(self, r: list[int]) -> list[list[int]]:
+        """Generators r_j T_d[:, j] rounded down, plus the axis box of the rounding (< 1 unit per entry)."""
+        m, out, ax = self.m, [], [0] * self.m
+        for j in range(m):
+            if r[j]:
+                col = [r[j] * self.Td[i][j] for i in range(m)]
+                out.append([x >> VBITS for x in col])
+                for i in range(m):
+                    ax[i] += 1 if col[i] % (1 << VBITS) else 0
+        return out + [[ax[i] if k == i else 0 for k in range(m)] for i in range(m) if ax[i]]
+
+
+def _inverse(M: list[list[Fraction]]) -> list[list[Fraction]]:
+    m = len(M)
+    A = [row[:] + [Fraction(int(i == j)) for j in range(m)] for i, row in enumerate(M)]
+    for c in range(m):
+        p = next((r for r in range(c, m) if A[r][c] != 0), None)
+        if p is None:
+            raise CertificateFormatError("certificate: sampled.transient.reduction_basis is singular")
+        A[c], A[p] = A[p], A[c]
+        piv = A[c][c]
+        A[c] = [x / piv for x in A[c]]
+        for r in range(m):
+            if r != c and A[r][c] != 0:
+                f = A[r][c]
+                A[r] = [x - f * y for x, y in zip(A[r], A[c])]
+    return [row[m:] for row in A]
+
+
+def direction_basis(v: list[Fraction], ia: int) -> list[list[Fraction]]:
+    """T = [e_i (i != a), v] (v_a = 1): the load's direction with the axes."""
+    m = len(v)
+    return [[(v[i] if j == ia else Fraction(int(i == j))) for j in range(m)] for i in range(m)]
+
+
+def _reduce(G: list[list[int]], K: int, m: int, basis: Basis, wgt: list[int]) -> list[list[int]]:
+    """Keep the K - m generators largest in the basis coordinates (weighted), box the others (:class:`Basis`)."""
+    ys = [basis.y(g) for g in G]
     keyed = sorted(range(len(G)), key=lambda j: (sum(x * w for x, w in zip(ys[j], wgt)), j))
-    cut = len(G) - (K - m)
+    cut = len(G) - (K - 2 * m)
     box = [sum(ys[j][i] for j in keyed[:cut]) for i in range(m)]
-    out = [G[j] for j in sorted(keyed[cut:])]
-    if box[ia]:  # box_a v, rounded down on the grid: the error (< 1 unit) goes to the axis boxes
-        out.append([box[ia] if i == ia else (box[ia] * v[i]) >> VBITS for i in range(m)])
-        for i in range(m):
-            if i != ia and (box[ia] * v[i]) % one:
-                box[i] += 1
-    for r in range(m):
-        if box[r] and r != ia:
-            out.append([box[r] if i == r else 0 for i in range(m)])
-    return out
+    return [G[j] for j in sorted(keyed[cut:])] + basis.boxes(box)
 
 
 def propagate(tm: TransientMap, N: int, B: int, K: int, R: list[Fraction],
-              direction: list[Fraction] | None = None) -> Iterator[dict[str, Any]]:
+              T: list[list[Fraction]] | None = None) -> Iterator[dict[str, Any]]:
     """Yield, for k = 0..N, the step's record: {k, t, c, G (the set before the period k), env_margin (the worst
     room p_i(t_{k+1}) - max side of e on [t_k, t_{k+1}], units rad, None at k = N), sigma_sum_lo, cells}.
     Stops (last record with ``stop``) at the first failed test."""
@@ -334,9 +375,10 @@ def propagate(tm: TransientMap, N: int, B: int, K: int, R: list[Fraction],
     ex = [_ExpPow(sd["a"] * tm.h, Q) for sd in tm.sides]
     exL = _ExpPow(tm.eps[2] * tm.h, Q)
     ia = tm.states.index("a")
-    vdir = [0] * m if direction is None else [(Fraction(x) * (1 << VBITS)).__floor__() for x in direction]
-    vdir[ia] = 1 << VBITS
-    wgt = [max(1, (1 << (B + 40)) // max(1, g.q(r))) for r in R]  # ~ 2^40 / R_i
+    basis = Basis(T if T is not None else direction_basis([Fraction(0)] * m, ia))
+    # weight of basis coordinate j: sum_i |T_ij| / R_i (the boxed column's size in E's scaling)
+    wgt = [max(1, (sum((abs(Fraction(basis.Td[i][j], 1 << VBITS)) / R[i] for i in range(m)), ZERO)
+                   * (1 << 20)).__floor__()) for j in range(m)]
     one = [g.one]
     for k in range(N + 1):
         t = k * tm.h
@@ -413,7 +455,7 @@ def propagate(tm: TransientMap, N: int, B: int, K: int, R: list[Fraction],
         G = [[rows[i][j] for i in range(m)] for j in range(1, S + 1)]
         G = [v for v in G if any(v)]
         if len(G) > K:
-            G = _reduce(G, K, m, ia, vdir, wgt)
+            G = _reduce(G, K, m, basis, wgt)
 
 def hull(rec: dict[str, Any], B: int) -> list[tuple[Fraction, Fraction]]:
     """The interval hull of a step's set (per coordinate)."""
@@ -439,14 +481,14 @@ def in_ellipsoid(c: list[int], G: list[list[int]], B: int, P: Matrix, R: list[Fr
     return A <= 1 and s >= 0 and 4 * A <= s * s, A, Q
 
 
-KEYS = {"method", "horizon_steps", "rounding_bits", "order_limit", "reduction_direction"}
+KEYS = {"method", "horizon_steps", "rounding_bits", "order_limit", "reduction_basis"}
 
 
-def parse_params(raw: Any, m: int, ia: int) -> tuple[int, int, int, list[Fraction]]:
-    """(N, B, K, v) from the certificate's ``sampled.transient`` block (``t_N``, ``notes``: informative)."""
+def parse_params(raw: Any, m: int, ia: int) -> tuple[int, int, int, list[list[Fraction]]]:
+    """(N, B, K, T) from the certificate's ``sampled.transient`` block (``t_N``, ``notes``: informative)."""
     if not isinstance(raw, dict) or not KEYS <= set(raw) or set(raw) - KEYS - {"t_N", "notes"}:
         raise CertificateFormatError("certificate: sampled.transient must be an object with method, horizon_steps, "
-                                     "rounding_bits, order_limit, reduction_direction (t_N, notes informative)")
+                                     "rounding_bits, order_limit, reduction_basis (t_N, notes informative)")
     if raw.get("method") != "zonotope":
         raise CertificateFormatError("certificate: sampled.transient.method must be 'zonotope'")
     vals = []
@@ -456,14 +498,13 @@ def parse_params(raw: Any, m: int, ia: int) -> tuple[int, int, int, list[Fractio
             raise CertificateFormatError(f"certificate: sampled.transient.{key} = {v!r}: must be an integer in "
                                          f"[{lo}, {hi}]")
         vals.append(v)
-    d = raw["reduction_direction"]
-    if not isinstance(d, list) or len(d) != m:
-        raise CertificateFormatError(f"certificate: sampled.transient.reduction_direction must list {m} numbers")
-    v = [frac(x, f"sampled.transient.reduction_direction[{i}]") for i, x in enumerate(d)]
-    if v[ia] != 1 or any(abs(x) > 10 ** 6 for x in v):
-        raise CertificateFormatError("certificate: sampled.transient.reduction_direction: the load's entry must be 1 "
-                                     "and every entry at most 1e6 in size")
-    return vals[0], vals[1], vals[2], v
+    d = raw["reduction_basis"]
+    if not isinstance(d, list) or len(d) != m or any(not isinstance(r, list) or len(r) != m for r in d):
+        raise CertificateFormatError(f"certificate: sampled.transient.reduction_basis must be {m} x {m}")
+    T = [[frac(x, f"sampled.transient.reduction_basis[{i}][{j}]") for j, x in enumerate(r)] for i, r in enumerate(d)]
+    if any(abs(x) > 10 ** 6 for r in T for x in r):
+        raise CertificateFormatError("certificate: sampled.transient.reduction_basis: entries at most 1e6 in size")
+    return vals[0], vals[1], vals[2], T
 
 
 def check_transient(rec: Any, gs: dict[str, Any], raw_opts: Any, P: Matrix, R: list[Fraction], T0: Fraction,
@@ -471,9 +512,10 @@ def check_transient(rec: Any, gs: dict[str, Any], raw_opts: Any, P: Matrix, R: l
     """Record the transient's checks on ``rec`` (a Recorder); returns the numbers for the notes."""
     tm = TransientMap(gs, raw_opts)
     m = len(tm.states)
-    N, B, K, v = parse_params(raw, m, tm.states.index("a"))
-    if K < m + 1:
-        raise CertificateFormatError(f"certificate: sampled.transient.order_limit must be > {m} (the state dimension)")
+    N, B, K, T = parse_params(raw, m, tm.states.index("a"))
+    if K <= 2 * m:
+        raise CertificateFormatError(f"certificate: sampled.transient.order_limit must be > {2 * m} (twice the state "
+                                     "dimension: the boxes of a reduction)")
     tN = N * tm.h
     rec("transient: horizon", tN >= T0, f"t_N = N h = {fmt(tN)} s >= T0 = {fmt(T0)} s (E's proof starts at T0)")
     qp = not tm.opts["current_bound_in_qp"]
@@ -482,7 +524,7 @@ def check_transient(rec: Any, gs: dict[str, Any], raw_opts: Any, P: Matrix, R: l
     if not qp:
         return {}
     worst, last, stop, sat_steps, straddles = None, None, None, 0, 0
-    for r in propagate(tm, N, B, K, R, v):
+    for r in propagate(tm, N, B, K, R, T):
         last = r
         if "stop" in r:
             stop = r

@@ -53,6 +53,29 @@ def steady_direction(tm: Any) -> list[Fraction]:
     return [Fraction(float(f"{x:.12g}")) if i != ia else Fraction(1) for i, x in enumerate(v)]
 
 
+def _round(T: np.ndarray) -> list[list[Fraction]]:
+    return [[Fraction(float(f"{x:.12g}")) for x in row] for row in T]
+
+
+def _candidates(tm: Any, P: list[list[Fraction]], R: list[Fraction]) -> Any:
+    """(order limit, name, basis) to try: the load's direction with the axes, then E's principal axes (in
+    E's scaling), each with a small and a larger order limit."""
+    from ppmc_verify.checker.transient import direction_basis
+
+    m = len(tm.states)
+    ia = tm.states.index("a")
+    v = steady_direction(tm)
+    Pf = np.array([[float(x) for x in r] for r in P])
+    Rf = np.array([float(x) for x in R])
+    w, U = np.linalg.eigh(Pf)
+    TE = (Rf[:, None] * U) / np.sqrt(w)[None, :]  # columns: E's semi-axes in zeta coordinates
+    for K in ORDER_LIMITS:
+        yield K, "load direction and axes", direction_basis(v, ia)
+    for K in ORDER_LIMITS:
+        yield K, "principal axes of E", _round(TE)
+    del m
+
+
 def find_transient(doc: dict[str, Any], *, max_factor: float = 3.0) -> TransientSearch:
     """Parameters under which the checker's propagation from x(0) stays inside the envelope and enters E (the
     ``sampled-performance`` document ``doc`` of format 1, already checked) at a sample t_N >= T0."""
@@ -67,11 +90,10 @@ def find_transient(doc: dict[str, Any], *, max_factor: float = 3.0) -> Transient
     T0 = Fraction(blk["T0"])
     k0 = math.ceil(T0 / tm.h)
     kmax = math.ceil(k0 * max_factor)
-    v = steady_direction(tm)
     why = ""
-    for K in ORDER_LIMITS:
+    for K, name, T in _candidates(tm, P, R):
         worst, last = None, None
-        for r in propagate(tm, kmax, ROUNDING_BITS, K, R, v):
+        for r in propagate(tm, kmax, ROUNDING_BITS, K, R, T):
             last = r
             if "stop" in r:
                 break
@@ -79,20 +101,23 @@ def find_transient(doc: dict[str, Any], *, max_factor: float = 3.0) -> Transient
                 ok, A, Q = in_ellipsoid(r["c"], r["G"], ROUNDING_BITS, P, R)
                 if ok:
                     params = {"method": "zonotope", "horizon_steps": r["k"], "rounding_bits": ROUNDING_BITS,
-                              "order_limit": K, "reduction_direction": [rational_text(x) for x in v],
+                              "order_limit": K, "reduction_basis": [[rational_text(x) for x in r] for r in T],
+                              "notes": f"reduction basis: {name}",
                               "t_N": rational_text(r["t"])}
                     return TransientSearch(ok=True, message=f"Z_N in E at t_N = {float(r['t']):.6g} s", params=params,
                                            seconds=time.perf_counter() - t0,
                                            numbers={"t_N": float(r["t"]), "worst_room": float(worst),
-                                                    "A": float(A), "Q": float(Q), "order_limit": K})
+                                                    "A": float(A), "Q": float(Q), "order_limit": K,
+                                                    "basis": name})
             if r["k"] < kmax:
                 worst = r["env_margin"] if worst is None else min(worst, r["env_margin"])
         size = ", ".join(f"{s} in [{float(lo):.4g}, {float(hi):.4g}]" for s, (lo, hi) in zip(tm.states, hull(last, ROUNDING_BITS)))
         if "stop" in last:
-            why = (f"the enclosure stopped at step {last['k']} (t = {float(last['t']):.6g} s, order limit {K}): "
+            why = (f"the enclosure stopped at step {last['k']} (t = {float(last['t']):.6g} s, order limit {K}, {name}): "
                    f"{last['stop']}; the set there: {size}")
         else:
-            why = f"the enclosure did not enter E by t = {float(last['t']):.6g} s (order limit {K}); the set there: {size}"
+            why = (f"the enclosure did not enter E by t = {float(last['t']):.6g} s (order limit {K}, {name}); the set "
+                   f"there: {size}")
     return TransientSearch(ok=False, message=why, seconds=time.perf_counter() - t0)
 
 
