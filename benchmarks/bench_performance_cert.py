@@ -18,6 +18,7 @@ from ppmc_verify.lmi.invariant import synthesise
 from ppmc_verify.sampled.brackets import brackets
 from ppmc_verify.sampled.invariant_set import certificate_T0
 from ppmc_verify.sampled.performance import authority_counterexample, run_gainset
+from ppmc_verify.sampled.transient import transient_certificate
 from ppmc_verify.theory.gainset import load_gainset
 from ppmc_verify.theory.implementation import options_for
 
@@ -38,12 +39,25 @@ def main() -> None:
         res = check_certificate(doc)
         tc = time.perf_counter() - t
         t = time.perf_counter()
+        full, fres, tr = transient_certificate(doc)
+        tt = time.perf_counter() - t
+        tfc = None
+        if full is not None:
+            t = time.perf_counter()
+            assert check_certificate(json.loads(json.dumps(full))).success
+            tfc = time.perf_counter() - t
+        print(f"{name:20s} transient {tt:6.2f} s ({'holds' if full is not None else 'not established'}: "
+              f"{tr.message[:160]}; {tr.numbers})  full exact check "
+              f"{'-' if tfc is None else f'{tfc:.2f} s'}", flush=True)
+        t = time.perf_counter()
         b = brackets(g, o, invariant_ok=res.success, refute=authority_counterexample)
         tb = time.perf_counter() - t
         print(f"{name:20s} synth {ts:6.2f} s (lambda {sol.lam}, |e| <= {sol.e_extent:.4g})  check {tc:6.3f} s "
-              f"({res.verdict})  brackets {tb:6.2f} s: scale refuted {b['disturbance_scale']['refuted']}, inv. set "
-              f"to scale {b['disturbance_scale']['invariant_set_certified']:.4g}, rate >= "
-              f"{b['sample_rate_hz']['invariant_set_certified']}, delay <= {b['delay_samples']['invariant_set_certified']}")
+              f"({res.verdict})  brackets {tb:6.2f} s: scale refuted {b['disturbance_scale']['refuted']}, certified "
+              f"{b['disturbance_scale']['certified']}, inv. set to scale "
+              f"{b['disturbance_scale']['invariant_set_certified']:.4g}, rate >= {b['sample_rate_hz']['certified']} "
+              f"(inv. set {b['sample_rate_hz']['invariant_set_certified']}), delay <= {b['delay_samples']['certified']} "
+              f"(inv. set {b['delay_samples']['invariant_set_certified']})", flush=True)
 
 
 if __name__ == "__main__":

@@ -1,10 +1,11 @@
 """Margins of "Prescribed performance (DSP rate)" as brackets (issue 22, item 5).
 
 Each margin is {``certified``, ``refuted``}: ``refuted`` is a parameter value at which a *verified* counterexample
-exists, ``certified`` one at which the claim holds by a checked certificate.  The claim needs the invariant set
-*and* the transient; the transient is not verified by this version, so ``certified`` is null with the reason, and
-``invariant_set_certified`` states how far the checked partial proof (the robust invariant set of the asymptotic
-loop, :func:`ppmc_verify.sampled.performance.invariant_certificate`) reaches:
+exists, ``certified`` one at which the claim holds by a checked certificate: the invariant set *and* the transient
+from x(0) into it (:func:`ppmc_verify.sampled.transient.transient_certificate`), found by bisection between the
+gain set's own value (when the whole chain verifies there; else ``certified`` is null with the reason) and the
+first value where no invariant set was found.  ``invariant_set_certified`` states how far the checked partial
+proof (the robust invariant set of the asymptotic loop alone) reaches:
 
 * ``disturbance_scale`` (delta0 and delta1 scaled together): ``refuted`` = the actuator-authority ramp's scale
   s_r, a 5-digit decimal just above s* = b_true i_max / delta0 (for s > s*, b_true i_max < s delta0), with the
@@ -24,6 +25,7 @@ from fractions import Fraction
 from typing import Any, Callable
 
 BISECTIONS = 7
+CHAIN_BISECTIONS = 5  # each step of the whole chain runs the transient propagation (seconds)
 
 
 def _scaled(gs: Any, s: float) -> Any:
@@ -60,15 +62,26 @@ def brackets(gs_run: Any, opts: Any, *, invariant_ok: bool,
     def inv(gs: Any, o: Any) -> bool:
         return invariant_certificate(gs, o, T0)[0] is not None
 
-    no_transient = "the transient from x(0) is not verified, so no value is certified for the claim"
+    def chain(gs: Any, o: Any) -> bool:
+        """The whole claim: E and the transient into it, both checked exactly."""
+        from ppmc_verify.sampled.transient import transient_certificate
+
+        doc = invariant_certificate(gs, o, T0)[0]
+        return doc is not None and transient_certificate(doc)[0] is not None
+
+    no_transient = "the transient from x(0) is not verified at this configuration, so no value is certified"
+    own_ok = chain(gs_run, opts) if invariant_ok else False
     top = float(s_r) if refuted is not None else 2.0 * float(s_star)
     s_good, s_bad = _bisect(lambda s: inv(_scaled(gs_run, s), opts), 1.0 if invariant_ok else 0.05, top)
     out: dict[str, dict[str, Any]] = {}
     width = None if s_good is None or refuted is None else (refuted - s_good) / refuted
+    c_good = _bisect(lambda s: chain(_scaled(gs_run, s), opts), 1.0, s_bad, steps=CHAIN_BISECTIONS)[0] \
+        if own_ok and s_good is not None else None
     out["disturbance_scale"] = {
-        "certified": None, "refuted": refuted, "invariant_set_certified": s_good,
+        "certified": c_good, "refuted": refuted, "invariant_set_certified": s_good,
         "invariant_set_refuted_search": s_bad, "authority_limit": float(s_star),
-        "reason": (f"{no_transient}; refuted at scale {float(s_r):.6g} by the verified ramp counterexample "
+        "reason": ((f"the whole claim (E and the transient) is certified up to scale {c_good:.4g}" if c_good is not None
+                    else no_transient) + f"; refuted at scale {float(s_r):.6g} by the verified ramp counterexample "
                    f"(b_true i_max < scale delta0 for scale > {float(s_star):.6g})"
                    + ("" if refuted is not None else ": the counterexample was NOT verified")
                    + ("" if s_good is None else f"; the robust invariant set is certified up to scale {s_good:.4g}")
@@ -80,16 +93,22 @@ def brackets(gs_run: Any, opts: Any, *, invariant_ok: bool,
     rate = opts.rate
     r_good, r_bad = _bisect(lambda r: inv(gs_run.with_updates(**{"controller.sample_rate": r}),
                                           dataclasses.replace(opts, rate=r)), rate, rate / 20.0)
-    out["sample_rate_hz"] = {"certified": None, "refuted": None, "invariant_set_certified": r_good,
+    rc = _bisect(lambda r: chain(gs_run.with_updates(**{"controller.sample_rate": r}), dataclasses.replace(opts, rate=r)),
+                 rate, r_bad, steps=CHAIN_BISECTIONS)[0] if own_ok and r_good is not None else None
+    out["sample_rate_hz"] = {"certified": rc, "refuted": None, "invariant_set_certified": r_good,
                              "invariant_set_refuted_search": r_bad,
-                             "reason": f"{no_transient}; {ref_reason}" + (
+                             "reason": (f"the whole claim is certified down to {rc:.5g} Hz" if rc is not None else
+                                        no_transient) + f"; {ref_reason}" + (
                                  "" if r_good is None else f"; the robust invariant set is certified down to "
                                  f"{r_good:.5g} Hz (bisection, none found at {r_bad:.5g} Hz)")}
     d_good, d_bad = _bisect(lambda d: inv(gs_run, dataclasses.replace(opts, delay_samples=d)),
                             float(opts.delay_samples), 1.0, steps=5)
-    out["delay_samples"] = {"certified": None, "refuted": None, "invariant_set_certified": d_good,
+    dc = _bisect(lambda d: chain(gs_run, dataclasses.replace(opts, delay_samples=d)), float(opts.delay_samples), d_bad,
+                 steps=CHAIN_BISECTIONS)[0] if own_ok and d_good is not None else None
+    out["delay_samples"] = {"certified": dc, "refuted": None, "invariant_set_certified": d_good,
                             "invariant_set_refuted_search": d_bad,
-                            "reason": f"{no_transient}; {ref_reason}" + (
+                            "reason": (f"the whole claim is certified up to a delay of {dc:.4g} samples" if dc is not None
+                                       else no_transient) + f"; {ref_reason}" + (
                                 "" if d_good is None else f"; the robust invariant set is certified up to a delay of "
                                 f"{d_good:.4g} samples")}
     return out
