@@ -67,10 +67,11 @@ def brackets(gs_run: Any, opts: Any, *, invariant_ok: bool,
         from ppmc_verify.sampled.transient import transient_certificate
 
         doc = invariant_certificate(gs, o, T0)[0]
-        return doc is not None and transient_certificate(doc)[0] is not None
+        return doc is not None and transient_certificate(doc, quick=True)[0] is not None
 
     no_transient = "the transient from x(0) is not verified at this configuration, so no value is certified"
-    own_ok = chain(gs_run, opts) if invariant_ok else False
+    own_ok = chain(gs_run, opts) if invariant_ok else False  # quick search: a bracket may start null although
+    # the verdict (the full search) holds; the reason says so
     top = float(s_r) if refuted is not None else 2.0 * float(s_star)
     s_good, s_bad = _bisect(lambda s: inv(_scaled(gs_run, s), opts), 1.0 if invariant_ok else 0.05, top)
     out: dict[str, dict[str, Any]] = {}

@@ -57,7 +57,7 @@ def _round(T: np.ndarray) -> list[list[Fraction]]:
     return [[Fraction(float(f"{x:.12g}")) for x in row] for row in T]
 
 
-def _candidates(tm: Any, P: list[list[Fraction]], R: list[Fraction]) -> Any:
+def _candidates(tm: Any, P: list[list[Fraction]], R: list[Fraction], quick: bool = False) -> Any:
     """(order limit, name, basis) to try: the load's direction with the axes, then E's principal axes (in
     E's scaling), each with a small and a larger order limit."""
     from ppmc_verify.checker.transient import direction_basis
@@ -69,16 +69,19 @@ def _candidates(tm: Any, P: list[list[Fraction]], R: list[Fraction]) -> Any:
     Rf = np.array([float(x) for x in R])
     w, U = np.linalg.eigh(Pf)
     TE = (Rf[:, None] * U) / np.sqrt(w)[None, :]  # columns: E's semi-axes in zeta coordinates
-    for K in ORDER_LIMITS:
+    for K in ORDER_LIMITS[:1] if quick else ORDER_LIMITS:
         yield K, "load direction and axes", direction_basis(v, ia)
+    if quick:
+        return
     for K in ORDER_LIMITS:
         yield K, "principal axes of E", _round(TE)
     del m
 
 
-def find_transient(doc: dict[str, Any], *, max_factor: float = 3.0) -> TransientSearch:
+def find_transient(doc: dict[str, Any], *, max_factor: float = 3.0, quick: bool = False) -> TransientSearch:
     """Parameters under which the checker's propagation from x(0) stays inside the envelope and enters E (the
-    ``sampled-performance`` document ``doc`` of format 1, already checked) at a sample t_N >= T0."""
+    ``sampled-performance`` document ``doc`` of format 1, already checked) at a sample t_N >= T0.  ``quick``: one
+    candidate (order limit 40, the load direction) up to 1.5 T0, for the margins' bisections."""
     from ppmc_verify.certificate.sampled import rational_text
     from ppmc_verify.checker.transient import TransientMap, hull, in_ellipsoid, propagate
 
@@ -91,7 +94,9 @@ def find_transient(doc: dict[str, Any], *, max_factor: float = 3.0) -> Transient
     k0 = math.ceil(T0 / tm.h)
     kmax = math.ceil(k0 * max_factor)
     why = ""
-    for K, name, T in _candidates(tm, P, R):
+    if quick:
+        max_factor = min(max_factor, 1.5)
+    for K, name, T in _candidates(tm, P, R, quick):
         worst, last = None, None
         for r in propagate(tm, kmax, ROUNDING_BITS, K, R, T):
             last = r
@@ -121,13 +126,13 @@ def find_transient(doc: dict[str, Any], *, max_factor: float = 3.0) -> Transient
     return TransientSearch(ok=False, message=why, seconds=time.perf_counter() - t0)
 
 
-def transient_certificate(doc: dict[str, Any]) -> tuple[dict[str, Any] | None, Any, TransientSearch]:
+def transient_certificate(doc: dict[str, Any], *, quick: bool = False) -> tuple[dict[str, Any] | None, Any, TransientSearch]:
     """(format-2 document, checker result, search): the invariant-set document ``doc`` with the transient, believed
     only after the exact check; (None, result or None, search) otherwise."""
     from ppmc_verify.certificate.performance import INTERPRETATION_FULL
     from ppmc_verify.checker.dispatch import check_certificate
 
-    srch = find_transient(doc)
+    srch = find_transient(doc, quick=quick)
     if not srch.ok:
         return None, None, srch
     full = copy.deepcopy(doc)
