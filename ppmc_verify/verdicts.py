@@ -644,7 +644,10 @@ def performance(res: Any) -> Verdict:
         return Verdict(claim=PERFORMANCE, status=Status.NOT_ESTABLISHED, reason=why)
     cx = res.counterexample
     cert = res.certificate
-    status = from_evidence(proved=bool(cert is not None and cert.get("valid")),
+    # proved: a certificate whose exact check passed AND that covers the claim (all t >= 0: the invariant set and
+    # the transient); a checked invariant set alone is a partial proof
+    status = from_evidence(proved=bool(cert is not None and cert.get("valid") is True
+                                       and cert.get("covers") == "all t >= 0"),
                            refuted=bool(cx is not None and cx.get("verified")))
     a = res.authority
     parts = (Verdict(claim="actuator authority", status=Status.HOLDS if a.holds else Status.FAILS, reason=a.message,

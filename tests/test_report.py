@@ -160,11 +160,12 @@ def test_html_verdicts_equal_model(report, html: str) -> None:
 
 # The paper's configuration (Section IV), pinned: these are findings, each backed below by a
 # witness or proof taken from the stage results themselves, not by the verdict rules.
-PAPER_VERDICTS = {"Prescribed performance (DSP rate)": Status.NOT_ESTABLISHED, "Theorem 1": Status.HOLDS,
+PAPER_VERDICTS = {"Prescribed performance (DSP rate)": Status.HOLDS, "Theorem 1": Status.HOLDS,
                   "Theorem 2": Status.FAILS, "Certificate": Status.HOLDS, "Simulation": Status.HOLDS,
                   "Sampled stability (at rest)": Status.HOLDS}
-# Prescribed performance (issue 22): the actuator authority holds (b_true i_max = 31 250 > delta0 = 8000), no
-# counterexample and no sampled-performance certificate: not established.  The overall verdict is gated by it.
+# Prescribed performance (issue 22): the actuator authority holds (b_true i_max = 31 250 > delta0 = 8000), and the
+# sampled-performance certificate (robust invariant ellipsoid + the exact zonotope transient from x(0)) passes the
+# exact check: holds.  The overall verdict is gated by it.
 # Simulation (issue 12): the PPMC keeps the envelope in Cases I-III, and each loop is validated by its own certificate:
 # the continuous certificate on continuous-loop runs and the own options' discrete certificate on sampled-loop runs,
 # every sample judged or counted outside the hypotheses, judged fraction above the minimum.  (Formerly "not
@@ -179,14 +180,16 @@ def test_paper_verdicts_pinned_and_backed_by_stage_results(report) -> None:
     from ppmc_verify.checker.core import check_certificate
 
     assert {v.claim: v.status for v in report.verdicts} == PAPER_VERDICTS
-    assert report.status is Status.NOT_ESTABLISHED and not report.success  # gated by the design verdict
+    assert report.status is Status.HOLDS and report.success  # gated by the design verdict
     assert report.gate == ("Prescribed performance (DSP rate)",) and report.status_all is Status.FAILS
     perf = session_run().performance
     assert perf.authority.holds and perf.counterexample is None
-    # the robust invariant set of the asymptotic loop is checked, but it is a partial proof (no transient): no "holds"
-    assert perf.certificate is not None and "partial" in perf.certificate["covers"]
-    assert perf.certificate["check"].startswith("valid")
-    run = session_run()
+    # the whole chain is checked: the invariant set and the transient into it cover all t >= 0
+    assert perf.certificate is not None and perf.certificate["covers"] == "all t >= 0"
+    assert perf.certificate["valid"] is True and perf.certificate["check"].startswith("valid")
+    from ppmc_verify.checker.dispatch import check_certificate
+
+    assert check_certificate(json.loads(json.dumps(perf.certificate_document))).success  # re-checked here    run = session_run()
     model = build_model(default_gainset())
     # Theorem 1: (17) has positive margins for i = 1, 2; x(0) inside C-bar by hand: e(0) = -1.5 pi, p1(0) = 2 pi + 0.1
     rows = {(r.equation, r.i): r for r in run.conditions.rows}

@@ -70,13 +70,16 @@ def run_sampled(gs: Any, *, output: Path | None, rate: float | None, velocity: s
     if perf.certificate_document is not None:  # the checked partial proof (robust invariant set), for check-cert
         perf_cert_file = str(Certificate(perf.certificate_document).write(perf_cert_path, force=force))
         written.append(perf_cert_file)
-    statuses = {PERF: perf.status, SAMPLED_STABILITY: res.status}
+    from ppmc_verify.verdicts import performance as performance_claim
+
+    perf_status = performance_claim(perf).status  # the claim's rule on the evidence, as the report applies it
+    statuses = {PERF: perf_status, SAMPLED_STABILITY: res.status}
     gated = combine([statuses[c] for c in gates])
     if json_output:
         block = res.to_dict()
         if block["critical_rate_hz"] is None:
             block["critical_rate_hz"] = {"certified_from": None, "refuted_up_to": None, "computed": False}
-        pblock = perf.to_dict(replay_path=perf_file)
+        pblock = {**perf.to_dict(replay_path=perf_file), "verdict": perf_status.value}
         if perf_cert_file is not None:
             pblock["certificate"]["file"] = perf_cert_file
         print_json({"verdict": gated.value, "sampled": {"verdict": pblock["verdict"], "performance": pblock, "stability": block,
@@ -101,7 +104,7 @@ def run_sampled(gs: Any, *, output: Path | None, rate: float | None, velocity: s
                      f"({len(cr.evaluations)} evaluations)"])
     kv_table(console, f"{SAMPLED_STABILITY}: {gs.name}", ["item", "value"], rows)
     a = perf.authority
-    prow = [["verdict", perf.verdict], ["reason", perf.reason],
+    prow = [["verdict", perf_status.value], ["reason", perf.reason],
             ["actuator authority", f"{'holds' if a.holds else 'fails'}: {a.message}"],
             ["horizon", f"{perf.horizon_s:.4g} s"]]
     if perf.counterexample is not None:
@@ -111,7 +114,7 @@ def run_sampled(gs: Any, *, output: Path | None, rate: float | None, velocity: s
     kv_table(console, f"{PERF}: {gs.name}", ["item", "value"], prow)
     for f in written:
         console.print(f"wrote {f}", markup=False)
-    console.print(f"{PERF}: {perf.verdict} -- {perf.reason}", markup=False, soft_wrap=True)
+    console.print(f"{PERF}: {perf_status.value} -- {perf.reason}", markup=False, soft_wrap=True)
     console.print(f"{SAMPLED_STABILITY}: {res.verdict} -- {res.message}", markup=False, soft_wrap=True)
     console.print(f"overall: {gated.value} (gated by: {', '.join(gates)})", markup=False)
     raise typer.Exit(exit_code(gated))

@@ -346,7 +346,8 @@ def analyse_performance(gs: Any, opts: Any, *, toml_name: str = "envelope-violat
                               "(order limit %d, 2^-%d grid) handed over into a robust invariant ellipsoid "
                               "(S-procedure, exact LDL^T)" % (tr.params["order_limit"], tr.params["rounding_bits"]),
                               "horizon_s": n["t_N"], "T0": float(T0), "t_N": n["t_N"], "e_extent": ext,
-                              "transient_worst_room": n["worst_room"], "covers": "all t >= 0", "check": fchk.message}
+                              "transient_worst_room": n["worst_room"], "covers": "all t >= 0", "check": fchk.message,
+                              "valid": bool(fchk.success)}
                 mg = _margins(gs_run, opts, True) if margins else {}
                 return PerformanceResult(status=Status.HOLDS, reason=reason, authority=auth, horizon_s=n["t_N"],
                                          search=srch, certificate=cert_block, certificate_document=full, margins=mg)
@@ -356,7 +357,7 @@ def analyse_performance(gs: Any, opts: Any, *, toml_name: str = "envelope-violat
             cert_block = {"file": None, "kind": "sampled-performance", "method": "robust invariant ellipsoid of the "
                           "linear cell (S-procedure, exact LDL^T); transient not verified", "horizon_s": H,
                           "T0": float(T0), "e_extent": ext, "covers": "asymptotic loop only (partial proof)",
-                          "check": chk.message, "transient": tr.message}
+                          "check": chk.message, "transient": tr.message, "valid": bool(chk.success)}
         else:
             why = f"no sampled-performance certificate ({msg})"
     if not auth.holds:
