@@ -21,11 +21,13 @@ from ppmc_verify.theory.gainset import default_gainset
 from ppmc_verify.theory.model import build_model
 from ppmc_verify.report import SECTION_IDS, VERDICT_NAMES, build_report, render_html, render_pdf, report_from_run, write_report
 from ppmc_verify.report import model as B
-from ppmc_verify.pipeline.run import run_pipeline
+from ppmc_verify.pipeline.run import STAGE_NAMES, run_pipeline
 from ppmc_verify.status import Status
 
 ROOT = Path(__file__).resolve().parents[1]
 SCALE = 0.1
+NOT_CONDITIONS = tuple(s for s in STAGE_NAMES if s != "conditions")
+"""Every stage but the conditions: for tests of the report's presentation that need no other stage's result."""
 
 
 class _Collector(HTMLParser):
@@ -244,8 +246,12 @@ def test_parallel_build_equals_serial(report) -> None:
     from ppmc_verify.theory.implementation import options_for
 
     assert session_run().records and any(r.name == "sampled verdict" and r.outcome == "ok" for r in session_run().records)
+    # the serial run skips, besides the sampled stages, every stage nothing below compares (prescribed performance,
+    # implementation variants, fidelity: ~10 s): the verdicts, the validation and the cases table compared here read
+    # only conditions, certificate, simulation and validation, which still run serially
     ser_run = run_pipeline(duration_scale=SCALE, workers=0, cache=False,
-                           skip=("sampled data", "sampled verdict", "critical rates"))
+                           skip=("sampled data", "sampled verdict", "critical rates", "prescribed performance",
+                                 "implementation variants", "fidelity"))
     ser = report_from_run(ser_run, command="pytest")
     same = ("Theorem 1", "Theorem 2", "Certificate")  # Simulation and Sampled data read the skipped sampled stages
     assert [(v.claim, v.status, v.reason, v.evidence) for v in ser.verdicts if v.claim in same] == [
@@ -288,7 +294,8 @@ def test_conditions_table_matches_api(report) -> None:
 def test_script_in_gainset_name_is_escaped() -> None:
     evil = "<script>alert('x')</script> & \"q\""
     gs = default_gainset().with_updates(name=evil)
-    rep = build_report(gs, skip=("simulation", "sampled data", "validation", "certificate", "implementation variants"))
+    # escaping needs a report, not its stages: every stage but the conditions skipped, in this process (workers=0)
+    rep = build_report(gs, skip=NOT_CONDITIONS, workers=0, cache=False)
     text = render_html(rep)
     assert "<script>" not in text
     assert "&lt;script&gt;alert(" in text
@@ -314,7 +321,7 @@ def test_initial_state_outside_envelope_fails_at_t0() -> None:
     gs = default_gainset().with_updates(**{"performance.p1.p0": 1.0})
     # by hand: e(0) = 0 - 1.5 pi, p1(0) = 1.0 + 0.1, so h1(0) = e(0) + p1(0) < 0
     assert -1.5 * math.pi + 1.1 < 0
-    rep = build_report(gs, skip=("simulation", "validation", "implementation variants", "sampled data", "certificate"))
+    rep = build_report(gs, skip=NOT_CONDITIONS, workers=0, cache=False)  # Theorem 1 reads the conditions stage only
     v = rep.verdict("Theorem 1")
     assert v.status is Status.FAILS
     assert "outside" in v.reason and "h1(0)" in v.reason and "t = 0" in v.reason
@@ -330,7 +337,15 @@ def test_missing_or_failing_stage_is_stated(monkeypatch) -> None:
 
     monkeypatch.setattr(sampled, "sampled_data_analysis", boom)
     monkeypatch.setattr(conditions, "check_conditions", boom)
-    rep = build_report(skip=("simulation", "validation", "certificate", "implementation variants"))
+    # Only the two failing stages and the sampled verdict stage (which must state the failure of the stage it needs)
+    # run; everything else is skipped.  workers=0: tasks run on demand, so the sampled verdict's analysis (formerly
+    # ~40 s in forked workers, with its critical rates, then discarded) is never computed -- and must not be taken:
+    import ppmc_verify.pipeline.run as pipeline_run
+
+    monkeypatch.setattr(pipeline_run, "_analyse_set", lambda *a, **k: (_ for _ in ()).throw(
+        AssertionError("the sampled verdict was computed although the sampled data stage failed")))
+    keep = ("conditions", "sampled data", "sampled verdict")
+    rep = build_report(skip=tuple(s for s in STAGE_NAMES if s not in keep), workers=0, cache=False)
     assert rep.verdict("Sampled stability (at rest)").status is Status.NOT_ESTABLISHED
     assert "synthetic failure" in rep.verdict("Sampled stability (at rest)").reason
     assert rep.verdict("Theorem 1").status is Status.NOT_ESTABLISHED
@@ -495,8 +510,10 @@ def test_committed_report_is_full_pipeline() -> None:
     assert not re.search(r"\(scaled by [^)]* from [^)]* s\)", " ".join(doc.section_text.get("cases", [])))
     assert list(doc.verdicts) == list(VERDICT_NAMES)
     assert (ROOT / "reports" / "paper-pmsm.pdf").exists()
-    # not stale: its verdicts equal those of the report built now (the cheap stages; same code paths)
-    now = build_report(skip=("simulation", "validation", "implementation variants", "critical rates"))
+    # not stale: its verdicts equal those of the report built now -- the session's report (these four verdicts read
+    # the conditions, prescribed performance, certificate and sampled verdict stages, which do not depend on the
+    # simulated durations; formerly a second build of those stages, ~45 s)
+    now = session_report()
     for name in ("Prescribed performance (DSP rate)", "Theorem 1", "Certificate", "Sampled stability (at rest)"):
         assert doc.verdicts[name] == now.verdict(name).status.value, f"{name}: regenerate reports/ (ppmc-verify report --force)"
 
