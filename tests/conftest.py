@@ -22,6 +22,7 @@ def pytest_addoption(parser):
                      help="run every generated hostile input of test_fuzz_inputs.py (default: a sample)")
 
 
+import contextlib  # noqa: E402
 import functools  # noqa: E402
 
 import pytest  # noqa: E402
@@ -57,3 +58,42 @@ def paper_pipeline_run():
 def paper_run():
     """The session's :func:`paper_pipeline_run`."""
     return paper_pipeline_run()
+
+
+_SHARED_ANALYSES: dict = {}
+
+
+@contextlib.contextmanager
+def shared_sampled_analyses():
+    """Within the block, :func:`~ppmc_verify.sampled.analysis.analyse_sampled` and
+    :func:`~ppmc_verify.sampled.performance.analyse_performance` (~5-7 s each for the paper's gain set) are computed
+    once per session for each distinct input -- the gain set's SHA-256, the options and every keyword -- and every
+    later call gets a deep copy of that result.  Both are deterministic functions of exactly those inputs, so a test
+    of what a command does with their results (the CLI's files, JSON, exit codes, bindings) sees what it would see
+    without it.  Opt-in, for such tests only: never for a test of the analyses themselves, nor for one that patches
+    their internals or compares two computations."""
+    import copy
+
+    import ppmc_verify.sampled.analysis as analysis
+    import ppmc_verify.sampled.performance as performance
+
+    def shared(name, fn):
+        def call(gs, opts=None, **kw):
+            key = (name, gs.sha256(), repr(opts), repr(sorted(kw.items())))
+            if key not in _SHARED_ANALYSES:
+                _SHARED_ANALYSES[key] = fn(gs, opts, **kw)
+            return copy.deepcopy(_SHARED_ANALYSES[key])
+
+        return call
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(analysis, "analyse_sampled", shared("sampled", analysis.analyse_sampled))
+        mp.setattr(performance, "analyse_performance", shared("performance", performance.analyse_performance))
+        yield
+
+
+@pytest.fixture
+def shared_analyses():
+    """:func:`shared_sampled_analyses` for one test."""
+    with shared_sampled_analyses():
+        yield

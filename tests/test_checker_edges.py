@@ -1,6 +1,9 @@
 """The checker's edges (issue 21): what a certificate is bound to, gain sets outside the domain, work limits
 that one encoding slipped past, witnesses in failures.  Every case runs the real command line in a
-subprocess (``python -m ppmc_verify.cli``, this worktree first on the path) with a timeout.
+subprocess (``python -m ppmc_verify.cli``, this worktree first on the path) with a timeout.  The two sampled
+certificates the cases read are made in this process (``certify --sampled`` through the same Typer app, its
+analyses shared within the session by ``conftest.shared_sampled_analyses``): what is tested is check-cert's answer
+to them, not how certify was started (``python -m ppmc_verify.cli`` differs from the app only for check-cert).
 
 Expected outputs are written here from the issue's rules, never taken from the code under test:
 the binding names the field and both values; a bundle must carry every theorem row; a gain set
@@ -58,6 +61,18 @@ def one_line_exit_2(p: subprocess.CompletedProcess[str], *needles: str) -> str:
     return err[0]
 
 
+def certify_here(*args: str) -> None:
+    """``ppmc-verify certify ...`` in this process (see the module docstring); it must succeed."""
+    from typer.testing import CliRunner
+
+    from conftest import shared_sampled_analyses
+    from ppmc_verify.cli import app
+
+    with shared_sampled_analyses():
+        res = CliRunner().invoke(app, list(args), catch_exceptions=False)
+    assert res.exit_code == 0, res.output[-3000:]
+
+
 @pytest.fixture(scope="module")
 def work(tmp_path_factory) -> Path:
     return tmp_path_factory.mktemp("edges")
@@ -74,9 +89,9 @@ def delay1_toml(work) -> Path:
 def swapped_cert(work, delay1_toml) -> Path:
     """certify --sampled with --delay 0 for a gain set whose [implementation] says delay_samples = 1."""
     out = work / "delay0.json"
-    p, _ = cli("certify", "--sampled", str(delay1_toml), "--delay", "0", "--no-validate", "-o", str(out),
-               "--gate", "Sampled stability (at rest)", cwd=work, timeout=300)  # the at-rest certificate decides
-    assert p.returncode == 0 and out.exists(), p.stdout[-3000:] + p.stderr[-2000:]
+    certify_here("certify", "--sampled", str(delay1_toml), "--delay", "0", "--no-validate", "-o", str(out),
+                 "--gate", "Sampled stability (at rest)")  # the at-rest certificate decides
+    assert out.exists()
     return out
 
 
@@ -85,9 +100,8 @@ def own_cert(work) -> tuple[Path, Path]:
     g = work / "paper.toml"
     g.write_text(PAPER_TOML)
     out = work / "own.json"
-    p, _ = cli("certify", "--sampled", str(g), "--no-validate", "-o", str(out), "--gate", "Sampled stability (at rest)",
-               cwd=work, timeout=300)
-    assert p.returncode == 0 and out.exists(), p.stdout[-3000:] + p.stderr[-2000:]
+    certify_here("certify", "--sampled", str(g), "--no-validate", "-o", str(out), "--gate", "Sampled stability (at rest)")
+    assert out.exists()
     return out, g
 
 

@@ -23,12 +23,17 @@ def test_api_doc_has_an_example_per_task() -> None:
 
 
 def test_api_doc_examples_run(capsys) -> None:
+    from conftest import shared_sampled_analyses
+
     ns: dict = {}
     cwd = os.getcwd()
     os.chdir(ROOT)  # the examples use repository-relative paths (examples/paper-pmsm.toml)
     try:
-        for i, block in enumerate(_blocks()):
-            exec(compile(block, f"docs/api.md block {i + 1}", "exec"), ns)  # our own documentation, not user text
+        # two examples build the same partial report (build_report, then run_pipeline): that the examples run and
+        # say what they say is tested, so the sampled analyses in them are computed once per session
+        with shared_sampled_analyses():
+            for i, block in enumerate(_blocks()):
+                exec(compile(block, f"docs/api.md block {i + 1}", "exec"), ns)  # our own documentation, not user text
     finally:
         os.chdir(cwd)
     out = capsys.readouterr().out

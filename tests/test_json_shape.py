@@ -51,8 +51,11 @@ def test_every_command_is_walked(tmp_path: Path) -> None:
 
 @pytest.fixture(scope="module")
 def docs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, dict]:
+    from conftest import shared_sampled_analyses
+
     tmp = tmp_path_factory.mktemp("json")
-    return {name: _json(args, 0, 1) for name, args in _commands(tmp).items()}
+    with shared_sampled_analyses():  # the shape of the JSON is tested, not the analyses: computed once per session
+        return {name: _json(args, 0, 1) for name, args in _commands(tmp).items()}
 
 
 @pytest.mark.parametrize("name", ["check", "derive", "simulate", "report", "sweep", "certify --sampled"])

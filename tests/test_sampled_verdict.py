@@ -88,7 +88,9 @@ def test_validation_fails_on_the_saturated_oscillation(paper, one_sample_delay, 
         validate_sampled(paper, o, exact_velocity[1].certificate, duration=0.6, spread=4)
 
 
-def test_cli_certify_sampled_json_and_check_cert(tmp_path, paper):
+def test_cli_certify_sampled_json_and_check_cert(tmp_path, paper, shared_analyses):
+    # shared_analyses: the two certify runs below differ only in --gate (the exit code and the JSON are tested here,
+    # the analyses above), so the second one reuses the session's analyses of these options
     out = tmp_path / "s.json"
     # issue 22: the exit code follows --gate; the at-rest claim holds, the design verdict is not established
     res = runner.invoke(app, ["certify", "--sampled", "--velocity", "exact", "--delay", "0", "-o", str(out), "--json"],

@@ -38,8 +38,11 @@ def short_runs(monkeypatch):
 def sampled_cert(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("s") / "exact.json"
     # the at-rest certificate is what these tests need: gate on that claim (issue 22: the default gate is the design verdict)
-    res = runner.invoke(app, ["certify", "--sampled", "--velocity", "exact", "--delay", "0", "-o", str(out),
-                              "--gate", "Sampled stability (at rest)"])
+    from conftest import shared_sampled_analyses
+
+    with shared_sampled_analyses():  # a certificate to re-check is needed, not a new analysis: shared in the session
+        res = runner.invoke(app, ["certify", "--sampled", "--velocity", "exact", "--delay", "0", "-o", str(out),
+                                  "--gate", "Sampled stability (at rest)"])
     assert res.exit_code == 0, res.output
     return out
 
