@@ -2,17 +2,38 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
 
 def _run(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "ppmc_verify.cli", *args], capture_output=True, text=True,
-                          timeout=600, cwd=cwd)
+    """``ppmc-verify ARGS`` run in ``cwd``, in this process: the console entry point itself (``ppmc_verify.cli.main``,
+    with check-cert's fast path) under Click's runner, which captures stdout and stderr apart as a process has them.
+    (Formerly a fresh interpreter per call: ~1.5 s of imports each; nothing here is about the process.)"""
+    from click.testing import CliRunner
+
+    from ppmc_verify.cli import main
+
+    class Entry:  # the runner calls .main(args=...); the entry point reads sys.argv
+        name = "ppmc-verify"
+
+        def main(self, args, **kw):
+            import sys
+
+            old = sys.argv
+            sys.argv = ["ppmc-verify", *args]
+            try:
+                main()
+            finally:
+                sys.argv = old
+
+    with contextlib.chdir(cwd):
+        res = CliRunner().invoke(Entry(), list(args), catch_exceptions=False)  # type: ignore[arg-type]
+    return subprocess.CompletedProcess(list(args), res.exit_code, res.stdout, res.stderr)
 
 
 pytestmark = pytest.mark.slow  # certify and check-cert --simulate each run the 21 continuous-time validation runs
@@ -89,8 +110,8 @@ def test_generic_plant_certifies_and_validation_is_skipped_with_reason(tmp_path:
 def test_report_certificate_goes_beside_the_html(tmp_path: Path) -> None:
     out = tmp_path / "elsewhere"
     # where the files go does not depend on the long stages (the full pipeline makes the committed report)
-    skips = [a for st in ("simulation", "sampled data", "sampled verdict", "critical rates", "validation",
-                          "implementation variants", "fidelity")
+    skips = [a for st in ("prescribed performance", "simulation", "sampled data", "sampled verdict", "critical rates",
+                          "validation", "implementation variants", "fidelity")
              for a in ("--skip", st)]
     proc = _run("report", "--no-pdf", "--html", str(out / "r.html"), "--json", "--gate", "all", *skips, cwd=tmp_path)
     assert proc.returncode == 1, proc.stderr  # the paper's configuration, every claim gating: Theorem 2 fails
