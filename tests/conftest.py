@@ -97,3 +97,32 @@ def shared_analyses():
     """:func:`shared_sampled_analyses` for one test."""
     with shared_sampled_analyses():
         yield
+
+
+def cli_in_process(*args: str, cwd=None, env: dict | None = None):
+    """``ppmc-verify ARGS`` in this process, as the console script runs it: :func:`ppmc_verify.cli.main` (with
+    check-cert's fast path) reading ``sys.argv``, under Click's runner, which captures stdout and stderr apart and
+    turns SystemExit into the exit code.  A :class:`subprocess.CompletedProcess` (``returncode``, ``stdout``,
+    ``stderr``), so that a test written for a fresh interpreter reads it unchanged.  For the properties of what the
+    command prints and exits with; a test of hangs, time limits, signals or imports needs a real process."""
+    import subprocess
+    import sys
+
+    from click.testing import CliRunner
+
+    from ppmc_verify.cli import main
+
+    class Entry:  # the runner calls .main(args=...); the entry point reads sys.argv
+        name = "ppmc-verify"
+
+        def main(self, args, **kw):
+            old = sys.argv
+            sys.argv = ["ppmc-verify", *args]
+            try:
+                main()
+            finally:
+                sys.argv = old
+
+    with contextlib.chdir(cwd or os.getcwd()):
+        res = CliRunner().invoke(Entry(), list(args), env=env, catch_exceptions=False)  # type: ignore[arg-type]
+    return subprocess.CompletedProcess(list(args), res.exit_code, res.stdout, res.stderr)

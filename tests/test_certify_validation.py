@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import json
 import subprocess
 from pathlib import Path
@@ -11,29 +10,12 @@ import pytest
 
 
 def _run(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    """``ppmc-verify ARGS`` run in ``cwd``, in this process: the console entry point itself (``ppmc_verify.cli.main``,
-    with check-cert's fast path) under Click's runner, which captures stdout and stderr apart as a process has them.
-    (Formerly a fresh interpreter per call: ~1.5 s of imports each; nothing here is about the process.)"""
-    from click.testing import CliRunner
+    """``ppmc-verify ARGS`` in ``cwd``, in this process (``conftest.cli_in_process``: the console entry point with
+    check-cert's fast path).  Formerly a fresh interpreter per call, ~1.5 s of imports each; nothing here is about
+    the process."""
+    from conftest import cli_in_process
 
-    from ppmc_verify.cli import main
-
-    class Entry:  # the runner calls .main(args=...); the entry point reads sys.argv
-        name = "ppmc-verify"
-
-        def main(self, args, **kw):
-            import sys
-
-            old = sys.argv
-            sys.argv = ["ppmc-verify", *args]
-            try:
-                main()
-            finally:
-                sys.argv = old
-
-    with contextlib.chdir(cwd):
-        res = CliRunner().invoke(Entry(), list(args), catch_exceptions=False)  # type: ignore[arg-type]
-    return subprocess.CompletedProcess(list(args), res.exit_code, res.stdout, res.stderr)
+    return cli_in_process(*args, cwd=cwd)
 
 
 pytestmark = pytest.mark.slow  # certify and check-cert --simulate each run the 21 continuous-time validation runs

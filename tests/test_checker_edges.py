@@ -1,9 +1,10 @@
 """The checker's edges (issue 21): what a certificate is bound to, gain sets outside the domain, work limits
-that one encoding slipped past, witnesses in failures.  Every case runs the real command line in a
-subprocess (``python -m ppmc_verify.cli``, this worktree first on the path) with a timeout.  The two sampled
-certificates the cases read are made in this process (``certify --sampled`` through the same Typer app, its
-analyses shared within the session by ``conftest.shared_sampled_analyses``): what is tested is check-cert's answer
-to them, not how certify was started (``python -m ppmc_verify.cli`` differs from the app only for check-cert).
+that one encoding slipped past, witnesses in failures.  Every case runs the real command line: the console entry
+point (``ppmc_verify.cli.main``, with check-cert's fast path) in this process (``conftest.cli_in_process``), and the
+cases with a time limit in a subprocess (``python -m ppmc_verify.cli``, this worktree first on the path) with a
+timeout, so that a hang is killed.  The two sampled certificates the cases read are made by ``certify --sampled``,
+its analyses shared within the session (``conftest.shared_sampled_analyses``): what is tested is check-cert's answer
+to them.
 
 Expected outputs are written here from the issue's rules, never taken from the code under test:
 the binding names the field and both values; a bundle must carry every theorem row; a gain set
@@ -32,7 +33,17 @@ PAPER_TOML = (ROOT / "examples" / "paper-pmsm.toml").read_text()
 TIME_LIMIT = 60.0  # docs/limits.md: every check-cert run at the limits ends well within this (measured ~s)
 
 
-def cli(*args: str, cwd: Path, timeout: float = TIME_LIMIT) -> tuple[subprocess.CompletedProcess[str], float]:
+def cli(*args: str, cwd: Path) -> tuple[subprocess.CompletedProcess[str], float]:
+    """The command in this process (the entry point; see the module docstring) and its wall time."""
+    from conftest import cli_in_process
+
+    t0 = time.perf_counter()
+    p = cli_in_process(*args, cwd=cwd, env={"PPMC_VERIFY_DEBUG": None, "COLUMNS": None})  # a pipe: lines stay whole
+    return p, time.perf_counter() - t0
+
+
+def cli_process(*args: str, cwd: Path, timeout: float = TIME_LIMIT) -> tuple[subprocess.CompletedProcess[str], float]:
+    """The command in a fresh interpreter, killed after ``timeout`` s (for the cases with a time limit)."""
     env = dict(os.environ)
     env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
     env.pop("PPMC_VERIFY_DEBUG", None)
@@ -62,15 +73,12 @@ def one_line_exit_2(p: subprocess.CompletedProcess[str], *needles: str) -> str:
 
 
 def certify_here(*args: str) -> None:
-    """``ppmc-verify certify ...`` in this process (see the module docstring); it must succeed."""
-    from typer.testing import CliRunner
-
+    """``ppmc-verify certify ...`` (see the module docstring); it must succeed."""
     from conftest import shared_sampled_analyses
-    from ppmc_verify.cli import app
 
     with shared_sampled_analyses():
-        res = CliRunner().invoke(app, list(args), catch_exceptions=False)
-    assert res.exit_code == 0, res.output[-3000:]
+        p, _ = cli(*args, cwd=Path.cwd())
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-2000:]
 
 
 @pytest.fixture(scope="module")
@@ -289,7 +297,7 @@ def test_slow_sampled_rates_end_in_time(work, swapped_cert, rate) -> None:
     d["sampled"]["options"]["observer_discretisation"] = "exact-hold"
     f = work / "slow.json"
     f.write_text(json.dumps(d))
-    p, dt = cli("check-cert", str(f), cwd=work, timeout=TIME_LIMIT)
+    p, dt = cli_process("check-cert", str(f), cwd=work, timeout=TIME_LIMIT)
     assert p.returncode in (1, 2), p.stdout[-1000:] + p.stderr[-1000:]
     assert "Traceback" not in p.stderr and dt < 20.0, dt  # docs/limits.md: at most 20 s
     if p.returncode == 1:  # the stored map is the 1 kHz one: its enclosure check fails
@@ -309,7 +317,7 @@ def test_pwa_at_the_limits_with_extreme_floats_ends_in_time(work) -> None:
             "margins": {"positivity[m0]": 0.5}, "solver": {}, "tool": {}}
     f = work / "floats.json"
     f.write_text(json.dumps(cert))
-    p, dt = cli("check-cert", str(f), cwd=work, timeout=TIME_LIMIT)
+    p, dt = cli_process("check-cert", str(f), cwd=work, timeout=TIME_LIMIT)
     assert dt < 20.0, dt
     one_line_exit_2(p, "digits")
 
