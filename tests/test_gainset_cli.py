@@ -2,7 +2,10 @@
 
 Every bad input must give exit code 2, exactly one line on stderr that names the
 key (or file) and the offending value, and no traceback.  And ``ppmc-verify check``
-with no argument prints its table with the exit code the library's verdict implies.
+with no argument prints its table with the exit code the library's verdict implies
+(those three comparisons with the library run the entry point in this process,
+``conftest.cli_in_process``: what they test is the output, and a fresh interpreter
+cost ~2 s of imports and LMI set-up each).
 """
 
 from __future__ import annotations
@@ -24,6 +27,12 @@ CLI = [sys.executable, "-c", "from ppmc_verify.cli import main; main()"]
 
 def _run(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([*CLI, *args], capture_output=True, text=True, timeout=120)
+
+
+def _here(*args: str) -> subprocess.CompletedProcess[str]:
+    from conftest import cli_in_process
+
+    return cli_in_process(*args)
 
 
 def _edit(old: str, new: str) -> str:
@@ -93,7 +102,7 @@ def test_json_mode_bad_input_is_still_one_line(tmp_path: Path) -> None:
 
 def test_check_default_prints_table_and_exit_code_matches_library() -> None:
     expected = 0 if run_check(default_gainset()).success else 1
-    proc = _run("check")
+    proc = _here("check")
     assert proc.returncode == expected, proc.stderr
     assert "Traceback" not in proc.stderr
     for needle in ("(17)", "sigma-sum", "initial", "(28)", "worst t", "margin", "verdict:", "m (smallest admissible"):
@@ -105,7 +114,7 @@ def test_check_json_matches_library() -> None:
     # `check` presents run_check: the gain conditions joined with the (29) LMI rows, and the two theorems' verdicts
     res = run_check(default_gainset())
     rep = res.table
-    proc = _run("check", "--json")
+    proc = _here("check", "--json")
     assert proc.returncode == (0 if res.success else 1)
     data = json.loads(proc.stdout)
     assert data["verdict"] == ("holds" if res.success else "fails") and data["gainset"] == "paper-pmsm"
@@ -123,7 +132,7 @@ def test_check_json_matches_library() -> None:
 
 def test_example_file_through_cli() -> None:
     example = Path(__file__).resolve().parents[1] / "examples" / "paper-pmsm.toml"
-    proc = _run("check", str(example), "--json")
+    proc = _here("check", str(example), "--json")
     assert proc.returncode == 1 and json.loads(proc.stdout)["gainset"] == "paper-pmsm"  # Theorem 2 fails
 
 
