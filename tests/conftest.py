@@ -45,6 +45,15 @@ def _private_cache(tmp_path_factory):
         os.environ["PPMC_VERIFY_CACHE_DIR"] = old
 
 
+@pytest.fixture(autouse=True)
+def _private_cache_per_test(_private_cache, monkeypatch):
+    """Each test its own (empty) results cache under the session's: a result one test stored never stands in for a
+    stage another test runs or breaks on purpose."""
+    d = _private_cache / os.environ.get("PYTEST_CURRENT_TEST", "t").split(" ")[0].replace("/", "_").replace(":", "_")[-120:]
+    monkeypatch.setenv("PPMC_VERIFY_CACHE_DIR", str(d))
+    yield d
+
+
 @functools.lru_cache(maxsize=None)
 def paper_pipeline_run():
     """The paper's pipeline, once per test session (process): reduced durations, and without the critical-rate

@@ -28,7 +28,7 @@ PKG = ROOT / "ppmc_verify"
 # an earlier stage, and the trusted checker.
 STAGES: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("foundation", ("ppmc_verify", "ppmc_verify.errors", "ppmc_verify.status", "ppmc_verify.numfmt",
-                    "ppmc_verify.safe_expr", "ppmc_verify.fileio",
+                    "ppmc_verify.safe_expr", "ppmc_verify.fileio", "ppmc_verify.jsoncodec",
                     "ppmc_verify.names")),
     ("theory", ("ppmc_verify.theory",)),
     ("certificate", ("ppmc_verify.certificate",)),  # the file formats: before the synthesis that writes them

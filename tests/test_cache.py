@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-from types import SimpleNamespace
-
 import pytest
 
 from ppmc_verify.pipeline import cache as C
@@ -69,29 +67,52 @@ def test_clear_removes_only_cache_entries(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["mine.txt"]
 
 
-def _rates_run(tmp_path, names):
-    from ppmc_verify.theory.gainset import default_gainset
+class _Gs:
+    """What the stage cache reads of a gain set: its SHA-256."""
 
-    return SimpleNamespace(gs=default_gainset(), cache=C.ResultsCache(tmp_path)), names
+    def sha256(self):
+        return "ab" * 32
 
 
 def test_a_tampered_critical_rate_entry_is_recomputed(tmp_path):
     # a payload with a valid hash but not the shape of a bracket (a deliberate edit) is refused by the
     # stage's decoder: the stage recomputes instead of presenting it
-    from ppmc_verify.pipeline import run as R
+    from ppmc_verify.pipeline import stagecache as S
+    from ppmc_verify.sampled.analysis import CriticalRate
 
-    r, names = _rates_run(tmp_path, ["gain set's own options", "one-sample delay"])
-    good = {"certified_from": 1000.0, "refuted_up_to": 841.0, "evaluations": [{"rate_hz": 1000.0}],
-            "spectral_threshold_hz": {"baseline": 647.0}, "seconds": 1.0}
-    r.cache.store(r.gs.sha256(), "critical rates", R._rates_key(), {n: good for n in names})
-    got = R._cached_rates(r, names)
-    assert got is not None and got["one-sample delay"].certified_from == 1000.0
-    for bad in ({names[0]: good},  # a row missing
-                {n: dict(good, certified_from="1000 Hz") for n in names},  # not a number
-                {n: dict(good, evaluations="all") for n in names}):
-        r.cache.store(r.gs.sha256(), "critical rates", R._rates_key(), bad)
-        assert R._cached_rates(r, names) is None
-    assert r.cache.rejected.count("critical rates") == 3
+    cache, gs, key = C.ResultsCache(tmp_path), _Gs(), {"options": {"rate_hz": 10000.0}}
+    good = CriticalRate(certified_from=1000.0, refuted_up_to=841.0, evaluations=({"rate_hz": 1000.0},),
+                        spectral_threshold_hz={"baseline": 647.0}, seconds=1.0)
+    S.store(cache, gs, "critical rates", key, good)
+    got = S.load(cache, gs, "critical rates", key, CriticalRate)
+    assert got == good and got.certified_from == 1000.0
+    payload = cache.load(gs.sha256(), "critical rates", key)
+    for field, value in (("certified_from", "1000 Hz"),  # not a number
+                         ("evaluations", "all"),  # not the evaluations
+                         ("refuted_up_to", {"$f": "1e400"})):  # not a tag of the codec
+        bad = json.loads(json.dumps(payload))
+        bad["f"][field] = value
+        cache.store(gs.sha256(), "critical rates", key, bad)
+        assert S.load(cache, gs, "critical rates", key, CriticalRate) is None, field
+    # another result type in the entry (a foreign payload with a valid hash)
+    S.store(cache, gs, "critical rates", key, C.__name__)
+    assert S.load(cache, gs, "critical rates", key, CriticalRate) is None
+    assert cache.rejected.count("critical rates") == 4
+
+
+def test_a_bracket_with_non_finite_numbers_is_stored(tmp_path):
+    # the warm report used to miss: a bracket whose evaluations hold inf was not JSON (allow_nan=False) and was
+    # silently not stored; the codec writes non-finite floats as tags
+    from ppmc_verify.pipeline import stagecache as S
+    from ppmc_verify.sampled.analysis import CriticalRate
+
+    cache, gs = C.ResultsCache(tmp_path), _Gs()
+    cr = CriticalRate(certified_from=None, refuted_up_to=841.0, evaluations=({"rate_hz": 1000.0, "margin": float("inf"),
+                      "radius": float("nan")},), spectral_threshold_hz={"baseline": None}, reason="no certificate")
+    S.store(cache, gs, "critical rates", {}, cr)
+    back = S.load(cache, gs, "critical rates", {}, CriticalRate)
+    assert back is not None and back.evaluations[0]["margin"] == float("inf") and back.reason == "no certificate"
+    assert back.evaluations[0]["radius"] != back.evaluations[0]["radius"]  # NaN
 
 
 def test_cache_clear_cli(tmp_path, monkeypatch):

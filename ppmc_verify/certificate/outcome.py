@@ -7,6 +7,8 @@ judge it -- neither imports the other.
 
 from __future__ import annotations
 
+from ppmc_verify.jsoncodec import JsonResult
+
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -18,7 +20,7 @@ __all__ = ["CertifyOutcome"]
 
 
 @dataclass(frozen=True, kw_only=True)
-class CertifyOutcome:
+class CertifyOutcome(JsonResult):
     """Result of :func:`ppmc_verify.pipeline.certify.certify`: status HOLDS iff a certificate was found and passed the exact check."""
 
     status: Status

@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 
 
 from ppmc_verify.errors import InputError
+from ppmc_verify.pipeline import stagecache as sc
 from ppmc_verify.pipeline.workers import Task, Workers
 from ppmc_verify.sim.portrait import PhasePortrait, phase_portrait
 from ppmc_verify.sim.variants import CONTINUOUS_CASE, VARIANT_CASES, VariantRun, implementation_variants
@@ -375,6 +376,8 @@ def _start_sampled(r: _Run) -> None:
     """One task per distinct option set (the sampled verdict), each chained to its critical rate and, for the
     gain set's own options, to the sampled loop's validation."""
     from ppmc_verify.pipeline.sampled import REPORT_OPTION_SETS
+    from ppmc_verify.sampled.analysis import CriticalRate, SampledResult
+    from ppmc_verify.sampled.validate import SampledValidation
     from ppmc_verify.theory.implementation import options_for
 
     if not r.wants("sampled data", "sampled verdict"):
@@ -383,19 +386,39 @@ def _start_sampled(r: _Run) -> None:
         [(name, options_for(r.gs, **kw), kw) for name, kw in REPORT_OPTION_SETS]
     first: dict[Any, tuple[Task, Task | None]] = {}
     rows = []
-    cached = _cached_rates(r, [name for name, _, _ in named]) if r.wants("critical rates") else None
+    rates = r.wants("critical rates")
+    opts_of, cached_verdicts, cached_rates = {}, set(), {}
     for name, o, kw in named:
         key = tuple(sorted(o.to_dict().items()))
         if key not in first:  # the same options share one result (as analyse_option_sets does)
-            a = r.workers.submit(_analyse_set, r.gs, o)
-            c = r.workers.then(a, _rate_set, r.gs, name, kw) if r.wants("critical rates") and cached is None else None
-            first[key] = (a, c)
+            hit = sc.load(r.cache, r.gs, "sampled verdict", _sampled_key(o), SampledResult, sc.recheck_sampled)
+            a = Task.of((hit, 0.0)) if hit is not None else r.workers.submit(_analyse_set, r.gs, o)
+            cr = sc.load(r.cache, r.gs, "critical rates", _sampled_key(o), CriticalRate) if rates else None
+            c = r.workers.then(a, _rate_set, r.gs, name, kw) if rates and cr is None else None
+            first[key], opts_of[key] = (a, c), o
+            if hit is not None:
+                cached_verdicts.add(key)
+            if cr is not None:
+                cached_rates[key] = cr
         rows.append((name, key))
-    r.tasks["cached rates"] = cached
     r.tasks["sampled"] = (rows, first)
+    r.tasks["sampled cache"] = (opts_of, cached_verdicts, cached_rates)
     if r.wants("validation"):
         own = first[rows[0][1]][0]
-        r.tasks["sampled validation"] = r.workers.then(own, _validate_sampled_after, r.gs)
+        hit = own.result()[0] if own.done() and rows[0][1] in cached_verdicts else None
+        sv = sc.load(r.cache, r.gs, "sampled validation", _sval_key(r.gs, hit), SampledValidation) if hit else None
+        r.tasks["sampled validation"] = Task.of((sv, 0.0)) if sv is not None else \
+            r.workers.then(own, _validate_sampled_after, r.gs)
+
+
+def _sampled_key(o: Any) -> dict[str, Any]:
+    return {"options": o.to_dict(), "search": SAMPLED_SEARCH}
+
+
+def _sval_key(gs: GainSet, own: Any) -> dict[str, Any]:
+    cert = own.certificate
+    return {"options": own.options, "certificate": None if cert is None else sc.cert_sha(cert),
+            "duration": SAMPLED_VALIDATION_DURATION}
 
 
 def _sampled_rows(r: _Run, index: int, stage: str) -> tuple[tuple[str, Any], ...]:
@@ -410,46 +433,13 @@ def _sampled_verdicts(r: _Run) -> Any:
         rec = next((x for x in r.records if x.name == "sampled data"), None)
         raise _Skip(f"needs the sampled data stage ({rec.outcome if rec else 'not run'}: "
                     f"{rec.message if rec else ''})")
-    return _sampled_rows(r, 0, "sampled verdict")
-
-
-def _rates_key() -> dict[str, Any]:
-    from ppmc_verify.pipeline.sampled import REPORT_OPTION_SETS
-
-    return {"option_sets": [[name, kw] for name, kw in REPORT_OPTION_SETS], "search": SAMPLED_SEARCH}
-
-
-def _cached_rates(r: _Run, names: list[str]) -> dict[str, Any] | None:
-    """The critical-rate brackets of a previous run of the same gain set, options and tool version, or None.
-
-    A bracket is information (the report's rate table; no verdict rests on it), so the cached JSON is
-    used as it is once it parses into one :class:`~ppmc_verify.sampled.analysis.CriticalRate` per row.
-    """
-    from ppmc_verify.sampled.analysis import CriticalRate
-
-    if r.cache is None:
-        return None
-    payload = r.cache.load(r.gs.sha256(), "critical rates", _rates_key())
-    if payload is None:
-        return None
-    try:
-        if not isinstance(payload, dict) or sorted(payload) != sorted(set(names)):
-            raise ValueError("rows")
-        out = {}
-        for name, d in payload.items():
-            num = (int, float)
-            if not (all(d[k] is None or isinstance(d[k], num) for k in ("certified_from", "refuted_up_to"))
-                    and isinstance(d["seconds"], num) and isinstance(d["evaluations"], list)
-                    and all(isinstance(e, dict) for e in d["evaluations"])
-                    and isinstance(d["spectral_threshold_hz"], dict)):
-                raise ValueError(name)
-            out[name] = CriticalRate(certified_from=d["certified_from"], refuted_up_to=d["refuted_up_to"],
-                                     evaluations=tuple(dict(e) for e in d["evaluations"]),
-                                     spectral_threshold_hz=dict(d["spectral_threshold_hz"]), seconds=float(d["seconds"]))
-        return out
-    except (KeyError, TypeError, ValueError, AttributeError):  # not ours: recomputed
-        r.cache.reject("critical rates")
-        return None
+    rows = _sampled_rows(r, 0, "sampled verdict")
+    opts_of, cached, _ = r.tasks["sampled cache"]
+    by_key = dict(zip((k for _, k in r.tasks["sampled"][0]), (res for _, res in rows)))
+    for key, res in by_key.items():
+        if key not in cached:
+            sc.store(r.cache, r.gs, "sampled verdict", _sampled_key(opts_of[key]), res)
+    return rows
 
 
 def _critical_rates(r: _Run) -> Any:
@@ -457,34 +447,45 @@ def _critical_rates(r: _Run) -> Any:
 
     if r.out.get("sampled verdicts") is None:
         raise _Skip("needs the sampled verdict stage")
-    cached = r.tasks.get("cached rates")
-    if cached is not None:
-        done: dict[int, Any] = {}
-        rates = []
-        for name, res in r.out["sampled verdicts"]:
-            if id(res) not in done:  # a shared result keeps one object (as add_critical_rates does)
-                cr = cached[name]
-                done[id(res)] = replace(res, critical_rate=cr, seconds=res.seconds + cr.seconds)
-            rates.append((name, done[id(res)]))
-        rates = tuple(rates)
-    else:
-        rates = _sampled_rows(r, 1, "critical rates")
-        if r.cache is not None and all(res.critical_rate is not None for _, res in rates):
-            r.cache.store(r.gs.sha256(), "critical rates", _rates_key(),
-                          {name: res.critical_rate.to_dict() for name, res in rates})
+    (names, first), (opts_of, _, cached) = r.tasks["sampled"], r.tasks["sampled cache"]
+    keys = list(dict.fromkeys(k for _, k in names))
+    pending = [k for k in keys if k not in cached]
+    vals = dict(zip(pending, r.take("critical rates", [first[k][1] for k in pending])))
+    verdict = dict(zip((k for _, k in names), (res for _, res in r.out["sampled verdicts"])))
+    for k in keys:
+        if k in cached:  # a shared result keeps one object (as add_critical_rates does)
+            cr = cached[k]
+            vals[k] = replace(verdict[k], critical_rate=cr, seconds=verdict[k].seconds + cr.seconds)
+        else:
+            sc.store(r.cache, r.gs, "critical rates", _sampled_key(opts_of[k]), vals[k].critical_rate)
+    rates = tuple((name, vals[k]) for name, k in names)
     r.out["sampled verdicts"] = rates  # the same rows, each with its bracket
     return rates
 
 
 def _certificate(r: _Run) -> Any:
+    from ppmc_verify.certificate.outcome import CertifyOutcome
     from ppmc_verify.pipeline.certify import certify
+    from ppmc_verify.sim.validate import ValidationResult
 
-    out = certify(r.gs)
+    out = sc.load(r.cache, r.gs, "certificate", {"variant": "auto"}, CertifyOutcome, sc.recheck_certify)
+    if out is None:
+        out = certify(r.gs)
+        if out.success:
+            sc.store(r.cache, r.gs, "certificate", {"variant": "auto"}, out)
     if out.certificate is not None and r.wants("validation"):
+        key = _validation_key(out.certificate.data, 3.0 * r.duration_scale)
+        hit = sc.load(r.cache, r.gs, "validation", key, ValidationResult)
         # validation by simulation overlaps the remaining stages, split over the workers
-        r.tasks["validation"] = [r.workers.submit(_timed, _validate_task, out.certificate.data, r.gs,
-                                                  3.0 * r.duration_scale, part) for part in (0, 1)]
+        r.tasks["validation"] = (key, [Task.of(((hit,), 0.0))] if hit is not None else [
+            r.workers.submit(_timed, _validate_task, out.certificate.data, r.gs, 3.0 * r.duration_scale, part)
+            for part in (0, 1)])
     return out
+
+
+def _validation_key(cert_data: Any, spread_duration: float) -> dict[str, Any]:
+    """The continuous validation depends on the certificate and the runs' length only (shared with ``certify``)."""
+    return {"certificate": sc.cert_sha(cert_data), "spread_duration": float(spread_duration)}
 
 
 def _validation(r: _Run) -> tuple[Any, Any, Any]:
@@ -492,15 +493,21 @@ def _validation(r: _Run) -> tuple[Any, Any, Any]:
     from ppmc_verify.sim.validate import combine_validations
 
     cert = r.out.get("certify")
-    tasks = r.tasks.pop("validation", None)
+    key, tasks = r.tasks.pop("validation", (None, None))
     if tasks is None:
         raise _Skip("there is no certificate to validate")
-    cont = combine_validations(r.take("validation", tasks), r.gs)
+    parts = r.take("validation", tasks)
+    if isinstance(parts[0], tuple):  # from the cache
+        cont = parts[0][0]
+    else:
+        cont = combine_validations(parts, r.gs)
+        sc.store(r.cache, r.gs, "validation", key, cont)
     own = r.out.get("sampled verdicts")
     sampled: Any = None  # not asked for when the sampled verdict stage was skipped on request
     stask = r.tasks.pop("sampled validation", None)
     if own and stask is not None:
         sampled = r.take("validation", [stask])[0]
+        sc.store(r.cache, r.gs, "sampled validation", _sval_key(r.gs, own[0][1]), sampled)
     elif own:
         sampled = _validate_sampled_task(r.gs, own[0][1].certificate)
     elif r.wants("sampled verdict"):
@@ -524,7 +531,7 @@ def _variants(r: _Run) -> dict[str, tuple[VariantRun, ...]]:
 
 
 def _fidelity(r: _Run) -> Any:
-    from ppmc_verify.sim.fidelity import fidelity_studies
+    from ppmc_verify.sim.fidelity import FidelityStudies, fidelity_studies
 
     sim = r.out.get("simulation") or {}
     ppmc = {case: cr.runs["ppmc"] for case, cr in sim.items() if "ppmc" in cr.runs}
@@ -535,9 +542,15 @@ def _fidelity(r: _Run) -> Any:
         for vr in rows:
             if vr.options.get("continuous") and vr.result is not None:
                 cont[(case, "ppmc")] = vr.result
+    key = {"duration_scale": r.duration_scale}
+    hit = sc.load(r.cache, r.gs, "fidelity", key, FidelityStudies)
+    if hit is not None:
+        return hit
     # the observer comparison reuses the variants stage's continuous-time run (15 sampled runs' worth)
-    return fidelity_studies(r.gs, duration_scale=r.duration_scale, ppmc_runs=ppmc, continuous_runs=cont,
+    out = fidelity_studies(r.gs, duration_scale=r.duration_scale, ppmc_runs=ppmc, continuous_runs=cont,
                             observer_cases=tuple(case for case, _ in cont))
+    sc.store(r.cache, r.gs, "fidelity", key, out)
+    return out
 
 
 def _conditions(r: _Run) -> Any:
@@ -551,7 +564,14 @@ def _performance(r: _Run) -> Any:
     from ppmc_verify.sampled.performance import analyse_performance
     from ppmc_verify.theory.implementation import options_for
 
-    return analyse_performance(r.gs, options_for(r.gs))
+    from ppmc_verify.sampled.performance import PerformanceResult
+
+    key = {"options": options_for(r.gs).to_dict()}
+    out = sc.load(r.cache, r.gs, "prescribed performance", key, PerformanceResult, sc.recheck_performance)
+    if out is None:
+        out = analyse_performance(r.gs, options_for(r.gs))
+        sc.store(r.cache, r.gs, "prescribed performance", key, out)
+    return out
 
 
 def _derivation(r: _Run) -> Any:

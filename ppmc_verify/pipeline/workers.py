@@ -36,6 +36,13 @@ class Task:
         self._done = False
         self._value: Any = None
 
+    @classmethod
+    def of(cls, value: Any) -> "Task":
+        """A task already done with ``value`` (a result taken from the results cache)."""
+        t = cls(_noop, ())
+        t._done, t._value = True, value
+        return t
+
     def done(self) -> bool:
         """True when :meth:`result` will not wait (a finished worker task, or a result already taken)."""
         return self._done or (self._future is not None and self._future.done())
@@ -96,6 +103,8 @@ class Workers:
         import concurrent.futures as cf
 
         fallback = Task(_apply, (fn, first, args))
+        if first._done and self._pool is not None:  # a cached first result: start fn now
+            return self.submit(fn, first.result(), *args)
         if self._pool is None or first._future is None:
             return fallback
         outer: cf.Future = cf.Future()

@@ -24,6 +24,8 @@ Verdict (the rule lives in :func:`sampled_verdict`; "Sampled data" in the report
 
 from __future__ import annotations
 
+from ppmc_verify.jsoncodec import JsonResult
+
 import math
 import time
 from dataclasses import dataclass, field
@@ -36,7 +38,7 @@ from ppmc_verify.theory.gainset import GainSet
 
 
 @dataclass(frozen=True, kw_only=True)
-class CriticalRate:
+class CriticalRate(JsonResult):
     """Bracket of the critical sampling rate [Hz] found by bisection (monotonicity in the rate assumed, stated)."""
 
     certified_from: float | None
@@ -62,7 +64,7 @@ class CriticalRate:
 
 
 @dataclass(frozen=True, kw_only=True)
-class SampledResult:
+class SampledResult(JsonResult):
     """The sampled-data verdict of one option set, with its evidence (frozen)."""
 
     status: Status

@@ -25,6 +25,8 @@ the error stays strictly inside (-p1(t), p2(t)) for all t >= 0, at and between t
 
 from __future__ import annotations
 
+from ppmc_verify.jsoncodec import JsonResult
+
 import math
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -231,7 +233,7 @@ def replay_counterexample(gs_run: Any, toml: str, *, sigma: int, t_star: float) 
 
 
 @dataclass(frozen=True, kw_only=True)
-class PerformanceResult:
+class PerformanceResult(JsonResult):
     """The verdict on "Prescribed performance (DSP rate)" with its evidence."""
 
     status: Status

@@ -7,6 +7,8 @@ validation is :mod:`ppmc_verify.sim.validate`; the minimum judged fraction is th
 
 from __future__ import annotations
 
+from ppmc_verify.jsoncodec import JsonResult
+
 import math
 import time
 from dataclasses import asdict, dataclass
@@ -51,7 +53,7 @@ class SampledValidationRun:
 
 
 @dataclass(frozen=True, kw_only=True)
-class SampledValidation:
+class SampledValidation(JsonResult):
     """Validation by simulation of a sampled-data verdict: it can fail (module section docstring)."""
 
     status: Status

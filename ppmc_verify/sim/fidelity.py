@@ -38,6 +38,8 @@ A disturbance-dominated steady-state error scales with that lag.
 
 from __future__ import annotations
 
+from ppmc_verify.jsoncodec import JsonResult
+
 import math
 import time
 from dataclasses import dataclass
@@ -195,7 +197,7 @@ def observer_fidelity(
 
 
 @dataclass(frozen=True, kw_only=True)
-class FidelityStudies:
+class FidelityStudies(JsonResult):
     """The report's simulation-fidelity evidence: observer options, sensitivity table, Assumption 1."""
 
     observer: ObserverFidelity | None

@@ -63,6 +63,8 @@ loop's own certificate judges it: :func:`validate_sampled`).
 
 from __future__ import annotations
 
+from ppmc_verify.jsoncodec import JsonResult
+
 import math
 import time
 from dataclasses import asdict, dataclass, field
@@ -141,7 +143,7 @@ class ValidationRun:
 
 
 @dataclass(frozen=True, kw_only=True)
-class ValidationResult:
+class ValidationResult(JsonResult):
     """Outcome of :func:`validate_certificate` (status, message, per-run rows, the judged-sample totals)."""
 
     status: Status

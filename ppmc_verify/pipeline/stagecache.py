@@ -1,0 +1,119 @@
+"""The pipeline's stage results in the results cache: typed JSON codecs, and the exact re-check of certificates.
+
+:func:`load` gives a cached stage result only when its entry (:mod:`ppmc_verify.pipeline.cache`: key and payload
+hash) decodes (:mod:`ppmc_verify.jsoncodec`, JSON only) into the expected result type *and* every certificate it
+carries passes the trusted checker again (:func:`ppmc_verify.checker.dispatch.check_certificate`, exact
+arithmetic) for this very gain set (its SHA-256) and option set; for the certify stage the fresh
+check must moreover equal the stored one field by field.  Anything else -- an undecodable payload, another type,
+a certificate the checker rejects (a tampered P entry), one bound to another gain set -- is counted as rejected
+and the stage recomputes (and overwrites) it: a "holds" read from the cache rests on a proof re-checked in this
+run.  What is not a proof (simulation evidence, brackets, counts) is information protected by the key and the
+payload hash; counterexamples are taken as stored (they were verified when computed by this same tool version,
+and the report carries their replay).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from typing import Any, Callable
+
+from ppmc_verify.jsoncodec import CodecError, decode, encode
+
+
+class Untrusted(ValueError):
+    """A cached result whose evidence does not re-check: ignored, recomputed."""
+
+
+def cert_sha(data: Any) -> str:
+    """SHA-256 of a certificate document's canonical JSON (keys the stages that depend on a certificate)."""
+    return hashlib.sha256(json.dumps(data, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+
+
+def _recheck(doc: Any, gs: Any, options: Any = None) -> Any:
+    """The exact check of a certificate document carried by a cached result; Untrusted unless it is valid, about
+    ``gs`` (its SHA-256) and, for a sampled kind, about the implementation ``options`` (``SampledOptions.to_dict``)."""
+    from ppmc_verify.checker.dispatch import check_certificate
+    from ppmc_verify.errors import CertificateFormatError
+
+    if not isinstance(doc, dict):
+        raise Untrusted("certificate is not a JSON object")
+    try:
+        fresh = check_certificate(doc)
+    except (CertificateFormatError, ValueError, TypeError, KeyError, ArithmeticError) as exc:
+        raise Untrusted(f"certificate malformed: {exc}") from None
+    if not fresh.success:
+        raise Untrusted(f"certificate re-check: {fresh.message}")
+    if fresh.sha256 != gs.sha256():
+        raise Untrusted("the certificate is about another gain set")
+    if options is not None and (doc.get("sampled") or {}).get("options") != options:
+        raise Untrusted("the certificate is about other implementation options")
+    return fresh
+
+
+def recheck_certify(out: Any, gs: Any) -> Any:
+    """A cached :class:`~ppmc_verify.certificate.outcome.CertifyOutcome`: only a certified one is cached; its
+    certificate must pass the exact check again, with a check record equal to the stored one."""
+    from ppmc_verify.status import Status
+
+    if out.status is not Status.HOLDS or out.certificate is None or out.check is None:
+        raise Untrusted("only a certified outcome is taken from the cache")
+    fresh = _recheck(out.certificate.data, gs)
+    if fresh.to_dict() != out.check.to_dict():
+        raise Untrusted("the certificate's re-check differs from the stored check")
+    return out
+
+
+def recheck_sampled(res: Any, gs: Any) -> Any:
+    """A cached :class:`~ppmc_verify.sampled.analysis.SampledResult`: its certificate (and the synthesis's) re-checked;
+    its status must be the rule's for the re-checked evidence."""
+    from ppmc_verify.sampled.analysis import sampled_verdict
+
+    docs = [res.certificate, getattr(res.synthesis, "certificate", None) if res.certificate is not None else None]
+    for doc in docs:
+        if doc is not None:
+            _recheck(doc, gs, res.options)
+    if res.status is not sampled_verdict(res.certificate is not None, res.counterexample is not None):
+        raise Untrusted("status is not the rule's for the stored evidence")
+    return res
+
+
+def recheck_performance(res: Any, gs: Any) -> Any:
+    """A cached :class:`~ppmc_verify.sampled.performance.PerformanceResult`: its certificate document re-checked."""
+    if res.certificate_document is not None:
+        from ppmc_verify.theory.implementation import options_for
+
+        _recheck(res.certificate_document, gs, options_for(gs).to_dict())
+    return res
+
+
+def load(cache: Any, gs: Any, stage: str, options: Any, cls: type | tuple[type, ...],
+         recheck: Callable[[Any, Any], Any] | None = None) -> Any | None:
+    """The cached result of ``stage`` (an instance of ``cls``, re-checked by ``recheck``), or None (recompute)."""
+    if cache is None:
+        return None
+    payload = cache.load(gs.sha256(), stage, options)
+    if payload is None:
+        return None
+    try:
+        obj = decode(payload)
+        if not isinstance(obj, cls):
+            raise Untrusted(f"not a {cls}")
+        return recheck(obj, gs) if recheck is not None else obj
+    except (CodecError, Untrusted, AttributeError, TypeError, ValueError, KeyError):  # never trusted: recomputed
+        cache.reject(stage)
+        return None
+
+
+def store(cache: Any, gs: Any, stage: str, options: Any, obj: Any) -> None:
+    """Store ``obj`` (best effort: a result the codec does not write, or an unwritable cache, stores nothing)."""
+    if cache is None or obj is None:
+        return
+    try:
+        payload = encode(obj)
+    except CodecError:
+        return
+    cache.store(gs.sha256(), stage, options, payload)
+
+
+__all__ = ["Untrusted", "cert_sha", "load", "recheck_certify", "recheck_performance", "recheck_sampled", "store"]
