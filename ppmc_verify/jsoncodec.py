@@ -47,10 +47,10 @@ def encode(obj: Any, _depth: int = 0) -> Any:
     if _depth > MAX_DEPTH:
         raise CodecError("nested too deeply")
     d = _depth + 1
+    if isinstance(obj, enum.Enum):  # before str: a str-valued enum (Status) is a str too
+        return {"$e": _name(type(obj)), "v": encode(obj.value, d)}
     if obj is None or isinstance(obj, (bool, str)):
         return obj
-    if isinstance(obj, enum.Enum):
-        return {"$e": _name(type(obj)), "v": encode(obj.value, d)}
     if isinstance(obj, int) and type(obj) is int:
         return obj
     if type(obj) is float:

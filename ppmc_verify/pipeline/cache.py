@@ -127,9 +127,10 @@ class ResultsCache:
 
         try:
             doc = self._key(gainset_sha256, stage, options)
-            body = json.loads(_canonical(payload))
-            doc["payload"] = body
-            doc["payload_sha256"] = _sha(_canonical(body))
+            # the payload keeps its key order (a certificate's text is rebuilt byte for byte); the hash is of the
+            # canonical (sorted) form, which also refuses what is not JSON
+            doc["payload"] = payload
+            doc["payload_sha256"] = _sha(_canonical(payload))
             self.directory.mkdir(parents=True, exist_ok=True)
             return atomic_write(self.path(gainset_sha256, stage, options), json.dumps(doc, allow_nan=False) + "\n",
                                 force=True)

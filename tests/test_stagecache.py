@@ -1,0 +1,168 @@
+"""Stage results in the results cache: the JSON codec, the round trip of every cached result type, and the exact
+re-check of cached certificates (a tampered one is rejected and recomputed)."""
+
+from __future__ import annotations
+
+import json
+from fractions import Fraction
+
+import numpy as np
+import pytest
+
+from ppmc_verify import jsoncodec as J
+from ppmc_verify.pipeline import cache as C
+from ppmc_verify.pipeline import stagecache as S
+from ppmc_verify.status import Status
+
+
+def _same(a, b) -> bool:
+    # NaN-safe equality of two to_dict() values (NaN == NaN as text)
+    return json.dumps(a, sort_keys=True, default=repr) == json.dumps(b, sort_keys=True, default=repr)
+
+
+def test_codec_round_trips_what_json_cannot_say():
+    from ppmc_verify.sampled.analysis import CriticalRate
+
+    value = {"t": (1, 2.5, None), (1, "a"): "tuple key", "$k": "a dollar key", "q": Fraction(-3, 7),
+             "f": [float("inf"), float("-inf")], "a": np.arange(6, dtype=float).reshape(2, 3),
+             "b": np.array([True, False]), "n": np.float64(1.5), "i": np.int64(3), "s": Status.NOT_ESTABLISHED,
+             "fs": frozenset({2, 1}), "c": complex(1, -2),
+             "dc": CriticalRate(certified_from=None, refuted_up_to=1.0, evaluations=({"x": 1},))}
+    back = J.loads(J.dumps(value))
+    assert back["t"] == (1, 2.5, None) and back[(1, "a")] == "tuple key" and back["$k"] == "a dollar key"
+    assert back["q"] == Fraction(-3, 7) and back["f"] == [float("inf"), float("-inf")]
+    assert back["a"].shape == (2, 3) and back["a"].dtype == float and np.array_equal(back["a"], value["a"])
+    assert back["b"].dtype == bool and list(back["b"]) == [True, False]
+    assert type(back["n"]) is np.float64 and type(back["i"]) is np.int64 and back["s"] is Status.NOT_ESTABLISHED
+    assert back["fs"] == frozenset({1, 2}) and back["c"] == complex(1, -2) and back["dc"] == value["dc"]
+    assert json.loads(J.dumps(value))  # plain JSON: no NaN literal, nothing else
+    with pytest.raises(J.CodecError):
+        J.dumps(object())
+
+
+@pytest.mark.parametrize("text", [
+    '{"$dc": "os:system", "f": {}}',  # not this package
+    '{"$dc": "ppmc_verify.pipeline.cache:ResultsCache", "f": {}}',  # this package, not a dataclass
+    '{"$dc": "ppmc_verify.sampled.analysis:CriticalRate", "f": {"certified_from": 1.0}}',  # a field missing
+    '{"$dc": "ppmc_verify.sampled.analysis:CriticalRate", "f": {"certified_from": "1 kHz", "refuted_up_to": null}}',
+    '{"$dc": "ppmc_verify.sampled.analysis:CriticalRate.width", "f": {}}',
+    '{"$dc": "ppmc_verify..x:Y", "f": {}}',
+    '{"$nd": "<f8", "shape": [2, 2], "data": [1.0, 2.0]}',  # shape and data disagree
+    '{"$nd": "|O", "shape": [1], "data": [1]}',  # object array
+    '{"$e": "ppmc_verify.status:Status", "v": "probably"}',
+    '{"$f": "1e999"}', '{"$t": 3}', '{"$zz": 1}', '[NaN]',
+])
+def test_codec_refuses_what_it_did_not_write(text):
+    with pytest.raises(J.CodecError):
+        J.loads(text)
+
+
+def test_every_cached_result_type_round_trips(paper_run):
+    from ppmc_verify.certificate.outcome import CertifyOutcome
+    from ppmc_verify.sampled.analysis import SampledResult
+    from ppmc_verify.sampled.performance import PerformanceResult
+    from ppmc_verify.sampled.validate import SampledValidation
+    from ppmc_verify.sim.fidelity import FidelityStudies
+    from ppmc_verify.sim.validate import ValidationResult
+
+    r = paper_run
+    cases = [(CertifyOutcome, r.certify), (SampledResult, r.sampled_verdicts[0][1]), (PerformanceResult, r.performance),
+             (ValidationResult, r.validation), (SampledValidation, r.sampled_validation), (FidelityStudies, r.fidelity)]
+    for cls, obj in cases:
+        assert isinstance(obj, cls), cls
+        text = obj.to_json()
+        back = cls.from_json(text)
+        assert type(back) is cls and back.to_json() == text, cls
+        if cls is CertifyOutcome:  # to_dict of the parts (the outcome has none of its own)
+            assert back.certificate.to_json() == obj.certificate.to_json()
+            assert back.check.to_dict() == obj.check.to_dict() and back.status is obj.status
+        else:
+            assert _same(back.to_dict(), obj.to_dict()), cls
+        with pytest.raises(J.CodecError):  # a result of another type is not this one
+            (ValidationResult if cls is not ValidationResult else FidelityStudies).from_json(text)
+
+
+def _tamper_P(doc: dict) -> None:
+    """A deliberate edit: the first entry of the Lyapunov matrix of the certificate's exact variables (P, P0, ...;
+    for kind ppmc T, with P_i = F_i^T T F_i), its sign flipped."""
+    name = next(k for k in sorted(doc["variables"]) if k.startswith("P") or k == "T")
+    doc["variables"][name][0][0] = "-" + str(doc["variables"][name][0][0]).lstrip("-")
+
+
+def _untimed(text: str) -> dict:
+    d = json.loads(text)
+    d["solver"].pop("time")
+    return d
+
+
+def _restamp(cache: C.ResultsCache, gs, stage: str, options, payload) -> None:
+    """Write ``payload`` as a well-formed entry (the payload hash recomputed, as a deliberate edit would)."""
+    cache.store(gs.sha256(), stage, options, payload)
+
+
+def test_a_tampered_cached_certificate_is_rechecked_rejected_and_recomputed(tmp_path, monkeypatch):
+    from ppmc_verify.pipeline import certify as certify_mod
+    from ppmc_verify.pipeline.run import STAGE_NAMES, run_pipeline
+    from ppmc_verify.theory.gainset import default_gainset
+
+    monkeypatch.setenv(C.CACHE_ENV, str(tmp_path))
+    calls = []
+    real = certify_mod.certify
+    monkeypatch.setattr(certify_mod, "certify", lambda *a, **k: calls.append(1) or real(*a, **k))
+    skip = tuple(n for n in STAGE_NAMES if n != "certificate")
+    cold = run_pipeline(skip=skip, workers=0)
+    assert len(calls) == 1 and cold.certify.success
+    warm = run_pipeline(skip=skip, workers=0)
+    assert len(calls) == 1, "the warm run took the certificate from the cache"
+    assert warm.certificate_json == cold.certificate_json and warm.verdicts()["Certificate"].status is \
+        cold.verdicts()["Certificate"].status
+
+    gs, cache = default_gainset(), C.ResultsCache(tmp_path)
+    key = {"variant": "auto"}
+    payload = cache.load(gs.sha256(), "certificate", key)
+    cert = payload["f"]["certificate"]["f"]["data"]
+    _tamper_P(cert)
+    _restamp(cache, gs, "certificate", key, payload)
+    assert cache.load(gs.sha256(), "certificate", key) is not None  # the entry itself is well formed
+    from ppmc_verify.certificate.outcome import CertifyOutcome
+
+    assert S.load(cache, gs, "certificate", key, CertifyOutcome, S.recheck_certify) is None
+    assert cache.rejected == ["certificate"]
+    again = run_pipeline(skip=skip, workers=0)
+    assert len(calls) == 2, "the tampered certificate was recomputed"
+    assert _untimed(again.certificate_json) == _untimed(cold.certificate_json)  # recomputed: equal but for solver time
+    assert S.load(cache, gs, "certificate", key, CertifyOutcome, S.recheck_certify) is not None  # overwritten
+
+
+def test_a_certificate_of_another_gain_set_is_not_taken(paper_run, tmp_path):
+    from ppmc_verify.certificate.outcome import CertifyOutcome
+
+    gs = paper_run.gainset
+    other = gs.with_updates(**{"controller.k1": gs.controller.k1 * 1.01})
+    cache = C.ResultsCache(tmp_path)
+    S.store(cache, other, "certificate", {}, paper_run.certify)  # filed under the other gain set's hash
+    assert S.load(cache, other, "certificate", {}, CertifyOutcome, S.recheck_certify) is None
+    assert S.load(cache, gs, "certificate", {}, CertifyOutcome, S.recheck_certify) is None  # not found
+    S.store(cache, gs, "certificate", {}, paper_run.certify)
+    assert S.load(cache, gs, "certificate", {}, CertifyOutcome, S.recheck_certify) is not None
+
+
+def test_tampered_sampled_and_performance_certificates_are_rejected(paper_run, tmp_path):
+    from ppmc_verify.sampled.analysis import SampledResult
+    from ppmc_verify.sampled.performance import PerformanceResult
+
+    gs, cache = paper_run.gainset, C.ResultsCache(tmp_path)
+    rows = [res for _, res in paper_run.sampled_verdicts if res.certificate is not None]
+    perf = paper_run.performance
+    cases = ([("sampled verdict", SampledResult, S.recheck_sampled, rows[0], ("certificate",))] if rows else []) + \
+        ([("prescribed performance", PerformanceResult, S.recheck_performance, perf, ("certificate_document",))]
+         if perf.certificate_document is not None else [])
+    assert cases, "the paper's run carries no sampled certificate to re-check"
+    for stage, cls, recheck, obj, path in cases:
+        S.store(cache, gs, stage, {}, obj)
+        assert S.load(cache, gs, stage, {}, cls, recheck) is not None, stage
+        payload = cache.load(gs.sha256(), stage, {})
+        _tamper_P(payload["f"][path[0]])
+        _restamp(cache, gs, stage, {}, payload)
+        assert S.load(cache, gs, stage, {}, cls, recheck) is None, stage
+        assert cache.rejected[-1] == stage
