@@ -166,3 +166,44 @@ def test_tampered_sampled_and_performance_certificates_are_rejected(paper_run, t
         _restamp(cache, gs, stage, {}, payload)
         assert S.load(cache, gs, stage, {}, cls, recheck) is None, stage
         assert cache.rejected[-1] == stage
+
+
+def test_certify_validation_is_taken_from_the_cache(paper_run, tmp_path, monkeypatch):
+    # the report's entry (the session run's validation, stored as the report stage stores it) serves certify's
+    # validate_continuous: the key is the certificate without its solver block, so two runs that find the same
+    # certificate in different solve times share it
+    import copy
+
+    from ppmc_verify.pipeline import run as R
+
+    monkeypatch.setenv(C.CACHE_ENV, str(tmp_path))
+    gs, cert = paper_run.gainset, paper_run.certify.certificate
+    spread = 3.0 * paper_run.duration_scale
+    S.store(C.ResultsCache(), gs, "validation", R._validation_key(cert.data, spread), paper_run.validation)
+    other = copy.deepcopy(cert.data)
+    other["solver"]["time"] = 123.0
+
+    def boom(*a, **k):
+        raise AssertionError("validation recomputed")
+
+    monkeypatch.setattr(R, "_validate_task", boom)
+    warm = R.validate_continuous(other, gs, spread_duration=spread, workers=0, cache=True)
+    assert warm.to_json() == paper_run.validation.to_json()
+    with pytest.raises(AssertionError, match="recomputed"):  # --no-cache: not read
+        R.validate_continuous(cert, gs, spread_duration=spread, workers=0, cache=False)
+    with pytest.raises(AssertionError, match="recomputed"):  # another run length is another entry
+        R.validate_continuous(cert, gs, spread_duration=2 * spread, workers=0, cache=True)
+    changed = copy.deepcopy(cert.data)
+    changed["variables"]["T"][0][0] = "1"
+    with pytest.raises(AssertionError, match="recomputed"):  # another certificate is another entry
+        R.validate_continuous(changed, gs, spread_duration=spread, workers=0, cache=True)
+
+
+def test_certify_and_report_have_no_cache(monkeypatch):
+    from typer.testing import CliRunner
+
+    from ppmc_verify.cli import app
+
+    for cmd in ("certify", "report"):
+        out = CliRunner().invoke(app, [cmd, "--help"], env={"COLUMNS": "200"})
+        assert out.exit_code == 0 and "--no-cache" in out.stdout, cmd

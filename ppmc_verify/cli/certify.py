@@ -66,6 +66,8 @@ def certify(
     gate: list[str] = typer.Option([], "--gate", metavar="CLAIM", help="--sampled: exit 0 iff every gated claim holds "
                                    "(repeatable): design (default: Prescribed performance (DSP rate)), all (with "
                                    "Sampled stability (at rest)) or a claim name."),
+    no_cache: bool = typer.Option(False, "--no-cache", help="Neither read nor write the results cache (the "
+                                  "validation by simulation is run afresh; `ppmc-verify cache clear` empties it)."),
     force: bool = FORCE_OPT,
     json_output: bool = JSON_OPT,
 ) -> None:
@@ -130,7 +132,9 @@ def certify(
                 advance(1, "validation by simulation")
                 from ppmc_verify.pipeline.run import validate_continuous
 
-                validation = validate_continuous(certificate, gs)  # the loop (27) it certifies, in two workers
+                # the loop (27) it certifies, in two workers; a previous run's validation of this very certificate
+                # (the report's too) is taken from the results cache
+                validation = validate_continuous(certificate, gs, cache=not no_cache)
                 certificate = certificate.with_validation(validation.to_dict())
             advance(1, "writing")
             written.append(str(certificate.write(out, force=force)))

@@ -213,16 +213,27 @@ def _validate_task(cert_data: dict[str, Any], gs: GainSet, spread_duration: floa
     return validate_certificate(cert_data, gs, continuous=True, spread_duration=spread_duration, runs=runs)
 
 
-def validate_continuous(cert: Any, gs: GainSet, *, spread_duration: float = 3.0, workers: int | None = None) -> Any:
+def validate_continuous(cert: Any, gs: GainSet, *, spread_duration: float = 3.0, workers: int | None = None,
+                        cache: bool = False) -> Any:
     """:func:`~ppmc_verify.sim.validate.validate_certificate` on the continuous loop, its runs split over the
     workers (Cases I–III | the spreads) and combined (:func:`~ppmc_verify.sim.validate.combine_validations`):
-    the same runs, rows and judgement as one call, in about half the time on two cores."""
-    from ppmc_verify.sim.validate import combine_validations
+    the same runs, rows and judgement as one call, in about half the time on two cores.  With ``cache`` the
+    result of an earlier validation of the same certificate and run length (``certify`` or ``report``) is taken
+    from the results cache, and a new one stored."""
+    from ppmc_verify.pipeline.cache import ResultsCache
+    from ppmc_verify.sim.validate import ValidationResult, combine_validations
 
     data = cert.data if hasattr(cert, "data") else cert
+    store = ResultsCache() if cache else None
+    key = _validation_key(data, spread_duration)
+    hit = sc.load(store, gs, "validation", key, ValidationResult)
+    if hit is not None:
+        return hit
     with Workers(workers) as pool:
         tasks = [pool.submit(_validate_task, data, gs, spread_duration, part) for part in (0, 1)]
-        return combine_validations([t.result() for t in tasks], gs)
+        out = combine_validations([t.result() for t in tasks], gs)
+    sc.store(store, gs, "validation", key, out)
+    return out
 
 
 SAMPLED_VALIDATION_DURATION = 1.0

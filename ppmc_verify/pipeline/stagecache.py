@@ -26,7 +26,10 @@ class Untrusted(ValueError):
 
 
 def cert_sha(data: Any) -> str:
-    """SHA-256 of a certificate document's canonical JSON (keys the stages that depend on a certificate)."""
+    """SHA-256 of a certificate document's canonical JSON without its ``solver`` block (how long the solve took:
+    it differs between two runs that find the same certificate) and ``validation`` block (the evidence it keys)."""
+    if isinstance(data, dict):
+        data = {k: v for k, v in data.items() if k not in ("solver", "validation")}
     return hashlib.sha256(json.dumps(data, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
 
 
