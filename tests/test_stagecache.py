@@ -207,3 +207,39 @@ def test_certify_and_report_have_no_cache(monkeypatch):
     for cmd in ("certify", "report"):
         out = CliRunner().invoke(app, [cmd, "--help"], env={"COLUMNS": "200"})
         assert out.exit_code == 0 and "--no-cache" in out.stdout, cmd
+
+
+def test_the_sampled_worker_tasks_take_rechecked_results_from_the_cache(paper_run, tmp_path, monkeypatch):
+    # the worker tasks of the sampled verdict and critical rate: a stored result is taken (its certificate re-checked
+    # in the worker), a tampered one makes the task compute again
+    from dataclasses import replace
+
+    from ppmc_verify.pipeline import run as R
+    from ppmc_verify.sampled import analysis
+    from ppmc_verify.sampled.analysis import CriticalRate
+    from ppmc_verify.theory.implementation import options_for
+
+    gs, cache = paper_run.gainset, C.ResultsCache(tmp_path)
+    res = paper_run.sampled_verdicts[0][1]  # the own options' verdict
+    o = options_for(gs)
+    S.store(cache, gs, "sampled verdict", R._sampled_key(o), res)
+
+    def boom(*a, **k):
+        raise AssertionError("recomputed")
+
+    monkeypatch.setattr(analysis, "analyse_sampled", boom)
+    got, _ = R._analyse_set(gs, o, cache)
+    assert got.to_json() == res.to_json()
+    cr = CriticalRate(certified_from=1000.0, refuted_up_to=990.0, seconds=2.0)
+    S.store(cache, gs, "critical rates", R._sampled_key(o), cr)
+    rated, _ = R._rate_set((got, 0.0), gs, "gain set's own options", None, cache)
+    assert rated.critical_rate == cr and rated.seconds == got.seconds + 2.0
+    assert rated.to_json() == replace(res, critical_rate=cr, seconds=res.seconds + 2.0).to_json()
+    if res.certificate is not None:  # a tampered certificate: recomputed (here: the patched analysis is called)
+        payload = cache.load(gs.sha256(), "sampled verdict", R._sampled_key(o))
+        _tamper_P(payload["f"]["certificate"])
+        _restamp(cache, gs, "sampled verdict", R._sampled_key(o), payload)
+        with pytest.raises(AssertionError, match="recomputed"):
+            R._analyse_set(gs, o, cache)
+    with pytest.raises(AssertionError, match="recomputed"):  # --no-cache
+        R._analyse_set(gs, o, None)

@@ -251,24 +251,65 @@ def _validate_sampled_task(gs: GainSet, certificate: dict[str, Any] | None) -> A
     return validate_sampled(gs, options_for(gs), certificate, duration=SAMPLED_VALIDATION_DURATION)
 
 
-def _validate_sampled_after(analysed: tuple[Any, float], gs: GainSet) -> tuple[Any, float]:
-    return _timed(_validate_sampled_task, gs, analysed[0].certificate)
+def _validate_sampled_after(analysed: tuple[Any, float], gs: GainSet, cache: Any = None) -> tuple[Any, float]:
+    """The own options' sampled-loop validation (taken from / stored in the results cache when ``cache``)."""
+    from ppmc_verify.sampled.validate import SampledValidation
+
+    def go() -> Any:
+        key = _sval_key(analysed[0])
+        hit = sc.load(cache, gs, "sampled validation", key, SampledValidation)
+        if hit is None:
+            hit = _validate_sampled_task(gs, analysed[0].certificate)
+            sc.store(cache, gs, "sampled validation", key, hit)
+        return hit
+
+    return _timed(go)
 
 
-def _analyse_set(gs: GainSet, opts: Any) -> tuple[Any, float]:
-    """The sampled verdict of one option set (:func:`~ppmc_verify.sampled.analysis.analyse_sampled`)."""
-    from ppmc_verify.sampled.analysis import analyse_sampled
+def _analyse_set(gs: GainSet, opts: Any, cache: Any = None) -> tuple[Any, float]:
+    """The sampled verdict of one option set (:func:`~ppmc_verify.sampled.analysis.analyse_sampled`); with ``cache``
+    an earlier result whose certificate passes the exact check again (:func:`~.stagecache.recheck_sampled`, here in
+    the worker) is taken instead, and a computed one stored."""
+    from ppmc_verify.sampled.analysis import SampledResult, analyse_sampled
 
-    return _timed(lambda: analyse_sampled(gs, opts, **SAMPLED_SEARCH))
+    def go() -> Any:
+        hit = sc.load(cache, gs, "sampled verdict", _sampled_key(opts), SampledResult, sc.recheck_sampled)
+        if hit is None:
+            hit = analyse_sampled(gs, opts, **SAMPLED_SEARCH)
+            sc.store(cache, gs, "sampled verdict", _sampled_key(opts), hit)
+        return hit
+
+    return _timed(go)
 
 
-def _rate_set(analysed: tuple[Any, float], gs: GainSet, name: str, kw: Any) -> tuple[Any, float]:
+def _rate_set(analysed: tuple[Any, float], gs: GainSet, name: str, kw: Any, cache: Any = None) -> tuple[Any, float]:
     """The critical-rate bracket of one option set: :func:`~ppmc_verify.pipeline.sampled.add_critical_rates` of that
-    set alone (``kw`` None: the gain set's own options)."""
-    from ppmc_verify.pipeline.sampled import add_critical_rates
+    set alone (``kw`` None: the gain set's own options); with ``cache`` an earlier bracket of the same options."""
+    from dataclasses import replace
 
+    from ppmc_verify.pipeline.sampled import add_critical_rates
+    from ppmc_verify.sampled.analysis import CriticalRate
+    from ppmc_verify.theory.implementation import options_for
+
+    res = analysed[0]
+    key = _sampled_key(options_for(gs, **(kw or {})))
+    cr = sc.load(cache, gs, "critical rates", key, CriticalRate)
+    if cr is not None:  # as with_critical_rate combines them
+        return replace(res, critical_rate=cr, seconds=res.seconds + cr.seconds), 0.0
     sets, own = (((name, kw),), False) if kw is not None else ((), True)
-    return _timed(lambda: add_critical_rates(gs, [(name, analysed[0])], sets, own_first=own)[0][1])
+    out = _timed(lambda: add_critical_rates(gs, [(name, res)], sets, own_first=own)[0][1])
+    sc.store(cache, gs, "critical rates", key, out[0].critical_rate)
+    return out
+
+
+def _sampled_key(o: Any) -> dict[str, Any]:
+    return {"options": o.to_dict(), "search": SAMPLED_SEARCH}
+
+
+def _sval_key(own: Any) -> dict[str, Any]:
+    cert = own.certificate
+    return {"options": own.options, "certificate": None if cert is None else sc.cert_sha(cert),
+            "duration": SAMPLED_VALIDATION_DURATION}
 
 
 def _variants_task(gs: GainSet, case: str, duration_scale: float) -> tuple[Any, float]:
@@ -387,8 +428,6 @@ def _start_sampled(r: _Run) -> None:
     """One task per distinct option set (the sampled verdict), each chained to its critical rate and, for the
     gain set's own options, to the sampled loop's validation."""
     from ppmc_verify.pipeline.sampled import REPORT_OPTION_SETS
-    from ppmc_verify.sampled.analysis import CriticalRate, SampledResult
-    from ppmc_verify.sampled.validate import SampledValidation
     from ppmc_verify.theory.implementation import options_for
 
     if not r.wants("sampled data", "sampled verdict"):
@@ -397,39 +436,17 @@ def _start_sampled(r: _Run) -> None:
         [(name, options_for(r.gs, **kw), kw) for name, kw in REPORT_OPTION_SETS]
     first: dict[Any, tuple[Task, Task | None]] = {}
     rows = []
-    rates = r.wants("critical rates")
-    opts_of, cached_verdicts, cached_rates = {}, set(), {}
     for name, o, kw in named:
         key = tuple(sorted(o.to_dict().items()))
         if key not in first:  # the same options share one result (as analyse_option_sets does)
-            hit = sc.load(r.cache, r.gs, "sampled verdict", _sampled_key(o), SampledResult, sc.recheck_sampled)
-            a = Task.of((hit, 0.0)) if hit is not None else r.workers.submit(_analyse_set, r.gs, o)
-            cr = sc.load(r.cache, r.gs, "critical rates", _sampled_key(o), CriticalRate) if rates else None
-            c = r.workers.then(a, _rate_set, r.gs, name, kw) if rates and cr is None else None
-            first[key], opts_of[key] = (a, c), o
-            if hit is not None:
-                cached_verdicts.add(key)
-            if cr is not None:
-                cached_rates[key] = cr
+            a = r.workers.submit(_analyse_set, r.gs, o, r.cache)
+            c = r.workers.then(a, _rate_set, r.gs, name, kw, r.cache) if r.wants("critical rates") else None
+            first[key] = (a, c)
         rows.append((name, key))
     r.tasks["sampled"] = (rows, first)
-    r.tasks["sampled cache"] = (opts_of, cached_verdicts, cached_rates)
     if r.wants("validation"):
         own = first[rows[0][1]][0]
-        hit = own.result()[0] if own.done() and rows[0][1] in cached_verdicts else None
-        sv = sc.load(r.cache, r.gs, "sampled validation", _sval_key(r.gs, hit), SampledValidation) if hit else None
-        r.tasks["sampled validation"] = Task.of((sv, 0.0)) if sv is not None else \
-            r.workers.then(own, _validate_sampled_after, r.gs)
-
-
-def _sampled_key(o: Any) -> dict[str, Any]:
-    return {"options": o.to_dict(), "search": SAMPLED_SEARCH}
-
-
-def _sval_key(gs: GainSet, own: Any) -> dict[str, Any]:
-    cert = own.certificate
-    return {"options": own.options, "certificate": None if cert is None else sc.cert_sha(cert),
-            "duration": SAMPLED_VALIDATION_DURATION}
+        r.tasks["sampled validation"] = r.workers.then(own, _validate_sampled_after, r.gs, r.cache)
 
 
 def _sampled_rows(r: _Run, index: int, stage: str) -> tuple[tuple[str, Any], ...]:
@@ -444,32 +461,13 @@ def _sampled_verdicts(r: _Run) -> Any:
         rec = next((x for x in r.records if x.name == "sampled data"), None)
         raise _Skip(f"needs the sampled data stage ({rec.outcome if rec else 'not run'}: "
                     f"{rec.message if rec else ''})")
-    rows = _sampled_rows(r, 0, "sampled verdict")
-    opts_of, cached, _ = r.tasks["sampled cache"]
-    by_key = dict(zip((k for _, k in r.tasks["sampled"][0]), (res for _, res in rows)))
-    for key, res in by_key.items():
-        if key not in cached:
-            sc.store(r.cache, r.gs, "sampled verdict", _sampled_key(opts_of[key]), res)
-    return rows
+    return _sampled_rows(r, 0, "sampled verdict")
 
 
 def _critical_rates(r: _Run) -> Any:
-    from dataclasses import replace
-
     if r.out.get("sampled verdicts") is None:
         raise _Skip("needs the sampled verdict stage")
-    (names, first), (opts_of, _, cached) = r.tasks["sampled"], r.tasks["sampled cache"]
-    keys = list(dict.fromkeys(k for _, k in names))
-    pending = [k for k in keys if k not in cached]
-    vals = dict(zip(pending, r.take("critical rates", [first[k][1] for k in pending])))
-    verdict = dict(zip((k for _, k in names), (res for _, res in r.out["sampled verdicts"])))
-    for k in keys:
-        if k in cached:  # a shared result keeps one object (as add_critical_rates does)
-            cr = cached[k]
-            vals[k] = replace(verdict[k], critical_rate=cr, seconds=verdict[k].seconds + cr.seconds)
-        else:
-            sc.store(r.cache, r.gs, "critical rates", _sampled_key(opts_of[k]), vals[k].critical_rate)
-    rates = tuple((name, vals[k]) for name, k in names)
+    rates = _sampled_rows(r, 1, "critical rates")
     r.out["sampled verdicts"] = rates  # the same rows, each with its bracket
     return rates
 
@@ -518,7 +516,6 @@ def _validation(r: _Run) -> tuple[Any, Any, Any]:
     stask = r.tasks.pop("sampled validation", None)
     if own and stask is not None:
         sampled = r.take("validation", [stask])[0]
-        sc.store(r.cache, r.gs, "sampled validation", _sval_key(r.gs, own[0][1]), sampled)
     elif own:
         sampled = _validate_sampled_task(r.gs, own[0][1].certificate)
     elif r.wants("sampled verdict"):

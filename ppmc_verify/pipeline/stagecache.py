@@ -73,6 +73,8 @@ def recheck_sampled(res: Any, gs: Any) -> Any:
     from ppmc_verify.sampled.analysis import sampled_verdict
 
     docs = [res.certificate, getattr(res.synthesis, "certificate", None) if res.certificate is not None else None]
+    if docs[1] == docs[0]:  # the synthesis carries the same document (the usual case): one exact check
+        docs.pop()
     for doc in docs:
         if doc is not None:
             _recheck(doc, gs, res.options)
