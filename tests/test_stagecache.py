@@ -243,3 +243,42 @@ def test_the_sampled_worker_tasks_take_rechecked_results_from_the_cache(paper_ru
             R._analyse_set(gs, o, cache)
     with pytest.raises(AssertionError, match="recomputed"):  # --no-cache
         R._analyse_set(gs, o, None)
+
+
+def test_rendered_equations_and_figures_are_cached_by_content(tmp_path, monkeypatch):
+    import re
+
+    from ppmc_verify.report import figcache as FC
+    from ppmc_verify.report import figures as F
+    from ppmc_verify.report import sampled_section as SS
+
+    monkeypatch.setenv(C.CACHE_ENV, str(tmp_path))
+    disk = F._math_svg_cached.__wrapped__  # below the in-process lru_cache: the disk layer
+    a = disk(r"x_1^2 + \sigma_1", 11.0, 400.0)
+    assert len(list(tmp_path.glob("figure-*"))) == 1
+
+    def boom(*a, **k):
+        raise AssertionError("drawn")
+
+    monkeypatch.setattr(F, "wrap_math", boom)  # drawing anything now fails
+    assert disk(r"x_1^2 + \sigma_1", 11.0, 400.0) == a  # the same content: from the cache
+    with pytest.raises(AssertionError, match="drawn"):  # other content (here: font size) is drawn
+        disk(r"x_1^2 + \sigma_1", 12.0, 400.0)
+    FC.disk_cache(False)
+    try:
+        with pytest.raises(AssertionError, match="drawn"):  # report --no-cache
+            disk(r"x_1^2 + \sigma_1", 11.0, 400.0)
+    finally:
+        FC.disk_cache(True)
+    monkeypatch.undo()
+    monkeypatch.setenv(C.CACHE_ENV, str(tmp_path))
+    tr = {"e": [0.1, -0.1, 0.05], "omega": [1.0, -1.0, 0.5], "current": [0.5, -0.5, 0.2]}
+    svg1, png1 = SS._orbit_figure(tr, 10000.0, "x")
+    monkeypatch.setattr(F, "new_figure", boom)
+    svg2, png2 = SS._orbit_figure(tr, 10000.0, "x")
+    assert png2 == png1
+    ids1, ids2 = set(re.findall(r'id="([^"]+)"', svg1)), set(re.findall(r'id="([^"]+)"', svg2))
+    assert ids1 and len(ids2) == len(ids1) and not ids1 & ids2  # fresh ids: both can sit in one HTML page
+    assert re.sub(r'(id="|#)c\d+-', r"\1", svg2) == svg1  # otherwise the same drawing
+    with pytest.raises(AssertionError, match="drawn"):
+        SS._orbit_figure(dict(tr, e=[0.1, -0.1, 0.06]), 10000.0, "x")

@@ -91,7 +91,13 @@ def build_report(
     skip = tuple(canonical_stage(s, STAGE_NAMES, flag="skip") for s in skip)  # 'critical-rates' is 'critical rates'
     run = run_pipeline(gainset, duration_scale=duration_scale, source=source, progress=progress, skip=skip,
                        parallel=parallel, certificate_file=certificate_file, workers=workers, cache=cache)
-    model = report_from_run(run, command=command)
+    from ppmc_verify.report.figcache import disk_cache
+
+    disk_cache(cache)  # rendered figures and equations too (content-addressed: the same drawing)
+    try:
+        model = report_from_run(run, command=command)
+    finally:
+        disk_cache(True)
     if progress is not None:
         progress("figures")
     return model

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import functools
 import io
-import itertools
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -25,6 +24,8 @@ from dataclasses import dataclass
 import matplotlib
 import numpy as np
 from matplotlib.figure import Figure
+
+from .figcache import counter as _counter, fresh_ids, on_disk, uniquify as _uniquify
 
 # Paper-like colours: baseline, PPMC, PPC (Figs. 3-5 overlay these three).
 COLOURS = {"baseline": "#1f77b4", "ppmc": "#d62728", "ppc": "#2ca02c"}
@@ -44,20 +45,6 @@ _RC = {
     "grid.alpha": 0.3,
     "lines.linewidth": 1.1,
 }
-
-_counter = itertools.count()
-_ID_RE = re.compile(r'\bid="([^"]+)"')
-
-
-def _uniquify(svg: str, prefix: str) -> str:
-    """Prefix every id of an SVG document and every reference to it."""
-    ids = set(_ID_RE.findall(svg))
-    if not ids:
-        return svg
-    # One pass over '#id' references (url(#id) and xlink:href="#id") and id="..." definitions.
-    pattern = re.compile(r'(id="|#)(' + "|".join(re.escape(i) for i in sorted(ids, key=len, reverse=True)) + r')(?=["\)])')
-    return pattern.sub(lambda m: f"{m.group(1)}{prefix}{m.group(2)}", svg)
-
 
 def _strip_prolog(svg: str) -> str:
     # Inline SVG in HTML must not carry the XML declaration or DOCTYPE; drop metadata too.
@@ -182,6 +169,7 @@ def wrap_math(tex: str, fontsize: float, max_width: float = MAX_MATH_WIDTH_PT) -
 
 
 @functools.lru_cache(maxsize=2048)
+@on_disk("math_svg", 0, fresh_ids)
 def _math_svg_cached(tex: str, fontsize: float, max_width: float) -> str:
     tex = _display_style(tex)
     lines = wrap_math(tex, fontsize, max_width)
@@ -240,6 +228,7 @@ def _math_extent(tex: str, fontsize: float) -> tuple[float, float, float]:
 
 
 @functools.lru_cache(maxsize=512)
+@on_disk("matrix_svg", 0, fresh_ids)
 def _matrix_svg_cached(name_tex: str, cells: tuple[tuple[str, ...], ...], fontsize: float) -> str:
     pad_x, pad_y, gap = 8.0, 4.0, 4.0
     ext = [[_math_extent(c, fontsize) for c in row] for row in cells]
@@ -313,6 +302,7 @@ def _time_grid(rates: Sequence[float], t_end: float | None = None) -> np.ndarray
     return np.concatenate([[0.0], np.geomspace(t0, t1, 600)])
 
 
+@on_disk("conditions", 2, fresh_ids)
 def conditions_figure(panels: Sequence[Sequence[ConditionCurves]]) -> tuple[str, str]:
     """(SVG, PNG) of :func:`draw_conditions`."""
     return figure_outputs(draw_conditions(panels))
@@ -389,6 +379,7 @@ class PhasePlaneData:
     """The certificate's ultimate-bound level c*: the set {V <= c*} is drawn highlighted."""
 
 
+@on_disk("phase plane", 2, fresh_ids)
 def phase_plane_figure(d: PhasePlaneData) -> tuple[str, str]:
     """Regions Omega_0..2 of (25), switching surfaces E_i^T x + sigma_i = 0, envelope, V level sets."""
     fig = new_figure(6.4, 4.6)
@@ -767,6 +758,7 @@ def draw_case(traces: Sequence[Trace], *, i_max: float | None = None, load_switc
     return fig
 
 
+@on_disk("case", 2, fresh_ids)
 def case_figure(traces: Sequence[Trace], *, i_max: float | None = None, load_switch: float | None = None) -> tuple[str, str]:
     """(SVG, PNG) of :func:`draw_case`."""
     return figure_outputs(draw_case(traces, i_max=i_max, load_switch=load_switch))

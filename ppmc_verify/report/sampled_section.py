@@ -21,15 +21,17 @@ TITLE = "Sampled stability (at rest): the DSP loop's map on the asymptotic envel
 
 def orbit_figure(result: Any, name: str = "") -> tuple[str, str]:
     """(SVG, PNG) of a verified periodic orbit: e-omega phase plane and e, i over two periods."""
+    return _orbit_figure(result.orbit_trace, result.options.get("rate_hz"), name)
+
+
+def _orbit_outputs(tr: Any, lp_inf: Any, name: str) -> tuple[str, str]:
     from .figures import figure_outputs, new_figure
 
-    tr = result.orbit_trace
     fig = new_figure(7.0, 2.8)
     ax1, ax2 = fig.subplots(1, 2)
     e, w, i = np.array(tr["e"]), np.array(tr["omega"]), np.array(tr["current"])
     ee, ww = np.append(e, e[0]), np.append(w, w[0])
     ax1.plot(ee, ww, "-o", ms=3, lw=1)
-    lp_inf = result.options.get("rate_hz")
     ax1.set_xlabel("e [rad]")
     ax1.set_ylabel("ω [rad/s]")
     ax1.set_title(f"orbit, period {len(e)}" + (f" ({name})" if name else ""), fontsize=9)
@@ -43,6 +45,12 @@ def orbit_figure(result: Any, name: str = "") -> tuple[str, str]:
     ax2.set_ylabel("e [rad]")
     ax3.set_ylabel("applied current [A]", color="C3")
     return figure_outputs(fig)
+
+
+def _orbit_figure(tr: Any, lp_inf: Any, name: str) -> tuple[str, str]:
+    from .figcache import fresh_ids, on_disk
+
+    return on_disk("orbit", 2, fresh_ids)(_orbit_outputs)(tr, lp_inf, name)
 
 
 def _row(name: str, r: Any) -> tuple[str, ...]:
