@@ -189,9 +189,10 @@ def test_paper_verdicts_pinned_and_backed_by_stage_results(report) -> None:
     # the whole chain is checked: the invariant set and the transient into it cover all t >= 0
     assert perf.certificate is not None and perf.certificate["covers"] == "all t >= 0"
     assert perf.certificate["valid"] is True and perf.certificate["check"].startswith("valid")
-    from ppmc_verify.checker.dispatch import check_certificate
+    from ppmc_verify.checker.dispatch import check_certificate as recheck
 
-    assert check_certificate(json.loads(json.dumps(perf.certificate_document))).success  # re-checked here    run = session_run()
+    assert recheck(json.loads(json.dumps(perf.certificate_document))).success  # re-checked here
+    run = session_run()
     model = build_model(default_gainset())
     # Theorem 1: (17) has positive margins for i = 1, 2; x(0) inside C-bar by hand: e(0) = -1.5 pi, p1(0) = 2 pi + 0.1
     rows = {(r.equation, r.i): r for r in run.conditions.rows}

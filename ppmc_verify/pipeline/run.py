@@ -567,18 +567,44 @@ def _conditions(r: _Run) -> Any:
     return check_conditions(r.model)
 
 
-def _performance(r: _Run) -> Any:
-    """The claim "Prescribed performance (DSP rate)" for the gain set's own options (issue 22)."""
+def _performance_key(gs: GainSet) -> dict[str, Any]:
+    from ppmc_verify.theory.implementation import options_for
+
+    return {"options": options_for(gs).to_dict()}
+
+
+def _performance_task(gs: GainSet) -> Any:
     from ppmc_verify.sampled.performance import analyse_performance
     from ppmc_verify.theory.implementation import options_for
 
+    return analyse_performance(gs, options_for(gs))
+
+
+def _start_performance(r: _Run) -> None:
+    """The design verdict is the longest stage (its margins bisect the whole chain): started first, in a worker,
+    so that it overlaps the sampled verdicts and critical rates instead of running before them."""
     from ppmc_verify.sampled.performance import PerformanceResult
 
-    key = {"options": options_for(r.gs).to_dict()}
-    out = sc.load(r.cache, r.gs, "prescribed performance", key, PerformanceResult, sc.recheck_performance)
-    if out is None:
-        out = analyse_performance(r.gs, options_for(r.gs))
-        sc.store(r.cache, r.gs, "prescribed performance", key, out)
+    key = _performance_key(r.gs)
+    hit = sc.load(r.cache, r.gs, "prescribed performance", key, PerformanceResult, sc.recheck_performance)
+    r.tasks["performance"] = (key, hit, None if hit is not None else r.workers.submit(_timed, _performance_task, r.gs))
+
+
+def _performance(r: _Run) -> Any:
+    """The claim "Prescribed performance (DSP rate)" for the gain set's own options (issue 22)."""
+    from ppmc_verify.sampled.performance import PerformanceResult
+
+    started = r.tasks.pop("performance", None)
+    if started is None:
+        key = _performance_key(r.gs)
+        hit = sc.load(r.cache, r.gs, "prescribed performance", key, PerformanceResult, sc.recheck_performance)
+        task = None
+    else:
+        key, hit, task = started
+    if hit is not None:
+        return hit
+    out = r.take("prescribed performance", [task])[0] if task is not None else _performance_task(r.gs)
+    sc.store(r.cache, r.gs, "prescribed performance", key, out)
     return out
 
 
@@ -607,7 +633,7 @@ class Stage:
 
 STAGES: tuple[Stage, ...] = (
     Stage("conditions", "conditions", _conditions),
-    Stage("prescribed performance", "performance", _performance),
+    Stage("prescribed performance", "performance", _performance, _start_performance),
     Stage("derivation", "derivation", _derivation),
     Stage("closed loop", "closed_loop", _closed_loop),
     Stage("certificate", "certify", _certificate),
