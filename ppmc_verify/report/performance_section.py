@@ -5,7 +5,8 @@ from __future__ import annotations
 from typing import Any
 
 from ppmc_verify.numfmt import fmt
-from ppmc_verify.report.model import KeyValues, Paragraph, Section, SectionContext, Table, unavailable_section
+from ppmc_verify.report.model import (FigureBlock, KeyValues, Paragraph, Section, SectionContext, Table,
+                                      unavailable_section)
 from ppmc_verify.verdicts import PERFORMANCE
 
 TITLE = "Prescribed performance at the DSP rate: the envelope for all t under every admissible load"
@@ -53,7 +54,79 @@ def performance_section(ctx: SectionContext) -> Section:
         blocks.append(Paragraph(kind="note", text=(
             f"Falsification (evidence only): {s['runs']} loads in W ({s['profiles']}) over {fmt(s['horizon_s'], 4)} s; "
             f"closest approach max(e/p2, −e/p1) = {fmt(s['closest_approach'], 3)}.")))
+    blocks.append(_bracket_table(res.margins))
+    blocks.extend(_figures(res))
     return Section(id=sid, title=TITLE, blocks=tuple(blocks), status=verdict.status)
+
+
+MARGIN_NAMES = (("sample_rate_hz", "sample rate [Hz]"), ("disturbance_scale", "disturbance scale (δ0, δ1 together)"),
+                ("delay_samples", "delay τ [samples]"))
+
+
+def _end(v: Any) -> str:
+    return "—" if v is None else (fmt(v, 6) if isinstance(v, (int, float)) else str(v))
+
+
+def _bracket_table(margins: dict[str, Any] | None) -> Any:
+    """The margins as brackets: each end backed by a certificate (certified) or a verified counterexample."""
+    if not margins:
+        return Paragraph(kind="unavailable", text="Margins (brackets): not computed.")
+    rows = []
+    for key, label in MARGIN_NAMES:
+        m = margins.get(key) or {}
+        rows.append((label, _end(m.get("certified")), _end(m.get("refuted")), str(m.get("reason") or "")))
+    return Table(columns=("margin", "certified (a checked certificate)", "refuted (a verified counterexample)",
+                          "reason / width"), rows=tuple(rows),
+                 caption="Brackets of the claim: at the certified end the sampled-performance certificate is re-checked "
+                 "exactly; at the refuted end a counterexample is verified; — : no such end was found.",
+                 status_column=None)
+
+
+def _figure(fid: str, caption: str, draw: Any, *args: Any) -> Any:
+    """One figure, or a sentence saying why it is not drawn (a figure never breaks the report)."""
+    try:
+        svg, png = draw(*args)
+    except Exception as exc:  # noqa: BLE001 -- a drawing failure degrades to a sentence, never a broken report
+        return Paragraph(kind="unavailable", text=f"Figure not drawn ({fid}): {type(exc).__name__}: {exc}.")
+    return FigureBlock(id=fid, svg=svg, png=png, caption=caption)
+
+
+def _figures(res: Any) -> list[Any]:
+    from ppmc_verify.report import performance_figures as PF
+
+    pd = getattr(res, "plot_data", None) or {}
+    out: list[Any] = []
+    enc = pd.get("enclosure")
+    if enc:
+        tN = enc["t"][-1] if enc.get("t") else float("nan")
+        state = ("re-checked exactly by the checker" if enc.get("verified")
+                 else "NOT verified: the propagation stopped or did not reach E")
+        out.append(_figure("fig-performance-enclosure", (
+            f"The transient's enclosure of e at the samples over [0, {fmt(tN, 4)}] s ({state}; the producer's float "
+            "view of the exact zonotopes, for every load in W; between the samples the checker bounds e at the "
+            "period's vertices) against the envelope −p1(t), p2(t) of (7); left: log time (the start), right: the "
+            "second half in linear time. Red: one simulated ramp load in W (evidence only)."),
+            PF.enclosure_figure, enc, pd.get("run")))
+    elif "run" in pd:
+        out.append(Paragraph(kind="unavailable", text="No transient enclosure to draw (the invariant set was not "
+                             "certified, so no propagation into it was run)."))
+    ell = pd.get("ellipse")
+    if ell:
+        box = enc.get("final_box") if enc else None
+        out.append(_figure("fig-performance-invariant", (
+            "The robust invariant ellipsoid E of the asymptotic loop projected on (e, e') (floats of the checked P), "
+            "with the envelope e = −p1,∞ and e = p2,∞"
+            + (f" and the box of the transient's last set at t_N (inside E: {'checked' if enc.get('verified') else 'not verified'})"
+               if box else "") + f"; max |e| over E at the samples: {fmt(ell.get('e_extent'), 4)} rad."),
+            PF.invariant_figure, ell, box))
+    rp = pd.get("replay")
+    if rp and rp.get("t"):
+        out.append(_figure("fig-performance-counterexample", (
+            "The counterexample's replay: e(t) simulated under its load profile in W (the scenario TOML that "
+            "simulate --case replays) against the envelope −p1(t), p2(t); dashed: the simulated first exit; dotted: "
+            "t*, from which the checker proves e outside the envelope whatever the controller does."),
+            PF.replay_figure, rp))
+    return out
 
 
 __all__ = ["performance_section", "TITLE"]

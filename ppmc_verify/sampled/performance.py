@@ -212,7 +212,33 @@ def scenario_toml(knots: list[list[str]], duration: float, name: str) -> str:
             f'name = "{name}"\nduration = {duration!r}\nstart = 0.0\n' + body)
 
 
-def replay_counterexample(gs_run: Any, toml: str, *, sigma: int, t_star: float) -> dict[str, Any]:
+def trace_view(run: Any, n: int = 1200) -> dict[str, list[float]]:
+    """A run's t, e, -p1, p2 at about 2n samples, log- and linearly spaced (so a log-time axis keeps the start), as
+    float lists for the report's figures (never read by a verdict)."""
+    t = np.asarray(run.t, dtype=float)
+    if t.size == 0:
+        return {"t": [], "e": [], "p1": [], "p2": []}
+    idx = np.unique(np.concatenate([[0], np.geomspace(1, t.size - 1, n).astype(int) if t.size > 1 else [],
+                                    np.linspace(0, t.size - 1, n).astype(int)])).astype(int)
+    e, p1, p2 = (np.asarray(x, dtype=float)[idx] for x in (run.e, run.p1, run.p2))
+    return {"t": t[idx].tolist(), "e": [float(x) if math.isfinite(x) else math.nan for x in e],
+            "p1": p1.tolist(), "p2": p2.tolist()}
+
+
+def ellipse_view(doc: dict[str, Any]) -> dict[str, Any]:
+    """E's projection on (e, e') = (x1, x2) as {y : y^T S^-1 y <= 1} with S = R_12 (P^-1)_12 R_12 (floats of the
+    checked P and scaling R; for the report's figure only)."""
+    P = np.array([[float(Fraction(x)) for x in r] for r in doc["variables"]["P"]])
+    R = np.array([float(Fraction(x)) for x in doc["sampled"]["half_widths"][:2]])
+    S = np.linalg.inv(P)[:2, :2] * np.outer(R, R)
+    pf = doc["gainset"]["performance"]
+    return {"shape": S.tolist(), "states": ["e", "e'"], "p1_inf": float(Fraction(str(pf["p1"]["p_inf"]))),
+            "p2_inf": float(Fraction(str(pf["p2"]["p_inf"]))),
+            "note": "projection of the invariant ellipsoid E on (e, e'), floats of the checked P and scaling"}
+
+
+def replay_counterexample(gs_run: Any, toml: str, *, sigma: int, t_star: float,
+                          trace: dict[str, Any] | None = None) -> dict[str, Any]:
     """Run the scenario text through ``simulate`` (the code ``simulate --case`` runs): first exit, e there, e(t*)."""
     from ppmc_verify.sim.scenarios import loads_scenario
     from ppmc_verify.sim.simulate import simulate
@@ -226,6 +252,8 @@ def replay_counterexample(gs_run: Any, toml: str, *, sigma: int, t_star: float) 
     ks = int(round(t_star / (t[1] - t[0]))) if len(t) > 1 else 0
     e_star = float(e[ks]) if ks < len(e) and ok[ks] else None
     m = run.metrics
+    if trace is not None:
+        trace.update(trace_view(run))
     return {"replayed": first is not None, "first_exit_sample": first,
             "t_exit": None if first is None else float(t[first]), "e_exit": None if first is None else float(e[first]),
             "e_at_t_star": e_star, "diverged": None if m is None else m.diverged,
@@ -246,6 +274,10 @@ class PerformanceResult(JsonResult):
     search: dict[str, Any] | None = None
     scenario_toml: str | None = None
     certificate_document: dict[str, Any] | None = None  # the checked sampled-performance certificate (partial proof)
+    plot_data: dict[str, Any] | None = None
+    """Float views for the report's figures only (never in ``to_dict``, never read by a verdict): ``enclosure``
+    (:func:`~ppmc_verify.sampled.transient.enclosure_view`), ``ellipse`` (:func:`ellipse_view`), ``run`` (a
+    simulated load in W, :func:`trace_view`) and ``replay`` (the counterexample's replay run)."""
 
     @property
     def verdict(self) -> str:
@@ -270,7 +302,7 @@ def run_gainset(gs: Any, opts: Any) -> Any:
     return gs.with_updates(**ch)
 
 
-def _falsify(gs_run: Any, horizon: float) -> dict[str, Any]:
+def _falsify(gs_run: Any, horizon: float, trace: dict[str, Any] | None = None) -> dict[str, Any]:
     """Simulated ramp-and-hold loads in W over the horizon (evidence only: closest approach, never a verdict)."""
     from ppmc_verify.sim.scenarios import loads_scenario
 
@@ -283,6 +315,8 @@ def _falsify(gs_run: Any, horizon: float) -> dict[str, Any]:
         knots = [[_dstr(t), _dstr(T)] for t, T in ramp_knots(g, sigma)]
         run = simulate(gs_run, loads_scenario(scenario_toml(knots, horizon, "falsify"), source="falsify"), "ppmc")
         runs += 1
+        if trace is not None and sigma == 1:
+            trace.update(trace_view(run), load=knots)
         e = np.asarray(run.e)
         ok = np.isfinite(e)
         r = np.maximum(e[ok] / run.p2[ok], -e[ok] / run.p1[ok])
@@ -304,7 +338,8 @@ def analyse_performance(gs: Any, opts: Any, *, toml_name: str = "envelope-violat
         ts = float(cx["t_star_q"])
         dur = max(H, ts) + 0.25
         toml = scenario_toml(cx["load_profile"], dur, toml_name)
-        rp = replay_counterexample(gs_run, toml, sigma=cx["sigma"], t_star=ts)
+        replay: dict[str, Any] = {}
+        rp = replay_counterexample(gs_run, toml, sigma=cx["sigma"], t_star=ts, trace=replay)
         chk = cx["check"]
         side = "below -p1(t)" if cx["sigma"] == 1 else "above p2(t)"
         forever = bool(chk.notes) and chk.notes[0].startswith("for all")
@@ -321,8 +356,11 @@ def analyse_performance(gs: Any, opts: Any, *, toml_name: str = "envelope-violat
         reason = f"actuator authority fails: {auth.message}; {block['statement']}"
         mg = _margins(gs_run, opts, False) if margins else {}
         return PerformanceResult(status=Status.FAILS, reason=reason, authority=auth, horizon_s=max(H, ts),
-                                 counterexample=block, scenario_toml=toml, margins=mg)
-    srch = _falsify(gs_run, H)
+                                 counterexample=block, scenario_toml=toml, margins=mg,
+                                 plot_data={"replay": {**replay, "t_star": ts, "t_exit": rp["t_exit"]}})
+    run_trace: dict[str, Any] = {}
+    srch = _falsify(gs_run, H, run_trace)
+    plot: dict[str, Any] = {"run": run_trace}
     doc = None
     cert_block = None
     why = "no sampled-performance certificate"
@@ -336,6 +374,9 @@ def analyse_performance(gs: Any, opts: Any, *, toml_name: str = "envelope-violat
 
             ext = _e_extent(doc)
             full, fchk, tr = transient_certificate(doc)
+            plot["ellipse"] = {**ellipse_view(doc), "e_extent": ext}
+            if tr.enclosure is not None:
+                plot["enclosure"] = tr.enclosure
             if full is not None:
                 n = tr.numbers
                 reason = (f"proved (checked exactly): from x(0), for every load in W, the zonotope enclosure of the "
@@ -352,7 +393,8 @@ def analyse_performance(gs: Any, opts: Any, *, toml_name: str = "envelope-violat
                               "valid": bool(fchk.success)}
                 mg = _margins(gs_run, opts, True) if margins else {}
                 return PerformanceResult(status=Status.HOLDS, reason=reason, authority=auth, horizon_s=n["t_N"],
-                                         search=srch, certificate=cert_block, certificate_document=full, margins=mg)
+                                         search=srch, certificate=cert_block, certificate_document=full, margins=mg,
+                                         plot_data=plot)
             why = (f"robust invariant set certified (checked exactly): once [e, e', d_hat, ...; a] is in the ellipsoid "
                    f"E at a sample t >= T0 = {float(T0):.4g} s, |e| <= {ext:.4g} rad < p_inf at and between the "
                    f"samples for every load in W; the transient from x(0) into E is not verified: {tr.message}")
@@ -369,7 +411,7 @@ def analyse_performance(gs: Any, opts: Any, *, toml_name: str = "envelope-violat
               + (f", simulated exits at {srch['simulated_exits_s']} s (not verified)" if srch["simulated_exits_s"] else ""))
     mg = _margins(gs_run, opts, doc is not None) if margins else {}
     return PerformanceResult(status=Status.NOT_ESTABLISHED, reason=reason, authority=auth, horizon_s=H, search=srch,
-                             certificate=cert_block, certificate_document=doc, margins=mg)
+                             certificate=cert_block, certificate_document=doc, margins=mg, plot_data=plot)
 
 
 def _margins(gs_run: Any, opts: Any, invariant_ok: bool) -> dict[str, dict[str, Any]]:

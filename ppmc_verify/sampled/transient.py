@@ -33,6 +33,30 @@ class TransientSearch:
     params: dict[str, Any] | None = None
     seconds: float = 0.0
     numbers: dict[str, Any] = field(default_factory=dict)
+    enclosure: dict[str, Any] | None = None
+    """The producer's float view of the propagated enclosure (:func:`enclosure_view`), for the report's figures
+    only: the verdict rests on the checker's exact re-run, never on these floats."""
+
+
+def enclosure_view(tm: Any, recs: list[dict[str, Any]], B: int, *, verified: bool) -> dict[str, Any]:
+    """Per sample k: t_k, the interval hull [e_lo, e_hi] of e = x1 and the envelope -p1(t_k), p2(t_k) (floats of the
+    exact zonotopes the propagation produced, at the samples; between them the checker's vertex bound applies), and
+    the last set's box in (e, e') = (x1, x2)."""
+    from ppmc_verify.checker.transient import hull
+
+    t, lo, hi = [], [], []
+    for r in recs:
+        (a, b), = hull({"c": r["c"][:1], "G": [v[:1] for v in r["G"]]}, B)
+        t.append(float(r["t"]))
+        lo.append(float(a))
+        hi.append(float(b))
+    sides = [{k: float(v) for k, v in sd.items() if k in ("p0", "p_inf", "a")} for sd in tm.sides]
+    p1 = [sides[0]["p0"] * math.exp(-sides[0]["a"] * x) + sides[0]["p_inf"] for x in t]
+    p2 = [sides[1]["p0"] * math.exp(-sides[1]["a"] * x) + sides[1]["p_inf"] for x in t]
+    last = recs[-1]
+    box = [[float(a), float(b)] for a, b in hull({"c": last["c"][:2], "G": [v[:2] for v in last["G"]]}, B)]
+    return {"t": t, "e_lo": lo, "e_hi": hi, "p1": p1, "p2": p2, "final_box": box, "verified": verified,
+            "note": "the producer's float view of the enclosure at the samples (the checker re-runs it exactly)"}
 
 
 def steady_direction(tm: Any) -> list[Fraction]:
@@ -98,8 +122,10 @@ def find_transient(doc: dict[str, Any], *, max_factor: float = 3.0, quick: bool 
         max_factor = min(max_factor, 1.5)
     for K, name, T in _candidates(tm, P, R, quick):
         worst, last = None, None
+        recs: list[dict[str, Any]] = []
         for r in propagate(tm, kmax, ROUNDING_BITS, K, R, T):
             last = r
+            recs.append({"t": r["t"], "c": r["c"][:2], "G": [v[:2] for v in r["G"]]})
             if "stop" in r:
                 break
             if r["k"] >= k0:
@@ -113,7 +139,8 @@ def find_transient(doc: dict[str, Any], *, max_factor: float = 3.0, quick: bool 
                                            seconds=time.perf_counter() - t0,
                                            numbers={"t_N": float(r["t"]), "worst_room": float(worst),
                                                     "A": float(A), "Q": float(Q), "order_limit": K,
-                                                    "basis": name})
+                                                    "basis": name},
+                                           enclosure=enclosure_view(tm, recs, ROUNDING_BITS, verified=True))
             if r["k"] < kmax:
                 worst = r["env_margin"] if worst is None else min(worst, r["env_margin"])
         size = ", ".join(f"{s} in [{float(lo):.4g}, {float(hi):.4g}]" for s, (lo, hi) in zip(tm.states, hull(last, ROUNDING_BITS)))
@@ -123,7 +150,8 @@ def find_transient(doc: dict[str, Any], *, max_factor: float = 3.0, quick: bool 
         else:
             why = (f"the enclosure did not enter E by t = {float(last['t']):.6g} s (order limit {K}, {name}); the set "
                    f"there: {size}")
-    return TransientSearch(ok=False, message=why, seconds=time.perf_counter() - t0)
+        view = enclosure_view(tm, recs, ROUNDING_BITS, verified=False)
+    return TransientSearch(ok=False, message=why, seconds=time.perf_counter() - t0, enclosure=view)
 
 
 def transient_certificate(doc: dict[str, Any], *, quick: bool = False) -> tuple[dict[str, Any] | None, Any, TransientSearch]:
@@ -142,8 +170,10 @@ def transient_certificate(doc: dict[str, Any], *, quick: bool = False) -> tuple[
     res = check_certificate(full)
     if not res.success:
         return None, res, TransientSearch(ok=False, message=f"the transient candidate was refused by the exact check "
-                                          f"({res.message})", seconds=srch.seconds)
+                                          f"({res.message})", seconds=srch.seconds,
+                                          enclosure=None if srch.enclosure is None else {**srch.enclosure,
+                                                                                          "verified": False})
     return full, res, srch
 
 
-__all__ = ["TransientSearch", "find_transient", "steady_direction", "transient_certificate", "ORDER_LIMITS"]
+__all__ = ["TransientSearch", "find_transient", "steady_direction", "transient_certificate", "enclosure_view", "ORDER_LIMITS"]
