@@ -32,7 +32,7 @@ def enclosure_figure(enc: dict[str, Any], run: dict[str, Any] | None) -> tuple[s
     lo, hi = np.asarray(enc["e_lo"], float), np.asarray(enc["e_hi"], float)
     p1, p2 = np.asarray(enc["p1"], float), np.asarray(enc["p2"], float)
     tN = float(t[-1])
-    fig = F.new_figure(7.0, 3.0)
+    fig = F.new_figure(7.0, 3.3)
     ax_log, ax_lin = fig.subplots(1, 2)
     rt = re = None
     if run and run.get("t"):
@@ -42,12 +42,13 @@ def enclosure_figure(enc: dict[str, Any], run: dict[str, Any] | None) -> tuple[s
     pos = t > 0
     for ax, log in ((ax_log, True), (ax_lin, False)):
         m = pos if log else np.ones_like(pos)
-        ax.fill_between(t[m], lo[m], hi[m], color=ENC, alpha=0.35, lw=0, step="mid",
-                        label="enclosure of e (all loads in W)")
+        ax.fill_between(t[m], lo[m], hi[m], color=ENC, alpha=0.35, lw=0, step="mid")
+        ax.plot(t[m], lo[m], color=ENC, lw=1.6, label="enclosure of e (all loads in W)" if log else None)
+        ax.plot(t[m], hi[m], color=ENC, lw=1.6)
         _envelope(ax, t[m], p1[m], p2[m], label=log)
         if rt is not None and rt.size:
             rm = rt > 0 if log else np.ones(rt.size, bool)
-            ax.plot(rt[rm], re[rm], color=RUN, lw=0.9, label="simulated: ramp load in W" if log else None)
+            ax.plot(rt[rm], re[rm], color=RUN, lw=0.8, ls="--", label="simulated: ramp load in W" if log else None)
         ax.set_xlabel("t [s]" + (" (log)" if log else ""))
     ax_log.set_xscale("log")
     ax_log.set_ylabel("e [rad]")
@@ -55,11 +56,9 @@ def enclosure_figure(enc: dict[str, Any], run: dict[str, Any] | None) -> tuple[s
     # the end: linear time over the last half, y zoomed to the asymptotic envelope
     t_a = tN / 2
     ax_lin.set_xlim(t_a, tN)
-    late = t >= t_a
-    top, bot = float(np.max(p2[late])), float(np.max(p1[late]))
-    ax_lin.set_ylim(-1.15 * bot, 1.15 * top)
-    ax_lin.set_title(r"the end, to $t_N$ (linear time)")
-    ax_log.legend(loc="lower right")
+    ax_lin.set_ylim(-1.5 * float(p1[-1]), 1.5 * float(p2[-1]))
+    ax_lin.set_title(r"the end, to $t_N$ (zoomed)")
+    fig.legend(loc="outside lower center", ncols=2)
     return F.figure_outputs(fig)
 
 
@@ -71,29 +70,20 @@ def invariant_figure(ell: dict[str, Any], box: list[list[float]] | None) -> tupl
     y = L @ np.vstack([np.cos(s), np.sin(s)])
     p1, p2 = float(ell["p1_inf"]), float(ell["p2_inf"])
     fig = F.new_figure(7.0, 3.2)
-    ax_full, ax_zoom = fig.subplots(1, 2)
-    for ax, zoom in ((ax_full, False), (ax_zoom, True)):
-        ax.fill(y[0], y[1], color=ENC, alpha=0.2, lw=0)
-        ax.plot(y[0], y[1], color=ENC, lw=1.1, label=r"invariant ellipsoid $E$ (projection)")
-        ax.axvline(-p1, color=ENV, lw=1.0, label=r"envelope $e = -p_{1,\infty},\ p_{2,\infty}$")
-        ax.axvline(p2, color=ENV, lw=1.0)
-        if box is not None:
-            (a, b), (c, d) = box
-            ax.plot([a, b, b, a, a], [c, c, d, d, c], color=RUN, lw=1.1,
-                    label=r"box of the enclosure at $t_N$")
-        ax.set_xlabel("e [rad]")
-        ymax = float(np.max(np.abs(y[1])))
-        if zoom:
-            xm = float(np.max(np.abs(y[0])))
-            ax.set_xlim(-1.3 * xm, 1.3 * xm)
-            ax.set_ylim(-1.3 * ymax, 1.3 * ymax)
-            ax.set_title(r"zoom on $E$")
-        else:
-            ax.set_xlim(-1.4 * p1, 1.4 * p2)
-            ax.set_ylim(-1.3 * ymax, 1.3 * ymax)
-            ax.set_ylabel("e' [rad/s]")
-            ax.set_title("E against the asymptotic envelope")
-    ax_full.legend(loc="lower left")
+    ax = fig.subplots(1, 1)
+    ax.fill(y[0], y[1], color=ENC, alpha=0.2, lw=0)
+    ax.plot(y[0], y[1], color=ENC, lw=1.2, label=r"invariant ellipsoid $E$ (projection on $(e, e')$)")
+    ax.axvline(-p1, color=ENV, lw=1.0, label=r"envelope $e = -p_{1,\infty}$, $e = p_{2,\infty}$")
+    ax.axvline(p2, color=ENV, lw=1.0)
+    if box is not None:
+        (a, b), (c, d) = box
+        ax.plot([a, b, b, a, a], [c, c, d, d, c], color=RUN, lw=1.2, label=r"box of the enclosure at $t_N$")
+    ymax = float(np.max(np.abs(y[1])))
+    ax.set_xlim(-1.3 * p1, 1.3 * p2)
+    ax.set_ylim(-1.2 * ymax, 1.2 * ymax)
+    ax.set_xlabel("e [rad]")
+    ax.set_ylabel("e' [rad/s]")
+    fig.legend(loc="outside right center")
     return F.figure_outputs(fig)
 
 
