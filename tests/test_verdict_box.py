@@ -141,3 +141,15 @@ def test_hypothesis_parts_do_not_repeat_their_row_name() -> None:
     assert strip_label("(17), i = 1", "(17), i = 1: margin 9990") == "margin 9990"
     # a label that merely shares a word keeps the evidence whole
     assert strip_label("hypothesis sigma-sum", "margin 2e4 (sigma-sum)") == "margin 2e4 (sigma-sum)"
+
+
+def test_sampled_rows_describe_a_neutral_family_as_what_it_is() -> None:
+    """Issue 23: a +-10 A family (monodromy eigenvalue 1) is not 'not attracting' when random starts lock into it;
+    the report's rate-table row says what it is."""
+    from ppmc_verify.report.sampled_section import _attractivity
+
+    fam = {"kind": "neutral family", "attracting": True, "attracts_starts": 58, "starts": 60,
+           "description": "neutral family; attracts 58 of 60 random starts in simulation"}
+    assert _attractivity({"attracting": False, "family": fam}) == fam["description"]
+    assert _attractivity({"attracting": True, "family": None}) == "attracting"
+    assert _attractivity({"attracting": False, "family": None}) == "not attracting"

@@ -12,7 +12,6 @@ from typing import Any, Sequence
 import numpy as np
 
 from ppmc_verify.numfmt import fmt
-from ppmc_verify.status import Status
 
 from .model import FigureBlock, Paragraph, Section, SectionContext, Table, unavailable_section
 
@@ -53,6 +52,17 @@ def _orbit_figure(tr: Any, lp_inf: Any, name: str) -> tuple[str, str]:
     return on_disk("orbit", 2, fresh_ids)(_orbit_outputs)(tr, lp_inf, name)
 
 
+def _attractivity(cx: dict[str, Any]) -> str:
+    """'attracting', the neutral family as what it is (a family of orbits with a monodromy eigenvalue on the unit
+    circle: the orbit alone is neither; the family attracts the random starts that lock into it), or 'not attracting'."""
+    fam = cx.get("family")
+    if cx.get("attracting"):
+        return "attracting"
+    if isinstance(fam, dict) and fam.get("description"):
+        return str(fam["description"])
+    return "not attracting"
+
+
 def _row(name: str, r: Any) -> tuple[str, ...]:
     cx = r.counterexample
     if cx is not None:
@@ -61,7 +71,7 @@ def _row(name: str, r: Any) -> tuple[str, ...]:
         else:
             ev = (f"{cx['kind']}, period {cx['period']}, |e| ≤ {fmt(cx['amplitude']['e'], 3)} rad, |ω| ≤ "
                   f"{fmt(cx['amplitude']['omega'], 3)} rad/s, |i| ≤ {fmt(cx['amplitude']['current'], 3)} A; "
-                  f"{'attracting' if cx['attracting'] else 'not attracting'}; "
+                  f"{_attractivity(cx)}; "
                   f"{'inside' if cx['inside_envelope'] else 'outside' if cx['inside_envelope'] is False else 'at'} the "
                   f"envelope; replayed in simulate: {'yes' if cx['replay'].get('replayed') else 'no'}")
     elif r.roa_level is not None:
