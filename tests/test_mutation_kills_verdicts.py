@@ -360,7 +360,8 @@ def test_sampled_data_evidence_and_parts() -> None:
 
 def test_performance_rule() -> None:
     auth = SimpleNamespace(holds=True, message="authority ok", b_i_max=2.5, worst_load=1.5)
-    cert = SimpleNamespace(certificate={"valid": True}, counterexample=None, authority=auth, reason="certified")
+    cert = SimpleNamespace(certificate={"valid": True, "covers": "all t >= 0"}, counterexample=None, authority=auth,
+                           reason="certified")
     v = V.performance(cert)
     assert v.status is H and v.claim == V.PERFORMANCE and v.reason == "certified" and v.evidence == ""
     assert v.parts == (V.Verdict(claim="actuator authority", status=H, reason="authority ok",
@@ -423,7 +424,8 @@ def test_evaluate_hands_every_stage_to_its_rule() -> None:
     o = _outcome(H, "restricted-pd", True)  # the outcome carries no conditions: evaluate's decide
     assert V.evaluate(conditions=sig_fails, certify=o)["Certificate"].status is N
     auth = SimpleNamespace(holds=True, message="ok", b_i_max=2.0, worst_load=1.0)
-    perf = SimpleNamespace(certificate={"valid": True}, counterexample=None, authority=auth, reason="certified")
+    perf = SimpleNamespace(certificate={"valid": True, "covers": "all t >= 0"}, counterexample=None, authority=auth,
+                           reason="certified")
     good = {c: _run() for c in ("I", "II", "III")}
     bad = SimpleNamespace(status=F, message="a run disagrees")
     ok = SimpleNamespace(status=H, message="agrees")

@@ -92,12 +92,14 @@ def test_cli_certify_sampled_json_and_check_cert(tmp_path, paper, shared_analyse
     # shared_analyses: the two certify runs below differ only in --gate (the exit code and the JSON are tested here,
     # the analyses above), so the second one reuses the session's analyses of these options
     out = tmp_path / "s.json"
-    # issue 22: the exit code follows --gate; the at-rest claim holds, the design verdict is not established
+    # issue 22: the exit code follows --gate; for the paper's own options both claims hold (the design verdict by
+    # its sampled-performance certificate: invariant set + transient, re-checked exactly)
     res = runner.invoke(app, ["certify", "--sampled", "--velocity", "exact", "--delay", "0", "-o", str(out), "--json"],
                         catch_exceptions=False)
-    assert res.exit_code == 1, res.output
+    assert res.exit_code == 0, res.output
     top = json.loads(res.output)["sampled"]
-    assert top["verdict"] == top["performance"]["verdict"] == "not established"
+    assert top["verdict"] == top["performance"]["verdict"] == "holds"
+    assert top["performance"]["certificate"]["covers"] == "all t >= 0" and top["performance"]["certificate"]["valid"]
     assert top["gate"]["claims"] == ["Prescribed performance (DSP rate)"]
     res = runner.invoke(app, ["certify", "--sampled", "--velocity", "exact", "--delay", "0", "-o", str(out), "--json",
                               "--force", "--gate", "Sampled stability (at rest)"], catch_exceptions=False)
