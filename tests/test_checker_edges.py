@@ -97,7 +97,7 @@ def delay1_toml(work) -> Path:
 def swapped_cert(work, delay1_toml) -> Path:
     """certify --sampled with --delay 0 for a gain set whose [implementation] says delay_samples = 1."""
     out = work / "delay0.json"
-    certify_here("certify", "--sampled", str(delay1_toml), "--delay", "0", "--no-validate", "-o", str(out),
+    certify_here("certify", "--sampled", str(delay1_toml), "--delay", "0", "--no-validate", "--no-margins", "-o", str(out),
                  "--gate", "Sampled stability (at rest)")  # the at-rest certificate decides
     assert out.exists()
     return out
@@ -108,7 +108,7 @@ def own_cert(work) -> tuple[Path, Path]:
     g = work / "paper.toml"
     g.write_text(PAPER_TOML)
     out = work / "own.json"
-    certify_here("certify", "--sampled", str(g), "--no-validate", "-o", str(out), "--gate", "Sampled stability (at rest)")
+    certify_here("certify", "--sampled", str(g), "--no-validate", "--no-margins", "-o", str(out), "--gate", "Sampled stability (at rest)")
     assert out.exists()
     return out, g
 

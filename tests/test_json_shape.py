@@ -36,7 +36,7 @@ def _commands(tmp: Path) -> dict[str, list[str]]:
         "check": ["check", "--no-lmi", "--json"],
         "derive": ["derive", "--json"],
         "certify": ["certify", "--no-validate", "--json", "-o", str(tmp / "c.json")],
-        "certify --sampled": ["certify", "--sampled", "--json", "-o", str(tmp / "s.json")],
+        "certify --sampled": ["certify", "--sampled", "--json", "--no-margins", "-o", str(tmp / "s.json")],
         "check-cert": ["check-cert", str(ROOT / "certificates" / "paper-pmsm.json"), "--json"],
         "simulate": ["simulate", "--case", "I", "--controller", "ppmc", "--duration", "0.3", "--json"],
         "report": ["report", "--no-pdf", "--html", str(tmp / "r.html"), "--json", *sum((["--skip", s] for s in FAST_REPORT_SKIP), [])],

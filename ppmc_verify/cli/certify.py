@@ -66,6 +66,9 @@ def certify(
     gate: list[str] = typer.Option([], "--gate", metavar="CLAIM", help="--sampled: exit 0 iff every gated claim holds "
                                    "(repeatable): design (default: Prescribed performance (DSP rate)), all (with "
                                    "Sampled stability (at rest)) or a claim name."),
+    margins: bool = typer.Option(True, "--margins/--no-margins", help="--sampled: bracket the design verdict's "
+                                 "margins (rate, disturbance scale, delay; the slowest part); --no-margins leaves "
+                                 "them out (JSON margins {})."),
     no_cache: bool = typer.Option(False, "--no-cache", help="Neither read nor write the results cache (the "
                                   "validation by simulation is run afresh; `ppmc-verify cache clear` empties it)."),
     force: bool = FORCE_OPT,
@@ -100,7 +103,8 @@ def certify(
 
         run_sampled(load(gainset), output=output, rate=rate, velocity=velocity, delay=delay,
                     observer_discretisation=observer_discretisation, nominal_inertia=nominal_inertia,
-                    critical=critical, force=force, json_output=json_output, pwa_out=pwa_out, gate=gate)  # exits
+                    critical=critical, force=force, json_output=json_output, pwa_out=pwa_out, gate=gate,
+                    margins=margins)  # exits
     elif any(v is not None for v in (rate, velocity, delay, observer_discretisation, pwa_out)) or nominal_inertia \
             or critical or gate:
         raise typer.BadParameter("--rate, --velocity, --delay, --observer-discretisation, --nominal-inertia, "

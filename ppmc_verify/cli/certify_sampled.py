@@ -12,7 +12,8 @@ from ._app import console, kv_table, output_stem, print_json, progress, show_pro
 
 def run_sampled(gs: Any, *, output: Path | None, rate: float | None, velocity: str | None, delay: float | None,
                 observer_discretisation: str | None, nominal_inertia: bool, critical: bool, force: bool,
-                json_output: bool, pwa_out: Path | None = None, gate: list[str] | None = None) -> None:
+                json_output: bool, pwa_out: Path | None = None, gate: list[str] | None = None,
+                margins: bool = True) -> None:
     """Analyse, write the certificate (holds) or the replay scenario (fails), print; exit 0 iff every gated claim
     holds (``gate``: design = Prescribed performance (DSP rate), the default; all; or a claim name), else 1."""
     from ppmc_verify.certificate.document import Certificate
@@ -36,7 +37,7 @@ def run_sampled(gs: Any, *, output: Path | None, rate: float | None, velocity: s
     check_writable([cert_path, scn_path, perf_path, perf_cert_path] + ([pwa_out] if pwa_out is not None else []), force=force)  # before any work
     with progress(show_progress(json_output), "certify --sampled", total=1) as advance:
         advance(0, "map, discrete-time synthesis, counterexample search" + (", critical rate" if critical else ""))
-        perf = analyse_performance(gs, opts, toml_name=f"{gs.name}-envelope-violation")
+        perf = analyse_performance(gs, opts, toml_name=f"{gs.name}-envelope-violation", margins=margins)
         res = analyse_sampled(gs, opts)
         if critical:
             res = with_critical_rate(gs, opts, res)
