@@ -170,7 +170,8 @@ def series_enclosure(x: Fraction, j: int) -> Iv:
 
 
 # ---------------------------------------------------------------- the loop re-derived
-def _num(d: Any, path: str) -> Fraction:
+def gainset_number(d: Any, path: str) -> Fraction:
+    """The number at dotted ``path`` of a certificate's gain set, as an exact rational (one rule for every kind)."""
     node = d
     for key in path.split("."):
         if not isinstance(node, dict) or key not in node:
@@ -242,17 +243,17 @@ class ExactCell:
 def sampled_map(gainset: dict[str, Any], opts: dict[str, Any]) -> tuple[list[str], list[ExactCell], dict[str, Fraction]]:
     """The sampled loop's cells (exact rows) and interval maps, from the gain set and the raw options alone."""
     opts = parse_options(opts)
-    J, B = _num(gainset, "plant.J"), _num(gainset, "plant.B")
-    Kt = Fraction(3, 2) * _num(gainset, "plant.n_p") * _num(gainset, "plant.psi_f")
-    ie = _num(gainset, "plant.inertia_error") if opts["inertia_mismatch"] else ZERO
+    J, B = gainset_number(gainset, "plant.J"), gainset_number(gainset, "plant.B")
+    Kt = Fraction(3, 2) * gainset_number(gainset, "plant.n_p") * gainset_number(gainset, "plant.psi_f")
+    ie = gainset_number(gainset, "plant.inertia_error") if opts["inertia_mismatch"] else ZERO
     Jt = (1 + ie) * J
     if not (J > 0 and Jt > 0 and B >= 0 and Kt > 0):
         raise CertificateFormatError("certificate: gainset plant parameters must be positive")
     b, beta, bt, betat = Kt / J, B / J, Kt / Jt, B / Jt
-    im = _num(gainset, "plant.i_max")
-    k1, k2, l1, l2, L = (_num(gainset, f"controller.{k}") for k in ("k1", "k2", "l1", "l2", "L"))
-    p1, p2 = _num(gainset, "performance.p1.p_inf"), _num(gainset, "performance.p2.p_inf")
-    eps = _num(gainset, "disturbance.delta1") / L
+    im = gainset_number(gainset, "plant.i_max")
+    k1, k2, l1, l2, L = (gainset_number(gainset, f"controller.{k}") for k in ("k1", "k2", "l1", "l2", "L"))
+    p1, p2 = gainset_number(gainset, "performance.p1.p_inf"), gainset_number(gainset, "performance.p2.p_inf")
+    eps = gainset_number(gainset, "disturbance.delta1") / L
     sig1, sig2 = l1 * l2 * p1 - eps, l1 * l2 * p2 - eps
     h = 1 / opts["rate_hz"]
     tau = opts["delay_samples"]

@@ -46,9 +46,9 @@ from __future__ import annotations
 from fractions import Fraction
 from typing import Any
 
-from ppmc_verify.checker.discrete import Iv, parse_options, series_enclosure, state_names
+from ppmc_verify.checker.discrete import gainset_number, Iv, parse_options, series_enclosure, state_names
 from ppmc_verify.checker.exact import ZERO, Matrix, fmt, is_positive_definite
-from ppmc_verify.checker.parse import fmatrix, frac, safe
+from ppmc_verify.checker.parse import frac
 from ppmc_verify.checker.result import CheckResult, Recorder
 from ppmc_verify.errors import CertificateFormatError
 
@@ -64,15 +64,6 @@ COVERS_FULL = ("the sampled loop with the gain set's reference, envelope and ini
                "-p1(t) < e(t) < p2(t) for ALL t >= 0, at and between the samples (the transient from x(0) enclosed "
                "by exact zonotopes up to t_N >= T0 and handed over into the robust invariant ellipsoid E, which "
                "keeps it inside from t_N on)")
-
-
-def _num(g: Any, path: str) -> Fraction:
-    node = g
-    for key in path.split("."):
-        if not isinstance(node, dict) or key not in node:
-            raise CertificateFormatError(f"certificate: gainset.{path} is missing")
-        node = node[key]
-    return frac(node, f"gainset.{path}")
 
 
 def _exp_hi(x: Fraction) -> Fraction:
@@ -96,16 +87,16 @@ class PerfMap:
 def performance_map(gainset: dict[str, Any], raw_opts: Any, T0: Fraction) -> PerfMap:
     """The map, the cell rows for t >= T0 and the intersample vertex functionals, from the gain set alone."""
     o = parse_options(raw_opts)
-    J, B = _num(gainset, "plant.J"), _num(gainset, "plant.B")
-    Kt = Fraction(3, 2) * _num(gainset, "plant.n_p") * _num(gainset, "plant.psi_f")
-    Jt = (1 + _num(gainset, "plant.inertia_error")) * J if o["inertia_mismatch"] else J
+    J, B = gainset_number(gainset, "plant.J"), gainset_number(gainset, "plant.B")
+    Kt = Fraction(3, 2) * gainset_number(gainset, "plant.n_p") * gainset_number(gainset, "plant.psi_f")
+    Jt = (1 + gainset_number(gainset, "plant.inertia_error")) * J if o["inertia_mismatch"] else J
     if not (J > 0 and Jt > 0 and B >= 0 and Kt > 0):
         raise CertificateFormatError("certificate: gainset plant parameters must be positive")
     b, beta, bt, betat = Kt / J, B / J, Kt / Jt, B / Jt
-    im = _num(gainset, "plant.i_max")
-    k1, k2, l1, l2, L = (_num(gainset, f"controller.{k}") for k in ("k1", "k2", "l1", "l2", "L"))
-    d0, d1 = _num(gainset, "disturbance.delta0"), _num(gainset, "disturbance.delta1")
-    A, W = abs(_num(gainset, "reference.amplitude")), abs(_num(gainset, "reference.omega"))
+    im = gainset_number(gainset, "plant.i_max")
+    k1, k2, l1, l2, L = (gainset_number(gainset, f"controller.{k}") for k in ("k1", "k2", "l1", "l2", "L"))
+    d0, d1 = gainset_number(gainset, "disturbance.delta0"), gainset_number(gainset, "disturbance.delta1")
+    A, W = abs(gainset_number(gainset, "reference.amplitude")), abs(gainset_number(gainset, "reference.omega"))
     h, tau = 1 / o["rate_hz"], o["delay_samples"]
     bd = o["velocity"] == "backward_difference"
     M2 = A * W ** 4 + betat * A * W ** 3
@@ -176,7 +167,7 @@ def performance_map(gainset: dict[str, Any], raw_opts: Any, T0: Fraction) -> Per
     eps_hi = max(d1 / L, (d0 - d1 / L) * _exp_hi(L * T0) + d1 / L)
     s_rows = []
     for side, sgn in (("p1", 1), ("p2", -1)):
-        p0, pinf, ai = (_num(gainset, f"performance.{side}.{k}") for k in ("p0", "p_inf", "a"))
+        p0, pinf, ai = (gainset_number(gainset, f"performance.{side}.{k}") for k in ("p0", "p_inf", "a"))
         c = p0 * (l1 * l2 - (l1 + l2) * ai + ai * ai)
         sig_lo = l1 * l2 * pinf + min(ZERO, c) * _exp_hi(ai * T0) - eps_hi
         row = [ZERO] * N
@@ -192,8 +183,8 @@ def performance_map(gainset: dict[str, Any], raw_opts: Any, T0: Fraction) -> Per
         for cp, cu in corners:
             form = lin((1, x1), (g1, x2), (bt * cp, prev_sat), (bt * cu, u0), (cp + cu, acc0))
             vertices.append((form, rem if (g1, cp, cu) != (ZERO, ZERO, ZERO) else ZERO))
-    consts = {"i_max": im, "delta0": d0, "delta1": d1, "h": h, "p_min": min(_num(gainset, "performance.p1.p_inf"),
-                                                                               _num(gainset, "performance.p2.p_inf"))}
+    consts = {"i_max": im, "delta0": d0, "delta1": d1, "h": h, "p_min": min(gainset_number(gainset, "performance.p1.p_inf"),
+                                                                               gainset_number(gainset, "performance.p2.p_inf"))}
     return PerfMap(states, inputs, bounds, succ, u0, s_rows, vertices, h, consts)
 
 

@@ -44,7 +44,7 @@ from __future__ import annotations
 from fractions import Fraction
 from typing import Any, Iterator
 
-from ppmc_verify.checker.discrete import Iv, parse_options, series_enclosure, state_names
+from ppmc_verify.checker.discrete import gainset_number, Iv, parse_options, series_enclosure, state_names
 from ppmc_verify.checker.exact import ZERO, Matrix, fmt
 from ppmc_verify.checker.parse import frac
 from ppmc_verify.errors import CertificateFormatError
@@ -52,15 +52,6 @@ from ppmc_verify.errors import CertificateFormatError
 MAX_STEPS = 200_000
 BITS_RANGE = (24, 256)
 ORDER_RANGE = (4, 400)
-
-
-def _num(g: Any, path: str) -> Fraction:
-    node = g
-    for key in path.split("."):
-        if not isinstance(node, dict) or key not in node:
-            raise CertificateFormatError(f"certificate: gainset.{path} is missing")
-        node = node[key]
-    return frac(node, f"gainset.{path}")
 
 
 class TransientMap:
@@ -71,16 +62,16 @@ class TransientMap:
         o = parse_options(raw_opts)
         self.opts = o
         g = gainset
-        J, B = _num(g, "plant.J"), _num(g, "plant.B")
-        Kt = Fraction(3, 2) * _num(g, "plant.n_p") * _num(g, "plant.psi_f")
-        Jt = (1 + _num(g, "plant.inertia_error")) * J if o["inertia_mismatch"] else J
+        J, B = gainset_number(g, "plant.J"), gainset_number(g, "plant.B")
+        Kt = Fraction(3, 2) * gainset_number(g, "plant.n_p") * gainset_number(g, "plant.psi_f")
+        Jt = (1 + gainset_number(g, "plant.inertia_error")) * J if o["inertia_mismatch"] else J
         if not (J > 0 and Jt > 0 and B >= 0 and Kt > 0):
             raise CertificateFormatError("certificate: gainset plant parameters must be positive")
         b, beta, bt, betat = Kt / J, B / J, Kt / Jt, B / Jt
-        self.b, self.i_max = b, _num(g, "plant.i_max")
-        k1, k2, l1, l2, L = (_num(g, f"controller.{k}") for k in ("k1", "k2", "l1", "l2", "L"))
-        d0, d1 = _num(g, "disturbance.delta0"), _num(g, "disturbance.delta1")
-        A, W = abs(_num(g, "reference.amplitude")), abs(_num(g, "reference.omega"))
+        self.b, self.i_max = b, gainset_number(g, "plant.i_max")
+        k1, k2, l1, l2, L = (gainset_number(g, f"controller.{k}") for k in ("k1", "k2", "l1", "l2", "L"))
+        d0, d1 = gainset_number(g, "disturbance.delta0"), gainset_number(g, "disturbance.delta1")
+        A, W = abs(gainset_number(g, "reference.amplitude")), abs(gainset_number(g, "reference.omega"))
         h, tau = 1 / o["rate_hz"], o["delay_samples"]
         self.h = h
         bd = o["velocity"] == "backward_difference"
@@ -167,14 +158,14 @@ class TransientMap:
         # eps(t) = (delta0 - delta1/L) e^{-L t} + delta1/L (11); p_i(t) = p0 e^{-a t} + p_inf (7)
         self.sides = []
         for side in ("p1", "p2"):
-            p0, pinf, ai = (_num(g, f"performance.{side}.{k}") for k in ("p0", "p_inf", "a"))
+            p0, pinf, ai = (gainset_number(g, f"performance.{side}.{k}") for k in ("p0", "p_inf", "a"))
             if not (p0 > 0 and pinf > 0 and ai > 0):
                 raise CertificateFormatError(f"certificate: gainset.performance.{side}: p0, p_inf, a must be > 0")
             self.sides.append({"p0": p0, "p_inf": pinf, "a": ai, "c": p0 * (l1 * l2 - (l1 + l2) * ai + ai * ai),
                                "base": l1 * l2 * pinf})
         self.eps = (d0 - d1 / L, d1 / L, L)
-        th0, om0 = _num(g, "initial.theta"), _num(g, "initial.omega")
-        x0 = {"x1": th0 - _num(g, "reference.amplitude"), "x2": om0, "w_meas": om0, "d_hat": ZERO, "u_prev": ZERO,
+        th0, om0 = gainset_number(g, "initial.theta"), gainset_number(g, "initial.omega")
+        x0 = {"x1": th0 - gainset_number(g, "reference.amplitude"), "x2": om0, "w_meas": om0, "d_hat": ZERO, "u_prev": ZERO,
               "u_prev_sat": ZERO, "a": ZERO}  # theta_d(0) = A, theta_d'(0) = 0; d_hat(0) = 0, no current before 0
         self.x0 = [x0[s] for s in self.states]
 
