@@ -292,22 +292,8 @@ class Ppmc(Controller):
         if self.exact_law:
             return self._exact(t, x1, x2, f, d_hat)
         tf = self.tf
-        a = (x1, x2, f, d_hat, tf.p1(t), tf.dp1(t), tf.ddp1(t), tf.p2(t), tf.dp2(t), tf.ddp2(t), self._eps(t),
-             *self._gains)
-        F = self._f
-        if F["sigma_sum"](*a) < 0:
-            self.delegated += 1
-            return self._exact(t, x1, x2, f, d_hat)
-        if F["s1"](*a) < 0:
-            u, mode = F["u1"](*a), 1
-        elif F["s2"](*a) < 0:
-            u, mode = F["u2"](*a), 2
-        else:
-            u, mode = F["u0"](*a), 0
-        if self.u_bound is not None and not abs(u) < self.u_bound:
-            self.delegated += 1
-            return self._exact(t, x1, x2, f, d_hat)
-        return float(u), mode, True
+        return self.command_tv(t, x1, x2, f, d_hat, (tf.p1(t), tf.dp1(t), tf.ddp1(t), tf.p2(t), tf.dp2(t),
+                                                     tf.ddp2(t), self._eps(t)))
 
 
 class Ppc(Controller):
