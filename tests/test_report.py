@@ -488,16 +488,20 @@ def test_committed_report_states_the_critical_rates_per_option_set() -> None:
     i = text.find("Critical sample rate")
     assert i > 0, "the rate table is missing: regenerate reports/ with the full pipeline"
     table = text[text.rfind("<table", 0, i):text.find("</table>", i)]
-    cells = [re.sub(r"<[^>]+>", "", c).strip() for c in re.findall(r"<td[^>]*>(.*?)</td>", table, re.S)]
-    rows = [cells[k:k + 6] for k in range(0, len(cells), 6)]
+    heads = [re.sub(r"<[^>]+>", "", h).strip() for h in re.findall(r"<th[^>]*>(.*?)</th>", table, re.S)]
+    body = table[table.find("<tbody"):]
+    rows = [[re.sub(r"<[^>]+>", "", c).strip() for c in re.findall(r"<td[^>]*>(.*?)</td>", tr, re.S)]
+            for tr in re.findall(r"<tr>(.*?)</tr>", body, re.S)]
+    assert rows and all(len(r) == len(heads) for r in rows), (heads, rows)
+    col = {h.split(" [")[0].split(" (")[0]: k for k, h in enumerate(heads)}
     names = " = ".join(r[0] for r in rows)
     for name, _ in REPORT_OPTION_SETS:
         assert name in names, name
     for r in rows:
-        ref, cert = float(r[2]), float(r[3])
-        assert ref < cert, r  # the highest refuted rate lies below the lowest certified one
-        marks = dict(re.findall(r"([0-9.]+) ([CR–])", r[5]))
-        assert marks[r[2]] == "R" and marks[r[3]] == "C", r
+        ref, cert = r[col["refuted up to"]], r[col["certified from"]]
+        assert float(ref) < float(cert), r  # the highest refuted rate lies below the lowest certified one
+        marks = dict(re.findall(r"([0-9.]+) ([CR–])", r[col["evaluations"]]))
+        assert marks[ref] == "R" and marks[cert] == "C", r
 
 
 def test_committed_report_is_full_pipeline() -> None:

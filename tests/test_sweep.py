@@ -685,6 +685,15 @@ def test_cli_scheduler_on_a_2_process_dask_cluster_equals_local(tmp_path):
         DaskExecutor("tcp://127.0.0.1:1", timeout=1.0)
 
 
+def test_fast_table_updates_keep_the_sign_of_zero():
+    """-0.0 after 0.0 (equal, same hash) must not reuse 0.0's validated value: the sha256 differs."""
+    gs = default_gainset()
+    for value in (0.0, -0.0, 0.0):
+        ref = gs.with_updates({"disturbance.delta1": value})
+        fast = SP._updated_sections(gs, {"disturbance.delta1": value})
+        assert fast.sha256() == ref.sha256(), value
+
+
 def test_fast_table_updates_equal_with_updates():
     from hypothesis import given, settings, strategies as st
 

@@ -161,7 +161,8 @@ def _per_field(section: Any, sub: Mapping[str, Any]) -> dict[str, Any] | None | 
         return None
     out: dict[str, Any] = {}
     for name, value in sub.items():
-        key = (cls, name, type(value), value)
+        # repr for floats: -0.0 == 0.0 with the same hash, but they hash differently in the gain set's sha256
+        key = (cls, name, type(value), repr(value) if isinstance(value, float) else value)
         hit = _FIELD_CACHE.get(key)
         if hit is None:
             ta = _ADAPTERS.get((cls, name))
