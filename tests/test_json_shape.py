@@ -39,7 +39,7 @@ def _commands(tmp: Path) -> dict[str, list[str]]:
         "certify --sampled": ["certify", "--sampled", "--json", "--no-margins", "-o", str(tmp / "s.json")],
         "check-cert": ["check-cert", str(ROOT / "certificates" / "paper-pmsm.json"), "--json"],
         "simulate": ["simulate", "--case", "I", "--controller", "ppmc", "--duration", "0.3", "--json"],
-        "report": ["report", "--no-pdf", "--html", str(tmp / "r.html"), "--json", *sum((["--skip", s] for s in FAST_REPORT_SKIP), [])],
+        "report": ["report", "--no-pdf", "--no-margins", "--html", str(tmp / "r.html"), "--json", *sum((["--skip", s] for s in FAST_REPORT_SKIP), [])],
         "sweep": ["sweep", str(spec), "--json", "-o", str(tmp / "s.csv")],
     }
 

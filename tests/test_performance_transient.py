@@ -19,7 +19,8 @@ import numpy as np
 import pytest
 
 from ppmc_verify.checker.dispatch import check_certificate
-from ppmc_verify.checker.transient import TransientMap, direction_basis, hull, propagate
+from ppmc_verify.checker.period import PeriodMap
+from ppmc_verify.checker.transient import direction_basis, hull, propagate
 from ppmc_verify.sampled.performance import run_gainset
 from ppmc_verify.sampled.transient import steady_direction, transient_certificate
 from ppmc_verify.theory.gainset import load_gainset
@@ -158,7 +159,7 @@ def test_the_checkers_law_is_the_simulators_through_every_cell(paper):
     gs = paper.with_updates(**{"initial.theta": -2.0, "initial.omega": -50.0})
     o = options_for(gs)
     g = run_gainset(gs, o)
-    tm = TransientMap(g.normalised(), o.to_dict())
+    tm = PeriodMap(g.normalised(), o.to_dict())
     run = simulate(g, loads_scenario(_load_toml(_random_knots(gs, np.random.default_rng(2), 0.4, o.h), 0.4),
                                      source="t"), "ppmc")
 
@@ -200,7 +201,7 @@ def test_the_zonotopes_contain_dense_simulations(paper, which):
 
     o = options_for(paper, **({"delay": 1.0} if which == "delay" else {}))
     g = run_gainset(paper, o)
-    tm = TransientMap(g.normalised(), o.to_dict())
+    tm = PeriodMap(g.normalised(), o.to_dict())
     B, N = 64, 400
     H = []
     for r in propagate(tm, N, B, 40, [Fraction(1)] * len(tm.states), direction_basis(steady_direction(tm), tm.states.index("a"))):
@@ -250,3 +251,32 @@ def test_the_handover_test_is_sound_and_not_vacuous():
                 assert 2 * z[0] ** 2 + z[1] ** 2 / 2 <= 1
     assert accepted > 10
     assert not in_ellipsoid([3 << B, 0], [[1, 0]], B, P, R)[0]  # centre at zeta = (3, 0): A = 18 > 1
+
+
+def test_the_float_prefilter_never_skips_a_set_the_exact_test_accepts():
+    """The producer's float pre-test (it only skips the exact handover test) against the exact test on random sets
+    around E's boundary (a full 3x3 P, off-grid radii): accepted exactly => passed by the prefilter; and the
+    prefilter is not vacuous (it rejects most sets the exact test rejects)."""
+    from ppmc_verify.checker.transient import in_ellipsoid
+    from ppmc_verify.sampled.transient import _may_be_in_E
+
+    rng = np.random.default_rng(11)
+    B = 40
+    M = rng.normal(size=(3, 3))
+    Pq = [[Fraction(float(x)).limit_denominator(1 << 20) for x in r] for r in (M @ M.T + 0.5 * np.eye(3))]
+    P = [[(Pq[i][j] + Pq[j][i]) / 2 for j in range(3)] for i in range(3)]
+    R = [Fraction(3, 7), Fraction(5), Fraction(1, 1000)]
+    Pf = np.array([[float(x) for x in r] for r in P])
+    Rf = np.array([float(x) for x in R])
+    agree = rejected = 0
+    for k in range(400):
+        scale = 10 ** rng.uniform(-1.5, 0.2)
+        c = [int(x * float(r) * scale * (1 << B)) for x, r in zip(rng.normal(size=3), R)]
+        G = [[int(x * float(r) * scale * (1 << B) / 4) for x, r in zip(rng.normal(size=3), R)]
+             for _ in range(k % 5)]
+        exact = in_ellipsoid(c, G, B, P, R)[0]
+        pre = _may_be_in_E(c, G, B, Pf, Rf)
+        assert pre or not exact, (c, G)
+        agree += exact
+        rejected += (not pre) and (not exact)
+    assert agree > 20 and rejected > 100

@@ -94,15 +94,16 @@ def test_cli_certify_sampled_json_and_check_cert(tmp_path, paper, shared_analyse
     out = tmp_path / "s.json"
     # issue 22: the exit code follows --gate; for the paper's own options both claims hold (the design verdict by
     # its sampled-performance certificate: invariant set + transient, re-checked exactly)
-    res = runner.invoke(app, ["certify", "--sampled", "--velocity", "exact", "--delay", "0", "-o", str(out), "--json"],
-                        catch_exceptions=False)
+    # --no-margins: the brackets (minutes) are tested in test_performance_margins.py; here the exit code and the JSON
+    res = runner.invoke(app, ["certify", "--sampled", "--velocity", "exact", "--delay", "0", "-o", str(out), "--json",
+                              "--no-margins"], catch_exceptions=False)
     assert res.exit_code == 0, res.output
     top = json.loads(res.output)["sampled"]
     assert top["verdict"] == top["performance"]["verdict"] == "holds"
     assert top["performance"]["certificate"]["covers"] == "all t >= 0" and top["performance"]["certificate"]["valid"]
     assert top["gate"]["claims"] == ["Prescribed performance (DSP rate)"]
     res = runner.invoke(app, ["certify", "--sampled", "--velocity", "exact", "--delay", "0", "-o", str(out), "--json",
-                              "--force", "--gate", "Sampled stability (at rest)"], catch_exceptions=False)
+                              "--force", "--gate", "Sampled stability (at rest)", "--no-margins"], catch_exceptions=False)
     assert res.exit_code == 0, res.output
     d = json.loads(res.output)["sampled"]["stability"]
     assert d["verdict"] == "holds" and d["counterexample"] is None

@@ -33,7 +33,7 @@ from __future__ import annotations
 from fractions import Fraction
 from typing import Any
 
-from ppmc_verify.checker.discrete import TAYLOR_BITS, Iv, series_enclosure
+from ppmc_verify.checker.discrete import TAYLOR_BITS, Iv, gainset_number, series_enclosure
 from ppmc_verify.checker.exact import fmt
 from ppmc_verify.checker.parse import frac
 from ppmc_verify.checker.result import CheckResult, Recorder
@@ -65,24 +65,16 @@ def exp_neg(x: Fraction) -> Iv:
     return Iv(max(e.lo, Fraction(0)), e.hi)
 
 
-def _num(g: Any, path: str) -> Fraction:
-    node = g
-    for key in path.split("."):
-        if not isinstance(node, dict) or key not in node:
-            raise CertificateFormatError(f"gainset.{path} is missing")
-        node = node[key]
-    return frac(node, f"gainset.{path}")
-
-
 def plant_numbers(g: dict[str, Any]) -> dict[str, Fraction]:
     """J_true, beta = B/J_true, b_true = K_t/J_true, i_max, delta0, delta1 (exact, from the gain set's numbers)."""
     if not isinstance(g.get("plant"), dict) or g["plant"].get("model") != "pmsm":
         raise CertificateFormatError("gainset.plant.model must be 'pmsm' (the authority bound needs K_t and i_max)")
-    J = _num(g, "plant.J")
-    Jt = (1 + _num(g, "plant.inertia_error")) * J
-    Kt = Fraction(3, 2) * _num(g, "plant.n_p") * _num(g, "plant.psi_f")
-    return {"J_true": Jt, "beta": _num(g, "plant.B") / Jt, "b_true": Kt / Jt, "i_max": _num(g, "plant.i_max"),
-            "delta0": _num(g, "disturbance.delta0"), "delta1": _num(g, "disturbance.delta1")}
+    n = lambda path: gainset_number(g, path)  # noqa: E731 - one gain-set reader for every checker kind
+    J = n("plant.J")
+    Jt = (1 + n("plant.inertia_error")) * J
+    Kt = Fraction(3, 2) * n("plant.n_p") * n("plant.psi_f")
+    return {"J_true": Jt, "beta": n("plant.B") / Jt, "b_true": Kt / Jt, "i_max": n("plant.i_max"),
+            "delta0": n("disturbance.delta0"), "delta1": n("disturbance.delta1")}
 
 
 def profile_in_W(knots: list[tuple[Fraction, Fraction]], J_true: Fraction, delta0: Fraction,
@@ -121,8 +113,7 @@ def authority_bound(g: dict[str, Any], knots: list[tuple[Fraction, Fraction]], s
     """Upper bounds (v(t*), y(t*)) of sigma w and sigma theta at t* for every input |i| <= i_max (module docstring)."""
     P = plant_numbers(g)
     beta, c, Jt = P["beta"], P["b_true"] * P["i_max"], P["J_true"]
-    v, y = sigma * _num(g, "initial.omega"), sigma * _num(g, "initial.theta")
-    t = Fraction(0)
+    v, y = sigma * gainset_number(g, "initial.omega"), sigma * gainset_number(g, "initial.theta")
     pieces = list(zip(knots, knots[1:])) + [(knots[-1], None)]
     for (ta, Ta), nxt in pieces:
         if t_star <= ta:
@@ -134,7 +125,6 @@ def authority_bound(g: dict[str, Any], knots: list[tuple[Fraction, Fraction]], s
             tb = min(nxt[0], t_star)
             s = sigma * (nxt[1] - Ta) / (nxt[0] - ta) / Jt
         v, y = _piece(v, y, c - alpha0, s, beta, tb - ta)
-        t = tb
     return v, y
 
 
@@ -159,8 +149,8 @@ def verify_authority_counterexample(g: dict[str, Any], cx: dict[str, Any]) -> Ch
     if ok:
         v, y = authority_bound(g, knots, sigma, t_star)
         side = "p1" if sigma == 1 else "p2"
-        A = abs(_num(g, "reference.amplitude"))
-        p0, pinf, a = (_num(g, f"performance.{side}.{k}") for k in ("p0", "p_inf", "a"))
+        A = abs(gainset_number(g, "reference.amplitude"))
+        p0, pinf, a = (gainset_number(g, f"performance.{side}.{k}") for k in ("p0", "p_inf", "a"))
         p_hi = p0 * exp_neg(a * t_star).hi + pinf
         bound = y + A + p_hi
         what = "e(t*) < -p1(t*)" if sigma == 1 else "e(t*) > p2(t*)"

@@ -20,13 +20,8 @@ Hypotheses checked here, exactly (``fractions``), on the map re-derived from the
 
           zeta+ = A zeta + B w,   w = [s, v, alpha, j, q1, q2, (cw), cf],  |w_i| <= W_i
 
-      s: the chord slope of a over the period (|s| <= delta1; a+ = a + h s); v, alpha, j: theta_d', theta_d'',
-      theta_d''' at t_k (|A| Omega, |A| Omega^2, |A| Omega^3); q1, q2: what the ZOH of a general load in W and
-      of the reference adds beyond their linear parts on the period (|q2| <= delta1 h^2/4 + M2 h^3/6,
-      |q1| <= delta1 h^3/4 + M2 h^4/24, M2 = |A| Omega^4 + beta_true |A| Omega^3); cw: the backward-difference
-      velocity's reference error (|cw| <= h |A| Omega^2); cf: the change of theta_d'' + beta theta_d' over the
-      period (|cf| <= h (|A| Omega^3 + beta |A| Omega^2)).  A, B are interval matrices (the ZOH and observer
-      exponentials enclosed by :func:`~ppmc_verify.checker.discrete.series_enclosure`).
+      with the inputs w, their bounds W and the interval matrices A, B of :class:`~ppmc_verify.checker.period.PeriodMap`
+      -- the one derivation of the period, which the transient uses with the whole law -- at u_sat = u_cmd = u0.
 (i)   **invariance** (S-procedure): with lambda, mu_i, nu, kappa >= 0 and
           M = diag(lambda P + nu e_a e_a^T, diag(mu)) + kappa v v^T - [A B]^T P [A B]   (scaled coordinates),
       v^T [zhat; what] = (a + h s)/R_a, the checker proves M - rho I > 0 for the midpoint map (rho bounds the
@@ -46,9 +41,10 @@ from __future__ import annotations
 from fractions import Fraction
 from typing import Any
 
-from ppmc_verify.checker.discrete import gainset_number, Iv, parse_options, series_enclosure, state_names
+from ppmc_verify.checker.discrete import Iv, parse_options
 from ppmc_verify.checker.exact import ZERO, Matrix, fmt, is_positive_definite
 from ppmc_verify.checker.parse import frac
+from ppmc_verify.checker.period import PeriodMap
 from ppmc_verify.checker.result import CheckResult, Recorder
 from ppmc_verify.errors import CertificateFormatError
 
@@ -85,107 +81,26 @@ class PerfMap:
 
 
 def performance_map(gainset: dict[str, Any], raw_opts: Any, T0: Fraction) -> PerfMap:
-    """The map, the cell rows for t >= T0 and the intersample vertex functionals, from the gain set alone."""
-    o = parse_options(raw_opts)
-    J, B = gainset_number(gainset, "plant.J"), gainset_number(gainset, "plant.B")
-    Kt = Fraction(3, 2) * gainset_number(gainset, "plant.n_p") * gainset_number(gainset, "plant.psi_f")
-    Jt = (1 + gainset_number(gainset, "plant.inertia_error")) * J if o["inertia_mismatch"] else J
-    if not (J > 0 and Jt > 0 and B >= 0 and Kt > 0):
-        raise CertificateFormatError("certificate: gainset plant parameters must be positive")
-    b, beta, bt, betat = Kt / J, B / J, Kt / Jt, B / Jt
-    im = gainset_number(gainset, "plant.i_max")
-    k1, k2, l1, l2, L = (gainset_number(gainset, f"controller.{k}") for k in ("k1", "k2", "l1", "l2", "L"))
-    d0, d1 = gainset_number(gainset, "disturbance.delta0"), gainset_number(gainset, "disturbance.delta1")
-    A, W = abs(gainset_number(gainset, "reference.amplitude")), abs(gainset_number(gainset, "reference.omega"))
-    h, tau = 1 / o["rate_hz"], o["delay_samples"]
-    bd = o["velocity"] == "backward_difference"
-    M2 = A * W ** 4 + betat * A * W ** 3
-    bounds = {"s": d1, "v": A * W, "alpha": A * W ** 2, "j": A * W ** 3,
-              "q1": d1 * h ** 3 / 4 + M2 * h ** 4 / 24, "q2": d1 * h ** 2 / 4 + M2 * h ** 3 / 6,
-              "cw": h * A * W ** 2 if bd else ZERO, "cf": h * (A * W ** 3 + beta * A * W ** 2)}
-    inputs = [k for k in ("s", "v", "alpha", "j", "q1", "q2", "cw", "cf") if bounds[k] > 0]
-    states = state_names(o) + ["a"]
-    allv = states + inputs
-    N = len(allv)
-    ix = {s: i for i, s in enumerate(allv)}
-    zero = [Iv(0)] * N
-
-    def var(s: str) -> list[Iv]:
-        v = list(zero)
-        if s in ix:  # an input with bound 0 is absent: its form is 0
-            v[ix[s]] = Iv(1)
-        return v
-
-    def lin(*terms: tuple[Any, list[Iv]]) -> list[Iv]:
-        out = list(zero)
-        for c, f in terms:
-            out = [x + c * y for x, y in zip(out, f)]
-        return out
-
-    x1, x2, dh, a = var("x1"), var("x2"), var("d_hat"), var("a")
-    wm = var("w_meas") if bd else x2
-    g_nom = lin((1, var("alpha")), (beta, var("v")))  # theta_d'' + beta theta_d' at t_k: f = -beta w - g_nom
-    f = lin((-beta, wm), (-1, g_nom))
-    u0 = lin((-k1 / b, x1), (-k2 / b, wm), (-1 / b, f), (-1 / b, dh))
-    delayed = tau > 0
-    prev_sat = var("u_prev_sat") if delayed else list(zero)
-    prev_cmd = (var("u_prev") if "u_prev" in ix else prev_sat) if delayed else list(zero)
-    u_obs = lin((tau, prev_sat if o["observer_current"] == "saturated" else prev_cmd), (1 - tau, u0))
-
-    def zoh(t: Fraction) -> tuple[list[list[Iv]], list[Iv]]:
-        xx = betat * t
-        g1, g2 = t * series_enclosure(xx, 1), t * t * series_enclosure(xx, 2)
-        return [[Iv(1), g1], [Iv(0), series_enclosure(xx, 0)]], [bt * g2, bt * g1]
-
-    Phi, _ = zoh(h)
-    Phl, Gc = zoh((1 - tau) * h)
-    _, Gme = zoh(tau * h)
-    Gp = [Phl[0][0] * Gme[0] + Phl[0][1] * Gme[1], Phl[1][0] * Gme[0] + Phl[1][1] * Gme[1]]
-    xx = betat * h
-    e1, e2, e3 = (series_enclosure(xx, k) for k in (1, 2, 3))
-    D0, D1 = [h * h * e2, h * e1], [h ** 3 * e3, h * h * e2]  # ZOH of a(t) = a_k + s (t - t_k): x1, x2 parts
-    acc0 = lin((1, a), (-1, var("alpha")), (-betat, var("v")))  # a - g_true at t_k, g_true = theta_d'' + beta_t theta_d'
-    acc1 = lin((1, var("s")), (-1, var("j")), (-betat, var("alpha")))  # its slope
-    x1n = lin((Phi[0][0], x1), (Phi[0][1], x2), (Gp[0], prev_sat), (Gc[0], u0), (D0[0], acc0), (D1[0], acc1),
-              (1, var("q1")))
-    x2n = lin((Phi[1][0], x1), (Phi[1][1], x2), (Gp[1], prev_sat), (Gc[1], u0), (D0[1], acc0), (D1[1], acc1),
-              (1, var("q2")))
-    wmn = lin((1 / h, x1n), (-1 / h, x1), (1, var("cw"))) if bd else x2n
-    fn = lin((-beta, wmn), (-1, g_nom), (-1, var("cf")))
-    od = o["observer_discretisation"]
-    if od == "euler":
-        phi, w = Iv(1 - L * h), ZERO
-    elif od == "exact-hold":
-        phi, w = series_enclosure(L * h, 0), Fraction(1, 2)
-    else:
-        phi, w = Iv((1 - L * h / 2) / (1 + L * h / 2)), Fraction(1, 2)
-    dhn = lin((phi, dh), (1 - phi, lin((1 / h, wmn), (-1 / h, wm), (-w, fn), (w - 1, f), (-b, u_obs))))
-    nxt = {"x1": x1n, "x2": x2n, "w_meas": wmn, "d_hat": dhn, "u_prev": u0, "u_prev_sat": u0,
-           "a": lin((1, a), (h, var("s")))}
-    succ = [nxt[s] for s in states]
-    # cell rows of Omega0 for t >= T0: s1 = E^T [x1, x2m] + sigma1 >= 0, s2 = -E^T [x1, x2m] + sigma2 >= 0
-    eps_hi = max(d1 / L, (d0 - d1 / L) * _exp_hi(L * T0) + d1 / L)
+    """The map on Omega0/unsat, the cell rows for t >= T0 and the intersample vertex functionals: the one period
+    map of :class:`~ppmc_verify.checker.period.PeriodMap` with u_sat = u_cmd = u0 (the law there)."""
+    pm = PeriodMap(gainset, raw_opts)
+    cols = pm.states + pm.inputs
+    succ = [pm.on_linear_cell(f) for f in pm.succ]
+    u0 = [pm.u0[pm.V.index(v)] for v in cols]
+    vertices = [(pm.on_linear_cell(f), r) for f, r in pm.vertices]
+    # cell rows of Omega0 for t >= T0: s1 = E^T [x1, x2m] + sigma1 >= 0, s2 = -E^T [x1, x2m] + sigma2 >= 0, with
+    # sigma_i(t) >= l1 l2 p_inf + min(0, c_i) e^{-a T0} - max_{t >= T0} eps(t), eps of (11) monotone in t
+    (c_exp, c_inf, L) = pm.eps
+    eps_hi = max(c_inf, c_exp * _exp_hi(L * T0) + c_inf)
     s_rows = []
-    for side, sgn in (("p1", 1), ("p2", -1)):
-        p0, pinf, ai = (gainset_number(gainset, f"performance.{side}.{k}") for k in ("p0", "p_inf", "a"))
-        c = p0 * (l1 * l2 - (l1 + l2) * ai + ai * ai)
-        sig_lo = l1 * l2 * pinf + min(ZERO, c) * _exp_hi(ai * T0) - eps_hi
-        row = [ZERO] * N
-        row[ix["x1"]] += sgn * (l1 * l2 - k1)
-        row[ix["w_meas" if bd else "x2"]] += sgn * (l1 + l2 - k2)
-        s_rows.append((row, sig_lo))
-    # intersample vertices (g1, c_p, c_u) of e(t_k + tau)
-    H2 = h * h / 2
-    rem = h ** 3 / 6 * (d1 + A * W ** 3 + betat * A * W ** 2)
-    corners = [(ZERO, ZERO)] + [(H2, ZERO)] * delayed + [(ZERO, H2)]
-    vertices = []
-    for g1 in (ZERO, h):
-        for cp, cu in corners:
-            form = lin((1, x1), (g1, x2), (bt * cp, prev_sat), (bt * cu, u0), (cp + cu, acc0))
-            vertices.append((form, rem if (g1, cp, cu) != (ZERO, ZERO, ZERO) else ZERO))
-    consts = {"i_max": im, "delta0": d0, "delta1": d1, "h": h, "p_min": min(gainset_number(gainset, "performance.p1.p_inf"),
-                                                                               gainset_number(gainset, "performance.p2.p_inf"))}
-    return PerfMap(states, inputs, bounds, succ, u0, s_rows, vertices, h, consts)
+    for row, sd in zip(pm.s_lin, pm.sides):
+        form = pm.on_linear_cell(row)
+        if any(x.lo != x.hi for x in form):  # pragma: no cover - E1 is rational
+            raise CertificateFormatError("internal: a cell row is not exact")
+        s_rows.append(([x.lo for x in form], sd["base"] + min(ZERO, sd["c"]) * _exp_hi(sd["a"] * T0) - eps_hi))
+    consts = {"i_max": pm.i_max, "delta0": pm.delta0, "delta1": pm.delta1, "h": pm.h,
+              "p_min": min(sd["p_inf"] for sd in pm.sides)}
+    return PerfMap(pm.states, pm.inputs, pm.bounds, succ, u0, s_rows, vertices, pm.h, consts)
 
 
 def _mid(f: list[Iv]) -> list[Fraction]:

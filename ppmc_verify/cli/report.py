@@ -42,6 +42,9 @@ def report(
                                    "all (every claim) or a claim name."),
     no_cache: bool = typer.Option(False, "--no-cache", help="Neither read nor write the results cache (every stage "
                                   "computed afresh; `ppmc-verify cache clear` empties it)."),
+    margins: bool = typer.Option(True, "--margins/--no-margins", help="Bracket the design verdict's margins (rate, "
+                                 "disturbance scale, delay; the slowest stage); --no-margins leaves them out and the "
+                                 "report says so (the verdicts are unchanged)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress on stderr."),
     force: bool = FORCE_OPT,
     json_output: bool = JSON_OPT,
@@ -90,7 +93,8 @@ def report(
             lines(name)
 
         model = build_report(gs, command=command, source=str(gainset) if gainset else None, progress=step,
-                             certificate_file=str(out_cert), skip=tuple(skip), cache=not no_cache)
+                             certificate_file=str(out_cert), skip=tuple(skip), cache=not no_cache,
+                             margins=margins)
         from dataclasses import replace
 
         model = replace(model, gate=gates)

@@ -345,6 +345,7 @@ class _Run:
     skip: frozenset[str]
     workers: Workers
     cache: Any = None
+    margins: bool = True
     records: list[StageRecord] = field(default_factory=list)
     out: dict[str, Any] = field(default_factory=dict)
     tasks: dict[str, Any] = field(default_factory=dict)
@@ -567,17 +568,17 @@ def _conditions(r: _Run) -> Any:
     return check_conditions(r.model)
 
 
-def _performance_key(gs: GainSet) -> dict[str, Any]:
+def _performance_key(gs: GainSet, margins: bool) -> dict[str, Any]:
     from ppmc_verify.theory.implementation import options_for
 
-    return {"options": options_for(gs).to_dict()}
+    return {"options": options_for(gs).to_dict(), "margins": margins}
 
 
-def _performance_task(gs: GainSet) -> Any:
+def _performance_task(gs: GainSet, margins: bool = True) -> Any:
     from ppmc_verify.sampled.performance import analyse_performance
     from ppmc_verify.theory.implementation import options_for
 
-    return analyse_performance(gs, options_for(gs))
+    return analyse_performance(gs, options_for(gs), margins=margins)
 
 
 def _start_performance(r: _Run) -> None:
@@ -585,9 +586,10 @@ def _start_performance(r: _Run) -> None:
     so that it overlaps the sampled verdicts and critical rates instead of running before them."""
     from ppmc_verify.sampled.performance import PerformanceResult
 
-    key = _performance_key(r.gs)
+    key = _performance_key(r.gs, r.margins)
     hit = sc.load(r.cache, r.gs, "prescribed performance", key, PerformanceResult, sc.recheck_performance)
-    r.tasks["performance"] = (key, hit, None if hit is not None else r.workers.submit(_timed, _performance_task, r.gs))
+    r.tasks["performance"] = (key, hit, None if hit is not None else
+                              r.workers.submit(_timed, _performance_task, r.gs, r.margins))
 
 
 def _performance(r: _Run) -> Any:
@@ -596,14 +598,14 @@ def _performance(r: _Run) -> Any:
 
     started = r.tasks.pop("performance", None)
     if started is None:
-        key = _performance_key(r.gs)
+        key = _performance_key(r.gs, r.margins)
         hit = sc.load(r.cache, r.gs, "prescribed performance", key, PerformanceResult, sc.recheck_performance)
         task = None
     else:
         key, hit, task = started
     if hit is not None:
         return hit
-    out = r.take("prescribed performance", [task])[0] if task is not None else _performance_task(r.gs)
+    out = r.take("prescribed performance", [task])[0] if task is not None else _performance_task(r.gs, r.margins)
     sc.store(r.cache, r.gs, "prescribed performance", key, out)
     return out
 
@@ -703,6 +705,7 @@ def run_pipeline(
     certificate_file: str | None = None,
     workers: int | None = None,
     cache: bool = True,
+    margins: bool = True,
 ) -> PipelineRun:
     """Run every stage on ``gainset`` (a GainSet, a TOML path, or None for the paper's) and collect the results.
 
@@ -711,7 +714,9 @@ def run_pipeline(
     processes for the independent stages (default :func:`~ppmc_verify.pipeline.workers.default_workers`,
     0: everything in this process; identical results either way; ``parallel`` is the former flag, ignored);
     ``cache`` takes and stores the cacheable stages' results in the user's cache
-    (:mod:`ppmc_verify.pipeline.cache`); ``progress`` is called with each stage's name when it finishes.
+    (:mod:`ppmc_verify.pipeline.cache`); ``margins=False`` leaves out the design verdict's margin brackets (its
+    slowest part; the verdict itself is unchanged and the report says the margins were not computed);
+    ``progress`` is called with each stage's name when it finishes.
     Raises :class:`~ppmc_verify.errors.InputError` for a bad gain set or option, never for a stage.
     """
     if not (isinstance(duration_scale, (int, float)) and math.isfinite(duration_scale) and 0 < duration_scale <= 1.0):
@@ -730,7 +735,8 @@ def run_pipeline(
 
     with Workers(n) as pool:
         r = _Run(gs=gs, model=model, duration_scale=float(duration_scale), advance=progress or (lambda name: None),
-                 skip=frozenset(skip), workers=pool, cache=ResultsCache(enabled=cache) if cache else None)
+                 skip=frozenset(skip), workers=pool, cache=ResultsCache(enabled=cache) if cache else None,
+                 margins=bool(margins))
         for st in STAGES:
             if st.start is not None and st.name not in r.skip:
                 st.start(r)

@@ -76,13 +76,14 @@ def build_report(
     parallel: bool | None = None,
     workers: int | None = None,
     cache: bool = True,
+    margins: bool = True,
 ) -> ReportModel:
     """Run the whole pipeline on ``gainset`` (:func:`ppmc_verify.pipeline.run.run_pipeline`) and present it.
 
     ``gainset`` is a GainSet, a TOML path, or None for the paper's configuration;
     ``duration_scale`` in (0, 1] scales the simulated durations (recorded in the report);
     ``skip`` names stages of :data:`STAGE_NAMES` not to run (their sections and verdicts say so);
-    ``workers``/``cache``/``parallel`` as in :func:`~ppmc_verify.pipeline.run.run_pipeline`; ``progress`` is called with
+    ``workers``/``cache``/``margins``/``parallel`` as in :func:`~ppmc_verify.pipeline.run.run_pipeline`; ``progress`` is called with
     each stage's name; ``certificate_file`` is the name the certificate will be written to.
     Never raises for a failed stage; raises :class:`~ppmc_verify.errors.InputError` for bad input.
     """
@@ -90,7 +91,8 @@ def build_report(
 
     skip = tuple(canonical_stage(s, STAGE_NAMES, flag="skip") for s in skip)  # 'critical-rates' is 'critical rates'
     run = run_pipeline(gainset, duration_scale=duration_scale, source=source, progress=progress, skip=skip,
-                       parallel=parallel, certificate_file=certificate_file, workers=workers, cache=cache)
+                       parallel=parallel, certificate_file=certificate_file, workers=workers, cache=cache,
+                       margins=margins)
     from ppmc_verify.report.figcache import disk_cache
 
     disk_cache(cache)  # rendered figures and equations too (content-addressed: the same drawing)

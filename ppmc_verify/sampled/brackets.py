@@ -59,15 +59,26 @@ def brackets(gs_run: Any, opts: Any, *, invariant_ok: bool,
     refuted = float(s_r) if cx is not None and cx["check"].success else None
     T0 = certificate_T0(gs_run)
 
+    seen: dict[tuple[str, str, str], bool] = {}  # the gain set's own point starts all three chain bisections
+
+    def memo(kind: str, gs: Any, o: Any, fn: Callable[[], bool]) -> bool:
+        key = (kind, gs.sha256(), repr(o))
+        if key not in seen:
+            seen[key] = fn()
+        return seen[key]
+
     def inv(gs: Any, o: Any) -> bool:
-        return invariant_certificate(gs, o, T0)[0] is not None
+        return memo("inv", gs, o, lambda: invariant_certificate(gs, o, T0)[0] is not None)
 
     def chain(gs: Any, o: Any) -> bool:
         """The whole claim: E and the transient into it, both checked exactly."""
         from ppmc_verify.sampled.transient import transient_certificate
 
-        doc = invariant_certificate(gs, o, T0)[0]
-        return doc is not None and transient_certificate(doc, quick=True)[0] is not None
+        def run() -> bool:
+            doc = invariant_certificate(gs, o, T0)[0]
+            return doc is not None and transient_certificate(doc, quick=True)[0] is not None
+
+        return memo("chain", gs, o, run)
 
     no_transient = "the transient from x(0) is not verified at this configuration, so no value is certified"
     own_ok = chain(gs_run, opts) if invariant_ok else False  # quick search: a bracket may start null although

@@ -102,24 +102,41 @@ def _candidates(tm: Any, P: list[list[Fraction]], R: list[Fraction], quick: bool
     del m
 
 
+def _may_be_in_E(c: list[int], G: list[list[int]], B: int, Pf: np.ndarray, Rf: np.ndarray) -> bool:
+    """The handover test of :func:`~ppmc_verify.checker.transient.in_ellipsoid` in floats, with a 1e-6 cushion:
+    False only where the exact test certainly fails (it is the exact test, run after this one, that decides; the
+    exact one costs O(generators^2) rational products at every step, most of a failing search)."""
+    scale = 2.0 ** -B
+    ch = np.array([float(x) for x in c]) * scale / Rf
+    A = float(ch @ Pf @ ch)
+    if not G:
+        return A <= 1 + 1e-6
+    Gh = np.array([[float(x) for x in v] for v in G]) * scale / Rf[None, :]
+    Q = float(np.abs(Gh @ Pf @ Gh.T).sum())
+    return math.sqrt(max(A, 0.0)) + math.sqrt(max(Q, 0.0)) <= 1 + 1e-6
+
+
 def find_transient(doc: dict[str, Any], *, max_factor: float = 3.0, quick: bool = False) -> TransientSearch:
     """Parameters under which the checker's propagation from x(0) stays inside the envelope and enters E (the
     ``sampled-performance`` document ``doc`` of format 1, already checked) at a sample t_N >= T0.  ``quick``: one
     candidate (order limit 40, the load direction) up to 1.5 T0, for the margins' bisections."""
     from ppmc_verify.certificate.sampled import rational_text
-    from ppmc_verify.checker.transient import TransientMap, hull, in_ellipsoid, propagate
+    from ppmc_verify.checker.period import PeriodMap
+    from ppmc_verify.checker.transient import hull, in_ellipsoid, propagate
 
     t0 = time.perf_counter()
     blk = doc["sampled"]
-    tm = TransientMap(doc["gainset"], blk["options"])
+    tm = PeriodMap(doc["gainset"], blk["options"])
     P = [[Fraction(x) for x in r] for r in doc["variables"]["P"]]
     R = [Fraction(x) for x in blk["half_widths"]]
     T0 = Fraction(blk["T0"])
     k0 = math.ceil(T0 / tm.h)
-    kmax = math.ceil(k0 * max_factor)
-    why = ""
     if quick:
         max_factor = min(max_factor, 1.5)
+    kmax = math.ceil(k0 * max_factor)
+    why = ""
+    Pf = np.array([[float(x) for x in r] for r in P])
+    Rf = np.array([float(x) for x in R])
     for K, name, T in _candidates(tm, P, R, quick):
         worst, last = None, None
         recs: list[dict[str, Any]] = []
@@ -128,7 +145,7 @@ def find_transient(doc: dict[str, Any], *, max_factor: float = 3.0, quick: bool 
             recs.append({"t": r["t"], "c": r["c"][:2], "G": [v[:2] for v in r["G"]]})
             if "stop" in r:
                 break
-            if r["k"] >= k0:
+            if r["k"] >= k0 and _may_be_in_E(r["c"], r["G"], ROUNDING_BITS, Pf, Rf):
                 ok, A, Q = in_ellipsoid(r["c"], r["G"], ROUNDING_BITS, P, R)
                 if ok:
                     params = {"method": "zonotope", "horizon_steps": r["k"], "rounding_bits": ROUNDING_BITS,
