@@ -115,3 +115,28 @@ def test_report_with_the_stage_skipped_renders():
     assert not any(isinstance(b, B.FigureBlock) for b in sec.blocks)
     html = render_html(rep)
     assert 'id="performance"' in html
+
+
+def test_the_paper_option_sets_each_have_a_design_verdict_with_evidence():
+    """Issue 22 must-show: own options, backward-difference velocity and one-sample delay, a verdict each; a holding
+    row's certificate passes the exact checker again here (independently of the pipeline's own check)."""
+    from ppmc_verify.checker.dispatch import check_certificate
+
+    from test_report import session_report, session_run
+
+    run = session_run()
+    sets = run.performance_sets
+    assert sets[0][1] is run.performance and sets[0][0].startswith("gain set's own options")
+    names = " = ".join(n for n, _ in sets)
+    for want in ("exact velocity", "backward-difference velocity", "one-sample delay"):
+        assert want in names, want
+    for name, res in sets:
+        if res.status is Status.HOLDS:
+            chk = check_certificate(res.certificate_document)
+            assert chk.success and chk.covers.startswith("the sampled loop"), (name, chk.message)
+            assert chk.sha256 == res.certificate_document["gainset_sha256"]
+        assert res.status is not Status.FAILS or res.counterexample is not None, name
+        if name != sets[0][0]:
+            assert not res.margins  # brackets for the first row only
+    table = next(b for b in _section(session_report()).blocks if isinstance(b, B.Table) and b.columns[0] == "option set")
+    assert [(r[0], r[1]) for r in table.rows] == [(n, r.status.value) for n, r in sets]

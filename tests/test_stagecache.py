@@ -282,3 +282,27 @@ def test_rendered_equations_and_figures_are_cached_by_content(tmp_path, monkeypa
     assert re.sub(r'(id="|#)c\d+-', r"\1", svg2) == svg1  # otherwise the same drawing
     with pytest.raises(AssertionError, match="drawn"):
         SS._orbit_figure(dict(tr, e=[0.1, -0.1, 0.06]), 10000.0, "x")
+
+
+def test_an_option_sets_cached_design_verdict_is_rechecked_for_its_own_options(paper_run, tmp_path):
+    """The backward-difference row of the design verdict is cached with its certificate: re-checked against the gain
+    set as run with those options; the same entry presented as the own options' result, or tampered, is refused."""
+    from ppmc_verify.sampled.performance import PerformanceResult
+
+    rows = {name: res for name, res in (paper_run.performance_sets or ())}
+    name = next((n for n, r in rows.items() if "backward" in n and r.certificate_document is not None), None)
+    if name is None:
+        pytest.skip("no certified backward-difference design verdict in this run")
+    from ppmc_verify.pipeline.sampled import PERFORMANCE_OPTION_SETS
+    from ppmc_verify.theory.implementation import options_for
+
+    gs, cache = paper_run.gainset, C.ResultsCache(tmp_path)
+    o = options_for(gs, **dict(PERFORMANCE_OPTION_SETS)["backward-difference velocity"])
+    S.store(cache, gs, "prescribed performance", {"k": 1}, rows[name])
+    assert S.load(cache, gs, "prescribed performance", {"k": 1}, PerformanceResult, S.performance_recheck(o)) is not None
+    # the own options' re-check: the certificate is about other options (and another gain set as run)
+    assert S.load(cache, gs, "prescribed performance", {"k": 1}, PerformanceResult, S.recheck_performance) is None
+    payload = cache.load(gs.sha256(), "prescribed performance", {"k": 1})
+    _tamper_P(payload["f"]["certificate_document"])
+    _restamp(cache, gs, "prescribed performance", {"k": 1}, payload)
+    assert S.load(cache, gs, "prescribed performance", {"k": 1}, PerformanceResult, S.performance_recheck(o)) is None

@@ -90,6 +90,9 @@ class PipelineRun:
     sampled: "SampledDataResult | None" = None
     performance: Any = None
     """:class:`~ppmc_verify.sampled.performance.PerformanceResult` of the gain set's own options (issue 22)."""
+    performance_sets: tuple[tuple[str, Any], ...] | None = None
+    """(option set names, PerformanceResult): the own options first, then the paper's backward-difference and
+    one-sample-delay sets (without margins) unless they are the own loop."""
     sampled_verdicts: Any = None
     """(name, :class:`~ppmc_verify.sampled.analysis.SampledResult`) per implementation option set (own options first)."""
     validation: "ValidationResult | None" = None
@@ -568,46 +571,50 @@ def _conditions(r: _Run) -> Any:
     return check_conditions(r.model)
 
 
-def _performance_key(gs: GainSet, margins: bool) -> dict[str, Any]:
+def _performance_key(gs: GainSet, margins: bool, opts: Any = None) -> dict[str, Any]:
     from ppmc_verify.theory.implementation import options_for
 
-    return {"options": options_for(gs).to_dict(), "margins": margins}
+    return {"options": (opts if opts is not None else options_for(gs)).to_dict(), "margins": margins}
 
 
-def _performance_task(gs: GainSet, margins: bool = True) -> Any:
+def _performance_task(gs: GainSet, margins: bool = True, opts: Any = None) -> Any:
     from ppmc_verify.sampled.performance import analyse_performance
     from ppmc_verify.theory.implementation import options_for
 
-    return analyse_performance(gs, options_for(gs), margins=margins)
+    return analyse_performance(gs, opts if opts is not None else options_for(gs), margins=margins)
 
 
 def _start_performance(r: _Run) -> None:
     """The design verdict is the longest stage (its margins bisect the whole chain): started first, in a worker,
-    so that it overlaps the sampled verdicts and critical rates instead of running before them."""
+    so that it overlaps the sampled verdicts and critical rates instead of running before them; the other option
+    sets' verdicts (without margins) in workers beside it."""
     from ppmc_verify.sampled.performance import PerformanceResult
 
-    key = _performance_key(r.gs, r.margins)
-    hit = sc.load(r.cache, r.gs, "prescribed performance", key, PerformanceResult, sc.recheck_performance)
-    r.tasks["performance"] = (key, hit, None if hit is not None else
-                              r.workers.submit(_timed, _performance_task, r.gs, r.margins))
+    from ppmc_verify.pipeline.sampled import performance_option_sets
+
+    tasks = []
+    for name, o in performance_option_sets(r.gs):
+        margins = r.margins if o is None else False
+        key = _performance_key(r.gs, margins, o)
+        hit = sc.load(r.cache, r.gs, "prescribed performance", key, PerformanceResult, sc.performance_recheck(o))
+        tasks.append((name, key, hit, None if hit is not None else
+                      r.workers.submit(_timed, _performance_task, r.gs, margins, o)))
+    r.tasks["performance"] = tasks
 
 
 def _performance(r: _Run) -> Any:
-    """The claim "Prescribed performance (DSP rate)" for the gain set's own options (issue 22)."""
-    from ppmc_verify.sampled.performance import PerformanceResult
-
-    started = r.tasks.pop("performance", None)
-    if started is None:
-        key = _performance_key(r.gs, r.margins)
-        hit = sc.load(r.cache, r.gs, "prescribed performance", key, PerformanceResult, sc.recheck_performance)
-        task = None
-    else:
-        key, hit, task = started
-    if hit is not None:
-        return hit
-    out = r.take("prescribed performance", [task])[0] if task is not None else _performance_task(r.gs, r.margins)
-    sc.store(r.cache, r.gs, "prescribed performance", key, out)
-    return out
+    """The claim "Prescribed performance (DSP rate)" for the gain set's own options (issue 22); the paper's other
+    option sets' verdicts go to ``performance_sets`` (evidence shown in the report, not gating)."""
+    if "performance" not in r.tasks:
+        _start_performance(r)
+    rows = []
+    for name, key, hit, task in r.tasks.pop("performance"):
+        out = hit if hit is not None else r.take("prescribed performance", [task])[0]
+        if hit is None:
+            sc.store(r.cache, r.gs, "prescribed performance", key, out)
+        rows.append((name, out))
+    r.out["performance_sets"] = tuple(rows)
+    return rows[0][1]
 
 
 def _derivation(r: _Run) -> Any:
@@ -759,18 +766,12 @@ def run_pipeline(
         conditions=r.out.get("conditions"), derivation=r.out.get("derivation"), closed_loop=r.out.get("closed_loop"),
         certify=outcome, lmi_eigenvalues=eigs, simulation=r.out.get("simulation"), sampled=r.out.get("sampled"),
         sampled_verdicts=r.out.get("sampled verdicts"), performance=r.out.get("performance"),
+        performance_sets=r.out.get("performance_sets"),
         validation=r.out.get("validation"), sampled_validation=r.out.get("sampled validation"),
         model_gap=r.out.get("model gap"), variants=r.out.get("variants"), ppc_derivation=r.out.get("ppc_derivation"),
         portrait=portrait, fidelity=r.out.get("fidelity"), certificate_file=certificate_file,
         certificate_json=certificate_json(outcome, r.out.get("validation")),
     )
-
-
-def lmi_block_eigenvalues(cert: Any) -> dict[str, float]:
-    """Moved to :func:`ppmc_verify.certificate.eigenvalues.lmi_block_eigenvalues` (kept here for callers)."""
-    from ppmc_verify.certificate.eigenvalues import lmi_block_eigenvalues as f
-
-    return f(cert)
 
 
 __all__ = [
@@ -788,7 +789,6 @@ __all__ = [
     "VariantRun",
     "certificate_json",
     "implementation_variants",
-    "lmi_block_eigenvalues",
     "phase_portrait",
     "run_check",
     "run_pipeline",

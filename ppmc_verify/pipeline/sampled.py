@@ -25,6 +25,8 @@ PAPER_OPTION_SETS = (
 
 
 REPORT_OPTION_SETS = PAPER_OPTION_SETS
+PERFORMANCE_OPTION_SETS = PAPER_OPTION_SETS[:3]
+"""The design verdict's option sets (issue 22): exact velocity, backward-difference velocity, one-sample delay."""
 """The report's rows: exact velocity, backward-difference velocity and one-sample delay, each with the gain set's
 inertia mismatch and with the nominal inertia."""
 
@@ -45,6 +47,19 @@ def same_loop_key(gs: GainSet, o: Any) -> tuple:
     if gs.plant.inertia_error == 0:
         d["inertia_mismatch"] = True
     return tuple(sorted(d.items()))
+
+
+def performance_option_sets(gs: GainSet) -> list[tuple[str, Any]]:
+    """The design verdict's option sets (:data:`PERFORMANCE_OPTION_SETS`, issue 22) as (names, options): the gain
+    set's own loop first (options None: the own options, which decide the claim), then each other loop once, its
+    names joined by " = " when several give it (:func:`same_loop_key`)."""
+    from ppmc_verify.theory.implementation import options_for
+
+    own = same_loop_key(gs, options_for(gs))
+    out: dict[Any, tuple[list[str], Any]] = {own: (["gain set's own options"], None)}
+    for name, o in option_sets(gs, PERFORMANCE_OPTION_SETS, own_first=False):
+        out.setdefault(same_loop_key(gs, o), ([], o))[0].append(name)
+    return [(" = ".join(names), o) for names, o in out.values()]
 
 
 def analyse_option_sets(gs: GainSet, sets: Any = REPORT_OPTION_SETS, *, own_first: bool = True,
@@ -78,4 +93,4 @@ def add_critical_rates(gs: GainSet, results: Sequence[tuple[str, SampledResult]]
     return out
 
 
-__all__ = ["same_loop_key", "analyse_option_sets", "add_critical_rates", "option_sets", "PAPER_OPTION_SETS", "REPORT_OPTION_SETS"]
+__all__ = ["performance_option_sets", "same_loop_key", "analyse_option_sets", "add_critical_rates", "option_sets", "PAPER_OPTION_SETS", "PERFORMANCE_OPTION_SETS", "REPORT_OPTION_SETS"]

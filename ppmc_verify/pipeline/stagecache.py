@@ -84,12 +84,25 @@ def recheck_sampled(res: Any, gs: Any) -> Any:
 
 
 def recheck_performance(res: Any, gs: Any) -> Any:
-    """A cached :class:`~ppmc_verify.sampled.performance.PerformanceResult`: its certificate document re-checked."""
-    if res.certificate_document is not None:
-        from ppmc_verify.theory.implementation import options_for
+    """A cached :class:`~ppmc_verify.sampled.performance.PerformanceResult` of the gain set's own options: its
+    certificate document re-checked."""
+    return performance_recheck(None)(res, gs)
 
-        _recheck(res.certificate_document, gs, options_for(gs).to_dict())
-    return res
+
+def performance_recheck(opts: Any) -> Callable[[Any, Any], Any]:
+    """The re-check of a cached PerformanceResult for options ``opts`` (None: the gain set's own): the certificate
+    is about the gain set as run with those options (:func:`~ppmc_verify.sampled.performance.run_gainset`)."""
+
+    def recheck(res: Any, gs: Any) -> Any:
+        if res.certificate_document is not None:
+            from ppmc_verify.sampled.performance import run_gainset
+            from ppmc_verify.theory.implementation import options_for
+
+            o = opts if opts is not None else options_for(gs)
+            _recheck(res.certificate_document, run_gainset(gs, o), o.to_dict())
+        return res
+
+    return recheck
 
 
 def load(cache: Any, gs: Any, stage: str, options: Any, cls: type | tuple[type, ...],
@@ -121,4 +134,4 @@ def store(cache: Any, gs: Any, stage: str, options: Any, obj: Any) -> None:
     cache.store(gs.sha256(), stage, options, payload)
 
 
-__all__ = ["Untrusted", "cert_sha", "load", "recheck_certify", "recheck_performance", "recheck_sampled", "store"]
+__all__ = ["Untrusted", "cert_sha", "load", "performance_recheck", "recheck_certify", "recheck_performance", "recheck_sampled", "store"]

@@ -54,9 +54,32 @@ def performance_section(ctx: SectionContext) -> Section:
         blocks.append(Paragraph(kind="note", text=(
             f"Falsification (evidence only): {s['runs']} loads in W ({s['profiles']}) over {fmt(s['horizon_s'], 4)} s; "
             f"closest approach max(e/p2, −e/p1) = {fmt(s['closest_approach'], 3)}.")))
+    sets = getattr(ctx.run, "performance_sets", None)
+    if sets and len(sets) > 1:
+        blocks.append(_option_set_table(sets))
     blocks.append(_bracket_table(res.margins))
     blocks.extend(_figures(res))
     return Section(id=sid, title=TITLE, blocks=tuple(blocks), status=verdict.status)
+
+
+def _evidence(r: Any) -> str:
+    if r.counterexample is not None:
+        return f"counterexample: {r.counterexample['statement']}"
+    cert = r.certificate or {}
+    if r.certificate_document is not None:
+        return (f"sampled-performance certificate covering {cert.get('covers')}: "
+                f"{'valid' if cert.get('valid') else 'NOT valid'} ({cert.get('check')})")
+    return "neither a certificate nor a verified counterexample"
+
+
+def _option_set_table(sets: Any) -> Table:
+    """The design verdict for each of the paper's option sets: the first row decides the claim."""
+    rows = tuple((name, r.status.value, _evidence(r), r.reason) for name, r in sets)
+    return Table(columns=("option set", "verdict", "evidence", "reason"), rows=rows, status_column=1,
+                 caption="The claim for the gain set's own options (first row: it decides the design verdict) and "
+                 "for the paper's other option sets (backward-difference velocity, one-sample delay), each decided "
+                 "the same way: holds by a re-checked certificate, fails by a verified counterexample, otherwise "
+                 "not established. Margins are bracketed for the first row only.")
 
 
 MARGIN_NAMES = (("sample_rate_hz", "sample rate [Hz]"), ("disturbance_scale", "disturbance scale (δ0, δ1 together)"),
