@@ -577,29 +577,30 @@ def _performance_key(gs: GainSet, margins: bool, opts: Any = None) -> dict[str, 
     return {"options": (opts if opts is not None else options_for(gs)).to_dict(), "margins": margins}
 
 
-def _performance_task(gs: GainSet, margins: bool = True, opts: Any = None) -> Any:
-    from ppmc_verify.sampled.performance import analyse_performance
+def _performance_task(gs: GainSet, margins: bool = True, opts: Any = None, cache: Any = None) -> Any:
+    """The design verdict for options ``opts`` (None: the gain set's own); with ``cache`` an earlier result whose
+    certificate passes the exact check again (:func:`~.stagecache.performance_recheck`, here in the worker: the
+    re-check of a transient takes seconds) is taken instead, and a computed one stored."""
+    from ppmc_verify.sampled.performance import PerformanceResult, analyse_performance
     from ppmc_verify.theory.implementation import options_for
 
-    return analyse_performance(gs, opts if opts is not None else options_for(gs), margins=margins)
+    key = _performance_key(gs, margins, opts)
+    hit = sc.load(cache, gs, "prescribed performance", key, PerformanceResult, sc.performance_recheck(opts))
+    if hit is None:
+        hit = analyse_performance(gs, opts if opts is not None else options_for(gs), margins=margins)
+        sc.store(cache, gs, "prescribed performance", key, hit)
+    return hit
 
 
 def _start_performance(r: _Run) -> None:
     """The design verdict is the longest stage (its margins bisect the whole chain): started first, in a worker,
     so that it overlaps the sampled verdicts and critical rates instead of running before them; the other option
     sets' verdicts (without margins) in workers beside it."""
-    from ppmc_verify.sampled.performance import PerformanceResult
-
     from ppmc_verify.pipeline.sampled import performance_option_sets
 
-    tasks = []
-    for name, o in performance_option_sets(r.gs):
-        margins = r.margins if o is None else False
-        key = _performance_key(r.gs, margins, o)
-        hit = sc.load(r.cache, r.gs, "prescribed performance", key, PerformanceResult, sc.performance_recheck(o))
-        tasks.append((name, key, hit, None if hit is not None else
-                      r.workers.submit(_timed, _performance_task, r.gs, margins, o)))
-    r.tasks["performance"] = tasks
+    r.tasks["performance"] = [
+        (name, r.workers.submit(_timed, _performance_task, r.gs, r.margins if o is None else False, o, r.cache))
+        for name, o in performance_option_sets(r.gs)]
 
 
 def _performance(r: _Run) -> Any:
@@ -607,14 +608,10 @@ def _performance(r: _Run) -> Any:
     option sets' verdicts go to ``performance_sets`` (evidence shown in the report, not gating)."""
     if "performance" not in r.tasks:
         _start_performance(r)
-    rows = []
-    for name, key, hit, task in r.tasks.pop("performance"):
-        out = hit if hit is not None else r.take("prescribed performance", [task])[0]
-        if hit is None:
-            sc.store(r.cache, r.gs, "prescribed performance", key, out)
-        rows.append((name, out))
-    r.out["performance_sets"] = tuple(rows)
-    return rows[0][1]
+    started = r.tasks.pop("performance")
+    outs = r.take("prescribed performance", [task for _, task in started])
+    r.out["performance_sets"] = tuple((name, out) for (name, _), out in zip(started, outs))
+    return outs[0]
 
 
 def _derivation(r: _Run) -> Any:

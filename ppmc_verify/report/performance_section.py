@@ -67,8 +67,7 @@ def _evidence(r: Any) -> str:
         return f"counterexample: {r.counterexample['statement']}"
     cert = r.certificate or {}
     if r.certificate_document is not None:
-        return (f"sampled-performance certificate covering {cert.get('covers')}: "
-                f"{'valid' if cert.get('valid') else 'NOT valid'} ({cert.get('check')})")
+        return f"sampled-performance certificate covering {cert.get('covers')}; exact check: {cert.get('check')}"
     return "neither a certificate nor a verified counterexample"
 
 
