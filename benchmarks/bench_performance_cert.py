@@ -1,6 +1,11 @@
 """The sampled-performance certificate (issue 22): synthesis, exact check and the margin brackets.
 
-    PYTHONPATH=. python benchmarks/bench_performance_cert.py
+    PYTHONPATH=. python benchmarks/bench_performance_cert.py            # the three option sets
+    PYTHONPATH=. python benchmarks/bench_performance_cert.py --naive    # own options' brackets vs the naive search
+
+``--naive``: the own options' margin brackets as shipped, side by side with the naive transient search (the exact
+rational handover test at every step from T0 on, without the float pre-test that skips it where it certainly
+fails) -- the same brackets, the time ratio.
 
 Targets: certificate < 60 s, exact check < 10 s, brackets < 5 min for the three option sets of the paper.
 No naive reference is timed (there is no slower route to the same proof in the tool).
@@ -60,5 +65,38 @@ def main() -> None:
               f"(inv. set {b['delay_samples']['invariant_set_certified']})", flush=True)
 
 
+def naive_vs_shipped() -> None:
+    """The brackets of the own options, shipped vs naive (module docstring); asserts the same margins."""
+    import contextlib
+
+    import ppmc_verify.sampled.brackets as BR
+    import ppmc_verify.sampled.transient as TR
+
+    gs = load_gainset(ROOT / "examples" / "paper-pmsm.toml")
+    o = options_for(gs)
+    g = run_gainset(gs, o)
+
+    @contextlib.contextmanager
+    def naive():
+        pre = TR._may_be_in_E
+        TR._may_be_in_E = lambda *a: True  # the exact rational test at every step from T0 on
+        try:
+            yield
+        finally:
+            TR._may_be_in_E = pre
+
+    out = {}
+    for label, ctx in (("shipped", contextlib.nullcontext()), ("naive", naive())):
+        with ctx:
+            t = time.perf_counter()
+            b = BR.brackets(g, o, invariant_ok=True, refute=authority_counterexample)
+            out[label] = (time.perf_counter() - t, {k: (v["certified"], v["refuted"]) for k, v in b.items()})
+        print(f"{label:8s} brackets {out[label][0]:7.2f} s  {out[label][1]}", flush=True)
+    assert out["shipped"][1] == out["naive"][1], "the margins differ"
+    print(f"ratio naive / shipped = {out['naive'][0] / out['shipped'][0]:.2f}x (same margins)")
+
+
 if __name__ == "__main__":
-    main()
+    import sys
+
+    naive_vs_shipped() if "--naive" in sys.argv[1:] else main()
