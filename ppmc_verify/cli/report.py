@@ -35,8 +35,8 @@ def report(
     skip: list[str] = typer.Option([], "--skip", metavar="STAGE", help="Do not run this pipeline stage (repeatable; e.g. "
                                    "critical-rates): its section and the verdicts that need it say so; '-' or '_' "
                                    "may stand for a space. Stages: conditions, "
-                                   "prescribed performance, derivation, closed loop, certificate, simulation, sampled data, sampled verdict, "
-                                   "critical rates, validation, implementation variants, fidelity."),
+                                   "derivation, closed loop, certificate, simulation, sampled data, sampled verdict, "
+                                   "critical rates, prescribed performance, validation, implementation variants, fidelity."),
     gate: list[str] = typer.Option([], "--gate", metavar="CLAIM", help="Decide the overall verdict and the exit code "
                                    "on this claim (repeatable): design (default: Prescribed performance (DSP rate)), "
                                    "all (every claim) or a claim name."),

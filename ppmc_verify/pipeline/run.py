@@ -635,11 +635,12 @@ class Stage:
     key: str
     run: Callable[[_Run], Any]
     start: Callable[[_Run], None] | None = None
+    first: bool = False
+    """Start this stage's work before the other stages' (the longest one: the workers take tasks in order)."""
 
 
 STAGES: tuple[Stage, ...] = (
     Stage("conditions", "conditions", _conditions),
-    Stage("prescribed performance", "performance", _performance, _start_performance),
     Stage("derivation", "derivation", _derivation),
     Stage("closed loop", "closed_loop", _closed_loop),
     Stage("certificate", "certify", _certificate),
@@ -647,6 +648,9 @@ STAGES: tuple[Stage, ...] = (
     Stage("sampled data", "sampled", _sampled_data),
     Stage("sampled verdict", "sampled verdicts", _sampled_verdicts, _start_sampled),
     Stage("critical rates", "critical rates", _critical_rates),
+    # taken after the main process's own stages, so that it derives and certifies while the workers (re-)check the
+    # design verdict; started first
+    Stage("prescribed performance", "performance", _performance, _start_performance, first=True),
     Stage("validation", "validation", _validation),
     Stage("implementation variants", "variants", _variants, _start_variants),
     Stage("fidelity", "fidelity", _fidelity),
@@ -741,7 +745,7 @@ def run_pipeline(
         r = _Run(gs=gs, model=model, duration_scale=float(duration_scale), advance=progress or (lambda name: None),
                  skip=frozenset(skip), workers=pool, cache=ResultsCache(enabled=cache) if cache else None,
                  margins=bool(margins))
-        for st in STAGES:
+        for st in sorted(STAGES, key=lambda st: not st.first):
             if st.start is not None and st.name not in r.skip:
                 st.start(r)
         for st in STAGES:
