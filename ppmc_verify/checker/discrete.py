@@ -183,6 +183,18 @@ def gainset_number(d: Any, path: str) -> Fraction:
 Form = list  # list[Iv] of length n + 1 (coefficients of zbar = [z; 1])
 
 
+def observer_factor(od: str, L: Fraction, h: Fraction) -> tuple[Iv, Fraction]:
+    """(phi, w) of the observer (8) as discretised over one period: d_hat+ = phi d_hat + (1 - phi) (measured
+    acceleration residue, f weighted w at t_{k+1} and 1 - w at t_k); Euler phi = 1 - L h, w = 0; exact hold
+    phi = e^{-L h} (enclosed), w = 1/2; Tustin phi = (1 - L h/2)/(1 + L h/2), w = 1/2."""
+    if od == "euler":
+        return Iv(1 - L * h), ZERO
+    if od == "exact-hold":
+        return series_enclosure(L * h, 0), Fraction(1, 2)
+    a = L * h / 2
+    return Iv((1 - a) / (1 + a)), Fraction(1, 2)
+
+
 def state_names(opts: dict[str, Any]) -> list[str]:
     names = ["x1", "x2"]
     if opts["velocity"] == "backward_difference":
@@ -300,14 +312,7 @@ def sampled_map(gainset: dict[str, Any], opts: dict[str, Any]) -> tuple[list[str
     _, Gme = zoh(tau * h)
     Gp = [Phl[0][0] * Gme[0] + Phl[0][1] * Gme[1], Phl[1][0] * Gme[0] + Phl[1][1] * Gme[1]]
     Gc = Gml
-    od = opts["observer_discretisation"]
-    if od == "euler":
-        phi, w = Iv(1 - L * h), ZERO
-    elif od == "exact-hold":
-        phi, w = series_enclosure(L * h, 0), Fraction(1, 2)
-    else:
-        a = L * h / 2
-        phi, w = Iv((1 - a) / (1 + a)), Fraction(1, 2)
+    phi, w = observer_factor(opts["observer_discretisation"], L, h)
     delayed = tau > 0
     prev_sat = coord("u_prev_sat") if delayed else zero
     cells = []

@@ -31,7 +31,7 @@ from __future__ import annotations
 from fractions import Fraction
 from typing import Any
 
-from ppmc_verify.checker.discrete import gainset_number, Iv, parse_options, series_enclosure, state_names
+from ppmc_verify.checker.discrete import gainset_number, Iv, observer_factor, parse_options, series_enclosure, state_names
 from ppmc_verify.checker.exact import ZERO
 from ppmc_verify.errors import CertificateFormatError
 
@@ -118,13 +118,7 @@ class PeriodMap:
                   (1, var("q2")))
         wmn = lin((1 / h, x1n), (-1 / h, x1), (1, var("cw"))) if bd else x2n
         fn = lin((-beta, wmn), (-1, g_nom), (-1, var("cf")))
-        od = o["observer_discretisation"]
-        if od == "euler":
-            phi, w = Iv(1 - L * h), ZERO
-        elif od == "exact-hold":
-            phi, w = series_enclosure(L * h, 0), Fraction(1, 2)
-        else:
-            phi, w = Iv((1 - L * h / 2) / (1 + L * h / 2)), Fraction(1, 2)
+        phi, w = observer_factor(o["observer_discretisation"], L, h)
         dhn = lin((phi, dh), (1 - phi, lin((1 / h, wmn), (-1 / h, wm), (-w, fn), (w - 1, f), (-b, u_obs))))
         nxt = {"x1": x1n, "x2": x2n, "w_meas": wmn, "d_hat": dhn, "u_prev": uc, "u_prev_sat": us,
                "a": lin((1, a), (h, var("s")))}
