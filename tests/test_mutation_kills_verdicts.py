@@ -448,3 +448,177 @@ def test_the_worst_row_decides_the_evidence() -> None:
     assert V._worst([h_small, n]) is n and V._worst([n, f, h_small]) is f and V._worst([]) is None
     nan = _row("(17)", 1, H, margin=float("nan"))
     assert V._worst([nan, h_small]) is h_small and V._worst([_row("(17)", 1, H), h_small]) is h_small
+
+
+# --------------------------------------------------------------------------- the survivors of the first run (issue 20e)
+#
+# The claim name is the key --gate, Verdicts[...] and Verdicts.gated() select on, and the JSON's "claim": every
+# branch of every claim must carry it; each branch's parts and evidence are what the report shows under the claim.
+
+
+def test_every_branch_keeps_its_claim_name_parts_and_evidence() -> None:
+    h29 = V.Verdict(claim="(29)", status=H, reason="certified", evidence="normalised margin 0.5")
+    n29 = V.Verdict(claim="(29)", status=N, reason="not solved")
+    init = (_init("h1(0) [rad]", 1.0), _init("h2(0) [rad]", 2.0))
+    r17 = _row("(17)", 1, H, margin=0.5, detail="d1")
+    # Theorem 1: missing stage, (17) fails, x(0) outside C̄
+    assert V.theorem1(None).claim == "Theorem 1"
+    t1f = V.theorem1(_cond(r17, _row("(17)", 2, F, margin=-1.0, detail="d2"), *init))
+    assert t1f.claim == "Theorem 1" and [(p.claim, p.status) for p in t1f.parts] == [
+        ("(17), i = 1", H), ("(17), i = 2", F), ("x(0) ∈ C̄ (h1, h2, φ1, ψ1 > 0 at t = 0)", H)]
+    t1o = V.theorem1(_cond(r17, _init("phi1(0) [-]", -0.5), x0=False))
+    assert t1o.claim == "Theorem 1" and [p.claim for p in t1o.parts] == [
+        "(17), i = 1", "x(0) ∈ C̄ (h1, h2, φ1, ψ1 > 0 at t = 0)"]
+    # Theorem 2: missing stage, (28) fails, (29) not established, (28) undecided
+    t2m = V.theorem2(None, h29)
+    assert t2m.claim == "Theorem 2" and t2m.reason == "the conditions stage was not run"
+    r1, r2 = _row("(28)", 1, H, margin=0.5), _row("(28)", 2, H, margin=0.25)
+    t2f = V.theorem2(_cond(r1, _row("(28)", 2, F, margin=-1.0)), h29)
+    assert [p.claim for p in t2f.parts] == ["(28), i = 1", "(28), i = 2", "(29)"]
+    t2n = V.theorem2(_cond(r1, r2), n29)
+    assert t2n.evidence == "(28), i = 2: margin 0.25"  # the smallest (28) margin, even when (29) decides
+    assert t2n.parts == (V.Verdict(claim="(28), i = 1", status=H, reason="", evidence="(28), i = 1: margin 0.5"),
+                         V.Verdict(claim="(28), i = 2", status=H, reason="", evidence="(28), i = 2: margin 0.25"),
+                         V.Verdict(claim="(29)", status=N, reason="not solved"))
+    t2u = V.theorem2(_cond(r1, _row("(28)", 2, N, margin=0.0)), h29)
+    assert t2u.claim == "Theorem 2" and [p.claim for p in t2u.parts] == ["(28), i = 1", "(28), i = 2", "(29)"]
+    # Certificate: a checked certificate of an inadmissible variant; an unchecked one keeps its margin as evidence
+    common = V.certificate(_outcome(H, "common", True, results={"common": _synth(H, 0.25, "solved")}))
+    assert common.claim == "Certificate" and [(p.claim, p.status) for p in common.parts] == [
+        ("(29), common", H), ("exact check of the written certificate", H)]
+    assert V.certificate(_outcome(H, "restricted-jr", False)).evidence == "normalised margin 0.25"
+    # Simulation: fails, runs missing, validation fails, holds
+    good = {c: _run() for c in ("I", "II", "III")}
+    f = V.simulation({"I": _run(diverged=True), "II": _run(), "III": _run()})
+    assert (f.claim, f.status, f.evidence) == ("Simulation", F, "min envelope clearance 0.5 rad (Case I)")
+    m = V.simulation({"I": V.Missing("run failed"), "II": _run(), "III": _run()})
+    assert (m.claim, m.status, m.evidence) == ("Simulation", N, "min envelope clearance 0.5 rad (Case II)")
+    w = V.simulation(good, SimpleNamespace(status=F, message="a run disagrees"))
+    assert (w.claim, w.status, w.evidence) == ("Simulation", F, "min envelope clearance 0.5 rad (Case I)")
+    assert V.simulation(good).claim == "Simulation"
+    # gating by name finds each claim (a renamed claim would drop out of --gate)
+    vs = V.Verdicts(items=(t1f, t2u, common, f))
+    assert [v.claim for v in vs.gated(V.resolve_gates(["all"]))] == ["Theorem 1", "Theorem 2", "Certificate", "Simulation"]
+
+
+def test_statuses_and_empty_evidence_of_the_edge_branches() -> None:
+    # a row's part carries the row's own status (and the JSON can be written)
+    v = V.theorem1(_cond(_row("(17)", 1, N, margin=0.0), _row("(17)", 2, H, margin=1.0), _init("h1(0) [rad]", 1.0)))
+    assert [p.status for p in v.parts] == [N, H, H] and v.to_dict()["parts"][0]["status"] == "not established"
+    assert V.performance(None).status is N and V.performance(V.Missing("off")).status is N
+    # no (17) rows: nothing is established, and no row is named
+    none17 = V.theorem1(_cond(_init("h1(0) [rad]", 1.0)))
+    assert none17.status is N and none17.reason == "(17) fails for" and none17.evidence == ""
+    # no (28) rows: no worst row, no evidence
+    assert V.theorem2(_cond(), V.Verdict(claim="(29)", status=H, reason="c")).evidence == ""
+    # a sampled result with neither an orbit nor a certificate level shows no evidence (a string, never null)
+    bare = SimpleNamespace(check=None, certificate=None, counterexample=None, roa_level=None, message="nothing")
+    s = V.sampled_data(None, [("own", bare)])
+    assert s.status is N and s.evidence == "" and s.to_dict()["evidence"] == ""
+    # no run with a clearance: no evidence; a Missing simulation stage is named by its own reason
+    assert V.simulation({"I": V.Missing("run failed")}).evidence == ""
+    assert V.simulation(V.Missing("simulation skipped: --no-sim")).reason == "simulation skipped: --no-sim"
+    # an enclosure that is not a number is no witness that e(0) is outside the envelope
+    garbled = _row("initial", None, F, name="h1(0) > 0", value=-1.0, proof="refuted", infimum_enclosure=("-2", "n/a"))
+    g = V.theorem1(_cond(_row("(17)", 1, H, margin=0.5), garbled, x0=False))
+    assert g.status is N and not g.reason.startswith("e(0)")
+    with pytest.raises(KeyError) as e:
+        V.Verdicts(items=())["Theorem 3"]
+    assert e.value.args == ("Theorem 3",)
+
+
+# The evidence digits (docs: fmt's significant digits per number) and the sentences are the user-visible output of a
+# verdict; 3.14159265 reads 3.14 / 3.142 / 3.1416 / 3.14159 / 3.141593 at 3 / 4 / 5 / 6 / 7 significant digits.
+PI = 3.14159265
+
+
+def test_evidence_digits() -> None:
+    row = _row("(17)", 1, H, margin=PI, relative_margin=PI / 10, worst_t=PI / 1000)
+    assert V._margin_text(row) == "(17), i = 1: margin 3.142, relative 0.314, at t = 0.003142 s"
+    assert V._fix_text([_row("(28)", 1, F, fix={"L_min": PI})]) == " (it would hold with L ≥ 3.142, others fixed)"
+    t2 = V.theorem2(_cond(_row("(28)", 1, F, margin=-1.0), m=PI), V.Verdict(claim="(29)", status=H, reason="c"))
+    assert t2.reason == "(28) fails for i = 1 with the smallest admissible m = 3.142; certificate for (29): holds."
+    # Theorem 1's initial values, in the x(0) part, the t = 0 witness and the outside-C̄ reason
+    t1 = V.theorem1(_cond(_row("(17)", 1, H, margin=1.0), _init("h1(0) > 0", PI)))
+    assert t1.parts[-1].evidence == "h1(0) = 3.142"
+    wit = V.theorem1(_cond(_row("(17)", 1, H, margin=1.0), _init("h1(0) > 0", -PI, refuted=True), x0=False))
+    assert wit.evidence == "witness t = 0: h1(0) = -3.142"
+    out = V.theorem1(_cond(_row("(17)", 1, H, margin=1.0), _init("phi1(0) > 0", -PI), x0=False))
+    assert out.reason.endswith("covers it): phi1(0) = -3.142.")
+    # (29): the margin of a certified variant, with and without its hypotheses
+    assert V.lmi_29({"restricted-pd": _synth(H, PI / 10)}).evidence == "normalised margin 0.314"
+    sig = _cond(_row("sigma-sum", None, F, margin=-1.0))
+    assert V.lmi_29({"restricted-pd": _synth(H, PI / 10)}, sig).evidence == "normalised margin 0.314"
+    # the Certificate claim and its solve parts
+    o = SimpleNamespace(status=H, message="m", variant="restricted-jr", results={"restricted-jr": _synth(H, PI / 10)},
+                        certificate=SimpleNamespace(data={"normalised_margin": PI / 10,
+                                                          "ultimate_bound": {"e_bound_rad": 16.789}}),
+                        check=SimpleNamespace(success=True, message="ok"), conditions=None)
+    c = V.certificate(o)
+    assert c.evidence == "normalised margin 0.314; ultimate bound |e| ≤ 16.8 rad"
+    assert c.parts[0].evidence == "normalised margin 0.314"
+    # the checker's minimum eigenvalue
+    assert V.from_check(_check(F, mineig=-PI))["Certificate"].evidence == "min eigenvalue -3.142"
+    # prescribed performance: the authority at 6 digits, t* at 6, the simulated exit at 5
+    auth = SimpleNamespace(holds=False, message="weak", b_i_max=PI, worst_load=1.23456789)
+    cx = SimpleNamespace(certificate=None, counterexample={"verified": True, "t_star": PI / 1000, "t_exit": 0.0123456789},
+                         authority=auth, reason="refuted")
+    p = V.performance(cx)
+    assert p.parts[0].evidence == "b_true i_max = 3.14159 vs delta0 = 1.23457 rad/s^2"
+    assert p.evidence == "envelope violation under a load in W: e(t) outside from t* = 0.00314159 s (simulated exit at " \
+                         "0.012346 s)"
+    # sampled stability: the orbit's amplitudes and the certificate's level at 3 digits, the mode radii at 5 and 4
+    orbit = {"kind": "periodic orbit", "period": 4, "verified": True, "inside_envelope": True,
+             "amplitude": {"e": PI / 100, "current": 12.3456}}
+    so = SimpleNamespace(check=None, certificate=None, counterexample=orbit, roa_level=None, message="orbit")
+    assert V.sampled_data(None, [("own", so)]).evidence == \
+        "periodic orbit, period 4, |e| <= 0.0314 rad, |i| <= 12.3 A, inside the envelope"
+    sc = SimpleNamespace(check=SimpleNamespace(success=True), certificate={}, counterexample=None, roa_level=PI / 10,
+                         message="certified")
+    rows = (SimpleNamespace(mode="active", configuration="full", spectral_radius=1.23456789, critical_period=PI / 1000),)
+    sd = V.sampled_data(SimpleNamespace(rows=rows), [("own", sc)])
+    assert sd.evidence == "discrete certificate, roa_level 0.314 in its box"
+    assert sd.parts[-1].evidence == "spectral radius 1.2346, critical period 0.003142 s"
+    # simulation: the clearance at 4 digits, the violation at 3
+    r = _run(violation=0.0123456)
+    r.metrics.max_violation = PI / 10
+    r.p2[:] = PI / 10  # e = 0, p1 = 1: the clearance min(e + p1, p2 - e) is p2
+    s = V.simulation({"I": r})
+    assert s.reason == "PPMC: Case I: left the envelope (0.0123 of samples, worst 0.314 rad)."
+    assert s.evidence == "min envelope clearance 0.3142 rad (Case I)"
+    assert s.parts[0].evidence == "min envelope clearance 0.3142 rad"
+
+
+def test_reason_sentences_and_separators() -> None:
+    init = (_init("h1(0) [rad]", 1.0), _init("h2(0) [rad]", 2.0))
+    ok17 = (_row("(17)", 1, H, margin=1.0), _row("(17)", 2, H, margin=1.0))
+    assert V.theorem1(_cond(*ok17, *init)).reason == (
+        "(17) holds for i = 1, 2 on [0, ∞) and the initial state lies in C̄: the envelope is forward invariant (given "
+        "Assumption 1 with the gain set's δ0, δ1).")
+    both = V.theorem1(_cond(_row("(17)", 1, F, margin=-1.0, detail="d1"), _row("(17)", 2, F, margin=-2.0), *init))
+    assert both.reason == "(17) fails for i = 1, i = 2; d1"
+    # only the trailing "; " is stripped (a detail ending in a capital X keeps it)
+    assert V.theorem1(_cond(_row("(17)", 2, F, margin=-1.0, detail="cell X"), *init)).reason == \
+        "(17) fails for i = 2; cell X"
+    out = V.theorem1(_cond(*ok17, _init("phi1(0) > 0", -0.5), _init("psi1(0) > 0", -0.25), x0=False))
+    assert out.reason == ("(17) holds for i = 1, 2, but x(0) is outside C̄, so Theorem 1 does not apply from the initial "
+                          "state (only Theorem 2's finite-time entry covers it): phi1(0) = -0.5, psi1(0) = -0.25.")
+    w = V.theorem1(_cond(*ok17, _init("h1(0) > 0", -1.0, refuted=True), _init("h2(0) > 0", -2.0, refuted=True), x0=False))
+    assert w.evidence == "witness t = 0: h1(0) = -1, h2(0) = -2"
+    assert w.reason.startswith("e(0) is outside the envelope at t = 0 (h1(0) = -1, h2(0) = -2 < 0, exactly)")
+    h29 = V.Verdict(claim="(29)", status=H, reason="certified")
+    assert V.theorem2(_cond(_row("(28)", 1, H, margin=1.0)), h29).reason == (
+        "(28) holds for i = 1, 2 on [0, ∞) and the LMIs (29) have an exactly checked certificate (given Assumption 1 "
+        "with the gain set's δ0, δ1).")
+    assert V.theorem2(_cond(_row("(28)", 1, F, margin=-1.0), _row("(28)", 2, F, margin=-1.0)), h29).reason == (
+        "(28) fails for i = 1, i = 2 with the smallest admissible m = 2; certificate for (29): holds.")
+    # two failed hypotheses are joined by "; "
+    two = _cond(_row("sigma-sum", None, F, margin=-1.0, witness_t="0.001"), _row("(17)", 2, F, margin=-1.0, witness_t="0.002"))
+    assert V.lmi_29({"restricted-jr": _synth(H, 0.5)}, two).reason == (
+        "certified by restricted-jr, but the hypothesis sigma-sum fails (witness t = 1 ms); (17), i = 2 fails (witness "
+        "t = 2 ms) for the loop")
+    c17 = _cond(_row("sigma-sum", None, H, margin=1.0), _row("(17)", 1, F, margin=-1.0, witness_t="0.001"))
+    assert V.certificate(_outcome(H, "restricted-jr", True, conditions=c17)).reason == (
+        "LMIs (29) certified (restricted-jr) and the written certificate passed the exact rational check: it is valid "
+        "for the PWA system (27); but its hypothesis (17), i = 1 fails (witness t = 1 ms), so where it fails the closed "
+        "loop is not covered by the certificate and the ultimate bound is not established for the loop.")
