@@ -314,7 +314,11 @@ def theorem1(cond: "ConditionsReport | Missing | None") -> Verdict:
                        f"{st17.value}).", evidence=f"witness t = 0: {w}", parts=parts)
     if st17 is not Status.HOLDS:
         bad = [r for r in rows if r.status is not Status.HOLDS]
-        reason = "(17) fails for " + ", ".join(f"i = {r.i}" for r in bad) + "; " + (bad[0].detail if bad else "")
+        # "fails" only for a row with a witness; an undecided row is "not established" (three words, three meanings)
+        said = [f"(17) {word} for " + ", ".join(f"i = {r.i}" for r in group)
+                for word, group in (("fails", [r for r in bad if r.status is Status.FAILS]),
+                                    ("is not established", [r for r in bad if r.status is not Status.FAILS])) if group]
+        reason = "; ".join(said or ["(17): no rows"]) + "; " + (bad[0].detail if bad else "")
         return Verdict(claim="Theorem 1", status=st17, reason=reason.rstrip("; "), evidence=_margin_text(_worst(bad)), parts=parts)
     if cond.x0_in_C_bar:
         return Verdict(claim="Theorem 1", status=Status.HOLDS,

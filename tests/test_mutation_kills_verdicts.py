@@ -95,7 +95,10 @@ def test_theorem1_reasons_and_parts() -> None:
     assert bad.status is F and bad.reason == "(17) fails for i = 2; sigma_2 < 0"
     assert bad.evidence == "(17), i = 2: margin -1"
     und = V.theorem1(_cond(r1, _row("(17)", 2, N, margin=0.0), *init))
-    assert und.status is N and und.reason == "(17) fails for i = 2"  # the trailing "; " is stripped
+    assert und.status is N and und.reason == "(17) is not established for i = 2"  # the trailing "; " is stripped
+    # an undecided row is never said to fail, beside a failing one
+    mixed = V.theorem1(_cond(_row("(17)", 1, N, margin=0.0), _row("(17)", 2, F, margin=-1.0), *init))
+    assert mixed.status is F and mixed.reason == "(17) fails for i = 2; (17) is not established for i = 1"
 
     out = V.theorem1(_cond(r1, r2, _init("h1(0) [rad]", 1.0), _init("phi1(0) [-]", -0.5), x0=False))
     assert out.status is N and out.parts[2].status is N
@@ -508,7 +511,7 @@ def test_statuses_and_empty_evidence_of_the_edge_branches() -> None:
     assert V.performance(None).status is N and V.performance(V.Missing("off")).status is N
     # no (17) rows: nothing is established, and no row is named
     none17 = V.theorem1(_cond(_init("h1(0) [rad]", 1.0)))
-    assert none17.status is N and none17.reason == "(17) fails for" and none17.evidence == ""
+    assert none17.status is N and none17.reason == "(17): no rows" and none17.evidence == ""
     # no (28) rows: no worst row, no evidence
     assert V.theorem2(_cond(), V.Verdict(claim="(29)", status=H, reason="c")).evidence == ""
     # a sampled result with neither an orbit nor a certificate level shows no evidence (a string, never null)
