@@ -172,3 +172,20 @@ def test_a_bounded_run_is_not_diverged():
 
     r = simulate(load_gainset(PAPER), "I", "ppmc", duration=1.0)
     assert not r.metrics.diverged and r.metrics.divergence_bound == pytest.approx(10 * (2 * math.pi + 0.1))
+
+
+def test_an_encoder_gain_set_never_holds_on_the_map_without_quantisation():
+    """velocity = "encoder": simulate quantises the angle, the certified map (backward difference) does not. The same
+    gains with backward-difference velocity hold (committed report), so the encoder's verdict must say why it is
+    not "holds" -- a proof of another loop is no proof of this one."""
+    from ppmc_verify.sampled.performance import analyse_performance
+    from ppmc_verify.theory.gainset import default_gainset
+    from ppmc_verify.theory.implementation import options_for
+
+    gs = default_gainset().with_updates({"implementation.velocity": "encoder"})
+    res = analyse_performance(gs, options_for(gs), margins=False)
+    assert res.status is not Status.HOLDS, res.reason
+    assert "quantis" in res.reason and (res.certificate or {}).get("covers") != "all t >= 0"
+    from ppmc_verify.verdicts import performance
+
+    assert performance(res).status is not Status.HOLDS

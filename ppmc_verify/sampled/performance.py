@@ -25,6 +25,8 @@ the error stays strictly inside (-p1(t), p2(t)) for all t >= 0, at and between t
 
 from __future__ import annotations
 
+import dataclasses
+
 from ppmc_verify.jsoncodec import JsonResult
 
 import math
@@ -327,9 +329,29 @@ def _falsify(gs_run: Any, horizon: float, trace: dict[str, Any] | None = None) -
             "profiles": "ramp at J_true delta1 to +-J_true delta0, held"}
 
 
+QUANTISED = ("the gain set's velocity is 'encoder': simulate quantises the angle, but the certified map takes the "
+             "encoder as a backward difference without its quantisation (docs/prescribed-performance.md), so the "
+             "proof below is of that loop, not of this one")
+
+
 def analyse_performance(gs: Any, opts: Any, *, toml_name: str = "envelope-violation",
                         invariant: bool = True, margins: bool = True) -> PerformanceResult:
-    """The verdict on the claim for the gain set under ``opts`` (module docstring)."""
+    """The verdict on the claim for the gain set under ``opts`` (module docstring).
+
+    A gain set whose velocity is the encoder never gets "holds" from the backward-difference map (:data:`QUANTISED`):
+    the proof is kept as evidence, the claim is not established; a counterexample of the actuator authority is
+    controller- and measurement-independent and still refutes it."""
+    res = _analyse(gs, opts, toml_name=toml_name, invariant=invariant, margins=margins)
+    quantised = gs.implementation.velocity == "encoder" and opts.velocity == "backward-difference"
+    if quantised and res.status is Status.HOLDS:
+        cert = {**(res.certificate or {}), "covers": "all t >= 0 of the backward-difference loop without the "
+                "encoder's quantisation (not the claim)"}
+        return dataclasses.replace(res, status=Status.NOT_ESTABLISHED, reason=f"{QUANTISED}: {res.reason}",
+                                   certificate=cert)
+    return res
+
+
+def _analyse(gs: Any, opts: Any, *, toml_name: str, invariant: bool, margins: bool) -> PerformanceResult:
     gs_run = run_gainset(gs, opts)
     auth = actuator_authority(gs_run)
     H = horizon_s(gs_run)
