@@ -601,6 +601,8 @@ def sampled_rule(certified: bool, counterexample: bool) -> Status:
 def _sampled_status(r: Any) -> Status:
     """:func:`sampled_rule` on one option set's SampledResult: only an exactly checked certificate proves, only a
     verified orbit or escape (``counterexample["verified"]``) refutes."""
+    if getattr(r, "model_gap", None):  # the map is not the loop as it runs: its evidence decides nothing
+        return Status.NOT_ESTABLISHED
     cx = r.counterexample
     return sampled_rule(bool(r.check is not None and r.check.success and r.certificate is not None),
                         cx is not None and bool(cx.get("verified")))

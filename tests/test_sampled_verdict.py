@@ -126,3 +126,19 @@ def test_cli_bad_sampled_options_are_one_line_exit_2():
     assert res.exit_code == 2 and "velocity" in res.output and "Traceback" not in res.output
     res = runner.invoke(app, ["certify", "--delay", "1"])
     assert res.exit_code == 2 and "--sampled" in res.output
+
+
+def test_an_encoder_gain_set_is_never_decided_on_the_map_without_quantisation():
+    """velocity = "encoder": the sampled map is the backward difference without the quantiser, so neither its
+    certificate nor its orbits decide "Sampled stability (at rest)" for the loop as simulate runs it."""
+    from ppmc_verify.sampled.analysis import analyse_sampled
+    from ppmc_verify.theory.gainset import default_gainset
+    from ppmc_verify.theory.implementation import options_for
+    from ppmc_verify.verdicts import sampled_data
+
+    gs = default_gainset().with_updates({"implementation.velocity": "encoder",
+                                         "controller.sample_rate": 2000.0})  # bd holds from 1538 Hz on the map
+    res = analyse_sampled(gs, options_for(gs), starts=10, steps=300, escape=False)
+    assert res.status is Status.NOT_ESTABLISHED and "quantis" in res.message, res.message
+    v = sampled_data(None, [("gain set's own options", res)])
+    assert v.status is Status.NOT_ESTABLISHED, v.reason

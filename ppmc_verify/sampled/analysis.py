@@ -87,6 +87,9 @@ class SampledResult(JsonResult):
     divergence_search: Any = None
     envelope_search: Any = None
     roa: Any = None  # :class:`~ppmc_verify.lmi.discrete_roa.RegionOfAttraction` of the certificate (issue 23)
+    model_gap: str | None = None
+    """Why the map is not the loop ``simulate`` runs (the encoder's quantiser), or None: with a gap neither the
+    certificate nor a counterexample of the map decides the claim (they stay as evidence)."""
 
     @property
     def verdict(self) -> str:
@@ -162,6 +165,11 @@ def _finding_message(finding: str, cx: Mapping[str, Any]) -> str:
     text = str(cx["message"])
     body = text if text.startswith(finding) else f"{finding}: {text}"
     return f"{body}; replay: {cx['replay'].get('note', '')}"
+
+MODEL_GAP_ENCODER = ("the gain set's velocity is 'encoder': simulate quantises the angle, the sampled map takes the "
+                     "encoder as a backward difference without the quantiser, so its certificate and its orbits are "
+                     "of another loop")
+
 
 def analyse_sampled(gs: GainSet, opts: Any = None, *, starts: int = 200, steps: int = 3000,
                     enumerate_up_to: int = 2, variant: str = "pwq", half_widths: dict[str, float] | None = None,
@@ -263,12 +271,16 @@ def analyse_sampled(gs: GainSet, opts: Any = None, *, starts: int = 200, steps: 
                + _escape_budget(div_search, env_search))
     if status is Status.FAILS and cx.get("also_found"):
         msg += "; also found (ranked lower): " + "; ".join(cx["also_found"])
+    gap = MODEL_GAP_ENCODER if gs.implementation.velocity == "encoder" and opts.velocity == "backward-difference" \
+        else None
+    if gap is not None:
+        status, msg = Status.NOT_ESTABLISHED, f"not established: {gap}; what the map gives: {msg}"
     res = SampledResult(
         status=status, message=msg, options=opts.to_dict(), label=opts.label(), certificate=syn.certificate if certified
         else None, check=syn.check, domain=domain, roa_level=roa,
         inner_box_fraction=_inner_box(syn.certificate, roa) if certified else None, counterexample=cx, search=search,
         synthesis=syn, mode_radii=mode_radii(gs, opts), orbit_trace=trace, seconds=time.perf_counter() - t0, roa=region,
-        divergence_search=div_search, envelope_search=env_search,
+        divergence_search=div_search, envelope_search=env_search, model_gap=gap,
         interpretation=(TREATMENT, "per-mode spectral radii are information only: a switched loop with an unstable "
                         "mode may converge, one with stable modes may oscillate"))
     return res
@@ -393,5 +405,5 @@ def refutation(gs: GainSet, pwa: Any, *, starts: int, steps: int,
     return (None if cx is None else str(cx["kind"])), None
 
 
-__all__ = ["SampledResult", "CriticalRate", "analyse_sampled", "rank_counterexamples", "sampled_verdict", "mode_radii", "refuted_at", "refutation",
+__all__ = ["MODEL_GAP_ENCODER", "SampledResult", "CriticalRate", "analyse_sampled", "rank_counterexamples", "sampled_verdict", "mode_radii", "refuted_at", "refutation",
            "escape_counterexample"]
