@@ -40,7 +40,7 @@ if only:
         for f in only:
             for test in own.get("deselect", {}).get(f, []):
                 conf["pytest_add_cli_args"] += ["--deselect", test]
-for t in conf["pytest_add_cli_args_test_selection"]:
+for t in (t.split("::")[0] for t in conf["pytest_add_cli_args_test_selection"]):  # a node id names its file
     if not (dest / t).exists():
         (dest / t).write_text('"""Placeholder: this test file does not exist in the measured tree."""\n')
 text = re.sub(r"\n\[tool\.mutmut\]\n(?:(?!\n\[).)*", "\n", (dest / "pyproject.toml").read_text(), flags=re.S)
