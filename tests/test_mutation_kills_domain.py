@@ -179,3 +179,21 @@ def test_the_first_rule_broken_is_the_one_named():
     assert refused(g) == f"gainset.plant.J = 0: {POS}"
     g = with_("implementation.velocity", "fast", with_("controller.L", 0))
     assert refused(g) == f"gainset.controller.L = 0: {POS}"  # numbers before choices
+
+
+def test_a_long_value_is_cut_to_40_characters_in_every_message():
+    long_num = "1" + "0" * 59  # 60 digits: > 1e12; its repr (62 characters with the quotes) is cut to 40 + "..."
+    cut = repr(long_num)[:40] + "..."
+    assert refused(with_("controller.L", long_num)) == f"gainset.controller.L = {cut}: {POS}"
+    lst = list(range(30))
+    assert refused(with_("controller.L", lst)) == f"gainset.controller.L = {repr(lst)[:40]}...: must be a number"
+    word = "x" * 60
+    w = repr(word)[:40] + "..."
+    assert refused(with_("implementation.velocity", word)) == (
+        f"gainset.implementation.velocity = {w}: must be one of ['exact', 'backward_difference', 'encoder']")
+    assert refused(with_("implementation.current_bound_in_qp", word)) == (
+        f"gainset.implementation.current_bound_in_qp = {w}: must be true or false")
+    p0, pinf = "1." + "0" * 50 + "2", "1." + "0" * 50 + "3"  # p0 < p_inf, both 54 characters
+    g = with_("performance.p1.p_inf", pinf, with_("performance.p1.p0", p0))
+    assert refused(g) == (f"gainset.performance.p1.p0 = {repr(p0)[:40]}...: must be greater than "
+                          f"p_inf = {repr(pinf)[:40]}... (rule p0 > p_inf > 0 of (7))")
