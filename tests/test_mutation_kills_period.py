@@ -73,6 +73,19 @@ def test_bounds_inputs_states_and_constants_by_hand():
     assert m.opts["rate_hz"] == 100
 
 
+@pytest.mark.parametrize("mismatch, betat", [(False, F(1, 10)), (True, F(2, 25))])
+def test_friction_enters_the_remainder_bounds_with_the_true_inertia(mismatch, betat):
+    g = copy.deepcopy(GS)
+    g["plant"]["B"] = "1/1000"  # beta = B / J = 1/10; J_true = 5/4 J: beta_true = 2/25
+    m = pm(g, inertia_mismatch=mismatch)
+    A, W, d1 = F(2), F(3), F(7)
+    M2 = A * W ** 4 + betat * A * W ** 3
+    assert m.bounds["q1"] == d1 * H ** 3 / 4 + M2 * H ** 4 / 24
+    assert m.bounds["q2"] == d1 * H ** 2 / 4 + M2 * H ** 3 / 6
+    assert m.bounds["cf"] == H * (A * W ** 3 + F(1, 10) * A * W ** 2)  # the nominal beta: the law's own model
+    assert m.rem == H ** 3 / 6 * (d1 + A * W ** 3 + betat * A * W ** 2)
+
+
 def test_backward_difference_adds_the_measured_velocity_and_its_reference_error():
     m = pm(velocity="backward_difference")
     assert m.states == ["x1", "x2", "w_meas", "d_hat", "a"]
@@ -211,8 +224,9 @@ def test_on_linear_cell_substitutes_the_law_by_hand():
         assert (got.lo, got.hi) == (ref.lo, ref.hi), v
     bad = list(form)
     bad[m.V.index("one")] = Iv(0, 1)
-    with pytest.raises(CertificateFormatError, match="internal: a period form has a constant term"):
+    with pytest.raises(CertificateFormatError) as e:
         m.on_linear_cell(bad)
+    assert str(e.value) == "internal: a period form has a constant term"
 
 
 @pytest.mark.parametrize("path, value, mismatch", [
