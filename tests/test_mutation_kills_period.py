@@ -255,3 +255,22 @@ def test_envelope_parameters_must_be_positive(side, key, value):
     with pytest.raises(CertificateFormatError) as e:
         pm(g)
     assert str(e.value) == f"certificate: gainset.performance.{side}: p0, p_inf, a must be > 0"
+
+
+@pytest.mark.parametrize("disc, phi", [("tustin", F(3, 5)), ("euler", F(1, 2))])
+def test_the_observer_with_friction_by_hand(disc, phi):
+    # B = 1/1000: beta = 1/10; f = -beta w - (alpha + beta v) now, f+ = -beta w+ - (alpha + beta v) - cf (Tustin: w = 1/2)
+    g = copy.deepcopy(GS)
+    g["plant"]["B"] = "1/1000"
+    m = pm(g, observer_discretisation=disc)
+    beta, w = F(1, 10), (F(1, 2) if disc == "tustin" else F(0))
+    for pt in points(m, 3):
+        x2n = value(m, m.succ[1], pt)  # the plant's row (checked by hand above and against simulation elsewhere)
+        assert x2n.hi - x2n.lo < F(1, 2 ** 60)
+        x2n = (x2n.lo + x2n.hi) / 2
+        gn = pt["alpha"] + beta * pt["v"]
+        f, fn = -beta * pt["x2"] - gn, -beta * x2n - gn - pt["cf"]
+        dn = phi * pt["d_hat"] + (1 - phi) * ((x2n - pt["x2"]) / H - w * fn + (w - 1) * f - 10 * pt["u_sat"])
+        got = value(m, m.succ[2], pt)
+        assert got.lo - F(1, 2 ** 50) <= dn <= got.hi + F(1, 2 ** 50)
+        assert near(value(m, m.u0, pt), (-100 * pt["x1"] - 20 * pt["x2"] - f - pt["d_hat"]) / 10)
