@@ -274,3 +274,13 @@ def test_the_observer_with_friction_by_hand(disc, phi):
         got = value(m, m.succ[2], pt)
         assert got.lo - F(1, 2 ** 50) <= dn <= got.hi + F(1, 2 ** 50)
         assert near(value(m, m.u0, pt), (-100 * pt["x1"] - 20 * pt["x2"] - f - pt["d_hat"]) / 10)
+
+
+def test_envelope_parameters_below_one_are_accepted():
+    g = copy.deepcopy(GS)
+    g["performance"]["p1"].update(p0="1/2", a="1/2")
+    g["performance"]["p2"].update(p0="1/3", p_inf="1/7", a="1/100")
+    m = pm(g)
+    assert [(s["p0"], s["p_inf"], s["a"]) for s in m.sides] == [(F(1, 2), F(1, 10), F(1, 2)),
+                                                                (F(1, 3), F(1, 7), F(1, 100))]
+    assert m.sides[0]["c"] == F(1, 2) * (120 - 34 * F(1, 2) + F(1, 4))
