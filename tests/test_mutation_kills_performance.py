@@ -117,6 +117,8 @@ def test_plant_numbers_needs_the_pmsm_model(plant):
     ([(F(0), F(0)), (F(1, 10), F(10) + F(1, 10**6))], False, "|dT_L/dt| = 100.00001 on [0, 0.1] s exceeds J_true "
                                                            "delta1 = 100 N m/s"),
     ([(F(0), F(0)), (F(1, 10), F(-10) - F(1, 10**6))], False, "exceeds J_true delta1"),
+    ([(F(0), F(0)), (F(1, 10), F(5)), (F(2, 10), F(15) + F(1, 10**5))], False,  # the second piece is too steep
+     "|dT_L/dt| = 100.0001 on [0.1, 0.2] s exceeds J_true delta1 = 100 N m/s"),
     ([(F(0), F(0)), (F(1, 10), F(10)), (F(1), F(10) + F(1, 10**6))], False,
      "|T_L| reaches 10.000001 > J_true delta0 = 10 N m"),
     ([(F(0), F(0)), (F(1, 10), F(-10)), (F(1), F(-10) - F(1, 10**6))], False, "|T_L| reaches 10.000001"),
@@ -125,6 +127,8 @@ def test_profile_in_W_by_hand(knots, ok, needle):
     res, detail = perf.profile_in_W(knots, F(1), F(10), F(100))
     assert res is ok, detail
     assert needle in detail
+    if needle.startswith(("the profile", "|dT_L/dt|")):
+        assert detail == needle
     if ok:
         worst = max(abs(T) for _, T in knots)
         assert detail == (f"T_L(0) = 0, |T_L| <= {float(worst):.9g} <= J_true delta0 = 10 N m, every slope within "
@@ -229,6 +233,9 @@ def test_the_hand_ramp_refutes_the_envelope_forever():
     res = perf.verify_authority_counterexample(G0, cx())
     assert res.status is Status.HOLDS and res.kind == "authority-counterexample", res.message
     assert [c.name for c in res.checks] == ["load in W", "t* > 0", "outside the envelope at t*"]
+    assert res.checks[0].detail == ("T_L(0) = 0, |T_L| <= 10 <= J_true delta0 = 10 N m, every slope within "
+                                    "J_true delta1 = 100 N m/s (exact)")
+    assert res.checks[1].detail == "t* = 0.6 s"
     assert res.notes == ("for all t >= t*: the velocity bound stays <= 0 (b_true i_max <= the held load "
                          "acceleration), so the error stays outside",)
     assert res.covers == perf.COVERS_AUTHORITY
