@@ -97,6 +97,11 @@ def test_the_verifiers_by_hand():
     assert lp._verify_farkas(A2, b2, [F(3), F(3)], 1)
     assert not lp._verify_farkas(A2, b2, [F(1), F(2)], 1)  # A^T y != 0
     assert not lp._verify_farkas(A2, b2, [F(-1), F(-1)], 1)  # y < 0
+    # a negative multiplier that passes the other two rules: A^T y = 1 - 1 = 0, b^T y = 1 > 0; only y >= 0 refuses it
+    assert not lp._verify_farkas([[F(1)], [F(2)]], [F(1), F(0)], [F(1), F(-1, 2)], 1)
+    assert not lp._verify_farkas([[F(1)], [F(2)]], [F(1), F(0)], [F(4), F(-2)], 1)
+    assert not lp._verify_farkas([[F(2)], [F(1)]], [F(0), F(1)], [F(-1, 2), F(1)], 1)  # the first one negative
+    assert lp._verify_farkas([[F(1)], [F(-2)]], [F(1), F(0)], [F(2), F(1)], 1)
     assert not lp._verify_farkas(A2, b2, [F(0), F(0)], 1)  # b^T y = 0 is no contradiction
     assert not lp._verify_farkas([[F(1)], [F(-1)]], [F(0), F(0)], [F(1), F(1)], 1)  # b^T y = 0
     assert not lp._verify_farkas([[F(1), F(0)], [F(-1), F(1)]], [F(1), F(0)], [F(1), F(1)], 2)  # second column
