@@ -143,7 +143,7 @@ def test_W_scales_with_the_true_inertia():
 
 
 # ---------------------------------------------------------------- the comparison system
-@pytest.mark.parametrize("tau", [F(0), F(1, 10), F(1, 2)])
+@pytest.mark.parametrize("tau", [F(0), F(1, 10), F(1, 2), F(1)])
 def test_piece_without_friction_is_the_polynomial(tau):
     v0, y0, c0, s = F(1, 3), F(-2, 7), F(5), F(40)
     v, y = perf._piece(v0, y0, c0, s, F(0), tau)
@@ -169,6 +169,7 @@ def rk4(v0, y0, c0, s, beta, tau, n=4000):
 @pytest.mark.parametrize("v0, y0, c0, s, beta, tau", [
     (F(1, 3), F(-2, 7), F(5), F(40), F(1), F(1, 2)), (F(-1), F(1, 5), F(2), F(-3), F(1, 4), F(2)),
     (F(0), F(0), F(1), F(100), F(3), F(1, 10)), (F(2), F(1), F(0), F(0), F(5, 2), F(3, 2)),
+    (F(1, 2), F(0), F(1), F(2), F(1, 3), F(1)),
 ])
 def test_piece_with_friction_against_rk4(v0, y0, c0, s, beta, tau):
     v, y = perf._piece(v0, y0, c0, s, beta, tau)
@@ -283,6 +284,58 @@ def test_t_star_must_be_positive(t_star):
     res = perf.verify_authority_counterexample(G0, cx(t_star=t_star))
     assert not res.success and res.failing == "t* > 0"
     assert [c.name for c in res.checks] == ["load in W", "t* > 0"]
+    assert res.kind == "authority-counterexample" and res.covers == perf.COVERS_AUTHORITY
+
+
+def test_every_result_names_its_kind_and_what_it_covers():
+    for c in (cx(), cx(t_star="1/5"), cx(prof=[["0", "0"], ["1/10", "10.001"]])):
+        res = perf.verify_authority_counterexample(G0, c)
+        assert res.kind == "authority-counterexample" and res.covers == perf.COVERS_AUTHORITY
+
+
+def test_the_envelope_check_says_which_side_and_the_numbers():
+    # sigma = +1, t* = 3/5: sigma e <= y = -7/600 - 1/5 - 9/8; p1_hi = e^-0.6 + 1/2 (to 9 digits)
+    y = F(-7, 600) - F(1, 5) - F(9, 8)
+    res = perf.verify_authority_counterexample(G0, cx())
+    assert res.checks[2].detail == (f"sigma e(t*) <= {float(y):.9g} rad < -p1(t*) >= -{math.exp(-0.6) + 0.5:.9g} rad: "
+                                    "e(t*) < -p1(t*)")
+    res = perf.verify_authority_counterexample(G0, cx(sigma=-1))
+    assert res.checks[2].detail == (f"sigma e(t*) <= {float(y):.9g} rad < -p2(t*) >= -{2 * math.exp(-1.8) + 0.25:.9g} "
+                                    "rad: e(t*) > p2(t*)")
+    # |A| = 1/4 enters the printed bound of sigma e(t*) too
+    res = perf.verify_authority_counterexample(gs(reference__amplitude="-1/4"), cx())
+    assert res.checks[2].detail.startswith(f"sigma e(t*) <= {float(y + F(1, 4)):.9g} rad < -p1(t*)")
+
+
+def test_a_bound_between_0_and_1_is_no_proof_and_no_forever():
+    # sigma = +1, t* = 9/20: y = -0.70292, p1 = e^-0.45 + 1/2 = 1.13763: bound 0.4347 (every "forever" condition holds)
+    y = F(-7, 600) - F(35, 100) * F(4, 10) - F(9, 2) * F(35, 100) ** 2
+    res = perf.verify_authority_counterexample(G0, cx(t_star="9/20"))
+    assert not res.success
+    assert res.checks[2].detail == (f"the bound sigma theta(t*) + |A| + p1(t*) = {float(y) + math.exp(-0.45) + 0.5:.6g} "
+                                    "rad is not < 0 (no proof at this t*)")
+    assert res.notes == ("at t* (not claimed for all later t)",)
+
+
+def test_forever_holds_with_the_velocity_bound_exactly_zero():
+    # omega(0) = 49/10 makes v(3/5) = 4.9 - 0.4 - 9/2 = 0 exactly; theta(0) = -5 keeps the proof (y = -3.3967)
+    g = gs(initial__omega="49/10", initial__theta=-5)
+    v, _ = perf.authority_bound(g, [(F(0), F(0)), (F(1, 10), F(10))], 1, F(3, 5))
+    assert v == 0
+    r = perf.verify_authority_counterexample(g, cx())
+    assert r.success and r.notes[0].startswith("for all t >= t*"), r.message
+
+
+def test_forever_compares_b_true_i_max_with_the_held_load_acceleration():
+    # J = 2, K_t = 1: b_true = 1/2, i_max = 2: b_true i_max = 1; held T_L = 3/2: acceleration 3/4 < 1: only at t*
+    # (b_true / i_max = 1/4 or T_L J = 3 would both claim "forever")
+    g = gs(plant__J=2, plant__i_max=2)
+    prof = [["0", "0"], ["1/10", "20"], ["3/5", "20"], ["7/10", "3/2"]]
+    r = perf.verify_authority_counterexample(g, cx(prof=prof, t_star="3/4"))
+    assert r.success and r.notes == ("at t* (not claimed for all later t)",), r.message
+    prof[-1][1] = "2"  # acceleration 1 = b_true i_max: forever
+    r = perf.verify_authority_counterexample(g, cx(prof=prof, t_star="3/4"))
+    assert r.success and r.notes[0].startswith("for all t >= t*"), r.message
 
 
 def test_forever_needs_the_held_load_above_the_authority_and_t_star_past_the_last_knot():
