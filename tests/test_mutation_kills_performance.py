@@ -324,6 +324,9 @@ def test_forever_holds_with_the_velocity_bound_exactly_zero():
     assert v == 0
     r = perf.verify_authority_counterexample(g, cx())
     assert r.success and r.notes[0].startswith("for all t >= t*"), r.message
+    # omega(0) = 27/5: v(3/5) = 1/2 > 0: still a proof at t*, but the error may come back: no "forever"
+    r = perf.verify_authority_counterexample(gs(initial__omega="27/5", initial__theta=-5), cx())
+    assert r.success and r.notes == ("at t* (not claimed for all later t)",), r.message
 
 
 def test_forever_compares_b_true_i_max_with_the_held_load_acceleration():
