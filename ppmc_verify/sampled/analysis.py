@@ -166,11 +166,6 @@ def _finding_message(finding: str, cx: Mapping[str, Any]) -> str:
     body = text if text.startswith(finding) else f"{finding}: {text}"
     return f"{body}; replay: {cx['replay'].get('note', '')}"
 
-MODEL_GAP_ENCODER = ("the gain set's velocity is 'encoder': simulate quantises the angle, the sampled map takes the "
-                     "encoder as a backward difference without the quantiser, so its certificate and its orbits are "
-                     "of another loop")
-
-
 def analyse_sampled(gs: GainSet, opts: Any = None, *, starts: int = 200, steps: int = 3000,
                     enumerate_up_to: int = 2, variant: str = "pwq", half_widths: dict[str, float] | None = None,
                     seed: int = 0, escape: bool = True) -> SampledResult:
@@ -187,7 +182,7 @@ def analyse_sampled(gs: GainSet, opts: Any = None, *, starts: int = 200, steps: 
     from ppmc_verify.sampled.exact_map import exact_data_of_sampled
     from ppmc_verify.sampled.orbits import default_starts, replay, sampled_describe, search_orbits
     from ppmc_verify.sampled.pwa import TREATMENT, build_sampled_pwa
-    from ppmc_verify.theory.implementation import options_for
+    from ppmc_verify.theory.implementation import model_gap, options_for
 
     t0 = time.perf_counter()
     opts = opts or options_for(gs)
@@ -271,8 +266,7 @@ def analyse_sampled(gs: GainSet, opts: Any = None, *, starts: int = 200, steps: 
                + _escape_budget(div_search, env_search))
     if status is Status.FAILS and cx.get("also_found"):
         msg += "; also found (ranked lower): " + "; ".join(cx["also_found"])
-    gap = MODEL_GAP_ENCODER if gs.implementation.velocity == "encoder" and opts.velocity == "backward-difference" \
-        else None
+    gap = model_gap(gs, opts)
     if gap is not None:
         status, msg = Status.NOT_ESTABLISHED, f"not established: {gap}; what the map gives: {msg}"
     res = SampledResult(
@@ -405,5 +399,5 @@ def refutation(gs: GainSet, pwa: Any, *, starts: int, steps: int,
     return (None if cx is None else str(cx["kind"])), None
 
 
-__all__ = ["MODEL_GAP_ENCODER", "SampledResult", "CriticalRate", "analyse_sampled", "rank_counterexamples", "sampled_verdict", "mode_radii", "refuted_at", "refutation",
+__all__ = ["SampledResult", "CriticalRate", "analyse_sampled", "rank_counterexamples", "sampled_verdict", "mode_radii", "refuted_at", "refutation",
            "escape_counterexample"]

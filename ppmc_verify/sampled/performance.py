@@ -329,24 +329,22 @@ def _falsify(gs_run: Any, horizon: float, trace: dict[str, Any] | None = None) -
             "profiles": "ramp at J_true delta1 to +-J_true delta0, held"}
 
 
-QUANTISED = ("the gain set's velocity is 'encoder': simulate quantises the angle, but the certified map takes the "
-             "encoder as a backward difference without its quantisation (docs/prescribed-performance.md), so the "
-             "proof below is of that loop, not of this one")
-
-
 def analyse_performance(gs: Any, opts: Any, *, toml_name: str = "envelope-violation",
                         invariant: bool = True, margins: bool = True) -> PerformanceResult:
     """The verdict on the claim for the gain set under ``opts`` (module docstring).
 
-    A gain set whose velocity is the encoder never gets "holds" from the backward-difference map (:data:`QUANTISED`):
-    the proof is kept as evidence, the claim is not established; a counterexample of the actuator authority is
+    A gain set whose velocity is the encoder never gets "holds" from the backward-difference map
+    (:func:`~ppmc_verify.theory.implementation.model_gap`): the proof is kept as evidence, the claim is not
+    established; a counterexample of the actuator authority is
     controller- and measurement-independent and still refutes it."""
     res = _analyse(gs, opts, toml_name=toml_name, invariant=invariant, margins=margins)
-    quantised = gs.implementation.velocity == "encoder" and opts.velocity == "backward-difference"
-    if quantised and res.status is Status.HOLDS:
+    from ppmc_verify.theory.implementation import model_gap
+
+    gap = model_gap(gs, opts)
+    if gap is not None and res.status is Status.HOLDS:
         cert = {**(res.certificate or {}), "covers": "all t >= 0 of the backward-difference loop without the "
                 "encoder's quantisation (not the claim)"}
-        return dataclasses.replace(res, status=Status.NOT_ESTABLISHED, reason=f"{QUANTISED}: {res.reason}",
+        return dataclasses.replace(res, status=Status.NOT_ESTABLISHED, reason=f"{gap}: {res.reason}",
                                    certificate=cert)
     return res
 

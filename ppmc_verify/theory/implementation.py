@@ -79,6 +79,16 @@ def map_velocity(velocity: str) -> str:
     return "backward-difference" if vel == "encoder" else vel
 
 
+def model_gap(gs: GainSet, opts: "SampledOptions") -> str | None:
+    """Why the sampled maps under ``opts`` are not the loop ``simulate`` runs for ``gs``, or None: the encoder's
+    quantiser, which :func:`map_velocity` replaces by its linear part.  With a gap no proof or orbit of the map decides
+    a claim about the loop as it runs (they stay as evidence)."""
+    if canonical_option("velocity", gs.implementation.velocity) == "encoder" and opts.velocity == "backward-difference":
+        return ("the gain set's velocity is 'encoder': simulate quantises the angle, but the sampled maps take the "
+                "encoder as a backward difference without its quantiser, so their proofs and orbits are of another loop")
+    return None
+
+
 def options_for(gs: GainSet, *, rate: float | None = None, velocity: str | None = None, delay: int | None = None,
                 observer_discretisation: str | None = None, inertia_mismatch: bool | None = None,
                 observer_current: str | None = None, current_bound_in_qp: bool | None = None) -> SampledOptions:
@@ -131,5 +141,5 @@ def options_from_dict(o: Mapping[str, Any]) -> SampledOptions:
                           inertia_mismatch=bool(o["inertia_mismatch"]))
 
 
-__all__ = ["SampledOptions", "map_velocity", "options_for", "options_from_dict", "options_gainset", "gainset_changes",
+__all__ = ["SampledOptions", "map_velocity", "model_gap", "options_for", "options_from_dict", "options_gainset", "gainset_changes",
            "at_rest_gainset", "VELOCITIES", "OBSERVER_DISCRETISATIONS"]
