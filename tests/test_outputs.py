@@ -46,10 +46,14 @@ def test_beside_first_rule() -> None:
 
 
 def test_no_shipped_file_at_a_default_output() -> None:
+    """What the repository *ships* (tracks): the README's main command writes these very files in a checkout, after
+    which the README's test command must still pass; outside a git checkout every file present counts."""
     gs = default_gainset()
     stem = output_stem(gs.name, gs.sha256())
-    for p in (ROOT / "certificates" / f"{stem}.json", ROOT / "reports" / f"{stem}.html", ROOT / "reports" / f"{stem}.pdf"):
-        assert not p.exists(), f"the repository ships {p.relative_to(ROOT)}, a command's default output"
+    names = [f"certificates/{stem}.json", f"reports/{stem}.html", f"reports/{stem}.pdf"]
+    git = subprocess.run(["git", "-C", str(ROOT), "ls-files", "--", *names], capture_output=True, text=True)
+    shipped = git.stdout.split() if git.returncode == 0 else [n for n in names if (ROOT / n).exists()]
+    assert not shipped, f"the repository ships {shipped}, a command's default output"
 
 
 def test_simulate_refuses_an_existing_trace_before_simulating(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
