@@ -45,12 +45,12 @@ def main(argv: list[str]) -> int:
     untested = sorted(k for k, v in before.items() if v == 33)  # "no tests": no old test reached the function
     killed_before = sum(v == 1 for v in before.values())
     set_mutant_under_test("")
-    if pytest.main([*tests, "-q", "-p", "no:cacheprovider"]) != 0:
+    if pytest.main([*tests, "-q", "-p", "no:cacheprovider", "-n", "0"]) != 0:
         raise SystemExit("the new tests fail on the unmutated code")
     result: dict[str, str] = {}
     for name in survivors + untested:
         set_mutant_under_test(name)
-        rc = pytest.main([*tests, "-x", "-q", "-p", "no:cacheprovider", "--no-header", "--tb=no", "-p", "no:warnings"])
+        rc = pytest.main([*tests, "-x", "-q", "-p", "no:cacheprovider", "-n", "0", "--no-header", "--tb=no", "-p", "no:warnings"])
         result[name] = "killed" if rc != 0 else "survived"
         print(f"{name}: {result[name]}", flush=True)
     set_mutant_under_test("")

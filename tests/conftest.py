@@ -27,6 +27,49 @@ import functools  # noqa: E402
 
 import pytest  # noqa: E402
 
+# -- Two workers (pytest-xdist, ``-n 2 --dist loadgroup`` in pyproject.toml's addopts) -------------------------------
+# The suite is one process's work on one core otherwise: the second core idles while the session pipeline, the CLI
+# round trips and the bisections run one after another.  Each xdist worker is a fresh interpreter with its own
+# session fixtures, so the tests are grouped: every file that reads the session's pipeline run or the shared
+# analyses (found by name in its source) is one group, "session", which one worker takes first and computes once;
+# every other file is its own group, so module-scoped fixtures are computed once as well.
+_SESSION_NAMES = ("paper_run", "paper_pipeline_run", "session_run", "session_report", "session_html",
+                  "shared_analyses", "shared_sampled_analyses", "from test_report import")
+
+
+@functools.lru_cache(maxsize=None)
+def _reads_the_session(path: str) -> bool:
+    from pathlib import Path
+
+    text = Path(path).read_text(encoding="utf-8")
+    return any(name in text for name in _SESSION_NAMES)
+
+
+def pytest_collection_modifyitems(config, items):
+    def group(item) -> str:
+        path = str(item.path)
+        return "session" if _reads_the_session(path) else path
+
+    for item in items:
+        item.add_marker(pytest.mark.xdist_group(group(item)))
+    # the session group is the longest unit of work: handed out first, it overlaps everything else
+    items.sort(key=lambda item: group(item) != "session")
+
+
+def pytest_configure(config):
+    # execnet starts each xdist worker with COLUMNS=80 and LINES=24 in its environment; the CLI reads COLUMNS as the
+    # width to lay out for, so in-process CLI tests would see a terminal of 80 columns that a serial run has not.
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        for name in ("COLUMNS", "LINES"):
+            if os.environ.get(name) in ("80", "24"):
+                os.environ.pop(name, None)
+
+
+def pytest_xdist_auto_num_workers(config):
+    """``-n auto``: at most 2 workers -- each one more recomputes the session fixtures of the groups it takes."""
+    return min(2, os.cpu_count() or 1)
+
+
 PAPER_SCALE = 0.1
 """duration_scale of the session's pipeline run (the durations of Cases I–III and the validation runs x 0.1)."""
 

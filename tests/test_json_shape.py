@@ -17,7 +17,8 @@ from ppmc_verify.cli import app
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()
 STATUSES = {"holds", "fails", "not established"}
-FAST_REPORT_SKIP = ["derivation", "closed loop", "certificate", "simulation", "sampled data", "sampled verdict",
+FAST_REPORT_SKIP = ["prescribed performance", "derivation", "closed loop", "certificate", "simulation", "sampled data",
+                    "sampled verdict",
                     "critical rates", "validation", "implementation variants", "fidelity"]
 
 

@@ -154,3 +154,25 @@ def test_cli_imports_without_the_standalone_click_package() -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() in ("ok", "SKIP old typer")
+
+
+def test_error_lines_keep_a_long_paths_file_name_and_cut_huge_values() -> None:
+    """``shorten`` (every one-line error): a path longer than a token's limit keeps its file name, which the user
+    needs to find the file (the old cut kept only the first 60 characters, so a deep temporary directory hid
+    ``bad.toml``); a 10 MB value is cut to the limit with its length named; control characters never split the
+    line; the line itself is bounded."""
+    from ppmc_verify.cli._app import MAX_LINE, MAX_TOKEN, shorten
+
+    path = "/tmp/pytest-of-root/pytest-9333/popen-gw0/test_bad_gainset_file_not_TOML_0/bad.toml"
+    msg = shorten(f"error: {path}: not valid TOML (Expected '=' after a key)")
+    assert "bad.toml:" in msg and msg.startswith("error: /tmp/pytest") and f"({len(path) + 1} chars)" in msg
+    assert max(len(t) for t in msg.split()) <= MAX_TOKEN
+    huge = "x" * 10_000_000
+    out = shorten(f"error: value = {huge} is not a number\nsecond\x00line")
+    assert "(10000000 chars)" in out and len(out) < 200 and "\n" not in out and "\x00" not in out
+    assert out.endswith("is not a number second line")
+    assert max(len(t) for t in out.split()) <= MAX_TOKEN
+    short = "error: k1 = -1 must be > 0"
+    assert shorten(short) == short  # nothing cut when nothing is long
+    many = " ".join(["word"] * 1000)
+    assert len(shorten(many)) <= MAX_LINE

@@ -41,7 +41,7 @@ def sampled_cert(tmp_path_factory) -> Path:
     from conftest import shared_sampled_analyses
 
     with shared_sampled_analyses():  # a certificate to re-check is needed, not a new analysis: shared in the session
-        res = runner.invoke(app, ["certify", "--sampled", "--velocity", "exact", "--delay", "0", "-o", str(out),
+        res = runner.invoke(app, ["certify", "--sampled", "--velocity", "exact", "--delay", "0", "-o", str(out), "--no-margins",
                                   "--gate", "Sampled stability (at rest)"])
     assert res.exit_code == 0, res.output
     return out

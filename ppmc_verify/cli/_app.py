@@ -232,12 +232,17 @@ MAX_LINE = 600
 
 
 def shorten(text: str, *, max_token: int = MAX_TOKEN, max_line: int = MAX_LINE) -> str:
-    """One line: newlines and control characters folded to spaces, long tokens and the line cut."""
+    """One line: newlines and control characters folded to spaces, long tokens and the line cut.
+
+    A long token keeps its head and its tail -- a path's directory start and its file name, which is the part a
+    user needs to find the file -- around a marker with its length."""
     line = re.sub(r"[\x00-\x1f\x7f]+", " ", str(text)).strip()
 
     def cut(m: re.Match[str]) -> str:
         tok = m.group(0)
-        return tok[: max_token - 20] + f"...({len(tok)} chars)"
+        mark = f"...({len(tok)} chars)..."
+        keep = max(2, max_token - len(mark))
+        return tok[: keep - keep // 2] + mark + tok[len(tok) - keep // 2:]
 
     line = re.sub(r"\S{%d,}" % (max_token + 1), cut, line)
     if len(line) > max_line:
