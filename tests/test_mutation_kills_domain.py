@@ -122,8 +122,8 @@ DIGITS = "as an exact rational this float has more than 100 digits (limit; |x| a
                                            ("initial.omega", sys.float_info.min), ("plant.B", 1e-310),
                                            ("initial.theta", 1e-85)])
 def test_subnormal_and_tiny_floats_are_refused_by_the_digit_limit(dotted, value):
-    # the digit limit of parse.frac (a 2^-1022 float has a 308-digit denominator) refuses every |x| < ~1e-84 before
-    # domain.py's own subnormal rule is reached: that rule is unreachable (its mutants are equivalent)
+    # the digit limit of parse.frac (a 2^-1022 float has a 308-digit denominator) refuses every |x| < ~1e-84: it is
+    # the rule for subnormals (domain.py's own subnormal test was unreachable behind it and is gone)
     assert refused(with_(dotted, value)) == f"gainset.{dotted} = {value!r}: {DIGITS}"
     assert refused(with_(dotted, value), "q") == f"q.{dotted} = {value!r}: {DIGITS}"
 

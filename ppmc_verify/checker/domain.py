@@ -4,13 +4,14 @@ docs/limits.md), re-stated in the standard library for gain sets stored in certi
 A gain set the gain-set reader refuses is refused here too, in one line naming the field, the value
 and the rule (a :class:`~ppmc_verify.errors.CertificateFormatError`: exit 2), before any arithmetic
 depends on it -- so ``L = 0`` never divides, ``L = 1e40`` never reaches a shift and ``a = 5e-324``
-never reaches a logarithm.  Stricter than the reader in one point: a subnormal binary64 number
-(0 < |x| < 2^-1022) is refused everywhere (a normalised gain set never holds one).
+never reaches a logarithm.  Stricter than the reader in one point: a binary64 number whose exact
+rational needs more than :data:`~ppmc_verify.checker.parse.MAX_DIGITS` digits -- every |x| below about
+1e-84, subnormals included -- is refused by :func:`~ppmc_verify.checker.parse.frac` before any rule here
+(a normalised gain set never holds one; the magnitude rules below then bound every value to 1e-12 .. 1e12).
 """
 
 from __future__ import annotations
 
-import sys
 from fractions import Fraction
 from typing import Any
 
@@ -19,7 +20,6 @@ from ppmc_verify.errors import CertificateFormatError
 
 LO, HI = Fraction(1e-12), Fraction(10**12)  # MIN_MAGNITUDE, MAX_MAGNITUDE of the gain-set format (as binary64)
 MAX_RATE = Fraction(10**6)  # MAX_SAMPLE_RATE
-_NORMAL = Fraction(sys.float_info.min)  # 2^-1022
 
 # rule name -> (test, text); a rule applies to a key only where the key is present (the kind modules
 # require the keys they use)
@@ -76,9 +76,6 @@ def check_gainset(gs: Any, where: str = "gainset") -> None:
         if isinstance(raw, bool) or not isinstance(raw, (int, float, str)):
             raise CertificateFormatError(f"{where}.{dotted} = {safe(repr(raw), 40)}: must be a number")
         x = frac(raw, f"{where}.{dotted}")
-        if isinstance(raw, float) and 0 < abs(x) < _NORMAL:
-            raise CertificateFormatError(f"{where}.{dotted} = {raw!r}: a subnormal binary64 number (|x| < 2^-1022) "
-                                         "is outside the gain-set domain")
         test, text = _RULES[rule]
         if not test(x):
             raise CertificateFormatError(f"{where}.{dotted} = {safe(repr(raw), 40)}: {text}")
