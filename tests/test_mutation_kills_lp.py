@@ -142,3 +142,55 @@ def test_phase1_on_its_own_equations():
     z, pi = lp._phase1(M, [F(1), F(2)])
     assert pi is None and all(v >= 0 for v in z)
     assert [sum(a * v for a, v in zip(r, z)) for r in M] == [1, 2]
+
+
+# -- the fallback branch of ``feasible`` (the Farkas system solved on its own) --------------------------------------
+# With a correct phase I its multipliers are a Farkas certificate, so the branch is reached only when they do not
+# verify.  Phase I's first call (on the system itself) is replaced by one that returns no point and a wrong
+# multiplier; every later call is the real phase I.  The answer must still be decided and verified, never guessed.
+
+def _first_call_lies(monkeypatch, wrong):
+    real, calls = lp._phase1, []
+
+    def phase1(M, r):
+        calls.append(len(M))
+        return (None, wrong(len(M))) if len(calls) == 1 else real(M, r)
+
+    monkeypatch.setattr(lp, "_phase1", phase1)
+    return calls
+
+
+@pytest.mark.parametrize("A, b, n", [
+    ([[1], [-1]], [1, 0], 1),  # x >= 1, x <= 0
+    ([[1, 1], [1, -1], [-2, 0]], [2, 2, -3], 2),
+    ([[-1, 0], [0, -1], [1, 1]], [-1, -1, F(201, 100)], 2),
+    ([[1, 2], [-2, -4]], [1, -1], 2),
+])
+def test_an_infeasible_system_is_decided_by_the_fallback_with_a_verified_farkas_vector(monkeypatch, A, b, n):
+    calls = _first_call_lies(monkeypatch, lambda m: [F(-1)] * m)  # negative: fails _verify_farkas
+    A = [[F(x) for x in r] for r in A]
+    b = [F(x) for x in b]
+    res = lp.feasible(A, b, n)
+    assert len(calls) == 2  # the fallback ran (its system has n + 1 rows)
+    assert calls[1] == n + 1
+    assert res.feasible is False and res.point is None
+    assert len(res.farkas) == len(A) and farkas_ok(A, b, res.farkas, n)
+
+
+@pytest.mark.parametrize("A, b, n", [([[1]], [1], 1), ([[-1, 0], [0, -1], [1, 1]], [-1, -1, 2], 2), ([[2, -3]], [-7], 2)])
+def test_a_feasible_system_never_gets_infeasible_from_the_fallback(monkeypatch, A, b, n):
+    # phase I "lost" the point: the fallback finds no Farkas vector (none exists) and says so -- an error, not an answer
+    _first_call_lies(monkeypatch, lambda m: [F(1)] * m)
+    A = [[F(x) for x in r] for r in A]
+    b = [F(x) for x in b]
+    with pytest.raises(lp.LpError, match="neither a point nor a Farkas certificate was found"):
+        lp.feasible(A, b, n)
+
+
+def test_a_fallback_vector_that_does_not_verify_is_an_error(monkeypatch):
+    # x >= 1, x <= 0 (n = 1, m = 2): the system's phase I has rows of width 2n + m = 4, the Farkas system's of m + 1 = 3.
+    # Both lie: no point and a negative multiplier, then the fallback's y = (1, 0), t = 0 -- A^T y = 1, not 0
+    A, b = [[F(1)], [F(-1)]], [F(1), F(0)]
+    monkeypatch.setattr(lp, "_phase1", lambda M, r: (None, [F(-1)] * len(M)) if len(M[0]) == 4 else ([F(1), F(0), F(0)], None))
+    with pytest.raises(lp.LpError, match="phase I returned a Farkas vector that does not verify"):
+        lp.feasible(A, b, 1)
