@@ -183,7 +183,7 @@ def test_a_feasible_system_never_gets_infeasible_from_the_fallback(monkeypatch, 
     _first_call_lies(monkeypatch, lambda m: [F(1)] * m)
     A = [[F(x) for x in r] for r in A]
     b = [F(x) for x in b]
-    with pytest.raises(lp.LpError, match="neither a point nor a Farkas certificate was found"):
+    with pytest.raises(lp.LpError, match=r"^neither a point nor a Farkas certificate was found$"):
         lp.feasible(A, b, n)
 
 
@@ -192,5 +192,12 @@ def test_a_fallback_vector_that_does_not_verify_is_an_error(monkeypatch):
     # Both lie: no point and a negative multiplier, then the fallback's y = (1, 0), t = 0 -- A^T y = 1, not 0
     A, b = [[F(1)], [F(-1)]], [F(1), F(0)]
     monkeypatch.setattr(lp, "_phase1", lambda M, r: (None, [F(-1)] * len(M)) if len(M[0]) == 4 else ([F(1), F(0), F(0)], None))
-    with pytest.raises(lp.LpError, match="phase I returned a Farkas vector that does not verify"):
+    with pytest.raises(lp.LpError, match=r"^phase I returned a Farkas vector that does not verify$"):
         lp.feasible(A, b, 1)
+
+
+def test_a_point_from_phase1_that_violates_the_system_is_an_error(monkeypatch):
+    # x >= 1 (n = 1, m = 1): phase I's variables are (u, v, s); u = v = 0 gives x = 0, which violates x >= 1
+    monkeypatch.setattr(lp, "_phase1", lambda M, r: ([F(0), F(0), F(0)], None))
+    with pytest.raises(lp.LpError, match=r"^phase I returned a point that violates the system$"):
+        lp.feasible([[F(1)]], [F(1)], 1)
