@@ -216,7 +216,7 @@ class Ppmc(Controller):
         (24)-(25) are affine in (x1, x2, f, d_hat) with gain-only coefficients
         (:meth:`~ppmc_verify.theory.derivation.Derivation.affine_split`): sigma1 + sigma2 depends on time only, and
         s1, s2, u0, u1, u2 are a time part plus four products (:meth:`node_law`).  Returns (sigma_sum < 0 per node, then
-        (time part per node, 4 coefficients) for s1, s2, u0, u1, u2).
+        (time part per node, 4 coefficients) for s1, s2, u0, u1, u2), the per-node parts as arrays.
         """
         if self.exact_law:
             return None
@@ -234,16 +234,18 @@ class Ppmc(Controller):
             if i == 0:  # sigma_sum: time only (its state coefficients are 0 exactly, else no split is used)
                 if any(coef):
                     return None
-                out.append((base < 0).tolist())
+                out.append(base < 0)
             else:
-                out.append((base.tolist(), coef))
+                out.append((base, coef))
         return tuple(out)
 
     def node_law(self, terms: "tuple[Any, ...]") -> "Callable[..., tuple[float, int, bool]]":
         """:meth:`command_tv` at node ``i`` of :meth:`node_terms`: ``law(t, x1, x2, f, d_hat, i)``, the same region
         rule and delegation to the exact law, without evaluating the generated functions per call (the time parts
         and coefficients are bound once)."""
-        neg, (S1, a1), (S2, a2), (U0, b0), (U1, b1), (U2, b2) = terms
+        neg, (S1, a1), (S2, a2), (U0, b0), (U1, b1), (U2, b2) = (
+            x.tolist() if isinstance(x, np.ndarray) else (x[0].tolist(), x[1]) if isinstance(x[0], np.ndarray) else x
+            for x in terms)  # Python floats: a list index and float products are faster than numpy scalars'
         a10, a11, a12, a13 = a1
         a20, a21, a22, a23 = a2
         b00, b01, b02, b03 = b0
