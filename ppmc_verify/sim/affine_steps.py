@@ -14,7 +14,7 @@ from the map only when every node is in the sample's mode with a margin, |s| and
 times the size of the terms they are summed from (the same affine recursion run on absolute values), so that
 rounding cannot change a branch the step-by-step path would take; any other sample (a mode change inside the
 sample, a node near a region boundary, delegation, saturation) is integrated step by step.  ``accepted`` and
-``fallbacks`` count the two.
+``fallbacks`` count the two (``fallback_at``: the samples integrated step by step).
 """
 
 from __future__ import annotations
@@ -39,8 +39,8 @@ class AffineSteps:
 
     def __init__(self, pre: dict[str, Any], refs: dict[str, tuple[np.ndarray, ...]], loads: dict[str, np.ndarray],
                  *, n: int, S: int, hs: float, L: float, fr: float, b: float, frt: float, bt: float, iJ: float,
-                 i_max: float, u_bound: float | None, chunk: int = CHUNK) -> None:
-        self.n, self.S, self.hs, self.chunk = n, S, hs, chunk
+                 i_max: float, u_bound: float | None, chunk: int | None = None) -> None:
+        self.n, self.S, self.hs, self.chunk = n, S, hs, chunk or CHUNK
         self.L, self.fr, self.b, self.frt, self.bt, self.iJ = L, fr, b, frt, bt, iJ
         self.lim = i_max if u_bound is None else min(i_max, u_bound)
         neg, (_, self.a1), (_, self.a2), (_, c0), (_, c1), (_, c2) = pre["0"]
@@ -63,6 +63,7 @@ class AffineSteps:
         self._cur: dict[int, tuple[np.ndarray, np.ndarray, int, int]] = {}
         self.accepted = 0
         self.fallbacks = 0
+        self.fallback_at: list[int] = []  # the samples integrated step by step
 
     # -- the affine recursion ------------------------------------------------------------------------------------
     def _matrices(self, mode: int, size: bool) -> tuple[np.ndarray, np.ndarray]:
@@ -183,6 +184,7 @@ class AffineSteps:
         ``dense[k]``, when every RK4 node of the sample is in ``mode`` with the margin; else None (step by step)."""
         if mode not in (0, 1, 2) or self.neg_any[k]:
             self.fallbacks += 1
+            self.fallback_at.append(k)
             return None
         e = self._cur.get(mode)
         if e is None or not e[2] <= k < e[3]:
@@ -193,6 +195,7 @@ class AffineSteps:
         P = self.S + 3
         if not _MIN(y[P:]) > 0.0:  # NaN fails too
             self.fallbacks += 1
+            self.fallback_at.append(k)
             return None
         dense[k] = y[:self.S]
         self.accepted += 1

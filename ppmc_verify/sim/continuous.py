@@ -218,7 +218,8 @@ def continuous_loop(model, params, scn, ctrl, t, h, opts, w0, wm, w1, tf, contro
         "d_hat": np.array(dhat), "mode": np.array(mode), "feasible": np.array(feas), "diverged_at": diverged_at,
         "not_applicable_at": not_applicable_at, "i_q": np.array(uapp), "dense_nodes": (np.arange(S) + 1) * hs,
         "dense_theta": dense,
-        "affine": None if steps is None else {"accepted": steps.accepted, "fallbacks": steps.fallbacks},
+        "affine": None if steps is None else {"accepted": steps.accepted, "fallbacks": steps.fallbacks,
+                                              "fallback_at": tuple(steps.fallback_at)},
     }
 
 
