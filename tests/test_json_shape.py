@@ -104,3 +104,10 @@ def test_a_sweep_decides_no_claim(docs: dict[str, dict]) -> None:
 def test_certify_sampled_verdict_is_the_sampled_block(docs: dict[str, dict]) -> None:
     doc = docs["certify --sampled"]
     assert doc["verdict"] == doc["sampled"]["verdict"]
+
+
+def test_report_option_sets_are_empty_when_the_design_verdict_stage_did_not_run(docs: dict[str, dict]) -> None:
+    # the fixture's report skips "prescribed performance": no rows, and the claim is not established (never a row
+    # made up for a stage that did not run); the rows themselves are tested in test_performance_report.py
+    assert docs["report"]["performance_option_sets"] == []
+    assert docs["report"]["claims"]["Prescribed performance (DSP rate)"] == "not established"

@@ -140,3 +140,8 @@ def test_the_paper_option_sets_each_have_a_design_verdict_with_evidence():
             assert not res.margins  # brackets for the first row only
     table = next(b for b in _section(session_report()).blocks if isinstance(b, B.Table) and b.columns[0] == "option set")
     assert [(r[0], r[1]) for r in table.rows] == [(n, r.status.value) for n, r in sets]
+    # the same rows in the report's --json (scripts read them there): options, verdict, evidence, reason
+    rows = session_report().to_dict()["performance_option_sets"]
+    assert [(d["options"], d["verdict"]) for d in rows] == [(n, r.status.value) for n, r in sets]
+    assert [d["evidence"] for d in rows] == [r[2] for r in table.rows] and [d["reason"] for d in rows] == [r.reason for _, r in sets]
+    assert rows[0]["verdict"] == session_report().verdict_set["Prescribed performance (DSP rate)"].status.value

@@ -25,6 +25,7 @@ from ppmc_verify.theory.gainset import GainSet
 from ppmc_verify.verdicts import CLAIMS as VERDICT_NAMES
 from ppmc_verify.verdicts import Verdict
 from .model import ReportModel, Section, SectionContext
+from .performance_section import option_set_rows
 from .render import render_html, render_pdf
 from .sections import SECTION_IDS, build_sections, versions
 from .verdict_box import verdict_box
@@ -45,7 +46,7 @@ def report_from_run(run: PipelineRun, *, command: str | None = None) -> ReportMo
         sections=build_sections(ctx), stages=run.records, generated=generated, command=cmd, versions=ctx.versions,
         duration_scale=run.duration_scale, certificate_json=run.certificate_json, certificate_file=run.certificate_file,
         verdicts_json=_verdicts_json(run), verdicts_file=verdicts_file_for(run.certificate_file),
-        box=verdict_box(verdicts, run),
+        box=verdict_box(verdicts, run), performance_option_sets=option_set_rows(run),
     )
 
 

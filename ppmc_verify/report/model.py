@@ -136,6 +136,8 @@ class ReportModel:
     """The claims the overall verdict (and the exit code) is decided on (``--gate``; default the design verdict)."""
     box: tuple[Any, ...] = ()
     """The verdict box's rows (:func:`~ppmc_verify.report.verdict_box.verdict_box`); empty: built from the verdicts."""
+    performance_option_sets: tuple[dict[str, str], ...] = ()
+    """The design verdict per option set (:func:`~ppmc_verify.report.performance_section.option_set_rows`)."""
 
     @property
     def box_rows(self) -> tuple[Any, ...]:
@@ -186,6 +188,7 @@ class ReportModel:
             "duration_scale": self.duration_scale,
             "certificate_file": self.certificate_file if self.certificate_json is not None else None,
             "verdicts_file": self.verdicts_file if self.verdicts_json is not None else None,
+            "performance_option_sets": [dict(r) for r in self.performance_option_sets],
         }
 
 

@@ -71,6 +71,14 @@ def _evidence(r: Any) -> str:
     return "neither a certificate nor a verified counterexample"
 
 
+def option_set_rows(run: Any) -> tuple[dict[str, str], ...]:
+    """The design verdict of each of the paper's option sets as plain data (the report's ``--json``
+    ``performance_option_sets``; the same rows as the report's option-set table, the first decides the claim)."""
+    sets = getattr(run, "performance_sets", None) or ()
+    return tuple({"options": name, "verdict": r.status.value, "evidence": _evidence(r), "reason": r.reason}
+                 for name, r in sets)
+
+
 def _option_set_table(sets: Any) -> Table:
     """The design verdict for each of the paper's option sets: the first row decides the claim."""
     rows = tuple((name, r.status.value, _evidence(r), r.reason) for name, r in sets)
