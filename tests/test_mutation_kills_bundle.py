@@ -134,3 +134,84 @@ def test_not_a_bundle() -> None:
     d = _b()
     d["rows"] = d["rows"] * 10 + d["rows"][:4]  # 64 rows: the limit itself is allowed
     assert len(d["rows"]) == 64 and check_bundle(d).mismatches[0].startswith("added: row (17), i = 1 listed twice")
+
+
+# -- the survivors of the mutmut run (benchmarks/README.md, "checker/bundle.py") -----------------------------------
+
+class _Cond:
+    """A stand-in ConditionsCheck where (17) and (28) are proved -- no real gain set reaches it with (28) proved for
+    the paper's gains, but the rule of Theorem 2 must still read the LMIs' status (29)."""
+
+    def __init__(self, c28: Status) -> None:
+        self.c28 = c28
+
+    def theorem1(self) -> Status:
+        return Status.HOLDS
+
+    def theorem2_conditions(self) -> Status:
+        return self.c28
+
+    def row(self, key: str):
+        class R:
+            status, proof = Status.HOLDS, "proved"
+        return R()
+
+
+def test_theorem_2_reads_the_lmis_when_28_is_proved() -> None:
+    cond = _Cond(Status.HOLDS)
+    assert bundle_status(cond, Status.HOLDS) == (Status.HOLDS, "Theorem 1 holds, Theorem 2 holds")
+    assert bundle_status(cond, None) == (Status.NOT_ESTABLISHED, "Theorem 1 holds, Theorem 2 not established")
+    assert bundle_status(cond, Status.FAILS) == (Status.FAILS, "Theorem 1 holds, Theorem 2 fails")
+    rows = theorem_rows(cond, Status.HOLDS)
+    assert [(r["status"], r["proof"]) for r in rows][4:] == [("holds", "proved"), ("holds", "proved")]
+
+
+def test_theorem_rows_claims_by_hand(checked) -> None:
+    assert [r["claim"] for r in theorem_rows(checked.conditions, None)] == [
+        "Theorem 1 hypotheses: (17) i = 1, 2",
+        "QP (21) feasible for all t: sigma_1 + sigma_2 >= 0",
+        "Theorem 1 applies from x(0): x(0) in C-bar",
+        "Theorem 2 condition (28) i = 1, 2 with the smallest m",
+        "Theorem 2 LMIs (29): an exactly checked certificate of these gains",
+        "Theorem 2 hypotheses: (28) and (29)",
+    ]
+
+
+def test_at_most_64_rows() -> None:
+    data = _b()
+    data["rows"] = [copy.deepcopy(data["rows"][0]) for _ in range(65)]
+    with pytest.raises(CertificateFormatError, match=r"^verdicts: rows must be a list \(at most 64\)$"):
+        check_bundle(data)
+    data["rows"] = data["rows"][:64]  # 64 is allowed: the repeats are named, not refused
+    res = check_bundle(data)
+    assert not res.success and "added: row (17), i = 1 listed twice" in res.mismatches
+
+
+LONG = "abcdefghijklmnopqrstuvwxyz0123"  # 30 characters: the messages show the first 20
+
+
+@pytest.mark.parametrize("field, message", [
+    ("key", f"verdicts: rows[0].key = {LONG[:20]!r}: must be one of "
+            "['17_1', '17_2', '28_1', '28_2', 'sigma', 'x0']"),
+    ("status", f"verdicts: rows[0].status = {LONG[:20]!r}: must be one of "
+               "['fails', 'holds', 'not established']"),
+])
+def test_long_values_are_cut_to_20_characters_in_messages(field, message) -> None:
+    data = _b()
+    data["rows"][0][field] = LONG
+    with pytest.raises(CertificateFormatError) as e:
+        check_bundle(data)
+    assert str(e.value) == message
+
+
+def test_a_long_proof_or_equation_is_cut_to_20_characters() -> None:
+    data = _b()
+    data["rows"][0]["proof"] = LONG
+    with pytest.raises(CertificateFormatError) as e:
+        check_bundle(data)
+    assert str(e.value).startswith(f"verdicts: rows[0].proof = {LONG[:20]!r}: must be one of ")
+    data = _b()
+    row = data["rows"][0]
+    row["equation"] = LONG
+    res = check_bundle(data)
+    assert f"{row['key']}: stored equation {LONG[:20]!r}, the row is " in " | ".join(res.mismatches)
