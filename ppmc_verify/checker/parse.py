@@ -34,7 +34,7 @@ _DIGIT_CAP = 10 ** MAX_DIGITS
 LIMITS = {"file_bytes": MAX_FILE_BYTES, "n": MAX_N, "modes": MAX_MODES, "rows": MAX_ROWS,
           "digits": MAX_DIGITS, "name_chars": MAX_NAME}
 
-_RATIONAL = re.compile(r"([+-]?)(\d+)(?:\.(\d+))?(?:/(\d+))?")
+_RATIONAL = re.compile(r"([+-]?)(\d+)(?:\.(\d+)|/(\d+))?")  # "p/q" or "d.ddd" (not both: "1.5/3" is refused)
 
 
 def safe(text: Any, limit: int = 80) -> str:
@@ -57,7 +57,7 @@ def safe(text: Any, limit: int = 80) -> str:
 def frac(x: Any, where: str = "value") -> Fraction:
     """An exact rational from a JSON number or a ``"p/q"`` / ``"d.ddd"`` string (never evaluated as code).
 
-    Strings: ``[+-]digits[.digits][/digits]``, at most :data:`MAX_DIGITS` digits per part, no
+    Strings: ``[+-]digits[.digits]`` or ``[+-]digits/digits``, at most :data:`MAX_DIGITS` digits per part, no
     exponent (``"1e999999999"`` would be a denial of service).  JSON floats are binary64 values
     (read exactly as such) and count by their exact rational: numerator and denominator at most
     :data:`MAX_DIGITS` digits each, like every other number; JSON integers are exact.
