@@ -243,3 +243,105 @@ def test_an_inner_box_grown_in_one_cell_fails_in_that_cell():
         b[2] = str(min(F(CERT["sampled"]["half_widths"][2]), F(b[2]) * 40))
     res = check(edited(grow))
     assert not res.success and res.failing.startswith("inner["), res.message
+
+
+# -- the survivors of the mutmut run (benchmarks/README.md): the escape row, the Farkas bound, shapes and details ----
+
+def test_the_escape_row_by_hand():
+    # n = 2, S = (R1, R2, 1) = (2, 1/4, 1): Phitilde^ = D^-1 Phibar D, row k scaled by S_j / S_k; rho_k = r sum_j S_j / S_k
+    # (S is chosen so that sum_j S_j / S_k differs from sum_j 1 / (S_j S_k) and from sum_j S_j S_k)
+    Phi = [[F(1), F(3), F(5)], [F(7), F(11), F(13)], [F(0), F(0), F(1)]]
+    S, r = [F(2), F(1, 4), F(1)], F(1, 100)
+    # k = 0: row (1, 3 (1/4) / 2, 5 / 2) = (1, 3/8, 5/2); rho_0 = r (2 + 1/4 + 1) / 2 = 13/800
+    assert sampled_roa.escape_row(Phi, r, S, 0, 1) == [F(1), F(3, 8), F(5, 2) - (1 - F(13, 800))]
+    assert sampled_roa.escape_row(Phi, r, S, 0, -1) == [F(-1), F(-3, 8), F(-5, 2) - (1 - F(13, 800))]
+    # k = 1: row (7 * 2 * 4, 11, 13 * 4) = (56, 11, 52); rho_1 = r (2 + 1/4 + 1) * 4 = 13/100
+    assert sampled_roa.escape_row(Phi, r, S, 1, 1) == [F(56), F(11), F(52) - (1 - F(13, 100))]
+    assert sampled_roa.escape_row(Phi, F(0), S, 1, -1) == [F(-56), F(-11), F(-53)]
+
+
+def _farkas_check(lam, G, beta):
+    rec = sampled_roa.Recorder()
+    sampled_roa._s_procedure(rec, "X", {"kind": "infeasible", "lambda": lam}, [], G, beta, "unused")
+    return rec.checks[0]
+
+
+def test_the_farkas_bound_adds_the_box_terms():
+    # X = {zhat : g zhatbar >= 0, |zhat| <= 1} with g = (1, -1/2): zhat >= 1/2 is in the box -- X is NOT empty.
+    # lambda = 1: w = (1, -1/2); w_n + |w_0| = 1/2 >= 0 (no proof); with the box term dropped or subtracted the bound
+    # would read -1/2 or -3/2 < 0 and "prove" a non-empty set empty.
+    c = _farkas_check(["1"], [[F(1), F(-1, 2)]], [F(1)])
+    assert (c.passed, c.detail) == (False, "Farkas bound 0.5 (must be < 0, multipliers >= 0)")
+    # g = (1, -2): zhat >= 2 misses the box: w_n + |w_0| = -1 < 0, empty
+    c = _farkas_check(["1"], [[F(1), F(-2)]], [F(1)])
+    assert (c.passed, c.detail) == (True, "empty: Farkas bound -1 < 0")
+    # the box's half width counts: beta = 3 makes zhat >= 2 reachable again
+    assert _farkas_check(["1"], [[F(1), F(-2)]], [F(3)]).detail == "Farkas bound 1 (must be < 0, multipliers >= 0)"
+    # two rows: w = 2 (1, -3) + 1 (-1, 1) = (1, -5): -5 + 1 = -4 < 0
+    assert _farkas_check(["2", "1"], [[F(1), F(-3)], [F(-1), F(1)]], [F(1)]).detail == "empty: Farkas bound -4 < 0"
+
+
+def test_a_non_symmetric_u_is_a_failed_check_not_a_pass():
+    rec = sampled_roa.Recorder()
+    sampled_roa._s_procedure(rec, "X", {"kind": "lmi", "U": [["1", "1"], ["0", "1"]]}, [[F(1)]], [[F(1)], [F(1)]], [], "w")
+    assert rec.checks[0].passed is False and rec.checks[0].detail == "U must be symmetric with entries >= 0"
+
+
+def test_square_matrices_are_checked_in_both_dimensions():
+    with pytest.raises(CertificateFormatError) as e:
+        sampled_roa._sq([["1", "2"], ["3", "4"], ["5", "6"]], "W", 3)  # 3 rows of 2
+    assert str(e.value) == "W: must be 3 x 3"
+    with pytest.raises(CertificateFormatError) as e:
+        sampled_roa._sq([["1", "2", "3"]] * 2, "W", 2)  # 2 rows of 3
+    assert str(e.value) == "W: must be 2 x 2"
+    with pytest.raises(CertificateFormatError) as e:
+        sampled_roa._sq([["1"] * 65] * 65, "W", 65)
+    assert str(e.value) == "W: 65 rows, more than the limit 64"
+    with pytest.raises(CertificateFormatError) as e:
+        sampled_roa._sq([["1"] * 65] * 64, "W", 64)
+    assert str(e.value) == "W: 65 columns, more than the limit 64"
+    with pytest.raises(CertificateFormatError) as e:
+        sampled_roa._sq([["1", "x"], ["0", "1"]], "W", 2)
+    assert str(e.value) == "W[0][1] = 'x': not a rational 'p/q' string"
+    with pytest.raises(CertificateFormatError) as e:
+        sampled_roa._vec(["1", "y"], "V", 2)
+    assert str(e.value) == "V[1] = 'y': not a rational 'p/q' string"
+
+
+def test_the_stored_maps_bounds_and_places_in_messages():
+    def big(c):
+        c["sampled"]["cells"][0]["Phibar"] = [["0"] * 4] * 33
+    assert refused(edited(big)) == "sampled.cells[0].Phibar: 33 rows, more than the limit 32"
+
+    def wide(c):
+        c["sampled"]["cells"][0]["Phibar"] = [["0"] * 33] * 4
+    assert refused(edited(wide)) == "sampled.cells[0].Phibar: 33 columns, more than the limit 32"
+
+    def rad(c):
+        c["sampled"]["cells"][0]["radius"] = "r"
+    assert refused(edited(rad)) == "sampled.cells[0].radius = 'r': not a rational 'p/q' string"
+
+    def lev(c):
+        roa(c)["level"] = "g"
+    assert refused(edited(lev)) == "sampled.roa.level = 'g': not a rational 'p/q' string"
+
+    def hw(c):
+        c["sampled"]["half_widths"] = ["1", "h", "1"]
+    assert refused(edited(hw)) == "sampled.half_widths[1] = 'h': not a rational 'p/q' string"
+
+
+def test_the_details_of_a_valid_claim():
+    res = check(copy.deepcopy(CERT))
+    by = {c.name: c.detail for c in res.checks}
+    gamma = F(roa(CERT)["level"])
+    assert by["roa level > 0"] == f"gamma = {float(gamma):.4g}"
+    assert by["escape sets listed"] == "every (cell, coordinate, side) has a proof"
+    assert by["inner box in the box"] == "0 < b_i <= R_i"
+    inner = [c for c in res.checks if c.name.startswith("inner[")]
+    assert inner and all(c.detail in ("V < gamma on the inner box",) or c.detail.startswith("empty: Farkas bound ")
+                         for c in inner)
+    assert any(c.detail == "V < gamma on the inner box" for c in inner)
+    esc_ = [c for c in res.checks if c.name.startswith("escape[")]
+    assert any(c.detail == f"V > gamma where the image leaves |{NAMES[0]}| <= R" for c in esc_)
+    assert all(c.detail is not None for c in res.checks)  # the base check's details are carried over too
+    assert [c.detail for c in res.checks[:len(_BASE[0].checks)]] == [c.detail for c in _BASE[0].checks]

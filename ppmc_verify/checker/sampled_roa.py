@@ -81,6 +81,16 @@ def _s_procedure(rec: Recorder, label: str, entry: dict[str, Any], base: Matrix,
         None if pd.ok else [fmt(x) for x in pd.witness])
 
 
+def escape_row(Phibar: Matrix, radius: Fraction, S: list[Fraction], k: int, s: int) -> list[Fraction]:
+    """The row g of the escape set X_{c,k,s} in zhatbar = (z/R, 1): ``g = s Phitilde^_k - (1 - rho_k) e_n``, with
+    Phitilde^ = D^-1 Phitilde D (D = diag(R, 1) = diag(``S``)) and rho_k = sum_j radius S_j / S_k, the bound of the
+    enclosure's spread in row k on the box (module docstring): X lies in {g zhatbar >= 0}."""
+    n = len(S) - 1
+    g = [s * Phibar[k][j] * S[j] / S[k] for j in range(n + 1)]
+    g[n] -= ONE - sum((radius * S[j] / S[k] for j in range(n + 1)), ZERO)
+    return g
+
+
 def check_roa(cert: dict[str, Any], variables: dict[str, Matrix], margins: dict[str, Fraction]) -> CheckResult:
     """The base check, then every hypothesis of the ``sampled.roa`` claim (module docstring), exactly."""
     base = check_base(cert, variables, margins)
@@ -121,11 +131,7 @@ def check_roa(cert: dict[str, Any], variables: dict[str, Matrix], margins: dict[
     for (c, k, s), e in sorted(seen.items()):
         M = fmatrix(blk["cells"][c]["Phibar"], f"sampled.cells[{c}].Phibar", max_rows=32, max_cols=32)
         r = frac(blk["cells"][c]["radius"], f"sampled.cells[{c}].radius")
-        row = [M[k][j] * S[j] / S[k] for j in range(N)]  # Phitilde^ row k
-        rho = sum((r * S[j] / S[k] for j in range(N)), ZERO)
-        g = [s * x for x in row]
-        g[n] -= ONE - rho
-        G = Ehat[c] + box + [g]
+        G = Ehat[c] + box + [escape_row(M, r, S, k, s)]
         lhs = [[P[c][i][j] - gamma * eN[i][j] for j in range(N)] for i in range(N)]
         _s_procedure(rec, f"escape[{cells[c].name}, {names[k]} {'+' if s > 0 else '-'}]", e, lhs, G, ones,
                      f"V > gamma where the image leaves |{names[k]}| <= R")
