@@ -117,3 +117,77 @@ def test_unstable_equilibrium_is_proved_and_a_stable_one_is_not():
     nonnormal = TextbookMap.of([("lin", [[1, 0, h], [-1, 0, h]], [[Fraction(99, 100), 1000, 0], [0, Fraction(99, 100), 0],
                                                                  [0, 0, 1]])])
     assert not unstable_equilibrium(nonnormal.exact_data()).ok
+
+
+def _fraction_fixed_point(A, seq):
+    """Reference: the fixed point of the composite midpoint map in plain Fractions (Gaussian elimination)."""
+    from ppmc_verify.sampled.exact_map import compose, solve
+
+    M = compose([A[c] for c in seq])
+    n = len(M) - 1
+    return solve([[Fraction(int(i == j)) - M[i][j] for j in range(n)] for i in range(n)], [M[i][n] for i in range(n)])
+
+
+def test_integer_inverse_equals_the_fraction_inverse():
+    from ppmc_verify.sampled.exact_map import int_inverse, inverse
+
+    rng = np.random.default_rng(3)
+    singular = 0
+    for _ in range(200):
+        n = int(rng.integers(1, 6))
+        a = rng.integers(-4, 5, size=(n, n)).tolist()
+        ref = inverse([[Fraction(x) for x in r] for r in a])
+        got = int_inverse(a)
+        singular += ref is None
+        assert (got is None) == (ref is None)
+        if got is not None:
+            Y, d = got
+            assert [[Fraction(y, d) for y in r] for r in Y] == ref
+    assert singular > 0  # the singular branch was exercised
+
+
+def test_sampled_orbit_check_on_the_dyadic_grid_encloses_the_stated_midpoints():
+    """The paper's sampled map: its midpoints have denominators far beyond 2^EXACT_BITS, so the orbit check runs
+    on the rounded grid with the rounding in the radius.  The fixed point of the *stated* midpoints (plain
+    Fractions, the reference) is one of the maps the bound covers, so it must lie within the bound; the
+    verdicts of an exact reference on the unrounded data agree (period-1 and -2 sequences of two rates)."""
+    from dataclasses import replace
+
+    from ppmc_verify.sampled.exact_map import exact_data_of_sampled, int_matrix
+    from ppmc_verify.sampled.orbits import EXACT_BITS, _bounded_fixed_point
+    from ppmc_verify.sampled.pwa import build_sampled_pwa
+    from ppmc_verify.theory.gainset import default_gainset
+    from ppmc_verify.theory.implementation import options_for
+
+    gs = default_gainset()
+    checked = 0
+    for f in (400.0, 1000.0):
+        o = replace(options_for(gs, velocity="exact", delay=0.0), rate=f)
+        data = exact_data_of_sampled(build_sampled_pwa(gs, o), gs)
+        assert int_matrix(data.A[0])[1] > 1 << EXACT_BITS  # the rounded path is the one under test
+        for seq in [(c,) for c in range(9)] + [(c, d) for c in range(9) for d in range(c + 1, 9)]:
+            ref = _fraction_fixed_point(data.A, seq)
+            got = _bounded_fixed_point(data, seq, +1)
+            if ref is None or isinstance(got, str):
+                continue
+            z, dnorm = got
+            assert 0 <= dnorm < Fraction(1, 10**15)
+            assert max(abs(a - b) for a, b in zip(z, ref)) <= dnorm
+            checked += 1
+    assert checked >= 20
+
+
+def test_the_rounding_to_the_grid_is_in_the_bound():
+    """Adversarial: a rational map with radius 0 whose entries need more than EXACT_BITS of denominator; the
+    rounded grid point's fixed point differs from the exact one, and only the rounding in the radius covers it."""
+    from ppmc_verify.sampled.orbits import _bounded_fixed_point
+
+    a, b = Fraction(1, 3) + Fraction(1, 7**90), Fraction(2, 11**70)
+    m = TextbookMap.of([("cell", [[1, 0, 1], [-1, 0, 1]], [[a, 0, b], [0, a, -b], [0, 0, 1]])])
+    z, dnorm = _bounded_fixed_point(m.exact_data(), (0,), +1)
+    exact = b / (1 - a)
+    assert z[0] != exact and 0 < abs(z[0] - exact) <= dnorm and abs(z[1] + exact) <= dnorm
+    assert dnorm < Fraction(1, 2**150)
+    # with small denominators nothing is rounded: the exact fixed point, bound 0
+    z, dnorm = _bounded_fixed_point(_map().exact_data(), (1, 2), +1)
+    assert z == [Fraction(1), Fraction(-1, 15)] and dnorm == 0

@@ -169,4 +169,46 @@ def compose(mats: Sequence[Matrix]) -> Matrix:
     return M
 
 
-__all__ = ["Matrix", "ExactMapData", "exact_data_of_sampled", "TextbookMap", "mat_mul", "mat_abs", "solve", "inverse", "compose"]
+# ---------------------------------------------------------------- integer matrices over one denominator
+# Fraction arithmetic normalises (a gcd) after every operation; products of long cell sequences carry thousands
+# of digits, so the exact verifiers compute on integer matrices N with one denominator D (the matrix is N / D)
+# and form Fractions only for their results: the same exact values, without the per-operation gcds.
+IntMatrix = list  # list[list[int]]
+
+
+def int_matrix(a: Matrix) -> tuple[IntMatrix, int]:
+    """(N, D) with a = N / D exactly, D the least common denominator of the entries."""
+    import math
+
+    D = math.lcm(*(Fraction(x).denominator for r in a for x in r))
+    return [[Fraction(x).numerator * (D // Fraction(x).denominator) for x in r] for r in a], D
+
+
+def int_mul(a: IntMatrix, b: IntMatrix) -> IntMatrix:
+    bt = list(zip(*b))
+    return [[sum(x * y for x, y in zip(r, c)) for c in bt] for r in a]
+
+
+def int_inverse(a: IntMatrix) -> tuple[IntMatrix, int] | None:
+    """(Y, d) with a^{-1} = Y / d exactly (d = +-det a), or None if a is singular: fraction-free Gauss-Jordan
+    elimination (Bareiss) -- every division is exact, the entries stay minors of a."""
+    n = len(a)
+    M = [list(r) + [int(i == j) for j in range(n)] for i, r in enumerate(a)]
+    prev = 1
+    for k in range(n):
+        piv = next((r for r in range(k, n) if M[r][k] != 0), None)
+        if piv is None:
+            return None
+        M[k], M[piv] = M[piv], M[k]
+        p = M[k][k]
+        for i in range(n):
+            if i != k:
+                f = M[i][k]
+                M[i] = [(p * x - f * y) // prev for x, y in zip(M[i], M[k])]
+        prev = p
+    # left block = d I with d = M[n-1][n-1] (the last pivot), right block = d a^{-1}
+    return [r[n:] for r in M], M[n - 1][n - 1]
+
+
+__all__ = ["Matrix", "ExactMapData", "exact_data_of_sampled", "TextbookMap", "mat_mul", "mat_abs", "solve", "inverse", "compose",
+           "IntMatrix", "int_matrix", "int_mul", "int_inverse"]

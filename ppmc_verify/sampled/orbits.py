@@ -8,7 +8,9 @@ of many simulated trajectories of the map (detection) -- and each is then **veri
 
 * the fixed point is computed in exact rationals for rational matrices A_k (the midpoints of
   the rigorous interval enclosure of the map: :func:`ppmc_verify.checker.discrete.sampled_map`,
-  or the exact matrices of a rational textbook map) with radii r_k = |Phi_k - A_k|;
+  or the exact matrices of a rational textbook map) with radii r_k = |Phi_k - A_k| -- the enclosure's
+  midpoints rounded to a dyadic grid first, the rounding added to the radii (:data:`EXACT_BITS`), so the
+  arithmetic runs on integer matrices (:func:`_bounded_fixed_point`);
 * the true orbit is z* = z~ + delta with an exact bound: for RM = prod(|A_k| + r_k) - prod|A_k|
   (entrywise, >= |M* - M~|) and C = (I - M~_x)^{-1}, ``||delta||_inf <= ||b||_inf / (1 - ||K||_inf)``
   with K = |C| RM_x, b = |C| (RM_x |z~| + RM_g), provided ||K||_inf < 1 (then I - M* is invertible);
@@ -27,6 +29,7 @@ locked into it (:func:`replay`): the simulator, not the map, then shows the osci
 from __future__ import annotations
 
 import itertools
+import math
 import time
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -34,7 +37,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ppmc_verify.sampled.exact_map import ExactMapData, TextbookMap, compose, exact_data_of_sampled, inverse, mat_abs, mat_mul
+from ppmc_verify.sampled.exact_map import (ExactMapData, IntMatrix, TextbookMap, exact_data_of_sampled, int_inverse,
+                                           int_matrix, int_mul)
 
 
 @dataclass(frozen=True)
@@ -46,33 +50,70 @@ class OrbitCheck:
     min_slack: Fraction | None = None
 
 
-def _bounded_fixed_point(data: ExactMapData, seq: Sequence[int], sign: int) -> tuple[list[Fraction], Fraction] | str:
+EXACT_BITS = 160
+"""A cell whose midpoint entries need a common denominator of more than 2^EXACT_BITS (the sampled map's: the
+enclosure's midpoints have unrelated denominators) is verified on its midpoints rounded to multiples of
+2^-EXACT_BITS, the rounding added to the radii (rounded up to multiples of 2^-(EXACT_BITS + 8)): a rigorous
+enclosure of the same maps, on which the exact arithmetic is integer arithmetic with bounded digits."""
+
+
+def _cell_integers(data: ExactMapData, c: int) -> tuple[IntMatrix, int, IntMatrix, IntMatrix, int]:
+    """(N_A, D_A, |N_A|, N_U, D_U): A~_c = N_A / D_A and |A~_c| + r_c = N_U / D_U, the midpoint A~_c and radius r_c
+    of cell c as stated, or on the dyadic grid of :data:`EXACT_BITS` when their denominators are larger."""
+    from ppmc_verify.sampled.intervals import ceil_dyadic, round_dyadic
+
+    A, r = data.A[c], data.r[c]
+    NA, DA = int_matrix(A)
+    if DA > 1 << EXACT_BITS:
+        Ad = [[round_dyadic(x, EXACT_BITS) for x in row] for row in A]
+        r = [[rr + abs(x - xd) for x, xd, rr in zip(row, rowd, rrow)] for row, rowd, rrow in zip(A, Ad, r)]
+        A = Ad
+        NA, DA = int_matrix(A)
+    NU, DU = int_matrix([[abs(x) + y for x, y in zip(ra, rr)] for ra, rr in zip(A, r)])
+    if DU > 1 << (EXACT_BITS + 8):
+        NU, DU = int_matrix([[ceil_dyadic(abs(x) + y, EXACT_BITS + 8) for x, y in zip(ra, rr)] for ra, rr in zip(A, r)])
+    return NA, DA, [[abs(x) for x in row] for row in NA], NU, DU
+
+
+def _bounded_fixed_point(data: ExactMapData, seq: Sequence[int], sign: int,
+                         cells: dict[int, Any] | None = None) -> tuple[list[Fraction], Fraction] | str:
     """The exact solution z~ of T(z) = sign z for the composite T over ``seq`` of the midpoint maps, and the bound
     ||z* - z~||_inf <= dnorm on the solution z* for any maps within the radii (module docstring); or why not.
-    sign = +1: a periodic point; sign = -1: an anti-periodic one (odd maps)."""
+    sign = +1: a periodic point; sign = -1: an anti-periodic one (odd maps).  ``cells``: the cells' integer data
+    (:func:`_cell_integers`), computed here if not given.
+
+    On integer matrices (the composites M = N_M / D_M, prod |A~| = N_a / D_M, prod (|A~| + r) = N_u / D_u, RM =
+    N_R / L with L = lcm(D_M, D_u)): z~ = T^{-1} sign N_g with T = D_M I - sign N_Mx, C = (I - sign M_x)^{-1} =
+    D_M T^{-1}, and with T^{-1} = Y / d the bound's terms over the common denominators of the module docstring."""
     n = data.n
-    Mt = compose([data.A[c] for c in seq])
-    absP = compose([mat_abs(data.A[c]) for c in seq])
-    up = compose([[[abs(x) + y for x, y in zip(ra, rr)] for ra, rr in zip(data.A[c], data.r[c])] for c in seq])
-    RM = [[u - a for u, a in zip(ur, ar)] for ur, ar in zip(up, absP)]
-    # sign z - T(z) = 0  <=>  (I - sign M_x) z = sign g
-    I_M = [[Fraction(int(i == j)) - sign * Mt[i][j] for j in range(n)] for i in range(n)]
-    g = [sign * Mt[i][n] for i in range(n)]
-    C = inverse(I_M)
-    if C is None:
+    cells = {} if cells is None else cells
+    for c in seq:
+        if c not in cells:
+            cells[c] = _cell_integers(data, c)
+    NM, Na, Nu = cells[seq[0]][0], cells[seq[0]][2], cells[seq[0]][3]
+    DM, Du = cells[seq[0]][1], cells[seq[0]][4]
+    for c in seq[1:]:
+        NA, DA, aNA, NU, DU = cells[c]
+        NM, Na, Nu, DM, Du = int_mul(NA, NM), int_mul(aNA, Na), int_mul(NU, Nu), DA * DM, DU * Du
+    L = math.lcm(DM, Du)
+    NR = [[u * (L // Du) - a * (L // DM) for u, a in zip(ur, ar)] for ur, ar in zip(Nu, Na)]
+    # sign z - T(z) = 0  <=>  (D_M I - sign N_Mx) z = sign N_g
+    T = [[DM * int(i == j) - sign * NM[i][j] for j in range(n)] for i in range(n)]
+    inv = int_inverse(T)
+    if inv is None:
         return (f"I - M is singular for the sequence {list(seq)}: no isolated periodic orbit" if sign > 0 else
                 f"I + M is singular for the half sequence {list(seq)}")
-    z = [sum((C[i][j] * g[j] for j in range(n)), Fraction(0)) for i in range(n)]
-    aC = mat_abs(C)
-    RMx = [r[:n] for r in RM[:n]]
-    RMg = [RM[i][n] for i in range(n)]
-    K = mat_mul(aC, RMx)
-    Knorm = max(sum(r, Fraction(0)) for r in K)
-    if Knorm >= 1:
-        return f"the enclosure is too wide to bound the orbit (||K|| = {float(Knorm):.3g} >= 1)"
-    bvec = [sum((aC[i][j] * (sum((RMx[j][l] * abs(z[l]) for l in range(n)), Fraction(0)) + RMg[j])
-                 for j in range(n)), Fraction(0)) for i in range(n)]
-    return z, (max(bvec) / (1 - Knorm) if bvec else Fraction(0))
+    Y, d = inv
+    Nz = [sum(Y[i][j] * sign * NM[j][n] for j in range(n)) for i in range(n)]  # z~ = Nz / d
+    aY, ad = [[abs(x) for x in row] for row in Y], abs(d)
+    # ||K|| = D_M max_i sum_j (|Y| N_Rx)_ij / (|d| L)
+    Kmax = max(sum(sum(aY[i][j] * NR[j][l] for j in range(n)) for l in range(n)) for i in range(n))
+    if DM * Kmax >= ad * L:
+        return f"the enclosure is too wide to bound the orbit (||K|| = {float(Fraction(DM * Kmax, ad * L)):.3g} >= 1)"
+    # b_i = D_M sum_j |Y|_ij (sum_l N_Rjl |Nz_l| + N_Rjn |d|) / (|d|^2 L); dnorm = max b / (1 - ||K||)
+    inner = [sum(NR[j][l] * abs(Nz[l]) for l in range(n)) + NR[j][n] * ad for j in range(n)]
+    bmax = max((sum(aY[i][j] * inner[j] for j in range(n)) for i in range(n)), default=0)
+    return [Fraction(x, d) for x in Nz], Fraction(DM * bmax, ad * (ad * L - DM * Kmax))
 
 
 def _slack(row: Sequence[Fraction], z: Sequence[Fraction], dnorm: Fraction, sign: int = 1) -> Fraction:
@@ -86,9 +127,10 @@ def verify_orbit(data: ExactMapData, seq: Sequence[int]) -> OrbitCheck:
     """Verify a periodic orbit with cell sequence ``seq`` exactly (module docstring)."""
     p = len(seq)
     pts, deltas, slack_min = [], [], None
+    cells: dict[int, Any] = {}
     for k in range(p):
         rot = list(seq[k:]) + list(seq[:k])
-        fp = _bounded_fixed_point(data, rot, +1)
+        fp = _bounded_fixed_point(data, rot, +1, cells)
         if isinstance(fp, str):
             return OrbitCheck(False, fp)
         z, dnorm = fp
@@ -121,9 +163,10 @@ def verify_antisymmetric_orbit(data: ExactMapData, half: Sequence[int]) -> Orbit
     h = len(half)
     full = list(half) + [mir[c] for c in half]
     pts, deltas, slack_min = [], [], None
+    cells: dict[int, Any] = {}
     for k in range(h):
         seq = full[k:k + h]
-        fp = _bounded_fixed_point(data, seq, -1)
+        fp = _bounded_fixed_point(data, seq, -1, cells)
         if isinstance(fp, str):
             return OrbitCheck(False, fp)
         z, dnorm = fp
@@ -148,7 +191,7 @@ def unstable_equilibrium(data: ExactMapData, cell: int = 0, *, k_max: int = 400)
 
     |tr(A^k)| = |sum_i lambda_i^k| <= n rho^k, so |tr(A^k)| > n proves rho > 1.  With the enclosure,
     |tr(A*^k) - tr(A~^k)| <= tr((|A~| + r)^k - |A~|^k); the test is on the lower bound.  Powers k = 2^j
-    up to ``k_max`` (exact rationals, rounded outward to keep them small is not needed at these sizes).
+    up to ``k_max`` (exact, on integer matrices: :func:`_cell_integers`).
     """
     n = data.n
     A = [row[:n] for row in data.A[cell][:n]]
@@ -160,18 +203,20 @@ def unstable_equilibrium(data: ExactMapData, cell: int = 0, *, k_max: int = 400)
     rho_float = float(max(abs(np.linalg.eigvals(np.array(A, dtype=float)))))
     if rho_float < 1.0 - 1e-6:
         return OrbitCheck(False, f"not attempted: the floating-point spectral radius of Phi_0 is {rho_float:.6f} < 1")
-    aA = mat_abs(A)
-    up = [[aA[i][j] + data.r[cell][i][j] for j in range(n)] for i in range(n)]
-    P, Pa, Pu, k = A, aA, up, 1
+    # integer matrices (:func:`_cell_integers`, leading n x n block): P = A~^k = N^k / D^k, |A~|^k = |N|^k / D^k,
+    # (|A~| + r)^k = N_U^k / D_U^k
+    NA, DA, aNA, NU, DU = _cell_integers(data, cell)
+    P, Pa, Pu = ([row[:n] for row in X[:n]] for X in (NA, aNA, NU))
+    Dk, DUk, k = DA, DU, 1
     while k <= k_max:
-        tr = sum((P[i][i] for i in range(n)), Fraction(0))
-        err = sum((Pu[i][i] - Pa[i][i] for i in range(n)), Fraction(0))
+        tr = Fraction(sum(P[i][i] for i in range(n)), Dk)
+        err = Fraction(sum(Pu[i][i] for i in range(n)), DUk) - Fraction(sum(Pa[i][i] for i in range(n)), Dk)
         if abs(tr) - err > n:
             rho_lb = float(abs(tr) - err) ** (1.0 / k) / float(n) ** (1.0 / k)
             return OrbitCheck(True, f"the equilibrium is unstable: |tr(Phi_0^{k})| - enclosure > n, so "
                               f"rho(Phi_0) >= {rho_lb:.4f} > 1", ((Fraction(0),) * n,), (Fraction(0),), None)
         # square (rounding the exact powers to keep the digits bounded would need outward rounding; k <= 400)
-        P, Pa, Pu, k = mat_mul(P, P), mat_mul(Pa, Pa), mat_mul(Pu, Pu), 2 * k
+        P, Pa, Pu, Dk, DUk, k = int_mul(P, P), int_mul(Pa, Pa), int_mul(Pu, Pu), Dk * Dk, DUk * DUk, 2 * k
     return OrbitCheck(False, f"no proof that rho(Phi_0) > 1 up to k = {k_max}")
 
 
