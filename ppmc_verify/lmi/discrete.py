@@ -161,14 +161,24 @@ def candidate_boxes(pwa: Any) -> list[tuple[str, dict[str, float]]]:
 
 def synthesize_sampled(pwa: Any, *, variant: str = "pwq", half_widths: dict[str, float] | None = None,
                        gainset: Any = None, exclude_transitions: bool = True, phase2: bool = True,
-                       fallback: bool = True, prefer_box: str | None = None) -> DiscreteSynthesis:
+                       fallback: bool = True, prefer_box: str | None = None,
+                       lazy_boxes: bool = False) -> DiscreteSynthesis:
     """:func:`synthesize_on_box` on ``half_widths``, or (``None``) on each of :func:`candidate_boxes` in turn until one
     carries a certificate that passes the exact check.  For each box Clarabel first; with ``fallback``, SCS when
     Clarabel does not end ``optimal`` (only SCS's ``optimal`` counts, and its rounded certificate is believed
     only after the exact check, like Clarabel's).  The result states the box used and every box tried.
     ``prefer_box`` (a label of :func:`candidate_boxes`, e.g. the box of the previous rate in a bisection) is tried
-    first: the warm start of :func:`ppmc_verify.sampled.critical_rate.critical_rate`."""
-    boxes = candidate_boxes(pwa) if half_widths is None else [("given", dict(half_widths))]
+    first: the warm start of :func:`ppmc_verify.sampled.critical_rate.critical_rate`.
+
+    ``lazy_boxes``: when the default box comes first (``prefer_box`` None or ``"default"``), the boxes from the
+    reached states (:func:`reached_states`: seconds of loop time at high rates) are derived only if it fails; the
+    boxes are tried in the same order either way, only the interpretation of a success on the default box no longer
+    lists the boxes not derived (the bisection reads the verdict and the box)."""
+    lazy = lazy_boxes and half_widths is None and prefer_box in (None, "default")
+    if half_widths is not None:
+        boxes = [("given", dict(half_widths))]
+    else:
+        boxes = [("default", default_half_widths(pwa))] if lazy else candidate_boxes(pwa)
     boxes.sort(key=lambda b: b[0] != prefer_box)
     tried: list[dict[str, Any]] = []
     last: DiscreteSynthesis | None = None
@@ -188,6 +198,11 @@ def synthesize_sampled(pwa: Any, *, variant: str = "pwq", half_widths: dict[str,
             break
         if solver == "CLARABEL" and r.solver_status not in SOLVER_OK:
             inaccurate.append((label, hw))
+        if lazy:  # the default box failed: the other boxes now, in candidate_boxes' order, before any SCS retry
+            lazy = False
+            rest = candidate_boxes(pwa)[1:]
+            boxes += rest
+            plan = [(b, "CLARABEL") for b in rest] + plan
         if not plan and fallback and inaccurate:
             plan = [(b, "SCS") for b in inaccurate]
             inaccurate = []

@@ -61,7 +61,7 @@ def _evaluate_rate(gs: GainSet, opts: Any, rate: float, *, starts: int, steps: i
         warm["orbits"] = (seq,) + tuple(s for s in warm.get("orbits", ()) if s != seq)[:3]
         out["orbit_cells"] = list(seq)
     if kind is None:
-        syn = synthesize_sampled(pwa, gainset=gs, phase2=False, prefer_box=warm.get("box"))
+        syn = synthesize_sampled(pwa, gainset=gs, phase2=False, prefer_box=warm.get("box"), lazy_boxes=True)
         out["certified"] = bool(syn.success)
         if syn.success:
             warm["box"] = syn.box
