@@ -243,7 +243,11 @@ class SampledPWA:
 
     def iterate_batch(self, Z0: np.ndarray, n: int, *, keep: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Iterate N states at once: returns the last ``keep`` (default all) states (N, keep+1, dim)
-        and their cells (N, keep); a non-finite or huge state (> 1e12) is frozen as NaN."""
+        and their cells (N, keep); a non-finite or huge state (> 1e12) is frozen as NaN.
+
+        The same arithmetic as :meth:`cells_of` and one map step per state, with the per-step overhead
+        (copies, stacking) taken out of the loop: the ``[z; 1]`` buffer is reused, the regions' saturated
+        quantities are selected instead of gathered, and frozen states are zeroed only on the steps that have any."""
         keep = n if keep is None else min(keep, n)
         Phib = np.stack([c.Phibar for c in self.cells])
         Z = np.array(Z0, dtype=float, copy=True)
@@ -252,16 +256,29 @@ class SampledPWA:
         outC = np.full((N, keep), -1, dtype=int)
         if keep == n:
             outZ[:, 0] = Z
+        Zb = np.ones((N, self.n + 1))
+        f1, f2 = self.forms["s1"], self.forms["s2"]
+        sat = [self.sat_forms[r] for r in REGIONS]
+        im = self.params.i_max
         for k in range(n):
-            bad = ~np.all(np.isfinite(Z), axis=1) | (np.max(np.abs(np.nan_to_num(Z, nan=np.inf)), axis=1) > 1e12)
-            Z[bad] = np.nan
-            C = self.cells_of(np.nan_to_num(Z))
+            bad = ~(np.max(np.abs(Z), axis=1) <= 1e12)  # NaN, +-inf or huge (max propagates NaN)
+            anybad = bool(bad.any())
+            if anybad:
+                Z[bad] = np.nan
+            Zb[:, :-1] = Z
+            if anybad:
+                Zb[bad, :-1] = 0.0  # as cells_of(nan_to_num(Z)): a frozen state's cell is never used
+            s1, s2 = Zb @ f1, Zb @ f2
+            reg = np.where(s1 < 0, 1, np.where(s2 < 0, 2, 0))
+            e = np.where(reg == 0, Zb @ sat[0], np.where(reg == 1, Zb @ sat[1], Zb @ sat[2]))
+            C = reg * 3 + np.where(e > im, 1, np.where(e < -im, 2, 0))
             M = Phib[C]
             Zn = np.einsum("nij,nj->ni", M[:, :-1, :-1], Z) + M[:, :-1, -1]
-            Zn[bad] = np.nan
+            if anybad:
+                Zn[bad] = np.nan
             j = k - (n - keep)
             if j >= 0:
-                outC[:, j] = np.where(bad, -1, C)
+                outC[:, j] = np.where(bad, -1, C) if anybad else C
                 outZ[:, j + 1] = Zn
             elif j == -1:
                 outZ[:, 0] = Zn
