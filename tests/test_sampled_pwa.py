@@ -107,9 +107,9 @@ def test_batch_iteration_freezes_huge_and_non_finite_states():
     rng = np.random.default_rng(4)
     good = np.array([P.initial_state(rng.uniform(-0.1, 0.1), rng.uniform(-40, 40)) for _ in range(3)])
     huge, nan = good[0] * 0 + 2e12, good[1] * np.nan
-    Zb, Cb = P.iterate_batch(np.vstack([good[:1], huge, good[1:2], nan, good[2:]]), 30, keep=10)
-    Zr, Cr = P.iterate_batch(good, 30, keep=10)
-    assert np.all(np.isnan(Zb[[1, 3], 1:])) and np.all(Cb[[1, 3]] == -1)
+    Zb, Cb = P.iterate_batch(np.vstack([good[:1], huge, good[1:2], nan, good[2:]]), 30)
+    Zr, Cr = P.iterate_batch(good, 30)
+    assert np.all(np.isnan(Zb[[1, 3], 1:])) and np.all(Cb[[1, 3]] == -1)  # frozen from the first step on
     assert np.array_equal(Cb[[0, 2, 4]], Cr) and np.allclose(Zb[[0, 2, 4]], Zr, rtol=1e-12, atol=1e-12)
 
 
