@@ -69,3 +69,39 @@ def test_a_preferred_reach_box_derives_the_boxes_first(pwa, monkeypatch):
     tried, reach = _stand_in(monkeypatch, {"reach x8"})
     syn = synthesize_sampled(pwa, gainset=None, phase2=False, prefer_box="reach x8", lazy_boxes=True)
     assert syn.success and syn.box == "reach x8" and tried == [("reach x8", "CLARABEL")] and len(reach) == 1
+
+
+def test_envelope_profiles_equal_the_plain_loops():
+    """The envelope search's sparse slope rows and its rounding of a profile (parsed once per slope, held values
+    copied) against the dense matrix and the plain per-knot loop they replace (issue 24)."""
+    from fractions import Fraction
+
+    import numpy as np
+
+    from ppmc_verify.sampled.envelope import _lp_profile, _ramp_profile, _rational_profile, _slope_rows
+
+    for N in (1, 2, 7):
+        dense = np.zeros((2 * N, N))
+        for k in range(N):
+            if k > 0:
+                dense[2 * k, k - 1], dense[2 * k + 1, k - 1] = -1.0, 1.0
+            dense[2 * k, k], dense[2 * k + 1, k] = 1.0, -1.0
+        assert np.array_equal(_slope_rows(N).toarray(), dense)
+
+    def plain(a, h, d0, d1):
+        out, smax = [Fraction(0)], d1 * h
+        for k in range(1, len(a)):
+            step = max(-smax, min(smax, Fraction(f"{float(a[k] - a[k - 1]):.7g}")))
+            out.append(max(-d0, min(d0, out[-1] + step)))
+        return tuple(out)
+
+    h, d0, d1 = Fraction(1, 1000), Fraction(8000), Fraction(12000)
+    rng = np.random.default_rng(5)
+    phi0 = np.diag([0.9, 0.5, 0.2])
+    D = rng.normal(size=(3, 2))
+    profiles = [_ramp_profile(40, 1e-3, 8000.0, 12000.0, s) for s in (1, -1)]
+    profiles += [_lp_profile(phi0, D, 30, 1e-3, 8000.0, 12000.0, s) for s in (1, -1)]
+    profiles += [np.cumsum(rng.choice([-12.0, 0.0, 12.0, 3.3], size=60)) * (rng.uniform() + 0.5) for _ in range(5)]
+    for a in profiles:
+        a = np.concatenate([a, np.full(len(a), a[-1])])  # held, as the search does
+        assert _rational_profile(a, h, d0, d1) == plain(a, h, d0, d1)

@@ -157,6 +157,18 @@ class EnvelopeSearch:
                 "found": self.claim is not None}
 
 
+def _slope_rows(N: int) -> Any:
+    """Rows 2k, 2k+1 of the slope constraints +-(a_{k+1} - a_k) <= delta1 h on the knots a_1..a_N (a_0 = 0), as a
+    sparse matrix: two nonzeros a row, where the dense form has 2 N^2 entries (copied again by linprog); HiGHS
+    receives the same column-compressed entries either way."""
+    from scipy.sparse import csc_array
+
+    rows = np.concatenate([np.arange(2 * N), np.arange(2, 2 * N)])
+    cols = np.concatenate([np.repeat(np.arange(N), 2), np.repeat(np.arange(N - 1), 2)])
+    vals = np.concatenate([np.tile([1.0, -1.0], N), np.tile([-1.0, 1.0], N - 1)])
+    return csc_array((vals, (rows, cols)), shape=(2 * N, N))
+
+
 def _lp_profile(Phi0: np.ndarray, D: np.ndarray, N: int, h: float, d0: float, d1: float, sign: int) -> np.ndarray | None:
     """Knots a_0 = 0, a_1..a_N maximising sign * x1_N of the linear (origin) cell from z = 0 (scipy HiGHS; a search)."""
     from scipy.optimize import linprog
@@ -174,15 +186,8 @@ def _lp_profile(Phi0: np.ndarray, D: np.ndarray, N: int, h: float, d0: float, d1
         c[k] += cs[k, 0] - cs[k, 1] / h
         c[k + 1] += cs[k, 1] / h
     obj = -sign * c[1:]
-    A = np.zeros((2 * N, N))
-    for k in range(N):
-        if k > 0:
-            A[2 * k, k - 1] = -1.0
-            A[2 * k + 1, k - 1] = 1.0
-        A[2 * k, k] = 1.0
-        A[2 * k + 1, k] = -1.0
     b = np.full(2 * N, d1 * h)
-    res = linprog(obj, A_ub=A, b_ub=b, bounds=[(-d0, d0)] * N, method="highs")
+    res = linprog(obj, A_ub=_slope_rows(N), b_ub=b, bounds=[(-d0, d0)] * N, method="highs")
     if res.status != 0:  # every solver result is checked; anything but optimal is no candidate
         return None
     return np.concatenate([[0.0], res.x])
@@ -197,11 +202,16 @@ def _rational_profile(a: np.ndarray, h: Fraction, d0: Fraction, d1: Fraction) ->
     """Round a float profile to rationals that satisfy the bounds exactly (slopes clipped, then values)."""
     out = [Fraction(0)]
     smax = d1 * h
+    steps: dict[float, Fraction] = {}  # the profiles repeat few slopes (+-d1 h, 0): each parsed once
     for k in range(1, len(a)):
-        step = Fraction(f"{float(a[k] - a[k - 1]):.7g}")
-        step = max(-smax, min(smax, step))
-        nxt = max(-d0, min(d0, out[-1] + step))
-        out.append(nxt)
+        df = float(a[k] - a[k - 1])
+        if df == 0.0:  # the held value: out[-1] is inside [-d0, d0] already
+            out.append(out[-1])
+            continue
+        step = steps.get(df)
+        if step is None:
+            step = steps[df] = max(-smax, min(smax, Fraction(f"{df:.7g}")))
+        out.append(max(-d0, min(d0, out[-1] + step)))
     return tuple(out)
 
 
