@@ -102,6 +102,7 @@ def test_envelope_profiles_equal_the_plain_loops():
     profiles = [_ramp_profile(40, 1e-3, 8000.0, 12000.0, s) for s in (1, -1)]
     profiles += [_lp_profile(phi0, D, 30, 1e-3, 8000.0, 12000.0, s) for s in (1, -1)]
     profiles += [np.cumsum(rng.choice([-12.0, 0.0, 12.0, 3.3], size=60)) * (rng.uniform() + 0.5) for _ in range(5)]
+    profiles += [np.cumsum(rng.normal(0.0, 0.3, size=40)), np.cumsum(rng.choice([0.0, 1e-7, -2e-3], size=40))]
     for a in profiles:
         a = np.concatenate([a, np.full(len(a), a[-1])])  # held, as the search does
         assert _rational_profile(a, h, d0, d1) == plain(a, h, d0, d1)
