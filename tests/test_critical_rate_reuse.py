@@ -106,3 +106,26 @@ def test_envelope_profiles_equal_the_plain_loops():
     for a in profiles:
         a = np.concatenate([a, np.full(len(a), a[-1])])  # held, as the search does
         assert _rational_profile(a, h, d0, d1) == plain(a, h, d0, d1)
+
+
+def test_the_kept_exact_map_is_the_fresh_one_for_its_key_only():
+    """The writer's kept re-derivation (one per rate for the verifiers and every box) equals the checker's fresh
+    one for the same gain set and options, and a changed gain set or rate is derived anew, never served stale."""
+    import copy
+
+    from ppmc_verify.checker.discrete import sampled_map
+    from ppmc_verify.lmi.discrete import exact_sampled_map
+
+    def plain(m):
+        return [(c.name, c.rows, [[(x.lo, x.hi) for x in r] for r in c.Phibar]) for c in m[1]], m[2]
+
+    gs = default_gainset()
+    g, o = gs.normalised(), options_for(gs, velocity="exact", delay=0.0).to_dict()
+    first = exact_sampled_map(g, o)
+    assert exact_sampled_map(copy.deepcopy(g), dict(o)) is first  # the same content: kept
+    assert plain(first) == plain(sampled_map(g, o))
+    o2 = dict(o, rate_hz=1234.5)
+    assert plain(exact_sampled_map(g, o2)) == plain(sampled_map(g, o2)) != plain(first)
+    g2 = copy.deepcopy(g)
+    g2["plant"]["B"] = 2.6e-3
+    assert plain(exact_sampled_map(g2, o)) == plain(sampled_map(g2, o)) != plain(first)

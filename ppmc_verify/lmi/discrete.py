@@ -90,6 +90,26 @@ class DiscreteSynthesis:
         return self.status is Status.HOLDS
 
 
+_MAPS: dict[str, Any] = {}
+_MAPS_KEPT = 4
+
+
+def exact_sampled_map(gainset: dict[str, Any], options: dict[str, Any]) -> Any:
+    """The checker's re-derivation :func:`ppmc_verify.checker.discrete.sampled_map` of (gain set, options), kept for
+    the last few keys: the writer needs it for the counterexample verifiers and for every box it tries at one rate
+    (the trusted check re-derives its own).  The result is shared: read it, never change it."""
+    import json
+
+    from ppmc_verify.checker.discrete import sampled_map
+
+    key = json.dumps([gainset, options], sort_keys=True, default=str)
+    if key not in _MAPS:
+        while len(_MAPS) >= _MAPS_KEPT:
+            _MAPS.pop(next(iter(_MAPS)))
+        _MAPS[key] = sampled_map(gainset, options)
+    return _MAPS[key]
+
+
 def default_half_widths(pwa: Any) -> dict[str, float]:
     """The default domain: twice the envelope in x1, the velocity a current step gives in 10 ms, etc."""
     lp = pwa.params
@@ -238,7 +258,6 @@ def synthesize_on_box(pwa: Any, *, variant: str = "pwq", half_widths: dict[str, 
     import cvxpy as cp
 
     from ppmc_verify.checker.discrete import check as check_sampled
-    from ppmc_verify.checker.discrete import sampled_map
 
     t0 = time.perf_counter()
     if variant not in ("pwq", "common"):
@@ -254,7 +273,7 @@ def synthesize_on_box(pwa: Any, *, variant: str = "pwq", half_widths: dict[str, 
     nc = len(cells)
     # the map the checker will see: midpoints of its own enclosure (so the stored Phitilde is as close as it gets)
     gsd = gainset.normalised()
-    _, exact_cells, _ = sampled_map(gsd, pwa.options.to_dict())
+    _, exact_cells, _ = exact_sampled_map(gsd, pwa.options.to_dict())
     Phit_exact = [[[(e.lo + e.hi) / 2 for e in row] for row in ec.Phibar] for ec in exact_cells]
     Phit_q = [[[x.limit_denominator(10**18) if x.denominator > 10**18 else x for x in row] for row in M]
               for M in Phit_exact]
@@ -419,4 +438,5 @@ def synthesize_on_box(pwa: Any, *, variant: str = "pwq", half_widths: dict[str, 
 
 
 __all__ = ["synthesize_sampled", "synthesize_on_box", "DiscreteSynthesis", "default_half_widths", "candidate_boxes",
+           "exact_sampled_map",
            "reached_states"]

@@ -35,9 +35,9 @@ class ExactMapData:
 
 def exact_data_of_sampled(pwa: Any, gainset: Any) -> ExactMapData:
     """The rigorous data of a sampled PMSM map: the checker's own re-derivation (intervals)."""
-    from ppmc_verify.checker.discrete import sampled_map
+    from ppmc_verify.lmi.discrete import exact_sampled_map
 
-    _, cells, sig = sampled_map(gainset.normalised(), pwa.options.to_dict())
+    _, cells, sig = exact_sampled_map(gainset.normalised(), pwa.options.to_dict())
     A, r = [], []
     for ec in cells:
         mids = [[((x.lo + x.hi) / 2).limit_denominator(10**24) for x in row] for row in ec.Phibar]
