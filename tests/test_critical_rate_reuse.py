@@ -129,3 +129,21 @@ def test_the_kept_exact_map_is_the_fresh_one_for_its_key_only():
     g2 = copy.deepcopy(g)
     g2["plant"]["B"] = 2.6e-3
     assert plain(exact_sampled_map(g2, o)) == plain(sampled_map(g2, o)) != plain(first)
+
+
+def test_certificate_numbers_are_on_the_dyadic_grids():
+    """The writer's rounding (issue 24): variables and multipliers on 2^-Q_BITS, the stored map on 2^-MAP_BITS where
+    its midpoint needs more (small rationals stay exact); each within half a grid step of what it rounds."""
+    from fractions import Fraction
+
+    from ppmc_verify.lmi.discrete import MAP_BITS, Q_BITS, to_grid, to_q
+
+    for x in (0.0, 1.0, -0.3, 1e-30, 0.7142857142857143, -2.5e-19, 3.0e-25):
+        q = to_q(x)
+        assert (1 << Q_BITS) % q.denominator == 0 and abs(q - Fraction(x)) <= Fraction(1, 1 << (Q_BITS + 1))
+    assert to_q(0.123456, 10**6) == Fraction(123456, 10**6)  # an explicit denominator bound: the decimal rule
+    third = Fraction(1, 3)
+    assert to_grid(third) == third  # small denominators stay exact
+    big = Fraction(1, 3) + Fraction(1, 7**60)
+    g = to_grid(big)
+    assert (1 << MAP_BITS) % g.denominator == 0 and abs(g - big) <= Fraction(1, 1 << (MAP_BITS + 1)) and g != big

@@ -28,6 +28,7 @@ trusted.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -42,19 +43,38 @@ MARGIN_MIN = 1e-9  # a phase-1 margin at or below this (scaled, |y| <= 1) is "no
 LP_INFEASIBLE_TOL = -1e-7  # Farkas bound below this: the transition is excluded (the checker re-decides)
 
 
-def to_q(x: float, den: int = 10**14) -> Fraction:
+Q_BITS = 80
+"""The certificate's variables and multipliers (|y| <= 1 in the scaled problem) are rounded to multiples of
+2^-Q_BITS (error <= 2^-81, far below every margin): dyadic rationals, so the exact check's sums and products keep
+power-of-two denominators (the least common denominator of two is the larger one) instead of compounding
+unrelated ones -- the check's cost is its number of operations, not the growth of their digits."""
+MAP_BITS = 120
+"""The stored map Phitilde: the enclosure's midpoints rounded to multiples of 2^-MAP_BITS where their denominator
+is larger (the rounding goes into the stated radius, which the checker recomputes)."""
+
+
+def to_q(x: float, den: int | None = None) -> Fraction:
+    """``x`` on the dyadic grid of :data:`Q_BITS`, or (``den``) the closest fraction with denominator <= den."""
+    if den is None:
+        return Fraction(round(float(x) * (1 << Q_BITS)), 1 << Q_BITS)
     return Fraction(float(x)).limit_denominator(den)
+
+
+def to_grid(x: Fraction, bits: int = MAP_BITS) -> Fraction:
+    """x itself if its denominator is at most 2^bits, else the nearest multiple of 2^-bits."""
+    s = 1 << bits
+    return x if x.denominator <= s else Fraction(math.floor(x * s + Fraction(1, 2)), s)
 
 
 def q_text(x: Fraction) -> str:
     return f"{x.numerator}/{x.denominator}" if x.denominator != 1 else str(x.numerator)
 
 
-def _qmat(a: np.ndarray, den: int = 10**14) -> list[list[str]]:
+def _qmat(a: np.ndarray, den: int | None = None) -> list[list[str]]:
     return [[q_text(to_q(v, den)) for v in row] for row in np.atleast_2d(a)]
 
 
-def qmat_scaled(a: np.ndarray, k: np.ndarray, den: int = 10**14) -> list[list[str]]:
+def qmat_scaled(a: np.ndarray, k: np.ndarray, den: int | None = None) -> list[list[str]]:
     """Round the multiplier of the *row-scaled* problem, then map it back exactly: (k_a k_b) a_ab with k powers of 2.
 
     Rounding after the back-map would put an absolute error of 1/den on entries that multiply rows of
@@ -275,8 +295,7 @@ def synthesize_on_box(pwa: Any, *, variant: str = "pwq", half_widths: dict[str, 
     gsd = gainset.normalised()
     _, exact_cells, _ = exact_sampled_map(gsd, pwa.options.to_dict())
     Phit_exact = [[[(e.lo + e.hi) / 2 for e in row] for row in ec.Phibar] for ec in exact_cells]
-    Phit_q = [[[x.limit_denominator(10**18) if x.denominator > 10**18 else x for x in row] for row in M]
-              for M in Phit_exact]
+    Phit_q = [[[to_grid(x) for x in row] for row in M] for M in Phit_exact]
     radii = []
     for ec, M in zip(exact_cells, Phit_q):
         r = max(ec.Phibar[i][j].dist(M[i][j]) for i in range(N) for j in range(N))
