@@ -238,6 +238,7 @@ def search_envelope_violation(pwa: Any, data: ExactMapData, gainset: Any, *, hor
     d0, d1 = float(d0q), float(d1q)
     D = load_columns(pwa)
     Phib = np.stack([c.Phibar for c in pwa.cells])
+    Phis, gams = [P[:-1, :-1] for P in Phib], [P[:-1, -1] for P in Phib]
     if horizons is None:
         ramp = int(math.ceil(d0 / d1 / h))  # samples to reach delta0 at the largest slope
         horizons = tuple(sorted({max(4, int(x)) for x in (10, 40, 160, min(ramp + 20, 2000))}))
@@ -256,13 +257,17 @@ def search_envelope_violation(pwa: Any, data: ExactMapData, gainset: Any, *, hor
                 profiles += 1
                 aq = _rational_profile(a, hq, d0q, d1q)
                 af = np.array([float(x) for x in aq])
+                V = np.empty((len(af) - 1, 2))  # the load input of each step: (a_k, slope), elementwise as before
+                V[:, 0], V[:, 1] = af[:-1], (af[1:] - af[:-1]) / h
                 z = np.zeros(pwa.n)
+                zb = np.ones(pwa.n + 1)
                 cells, exit_k = [], None
                 for k in range(len(af) - 1):
-                    c = int(pwa.cell_of(z))
+                    zb[:-1] = z
+                    c = pwa.cell_of_bar(zb)
                     cells.append(c)
-                    z = Phib[c][:-1, :-1] @ z + Phib[c][:-1, -1] + D @ np.array([af[k], (af[k + 1] - af[k]) / h])
-                    if not np.all(np.isfinite(z)):
+                    z = Phis[c] @ z + gams[c] + D @ V[k]
+                    if not np.isfinite(z).all():
                         break
                     r = z[0] / lp.p2_inf if z[0] > 0 else -z[0] / lp.p1_inf
                     if r > best_ratio:

@@ -204,7 +204,10 @@ class SampledPWA:
 
     def cell_of(self, z: np.ndarray) -> int:
         """The cell the simulator's rules put z in (strict comparisons as in simulate/law)."""
-        zb = np.append(np.asarray(z, dtype=float), 1.0)
+        return self.cell_of_bar(np.append(np.asarray(z, dtype=float), 1.0))
+
+    def cell_of_bar(self, zb: np.ndarray) -> int:
+        """:meth:`cell_of` of ``zbar = [z; 1]`` (a caller stepping one state reuses its buffer)."""
         s1 = float(self.forms["s1"] @ zb)
         s2 = float(self.forms["s2"] @ zb)
         region = "Omega1" if s1 < 0 else ("Omega2" if s2 < 0 else "Omega0")
