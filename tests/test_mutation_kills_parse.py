@@ -135,3 +135,33 @@ def test_read_json(tmp_path) -> None:
     assert refused(P.read_json, f) == f"certificate '{f}': larger than the limit of {P.MAX_FILE_BYTES} bytes"
     f.write_text('{"a": 1, "a": 1}')
     assert refused(P.read_json, f, "pwa") == f"{f}: duplicate key 'a' in one JSON object"
+
+
+def test_messages_show_the_first_40_characters_of_a_long_value() -> None:
+    v = "a" * 60
+    cut = repr(v)[:40] + "..."  # safe(repr(x), 40): the quote and 39 characters
+    d = "1" * 60 + "/0"
+    assert refused(P.frac, d, "v") == f"v = {repr(d)[:40]}...: zero denominator"
+    assert refused(P.frac, v, "v") == f"v = {cut}: not a rational 'p/q' string"
+    assert refused(P.frac, [v], "v") == f"v = {repr([v])[:40]}...: must be a number or a 'p/q' string"
+    assert refused(P.parse_json, '{"%s": 1, "%s": 2}' % (v, v)) == f"duplicate key {cut} in one JSON object"
+    big, small = "9" * 50 + "e999", "9" * 50 + "e-999"
+    assert refused(P.parse_json, big) == f"JSON number {big[:40]}... is outside the binary64 range"
+    assert refused(P.parse_json, small) == f"JSON number {small[:40]}... underflows to 0 in binary64"
+    with pytest.raises(CertificateFormatError) as e:  # Fraction refuses a 41-character non-finite text: cut too
+        P.frac(float("nan"), "w")
+    assert str(e.value) == "w = nan: not a finite rational ('p/q')"
+
+
+def test_an_upper_case_exponent_of_a_true_zero_is_no_underflow() -> None:
+    assert P.parse_json("0E-999") == 0.0 and P.parse_json("0.000E-400") == 0.0
+    assert refused(P.parse_json, "1E-999") == "JSON number 1E-999 underflows to 0 in binary64"
+
+
+def test_read_json_at_the_file_limit_and_its_place_name(tmp_path) -> None:
+    f = tmp_path / "c.json"
+    f.write_bytes(b"[" + b" " * (P.MAX_FILE_BYTES - 2) + b"]")  # exactly the limit: read
+    assert P.read_json(f) == []
+    f.write_text("[1,")
+    assert refused(P.read_json, f, "pwa") == f"{f}: pwa: not valid JSON (Expecting value at line 1)"
+    assert refused(P.read_json, f) == f"{f}: certificate: not valid JSON (Expecting value at line 1)"
