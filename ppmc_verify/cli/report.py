@@ -53,6 +53,7 @@ def report(
     from ppmc_verify.fileio import check_writable
     from ppmc_verify.verdicts import exit_code
     from ..report import STAGE_NAMES, build_report, write_report
+    from ..report.render import preload_pdf
 
     from ppmc_verify.names import canonical_stage
 
@@ -94,7 +95,7 @@ def report(
 
         model = build_report(gs, command=command, source=str(gainset) if gainset else None, progress=step,
                              certificate_file=str(out_cert), skip=tuple(skip), cache=not no_cache,
-                             margins=margins)
+                             margins=margins, idle=(preload_pdf,) if out_pdf is not None else ())
         from dataclasses import replace
 
         model = replace(model, gate=gates)

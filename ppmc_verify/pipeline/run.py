@@ -714,6 +714,7 @@ def run_pipeline(
     workers: int | None = None,
     cache: bool = True,
     margins: bool = True,
+    idle: Sequence[Callable[[], Any]] = (),
 ) -> PipelineRun:
     """Run every stage on ``gainset`` (a GainSet, a TOML path, or None for the paper's) and collect the results.
 
@@ -724,7 +725,8 @@ def run_pipeline(
     ``cache`` takes and stores the cacheable stages' results in the user's cache
     (:mod:`ppmc_verify.pipeline.cache`); ``margins=False`` leaves out the design verdict's margin brackets (its
     slowest part; the verdict itself is unchanged and the report says the margins were not computed);
-    ``progress`` is called with each stage's name when it finishes.
+    ``progress`` is called with each stage's name when it finishes; ``idle`` as in
+    :class:`~ppmc_verify.pipeline.workers.Workers` (run when this process first waits for a worker).
     Raises :class:`~ppmc_verify.errors.InputError` for a bad gain set or option, never for a stage.
     """
     if not (isinstance(duration_scale, (int, float)) and math.isfinite(duration_scale) and 0 < duration_scale <= 1.0):
@@ -741,7 +743,7 @@ def run_pipeline(
     n = workers
     from ppmc_verify.pipeline.cache import ResultsCache
 
-    with Workers(n) as pool:
+    with Workers(n, idle=idle) as pool:
         r = _Run(gs=gs, model=model, duration_scale=float(duration_scale), advance=progress or (lambda name: None),
                  skip=frozenset(skip), workers=pool, cache=ResultsCache(enabled=cache) if cache else None,
                  margins=bool(margins))

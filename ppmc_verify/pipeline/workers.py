@@ -13,7 +13,7 @@ from __future__ import annotations
 import os
 import pickle
 from concurrent.futures import BrokenExecutor
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 WORKERS_ENV = "PPMC_VERIFY_WORKERS"
@@ -31,8 +31,10 @@ def default_workers() -> int:
 class Task:
     """The result of one ``fn(*args)``: from a worker when it ran there, else computed here on :meth:`result`."""
 
-    def __init__(self, fn: Callable[..., Any], args: tuple[Any, ...], future: Any = None) -> None:
+    def __init__(self, fn: Callable[..., Any], args: tuple[Any, ...], future: Any = None,
+                 idle: list[Callable[[], Any]] | None = None) -> None:
         self._fn, self._args, self._future = fn, args, future
+        self._idle = idle if idle is not None else []
         self._done = False
         self._value: Any = None
 
@@ -53,6 +55,8 @@ class Task:
             fut, self._future = self._future, None
             value: Any = _MISSING
             if fut is not None:
+                if self._idle and not fut.done():
+                    _run_idle(self._idle)  # this process would only wait: do the work given for that now
                 try:
                     value = fut.result()
                 except (BrokenExecutor, pickle.PicklingError):  # the worker, not the work, failed: redo it here
@@ -66,10 +70,16 @@ _MISSING = object()
 
 
 class Workers:
-    """At most ``n`` forked worker processes (``n = 0``: none; every task runs in this process on demand)."""
+    """At most ``n`` forked worker processes (``n = 0``: none; every task runs in this process on demand).
 
-    def __init__(self, n: int | None = None) -> None:
+    ``idle``: callables run once each, in this process, the first time it would wait for a worker's result (work
+    that is needed later and would otherwise cost wall time, e.g. an import the presentation needs); an exception
+    of one is ignored, since it only moves work that is done again where it is needed.
+    """
+
+    def __init__(self, n: int | None = None, idle: Sequence[Callable[[], Any]] = ()) -> None:
         self.n = default_workers() if n is None else max(0, int(n))
+        self._idle: list[Callable[[], Any]] = list(idle)
         self._pool: Any = None
         if self.n > 0:
             import concurrent.futures as cf
@@ -95,14 +105,14 @@ class Workers:
                 fut = self._pool.submit(fn, *args)
             except Exception:  # a broken pool: this task and the next ones run here
                 self.close()
-        return Task(fn, args, fut)
+        return Task(fn, args, fut, self._idle)
 
     def then(self, first: Task, fn: Callable[..., Any], *args: Any) -> Task:
         """``fn(first.result(), *args)``, started in a worker as soon as ``first`` is done (no round trip through
         this process's stage order); here on :meth:`Task.result` when there are no workers."""
         import concurrent.futures as cf
 
-        fallback = Task(_apply, (fn, first, args))
+        fallback = Task(_apply, (fn, first, args), idle=self._idle)
         if first._done and self._pool is not None:  # a cached first result: start fn now
             return self.submit(fn, first.result(), *args)
         if self._pool is None or first._future is None:
@@ -145,6 +155,15 @@ def _copy(src: Any, dst: Any) -> None:
         dst.set_exception(src.exception())
     else:
         dst.set_result(src.result())
+
+
+def _run_idle(idle: list[Callable[[], Any]]) -> None:
+    while idle:
+        job = idle.pop(0)
+        try:
+            job()
+        except Exception:  # noqa: BLE001 -- see Workers: the work is done again where it is needed
+            pass
 
 
 def _noop() -> None:

@@ -18,6 +18,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from collections.abc import Callable, Sequence
+from typing import Any
 
 from ppmc_verify.pipeline.run import STAGE_NAMES, PipelineRun, StageRecord, run_pipeline
 from ppmc_verify.certificate.bundle import verdicts_bundle, verdicts_file_for
@@ -78,13 +79,14 @@ def build_report(
     workers: int | None = None,
     cache: bool = True,
     margins: bool = True,
+    idle: Sequence[Callable[[], Any]] = (),
 ) -> ReportModel:
     """Run the whole pipeline on ``gainset`` (:func:`ppmc_verify.pipeline.run.run_pipeline`) and present it.
 
     ``gainset`` is a GainSet, a TOML path, or None for the paper's configuration;
     ``duration_scale`` in (0, 1] scales the simulated durations (recorded in the report);
     ``skip`` names stages of :data:`STAGE_NAMES` not to run (their sections and verdicts say so);
-    ``workers``/``cache``/``margins``/``parallel`` as in :func:`~ppmc_verify.pipeline.run.run_pipeline`; ``progress`` is called with
+    ``workers``/``cache``/``margins``/``parallel``/``idle`` as in :func:`~ppmc_verify.pipeline.run.run_pipeline`; ``progress`` is called with
     each stage's name; ``certificate_file`` is the name the certificate will be written to.
     Never raises for a failed stage; raises :class:`~ppmc_verify.errors.InputError` for bad input.
     """
@@ -93,7 +95,7 @@ def build_report(
     skip = tuple(canonical_stage(s, STAGE_NAMES, flag="skip") for s in skip)  # 'critical-rates' is 'critical rates'
     run = run_pipeline(gainset, duration_scale=duration_scale, source=source, progress=progress, skip=skip,
                        parallel=parallel, certificate_file=certificate_file, workers=workers, cache=cache,
-                       margins=margins)
+                       margins=margins, idle=idle)
     from ppmc_verify.report.figcache import disk_cache
 
     disk_cache(cache)  # rendered figures and equations too (content-addressed: the same drawing)

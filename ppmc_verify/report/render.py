@@ -82,6 +82,12 @@ def _url_fetcher() -> Any:
     return fetch
 
 
+def preload_pdf() -> None:
+    """Import WeasyPrint (~0.8 s) ahead of :func:`render_pdf`: given to the pipeline as ``idle`` work, it runs while
+    this process waits for the stages' workers instead of adding to the end of a report that writes a PDF."""
+    import weasyprint  # noqa: F401
+
+
 def render_pdf(model: ReportModel, html: str | None = None) -> bytes:
     """The report as PDF bytes: WeasyPrint rendering of :func:`render_html` with ``for_pdf=True``.
 
