@@ -139,3 +139,296 @@ def test_the_paper_gain_set_rows_and_shape() -> None:
     assert w["witness_t"] == cc.dec(r28.witness_t, "near") and w["proof"] == "refuted"
     assert w["worst_t_enclosure"] == (None if r28.worst_t is None else [cc.dec(r28.worst_t[0], "down"),
                                                                           cc.dec(r28.worst_t[1], "up")])
+
+
+# ---------------------------------------------------------------- issue 20, second round: the survivors of mutmut
+import mpmath as mp  # noqa: E402  (test extras: an independent 150-digit reference)
+
+D = cc.Decision
+H, F, N = Status.HOLDS, Status.FAILS, Status.NOT_ESTABLISHED
+
+
+def _mp(q) -> mp.mpf:
+    q = Q(q)
+    return mp.mpf(q.numerator) / q.denominator
+
+
+def _f(terms, t) -> mp.mpf:
+    return mp.fsum(_mp(c) * mp.exp(-_mp(r) * t) for c, r in terms)
+
+
+def test_ln2_enclosure_against_mpmath() -> None:
+    saved = dict(cc._LN2)
+    cc._LN2.clear()  # the cache would hide a wrong series: compute afresh (and restore the good values after)
+    try:
+        with mp.workdps(200):
+            for W in (1, 2, 7, 30, 53, 64, 96, 100, 161, 192, 384, 400):
+                lo, hi = cc._ln2(W)
+                assert cc._ln2(W) == (lo, hi) and W in cc._LN2  # cached
+                true = mp.log(2) * mp.mpf(2) ** W
+                assert lo <= true <= hi, W
+                assert true - lo < 1 + mp.mpf(2) ** -8 and hi - true < 1 + mp.mpf(2) ** -8, W  # a unit each side
+    finally:
+        cc._LN2.clear()
+        cc._LN2.update(saved)
+
+
+def test_exp_enclosures_against_mpmath() -> None:
+    """_exp_int: lo <= e^x 2^W <= hi at 2^W scale, at most a few units wide; the underflow edge is exact."""
+    xs = [Q(-1, 3), Q(-7, 5), Q(-1, 10**9), Q(-1, 2), Q(-3, 4), Q(-100), Q(-1003, 10), Q(-5, 7), Q(-2)]
+    xs += [Q(-k, 37) for k in range(1, 400, 3)]  # many reductions (k = 0 .. 8) and many roundings
+    with mp.workdps(150):
+        for W in (64, 96, 100, 192):
+            for x in xs + [-(W - Q(3, 2)) * Q(693147, 10**6), -(W + 2) * cc._LN2_LOW - Q(1, 10**6)]:
+                lo, hi = cc._exp_int(x, W)
+                true = mp.exp(_mp(x)) * mp.mpf(2) ** W
+                assert isinstance(lo, int) and lo <= true <= hi, (x, W)
+                assert hi - lo <= (1 if true < 1 else 6), (x, W, hi - lo)
+            assert cc._exp_int(Q(0), W) == (1 << W, 1 << W)
+            assert cc._exp_int(Q(-(W + 3)), W) == (0, 1)  # e^x 2^W < 1/4: [0, 1]
+        for Z in range(-(1 << 20), (1 << 20) + 1, 4099):  # _exp_fixed on |z| <= 1/2 directly, W = 21
+            lo, hi = cc._exp_fixed(Z, 21)
+            true = mp.exp(mp.mpf(Z) / 2 ** 21) * 2 ** 21
+            assert lo <= true <= hi and hi - lo <= 2, Z
+    with pytest.raises(ValueError, match=r"^exp bounds: x must be <= 0$"):
+        cc._exp_int(Q(1, 10**9), 64)
+
+
+def test_scaled_and_lin_by_hand() -> None:
+    assert cc._scaled(Q(1, 3), 0) == (0, 1) and cc._scaled(Q(1, 3), 2) == (1, 2) and cc._scaled(Q(3), 1) == (6, 6)
+    assert cc._scaled(Q(-1, 3), 2) == (-2, -1) and cc._scaled(Q(5), -1) == (2, 3) and cc._scaled(Q(4), -1) == (2, 2)
+    assert cc._scaled(Q(-5), -1) == (-3, -2) and cc._scaled(Q(7, 8), 3) == (7, 7) and cc._scaled(Q(1), 0) == (1, 1)
+    lin = cc._Lin([Q(3), Q(-1, 3)], 8)  # top 3: e = 2 - 1 = 1, shift 7, den 2^15
+    assert (lin.shift, lin.den, lin.q) == (7, 1 << 15, [(384, 384), (-43, -42)])
+    assert lin.at([(2, 3), (5, 7)]) == (384 * 2 - 43 * 7, 384 * 3 - 42 * 5)  # every sign picks its own end
+    assert lin.over([(9, 10), (9, 10)], [(1, 2), (3, 4)]) == (384 * 1 - 43 * 10, 384 * 10 - 42 * 3)
+    neg = cc._Lin([Q(-2), Q(1, 5)], 4)
+    assert neg.at([(1, 2), (1, 2)]) == (neg.q[0][0] * 2 + neg.q[1][0] * 1, neg.q[0][1] * 1 + neg.q[1][1] * 2)
+    zero = cc._Lin([Q(0), Q(0)], 8)  # all zero: the scale of 1
+    assert (zero.shift, zero.q) == (8, [(0, 0), (0, 0)])
+    assert cc._Lin([], 8).shift == 8 and cc._Lin([Q(1, 2)], 8).shift == 9
+    fn = cc._Fn([(Q(2), Q(3)), (Q(-1), Q(1))], 16)
+    assert fn.d1.q == [(-6 << fn.d1.shift,) * 2, (1 << fn.d1.shift,) * 2]  # f' = -6 e^{-3t} + e^{-t}
+    assert fn.d2.q == [(18 << fn.d2.shift,) * 2, (-1 << fn.d2.shift,) * 2]  # f'' = 18 e^{-3t} - e^{-t}
+    e = fn.exps(Q(1, 2))
+    assert fn.exps(Q(1, 2)) is e and fn.cache[Q(1, 2)] is e and e == [cc._exp_int(Q(-3, 2), 16), cc._exp_int(Q(-1, 2), 16)]
+
+
+def test_dyadic_by_hand() -> None:
+    assert cc._dyadic(Q(1, 3), Q(0), Q(1), 4) == Q(5, 16)  # round(16/3) = 5
+    assert cc._dyadic(Q(1, 3), Q(1, 3), Q(1), 4) == Q(2, 3) and cc._dyadic(Q(1, 3), Q(5, 16), Q(11, 32), 4) == Q(21, 64)
+    assert cc._dyadic(Q(1, 3), Q(0), Q(5, 16), 4) == Q(5, 32)  # 5/16 is not strictly inside: the midpoint
+    assert cc._dyadic(Q(-1, 3), Q(-1), Q(1), 2) == Q(-1, 4)
+    assert cc._dyadic(Q(7, 3), Q(2), Q(3), 0) == Q(5, 2)  # round(7/3) = 2 = lo: the midpoint
+
+
+def test_tail_time_bounds_the_tail() -> None:
+    """T with R e^{-s1 T} <= 2^-bits |c0| (R, s1 by hand), and the bound returned is an upper bound of R e^{-s1 T}."""
+    with mp.workdps(60):
+        for terms, R, s1 in (([(Q(1, 3), Q(1, 2)), (Q(-2), Q(3, 2)), (Q(5, 7), Q(4))], Q(19, 7), Q(1)),
+                             ([(Q(-10**6), Q(0)), (Q(1, 10**6), Q(1, 1000))], Q(1, 10**6), Q(1, 1000)),
+                             ([(Q(1, 10**9), Q(0)), (Q(10**6), Q(7))], Q(10**6), Q(7))):
+            c0 = abs(terms[0][0])
+            for bits in (8, 64):
+                T, bound = cc._tail_time(terms, 96, bits)
+                true = _mp(R) * mp.exp(-_mp(s1) * _mp(T))
+                assert T > 0 and true <= _mp(bound) <= _mp(c0) / 2 ** bits
+                assert _mp(bound) - true <= true * mp.mpf(2) ** -60  # the enclosure's width, not a loose bound
+                # and not absurdly late: twice the exact time plus the 1/s1 margin, 1/1024 rounding
+                exact = mp.log(_mp(R) * 2 ** bits / _mp(c0)) / _mp(s1)
+                assert _mp(T) <= max(exact, 0) * 2 + 4 / _mp(s1) + 1, (T, exact)
+
+
+def _families(s):
+    """Sums whose infimum is s (exactly, in closed form), with the worst t and the number of stationary points."""
+    third = Q(1, 3)
+    return [  # (terms, worst t (None: the limit), stationary points of f on (0, inf))
+        ([(third + s, 0), (-third, 1)], mp.mpf(0), 0),  # increasing from f(0) = s
+        ([(s, 0), (third, 1)], None, 0),  # decreasing to the limit s
+        ([(Q(2, 3), 2), (-third, 1), (Q(1, 24) + s, 0)], mp.log(4), 1),  # (2 e^{-2t} - e^{-t}) / 3: min -1/24 at ln 4
+        ([(Q(2, 3) + s, 0), (third, 1), (Q(-1), 2)], mp.mpf(0), 1),  # up to a maximum at ln 6, then down to 2/3 + s
+    ]
+
+
+def _check(d, terms, strict, inf, worst, nstat):
+    """The decision's claims against the truth: never a wrong status, a sound and tight enclosure, a replayed witness."""
+    truth = H if (inf > 0 or (inf == 0 and (not strict or worst is None))) else F
+    assert d.status in (truth, N), (terms, strict, d)
+    assert _mp(d.lo) <= inf <= _mp(d.hi), (terms, d)
+    assert isinstance(d.stationary, int) and 0 <= d.stationary <= nstat and d.bits in cc.PRECISIONS
+    assert d.reason == ("" if d.status is not N else "the enclosure contains 0")
+    if d.status is F:
+        w, v = d.witness_t, d.witness_value_hi
+        assert w is not None and w >= 0 and (v <= 0 if strict else v < 0) and _f(terms, _mp(w)) <= _mp(v)
+    else:
+        assert d.witness_t is None and d.witness_value_hi is None
+    scale = max(abs(c) for c, _ in terms)
+    assert _mp(d.hi) - _mp(d.lo) <= _mp(scale) * mp.mpf(2) ** (24 - d.bits) + (abs(inf) if d.limit else 0), d
+    if worst is None:
+        assert d.limit and d.t_lo is None and d.t_hi is None
+    elif d.status is not N:
+        assert not d.limit and _mp(d.t_lo) <= worst <= _mp(d.t_hi) and d.t_hi - d.t_lo <= Q(1, 1 << 20), d
+
+
+@pytest.mark.parametrize("k", [12, 30, 60])
+def test_decisions_next_to_the_boundary_against_closed_forms(k) -> None:
+    """inf f = +-10^-k: the decision is right (or not established below the precision's resolution), never wrong."""
+    with mp.workdps(150):
+        for sign in (1, -1):
+            s = sign * Q(1, 10**k)
+            for terms, worst, nstat in _families(s):
+                for strict in (False, True):
+                    d = cc.decide(terms, strict=strict)
+                    _check(d, terms, strict, _mp(s), worst, nstat)
+                    if k <= 60:  # 2^-(W - 20) of the terms' size: decided within PRECISIONS
+                        assert d.status is not N and d.bits <= (96 if k <= 12 else 192 if k <= 30 else 384), (terms, d)
+
+
+def test_decisions_on_the_boundary_are_never_wrong() -> None:
+    with mp.workdps(150):
+        for terms, worst, nstat in _families(Q(0)):
+            for strict in (False, True):
+                _check(cc.decide(terms, strict=strict), terms, strict, mp.mpf(0), worst, nstat)
+    tangent = cc.decide(_families(Q(0))[2][0], strict=False)  # a tangency at ln 4: undecidable, says so
+    assert tangent.status is N and tangent.bits == 384
+
+
+def test_decisions_with_a_zero_limit() -> None:
+    """f = e^{-t/2} g: the same sign as g; every branch of the limit-0 reduction, the plumbing by hand."""
+    with mp.workdps(150):
+        for sign in (1, -1):
+            s = sign * Q(1, 10**12)
+            for terms, worst, nstat in _families(s)[::2] + _families(s)[3:]:
+                f = [(c, r + Q(1, 2)) for c, r in terms]
+                for strict in (False, True):
+                    d = cc.decide(f, strict=strict)
+                    assert d.status is (H if sign > 0 else F) and d.bits == 96, (f, d)
+                    if sign > 0:
+                        assert (d.lo, d.hi, d.t_lo, d.t_hi, d.limit, d.witness_t, d.witness_value_hi) == (
+                            0, 0, None, None, True, None, None)
+                    else:
+                        w, v = d.witness_t, d.witness_value_hi
+                        assert not d.limit and d.t_lo is not None and d.t_lo <= d.t_hi and v < 0 and d.hi == v
+                        assert _f(f, _mp(w)) <= _mp(v) and _mp(d.lo) <= min(_f(f, _mp(w)), _f(f, worst)) and d.lo <= 0
+                    assert isinstance(d.stationary, int) and 0 <= d.stationary <= nstat and d.reason == ""
+    bump = [(Q(1), Q(1)), (Q(-1), Q(2))]  # e^{-t} - e^{-2t} = e^{-t} (1 - e^{-t}): >= 0, = 0 only at t = 0
+    assert cc.decide(bump, strict=False) == D(H, Q(0), Q(0), None, None, True, None, None, 0, 96)
+    assert cc.decide(bump, strict=True) == D(F, Q(0), Q(0), Q(0), Q(0), False, Q(0), Q(0), 0, 96)
+    # a tangency times e^{-t}: not established, said so, in both senses
+    tan = [(c, r + 1) for c, r in _families(Q(0))[2][0]]
+    for strict in (False, True):
+        d = cc.decide(tan, strict=strict)
+        assert (d.status, d.hi, d.t_lo, d.t_hi, d.limit, d.witness_t, d.witness_value_hi, d.bits) == (
+            N, 0, None, None, True, None, None, 384)
+        assert d.lo <= 0 and isinstance(d.stationary, int) and 0 <= d.stationary <= 1
+        assert d.reason == "the sign of f near its zero limit is not resolved"
+    # g < 0 only far out (its witness at the tail time T, where e^{-10 T} underflows): a witness value of 0 is no
+    # refutation of f >= 0; the strict sense may use it (f(T) <= 0)
+    far = [(Q(-1, 3), Q(10)), (Q(1), Q(11))]  # f < 0 for t > ln 3
+    d = cc.decide(far, strict=False)
+    assert d.status in (F, N) and (d.status is N or (d.witness_value_hi < 0 and _f(far, _mp(d.witness_t)) <= _mp(d.witness_value_hi)))
+
+
+def test_constants_and_single_exponentials_by_hand() -> None:
+    for c in (Q(2), Q(1, 3)):
+        for strict in (False, True):
+            assert cc.decide([(c, 0)], strict=strict) == D(H, c, c, Q(0), Q(0), False, None, None, 0, 96)
+            assert cc.decide([(-c, 0)], strict=strict) == D(F, -c, -c, Q(0), Q(0), False, Q(0), -c, 0, 96)
+            assert cc.decide([(c, 1)], strict=strict) == D(H, Q(0), Q(0), None, None, True, None, None, 0, 96)
+            assert cc.decide([(-c, Q(1, 2))], strict=strict) == D(F, -c, -c, Q(0), Q(0), False, Q(0), -c, 0, 96)
+    z = cc._decide_at([(Q(0), Q(0))], True, 96)  # a zero constant (normalise drops it; _decide_at is exact anyway)
+    assert z == D(F, Q(0), Q(0), Q(0), Q(0), False, Q(0), Q(0), 0, 96)
+    assert cc._decide_at([(Q(0), Q(0))], False, 96) == D(H, Q(0), Q(0), Q(0), Q(0), False, None, None, 0, 96)
+    assert cc._decide_at([(Q(1), Q(1))], False, 192).bits == 192 and cc._decide_at([(Q(5), Q(0))], False, 192).bits == 192
+    for strict in (False, True):
+        assert cc.decide([], strict=strict) == D(F if strict else H, Q(0), Q(0), Q(0), Q(0), False,
+                                                 Q(0) if strict else None, Q(0) if strict else None, 0, 0)
+
+
+def test_row_detail_and_json_by_hand() -> None:
+    """_row and Row.to_dict: every number's direction and digits, written out by hand (1/3, 2/3 round apart)."""
+    d = D(F, Q(-10, 3), Q(-2, 3), Q(2, 3), Q(4, 3), False, Q(1, 3), Q(-2, 3), 3, 192)
+    r = cc._row("28_1", "(28)", 1, "a name", d, True, "; extra")
+    assert r == cc.Row("28_1", "(28)", 1, "a name", F, True, Q(-10, 3), Q(-2, 3), (Q(2, 3), Q(4, 3)), Q(1, 3),
+                       "inf of lhs - rhs in [-3.3333334e+0, -6.6666666e-1] at t in [6.6666666e-1, 1.33333334e+0] s; "
+                       "3 stationary point(s) isolated; 192 bits; witness t = 3.33333333333e-1 s with lhs - rhs <= "
+                       "-6.66666e-1; extra")
+    assert r.to_dict() == {"key": "28_1", "equation": "(28)", "i": 1, "name": "a name", "status": "fails",
+                           "proof": "refuted", "strict": True,
+                           "infimum_enclosure": ["-3.3333333333333334e+0", "-6.6666666666666666e-1"],
+                           "worst_t_enclosure": ["6.6666666666666666e-1", "1.33333333333333334e+0"],
+                           "worst_t_is_limit": False, "witness_t": "3.3333333333333333e-1", "detail": r.detail}
+    lim = cc._row("17_2", "(17)", 2, "n", D(H, Q(1, 3), Q(2, 3), None, None, True, None, None, 0, 96), False)
+    assert (lim.worst_t, lim.witness_t, lim.status, lim.strict) == (None, None, H, False)
+    assert lim.detail == ("inf of lhs - rhs in [3.3333333e-1, 6.6666667e-1] at the limit t -> inf; "
+                          "0 stationary point(s) isolated; 96 bits")
+    j = lim.to_dict()
+    assert (j["worst_t_enclosure"], j["worst_t_is_limit"], j["witness_t"], j["proof"], j["i"]) == (None, True, None,
+                                                                                                    "proved", 2)
+    # a limit flag wins over a finite t; a failure without a witness (not from decide) has no witness text
+    flag = cc._row("k", "e", None, "n", D(N, Q(-1), Q(1), Q(0), Q(1), True, None, None, 1, 384), True)
+    assert flag.worst_t is None and flag.detail == ("inf of lhs - rhs in [-1e+0, 1e+0] at the limit t -> inf; "
+                                                    "1 stationary point(s) isolated; 384 bits")
+    bare = cc._row("k", "e", None, "n", D(F, Q(-1), Q(-1), Q(0), Q(0), False, None, None, 0, 96), True)
+    assert bare.detail == "inf of lhs - rhs in [-1e+0, -1e+0] at t in [0, 0] s; 0 stationary point(s) isolated; 96 bits"
+    c = cc.ConditionsCheck((r, lim, cc._row("17_1", "(17)", 1, "n", d, False), cc._row("28_2", "(28)", 2, "n", d, True)),
+                           True, {"h1(0)": Q(1, 3)}, (Q(2, 3), Q(4, 3)))
+    cd = c.to_dict()
+    assert cd == {"rows": [x.to_dict() for x in c.rows], "x0_in_C_bar": True, "initial": {"h1(0)": "3.3333333333333333e-1"},
+                  "m_enclosure": ["6.6666666666666666e-1", "1.33333333333333334e+0"],
+                  "theorem1_17": "fails", "theorem2_28": "fails"}
+    assert cc.dec(Q(1)) == "1e+0" and cc.dec(Q(-1)) == "-1e+0" and cc.dec(Q(1), "down", 3) == "1e+0"
+
+
+def _hand_gainset(k1=1.0, omega=3.0):
+    """l1 = l2 = 1, p_i = 4 e^{-t/2} + 1, eps = 2 e^{-t/2} (delta1 = 0, L = 1/2): (17) is 1 - e^{-t/2} >= 0, inf 0
+    at t = 0; k1 = 1, k2 = 2 make E_1 = 0, so m = 0 exactly and (28) is 1 - e^{-t/2} > 0: fails at t = 0."""
+    g = copy.deepcopy(GS)
+    g["controller"].update(k1=k1, k2=2.0, l1=1.0, l2=1.0, L=0.5)
+    g["performance"] = {"p1": {"p0": 4.0, "p_inf": 1.0, "a": 0.5}, "p2": {"p0": 4.0, "p_inf": 1.0, "a": 0.5}}
+    g["disturbance"] = {"delta0": 2.0, "delta1": 0.0}
+    g["reference"]["amplitude"] = 1.0
+    g["initial"] = {"theta": 1 / 3, "omega": omega}
+    return g
+
+
+def test_hand_gainset_rows_by_hand() -> None:
+    c = cc.check_gainset_conditions(_hand_gainset())
+    at0 = "at t in [0, 0] s; 0 stationary point(s) isolated; 96 bits"
+    for key in ("17_1", "17_2", "sigma"):
+        r = c.row(key)
+        assert (r.status, r.strict, r.lo, r.hi, r.worst_t, r.witness_t) == (H, False, 0, 0, (0, 0), None), key
+        assert r.detail == "inf of lhs - rhs in [0, 0] " + at0
+    assert c.row("sigma").name == "sigma_1 + sigma_2 >= 0" and c.row("sigma").equation == "sigma-sum"
+    assert c.m == (0, 0)
+    for i in (1, 2):
+        r = c.row(f"28_{i}")
+        assert (r.status, r.strict, r.lo, r.hi, r.worst_t, r.witness_t) == (F, True, 0, 0, (0, 0), 0)
+        assert r.name == f"k1 p_{i} + k2 p_{i}' + p_{i}'' > (1 + m) eps"
+        assert r.detail == "inf of lhs - rhs in [0, 0] " + at0 + "; witness t = 0 s with lhs - rhs <= 0; m in [0, 0]"
+    # x(0): x1 = float(1/3) - 1, x2 = 3: h1 = x1 + 5, h2 = 5 - x1, phi1 = x2 - 2 + h1, psi1 = -2 - x2 + h2
+    x1 = Q(1 / 3) - 1
+    assert c.initial == {"h1(0)": x1 + 5, "h2(0)": 5 - x1, "phi1(0)": x1 + 6, "psi1(0)": -x1}
+    x0 = c.row("x0")
+    assert (x0.status, x0.lo, x0.hi, x0.witness_t) == (H, -x1, -x1, None) and c.x0_in_C_bar  # psi1 = 0.67 in (0, 1]
+    # dec's digits count from len(numerator) - len(denominator): 78062393541088597 / 2^54 (17 and 17 digits) gets 11
+    assert x0.detail == ("exact: h1(0) = 4.3333333333e+0, h2(0) = 5.666666667e+0, phi1(0) = 5.3333333333e+0, "
+                         "psi1(0) = 6.666666667e-1")
+    out = cc.check_gainset_conditions(_hand_gainset(omega=3.75))  # psi1 = 2/3 - 3/4 < 0
+    x0 = out.row("x0")
+    assert (x0.status, x0.witness_t, out.x0_in_C_bar, x0.lo) == (F, 0, False, -x1 - Q(3, 4))
+
+
+def test_m_enclosure_straddling_the_boundary(monkeypatch) -> None:
+    """(28) holds at m = 0 and fails at m = 10: with m in [0, 10] the row is not established, nothing else."""
+    monkeypatch.setattr(cc, "m_bounds", lambda d: (Q(0), Q(10)))
+    c = cc.check_gainset_conditions(_hand_gainset(k1=2.0))  # (28): 5 e^{-t/2} + 2 - 2 (1 + m) e^{-t/2}
+    for i in (1, 2):
+        r = c.row(f"28_{i}")
+        # lo: m = 10 gives 2 - 17 e^{-t/2}, inf -15 at t = 0; hi: m = 0 gives 2 + 3 e^{-t/2}, inf 2 (the limit)
+        assert (r.status, r.lo, r.hi, r.worst_t, r.witness_t) == (N, -15, 2, None, None)
+        assert r.detail == ("inf of lhs - rhs in [-1.5e+1, 2e+0] at the limit t -> inf; 0 stationary point(s) "
+                            "isolated; 96 bits; m in [0, 1e+1]")
+    monkeypatch.setattr(cc, "m_bounds", lambda d: (Q(0), Q(1, 3)))  # holds at both ends: proved with m's upper end
+    r = cc.check_gainset_conditions(_hand_gainset(k1=2.0)).row("28_1")
+    assert (r.status, r.hi, r.worst_t) == (H, 2, None) and r.detail.endswith("; m in [0, 3.333333334e-1]")
