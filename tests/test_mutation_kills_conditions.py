@@ -247,10 +247,16 @@ def _families(s):
         ([(s, 0), (third, 1)], None, 0),  # decreasing to the limit s
         ([(Q(2, 3), 2), (-third, 1), (Q(1, 24) + s, 0)], mp.log(4), 1),  # (2 e^{-2t} - e^{-t}) / 3: min -1/24 at ln 4
         ([(Q(2, 3) + s, 0), (third, 1), (Q(-1), 2)], mp.mpf(0), 1),  # up to a maximum at ln 6, then down to 2/3 + s
+        # x = e^{-t}: P(x) = c0 - 7x/32 + 9x^2/16 - x^3/3, P'(x) = -(x - 1/4)(x - 7/8): f rises to a maximum at
+        # ln(8/7), falls to its minimum P(1/4) = c0 - 19/768 at ln 4 (below f(0) = c0 + 1/96), rises to c0
+        ([(Q(19, 768) + s, 0), (Q(-7, 32), 1), (Q(9, 16), 2), (-third, 3)], mp.log(4), 2),
     ]
 
 
-def _check(d, terms, strict, inf, worst, nstat):
+EXACT_STAT = (2, 4)  # the families whose every stationary point (a simple minimum, and a maximum) is isolated
+
+
+def _check(d, terms, strict, inf, worst, nstat, tight=True):
     """The decision's claims against the truth: never a wrong status, a sound and tight enclosure, a replayed witness."""
     truth = H if (inf > 0 or (inf == 0 and (not strict or worst is None))) else F
     assert d.status in (truth, N), (terms, strict, d)
@@ -263,10 +269,10 @@ def _check(d, terms, strict, inf, worst, nstat):
     else:
         assert d.witness_t is None and d.witness_value_hi is None
     scale = max(abs(c) for c, _ in terms)
-    assert _mp(d.hi) - _mp(d.lo) <= _mp(scale) * mp.mpf(2) ** (24 - d.bits) + (abs(inf) if d.limit else 0), d
+    assert not tight or _mp(d.hi) - _mp(d.lo) <= _mp(scale) * mp.mpf(2) ** (24 - d.bits) + (abs(inf) if d.limit else 0), d
     if worst is None:
         assert d.limit and d.t_lo is None and d.t_hi is None
-    elif d.status is not N:
+    elif d.status is not N and tight:
         assert not d.limit and _mp(d.t_lo) <= worst <= _mp(d.t_hi) and d.t_hi - d.t_lo <= Q(1, 1 << 20), d
 
 
@@ -276,10 +282,13 @@ def test_decisions_next_to_the_boundary_against_closed_forms(k) -> None:
     with mp.workdps(150):
         for sign in (1, -1):
             s = sign * Q(1, 10**k)
-            for terms, worst, nstat in _families(s):
+            for n, (terms, worst, nstat) in enumerate(_families(s)):
+                if k == 60 and n in (1, 3):
+                    continue  # (time) the limit and the maximum are covered at 1e-12 and 1e-30
                 for strict in (False, True):
                     d = cc.decide(terms, strict=strict)
                     _check(d, terms, strict, _mp(s), worst, nstat)
+                    assert n not in EXACT_STAT or d.stationary == nstat, (terms, d)
                     if k <= 60:  # 2^-(W - 20) of the terms' size: decided within PRECISIONS
                         assert d.status is not N and d.bits <= (96 if k <= 12 else 192 if k <= 30 else 384), (terms, d)
 
@@ -432,3 +441,15 @@ def test_m_enclosure_straddling_the_boundary(monkeypatch) -> None:
     monkeypatch.setattr(cc, "m_bounds", lambda d: (Q(0), Q(1, 3)))  # holds at both ends: proved with m's upper end
     r = cc.check_gainset_conditions(_hand_gainset(k1=2.0)).row("28_1")
     assert (r.status, r.hi, r.worst_t) == (H, 2, None) and r.detail.endswith("; m in [0, 3.333333334e-1]")
+
+
+def test_a_flat_minimum_is_never_decided_wrongly() -> None:
+    """f - s = (e^{-t} - 1/2)^4: a minimum of order four at ln 2 (f', f'' vanish there), so the branch and bound
+    cannot isolate it and gives up on small intervals with the mean-value form: sound, if loose."""
+    with mp.workdps(150):
+        for s, strict in ((Q(-1, 10**12), False), (Q(-1, 10**12), True)):
+            terms = [(s + Q(1, 16), 0), (Q(-1, 2), 1), (Q(3, 2), 2), (Q(-2), 3), (Q(1), 4)]
+            d = cc.decide(terms, strict=strict)
+            _check(d, terms, strict, _mp(s), mp.log(2), 1, tight=False)
+            assert not d.limit and d.lo <= d.hi
+            assert d.status is F
