@@ -250,10 +250,17 @@ def _families(s):
         # x = e^{-t}: P(x) = c0 - 7x/32 + 9x^2/16 - x^3/3, P'(x) = -(x - 1/4)(x - 7/8): f rises to a maximum at
         # ln(8/7), falls to its minimum P(1/4) = c0 - 19/768 at ln 4 (below f(0) = c0 + 1/96), rises to c0
         ([(Q(19, 768) + s, 0), (Q(-7, 32), 1), (Q(9, 16), 2), (-third, 3)], mp.log(4), 2),
+        # P'(x) = (x - 3/4)(x - 11/20)(x - 1/4): minima at ln(4/3) and (lower) ln 4, a maximum at ln(20/11)
+        ([(_H(Q(1, 4)) * -1 + s, 0), (Q(-33, 320), 1), (Q(59, 160), 2), (Q(-31, 60), 3), (Q(1, 4), 4)], mp.log(4), 3),
     ]
 
 
-EXACT_STAT = (2, 4)  # the families whose every stationary point (a simple minimum, and a maximum) is isolated
+def _H(x):
+    """P(x) - c0 of the two-minima family."""
+    return x**4 / 4 - Q(31, 60) * x**3 + Q(59, 160) * x**2 - Q(33, 320) * x
+
+
+EXACT_STAT = (2, 4, 5)  # the families whose every stationary point (simple minima and maxima) is isolated
 
 
 def _check(d, terms, strict, inf, worst, nstat, tight=True):
@@ -283,7 +290,7 @@ def test_decisions_next_to_the_boundary_against_closed_forms(k) -> None:
         for sign in (1, -1):
             s = sign * Q(1, 10**k)
             for n, (terms, worst, nstat) in enumerate(_families(s)):
-                if k == 60 and n in (1, 3):
+                if k == 60 and n in (1, 3, 5):
                     continue  # (time) the limit and the maximum are covered at 1e-12 and 1e-30
                 for strict in (False, True):
                     d = cc.decide(terms, strict=strict)
@@ -453,3 +460,53 @@ def test_a_flat_minimum_is_never_decided_wrongly() -> None:
             _check(d, terms, strict, _mp(s), mp.log(2), 1, tight=False)
             assert not d.limit and d.lo <= d.hi
             assert d.status is F
+
+
+def test_small_rules_and_messages_by_hand() -> None:
+    d = cc.gain_data(GS)
+    L, d0, d1 = Q(GS["controller"]["L"]), Q(GS["disturbance"]["delta0"]), Q(GS["disturbance"]["delta1"])
+    assert cc._eps(d, Q(2)) == [(-2 * (d0 - d1 / L), L), (-2 * d1 / L, Q(0))]  # -2 eps(t) of (11), by hand
+    g = copy.deepcopy(GS)
+    g["performance"]["p1"]["p_inf"] = g["performance"]["p1"]["p0"]  # p0 = p_inf: (7) needs p0 > p_inf
+    with pytest.raises(CertificateFormatError, match=r"^gainset\.performance\.p1: needs p0 > p_inf > 0 and a > 0 \(7\)$"):
+        cc.gain_data(g)
+    g = copy.deepcopy(GS)
+    g["controller"]["k1"] = "x" * 60
+    with pytest.raises(CertificateFormatError) as e:
+        cc.gain_data(g)
+    assert str(e.value) == f"gainset.controller.k1 = {'x' * 40!r}: must be a number"
+    with pytest.raises(ValueError, match=r"^sqrt of a negative number$"):
+        cc.isqrt_bounds(Q(-1))
+    assert cc.isqrt_bounds(Q(0)) == (0, 0) and cc.isqrt_bounds(Q(1, 4)) == (Q(1, 2), Q(1, 2))
+    with pytest.raises(ValueError, match=r"^rate -1 < 0$"):
+        cc.normalise([(1, -1)])
+
+
+def test_refine_min_with_a_coarse_tolerance() -> None:
+    """_refine_min on [1, 2] around the minimum ln 4 of (2 e^{-2t} - e^{-t}) / 3, stopped early (tbits small): the
+    bracket holds ln 4, hi is an upper bound of f(m), lo is the mean-value bound with the end slopes, by hand."""
+    terms = [(Q(2, 3), Q(2)), (Q(-1, 3), Q(1))]
+    fn = cc._Fn(terms, 96)
+    with mp.workdps(60):
+        for tbits in (1, 2, 3, 6):
+            lo, hi, m, a, b = cc._refine_min(fn, Q(1), Q(2), tbits)
+            assert 1 <= a < m < b <= 2 and m == (a + b) / 2 and _mp(a) < mp.log(4) < _mp(b), tbits
+            assert _f(terms, _mp(m)) <= _mp(fn.f.frac(hi)) <= _f(terms, _mp(m)) + mp.mpf(2) ** -80
+            fmin = mp.mpf(-1) / 24
+            slope = max(abs(mp.diff(lambda t: _f(terms, t), _mp(x))) for x in (a, b))
+            bound = _f(terms, _mp(m)) - slope * _mp(b - a) / 2  # the mean-value form, |f'| at most its end values
+            assert _mp(lo) <= fmin and abs(_mp(lo) - bound) <= mp.mpf(2) ** -80, (tbits, lo, bound)
+            assert b - a <= max(b, 1) / (1 << tbits) or tbits == 1
+
+
+@pytest.mark.parametrize("limit", [0, 3, 12])
+def test_the_work_limit_gives_sound_bounds(limit, monkeypatch) -> None:
+    """With MAX_NODES small every unresolved interval ends in the mean-value form over a wide interval: still never
+    a wrong decision, and the enclosure still holds the infimum."""
+    monkeypatch.setattr(cc, "MAX_NODES", limit)
+    with mp.workdps(60):
+        for s in (Q(1, 10**3), Q(-1, 10**3)):
+            for terms, worst, nstat in _families(s)[2:]:
+                for strict in (False, True):
+                    d = cc.decide(terms, strict=strict)
+                    _check(d, terms, strict, _mp(s), worst, nstat, tight=False)
