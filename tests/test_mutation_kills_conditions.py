@@ -252,6 +252,9 @@ def _families(s):
         ([(Q(19, 768) + s, 0), (Q(-7, 32), 1), (Q(9, 16), 2), (-third, 3)], mp.log(4), 2),
         # P'(x) = (x - 3/4)(x - 11/20)(x - 1/4): minima at ln(4/3) and (lower) ln 4, a maximum at ln(20/11)
         ([(_H(Q(1, 4)) * -1 + s, 0), (Q(-33, 320), 1), (Q(59, 160), 2), (Q(-31, 60), 3), (Q(1, 4), 4)], mp.log(4), 3),
+        # f(0) = s, up to a maximum at ln(100/33), down to 17/300 + s; f' > 0 and f'' < 0 on the first interval
+        # [0, T/64] while the interval enclosure of f' there is not positive (its bound is taken at t = 0)
+        ([(Q(17, 300) + s, 0), (Q(11, 100), 1), (Q(-1, 6), 2)], mp.mpf(0), 1),
     ]
 
 
