@@ -440,17 +440,17 @@ def test_hand_gainset_rows_by_hand() -> None:
 
 def test_m_enclosure_straddling_the_boundary(monkeypatch) -> None:
     """(28) holds at m = 0 and fails at m = 10: with m in [0, 10] the row is not established, nothing else."""
-    monkeypatch.setattr(cc, "m_bounds", lambda d: (Q(0), Q(10)))
+    monkeypatch.setattr(cc, "m_bounds", lambda d: (Q(2, 3), Q(10)))
     c = cc.check_gainset_conditions(_hand_gainset(k1=2.0))  # (28): 5 e^{-t/2} + 2 - 2 (1 + m) e^{-t/2}
     for i in (1, 2):
         r = c.row(f"28_{i}")
-        # lo: m = 10 gives 2 - 17 e^{-t/2}, inf -15 at t = 0; hi: m = 0 gives 2 + 3 e^{-t/2}, inf 2 (the limit)
+        # lo: m = 10 gives 2 - 17 e^{-t/2}, inf -15 at t = 0; hi: m = 2/3 gives 2 + 5/3 e^{-t/2}, inf 2 (the limit)
         assert (r.status, r.lo, r.hi, r.worst_t, r.witness_t) == (N, -15, 2, None, None)
         assert r.detail == ("inf of lhs - rhs in [-1.5e+1, 2e+0] at the limit t -> inf; 0 stationary point(s) "
-                            "isolated; 96 bits; m in [0, 1e+1]")
-    monkeypatch.setattr(cc, "m_bounds", lambda d: (Q(0), Q(1, 3)))  # holds at both ends: proved with m's upper end
+                            "isolated; 96 bits; m in [6.666666666e-1, 1e+1]")  # m's lower end rounded down
+    monkeypatch.setattr(cc, "m_bounds", lambda d: (Q(2, 3), Q(4, 3)))  # holds at both ends: proved with m's upper end
     r = cc.check_gainset_conditions(_hand_gainset(k1=2.0)).row("28_1")
-    assert (r.status, r.hi, r.worst_t) == (H, 2, None) and r.detail.endswith("; m in [0, 3.333333334e-1]")
+    assert (r.status, r.hi, r.worst_t) == (H, 2, None) and r.detail.endswith("; m in [6.666666666e-1, 1.3333333334e+0]")
 
 
 def test_a_flat_minimum_is_never_decided_wrongly() -> None:
