@@ -1,4 +1,4 @@
-"""Mutation testing of checker/conditions.py (issue 20): its helpers against hand values, its decisions on
+"""Mutation testing of checker/conditions.py (issue 20): its helpers against hand values and mpmath, its decisions on
 exponential sums whose infimum is known in closed form, and its rows' JSON shape."""
 
 from __future__ import annotations
@@ -9,6 +9,7 @@ import math
 from fractions import Fraction as Q
 from pathlib import Path
 
+import mpmath as mp  # test extras: the independent 60-200-digit reference
 import pytest
 
 from ppmc_verify.checker import conditions as cc
@@ -142,8 +143,6 @@ def test_the_paper_gain_set_rows_and_shape() -> None:
 
 
 # ---------------------------------------------------------------- issue 20, second round: the survivors of mutmut
-import mpmath as mp  # noqa: E402  (test extras: an independent 150-digit reference)
-
 D = cc.Decision
 H, F, N = Status.HOLDS, Status.FAILS, Status.NOT_ESTABLISHED
 
