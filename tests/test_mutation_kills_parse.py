@@ -159,7 +159,10 @@ def test_an_upper_case_exponent_of_a_true_zero_is_no_underflow() -> None:
 
 
 def test_read_json_at_the_file_limit_and_its_place_name(tmp_path) -> None:
-    f = tmp_path / "c.json"
+    deep = tmp_path / ("d" * 90)  # a path longer than a name's 80-character cut: shown whole, file name included
+    deep.mkdir()
+    f = deep / "c.json"
+    assert len(str(f)) > 100
     f.write_bytes(b"[" + b" " * (P.MAX_FILE_BYTES - 2) + b"]")  # exactly the limit: read
     assert P.read_json(f) == []
     f.write_text("[1,")

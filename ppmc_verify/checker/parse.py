@@ -29,6 +29,8 @@ MAX_DIGITS = 100
 """Most decimal digits of one number (numerator and denominator each)."""
 MAX_NAME = 64
 """Longest mode / system name (characters, printable only)."""
+MAX_PATH_SHOWN = 240
+"""Longest file path a message shows whole (a name is cut at 80; a path's end is the file's name)."""
 
 _DIGIT_CAP = 10 ** MAX_DIGITS
 LIMITS = {"file_bytes": MAX_FILE_BYTES, "n": MAX_N, "modes": MAX_MODES, "rows": MAX_ROWS,
@@ -163,12 +165,12 @@ def read_json(path: str | Path, what: str = "certificate") -> Any:
         with open(p, "rb") as fh:
             data = fh.read(MAX_FILE_BYTES + 1)
     except FileNotFoundError:
-        raise CertificateFormatError(f"{what} '{safe(p)}' does not exist") from None
+        raise CertificateFormatError(f"{what} '{safe(p, MAX_PATH_SHOWN)}' does not exist") from None
     except OSError as exc:
-        raise CertificateFormatError(f"{what} '{safe(p)}' cannot be read ({safe(exc.strerror or exc)})") from None
+        raise CertificateFormatError(f"{what} '{safe(p, MAX_PATH_SHOWN)}' cannot be read ({safe(exc.strerror or exc)})") from None
     if len(data) > MAX_FILE_BYTES:
-        raise CertificateFormatError(f"{what} '{safe(p)}': larger than the limit of {MAX_FILE_BYTES} bytes")
+        raise CertificateFormatError(f"{what} '{safe(p, MAX_PATH_SHOWN)}': larger than the limit of {MAX_FILE_BYTES} bytes")
     try:
         return parse_json(data, what)
     except CertificateFormatError as exc:
-        raise CertificateFormatError(f"{safe(p)}: {exc}") from None
+        raise CertificateFormatError(f"{safe(p, MAX_PATH_SHOWN)}: {exc}") from None
