@@ -119,24 +119,47 @@ def test_unstable_equilibrium_is_proved_and_a_stable_one_is_not():
     assert not unstable_equilibrium(nonnormal.exact_data()).ok
 
 
+def _solve(A, b):
+    """Reference: exact Gaussian elimination in plain Fractions (None if singular), independent of the integer code."""
+    n = len(A)
+    M = [list(A[i]) + [b[i]] for i in range(n)]
+    for col in range(n):
+        piv = next((r for r in range(col, n) if M[r][col] != 0), None)
+        if piv is None:
+            return None
+        M[col], M[piv] = M[piv], M[col]
+        for r in range(n):
+            if r != col and M[r][col] != 0:
+                f = M[r][col] / M[col][col]
+                M[r] = [x - f * y for x, y in zip(M[r], M[col])]
+    return [M[i][n] / M[i][i] for i in range(n)]
+
+
+def _inverse(A):
+    cols = [_solve(A, [Fraction(int(i == j)) for i in range(len(A))]) for j in range(len(A))]
+    return None if any(c is None for c in cols) else [[cols[j][i] for j in range(len(A))] for i in range(len(A))]
+
+
 def _fraction_fixed_point(A, seq):
     """Reference: the fixed point of the composite midpoint map in plain Fractions (Gaussian elimination)."""
-    from ppmc_verify.sampled.exact_map import compose, solve
+    from ppmc_verify.checker.exact import mat_mul
 
-    M = compose([A[c] for c in seq])
+    M = A[seq[0]]
+    for c in seq[1:]:
+        M = mat_mul(A[c], M)
     n = len(M) - 1
-    return solve([[Fraction(int(i == j)) - M[i][j] for j in range(n)] for i in range(n)], [M[i][n] for i in range(n)])
+    return _solve([[Fraction(int(i == j)) - M[i][j] for j in range(n)] for i in range(n)], [M[i][n] for i in range(n)])
 
 
 def test_integer_inverse_equals_the_fraction_inverse():
-    from ppmc_verify.sampled.exact_map import int_inverse, inverse
+    from ppmc_verify.sampled.exact_map import int_inverse
 
     rng = np.random.default_rng(3)
     singular = 0
     for _ in range(200):
         n = int(rng.integers(1, 6))
         a = rng.integers(-4, 5, size=(n, n)).tolist()
-        ref = inverse([[Fraction(x) for x in r] for r in a])
+        ref = _inverse([[Fraction(x) for x in r] for r in a])
         got = int_inverse(a)
         singular += ref is None
         assert (got is None) == (ref is None)

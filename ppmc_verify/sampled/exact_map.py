@@ -124,51 +124,6 @@ class TextbookMap:
 
 
 # ---------------------------------------------------------------- exact helpers
-def mat_mul(a: Matrix, b: Matrix) -> Matrix:
-    bt = list(zip(*b))
-    return [[sum((x * y for x, y in zip(r, c)), Fraction(0)) for c in bt] for r in a]
-
-
-def mat_abs(a: Matrix) -> Matrix:
-    return [[abs(x) for x in r] for r in a]
-
-
-def solve(A: Matrix, b: list[Fraction]) -> list[Fraction] | None:
-    """Exact Gaussian elimination; None if singular."""
-    n = len(A)
-    M = [list(A[i]) + [b[i]] for i in range(n)]
-    for col in range(n):
-        piv = next((r for r in range(col, n) if M[r][col] != 0), None)
-        if piv is None:
-            return None
-        M[col], M[piv] = M[piv], M[col]
-        p = M[col][col]
-        for r in range(n):
-            if r != col and M[r][col] != 0:
-                f = M[r][col] / p
-                M[r] = [x - f * y for x, y in zip(M[r], M[col])]
-    return [M[i][n] / M[i][i] for i in range(n)]
-
-
-def inverse(A: Matrix) -> Matrix | None:
-    n = len(A)
-    cols = []
-    for j in range(n):
-        e = [Fraction(int(i == j)) for i in range(n)]
-        x = solve(A, e)
-        if x is None:
-            return None
-        cols.append(x)
-    return [[cols[j][i] for j in range(n)] for i in range(n)]
-
-
-def compose(mats: Sequence[Matrix]) -> Matrix:
-    M = mats[0]
-    for A in mats[1:]:
-        M = mat_mul(A, M)
-    return M
-
-
 # ---------------------------------------------------------------- integer matrices over one denominator
 # Fraction arithmetic normalises (a gcd) after every operation; products of long cell sequences carry thousands
 # of digits, so the exact verifiers compute on integer matrices N with one denominator D (the matrix is N / D)
@@ -210,5 +165,5 @@ def int_inverse(a: IntMatrix) -> tuple[IntMatrix, int] | None:
     return [r[n:] for r in M], M[n - 1][n - 1]
 
 
-__all__ = ["Matrix", "ExactMapData", "exact_data_of_sampled", "TextbookMap", "mat_mul", "mat_abs", "solve", "inverse", "compose",
-           "IntMatrix", "int_matrix", "int_mul", "int_inverse"]
+__all__ = ["Matrix", "ExactMapData", "exact_data_of_sampled", "TextbookMap", "IntMatrix", "int_matrix", "int_mul",
+           "int_inverse"]
