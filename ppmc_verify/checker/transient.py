@@ -42,6 +42,7 @@ Only the parameters (N, B, order limit) are read; the map, the initial state and
 from __future__ import annotations
 
 from fractions import Fraction
+from operator import add, mul
 from typing import Any, Iterator
 
 from ppmc_verify.checker.discrete import Iv, series_enclosure
@@ -84,21 +85,20 @@ class _Grid:
 
     @staticmethod
     def mag(f: list[int]) -> int:
-        return abs(f[0]) + sum(abs(x) for x in f[1:])
+        return sum(map(abs, f))
 
     def lin(self, terms: list[tuple[tuple[int, int], list[int]]]) -> list[int]:
-        n = self.S + 1
-        acc = [0] * n
+        # map() keeps the loops over the (long, mostly dense) forms in C: the propagation's hot path
+        acc = [0] * (self.S + 1)
         err = 0
         for (m, r), f in terms:
             if m:
-                for i, x in enumerate(f):
-                    if x:
-                        acc[i] += m * x
+                acc[:len(f)] = map(add, acc, map(m.__mul__, f))
             if r:
-                err += r * self.mag(f)
+                err += r * sum(map(abs, f))
         out = [x >> self.B for x in acc]
-        bound = -((-err) >> self.B) + sum(1 for x, y in zip(acc, out) if x != y << self.B)
+        low = self.one - 1  # x is off the grid iff its low B bits are not all 0 (also for x < 0)
+        bound = -((-err) >> self.B) + sum(1 for x in acc if x & low)
         if bound:
             out += [0] * (self.S - len(out) + 1)
             self.S += 1
@@ -180,8 +180,9 @@ class Basis:
     def y(self, g: list[int]) -> list[int]:
         """|T_d^-1 g| entrywise, enclosed upward (grid units)."""
         out = []
+        ag = list(map(abs, g))
         for Si, Ei in zip(self.S, self.Eb):
-            v = abs(sum(a * b for a, b in zip(Si, g))) + sum(e * abs(b) for e, b in zip(Ei, g))
+            v = abs(sum(map(mul, Si, g))) + sum(map(mul, Ei, ag))
             out.append(-((-v) >> VBITS))
         return out
 
@@ -223,7 +224,8 @@ def direction_basis(v: list[Fraction], ia: int) -> list[list[Fraction]]:
 def _reduce(G: list[list[int]], K: int, m: int, basis: Basis, wgt: list[int]) -> list[list[int]]:
     """Keep the K - m generators largest in the basis coordinates (weighted), box the others (:class:`Basis`)."""
     ys = [basis.y(g) for g in G]
-    keyed = sorted(range(len(G)), key=lambda j: (sum(x * w for x, w in zip(ys[j], wgt)), j))
+    size = [sum(map(mul, y, wgt)) for y in ys]
+    keyed = sorted(range(len(G)), key=lambda j: (size[j], j))
     cut = len(G) - (K - 2 * m)
     box = [sum(ys[j][i] for j in keyed[:cut]) for i in range(m)]
     return [G[j] for j in sorted(keyed[cut:])] + basis.boxes(box)
