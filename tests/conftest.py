@@ -8,8 +8,16 @@ and whatever they find is added to the tests as an explicit example.
 from __future__ import annotations
 
 import os
+import sys
 
 from hypothesis import settings
+
+# The project's machines set PYTHONDONTWRITEBYTECODE=1: then every xdist worker and every CLI process a test starts
+# compiles the package again and pytest rewrites every test module's asserts again (on a clean clone ~11 s of CPU
+# per worker for the collection alone).  The suite writes the caches once, into the gitignored __pycache__
+# directories, and every later process of the run reads them (benchmarks/README.md, issue 24, sixth round).
+sys.dont_write_bytecode = False
+os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
 
 settings.register_profile("ci", derandomize=True, print_blob=True)
 if os.environ.get("CI", "").lower() in ("1", "true", "yes"):
