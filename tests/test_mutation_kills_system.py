@@ -313,7 +313,8 @@ def test_refused_mode_matrices(key, value, message) -> None:
 
 def test_refused_f_row_counts_differ() -> None:
     two = [mode(), mode(F=[[1, 0]])]
-    assert refused(pwa(modes=two)) == "system.modes[1].F: every mode needs the same (nonzero) number of rows (T is shared)"
+    assert refused(pwa(modes=two)) == ("system.modes[1].F: every mode needs the same (nonzero) number of rows "
+                                       "(T is shared)")
     # the sizes are checked before the row counts, the row counts before contains_origin
     assert refused(pwa(modes=[mode(), mode(F=[[1]])])) == "system.modes[1]: matrix sizes do not match n = 2"
     assert refused(pwa(modes=[mode(), mode(F=[[1, 0]], contains_origin=1)])) == (
@@ -372,7 +373,8 @@ def test_refused_common_without_a_shared_coordinate() -> None:
 def test_system_sha256_against_hand_written_canonical_json() -> None:
     s = sy.pwa_system({"format": "ppmc-verify/pwa", "version": 1, "name": "h", "n": 1,
                        "modes": [{"name": "m", "A": [[-0.5]], "F": [[1]]}]})
-    text = '{"constant_coordinate":null,"modes":[{"A":[["-1/2"]],"E":[],"F":[["1"]],"S":null,"name":"m"}],"n":1,"name":"h"}'
+    text = ('{"constant_coordinate":null,"modes":[{"A":[["-1/2"]],"E":[],"F":[["1"]],"S":null,"name":"m"}],'
+            '"n":1,"name":"h"}')
     assert sy.system_sha256(s) == hashlib.sha256(text.encode("utf-8")).hexdigest()
     r = sy.pwa_system({"format": "ppmc-verify/pwa", "version": 1, "name": "h", "n": 1, "constant_coordinate": 0,
                        "modes": [{"name": "m", "A": [["-2/4"]], "F": [[1]], "E": [[3]], "S": [[2]]}]})
