@@ -10,6 +10,7 @@ from __future__ import annotations
 import copy
 import hashlib
 import json
+import math
 from fractions import Fraction as Q
 from pathlib import Path
 from typing import Any
@@ -261,7 +262,8 @@ def test_system_file_sha256_against_hashlib(here) -> None:
     (here / "j.json").write_text("{")
     with pytest.raises(CertificateFormatError) as e:
         dispatch.system_file_sha256("j.json")
-    assert str(e.value) == "j.json: system: not valid JSON (Expecting property name enclosed in double quotes at line 1)"
+    assert str(e.value) == ("j.json: system: not valid JSON (Expecting property name enclosed in double quotes at "
+                            "line 1)")
 
 
 # ---------------------------------------------------------------- the helpers of bind
@@ -310,7 +312,7 @@ def test_leaf_diffs() -> None:
 
 def test_leaf_diffs_nan_is_a_difference() -> None:
     (key, x, y), = dispatch._leaf_diffs({"n": float("nan")}, {"n": float("nan")})
-    assert key == "n" and x != x and y != y
+    assert key == "n" and math.isnan(x) and math.isnan(y)
 
 
 def test_show() -> None:
@@ -394,7 +396,8 @@ def test_the_right_gain_set_stays_valid(kind, input_kind) -> None:
 
 
 @pytest.mark.parametrize("dotted, value, detail", [
-    ("controller.sample_rate", 2000, "rate_hz: certificate 1000, gain set 2000 (controller.sample_rate of the gain set)"),
+    ("controller.sample_rate", 2000, "rate_hz: certificate 1000, gain set 2000 (controller.sample_rate of the gain "
+                                     "set)"),
     ("controller.sample_rate", "1000.5", "rate_hz: certificate 1000, gain set 2001/2 (controller.sample_rate of the "
                                          "gain set)"),
     ("implementation.velocity", "encoder", "velocity: certificate exact, gain set encoder (implementation.velocity of "
@@ -439,7 +442,8 @@ def test_several_differences_are_listed_up_to_four() -> None:
          "delay_samples: certificate 0, gain set 1 (implementation.delay_samples of the gain set)",
          "observer_discretisation: certificate euler, gain set tustin (implementation.observer_discretisation of the "
          "gain set)",
-         "observer_current: certificate saturated, gain set commanded (implementation.observer_current of the gain set)"]
+         "observer_current: certificate saturated, gain set commanded (implementation.observer_current of the gain "
+         "set)"]
     edits = [("controller.sample_rate", 2000), ("implementation.velocity", "encoder"),
              ("implementation.delay_samples", 1), ("implementation.observer_discretisation", "tustin"),
              ("implementation.observer_current", "commanded")]

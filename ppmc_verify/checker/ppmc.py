@@ -50,7 +50,7 @@ def check(cert: dict[str, Any], variables: dict[str, Matrix], margins: dict[str,
     rec = Recorder()
     stored, sha = cert["gainset_sha256"], gainset_sha256(cert["gainset"])
     rec("gainset_sha256", stored == sha, "SHA-256 of the gain set matches" if stored == sha
-        else f"stale hash: stored {safe(stored, 12)}..., gain set hashes to {sha[:12]}...")
+        else f"stale hash: stored {safe(stored, 12)}, gain set hashes to {sha[:12]}...")  # safe() marks a cut
     system = ppmc_system(cert["gainset"], cert["variant"])
     expect = "pd" if cert["variant"] in ("literal", "restricted-pd") else "nonneg"
     rec("multiplier type", cert["multipliers"] == expect, f"variant {cert['variant']} uses {expect} multipliers"
