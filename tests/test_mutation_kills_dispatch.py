@@ -290,6 +290,7 @@ def test_equal() -> None:
     assert not dispatch._equal(False, 0) and not dispatch._equal(False, True)
     assert dispatch._equal("euler", "euler") and not dispatch._equal("euler", "tustin")
     assert dispatch._equal(None, None) and not dispatch._equal(None, 0) and not dispatch._equal(None, "")
+    assert not dispatch._equal(1, " 1") and not dispatch._equal(" 1", 1)  # " 1" is text, though frac() strips it
     assert not dispatch._equal(1, "x") and not dispatch._equal([1], (1,)) and dispatch._equal([1, "a"], [1, "a"])
     nan = float("nan")
     assert not dispatch._equal(nan, nan)  # not a rational: never the same value
@@ -307,6 +308,7 @@ def test_leaf_diffs() -> None:
     assert dispatch._leaf_diffs(a, copy.deepcopy(a)) == []
     assert dispatch._leaf_diffs(1, 2) == [("", 1, 2)] and dispatch._leaf_diffs(1, 2, "p.") == [("p", 1, 2)]
     assert dispatch._leaf_diffs({"a": {"b": 1}}, {"a": {"b": 2}}, "gs.") == [("gs.a.b", 1, 2)]
+    assert dispatch._leaf_diffs({"AUX": {"MAX": 1}}, {"AUX": {"MAX": 2}}) == [("AUX.MAX", 1, 2)]  # only the dot goes
     assert dispatch._leaf_diffs({1: 1, "b": 2}, {1: 2, "b": 3}) == [("1", 1, 2), ("b", 2, 3)]  # keys sorted as text
 
 
@@ -492,9 +494,16 @@ def test_another_kind_of_input() -> None:
         "invalid: binding: g.toml is a ppmc input but the certificate is of kind 'pwa'")
     assert dispatch.bind(pw, kind="pwa", sha256=H1, what="s.json").checks[-1] == Check(
         "binding", True, f"the certificate is for s.json (SHA-256 {H1})")
-    nokind = CheckResult(Status.HOLDS, [], "", sha256=H1)
-    assert dispatch.bind(nokind, kind="ppmc", sha256=H1, what="g.toml").message == (
-        "invalid: binding: g.toml is a ppmc input but the certificate is of kind None")
+    nokind = CheckResult(Status.HOLDS, [], "", sha256=H1, gainset=GS)
+    for gs in (None, GS):
+        assert dispatch.bind(nokind, kind="ppmc", sha256=H1, what="g.toml", gainset=gs).message == (
+            "invalid: binding: g.toml is a ppmc input but the certificate is of kind None")
+    # another input type: never compared field by field, even with a gain set that differs
+    other = with_(GS, "controller.k1", 400)
+    assert dispatch.bind(pm, kind="pwa", sha256=H2, what="sys.json", gainset=other).message == (
+        "invalid: binding: sys.json is a pwa input but the certificate is of kind 'ppmc'")
+    assert dispatch.bind(sampled(), kind="pwa", sha256=H1, what="sys.json", gainset=other).message == (
+        "invalid: binding: sys.json is a pwa input but the certificate is of kind 'sampled'")
     assert dispatch.bind(pm, kind="bogus", sha256=H1, what="x").message == (
         "invalid: binding: x is a bogus input but the certificate is of kind 'ppmc'")
     ok = dispatch.bind(pm, kind="sampled", sha256=H1, what="g.toml")  # a gain set input: the same input type
