@@ -61,6 +61,13 @@ def _check(**changes):
     return ppmc.check(c, VARS, MARGINS)
 
 
+NOTES = ("Only the LMIs (29) and their structural identities are checked; witness vectors are in the mode's basis "
+         "coordinates z (xbar = S_j z).",
+         "Not checked here: condition (28) and sigma_i(t) >= 0 for all t (condition (17)); the nonnegative (J&R) "
+         "multipliers are a valid S-procedure only where sigma_i >= 0. `ppmc-verify check` decides both; the "
+         "certificate's condition_28 block records them (stored, not re-checked).")
+
+
 def test_the_shipped_certificate() -> None:
     res = ppmc.check(CERT, VARS, MARGINS)
     assert res.status is Status.HOLDS and res.success and res.failing is None and res.witness is None
@@ -74,9 +81,7 @@ def test_the_shipped_certificate() -> None:
     for lmi in ("positivity[Omega0]", "decrease[Omega0]", "positivity[Omega1]", "decrease[Omega2]"):
         assert lmi in names  # the LMIs (29) ran, for every margin the file states
     assert "(29)" in res.covers and "(17)" in res.covers and "(28)" in res.covers
-    assert len(res.notes) == 2 and res.notes[0].startswith("Only the LMIs (29) and their structural identities")
-    assert res.notes[0].endswith("(xbar = S_j z).") and res.notes[1].startswith("Not checked here: condition (28)")
-    assert res.notes[1].endswith("(stored, not re-checked).")
+    assert res.notes == NOTES
     via = check_certificate(CERT)  # through the dispatch: the same answer
     assert via.to_dict() == res.to_dict() and via.bound == () and via.gainset == CERT["gainset"]
 
@@ -94,7 +99,7 @@ def test_a_stale_hash_fails_first_and_the_lmis_do_not_run(stored, shown) -> None
     assert [(c.name, c.passed, c.detail) for c in res.checks] == [
         ("gainset_sha256", False, detail), ("multiplier type", True, "variant restricted-jr uses nonneg multipliers")]
     assert res.sha256 == PAPER_HASH and res.subject == SUBJECT and res.kind == "ppmc"  # the hash of the gains read
-    assert res.covers == ppmc.COVERS and len(res.notes) == 2
+    assert res.covers == ppmc.COVERS and res.notes == NOTES
 
 
 @pytest.mark.parametrize("variant, need, other", [("literal", "pd", "nonneg"), ("restricted-pd", "pd", "nonneg"),
@@ -110,6 +115,10 @@ def test_each_variant_needs_its_multiplier_type(variant, need, other) -> None:
     assert (right.checks[1].name, right.checks[1].passed, right.checks[1].detail) == (
         "multiplier type", True, f"variant {variant} uses {need} multipliers")
     assert len(right.checks) > 2 and right.failing != "multiplier type"
+    if variant == "literal":  # Omega0 in R^3: F0 e3 = 0 (F0's third column is zero), so P0 = F0^T T F0 is singular
+        assert right.failing == "positivity[Omega0]" and right.witness == ["0", "0", "1"]
+    if variant == "common":  # one form in x: F_j = [I_2 0] has 2 rows, the file's T is 3 x 3
+        assert len(CERT["variables"]["T"]) == 3 and right.failing == "symmetric T"
 
 
 def test_a_long_multiplier_word_is_cut() -> None:
