@@ -522,3 +522,24 @@ def test_a_failed_certificate_keeps_its_first_failure() -> None:
     b = dispatch.bind(held, kind="ppmc", sha256=H2, what="g.toml")
     assert b.status is Status.FAILS and b.min_eigenvalue is None and b.witness is None
     assert b.kind == "sampled" and b.subject == SUBJECT and b.sha256 == H1 and b.bound == BOUND
+
+
+def test_a_long_path_is_shown_whole(tmp_path) -> None:
+    # parse.MAX_PATH_SHOWN: a path is cut at 240 characters, not at 80 like a name (the file's name is at its end)
+    deep = tmp_path / ("d" * 60) / ("e" * 40)
+    deep.mkdir(parents=True)
+    f = deep / "certificate-with-a-long-name.json"
+    assert 80 < len(str(f)) < 240
+    f.write_text("[1]")
+    with pytest.raises(CertificateFormatError) as e:
+        dispatch.read_certificate(f)
+    assert str(e.value) == f"{f}: certificate: top level must be a JSON object"
+    f.write_text(json.dumps(edited(PPMC, variant="x")))
+    with pytest.raises(CertificateFormatError) as e:
+        dispatch.check_path(f)
+    assert str(e.value) == f"{f}: certificate: variant = 'x': must be one of {PPMC_VARIANTS} for kind 'ppmc'"
+    s = deep / "system-with-a-long-name.json"
+    s.write_text(json.dumps(dict(SYSTEM, version=2)))
+    with pytest.raises(CertificateFormatError) as e:
+        dispatch.system_file_sha256(s)
+    assert str(e.value) == f"{s}: system: must be a 'ppmc-verify/pwa' version 1 object"
