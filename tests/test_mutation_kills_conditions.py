@@ -512,3 +512,94 @@ def test_the_work_limit_gives_sound_bounds(limit, monkeypatch) -> None:
                 for strict in (False, True):
                     d = cc.decide(terms, strict=strict)
                     _check(d, terms, strict, _mp(s), worst, nstat, tight=False)
+
+
+# ---------------------------------------------------------------- issue 20, third round: the bounds no test reached
+def test_exp_fixed_next_to_zero_against_mpmath() -> None:
+    """_exp_fixed for |z| a few units of 2^-W: the Taylor loop stops after one or two terms, so the error budget
+    3 n + 8 is at its smallest; the enclosure must still hold e^z 2^W (mpmath, 60 digits)."""
+    with mp.workdps(60):
+        for W in (16, 20, 21, 32, 64, 96):
+            for Z in range(-40, 41):
+                lo, hi = cc._exp_fixed(Z, W)
+                true = mp.exp(mp.mpf(Z) / 2**W) * 2**W
+                assert lo <= true <= hi and hi - lo <= 2, (W, Z, lo, hi)
+
+
+def test_an_exact_value_with_an_inexact_slope_at_t0() -> None:
+    """f = (x - 1 + 2e)^2 / 4 - e^2 with x = e^{-4t/19}, e = 2^-97: inf f = -e^2 (exactly) at x = 1 - 2e, just
+    right of t = 0.  f(0) = 0 is exact at 96 bits, f'(0) = -8e/19 is not: its enclosure straddles 0, so the
+    interval [0, b] must not be resolved as 'increasing from t = 0'.  Never holds; the enclosure holds -e^2."""
+    e = Q(1, 1 << 97)
+    terms = [(Q(1, 4) - e, 0), (-(Q(1, 2) - e), Q(4, 19)), (Q(1, 4), Q(8, 19))]
+    assert [4 * c for c, _ in terms] == [1 - 4 * e, -2 * (1 - 2 * e), 1]  # (x - 1 + 2e)^2 - 4e^2, expanded by hand
+    fn = cc._Fn(terms, 96)  # the path: f(0) exact, f'(0)'s enclosure straddles 0
+    d0, f0 = fn.d1.at(fn.exps(Q(0))), fn.f.at(fn.exps(Q(0)))
+    assert d0[0] < 0 < d0[1] and f0 == (0, 0)
+    inf = -e * e
+    with mp.workdps(150):
+        for strict in (False, True):
+            for d in (cc.decide(terms, strict=strict), cc._bnb(cc.normalise(terms), strict, 96)):
+                assert d.status is not H and d.lo <= inf <= d.hi, (strict, d)
+                if d.status is F:
+                    assert d.witness_t is not None and _f(terms, _mp(d.witness_t)) <= _mp(d.witness_value_hi) <= 0
+
+
+def test_a_maximum_on_the_first_interval_above_an_inexact_minimum_at_t0() -> None:
+    """f = (1 - x)(17 x^2 + 22 x + 2) / 12, x = e^{-t}: f(0) = 0 is the only zero (f > 0 for t > 0), f rises to a
+    maximum and falls to 1/6.  The coefficients 5/3, -5/12, -17/12 make f(0)'s enclosure straddle 0 at every
+    precision, and the first interval [0, b] is concave around the maximum: its bound is min(f(a), f(b)) from below."""
+    terms = [(Q(1, 6), 0), (Q(5, 3), 1), (Q(-5, 12), 2), (Q(-17, 12), 3)]
+    # (1 - x)(17x^2 + 22x + 2) = 2 + 20x - 5x^2 - 17x^3, by hand
+    assert [12 * c for c, _ in terms] == [2, 20, -5, -17]
+    for shift in (Q(0), Q(-1, 10**12), Q(1, 10**12)):
+        t = [(terms[0][0] + shift, 0)] + terms[1:]
+        for strict in (False, True):
+            d = cc.decide(t, strict=strict)
+            assert d.lo <= shift <= d.hi, (shift, strict, d)
+            truth = H if shift > 0 or (shift == 0 and not strict) else F
+            assert d.status in (truth, N), (shift, strict, d)
+            if d.status is F:
+                assert d.witness_t is not None and _f(t, _mp(d.witness_t)) <= _mp(d.witness_value_hi)
+
+
+# (c0, A, B, rho, MAX_NODES): f = c0 + A x + B x^2, x = e^{-rho t}, B > 0 < -A < 2B: inf = c0 - A^2 / (4B) at
+# x = -A / (2B); the work limits are ones at which the give-up branch's midpoint and mean-value form decide
+_GIVE_UP = [(Q(-5, 3), Q(-4), Q(35, 12), Q(1), n) for n in (5, 6, 7, 8)] + [(Q(5, 3), Q(-7, 12), Q(39, 4), Q(1, 2), 11)]
+
+
+@pytest.mark.parametrize("c0, A, B, rho, limit", _GIVE_UP)
+def test_the_give_up_bound_and_witness_against_the_closed_form(c0, A, B, rho, limit, monkeypatch) -> None:
+    """With MAX_NODES small the intervals left give up with the mean-value form about their midpoint, and the best
+    point seen may be such a midpoint: the enclosure still holds the exact infimum, a refutation carries a witness
+    that replays, a proof is right."""
+    monkeypatch.setattr(cc, "MAX_NODES", limit)
+    terms = [(c0, 0), (A, rho), (B, 2 * rho)]
+    inf = c0 - A * A / (4 * B)
+    with mp.workdps(60):
+        for strict in (False, True):
+            d = cc.decide(terms, strict=strict)
+            assert d.lo <= inf <= d.hi, (strict, d)
+            assert d.status in ((H if inf > 0 else F), N), d
+            if d.status is F:
+                assert d.witness_t is not None and _f(terms, _mp(d.witness_t)) <= _mp(d.witness_value_hi) < 0
+
+
+@pytest.mark.parametrize("terms, a, b, W, tbits", [
+    ([(Q(2, 3), Q(2)), (Q(-1, 3), Q(1))], Q(1), Q(2), 96, 120),  # the bracket as narrow as f' allows at 96 bits
+    ([(Q(21, 2), Q(2)), (Q(-2), Q(1))], Q(9, 8), Q(47, 16), 24, 60),
+    ([(Q(17, 2), Q(2)), (Q(-2), Q(1))], Q(13, 8), Q(37, 16), 20, 60),
+])
+def test_refine_min_at_the_precision_limit(terms, a, b, W, tbits) -> None:
+    """c2 e^{-2t} + c1 e^{-t}: one minimum at x = e^{-t} = -c1 / (2 c2), value -c1^2 / (4 c2).  With tbits beyond
+    what W resolves, the bracket shrinks until f' is not separated from 0: it must still hold the minimiser."""
+    (c2, _), (c1, _) = terms
+    fmin = -c1 * c1 / (4 * c2)
+    with mp.workdps(60):
+        tstar = mp.log(_mp(-2 * c2 / c1))
+        assert _mp(a) < tstar < _mp(b) < tstar + mp.log(2)  # f'' > 0 on [a, b] (x > x*/2)
+        fn = cc._Fn(terms, W)
+        lo, hi, m, ra, rb = cc._refine_min(fn, a, b, tbits)
+        assert a <= ra < m < rb <= b and m == (ra + rb) / 2
+        assert _mp(ra) <= tstar <= _mp(rb), (float(ra), float(rb), tstar)
+        assert lo <= fmin and _f(terms, _mp(m)) <= _mp(fn.f.frac(hi))
