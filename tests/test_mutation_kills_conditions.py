@@ -603,3 +603,33 @@ def test_refine_min_at_the_precision_limit(terms, a, b, W, tbits) -> None:
         assert a <= ra < m < rb <= b and m == (ra + rb) / 2
         assert _mp(ra) <= tstar <= _mp(rb), (float(ra), float(rb), tstar)
         assert lo <= fmin and _f(terms, _mp(m)) <= _mp(fn.f.frac(hi))
+
+
+@pytest.mark.parametrize("c0, A, B, rho, limit", [
+    (Q(13, 30), Q(-6), Q(27), Q(1), 13), (Q(309, 640), Q(-7, 2), Q(8), Q(1), 12),
+    (Q(917, 720), Q(-65, 12), Q(25, 4), Q(2), 8), (Q(917, 720), Q(-65, 12), Q(25, 4), Q(2), 9),
+])
+def test_the_give_up_bound_is_the_mean_value_form_not_looser(c0, A, B, rho, limit, monkeypatch) -> None:
+    """f = c0 + A x + B x^2, x = e^{-rho t}, inf f = c0 - A^2 / (4B) = 1/10 (by hand) at x = -A / (2B).  At these
+    work limits the proof of f > 0 rests on the give-up intervals' mean-value bound f(m) - |f'| (b - a) / 2: a
+    bound any looser (a wider radius, (b + a) / 2 for (b - a) / 2) leaves the true claim not established."""
+    assert c0 - A * A / (4 * B) == Q(1, 10)
+    monkeypatch.setattr(cc, "MAX_NODES", limit)
+    terms = [(c0, 0), (A, rho), (B, 2 * rho)]
+    for strict in (False, True):
+        d = cc.decide(terms, strict=strict)
+        assert d.status is H and 0 < d.lo <= Q(1, 10) <= d.hi, (strict, d)
+
+
+@pytest.mark.parametrize("xs, limit", [(Q(1, 640), 3), (Q(1, 600), 3), (Q(1, 20), 4)])
+def test_the_give_up_slope_bounds_a_steep_descent(xs, limit, monkeypatch) -> None:
+    """f = 1 - x + x^4 / (4 xs^3), x = e^{-t/4}: a steep descent (the fast x^4 term) into the minimum 1 - 3 xs / 4
+    at x = xs (by hand: P'(x) = -1 + x^3 / xs^3), then a slow rise to 1.  A wide interval holding the minimum gives
+    up under the work limit; there f' ranges far more below 0 than above it, and the mean-value radius needs
+    the larger of |f'|'s two interval ends."""
+    monkeypatch.setattr(cc, "MAX_NODES", limit)
+    terms = [(Q(1), 0), (Q(-1), Q(1, 4)), (1 / (4 * xs**3), Q(1))]
+    inf = 1 - Q(3, 4) * xs
+    for strict in (False, True):
+        d = cc.decide(terms, strict=strict)
+        assert d.lo <= inf <= d.hi and d.status in (H, N), (strict, d)
