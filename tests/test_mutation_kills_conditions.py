@@ -633,3 +633,50 @@ def test_the_give_up_slope_bounds_a_steep_descent(xs, limit, monkeypatch) -> Non
     for strict in (False, True):
         d = cc.decide(terms, strict=strict)
         assert d.lo <= inf <= d.hi and d.status in (H, N), (strict, d)
+
+
+def test_refine_min_slope_with_a_wide_enclosure_at_the_right_end() -> None:
+    """f = -4096 e^{-t/4096} + 2203 e^{-10t} + 2^88 e^{-128t} on [1, 2] (tbits = 0: the bracket is kept): f' =
+    e^{-t/4096} - 22030 e^{-10t} - 2^95 e^{-128t} rises from -4e-4 at t = 1 to ~1 at once (the minimum sits just
+    right of 1) and stays ~1, so f(3/2) is ~0.4 above the minimum.  The 2^88 e^{-128t} term is below 2^-96 on
+    [1, 2], but at 96 bits its enclosure makes f'(2)'s 1/2 wide: the mean-value radius needs that end's upper value."""
+    terms = [(Q(-4096), Q(1, 4096)), (Q(2203), Q(10)), (Q(2**88), Q(128))]
+    a, b = Q(1), Q(2)
+    with mp.workdps(60):
+        # f'' = -e^{-t/4096} / 4096 + 220300 e^{-10t} + 2^102 e^{-128t} > -1/4096 + 220300 e^{-20} > 0 on [1, 2]
+        assert mp.mpf(1) / 4096 < 220300 * mp.exp(-20)
+        fn = cc._Fn(terms, 96)
+        da, db = fn.d1.at(fn.exps(a)), fn.d1.at(fn.exps(b))
+        assert da[1] < 0 < db[0] and fn.d1.frac(db[1] - db[0]) > Q(1, 4)  # the path: a wide enclosure at b
+        lo, hi, m, ra, rb = cc._refine_min(fn, a, b, 0)
+        assert (m, ra, rb) == (Q(3, 2), a, b)
+        fmin = min(_f(terms, _mp(a) + k * _mp(b - a) / 400) for k in range(401))  # >= the true minimum on [a, b]
+        assert _mp(lo) <= fmin and _f(terms, _mp(m)) <= _mp(fn.f.frac(hi)), (float(lo), fmin)
+
+
+def test_positive_everywhere_with_an_inexact_midpoint_value() -> None:
+    """f = 2 (e^{-t} - 1/4)^2 + 2^47 e^{-128t} - e^{-2^48 t} / 2 > 0 for t >= 0 (2^47 e^{-128t} > e^{-2^48 t} / 2),
+    inf f <= f(ln 4) < 2^47 / 4^128.  At 96 bits the two fast terms are below a unit near ln 4, but their
+    enclosures are not: f's is 2^-49 wide upwards, f'' is 1/2 wide downwards (so the minimum is never isolated:
+    the intervals around ln 4 give up at the smallest width).  The give-up bound must start from f(m)'s lower end."""
+    terms = [(Q(1, 8), 0), (Q(-1), 1), (Q(2), 2), (Q(2) ** 47, 128), (Q(-1, 2), 2**48)]
+    up = Q(2) ** 47 / Q(4) ** 128
+    for strict in (False, True):
+        for d in (cc.decide(terms, strict=strict), cc._bnb(cc.normalise(terms), strict, 96)):
+            assert d.status in (H, N) and d.lo <= up and 0 <= d.hi, (strict, d)
+
+
+@pytest.mark.parametrize("rho, R, delta, limit", [(Q(1, 1024), Q(64), Q(1, 64), n) for n in (5, 8, 11)]
+                         + [(Q(1, 256), Q(16), Q(1, 16), 7)])
+def test_the_give_up_radius_is_half_the_interval(rho, R, delta, limit, monkeypatch) -> None:
+    """f' = e^{-rho t} - (1 - delta) e^{-R t} > 0 (e^{-rho t} >= e^{-R t}), f(0) = 0: f increases from its minimum 0 at
+    t = 0, at once nearly at the slope 1 (R large, rho small).  Under the work limit the first interval [0, w]
+    gives up; the mean-value form about w/2 must use the radius w/2 (f(0) = f(w/2) - ~w/2)."""
+    monkeypatch.setattr(cc, "MAX_NODES", limit)
+    cr, cR = -1 / rho, (1 - delta) / R  # f' = -rho cr e^{-rho t} - R cR e^{-R t}
+    terms = [(-(cr + cR), 0), (cr, rho), (cR, R)]
+    for strict in (False, True):
+        d = cc.decide(terms, strict=strict)
+        assert d.lo <= 0 <= d.hi and d.status in ((F if strict else H), N), (strict, d)
+        if d.status is F:
+            assert d.witness_t is not None and _f(terms, _mp(d.witness_t)) <= _mp(d.witness_value_hi) <= 0
