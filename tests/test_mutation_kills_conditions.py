@@ -680,3 +680,30 @@ def test_the_give_up_radius_is_half_the_interval(rho, R, delta, limit, monkeypat
         assert d.lo <= 0 <= d.hi and d.status in ((F if strict else H), N), (strict, d)
         if d.status is F:
             assert d.witness_t is not None and _f(terms, _mp(d.witness_t)) <= _mp(d.witness_value_hi) <= 0
+
+
+def test_refine_min_slope_with_a_wide_enclosure_at_the_left_end() -> None:
+    """f' = e^{-t/4096} (-1 + 16 (1 - 2 e^{-t})^6) + (a term below 2^-96 on [0.7, 1.7]): -1 at t = 0.7 (1 - 2e^{-0.7}
+    ~ 0.007), flat, then rising late (the sixth power) through 0 near 1.69 to 0.045 at 1.7, so f(1.2) is ~0.4 above
+    the minimum on [0.7, 1.7].  The last term, -15 2^71 e^{-2^20 t}, widens f''s enclosures upwards by 15/32 at
+    both ends (tbits = 0: the bracket is kept): the mean-value radius needs the lower end of f'(0.7)."""
+    from math import comb
+
+    rho = Q(1, 4096)
+    dd = [Q(15)] + [16 * comb(6, j) * Q(-2) ** j for j in range(1, 7)]  # f' = sum_j dd_j e^{-(rho + j) t}
+    terms = [(-c / (rho + j), rho + j) for j, c in enumerate(dd)] + [(-15 * Q(2) ** 71, Q(2**20))]
+    a, b = Q(7, 10), Q(17, 10)
+    with mp.workdps(60):
+        grid = [_mp(a) + k * _mp(b - a) / 400 for k in range(401)]
+        fp = lambda t: mp.fsum(-_mp(r * c) * mp.exp(-_mp(r) * t) for c, r in terms)  # noqa: E731
+        assert abs(fp(_mp(a)) + 1) < mp.mpf(1) / 1000 and 0 < fp(_mp(b)) < mp.mpf(1) / 20
+        for t in grid[::20]:  # the expansion, term by term, is the product form
+            assert abs(fp(t) - mp.exp(-_mp(rho) * t) * (-1 + 16 * (1 - 2 * mp.exp(-t)) ** 6)) < mp.mpf(10) ** -40
+        assert min(mp.fsum(_mp(r * r * c) * mp.exp(-_mp(r) * t) for c, r in terms) for t in grid) > 0  # f'' > 0
+        fn = cc._Fn(terms, 96)
+        da, db = fn.d1.at(fn.exps(a)), fn.d1.at(fn.exps(b))
+        assert da[1] < 0 < db[0] and fn.d1.frac(da[1] - da[0]) > Q(7, 16)  # the path: a wide enclosure at a
+        lo, hi, m, ra, rb = cc._refine_min(fn, a, b, 0)
+        assert (m, ra, rb) == (Q(6, 5), a, b)
+        fmin = min(_f(terms, t) for t in grid)  # >= the true minimum on [a, b]
+        assert _mp(lo) <= fmin and _f(terms, _mp(m)) <= _mp(fn.f.frac(hi)), (float(lo), fmin)
