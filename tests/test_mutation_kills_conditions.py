@@ -582,7 +582,8 @@ def test_the_give_up_bound_and_witness_against_the_closed_form(c0, A, B, rho, li
             assert d.lo <= inf <= d.hi, (strict, d)
             assert d.status in ((H if inf > 0 else F), N), d
             if d.status is F:
-                assert d.witness_t is not None and _f(terms, _mp(d.witness_t)) <= _mp(d.witness_value_hi) < 0
+                w, v = d.witness_t, d.witness_value_hi
+                assert w is not None and _f(terms, _mp(w)) <= _mp(v) and (v <= 0 if strict else v < 0)
 
 
 @pytest.mark.parametrize("terms, a, b, W, tbits", [
@@ -695,7 +696,10 @@ def test_refine_min_slope_with_a_wide_enclosure_at_the_left_end() -> None:
     a, b = Q(7, 10), Q(17, 10)
     with mp.workdps(60):
         grid = [_mp(a) + k * _mp(b - a) / 400 for k in range(401)]
-        fp = lambda t: mp.fsum(-_mp(r * c) * mp.exp(-_mp(r) * t) for c, r in terms)  # noqa: E731
+
+        def fp(t):
+            return mp.fsum(-_mp(r * c) * mp.exp(-_mp(r) * t) for c, r in terms)
+
         assert abs(fp(_mp(a)) + 1) < mp.mpf(1) / 1000 and 0 < fp(_mp(b)) < mp.mpf(1) / 20
         for t in grid[::20]:  # the expansion, term by term, is the product form
             assert abs(fp(t) - mp.exp(-_mp(rho) * t) * (-1 + 16 * (1 - 2 * mp.exp(-t)) ** 6)) < mp.mpf(10) ** -40
