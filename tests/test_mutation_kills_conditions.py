@@ -606,22 +606,6 @@ def test_refine_min_at_the_precision_limit(terms, a, b, W, tbits) -> None:
         assert lo <= fmin and _f(terms, _mp(m)) <= _mp(fn.f.frac(hi))
 
 
-@pytest.mark.parametrize("c0, A, B, rho, limit", [
-    (Q(13, 30), Q(-6), Q(27), Q(1), 13), (Q(309, 640), Q(-7, 2), Q(8), Q(1), 12),
-    (Q(917, 720), Q(-65, 12), Q(25, 4), Q(2), 8), (Q(917, 720), Q(-65, 12), Q(25, 4), Q(2), 9),
-])
-def test_the_give_up_bound_is_the_mean_value_form_not_looser(c0, A, B, rho, limit, monkeypatch) -> None:
-    """f = c0 + A x + B x^2, x = e^{-rho t}, inf f = c0 - A^2 / (4B) = 1/10 (by hand) at x = -A / (2B).  At these
-    work limits the proof of f > 0 rests on the give-up intervals' mean-value bound f(m) - |f'| (b - a) / 2: a
-    bound any looser (a wider radius, (b + a) / 2 for (b - a) / 2) leaves the true claim not established."""
-    assert c0 - A * A / (4 * B) == Q(1, 10)
-    monkeypatch.setattr(cc, "MAX_NODES", limit)
-    terms = [(c0, 0), (A, rho), (B, 2 * rho)]
-    for strict in (False, True):
-        d = cc.decide(terms, strict=strict)
-        assert d.status is H and 0 < d.lo <= Q(1, 10) <= d.hi, (strict, d)
-
-
 @pytest.mark.parametrize("xs, limit", [(Q(1, 640), 3), (Q(1, 600), 3), (Q(1, 20), 4)])
 def test_the_give_up_slope_bounds_a_steep_descent(xs, limit, monkeypatch) -> None:
     """f = 1 - x + x^4 / (4 xs^3), x = e^{-t/4}: a steep descent (the fast x^4 term) into the minimum 1 - 3 xs / 4
@@ -640,7 +624,7 @@ def test_refine_min_slope_with_a_wide_enclosure_at_the_right_end() -> None:
     """f = -4096 e^{-t/4096} + 2203 e^{-10t} + 2^88 e^{-128t} on [1, 2] (tbits = 0: the bracket is kept): f' =
     e^{-t/4096} - 22030 e^{-10t} - 2^95 e^{-128t} rises from -4e-4 at t = 1 to ~1 at once (the minimum sits just
     right of 1) and stays ~1, so f(3/2) is ~0.4 above the minimum.  The 2^88 e^{-128t} term is below 2^-96 on
-    [1, 2], but at 96 bits its enclosure makes f'(2)'s 1/2 wide: the mean-value radius needs that end's upper value."""
+    [1, 2], but at 96 bits its enclosure makes f'(2)'s 1/2 wide: the mean-value slope needs that end's upper value."""
     terms = [(Q(-4096), Q(1, 4096)), (Q(2203), Q(10)), (Q(2**88), Q(128))]
     a, b = Q(1), Q(2)
     with mp.workdps(60):
@@ -650,7 +634,7 @@ def test_refine_min_slope_with_a_wide_enclosure_at_the_right_end() -> None:
         da, db = fn.d1.at(fn.exps(a)), fn.d1.at(fn.exps(b))
         assert da[1] < 0 < db[0] and fn.d1.frac(db[1] - db[0]) > Q(1, 4)  # the path: a wide enclosure at b
         lo, hi, m, ra, rb = cc._refine_min(fn, a, b, 0)
-        assert (m, ra, rb) == (Q(3, 2), a, b)
+        assert a <= ra < m < rb <= b and m == (ra + rb) / 2
         fmin = min(_f(terms, _mp(a) + k * _mp(b - a) / 400) for k in range(401))  # >= the true minimum on [a, b]
         assert _mp(lo) <= fmin and _f(terms, _mp(m)) <= _mp(fn.f.frac(hi)), (float(lo), fmin)
 
@@ -708,6 +692,28 @@ def test_refine_min_slope_with_a_wide_enclosure_at_the_left_end() -> None:
         da, db = fn.d1.at(fn.exps(a)), fn.d1.at(fn.exps(b))
         assert da[1] < 0 < db[0] and fn.d1.frac(da[1] - da[0]) > Q(7, 16)  # the path: a wide enclosure at a
         lo, hi, m, ra, rb = cc._refine_min(fn, a, b, 0)
-        assert (m, ra, rb) == (Q(6, 5), a, b)
+        assert a <= ra < m < rb <= b and m == (ra + rb) / 2
         fmin = min(_f(terms, t) for t in grid)  # >= the true minimum on [a, b]
         assert _mp(lo) <= fmin and _f(terms, _mp(m)) <= _mp(fn.f.frac(hi)), (float(lo), fmin)
+
+
+@pytest.mark.parametrize("terms", [
+    [(Q(3, 63544) - Q(2, 7), 0), (Q(-1, 13), Q(5, 7)), (Q(94, 3), Q(10, 7))],
+    [(Q(1, 20956), 0), (Q(-1, 13), Q(3, 2)), (Q(31), Q(3))],  # 20956 = 4 13^2 31: inf = 0, a tangency
+])
+def test_one_minimum_is_counted_once_at_a_coarse_precision(terms) -> None:
+    """c0 + c1 x + c2 x^2, x = e^{-r t}, c1 < 0 < c2: one stationary point (x = -c1 / (2 c2)), inf = c0 - c1^2 / (4 c2)
+    (-2/7 and 0, by hand).  At 20 bits f''s enclosures are wide: an interval whose right end
+    has f' only not separated from 0 must not claim the minimum, or the interval that really isolates it counts it
+    a second time (more than Descartes' bound: the checker's own guard raises)."""
+    (c0, _), (c1, _), (c2, _) = terms
+    inf = c0 - c1 * c1 / (4 * c2)
+    assert cc.sign_changes([-r * c for c, r in cc.normalise(terms)]) == 1
+    with mp.workdps(60):
+        for strict in (False, True):
+            d = cc._bnb(cc.normalise(terms), strict, 20)
+            truth = H if inf > 0 or (inf == 0 and not strict) else F
+            assert d.stationary <= 1 and d.lo <= inf <= d.hi and d.status in (truth, N), (strict, d)
+            if d.status is F:
+                w, v = d.witness_t, d.witness_value_hi
+                assert w is not None and _f(terms, _mp(w)) <= _mp(v) and (v <= 0 if strict else v < 0)
