@@ -610,8 +610,8 @@ def test_refine_min_at_the_precision_limit(terms, a, b, W, tbits) -> None:
 def test_the_give_up_slope_bounds_a_steep_descent(xs, limit, monkeypatch) -> None:
     """f = 1 - x + x^4 / (4 xs^3), x = e^{-t/4}: a steep descent (the fast x^4 term) into the minimum 1 - 3 xs / 4
     at x = xs (by hand: P'(x) = -1 + x^3 / xs^3), then a slow rise to 1.  A wide interval holding the minimum gives
-    up under the work limit; there f' ranges far more below 0 than above it, and the mean-value radius needs
-    the larger of |f'|'s two interval ends."""
+    up under the work limit; there f' ranges far more below 0 than above it, and the mean-value slope must be
+    the larger of |f'|'s two enclosure ends."""
     monkeypatch.setattr(cc, "MAX_NODES", limit)
     terms = [(Q(1), 0), (Q(-1), Q(1, 4)), (1 / (4 * xs**3), Q(1))]
     inf = 1 - Q(3, 4) * xs
