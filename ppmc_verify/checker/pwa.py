@@ -59,9 +59,13 @@ def _physical(x: Vector, const: int | None) -> list[str]:
 
 
 def _quad_witness(h: Hull, G: Matrix, D: Matrix) -> Vector | None:
-    """A point x of C = {G x >= 0} with x^T D x != 0, or None if the form vanishes on C's hull."""
+    """A point x of C = {G x >= 0} with x^T D x != 0, or None if the form vanishes on C's hull.
+
+    The form vanishes on span B iff its polar form u^T D v + v^T D u does on B x B (D need not be
+    symmetric: T is checked for symmetry only later, by the LMI layer).
+    """
     B = h.basis
-    if not B or all(dot(u, mat_vec(D, v)) == 0 for u in B for v in B):
+    if not B or all(dot(u, mat_vec(D, v)) + dot(v, mat_vec(D, u)) == 0 for u in B for v in B):
         return None
     p = h.interior
     free = [k for k in range(len(G)) if k not in h.implicit]
