@@ -15,8 +15,15 @@ import pytest
 from ppmc_verify.checker import polyhedra as ph
 from ppmc_verify.checker import pwa
 from ppmc_verify.checker.exact import dot
+from ppmc_verify.checker.lp import reset_budget
 from ppmc_verify.checker.system import pwa_system
 from ppmc_verify.status import Status
+
+
+@pytest.fixture(autouse=True)
+def _fresh_lp_budget():
+    """Each test is one check's work: the exact LP work limit restarts (else a long in-process run exhausts it)."""
+    reset_budget()
 
 
 def M(*rows):
@@ -331,8 +338,9 @@ def test_an_uncovered_interval_of_an_affine_system(monkeypatch, k):
     # x <= -1 and x >= 1 (rows (-1, -1), (1, -1) on xbar = (x, 1)) leave -1 < x < 1; they do not meet
     if k is not None:
         rescale(monkeypatch, k)
+    # (as cones they meet where xbar_1 <= -|xbar_0|, outside the domain: no common face to compare V on)
     got = rows(system(2, [mode("l", [[0, 0], [0, 0]], [[1, 0]], [[-1, -1]]),
-                          mode("r", [[0, 0], [0, 0]], [[1, 0]], [[1, -1]])], c=1))
+                          mode("r", [[0, 0], [0, 0]], [[1, 0]], [[1, -1]])], c=1), {"T": ((1,),)})
     assert len(got) == 2 and got[0] == ("constant coordinate", True, const_ok(1), None) and got[1][:2] == ("cover", False)
     w = [F(v) for v in got[1][3]]
     assert w[1] == 1 and -1 < w[0] < 1
@@ -393,6 +401,7 @@ def test_a_multiplier_on_an_E_row_that_uses_the_dropped_coordinate():
     ok = (True, "the mode ignores the constant coordinate xbar_1 (A, F vanish on it; the multipliers of E rows [1], "
           "which use it, are zero)", None)
     assert confinement(md, variables={"U1": Z, "W1": ((5, 0), (0, 0))}, first_rest=True) == ok
+    assert confinement(md, variables={"U1": Z, "W1": Z, "X1": C1}, first_rest=True) == ok  # X1: not a multiplier
 
 
 @pytest.mark.parametrize("k", [None, F(1, 2), F(3)])
@@ -457,6 +466,8 @@ def test_the_jump_witness_probes_by_hand():
     # q = 2xy on the whole plane (no rows: eps = 1/2), p = 0: zero along e1 and e2, q(1/2, 1/2) = 1/2 on e1 + e2
     h0 = ph.Hull(implicit=(), interior=[F(0), F(0)], basis=E2)
     assert pwa._quad_witness(h0, [], M((0, 1), (1, 0))) == [F(1, 2), F(1, 2)]
+    # q = 2xy + y^2: zero along e1, then e1 + e2 (before e2 alone): q(1/2, 1/2) = 3/4
+    assert pwa._quad_witness(h0, [], M((0, 1), (1, 1))) == [F(1, 2), F(1, 2)]
     # 3-d, q = 2xy + 2xz: e1 (zero), then e1 + e2 comes before e1 + e3
     E3 = [[F(int(i == j)) for j in range(3)] for i in range(3)]
     h3 = ph.Hull(implicit=(), interior=[F(0)] * 3, basis=E3)
@@ -569,3 +580,62 @@ def test_the_common_variant_compares_the_common_V():
     assert common.failing == "sliding[left|right]" and common.witness == ["0", "1"]
     missing = "missing variable(s) ['U0', 'W0', 'U1', 'W1'] for this system"
     assert rows_own["variables present"] == rows_common["variables present"] == (False, missing)
+
+
+def test_every_restricted_mode_gets_its_row_and_every_meeting_pair_its_face():
+    # ign (ignores xbar_1), off (no point in the domain), ign3 (a multiplier on a row using xbar_1), pin (the
+    # ray x = 0 outside range S): each has its own confinement row, whatever the ones before it gave.  With one
+    # F for all, V agrees everywhere; off meets nobody in the domain (ign|off comes before ign's other pairs), the
+    # rest meet in x >= 0 (2-d) or x = 0.
+    s = system(2, [mode("ign", [[-1, 0], [0, 0]], [[1, 0]], [[1, 0]], S1),
+                   mode("off", [[0, 1], [0, 0]], [[1, 0]], [[0, -1]], S1),
+                   mode("ign3", [[-1, 0], [0, 0]], [[1, 0]], [[1, 0], [1, 1]], S1),
+                   mode("pin", [[0, 1], [0, 0]], [[1, 0]], [[1, 0], [-1, 0]], S1), REST], c=1)
+    got = rows(s, {"T": ((1,),), "U2": ((0, 0), (0, 0)), "W2": ((0, 1), (1, 0))})
+    assert got == [
+        ("constant coordinate", True, const_ok(1), None), ("cover", True, cover_domain(1), None),
+        ("confinement[ign]", True, "the mode ignores the constant coordinate xbar_1 (A, F vanish on it; no E row uses "
+         "it)", None),
+        ("confinement[off]", True, "the region has no point in the domain", None),
+        ("confinement[ign3]", False, "E rows [1] use xbar_1, which S drops: their multipliers in W2 must be zero (the "
+         "S-procedure on z would use a constraint that does not hold)", None),
+        ("confinement[pin]", False, outside("[0, 1]"), ["0", "1"]),
+        ("continuity[ign|ign3]", True, cont_ok(2), None), ("continuity[ign|pin]", True, cont_ok(1), None),
+        ("continuity[ign|rest]", True, cont_ok(2), None), ("continuity[ign3|pin]", True, cont_ok(1), None),
+        ("continuity[ign3|rest]", True, cont_ok(2), None), ("continuity[pin|rest]", True, cont_ok(1), None)]
+
+
+def test_in_one_dimension_the_common_facet_is_the_origin():
+    # x' = -x on x >= 0 and on x <= 0: they meet at 0 (dimension 0 = n - 1), where both fields vanish
+    s = system(1, [mode("pos", [[-1]], [[1]], [[1]]), mode("neg", [[-1]], [[1]], [[-1]])])
+    assert rows(s) == [("cover", True, COVER_WHOLE, None), ("sliding[pos|neg]", True, NO_SLIDE, None)]
+
+
+def test_the_step_off_range_S_stays_in_the_domain(monkeypatch):
+    # xbar = (1, x, y), the region x = -1 (rows xbar_0 + xbar_1 >= 0 and <= 0), y >= 0; its hull is
+    # {xbar_0 + xbar_1 = 0} with basis b1 = (-1, 1, 0), b2 = (0, 0, 1).  Given the relative-interior point
+    # p = (1, -1, 1) (x = -1, y = 1), which lies in range S = span{(1, -1, 1), (0, 1, 0)}: the step along b1 must
+    # keep every non-implicit row of the region -- y >= 0 (0 along b1) and the domain row xbar_0 (-1 along b1) --
+    # positive: eps = 1 / (1 + 1), the point (1/2, -1/2, 1), physically (1, -1, 2).
+    E = [[1, 1, 0], [-1, -1, 0], [0, 0, 1]]
+    p = [F(1), F(-1), F(1)]
+    real = pwa.hull
+
+    def given_interior(G, n, extra=()):
+        h = real(G, n, extra)
+        if h is not None and [list(r) for r in G[:3]] == M(*E) and len(h.basis) == 2:
+            assert all(dot(G[k], p) == 0 if k in h.implicit else dot(G[k], p) >= 1 for k in range(len(G)))
+            assert all(dot(r, p) >= 1 for r in extra)
+            return ph.Hull(h.implicit, p, h.basis)
+        return h
+
+    monkeypatch.setattr(pwa, "hull", given_interior)
+    S = [[1, 0], [-1, 1], [1, 0]]
+    s = system(3, [mode("m", [[0, 0, 0], [1, 0, 0], [0, 0, 0]], [[0, 1, 0]], E, S),
+                   mode("rest", [[0, 0, 0], [0, 0, 0], [0, 0, 0]], [[0, 1, 0]])], c=0)
+    got = rows(s)
+    assert got == [("constant coordinate", True, const_ok(0), None), ("cover", True, cover_domain(0), None),
+                   ("confinement[m]", False, outside("[1, -1, 2]"), ["1", "-1", "2"])]
+    w = [F(1), F(-1), F(2)]  # in the region, and off range S: (1, 0, -1) . S = 0, (1, 0, -1) . w = -1
+    assert all(dot(r, w) >= 0 for r in M(*E)) and dot([F(1), F(0), F(-1)], w) != 0
+    assert all(dot([F(1), F(0), F(-1)], [F(S[i][j]) for i in range(3)]) == 0 for j in range(2))
