@@ -472,11 +472,11 @@ def test_the_jump_witness_probes_by_hand():
     E3 = [[F(int(i == j)) for j in range(3)] for i in range(3)]
     h3 = ph.Hull(implicit=(), interior=[F(0)] * 3, basis=E3)
     assert pwa._quad_witness(h3, [], M((0, 1, 1), (1, 0, 0), (1, 0, 0))) == [F(1, 2), F(1, 2), F(0)]
-    # an implicit row does not bound the step: C = {y >= 0, -y >= 0, x >= 0} (the x half-axis), p = (1, 0)
-    hx = ph.Hull(implicit=(0, 1), interior=[F(1), F(0)], basis=[[F(1), F(0)]])
-    G = M((0, 1), (0, -1), (1, 0))
-    # q = (x - 1)(x - 3/2)... as a form: q = x^2 - ... must vanish at p: take q = 0 * x^2 -> None; q = x^2 -> p
-    assert pwa._quad_witness(hx, G, M((0, 0), (0, 0))) is None and pwa._quad_witness(hx, G, M((1, 0), (0, 0))) == [F(1), F(0)]
+    # a hull with implicit rows: C = {z >= 0, -z >= 0, x >= 0, y >= 0}, hull z = 0 (basis e1, e2), p = (1, 1, 0);
+    # q = x^2 - y^2: the step along e1 is bounded by the free rows x, y (big = 1): eps = 1/4, q(5/4, 1, 0) = 9/16
+    hz = ph.Hull(implicit=(0, 1), interior=[F(1), F(1), F(0)], basis=[E3[0], E3[1]])
+    G = M((0, 0, 1), (0, 0, -1), (1, 0, 0), (0, 1, 0))
+    assert pwa._quad_witness(hz, G, M((1, 0, 0), (0, -1, 0), (0, 0, 0))) == [F(5, 4), F(1), F(0)]
 
 
 # ---------------------------------------------------------------- check(): the certificate layer
