@@ -12,8 +12,8 @@ from __future__ import annotations
 from fractions import Fraction as F
 
 from ppmc_verify.checker import check_certificate
-from ppmc_verify.checker.pwa import _quad_witness
 from ppmc_verify.checker.polyhedra import Hull
+from ppmc_verify.checker.pwa import _quad_witness
 from ppmc_verify.checker.system import pwa_system, system_sha256
 from ppmc_verify.status import Status
 

@@ -398,8 +398,8 @@ def test_a_multiplier_on_an_E_row_that_uses_the_dropped_coordinate():
     Z, R1, C1 = ((0, 0), (0, 0)), ((0, 0), (0, 1)), ((0, 1), (1, 0))
     assert confinement(md, variables={"U1": Z, "W1": C1}, first_rest=True) == (False, msg.format("W1"), None)
     assert confinement(md, variables={"U1": R1, "W1": C1}, first_rest=True) == (False, msg.format("U1"), None)
-    ok = (True, "the mode ignores the constant coordinate xbar_1 (A, F vanish on it; the multipliers of E rows [1], "
-          "which use it, are zero)", None)
+    ok = (True, ("the mode ignores the constant coordinate xbar_1 (A, F vanish on it; the multipliers of E rows [1], "
+                 "which use it, are zero)"), None)
     assert confinement(md, variables={"U1": Z, "W1": ((5, 0), (0, 0))}, first_rest=True) == ok
     assert confinement(md, variables={"U1": Z, "W1": Z, "X1": C1}, first_rest=True) == ok  # X1: not a multiplier
 
@@ -501,10 +501,10 @@ def _canonical_sha(sysd):
     return hashlib.sha256(json.dumps(doc, sort_keys=True, separators=(",", ":")).encode("utf-8")).hexdigest()
 
 
-NOTES = ("Witness points are physical states (xbar_c = 1 when there is a constant coordinate); LMI witness vectors "
-         "are in the mode's basis coordinates z (xbar = S_j z).",
-         "Sliding is excluded on common facets; sets of dimension <= n - 2 where regions meet are not analysed "
-         "(for n = 2 that is the origin only).")
+NOTES = (("Witness points are physical states (xbar_c = 1 when there is a constant coordinate); LMI witness vectors "
+          "are in the mode's basis coordinates z (xbar = S_j z)."),
+         ("Sliding is excluded on common facets; sets of dimension <= n - 2 where regions meet are not analysed "
+          "(for n = 2 that is the origin only)."))
 
 
 def _check(cert):
@@ -594,11 +594,11 @@ def test_every_restricted_mode_gets_its_row_and_every_meeting_pair_its_face():
     got = rows(s, {"T": ((1,),), "U2": ((0, 0), (0, 0)), "W2": ((0, 1), (1, 0))})
     assert got == [
         ("constant coordinate", True, const_ok(1), None), ("cover", True, cover_domain(1), None),
-        ("confinement[ign]", True, "the mode ignores the constant coordinate xbar_1 (A, F vanish on it; no E row uses "
-         "it)", None),
+        ("confinement[ign]", True, ("the mode ignores the constant coordinate xbar_1 (A, F vanish on it; no E row "
+                                    "uses it)"), None),
         ("confinement[off]", True, "the region has no point in the domain", None),
-        ("confinement[ign3]", False, "E rows [1] use xbar_1, which S drops: their multipliers in W2 must be zero (the "
-         "S-procedure on z would use a constraint that does not hold)", None),
+        ("confinement[ign3]", False, ("E rows [1] use xbar_1, which S drops: their multipliers in W2 must be zero "
+                                      "(the S-procedure on z would use a constraint that does not hold)"), None),
         ("confinement[pin]", False, outside("[0, 1]"), ["0", "1"]),
         ("continuity[ign|ign3]", True, cont_ok(2), None), ("continuity[ign|pin]", True, cont_ok(1), None),
         ("continuity[ign|rest]", True, cont_ok(2), None), ("continuity[ign3|pin]", True, cont_ok(1), None),
