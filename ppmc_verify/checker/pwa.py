@@ -192,7 +192,7 @@ def check(cert: dict[str, Any], variables: dict[str, Matrix], margins: dict[str,
     stored = cert.get("system_sha256")
     ok = stored == sha
     rec("system_sha256", ok, "SHA-256 of the system matches" if ok else
-        f"stored {safe(stored, 16)}..., the system hashes to {sha[:16]}...")
+        f"stored {safe(stored, 16)}, the system hashes to {sha[:16]}...")  # safe() marks a cut
     expect = "pd" if cert["variant"] == "pd" else "nonneg"
     rec("multiplier type", cert["multipliers"] == expect, f"variant {cert['variant']} uses {expect} multipliers"
         if cert["multipliers"] == expect else f"variant {cert['variant']} needs {expect} multipliers, file says "
