@@ -526,7 +526,7 @@ def test_a_failed_certificate_keeps_its_first_failure() -> None:
 
 def test_a_long_path_is_shown_whole(tmp_path) -> None:
     # parse.MAX_PATH_SHOWN: a path is cut at 240 characters, not at 80 like a name (the file's name is at its end)
-    deep = tmp_path / ("d" * 60) / ("e" * 40)
+    deep = tmp_path / ("d" * 30) / ("e" * 20)  # > 80 characters in all, < 240 even under a long temporary root
     deep.mkdir(parents=True)
     f = deep / "certificate-with-a-long-name.json"
     assert 80 < len(str(f)) < 240
