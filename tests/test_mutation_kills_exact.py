@@ -21,6 +21,7 @@ from ppmc_verify.checker.exact import (
     mat_vec,
     min_eigenvalue,
     rank,
+    zeros,
 )
 
 PI = F(314159265358979, 10**14)  # 3.14159265358979
@@ -109,6 +110,14 @@ def test_empty_sums_are_exact_fractions() -> None:
     assert z == 0 and type(z) is F
     w = mat_vec([[], []], [])
     assert w == [0, 0] and all(type(x) is F for x in w)
+
+
+def test_zeros_shape_by_hand() -> None:
+    z = zeros(2, 3)  # 2 rows of 3 exact zeros, the rows distinct lists
+    assert z == [[0, 0, 0], [0, 0, 0]] and all(type(x) is F for r in z for x in r)
+    z[0][0] = F(1)
+    assert z[1][0] == 0
+    assert zeros(0, 4) == []
 
 
 def test_rank_by_hand() -> None:
