@@ -154,6 +154,9 @@ def test_the_shipped_certificate_record_by_record(doc, res):
     assert res.notes == ("T0 = 0.834 s; lambda = 0.99", f"states {STATES}, half-widths {R}", f"inputs {INPUTS}",
                          f"largest intersample input/remainder term {g6(cu + rem)} rad")
     assert res.message == "valid: all 12 checks passed exactly"
+    assert res.subject == ("sampled loop of gain set 'paper-pmsm' at 1000 Hz, velocity exact, delay 0 samples, observer "
+                           "euler fed saturated, current bound in the QP off, inertia mismatch on (true inertia "
+                           "(1 + inertia_error) J)")
     assert T0 == F(417, 500)
 
 
@@ -165,6 +168,7 @@ def test_the_format_2_certificate_adds_the_transient(doc):
                                                "transient: handover Z_N in E"]
     t_N = F(d2["sampled"]["transient"]["t_N"])
     assert r.notes[-1].startswith(f"transient: handover at t_N = {g6(t_N)} s, worst envelope room ")
+    assert len(r.notes) == 5 and r.notes[0] == "T0 = 0.834 s; lambda = 0.99"
     v1 = edited(d2, lambda d: (d["sampled"].__setitem__("format_version", 1), d["sampled"].pop("transient")))
     r1 = check_certificate(v1)
     assert r1.covers == COVERS and len(r1.notes) == 4 and len(r1.checks) == 12
@@ -278,6 +282,26 @@ def test_a_tiny_envelope_has_no_room(doc):
     assert not c.passed and c.detail.endswith("is not > 0") and "; the room r = -" in c.detail
 
 
+def test_sigma_lo_with_a_negative_coefficient(doc):
+    """p1.a = 100 lies between l2 = 50 and l1 = 2000: c_1 = p0 (l1 l2 - (l1 + l2) a + a^2) < 0 enters sigma_1^lo
+    as c_1 e^{-a T0} (7), (11); T0 = 1/20: e^{-5}; eps(T0) = 7990 e^{-60} + 10."""
+    from ppmc_verify.checker.ppmc import gainset_sha256
+
+    def fn(d):
+        d["gainset"]["performance"]["p1"]["a"] = 100.0
+        d["gainset_sha256"] = gainset_sha256(d["gainset"])
+        d["sampled"]["T0"] = "1/20"
+    r = check_certificate(edited(doc, fn))
+    p1 = doc["gainset"]["performance"]["p1"]
+    c1 = p1["p0"] * (100000 - 2050 * 100 + 100 ** 2)
+    sig = 100000 * p1["p_inf"] + c1 * math.exp(-5) - 7990 * math.exp(-60) - 10
+    d1 = record(r, "cell: s1 > 0 (C1 inactive)").detail
+    assert d1.startswith("sigma^lo = ") and d1.split(" ")[2] and " for t >= T0 = 0.05 s; " in d1
+    assert math.isclose(float(d1.split(" ")[2]), sig, rel_tol=1e-5) and 0 < sig < 9990
+    d2 = record(r, "cell: s2 > 0 (C2 inactive)").detail  # p2.a = 6: c_2 > 0, no term
+    assert math.isclose(float(d2.split(" ")[2]), 100000 * 0.1 - 10, rel_tol=1e-9)
+
+
 # ---------------------------------------------------------------------------------------------------- (i) tuned
 
 def _solve(A, b):
@@ -358,7 +382,8 @@ def test_invariance_at_a_tuned_multiplier(doc, tuned):
     M = [row[:] for row in tuned["M"]]
     M[tuned["J"]][tuned["J"]] += F(math.floor((th - drop) * 2 ** 250), 2 ** 250) - tuned["mu"][k]
     assert sum(w[i] * M[i][j] * w[j] for i in range(11) for j in range(11)) <= F(1, 10 ** 20) * sum(x * x for x in w)
-    # inside the enclosure: x^T M x = drop/2 > 0 at the midpoint, but the vertex map Cm + D gives
-    # x^T M x = drop/2 - drop < 0, and the true map may be that one: the checker must refuse
-    r = check_certificate(_with_mu(doc, k, th + drop / 2))
-    assert r.failing == "invariance", r.message
+    # inside the enclosure: x^T M x = c drop > 0 at the midpoint, but the vertex map Cm + D gives
+    # x^T M x = (c - 1) drop < 0, and the true map may be that one: the checker must refuse
+    for c in (F(1, 2), 1 - F(1, 1024)):
+        r = check_certificate(_with_mu(doc, k, th + c * drop))
+        assert r.failing == "invariance", r.message

@@ -184,7 +184,8 @@ def check(cert: dict[str, Any], variables: dict[str, Matrix], margins: dict[str,
     CPC = [[sum((Cm[k][i] * PC[k][j] for k in range(m)), ZERO) for j in range(q)] for i in range(q)]
     v = [ZERO] * q
     v[ia] = Fraction(1)
-    v[m + pm.inputs.index("s")] = pm.h * pm.bounds["s"] / R[ia] if "s" in pm.inputs else ZERO
+    if "s" in pm.inputs:  # delta1 = 0 (a constant load): no slope input, v = e_a
+        v[m + pm.inputs.index("s")] = pm.h * pm.bounds["s"] / R[ia]
     M = [[-CPC[i][j] + kap * v[i] * v[j] for j in range(q)] for i in range(q)]
     for i in range(m):
         for j in range(m):
