@@ -359,7 +359,17 @@ def tuned(doc):
     D = [[Cr[i][j] * (1 if PCx[i] >= 0 else -1) * (1 if x[j] >= 0 else -1) for j in range(q)] for i in range(m)]
     Dx = [sum(D[i][j] * x[j] for j in range(q)) for i in range(m)]
     drop = 2 * sum(a * b for a, b in zip(PCx, Dx)) + sum(Dx[i] * P[i][j] * Dx[j] for i in range(m) for j in range(m))
-    return {"k": k, "threshold": mu[k] - margin, "drop": drop, "mu": mu, "M": M, "J": J}
+    # rho of the docstring: the max row sum of |C|^T |P| r + r^T |P| |C| + r^T |P| r (r = the radii), and the
+    # multiplier at which M - rho I is singular
+    aPr = [[sum(abs(P[i][k]) * Cr[k][j] for k in range(m)) for j in range(q)] for i in range(m)]
+    T1 = [[sum(abs(Cm[k][i]) * aPr[k][j] for k in range(m)) for j in range(q)] for i in range(q)]
+    T3 = [[sum(Cr[k][i] * aPr[k][j] for k in range(m)) for j in range(q)] for i in range(q)]
+    rho = max(sum(T1[i][j] + T1[j][i] + T3[i][j] for j in range(q)) for i in range(q))
+    N = [[M[i][j] - (rho if i == j else 0) for j in range(q)] for i in range(q)]
+    y = _solve([[N[i][j] for j in rest] for i in rest], [N[i][J] for i in rest])
+    margin_rho = N[J][J] - sum(N[i][J] * yi for i, yi in zip(rest, y))
+    return {"k": k, "threshold": mu[k] - margin, "drop": drop, "mu": mu, "M": M, "J": J, "rho": rho,
+            "threshold_rho": mu[k] - margin_rho}
 
 
 def _with_mu(doc, k, value):
@@ -387,3 +397,16 @@ def test_invariance_at_a_tuned_multiplier(doc, tuned):
     for c in (F(1, 2), 1 - F(1, 1024)):
         r = check_certificate(_with_mu(doc, k, th + c * drop))
         assert r.failing == "invariance", r.message
+
+
+def test_invariance_decides_M_minus_rho_I_to_2_to_the_minus_240(doc, tuned):
+    """The rule of (i) as documented: accept iff M - rho I > 0, rho the stated bound of the enclosure's effect:
+    mu_k 2^-240 above / below the value where M - rho I is singular (rho's second-order term here ~2^-206)."""
+    k, th = tuned["k"], tuned["threshold_rho"]
+    assert th > tuned["threshold"] and 0 < tuned["rho"] < F(1, 10 ** 20)
+    head = "M - rho I > 0 with rho = "
+    r = check_certificate(_with_mu(doc, k, th + F(1, 2 ** 240)))
+    assert r.success and record(r, "invariance").detail.startswith(head + g6(tuned["rho"]) + " ")
+    r = check_certificate(_with_mu(doc, k, th - F(1, 2 ** 240)))
+    assert r.failing == "invariance"
+
