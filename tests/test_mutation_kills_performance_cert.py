@@ -401,7 +401,8 @@ def test_invariance_at_a_tuned_multiplier(doc, tuned):
 
 def test_invariance_decides_M_minus_rho_I_to_2_to_the_minus_240(doc, tuned):
     """The rule of (i) as documented: accept iff M - rho I > 0, rho the stated bound of the enclosure's effect:
-    mu_k 2^-240 above / below the value where M - rho I is singular (rho's second-order term r^T |P| r here ~2^-214 in a row sum)."""
+    mu_k 2^-240 above / below the value where M - rho I is singular (rho's second-order term r^T |P| r here
+    ~2^-214 in a row sum)."""
     k, th = tuned["k"], tuned["threshold_rho"]
     assert th > tuned["threshold"] and 0 < tuned["rho"] < F(1, 10 ** 20)
     head = "M - rho I > 0 with rho = "
