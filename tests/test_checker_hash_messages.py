@@ -32,3 +32,12 @@ def test_a_short_stored_value_is_shown_whole_without_an_ellipsis():
 def test_a_long_stored_value_is_cut_once():
     detail, sha16 = _detail("0123456789abcdef" * 4)
     assert detail == f"stored 0123456789abcdef..., the system hashes to {sha16}..."
+
+
+def test_a_verdicts_bundle_with_a_short_stale_hash_shows_it_without_an_ellipsis():
+    from ppmc_verify.checker.bundle import check_bundle
+
+    d = json.loads((Path(__file__).resolve().parents[1] / "reports" / "paper-pmsm.verdicts.json").read_text())
+    true = d["gainset_sha256"]  # the committed bundle is valid, so its stored hash is the gain set's
+    d["gainset_sha256"] = "abc"
+    assert check_bundle(d).mismatches == (f"gainset_sha256: stored 'abc', the gain set hashes to {true[:12]}...",)

@@ -105,7 +105,9 @@ def check_bundle(data: Any) -> BundleCheck:
     sha = gainset_sha256(gs)
     mism: list[str] = []
     if data.get("gainset_sha256") != sha:
-        mism.append(f"gainset_sha256: stored {str(data.get('gainset_sha256'))[:12]!r}..., the gain set hashes to {sha[:12]}...")
+        stored = str(data.get("gainset_sha256"))
+        mism.append(f"gainset_sha256: stored {stored[:12]!r}{'...' if len(stored) > 12 else ''}, the gain set hashes "
+                    f"to {sha[:12]}...")
     rows = data.get("rows")
     if not isinstance(rows, list) or len(rows) > 64:
         raise CertificateFormatError("verdicts: rows must be a list (at most 64)")
