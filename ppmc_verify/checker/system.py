@@ -204,8 +204,9 @@ def system_sha256(system: ExactSystem) -> str:
 
     Canonical JSON (sorted keys, ``(",", ":")`` separators) of the name, n, the constant
     coordinate and, per mode, the name and A, F, E, S with every entry as a reduced ``"p/q"``
-    string (``str`` of the Fraction: an integer is ``"p"``) -- so ``0.5``, ``"1/2"`` and ``"2/4"`` hash alike, and the free-text description,
-    ``contains_origin`` and the ``boundaries`` hints do not count.
+    string (``str`` of the Fraction: an integer is ``"p"``) -- so ``0.5``, ``"1/2"`` and ``"2/4"``
+    hash alike, and the free-text description, ``contains_origin`` and the ``boundaries`` hints
+    do not count.
     """
     def m(M: Matrix | None) -> Any:
         return None if M is None else [[str(x) for x in r] for r in M]

@@ -95,7 +95,7 @@ class _Grid:
             if m:
                 acc[:len(f)] = map(add, acc, map(m.__mul__, f))
             if r:
-                err += r * sum(map(abs, f))
+                err += r * self.mag(f)
         out = [x >> self.B for x in acc]
         low = self.one - 1  # x is off the grid iff its low B bits are not all 0 (also for x < 0)
         bound = -((-err) >> self.B) + sum(1 for x in acc if x & low)
