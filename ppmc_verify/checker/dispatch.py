@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from ppmc_verify.checker.exact import Matrix
-from ppmc_verify.checker.parse import MAX_MODES, MAX_PATH_SHOWN, MAX_ROWS, fmatrix, frac, read_json, safe
+from ppmc_verify.checker.parse import MAX_MODES, MAX_ROWS, fmatrix, frac, read_json, safe, safe_path
 from ppmc_verify.checker.result import CheckResult
 from ppmc_verify.errors import CertificateFormatError
 
@@ -202,7 +202,7 @@ def read_certificate(path: str | Path) -> dict[str, Any]:
     """Read a certificate file once, strictly (limits, no duplicate keys, no NaN)."""
     data = read_json(path, "certificate")
     if not isinstance(data, dict):
-        raise CertificateFormatError(f"{safe(path, MAX_PATH_SHOWN)}: certificate: top level must be a JSON object")
+        raise CertificateFormatError(f"{safe_path(path)}: certificate: top level must be a JSON object")
     return data
 
 
@@ -212,7 +212,7 @@ def check_path(path: str | Path) -> tuple[dict[str, Any], CheckResult]:
     try:
         return data, check_certificate(data)
     except CertificateFormatError as exc:
-        raise CertificateFormatError(f"{safe(path, MAX_PATH_SHOWN)}: {exc}") from None
+        raise CertificateFormatError(f"{safe_path(path)}: {exc}") from None
 
 
 def check_file(path: str | Path) -> CheckResult:
@@ -281,5 +281,5 @@ def system_file_sha256(path: str | Path) -> tuple[str, str]:
     try:
         sysx = pwa_system(data)
     except CertificateFormatError as exc:
-        raise CertificateFormatError(f"{safe(path, MAX_PATH_SHOWN)}: {exc}") from None
+        raise CertificateFormatError(f"{safe_path(path)}: {exc}") from None
     return system_sha256(sysx), sysx.name

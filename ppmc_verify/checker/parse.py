@@ -56,6 +56,11 @@ def safe(text: Any, limit: int = 80) -> str:
     return "".join(parts) + ("..." if len(s) > limit else "")
 
 
+def safe_path(path: Any) -> str:
+    """A file path for a message: :func:`safe`, cut only past :data:`MAX_PATH_SHOWN` (its end is the file's name)."""
+    return safe(path, MAX_PATH_SHOWN)
+
+
 def frac(x: Any, where: str = "value") -> Fraction:
     """An exact rational from a JSON number or a ``"p/q"`` / ``"d.ddd"`` string (never evaluated as code).
 
@@ -165,12 +170,12 @@ def read_json(path: str | Path, what: str = "certificate") -> Any:
         with open(p, "rb") as fh:
             data = fh.read(MAX_FILE_BYTES + 1)
     except FileNotFoundError:
-        raise CertificateFormatError(f"{what} '{safe(p, MAX_PATH_SHOWN)}' does not exist") from None
+        raise CertificateFormatError(f"{what} '{safe_path(p)}' does not exist") from None
     except OSError as exc:
-        raise CertificateFormatError(f"{what} '{safe(p, MAX_PATH_SHOWN)}' cannot be read ({safe(exc.strerror or exc)})") from None
+        raise CertificateFormatError(f"{what} '{safe_path(p)}' cannot be read ({safe(exc.strerror or exc)})") from None
     if len(data) > MAX_FILE_BYTES:
-        raise CertificateFormatError(f"{what} '{safe(p, MAX_PATH_SHOWN)}': larger than the limit of {MAX_FILE_BYTES} bytes")
+        raise CertificateFormatError(f"{what} '{safe_path(p)}': larger than the limit of {MAX_FILE_BYTES} bytes")
     try:
         return parse_json(data, what)
     except CertificateFormatError as exc:
-        raise CertificateFormatError(f"{safe(p, MAX_PATH_SHOWN)}: {exc}") from None
+        raise CertificateFormatError(f"{safe_path(p)}: {exc}") from None
