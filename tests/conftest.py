@@ -105,6 +105,27 @@ def _private_cache_per_test(_private_cache, monkeypatch):
     yield d
 
 
+DELETE = object()
+"""The value for :func:`edited_at` that removes the entry."""
+
+
+def edited_at(doc: dict, dotted: str, value: object) -> dict:
+    """A deep copy of ``doc`` with the entry at the dotted path ``a.b.c`` set to ``value`` (:data:`DELETE`: removed):
+    a hostile or changed input built from a valid one."""
+    import copy
+
+    out = copy.deepcopy(doc)
+    *path, last = dotted.split(".")
+    node = out
+    for k in path:
+        node = node[k]
+    if value is DELETE:
+        del node[last]
+    else:
+        node[last] = value
+    return out
+
+
 @functools.lru_cache(maxsize=None)
 def paper_pipeline_run():
     """The paper's pipeline, once per test session (process): reduced durations, and without the critical-rate

@@ -34,6 +34,7 @@ from pathlib import Path
 
 import pytest
 
+from conftest import DELETE, edited_at
 from ppmc_verify.theory.gainset import default_gainset, default_gainset_text
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -85,19 +86,6 @@ def _leaves(d: dict, prefix: str = "") -> Iterator[tuple[str, object]]:
             yield f"{prefix}{k}", v
 
 
-def _set(d: dict, dotted: str, value: object) -> dict:
-    out = json.loads(json.dumps(d))
-    node = out
-    *path, last = dotted.split(".")
-    for k in path:
-        node = node[k]
-    if value is _DELETE:
-        del node[last]
-    else:
-        node[last] = value
-    return out
-
-
 def _rename(d: dict, dotted: str, new_last: str) -> dict:
     out = json.loads(json.dumps(d))
     node = out
@@ -112,9 +100,6 @@ def _rename(d: dict, dotted: str, new_last: str) -> dict:
         parent[path[-1]] = node
         return out
     return node
-
-
-_DELETE = object()
 
 
 def _typo(key: str) -> str:
@@ -155,14 +140,14 @@ def gainset_cases() -> list[Case]:
         if isinstance(value, str):
             wrong = [True, 5, {"x": 1}]
         for w in wrong:
-            out.append(Case(f"gainset: {key} = {w!r}", cmd("g.toml"), {"g.toml": _toml(_set(base, key, w))}, (key,)))
+            out.append(Case(f"gainset: {key} = {w!r}", cmd("g.toml"), {"g.toml": _toml(edited_at(base, key, w))}, (key,)))
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             for w in ((1e300, 10**400, "1" + "0" * 350, "1e400", "1/0", PWN) if key in SIGNED else
                       (-1.0, 1e300, 10**400, "1" + "0" * 350, "1e400", "1/0", PWN)):
-                out.append(Case(f"gainset: {key} = {str(w)[:20]}", cmd("g.toml"), {"g.toml": _toml(_set(base, key, w))},
+                out.append(Case(f"gainset: {key} = {str(w)[:20]}", cmd("g.toml"), {"g.toml": _toml(edited_at(base, key, w))},
                                 (key,)))
         if not key.startswith(OPTIONAL):
-            out.append(Case(f"gainset: missing {key}", cmd("g.toml"), {"g.toml": _toml(_set(base, key, _DELETE))},
+            out.append(Case(f"gainset: missing {key}", cmd("g.toml"), {"g.toml": _toml(edited_at(base, key, DELETE))},
                             (key, "missing")))
         if key not in ("name",):
             typo = _typo(short)
@@ -354,7 +339,7 @@ def checker_cases() -> list[Case]:
                               ("implementation.velocity", "psychic"), ("performance.p2.p0", 0.05),
                               ("controller.sample_rate", 1e7), ("controller.l1", [1])):
             d = _stored(path)
-            d["gainset"] = _set(d["gainset"], dotted, value)
+            d["gainset"] = edited_at(d["gainset"], dotted, value)
             out.append(Case(f"certificate: {src} gainset {dotted} = {str(value)[:12]}", cmd("c.json"),
                             {"c.json": json.dumps(_rehash(d))}, (dotted,)))
     pwa = "certificates/jr1998-two-half-planes.json"

@@ -17,6 +17,7 @@ from typing import Any
 
 import pytest
 
+from conftest import DELETE, edited_at
 from ppmc_verify.checker import discrete, dispatch, performance_cert, ppmc, pwa, sampled_roa
 from ppmc_verify.checker.result import Check, CheckResult
 from ppmc_verify.errors import CertificateFormatError
@@ -361,19 +362,6 @@ def sampled(kind: str = "sampled", bound: tuple = BOUND, gainset: Any = GS, **kw
                        subject=SUBJECT, sha256=H1, bound=bound, gainset=copy.deepcopy(gainset), **kw)
 
 
-def with_(d: dict, dotted: str, value: Any) -> dict:
-    d = copy.deepcopy(d)
-    *path, last = dotted.split(".")
-    node = d
-    for k in path:
-        node = node[k]
-    if value is KeyError:
-        del node[last]
-    else:
-        node[last] = value
-    return d
-
-
 def bound_with(field: str, value: Any) -> tuple:
     return tuple((f, value if f == field else v) for f, v in BOUND)
 
@@ -393,7 +381,7 @@ def test_the_right_gain_set_stays_valid(kind, input_kind) -> None:
         assert b.status is Status.HOLDS and b.success and b.message == res.message and b.failing is None
         assert b.checks == [Check("own", True, "ok"), Check(
             "binding", True, f"the certificate is for g.toml (SHA-256 {H1}); its {FIELDS} are the gain set's")]
-    renamed = with_(GS, "name", "other")  # the equal hash binds the rest: no leaf comparison
+    renamed = edited_at(GS, "name", "other")  # the equal hash binds the rest: no leaf comparison
     assert dispatch.bind(res, kind=input_kind, sha256=H1, what="g.toml", gainset=renamed).success
 
 
@@ -404,8 +392,8 @@ def test_the_right_gain_set_stays_valid(kind, input_kind) -> None:
                                          "gain set)"),
     ("implementation.velocity", "encoder", "velocity: certificate exact, gain set encoder (implementation.velocity of "
                                            "the gain set)"),
-    ("implementation.velocity", KeyError, "velocity: certificate exact, gain set (absent) (implementation.velocity of "
-                                          "the gain set)"),
+    ("implementation.velocity", DELETE, "velocity: certificate exact, gain set (absent) (implementation.velocity of "
+                                        "the gain set)"),
     ("implementation.delay_samples", 1, "delay_samples: certificate 0, gain set 1 (implementation.delay_samples of "
                                         "the gain set)"),
     ("implementation.delay_samples", False, "delay_samples: certificate 0, gain set false (implementation."
@@ -420,7 +408,7 @@ def test_the_right_gain_set_stays_valid(kind, input_kind) -> None:
                                                    "(implementation.current_loop of the gain set)"),
 ])
 def test_every_bound_field_differing_invalidates(dotted, value, detail) -> None:
-    other = with_(GS, dotted, value)
+    other = edited_at(GS, dotted, value)
     for res, gs in ((sampled(), other), (sampled(gainset=other), None)):
         b = dispatch.bind(res, kind="sampled", sha256=H1, what="g.toml", gainset=gs)
         assert b.status is Status.FAILS and not b.success and b.message == f"invalid: binding: {detail}"
@@ -431,7 +419,7 @@ def test_the_inertia_option() -> None:
     off = bound_with("inertia_mismatch", False)
     b = dispatch.bind(sampled(bound=off), kind="sampled", sha256=H1, what="g.toml", gainset=GS)
     assert b.message == "invalid: binding: inertia_mismatch: certificate false, gain set true"  # a Fixed side: no path
-    exact = with_(GS, "plant.inertia_error", 0)
+    exact = edited_at(GS, "plant.inertia_error", 0)
     assert dispatch.bind(sampled(bound=off), kind="sampled", sha256=H1, what="g.toml", gainset=exact).success
     assert dispatch.bind(sampled(), kind="sampled", sha256=H1, what="g.toml", gainset=exact).success
     assert not dispatch.bind(sampled(bound=bound_with("inertia_mismatch", None)), kind="sampled", sha256=H1,
@@ -454,7 +442,7 @@ def test_several_differences_are_listed_up_to_four() -> None:
     for n, detail in expect.items():
         gs = GS
         for dotted, v in edits[:n]:
-            gs = with_(gs, dotted, v)
+            gs = edited_at(gs, dotted, v)
         b = dispatch.bind(sampled(), kind="sampled", sha256=H1, what="g.toml", gainset=gs)
         assert b.message == f"invalid: binding: {detail}", n
 
@@ -467,14 +455,14 @@ def test_another_hash() -> None:
     assert b.checks[-1] == Check("binding", False, hash_line)
     same = dispatch.bind(sampled(), kind="sampled", sha256=H2, what="g.toml", gainset=copy.deepcopy(GS))
     assert same.message == f"invalid: binding: {hash_line}"  # another hash, no difference found: the hashes
-    k1 = dispatch.bind(sampled(), kind="sampled", sha256=H2, what="g.toml", gainset=with_(GS, "controller.k1", 400))
+    k1 = dispatch.bind(sampled(), kind="sampled", sha256=H2, what="g.toml", gainset=edited_at(GS, "controller.k1", 400))
     assert k1.message == "invalid: binding: gainset.controller.k1: certificate 1600, gain set 400"
     rate = dispatch.bind(sampled(), kind="sampled", sha256=H2, what="g.toml",
-                         gainset=with_(GS, "controller.sample_rate", 2000))
+                         gainset=edited_at(GS, "controller.sample_rate", 2000))
     assert rate.message == ("invalid: binding: rate_hz: certificate 1000, gain set 2000 (controller.sample_rate of the "
                             "gain set); also gainset.controller.sample_rate: certificate 1000, gain set 2000")
     bare = dispatch.bind(sampled(gainset=None), kind="sampled", sha256=H2, what="g.toml",
-                         gainset=with_(GS, "controller.k1", 400))  # no stored gain set: only the bound fields
+                         gainset=edited_at(GS, "controller.k1", 400))  # no stored gain set: only the bound fields
     assert bare.message == f"invalid: binding: {hash_line}"
     pm = CheckResult(Status.HOLDS, [], "valid: all 0 checks passed exactly", kind="ppmc", subject="gains k1=2",
                      sha256=None)
@@ -499,7 +487,7 @@ def test_another_kind_of_input() -> None:
         assert dispatch.bind(nokind, kind="ppmc", sha256=H1, what="g.toml", gainset=gs).message == (
             "invalid: binding: g.toml is a ppmc input but the certificate is of kind None")
     # another input type: never compared field by field, even with a gain set that differs
-    other = with_(GS, "controller.k1", 400)
+    other = edited_at(GS, "controller.k1", 400)
     assert dispatch.bind(pm, kind="pwa", sha256=H2, what="sys.json", gainset=other).message == (
         "invalid: binding: sys.json is a pwa input but the certificate is of kind 'ppmc'")
     assert dispatch.bind(sampled(), kind="pwa", sha256=H1, what="sys.json", gainset=other).message == (
