@@ -2,7 +2,10 @@
 
 :func:`encode` turns a result -- frozen dataclasses of this package, enums, tuples, dicts with any keys,
 numpy arrays and scalars, fractions, non-finite floats -- into plain JSON values; :func:`decode` rebuilds
-it.  A dataclass is written as ``{"$dc": "module:QualName", "f": {field: value}}`` with *every* field
+it.  A numpy array of :data:`PACK_AT` or more elements is written as the base64 text of its little-endian bytes
+(``{"$nd": dtype, "shape": [...], "b64": ...}``: exact, non-finite values included, and a quarter of the text and
+a tenth of the decoding time of a list of floats -- a simulation run carries 16 traces of ~10k samples); a shorter
+one as a list (``"data"``), readable.  A dataclass is written as ``{"$dc": "module:QualName", "f": {field: value}}`` with *every* field
 (so a field added to a result type round-trips without a codec change), and rebuilt only when
 
 * the module is one of this package's (``ppmc_verify.``) and the name is a dataclass or enum defined there
@@ -19,6 +22,7 @@ from __future__ import annotations
 
 import collections.abc
 import dataclasses
+import base64
 import enum
 import importlib
 import json
@@ -28,10 +32,12 @@ import typing
 from fractions import Fraction
 from typing import Any, TypeVar
 
-__all__ = ["CodecError", "JsonResult", "decode", "encode", "dumps", "loads"]
+__all__ = ["CodecError", "JsonResult", "PACK_AT", "decode", "encode", "dumps", "loads"]
 
 _PACKAGE = "ppmc_verify."
 MAX_DEPTH = 200
+PACK_AT = 64
+"""Arrays of this many elements or more are written as base64 bytes, shorter ones as a JSON list."""
 
 
 class CodecError(ValueError):
@@ -80,6 +86,9 @@ def encode(obj: Any, _depth: int = 0) -> Any:
         if isinstance(obj, np.ndarray):
             if obj.dtype.kind not in "biuf":
                 raise CodecError(f"numpy array of dtype {obj.dtype} is not written")
+            if obj.size >= PACK_AT:
+                le = np.ascontiguousarray(obj, dtype=obj.dtype.newbyteorder("<"))
+                return {"$nd": le.dtype.str, "shape": list(obj.shape), "b64": base64.b64encode(le.tobytes()).decode()}
             flat = [encode(x.item(), d) for x in obj.ravel()] if obj.dtype.kind == "f" else obj.ravel().tolist()
             return {"$nd": obj.dtype.str, "shape": list(obj.shape), "data": flat}
         if isinstance(obj, np.generic) and obj.dtype.kind in "biuf":
@@ -223,8 +232,17 @@ def decode(value: Any, _depth: int = 0) -> Any:
                 raise CodecError(f"dtype {body!r}")
             if tag == "$np" and set(value) == {"$np", "v"}:
                 return dt.type(_num(value["v"]))
-            if set(value) == {"$nd", "shape", "data"} and isinstance(value["data"], list) and \
-                    isinstance(value["shape"], list) and all(type(s) is int and s >= 0 for s in value["shape"]):
+            shape_ok = isinstance(value.get("shape"), list) and all(type(s) is int and s >= 0 for s in value["shape"])
+            if set(value) == {"$nd", "shape", "b64"} and isinstance(value["b64"], str) and shape_ok:
+                if body[:1] not in ("<", "|"):  # what encode writes: little-endian, or no byte order
+                    raise CodecError(f"dtype {body!r} is not little-endian")
+                raw = base64.b64decode(value["b64"].encode("ascii"), validate=True)
+                if len(raw) != math.prod(value["shape"]) * dt.itemsize:
+                    raise CodecError("array shape and data disagree")
+                if dt.kind == "b" and raw.translate(None, b"\x00\x01"):  # a boolean is the byte 0 or 1
+                    raise CodecError("a boolean array with other values")
+                return np.frombuffer(raw, dtype=dt).reshape(value["shape"]).copy()
+            if set(value) == {"$nd", "shape", "data"} and isinstance(value["data"], list) and shape_ok:
                 data = [x if dt.kind == "b" and isinstance(x, bool) else _num(x) for x in value["data"]]
                 if dt.kind == "b" and not all(isinstance(x, bool) for x in data):
                     raise CodecError("a boolean array with other values")

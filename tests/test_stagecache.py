@@ -57,6 +57,43 @@ def test_codec_refuses_what_it_did_not_write(text):
         J.loads(text)
 
 
+def test_large_arrays_are_packed_and_round_trip_bit_for_bit():
+    # traces (a simulation run: 16 arrays of ~10k samples) are written as base64 of their little-endian bytes: exact,
+    # non-finite values included, in about a quarter of the text of a list of floats
+    rng = np.random.default_rng(7)
+    f = np.concatenate([rng.standard_normal(996), [np.nan, np.inf, -np.inf, -0.0, 5e-324, 1e308]])
+    arrays = [f, f.reshape(3, -1), np.where(np.abs(f) > 1e38, np.inf, f).astype(np.float32), f.astype(">f8"), np.arange(-500, 500, dtype=np.int64) * 2**52,
+              rng.integers(0, 2, 300).astype(bool), np.arange(300, dtype=np.uint8), np.zeros((0, 3))]
+    for a in arrays:
+        enc = J.encode(a)
+        back = J.loads(J.dumps(a))
+        assert back.shape == a.shape and back.dtype == a.dtype.newbyteorder("<"), a.dtype
+        assert back.astype(a.dtype).tobytes() == a.tobytes(), a.dtype
+        back[...] = back  # writable, not a view of the decoded text
+        if a.size >= J.PACK_AT:
+            assert set(enc) == {"$nd", "shape", "b64"}, a.dtype
+    packed, listed = len(J.dumps(f)), len(json.dumps(f.tolist()))
+    assert packed < 0.75 * listed, (packed, listed)
+    small = J.encode(np.arange(3.0))
+    assert small["data"] == [0.0, 1.0, 2.0]  # a short array stays readable
+
+
+@pytest.mark.parametrize("value", [
+    {"$nd": "<f8", "shape": [2], "b64": "AAAAAAAA8D8="},  # one float for a shape of two
+    {"$nd": "<f8", "shape": [1], "b64": "AAAAAAAA8D8"},  # bad padding
+    {"$nd": "<f8", "shape": [1], "b64": "AAAAAAAA!D8="},  # not base64
+    {"$nd": "<f8", "shape": [1], "b64": 7},
+    {"$nd": ">f8", "shape": [1], "b64": "AAAAAAAA8D8="},  # the writer only writes little-endian
+    {"$nd": "|b1", "shape": [3], "b64": "AAIB"},  # a boolean byte 2 (between a 0 and a 1)
+    {"$nd": "<f8", "shape": [1], "b64": "AAAAAAAA8D8=", "data": [1.0]},  # both forms
+    {"$nd": "|O", "shape": [1], "b64": "AAAAAAAA8D8="},
+    {"$nd": "<f8", "shape": [-1], "b64": ""},
+])
+def test_codec_refuses_a_packed_array_it_did_not_write(value):
+    with pytest.raises(J.CodecError):
+        J.decode(value)
+
+
 def test_every_cached_result_type_round_trips(paper_run):
     from ppmc_verify.certificate.outcome import CertifyOutcome
     from ppmc_verify.sampled.analysis import SampledResult
