@@ -119,7 +119,7 @@ def test_theorem1_outside_C_bar_but_inside_the_envelope_stays_not_established() 
 
 def test_check_command_decides_the_same(tmp_path) -> None:
     """`ppmc-verify check` (run_check) on the outside-the-envelope gain set says fails with t = 0."""
-    from ppmc_verify.pipeline.run import run_check
+    from ppmc_verify.pipeline.check import run_check
 
     res = run_check(default_gainset().with_updates(OUTSIDE_ENVELOPE), lmi=False)
     assert res.verdicts["Theorem 1"].status is Status.FAILS

@@ -19,7 +19,7 @@ import pytest
 
 from ppmc_verify.theory.conditions import check_conditions
 from ppmc_verify.theory.gainset import default_gainset, default_gainset_text
-from ppmc_verify.pipeline.run import run_check
+from ppmc_verify.pipeline.check import run_check
 
 TEXT = default_gainset_text()
 CLI = [sys.executable, "-c", "from ppmc_verify.cli import main; main()"]

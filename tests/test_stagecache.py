@@ -3,6 +3,7 @@ re-check of cached certificates (a tampered one is rejected and recomputed)."""
 
 from __future__ import annotations
 
+import copy
 import json
 from fractions import Fraction
 
@@ -343,3 +344,51 @@ def test_an_option_sets_cached_design_verdict_is_rechecked_for_its_own_options(p
     _tamper_P(payload["f"]["certificate_document"])
     _restamp(cache, gs, "prescribed performance", {"k": 1}, payload)
     assert S.load(cache, gs, "prescribed performance", {"k": 1}, PerformanceResult, S.performance_recheck(o)) is None
+
+
+def _sim_runs(run) -> dict:
+    return {(case, ctrl): res for case, cr in run.simulation.items() for ctrl, res in cr.runs.items()}
+
+
+def test_the_simulation_stage_is_taken_from_the_cache_and_a_wrong_entry_is_recomputed(tmp_path, monkeypatch):
+    from ppmc_verify.pipeline.run import _SIM_GROUPS, STAGE_NAMES, run_pipeline
+    from ppmc_verify.sim import simulate as sim_mod
+    from ppmc_verify.theory.gainset import default_gainset
+
+    monkeypatch.setenv(C.CACHE_ENV, str(tmp_path))
+    calls = []
+    real = sim_mod.simulate
+    monkeypatch.setattr(sim_mod, "simulate", lambda *a, **k: calls.append(1) or real(*a, **k))
+    skip = tuple(n for n in STAGE_NAMES if n != "simulation")
+    n_runs = sum(len(g) for g in _SIM_GROUPS)
+    cold = run_pipeline(skip=skip, workers=0, duration_scale=0.05)
+    assert len(calls) == n_runs
+    warm = run_pipeline(skip=skip, workers=0, duration_scale=0.05)
+    assert len(calls) == n_runs, "the warm run took the simulation from the cache"
+    a, b = _sim_runs(cold), _sim_runs(warm)
+    assert a.keys() == b.keys() and len(a) == n_runs
+    for k in a:  # the very traces, bit for bit, and the same metrics
+        for name in a[k].TRACE_NAMES:
+            x, y = getattr(a[k], name), getattr(b[k], name)
+            assert (x is None and y is None) or x.tobytes() == y.tobytes(), (k, name)
+        assert J.dumps(a[k].metrics) == J.dumps(b[k].metrics), k  # NaN where a run has no steady state
+    assert warm.verdicts()["Simulation"].to_dict() == cold.verdicts()["Simulation"].to_dict()
+    other = run_pipeline(skip=skip, workers=0, duration_scale=0.06)  # another duration: its own entry
+    assert len(calls) == 2 * n_runs and other.simulation["I"].runs["ppmc"].t[-1] > cold.simulation["I"].runs["ppmc"].t[-1]
+
+    gs, cache = default_gainset(), C.ResultsCache(tmp_path)
+    key = {"duration_scale": 0.05, "groups": _SIM_GROUPS}
+    rows = cache.load(gs.sha256(), "simulation", key)  # a list of {"$t": [case, controller, result, error]}
+    i = next(j for j, row in enumerate(rows) if row["$t"][1] == "ppmc")
+
+    def swapped_controller(rs):  # a PPMC run filed as the baseline's (the result keeps its own controller name)
+        row = copy.deepcopy(rs[i])
+        row["$t"][1] = "baseline"
+        return [row if j == i else r for j, r in enumerate(rs)]
+
+    for bad in (rows[:-2], rows + rows[:1], swapped_controller(rows)):
+        _restamp(cache, gs, "simulation", key, bad)
+        before = len(calls)
+        again = run_pipeline(skip=skip, workers=0, duration_scale=0.05)
+        assert len(calls) == before + n_runs, "the wrong entry was refused and the runs recomputed"
+        assert _sim_runs(again).keys() == a.keys()

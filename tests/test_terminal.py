@@ -72,7 +72,7 @@ def _cached(monkeypatch: pytest.MonkeyPatch, module: str, name: str) -> None:
 
 
 def test_check_at_80_columns(monkeypatch: pytest.MonkeyPatch) -> None:
-    _cached(monkeypatch, "ppmc_verify.pipeline.run", "run_check")
+    _cached(monkeypatch, "ppmc_verify.pipeline.check", "run_check")
     narrow = _run(["check"], 80)
     wide = _run(["check"], 400)
     piped = _run(["check"], None)

@@ -16,7 +16,7 @@ from ppmc_verify.lmi import certify_variants
 from ppmc_verify.theory.model import build_model
 from ppmc_verify.status import Status
 from ppmc_verify import verdicts as V
-from ppmc_verify.pipeline.run import run_check
+from ppmc_verify.pipeline.check import run_check
 from ppmc_verify.pipeline.lmi_rows import lmi_rows
 from ppmc_verify.verdicts import ADMISSIBLE, Missing
 

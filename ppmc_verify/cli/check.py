@@ -1,6 +1,6 @@
 """`ppmc-verify check`: the Theorem 1/2 gain conditions as a table, and the verdicts on both theorems.
 
-The command presents :func:`ppmc_verify.pipeline.run.run_check`: the gain conditions of
+The command presents :func:`ppmc_verify.pipeline.check.run_check`: the gain conditions of
 :mod:`ppmc_verify.theory.conditions` plus the LMI rows "(29)", and the Theorem 1 and
 Theorem 2 verdicts of :mod:`ppmc_verify.verdicts` (the same rules as the report).
 Exit code 0 when both theorems hold, 1 otherwise, 2 on bad input.
@@ -103,7 +103,7 @@ def check(
     lmi: bool = typer.Option(True, "--lmi/--no-lmi", help="Also solve and exactly check the LMIs (29)."),
 ) -> None:
     """Theorem 1/2: (17), sigma1+sigma2 >= 0, initial state, (28), LMIs (29); exit 0 both theorems hold, 1 not."""
-    from ppmc_verify.pipeline.run import run_check
+    from ppmc_verify.pipeline.check import run_check
     from ppmc_verify.verdicts import exit_code
     from ppmc_verify.theory.model import build_model
 

@@ -393,7 +393,16 @@ class _Run:
 # --------------------------------------------------------------------------- the stages
 
 
+def _simulation_key(r: _Run) -> dict[str, Any]:
+    return {"duration_scale": float(r.duration_scale), "groups": _SIM_GROUPS}
+
+
 def _start_simulation(r: _Run) -> None:
+    hit = sc.load(r.cache, r.gs, "simulation", _simulation_key(r), list,
+                  sc.simulation_recheck(_SIM_GROUPS))
+    if hit is not None:  # the runs of an earlier identical run (same gain set, tool version, durations)
+        r.tasks["simulation cached"] = hit
+        return
     r.tasks["simulation"] = [r.workers.submit(_timed, _simulate_group, r.gs, pairs, r.duration_scale)
                              for pairs in _SIM_GROUPS]
 
@@ -402,12 +411,16 @@ def _simulation(r: _Run) -> dict[str, CaseRuns]:
     from ppmc_verify.sim.scenarios import builtin_case
 
     done: dict[tuple[str, str], tuple[Any, str | None]] = {}
-    for rows in r.take("simulation", r.tasks.pop("simulation", ())):
-        for case, ctrl, res, err in rows:
-            if case == "*":
-                r.out["ppc_derivation"] = res
-            else:
-                done[(case, ctrl)] = (res, err)
+    cached = r.tasks.pop("simulation cached", None)
+    rows = cached if cached is not None else [row for group in r.take("simulation", r.tasks.pop("simulation", ()))
+                                              for row in group]
+    if cached is None and all(err is None for *_, err in rows):  # a run that failed is not kept: it runs again
+        sc.store(r.cache, r.gs, "simulation", _simulation_key(r), rows)
+    for case, ctrl, res, err in rows:
+        if case == "*":
+            r.out["ppc_derivation"] = res
+        else:
+            done[(case, ctrl)] = (res, err)
     out: dict[str, CaseRuns] = {}
     for case in SIMULATED_CASES:
         runs: dict[str, Any] = {}
@@ -661,47 +674,6 @@ STAGE_NAMES = tuple(s.name for s in STAGES)
 """The pipeline stages, in the order they run (each one step of the CLI's progress)."""
 
 
-@dataclass(frozen=True, kw_only=True)
-class CheckRun:
-    """What ``ppmc-verify check`` shows: the conditions table with the (29) rows, and the verdicts on Theorems 1 and 2."""
-
-    table: "ConditionsReport"
-    verdicts: Verdicts
-
-    @property
-    def success(self) -> bool:
-        return self.verdicts.success
-
-    def to_dict(self) -> dict[str, Any]:
-        """``check --json``: the conditions table, ``verdict`` from the two theorems' verdicts, and ``verdicts``."""
-        d = self.table.to_dict()
-        d["verdict"] = "holds" if self.success else "fails"
-        d["verdicts"] = [v.to_dict() for v in self.verdicts]
-        return d
-
-
-def run_check(model: Model | GainSet, *, lmi: bool = True) -> CheckRun:
-    """The conditions stage and (with ``lmi``) the LMI stage for every variant of (29); Theorems 1 and 2 decided.
-
-    Without ``lmi`` (29) is not solved, so Theorem 2 is not established (the table still shows (28)).
-    """
-    from ppmc_verify.theory.conditions import check_conditions
-    from ppmc_verify.pipeline.lmi_rows import LMI_NOTES, lmi_rows
-
-    m = model if isinstance(model, Model) else build_model(model)
-    cond = check_conditions(m)
-    results = None
-    table = cond
-    if lmi:
-        from ppmc_verify.lmi import certify_variants
-
-        results = certify_variants(m)
-        table = cond.with_rows(lmi_rows(results), notes=LMI_NOTES)
-    verdicts = evaluate(conditions=cond, lmi=results if results is not None else {}).only("Theorem 1", "Theorem 2")
-    return CheckRun(table=table, verdicts=verdicts)
-
-
-
 def run_pipeline(
     gainset: GainSet | str | None = None,
     *,
@@ -781,7 +753,6 @@ __all__ = [
     "CONTINUOUS_CASE",
     "CONTROLLERS",
     "CaseRuns",
-    "CheckRun",
     "PhasePortrait",
     "PipelineRun",
     "STAGES",
@@ -793,7 +764,6 @@ __all__ = [
     "certificate_json",
     "implementation_variants",
     "phase_portrait",
-    "run_check",
     "run_pipeline",
     "validate_continuous",
 ]

@@ -8,7 +8,8 @@ check must moreover equal the stored one field by field.  Anything else -- an un
 a certificate the checker rejects (a tampered P entry), one bound to another gain set -- is counted as rejected
 and the stage recomputes (and overwrites) it: a "holds" read from the cache rests on a proof re-checked in this
 run.  What is not a proof (simulation evidence, brackets, counts) is information protected by the key and the
-payload hash; counterexamples are taken as stored (they were verified when computed by this same tool version,
+payload hash (the simulation stage's runs, moreover, only in the shape the stage writes: every run once, under its
+own case and controller); counterexamples are taken as stored (they were verified when computed by this same tool version,
 and the report carries their replay).
 """
 
@@ -105,6 +106,38 @@ def performance_recheck(opts: Any) -> Callable[[Any, Any], Any]:
     return recheck
 
 
+def simulation_recheck(groups: Any) -> Callable[[Any, Any], Any]:
+    """The check of a cached simulation entry: the rows the simulation stage writes ((case, controller, result or
+    None, error or None), every (case, controller) pair of ``groups`` once, each result about its own case and
+    controller, and the PPC re-derivation row).  Simulation is evidence, not a proof: nothing to re-check exactly,
+    but an entry of another shape is refused."""
+    want = {pair for group in groups for pair in group}
+
+    def recheck(rows: Any, gs: Any) -> Any:
+        from ppmc_verify.sim.simulate import SimulationResult
+
+        seen: set[tuple[str, str]] = set()
+        for row in rows:
+            if not (isinstance(row, tuple) and len(row) == 4 and isinstance(row[0], str) and isinstance(row[1], str)
+                    and (row[3] is None or isinstance(row[3], str)) and (row[2] is None) != (row[3] is None)):
+                raise Untrusted("a simulation row is not (case, controller, result, error)")
+            case, ctrl, res, _ = row
+            if case == "*":
+                if ctrl != "ppc-derivation" or not (res is None or isinstance(res, dict)):
+                    raise Untrusted("the PPC derivation row is not a report")
+                continue
+            if (case, ctrl) not in want or (case, ctrl) in seen:
+                raise Untrusted(f"simulation row {case}/{ctrl} is not one the stage runs, or is repeated")
+            if res is not None and not (isinstance(res, SimulationResult) and res.case == case and res.controller == ctrl):
+                raise Untrusted(f"simulation row {case}/{ctrl} carries another run")
+            seen.add((case, ctrl))
+        if seen != want:
+            raise Untrusted("the cached simulation misses runs")
+        return list(rows)
+
+    return recheck
+
+
 def load(cache: Any, gs: Any, stage: str, options: Any, cls: type | tuple[type, ...],
          recheck: Callable[[Any, Any], Any] | None = None) -> Any | None:
     """The cached result of ``stage`` (an instance of ``cls``, re-checked by ``recheck``), or None (recompute)."""
@@ -134,4 +167,4 @@ def store(cache: Any, gs: Any, stage: str, options: Any, obj: Any) -> None:
     cache.store(gs.sha256(), stage, options, payload)
 
 
-__all__ = ["Untrusted", "cert_sha", "load", "performance_recheck", "recheck_certify", "recheck_performance", "recheck_sampled", "store"]
+__all__ = ["Untrusted", "cert_sha", "load", "performance_recheck", "recheck_certify", "recheck_performance", "recheck_sampled", "simulation_recheck", "store"]
