@@ -3,8 +3,8 @@
 :func:`encode` turns a result -- frozen dataclasses of this package, enums, tuples, dicts with any keys,
 numpy arrays and scalars, fractions, non-finite floats -- into plain JSON values; :func:`decode` rebuilds
 it.  A numpy array of :data:`PACK_AT` or more elements is written as the base64 text of its little-endian bytes
-(``{"$nd": dtype, "shape": [...], "b64": ...}``: exact, non-finite values included, and a quarter of the text and
-a tenth of the decoding time of a list of floats -- a simulation run carries 16 traces of ~10k samples); a shorter
+(``{"$nd": dtype, "shape": [...], "b64": ...}``: exact, non-finite values included; for the simulation stage's nine
+runs of 16 traces, 29 MB of text instead of 47 MB and 0.1 s to decode instead of 1.9 s, benchmarks/README.md); a shorter
 one as a list (``"data"``), readable.  A dataclass is written as ``{"$dc": "module:QualName", "f": {field: value}}`` with *every* field
 (so a field added to a result type round-trips without a codec change), and rebuilt only when
 
