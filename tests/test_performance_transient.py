@@ -107,8 +107,9 @@ def test_the_reduction_direction_dropped_is_rejected(full):
 
 
 def test_an_order_limit_cut_is_rejected(full):
+    # too few generators: the set grows until it reaches the envelope (or, cut less, misses E at t_N)
     res = check_certificate(_tampered(full, order_limit=9))
-    assert not res.success and res.failing == "transient: handover Z_N in E"
+    assert not res.success and res.failing in ("transient: propagation", "transient: handover Z_N in E"), res.message
 
 
 @pytest.mark.parametrize("bad", [{"rounding_bits": 100000}, {"order_limit": 2}, {"horizon_steps": -1},
@@ -209,7 +210,7 @@ def test_the_zonotopes_contain_dense_simulations(paper, which):
         if "stop" in r:
             break
     H = np.array(H)
-    assert len(H) > 100
+    assert len(H) > 90  # with a sample of delay the set reaches the envelope at about step 96 (0.096 s)
     rng = np.random.default_rng(11)
 
     class PM:

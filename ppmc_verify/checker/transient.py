@@ -125,8 +125,14 @@ class _Grid:
         cm = (c_lo + c_hi) // 2
         rad = max(c_hi - cm, cm - c_lo)
         out = self.lin([((lm, 0), y), ((cm, 0), [self.one])])
-        out = self.pad(out)
-        return [a + b for a, b in zip(out, self.fresh(rad))] if rad else out
+        return self.plus_fresh(out, rad)
+
+    def plus_fresh(self, f: list[int], r: int) -> list[int]:
+        """f + r eta with a fresh symbol eta (the form padded to the grown symbol count first: the symbol is last)."""
+        if not r:
+            return f
+        e = self.fresh(r)
+        return [a + b for a, b in zip(self.pad(f), e)]
 
 
 def _min0(v: int, piece: bool = False) -> Any:
@@ -253,7 +259,7 @@ def propagate(tm: PeriodMap, N: int, B: int, K: int, R: list[Fraction],
     ex = [_ExpPow(sd["a"] * tm.h, Q) for sd in tm.sides]
     exL = _ExpPow(tm.eps[2] * tm.h, Q)
     ia = tm.states.index("a")
-    basis = Basis(T if T is not None else direction_basis([Fraction(0)] * m, ia))
+    basis = Basis(T if T is not None else direction_basis([Fraction(int(i == ia)) for i in range(m)], ia))  # axes
     # weight of basis coordinate j: sum_i |T_ij| / R_i (the boxed column's size in E's scaling)
     wgt = [max(1, (sum((abs(Fraction(basis.Td[i][j], 1 << VBITS)) / R[i] for i in range(m)), ZERO)
                    * (1 << 20)).__floor__()) for j in range(m)]
@@ -293,8 +299,7 @@ def propagate(tm: PeriodMap, N: int, B: int, K: int, R: list[Fraction],
             base = val(row)
             a, z = g.q(slo), g.q(shi, up=True)
             cm = (a + z) // 2
-            f = g.pad(g.lin([((g.one, 0), base), ((cm, 0), one)]))
-            s_forms.append([p + q for p, q in zip(f, g.fresh(max(z - cm, cm - a)))])
+            s_forms.append(g.plus_fresh(g.lin([((g.one, 0), base), ((cm, 0), one)]), max(z - cm, cm - a)))
         m1, m2 = (g.pwl(g.pad(sf), [0], _min0) for sf in s_forms)
         uq = g.lin([((g.one, 0), val(u0)), ((-inv_b[0], inv_b[1]), m1), (inv_b, m2)])
         uq = g.pad(uq)
