@@ -16,6 +16,11 @@
 # survivors of the functions the new tests reach ("after").  MUTATION_CHILDREN (default 1) bounds the parallel mutants: the
 # project's machine is shared.  Last lines: killed / survived / total and the score; `cd $MUTATION_DIR &&
 # mutmut results` lists the survivors, `mutmut show <name>` shows one.
+#
+# MUTATION_WITHOUT="tests/a.py tests/b.py": those test files are written empty in the copy ("before" measured on the
+# current code without its new kill tests).  MUTATION_SAMPLE=N (MUTATION_SEED, default 1): only a seeded random
+# sample of N of the generated mutants is run (for a module whose every mutant would take hours: the score is then
+# an estimate, killed / (killed + survived) over the sample; the names are in $MUTATION_DIR/sample.txt).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 dir=${MUTATION_DIR:-/tmp/ppmc-mutation}
@@ -50,8 +55,29 @@ text += "\n[tool.mutmut]\n" + "".join(f"{k} = {val(v)}\n" for k, v in conf.items
 (dest / "pyproject.toml").write_text(text)
 print("mutating", conf["only_mutate"], "with", conf["pytest_add_cli_args_test_selection"], flush=True)
 EOF
+for t in ${MUTATION_WITHOUT:-}; do
+    printf '"""Left out of this measurement (MUTATION_WITHOUT)."""\n' > "$dir/$t"
+done
 cd "$dir"
-env -u PYTHONPATH mutmut run --max-children "$children" > mutmut-run.log 2>&1 || true
+if [ -n "${MUTATION_SAMPLE:-}" ]; then
+    # generate the mutants (and mutmut's stats run) without running one, then run the sample only
+    env -u PYTHONPATH mutmut run --max-children "$children" "no-such-mutant" > mutmut-generate.log 2>&1 || true
+    python - "$MUTATION_SAMPLE" "${MUTATION_SEED:-1}" > sample.txt <<'EOF'
+import random, re, sys
+from pathlib import Path
+names = set()
+for f in Path("mutants/ppmc_verify").rglob("*.py"):
+    mod = ".".join(f.relative_to("mutants").with_suffix("").parts)
+    names |= {f"{mod}.{m}" for m in re.findall(r"^\s*def (x\S*?__mutmut_\d+)\(", f.read_text(), flags=re.M)}
+for n in sorted(random.Random(int(sys.argv[2])).sample(sorted(names), min(int(sys.argv[1]), len(names)))):
+    print(n)
+EOF
+    echo "running a sample of $(wc -l < sample.txt) mutants (seed ${MUTATION_SEED:-1}): $dir/sample.txt"
+    # shellcheck disable=SC2046  # one name per line, no spaces
+    env -u PYTHONPATH mutmut run --max-children "$children" $(cat sample.txt) > mutmut-run.log 2>&1 || true
+else
+    env -u PYTHONPATH mutmut run --max-children "$children" > mutmut-run.log 2>&1 || true
+fi
 env -u PYTHONPATH mutmut export-cicd-stats > /dev/null 2>&1 || true
 python - <<'EOF'
 import json
