@@ -540,3 +540,68 @@ def test_the_sigma_sum_rule(genuine):
     c["disturbance"]["delta1"] = float(c["controller"]["L"]) * float(c["controller"]["l1"]) * float(c["controller"]["l2"]) * 10
     res = _check(_resha(g))
     assert not res.success and res.failing == "sigma1 + sigma2 > 0", res.message
+
+
+def test_exp_neg_rounds_each_squaring_outward():
+    # the enclosure after k squarings, against the same squarings done exactly (no rounding): lo below, hi above
+    for xl, xu in ((F(3, 5), F(7, 10)), (F(10), F(10)), (F(123, 4), F(124, 4))):
+        k = 0
+        while xu > F(1, 2) * (1 << k):
+            k += 1
+        s, r = D._series(xu / (1 << k), 0)
+        lo0 = max(s - r, F(0))
+        s, r = D._series(xl / (1 << k), 0)
+        hi0 = s + r
+        lo, hi = D._exp_neg(xl, xu)
+        assert lo <= lo0 ** (2 ** k) and hi0 ** (2 ** k) <= hi, (xl, xu)
+        assert lo < lo0 ** (2 ** k) and hi0 ** (2 ** k) < hi  # rounded (the exact squares are not on the grid)
+
+
+def test_parse_sq_keeps_the_matrix_limits():
+    with pytest.raises(CertificateFormatError) as exc:
+        D._parse_sq([["1"] * 33] * 2, "sampled.W.1", 2)
+    assert str(exc.value) == "sampled.W.1: 33 columns, more than the limit 32"
+    with pytest.raises(CertificateFormatError) as exc:
+        D._parse_sq([["1"] * 2] * 33, "sampled.W.1", 2)
+    assert "33" in str(exc.value) and "limit 32" in str(exc.value)
+
+
+def test_more_messages_by_hand(genuine):
+    _refused(_edit(genuine, ("sampled", "cells", 4, "radius"), "x"),
+             "sampled.cells[4].radius = 'x': not a rational 'p/q' string")
+    _refused(_edit(genuine, ("sampled", "transitions", 5, "kind"), "k" * 50),
+             "certificate: sampled.transitions[5].kind = 'kkkkkkkkkkkkkkkkkkk...: must be 'lmi' or 'infeasible'")
+    res = _check(genuine)
+    d = {c.name: c.detail for c in res.checks}
+    assert d["origin V"] == "V on the origin cell has no affine or constant part (V(0) = 0)"
+    assert d["origin cell"] == "Omega0/unsat contains the origin in its interior and its map is linear (gamma = 0 exactly)"
+    assert d["cover"] == ("cells = law decision tree (s1 <= 0 | s1 >= 0 & s2 <= 0 | s1 >= 0 & s2 >= 0) x saturation "
+                          "branch (u >= i_max | |u| <= i_max | u <= -i_max): every state is in a cell (closed cells)")
+    assert all(d[f"positivity[{c}]"] == "V_c - q |z/R|^2 - (E zbar)^T W (E zbar) > 0" for c in CELLS)
+    assert all(d[f"symmetric[P{c}]"] == "P_c = P_c^T" for c in range(9))
+    assert all(d[f"multipliers[W{c}]"] == "symmetric, entries >= 0" for c in range(1, 9))
+    assert d["transitions listed"] == "every pair (c, c') has a decrease LMI or an infeasibility proof"
+    lab = "Omega1/unsat->Omega1/sat+"
+    assert d[f"multipliers[{lab}]"] == "U symmetric with entries >= 0, mu >= 0"
+    assert d[f"decrease[{lab}]"].startswith("-(D + rho I) > 0 with rho = ") and \
+        d[f"decrease[{lab}]"].endswith(" absorbing the enclosure")
+    inf = next(n for n in d if n.startswith("infeasible["))
+    a, b = inf[len("infeasible["):-1].split("->")
+    assert d[inf].startswith(f"no state of the box in {a} maps into {b}: Farkas bound -") and d[inf].endswith(" < 0")
+
+
+def test_the_level_q_enters_every_cells_positivity(genuine):
+    # P on Omega1/sat+ lowered by 13/10000 diag(I, 0): its own room for q (about 0.00138 in zhat) drops below q
+    # (0.000563), while the origin cell, checked first, still passes
+    P4 = [[F(x) - (F(13, 10000) if i == j and i < 3 else 0) for j, x in enumerate(r)]
+          for i, r in enumerate(genuine["variables"]["P4"])]
+    res = _fails(_edit(genuine, ("variables", "P4"), [[str(x) for x in r] for r in P4]), "positivity[Omega1/sat+]")
+    assert res.message.endswith(", M = P_c - Ehat_c^T W_c Ehat_c - q diag(I, 0)")
+
+
+def test_box_multipliers_enter_with_their_signs(genuine):
+    # mu_m (1 - zhat_m^2) >= 0 is added as D[m][m] -= mu_m, D[n][n] += mu_m: huge mu makes -D's constant entry
+    # negative, so the decrease must fail (with the signs swapped it would pass)
+    tr = genuine["sampled"]["transitions"]
+    k = next(k for k, t in enumerate(tr) if t["kind"] == "lmi" and (t["from"], t["to"]) == (3, 4))
+    _fails(_edit(genuine, ("sampled", "transitions", k, "mu"), ["1000000"] * 3), "decrease[Omega1/unsat->Omega1/sat+]")
