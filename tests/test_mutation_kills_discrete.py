@@ -605,3 +605,59 @@ def test_box_multipliers_enter_with_their_signs(genuine):
     tr = genuine["sampled"]["transitions"]
     k = next(k for k, t in enumerate(tr) if t["kind"] == "lmi" and (t["from"], t["to"]) == (3, 4))
     _fails(_edit(genuine, ("sampled", "transitions", k, "mu"), ["1000000"] * 3), "decrease[Omega1/unsat->Omega1/sat+]")
+
+
+def _mat(a, b):
+    return [[sum((x * y for x, y in zip(r, c)), F(0)) for c in zip(*b)] for r in a]
+
+
+def _T(a):
+    return [list(c) for c in zip(*a)]
+
+
+def _abs_m(a):
+    return [[abs(x) for x in r] for r in a]
+
+
+def _plus(*ms):
+    return [[sum(m[i][j] for m in ms) for j in range(len(ms[0][0]))] for i in range(len(ms[0]))]
+
+
+def test_the_robustness_term_rho_by_the_documented_bound(genuine):
+    """rho = max row sum of B >= ||D(Phi) - D(Phitilde)||, B written here from docs/certificate-format.md: for the
+    origin pair |A|^T|P|Ar + Ar^T|P||A| + Ar^T|P|Ar; for a cell pair the same with the whole map plus the S-procedure
+    rows' terms t1 + t1^T + t2 + t2^T + G2r^T |U22| G2r (t1 = |G1|^T |U12| G2r, t2 = |G2|^T |U22| G2r)."""
+    s = genuine["sampled"]
+    names, cells, _ = D.sampled_map(genuine["gainset"], s["options"])
+    n = len(names)
+    N = n + 1
+    S = [F(x) for x in s["half_widths"]] + [F(1)]
+    Ph = [[[F(c["Phibar"][i][j]) * S[j] / S[i] for j in range(N)] for i in range(N)] for c in s["cells"]]
+    rh = [[[F(c["radius"]) * S[j] / S[i] for j in range(N)] for i in range(N)] for c in s["cells"]]
+    Eh = [[[row[j] * S[j] for j in range(N)] for row in cell.rows] for cell in cells]
+    P = [[[F(x) for x in r] for r in genuine["variables"][f"P{c}"]] for c in range(9)]
+    d = {c.name: c.detail for c in _check(genuine).checks}
+
+    def shown(label):
+        return d[f"decrease[{label}]"].split("rho = ")[1].split(" ")[0]
+
+    A = [r[:n] for r in Ph[0][:n]]
+    Ar = [r[:n] for r in rh[0][:n]]
+    aP = _abs_m([r[:n] for r in P[0][:n]])
+    B = _plus(_mat(_mat(_T(_abs_m(A)), aP), Ar), _mat(_mat(_T(Ar), aP), _abs_m(A)), _mat(_mat(_T(Ar), aP), Ar))
+    assert shown("Omega0/unsat->Omega0/unsat") == D._dec(max(sum(r) for r in B))
+    t = next(t for t in s["transitions"] if (t["from"], t["to"]) == (3, 4))
+    i, j = 3, 4
+    U = [[F(x) for x in r] for r in t["U"]]
+    k1 = len(Eh[i])
+    G2 = _mat(Eh[j], Ph[i])
+    G2r = _mat(_abs_m(Eh[j]), rh[i])
+    aU = _abs_m(U)
+    U12 = [r[k1:] for r in aU[:k1]]
+    U22 = [r[k1:] for r in aU[k1:]]
+    aPj, aPh = _abs_m(P[j]), _abs_m(Ph[i])
+    t1 = _mat(_mat(_T(_abs_m(Eh[i])), U12), G2r)
+    t2 = _mat(_mat(_T(_abs_m(G2)), U22), G2r)
+    B = _plus(_mat(_mat(_T(aPh), aPj), rh[i]), _mat(_mat(_T(rh[i]), aPj), aPh), _mat(_mat(_T(rh[i]), aPj), rh[i]),
+              t1, _T(t1), t2, _T(t2), _mat(_mat(_T(G2r), U22), G2r))
+    assert shown("Omega1/unsat->Omega1/sat+") == D._dec(max(sum(r) for r in B))
