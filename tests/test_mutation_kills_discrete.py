@@ -661,3 +661,44 @@ def test_the_robustness_term_rho_by_the_documented_bound(genuine):
     B = _plus(_mat(_mat(_T(aPh), aPj), rh[i]), _mat(_mat(_T(rh[i]), aPj), aPh), _mat(_mat(_T(rh[i]), aPj), rh[i]),
               t1, _T(t1), t2, _T(t2), _mat(_mat(_T(G2r), U22), G2r))
     assert shown("Omega1/unsat->Omega1/sat+") == D._dec(max(sum(r) for r in B))
+
+
+def test_the_farkas_bound_by_the_documented_formula(genuine):
+    """bound = w_n + sum_k |w_k| + sum_l (nu^T |Ehat_c'| rhat)_l with w = lambda^T [Ehat_c; box] + nu^T Ehat_c' Phihat_c
+    and the box rows [-e_m, 1], [e_m, 1] (1 -+ zhat_m >= 0), written here; lambda given a weight on a box row so that
+    the rows enter the number shown."""
+    s = genuine["sampled"]
+    names, cells, _ = D.sampled_map(genuine["gainset"], s["options"])
+    n = len(names)
+    N = n + 1
+    S = [F(x) for x in s["half_widths"]] + [F(1)]
+    k = next(k for k, t in enumerate(s["transitions"]) if t["kind"] == "infeasible")
+    t = s["transitions"][k]
+    i, j = t["from"], t["to"]
+    Ph = [[F(s["cells"][i]["Phibar"][a][b]) * S[b] / S[a] for b in range(N)] for a in range(N)]
+    rh = [[F(s["cells"][i]["radius"]) * S[b] / S[a] for b in range(N)] for a in range(N)]
+    Ehi = [[row[b] * S[b] for b in range(N)] for row in cells[i].rows]
+    Ehj = [[row[b] * S[b] for b in range(N)] for row in cells[j].rows]
+    box = [[(-1 if c == m else 0) for c in range(n)] + [1] for m in range(n)] + \
+        [[(1 if c == m else 0) for c in range(n)] + [1] for m in range(n)]
+    G1, G2, G2r = Ehi + box, _mat(Ehj, Ph), _mat(_abs_m(Ehj), rh)
+    lam = [F(x) for x in t["lambda"]]
+    lam[len(Ehi)] += F(1, 100)  # 1 - zhat_0 >= 0 weighted 1/100
+    nu = [F(x) for x in t["nu"]]
+    w = [sum(lam[a] * G1[a][c] for a in range(len(G1))) + sum(nu[a] * G2[a][c] for a in range(len(G2))) for c in range(N)]
+    unc = sum(sum(nu[a] * G2r[a][c] for a in range(len(G2))) for c in range(N))
+    bound = w[n] + sum(abs(x) for x in w[:n]) + unc
+    res = _check(_edit(genuine, ("sampled", "transitions", k, "lambda"), [str(x) for x in lam]))
+    label = f"{CELLS[i]}->{CELLS[j]}"
+    detail = next(c.detail for c in res.checks if c.name == f"infeasible[{label}]")
+    assert f"Farkas bound {D._dec(bound)} " in detail
+
+
+def test_the_map_refuses_non_positive_plant_parameters(genuine):
+    g = genuine["gainset"]
+    for path, value in (("psi_f", 0), ("n_p", 0), ("J", 0), ("B", -1), ("inertia_error", -1)):
+        bad = copy.deepcopy(g)
+        bad["plant"][path] = value
+        with pytest.raises(CertificateFormatError) as exc:
+            D.sampled_map(bad, genuine["sampled"]["options"])
+        assert str(exc.value) == "certificate: gainset plant parameters must be positive", path
