@@ -1,6 +1,6 @@
 """Re-run the survivors of a finished ``benchmarks/mutation.sh`` run against new kill tests, in one process.
 
-    python benchmarks/mutation_recheck.py [--partial] $MUTATION_DIR tests/test_mutation_kills_verdicts.py [more tests]
+    python benchmarks/mutation_recheck.py [--partial] [--timeouts] $MUTATION_DIR tests/test_mutation_kills_verdicts.py [more tests]
 
 A survivor of the "before" run passed every old test of the selection; this script activates each survivor in turn
 (mutmut's own switch, ``set_mutant_under_test``, on the mutated copy in ``$MUTATION_DIR/mutants``) and runs only the
@@ -10,19 +10,27 @@ The mutmut whole-file rerun (benchmarks/mutation.sh into the same directory) giv
 re-tested survivor then re-runs the old tests' fixtures too.  Prints one line per survivor (``killed``/``survived``)
 and the totals; writes ``$MUTATION_DIR/recheck.json``.  ``--partial``: the before run was stopped (a rerun of
 mutation.sh into the same directory resumes it); the survivors found so far are re-run, the unchecked are counted.
+``--timeouts``: the mutants mutmut stopped at its timeout (neither killed nor survived; on a loaded machine many are
+only slow) are re-run too, each under an alarm of ALARM_SECONDS, and counted apart.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import signal
 import sys
 from pathlib import Path
+
+
+ALARM_SECONDS = 300
 
 
 def main(argv: list[str]) -> int:
     partial = argv[:1] == ["--partial"]
     argv = argv[1:] if partial else argv
+    retry_timeouts = argv[:1] == ["--timeouts"]
+    argv = argv[1:] if retry_timeouts else argv
     mdir = Path(argv[0]).resolve()
     tests = [str(Path(t).resolve()) for t in argv[1:]]
     os.environ.pop("PYTHONPATH", None)
@@ -43,16 +51,31 @@ def main(argv: list[str]) -> int:
         raise SystemExit(f"{len(pending)} mutants not checked yet: let benchmarks/mutation.sh finish first")
     survivors = sorted(k for k, v in before.items() if v == 0)
     untested = sorted(k for k, v in before.items() if v == 33)  # "no tests": no old test reached the function
+    # a mutmut timeout (any other exit code) is neither killed nor survived; re-run with the new tests and an alarm
+    timeouts = sorted(k for k, v in before.items() if v not in (0, 1, 33, None)) if retry_timeouts else []
     killed_before = sum(v == 1 for v in before.values())
     set_mutant_under_test("")
     if pytest.main([*tests, "-q", "-p", "no:cacheprovider", "-n", "0"]) != 0:
         raise SystemExit("the new tests fail on the unmutated code")
     result: dict[str, str] = {}
-    for name in survivors + untested:
+
+    def alarm(signum: int, frame: object) -> None:
+        raise TimeoutError("mutant still running after the alarm")
+
+    signal.signal(signal.SIGALRM, alarm)
+    for name in survivors + untested + timeouts:
         set_mutant_under_test(name)
-        rc = pytest.main([*tests, "-x", "-q", "-p", "no:cacheprovider", "-n", "0", "--no-header", "--tb=no", "-p", "no:warnings"])
-        result[name] = "killed" if rc != 0 else "survived"
-        print(f"{name}: {result[name]}", flush=True)
+        signal.alarm(ALARM_SECONDS if name in timeouts else 0)
+        try:
+            rc = pytest.main([*tests, "-x", "-q", "-p", "no:cacheprovider", "-n", "0", "--no-header", "--tb=no", "-p",
+                              "no:warnings"])
+            outcome = "killed" if rc != 0 else "survived"
+        except TimeoutError:
+            outcome = "timeout"
+        finally:
+            signal.alarm(0)
+        result[name] = outcome
+        print(f"{name}: {outcome}", flush=True)
     set_mutant_under_test("")
     k_new = sum(result[n] == "killed" for n in survivors)
     k_untested = sum(result[n] == "killed" for n in untested)
@@ -62,6 +85,10 @@ def main(argv: list[str]) -> int:
     print(f"after: killed {k}, survived {s}, score {k / max(1, k + s):.1%} (killed / (killed + survived))")
     k2, s2 = k + k_untested, s + len(untested) - k_untested
     print(f"after, the no-tests mutants counted too: killed {k2}, survived {s2}, score {k2 / max(1, k2 + s2):.1%}")
+    if timeouts:
+        kt = sum(result[n] == "killed" for n in timeouts)
+        print(f"timeouts before: {len(timeouts)}, killed now {kt}, survived {sum(result[n] == 'survived' for n in timeouts)}"
+              f", still running at the alarm {sum(result[n] == 'timeout' for n in timeouts)}")
     (mdir / "recheck.json").write_text(json.dumps({"tests": argv[1:], "result": result}, indent=1) + "\n")
     return 0
 

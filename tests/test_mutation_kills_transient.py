@@ -451,6 +451,9 @@ def test_check_transient_records_by_hand():
     assert T.check_transient(rec, copy.deepcopy(GS), {**OPTS, "current_bound_in_qp": True}, P, [F(1)] * 4, F(1, 10),
                              raw) == {}
     assert [(c.name, c.passed) for c in rec.checks] == [("transient: horizon", True), ("transient: law modelled", False)]
+    assert rec.checks[1].detail == ("the law (24) without the current bound in the QP (the option current_bound_in_qp "
+                                    "changes the QP; not modelled by the transient check)")
+    assert rec.checks[0].detail == "t_N = N h = 0.1 s >= T0 = 0.1 s (E's proof starts at T0)"
     with pytest.raises(CertificateFormatError) as exc:
         T.check_transient(Recorder(), copy.deepcopy(GS), dict(OPTS), P, [F(1)] * 4, F(1, 5), {**raw, "order_limit": 8})
     assert str(exc.value) == ("certificate: sampled.transient.order_limit must be > 8 (twice the state dimension: the "
