@@ -17,6 +17,8 @@
 # project's machine is shared.  Last lines: killed / survived / total and the score; `cd $MUTATION_DIR &&
 # mutmut results` lists the survivors, `mutmut show <name>` shows one.
 #
+# MUTATION_TESTS="tests/a.py ...": this test selection instead of the configured one (the kill file alone gives a
+# lower bound of the "after" score of a whole file quickly: adding the old tests can only kill more).
 # MUTATION_WITHOUT="tests/a.py tests/b.py": those test files are written empty in the copy ("before" measured on the
 # current code without its new kill tests).  MUTATION_SAMPLE=N (MUTATION_SEED, default 1): only a seeded random
 # sample of N of the generated mutants is run (for a module whose every mutant would take hours: the score is then
@@ -32,7 +34,7 @@ else
     (cd "$root" && git ls-files -co --exclude-standard -z | tar --null -cf - -T -) | tar -xf - -C "$dir"
 fi
 python - "$root/pyproject.toml" "$dir" "$@" <<'EOF'
-import re, sys, tomllib
+import os, re, sys, tomllib
 from pathlib import Path
 conf = tomllib.loads(Path(sys.argv[1]).read_text())["tool"]["mutmut"]
 dest, only = Path(sys.argv[2]), sys.argv[3:]
@@ -45,6 +47,8 @@ if only:
         for f in only:
             for test in own.get("deselect", {}).get(f, []):
                 conf["pytest_add_cli_args"] += ["--deselect", test]
+if os.environ.get("MUTATION_TESTS"):  # an explicit selection (e.g. the kill file alone: a lower bound of "after")
+    conf["pytest_add_cli_args_test_selection"] = os.environ["MUTATION_TESTS"].split()
 for t in (t.split("::")[0] for t in conf["pytest_add_cli_args_test_selection"]):  # a node id names its file
     if not (dest / t).exists():
         (dest / t).write_text('"""Placeholder: this test file does not exist in the measured tree."""\n')
