@@ -623,10 +623,23 @@ def _plus(*ms):
     return [[sum(m[i][j] for m in ms) for j in range(len(ms[0][0]))] for i in range(len(ms[0]))]
 
 
-def test_the_robustness_term_rho_by_the_documented_bound(genuine):
+def test_exp_neg_reduces_the_argument_no_more_than_needed():
+    # x <= 1/2: no squaring, the series there as it is (k = 0); x in (1/2, 1]: exactly one halving and squaring
+    s, r = D._series(F(1, 3), 0)
+    assert D._exp_neg(F(1, 3), F(1, 3)) == (s - r, s + r)
+    s, r = D._series(F(3, 8), 0)
+    assert D._exp_neg(F(3, 4), F(3, 4)) == (D._round((s - r) ** 2, False), D._round((s + r) ** 2, True))
+
+
+@pytest.mark.parametrize("radius", [None, "1/10"])
+def test_the_robustness_term_rho_by_the_documented_bound(genuine, radius):
     """rho = max row sum of B >= ||D(Phi) - D(Phitilde)||, B written here from docs/certificate-format.md: for the
     origin pair |A|^T|P|Ar + Ar^T|P||A| + Ar^T|P|Ar; for a cell pair the same with the whole map plus the S-procedure
     rows' terms t1 + t1^T + t2 + t2^T + G2r^T |U22| G2r (t1 = |G1|^T |U12| G2r, t2 = |G2|^T |U22| G2r)."""
+    if radius is not None:  # stated radii large enough that every term of B shows in rho's 4 digits
+        genuine = copy.deepcopy(genuine)
+        for c in (0, 3):
+            genuine["sampled"]["cells"][c]["radius"] = radius
     s = genuine["sampled"]
     names, cells, _ = D.sampled_map(genuine["gainset"], s["options"])
     n = len(names)
@@ -638,7 +651,7 @@ def test_the_robustness_term_rho_by_the_documented_bound(genuine):
     P = [[[F(x) for x in r] for r in genuine["variables"][f"P{c}"]] for c in range(9)]
     d = {c.name: c.detail for c in _check(genuine).checks}
 
-    def shown(label):
+    def shown(label):  # "rho = X absorbing ..." when the decrease holds, "..., rho = X" at the end when it fails
         return d[f"decrease[{label}]"].split("rho = ")[1].split(" ")[0]
 
     A = [r[:n] for r in Ph[0][:n]]
