@@ -321,11 +321,11 @@ def test_parse_params_refuses_the_shape():
 
 
 # ---------------------------------------------------------------- the propagation on the hand-built gain set
-def _law(tm, x: dict[str, F], t: F) -> tuple[F, F]:
+def _law(tm, x: dict[str, F], t: F, im: F = F(5)) -> tuple[F, F]:
     """(u_cmd, u_sat) of (24)-(25) at the point x, by hand: s_i = E1 . (x1, x2) + sigma_i(t), sigma_i of (11)."""
     c = GS["controller"]
     k1, k2, l1, l2, L = (F(c[k]) for k in ("k1", "k2", "l1", "l2", "L"))
-    b, im = F(10), F(5)
+    b = F(10)
     mpmath.mp.dps = 60
 
     def ex(a):
@@ -354,10 +354,14 @@ def test_sigma_at_zero_by_hand():
     assert first["cells"] == ["C1 inactive", "C2 active", "saturation reached"]
 
 
-def test_the_propagated_sets_contain_a_point_trajectory_of_the_hand_law():
+@pytest.mark.parametrize("i_max", [5, 4096])
+def test_the_propagated_sets_contain_a_point_trajectory_of_the_hand_law(i_max):
     """Random loads in the bounds, the law by hand, the period's interval forms evaluated at the point: the whole
-    enclosure of the next state is inside the hull of the checker's next set, for 15 steps."""
-    tm = pm()
+    enclosure of the next state is inside the hull of the checker's next set, for 15 steps (i_max = 5: saturated
+    throughout; 4096: unsaturated, C2 active, so the law's every term counts)."""
+    gs = copy.deepcopy(GS)
+    gs["plant"]["i_max"] = i_max
+    tm = pm(gs)
     B = 48
     recs = list(T.propagate(tm, 15, B, 12, [F(1)] * 4, AX))
     assert len(recs) == 16 and "stop" not in recs[-1]
@@ -368,7 +372,7 @@ def test_the_propagated_sets_contain_a_point_trajectory_of_the_hand_law():
             t = k * tm.h
             w = {n: tm.bounds[n] * F(rng.choice((-1, 1)) if trial < 2 else rng.randint(-100, 100), 1 if trial < 2 else 100)
                  for n in tm.inputs}
-            u, us = _law(tm, {**x, **w}, t)
+            u, us = _law(tm, {**x, **w}, t, F(i_max))
             point = {**x, **w, "u_cmd": u, "u_sat": us, "one": F(1)}
             nxt = []
             for row in tm.succ:
@@ -466,3 +470,61 @@ def test_default_reduction_basis_is_the_axes():
     a = list(T.propagate(tm, 12, 40, 10, [F(1)] * 4))  # no basis given
     b = list(T.propagate(tm, 12, 40, 10, [F(1)] * 4, AX))
     assert [r["G"] for r in a] == [r["G"] for r in b] and [r["c"] for r in a] == [r["c"] for r in b]
+
+
+def _at(form, point):
+    acc = Iv(0)
+    for cf, v in zip(form, TM_V[0]):
+        acc = acc + cf * point[v]
+    return acc
+
+
+TM_V = [None]
+
+
+def test_the_first_set_contains_the_extreme_points_of_the_first_period():
+    """Saturated at u = -5 for every load (u <= -32.7 by hand), the first period is affine in the inputs w: for each
+    state and direction, w at the vertex of the input box that pushes that state furthest gives a point of the true
+    reachable set, and its whole interval enclosure must be inside the hull of the checker's set at t_1."""
+    tm = pm()
+    TM_V[0] = tm.V
+    B = 48
+    recs = list(T.propagate(tm, 1, B, 12, [F(1)] * 4, AX))
+    hull = T.hull(recs[1], B)
+    x = dict(zip(tm.states, tm.x0))
+    for i, s in enumerate(tm.states):
+        row = tm.succ[i]
+        for sign in (1, -1):
+            w = {}
+            for n in tm.inputs:
+                c = row[tm.V.index(n)]
+                w[n] = tm.bounds[n] * (sign if (c.lo + c.hi) >= 0 else -sign)
+            u, us = _law(tm, {**x, **w}, F(0))
+            assert us == -5
+            iv = _at(row, {**x, **w, "u_cmd": u, "u_sat": us, "one": F(1)})
+            lo, hi = hull[i]
+            assert lo <= iv.lo and iv.hi <= hi, (s, sign, float(iv.lo - lo), float(hi - iv.hi))
+
+
+def test_the_first_envelope_room_against_its_exact_value():
+    """At k = 0 the set is the point x(0) with the loads in their box: the room p_i(h) - max side of e over [0, h] is
+    computed here from the vertex forms by interval arithmetic and the exact exponential (mpmath); the checker's
+    room is at most that (outward rounding) and no more than 1e-9 below it."""
+    tm = pm()
+    TM_V[0] = tm.V
+    rec = next(T.propagate(tm, 1, 48, 12, [F(1)] * 4, AX))
+    x = dict(zip(tm.states, tm.x0))
+    _, us = _law(tm, {**x, **{n: F(0) for n in tm.inputs}}, F(0))
+    rooms = []
+    mpmath.mp.dps = 60
+    for form, r in tm.vertices:
+        base = _at(form, {**x, **{n: F(0) for n in tm.inputs}, "u_cmd": F(0), "u_sat": us, "one": F(1)})
+        spread = sum(max(abs(form[tm.V.index(n)].lo), abs(form[tm.V.index(n)].hi)) * tm.bounds[n] for n in tm.inputs)
+        hi_e, lo_e = base.hi + spread + r, base.lo - spread - r
+        for sd, side in ((tm.sides[1], hi_e), (tm.sides[0], -lo_e)):
+            p = sd["p0"] * mpmath.exp(-mpmath.mpf(sd["a"].numerator) / sd["a"].denominator / 100) + \
+                mpmath.mpf(sd["p_inf"].numerator) / sd["p_inf"].denominator
+            rooms.append(p - mpmath.mpf(side.numerator) / side.denominator)
+    exact = min(rooms)
+    got = mpmath.mpf(rec["env_margin"].numerator) / rec["env_margin"].denominator
+    assert got <= exact and exact - got < 1e-9, (float(got), float(exact))
