@@ -506,11 +506,15 @@ def test_the_first_set_contains_the_extreme_points_of_the_first_period():
             assert lo <= iv.lo and iv.hi <= hi, (s, sign, float(iv.lo - lo), float(hi - iv.hi))
 
 
-def test_the_first_envelope_room_against_its_exact_value():
+@pytest.mark.parametrize("omega0", [-1, 50])
+def test_the_first_envelope_room_against_its_exact_value(omega0):
     """At k = 0 the set is the point x(0) with the loads in their box: the room p_i(h) - max side of e over [0, h] is
     computed here from the vertex forms by interval arithmetic and the exact exponential (mpmath); the checker's
-    room is at most that (outward rounding) and no more than 1e-9 below it."""
-    tm = pm()
+    room is at most that (outward rounding) and no more than 1e-9 below it.  With omega(0) = 50 the error grows over
+    the period, so the worst vertex is one with the intersample remainder |r| > 0."""
+    gs = copy.deepcopy(GS)
+    gs["initial"]["omega"] = omega0
+    tm = pm(gs)
     TM_V[0] = tm.V
     rec = next(T.propagate(tm, 1, 48, 12, [F(1)] * 4, AX))
     x = dict(zip(tm.states, tm.x0))
@@ -528,3 +532,31 @@ def test_the_first_envelope_room_against_its_exact_value():
     exact = min(rooms)
     got = mpmath.mpf(rec["env_margin"].numerator) / rec["env_margin"].denominator
     assert got <= exact and exact - got < 1e-9, (float(got), float(exact))
+
+
+def test_the_cell_labels_follow_the_sets():
+    """Whenever the interval hull of a set already decides the sign of s1 or s2 (s = +-(20 x1 + 14 x2) + sigma_i(t_k),
+    sigma_i by mpmath), the checker's label (decided on the zonotope, finer than its hull) says the same."""
+    tm = pm()
+    B = 48
+    mpmath.mp.dps = 40
+    decided = 0
+    for rec in T.propagate(tm, 12, B, 12, [F(1)] * 4, AX):
+        if rec["k"] == 12:
+            break
+        (x1l, x1h), (x2l, x2h) = T.hull(rec, B)[:2]
+        t = mpmath.mpf(rec["t"].numerator) / rec["t"].denominator
+        eps = (mpmath.mpf(143) / 50) * mpmath.exp(-50 * t) + mpmath.mpf(7) / 50
+        sig1 = 12 + 168 * mpmath.exp(-2 * t) - eps
+        sig2 = 24 - 100 * mpmath.exp(-5 * t) - eps
+        lin_lo = 20 * mpmath.mpf(x1l.numerator) / x1l.denominator + 14 * mpmath.mpf(x2l.numerator) / x2l.denominator
+        lin_hi = 20 * mpmath.mpf(x1h.numerator) / x1h.denominator + 14 * mpmath.mpf(x2h.numerator) / x2h.denominator
+        c1, c2 = rec["cells"][:2]
+        if lin_lo + sig1 > 1e-9:
+            assert c1 == "C1 inactive", rec["k"]
+            decided += 1
+        if -lin_lo + sig2 < -1e-9:
+            assert c2 == "C2 active", rec["k"]
+            decided += 1
+        assert (lin_hi + sig1 < -1e-9) <= (c1 == "C1 active")
+    assert decided >= 20
