@@ -202,7 +202,7 @@ def test_basis_y_encloses_the_exact_coordinates_and_boxes_contain_their_sum():
         assert all(abs(Td[i][j] - Tm[i][j]) < F(1, one) for i in range(m) for j in range(m))
         inv = T._inverse(Td)
         for _ in range(5):
-            gvec = [rng.randint(-10 ** 9, 10 ** 9) for _ in range(m)]
+            gvec = [rng.randint(-10 ** 16, 10 ** 16) for _ in range(m)]  # large: the enclosure term shows in y
             exact = [abs(sum(inv[i][k] * gvec[k] for k in range(m))) for i in range(m)]
             y = b.y(gvec)
             assert all(exact[i] <= y[i] <= exact[i] + 2 + sum(abs(x) for x in gvec) * 8 / one for i in range(m))
