@@ -560,3 +560,18 @@ def test_the_cell_labels_follow_the_sets():
             decided += 1
         assert (lin_hi + sig1 < -1e-9) <= (c1 == "C1 active")
     assert decided >= 20
+
+
+def test_the_sigma_sum_is_a_lower_bound_at_every_step():
+    """sigma1 + sigma2 at t_k (the QP's feasibility, (11) and (25)) by mpmath: the record's value is a lower bound of
+    it, and a tight one (1e-15), at every step -- it is decided on lower bounds of both sides."""
+    tm = pm()
+    mpmath.mp.dps = 50
+    for rec in T.propagate(tm, 12, 48, 12, [F(1)] * 4, AX):
+        if rec["k"] == 12:
+            break
+        t = mpmath.mpf(rec["t"].numerator) / rec["t"].denominator
+        eps = (mpmath.mpf(143) / 50) * mpmath.exp(-50 * t) + mpmath.mpf(7) / 50
+        exact = 12 + 168 * mpmath.exp(-2 * t) + 24 - 100 * mpmath.exp(-5 * t) - 2 * eps
+        got = mpmath.mpf(rec["sigma_sum_lo"].numerator) / rec["sigma_sum_lo"].denominator
+        assert got <= exact and exact - got < 1e-15, rec["k"]
