@@ -472,14 +472,12 @@ def test_default_reduction_basis_is_the_axes():
     assert [r["G"] for r in a] == [r["G"] for r in b] and [r["c"] for r in a] == [r["c"] for r in b]
 
 
-def _at(form, point):
+def _at(form, V, point):
+    """An interval form over V (PeriodMap.V) evaluated at a point, in interval arithmetic."""
     acc = Iv(0)
-    for cf, v in zip(form, TM_V[0]):
+    for cf, v in zip(form, V):
         acc = acc + cf * point[v]
     return acc
-
-
-TM_V = [None]
 
 
 def test_the_first_set_contains_the_extreme_points_of_the_first_period():
@@ -487,7 +485,6 @@ def test_the_first_set_contains_the_extreme_points_of_the_first_period():
     state and direction, w at the vertex of the input box that pushes that state furthest gives a point of the true
     reachable set, and its whole interval enclosure must be inside the hull of the checker's set at t_1."""
     tm = pm()
-    TM_V[0] = tm.V
     B = 48
     recs = list(T.propagate(tm, 1, B, 12, [F(1)] * 4, AX))
     hull = T.hull(recs[1], B)
@@ -501,7 +498,7 @@ def test_the_first_set_contains_the_extreme_points_of_the_first_period():
                 w[n] = tm.bounds[n] * (sign if (c.lo + c.hi) >= 0 else -sign)
             u, us = _law(tm, {**x, **w}, F(0))
             assert us == -5
-            iv = _at(row, {**x, **w, "u_cmd": u, "u_sat": us, "one": F(1)})
+            iv = _at(row, tm.V, {**x, **w, "u_cmd": u, "u_sat": us, "one": F(1)})
             lo, hi = hull[i]
             assert lo <= iv.lo and iv.hi <= hi, (s, sign, float(iv.lo - lo), float(hi - iv.hi))
 
@@ -515,14 +512,13 @@ def test_the_first_envelope_room_against_its_exact_value(omega0):
     gs = copy.deepcopy(GS)
     gs["initial"]["omega"] = omega0
     tm = pm(gs)
-    TM_V[0] = tm.V
     rec = next(T.propagate(tm, 1, 48, 12, [F(1)] * 4, AX))
     x = dict(zip(tm.states, tm.x0))
     _, us = _law(tm, {**x, **{n: F(0) for n in tm.inputs}}, F(0))
     rooms = []
     mpmath.mp.dps = 60
     for form, r in tm.vertices:
-        base = _at(form, {**x, **{n: F(0) for n in tm.inputs}, "u_cmd": F(0), "u_sat": us, "one": F(1)})
+        base = _at(form, tm.V, {**x, **{n: F(0) for n in tm.inputs}, "u_cmd": F(0), "u_sat": us, "one": F(1)})
         spread = sum(max(abs(form[tm.V.index(n)].lo), abs(form[tm.V.index(n)].hi)) * tm.bounds[n] for n in tm.inputs)
         hi_e, lo_e = base.hi + spread + r, base.lo - spread - r
         for sd, side in ((tm.sides[1], hi_e), (tm.sides[0], -lo_e)):
