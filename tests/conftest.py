@@ -109,13 +109,14 @@ DELETE = object()
 """The value for :func:`edited_at` that removes the entry."""
 
 
-def edited_at(doc: dict, dotted: str, value: object) -> dict:
+def edited_at(doc: dict, dotted: "str | tuple", value: object) -> dict:
     """A deep copy of ``doc`` with the entry at the dotted path ``a.b.c`` set to ``value`` (:data:`DELETE`: removed):
-    a hostile or changed input built from a valid one."""
+    a hostile or changed input built from a valid one.  A tuple path gives the keys as they are (an int indexes a
+    list: ``("cells", 4, "radius")``)."""
     import copy
 
     out = copy.deepcopy(doc)
-    *path, last = dotted.split(".")
+    *path, last = dotted.split(".") if isinstance(dotted, str) else dotted
     node = out
     for k in path:
         node = node[k]

@@ -22,6 +22,8 @@ from ppmc_verify.checker import discrete as D
 from ppmc_verify.checker.discrete import Iv
 from ppmc_verify.errors import CertificateFormatError
 
+from conftest import DELETE, edited_at
+
 mpmath.mp.dps = 80
 
 
@@ -349,22 +351,6 @@ def test_the_genuine_certificate_and_its_records(genuine):
     assert d["gainset hash"].startswith(f"SHA-256 of the gain set {genuine['gainset_sha256'][:12]}...")
 
 
-def _edit(cert, path, value):
-    d = copy.deepcopy(cert)
-    node = d
-    *head, last = path
-    for k in head:
-        node = node[k]
-    if value is DELETE:
-        del node[last]
-    else:
-        node[last] = value
-    return d
-
-
-DELETE = object()
-
-
 @pytest.mark.parametrize("path,value,message", [
     (("gainset",), [], "certificate: gainset must be an object for a sampled certificate"),
     (("sampled",), DELETE, "certificate: a 'sampled' certificate needs the 'sampled' object"),
@@ -380,49 +366,49 @@ DELETE = object()
     (("variables", "P3"), DELETE, "certificate: variables.P3 (V on cell Omega1/unsat) is missing"),
 ])
 def test_malformed_fields_are_named(genuine, path, value, message):
-    _refused(_edit(genuine, path, value), message)
+    _refused(edited_at(genuine, path, value), message)
 
 
 def test_malformed_cells_transitions_and_matrices_are_named(genuine):
     cells = genuine["sampled"]["cells"]
-    _refused(_edit(genuine, ("sampled", "cells"), cells[:8]), "certificate: sampled.cells must list the 9 cells")
-    _refused(_edit(genuine, ("sampled", "cells", 1, "name"), "Omega0/sat-"),
+    _refused(edited_at(genuine, ("sampled", "cells"), cells[:8]), "certificate: sampled.cells must list the 9 cells")
+    _refused(edited_at(genuine, ("sampled", "cells", 1, "name"), "Omega0/sat-"),
              "certificate: sampled.cells[1] must be the cell 'Omega0/sat+'")
-    _refused(_edit(genuine, ("sampled", "cells", 2), ["x"]), "certificate: sampled.cells[2] must be the cell 'Omega0/sat-'")
+    _refused(edited_at(genuine, ("sampled", "cells", 2), ["x"]), "certificate: sampled.cells[2] must be the cell 'Omega0/sat-'")
     P = genuine["variables"]["P2"]
-    _refused(_edit(genuine, ("variables", "P2"), [r[:3] for r in P]), "certificate: variables.P2 must be 4 x 4")
-    _refused(_edit(genuine, ("variables", "P2"), P[:3]), "certificate: variables.P2 must be 4 x 4")
+    _refused(edited_at(genuine, ("variables", "P2"), [r[:3] for r in P]), "certificate: variables.P2 must be 4 x 4")
+    _refused(edited_at(genuine, ("variables", "P2"), P[:3]), "certificate: variables.P2 must be 4 x 4")
     tr = genuine["sampled"]["transitions"]
-    _refused(_edit(genuine, ("sampled", "transitions"), tr + tr[:1]),
+    _refused(edited_at(genuine, ("sampled", "transitions"), tr + tr[:1]),
              "certificate: sampled.transitions must be a list (one entry per cell pair)")
-    _refused(_edit(genuine, ("sampled", "transitions", 5, "from"), "1"),
+    _refused(edited_at(genuine, ("sampled", "transitions", 5, "from"), "1"),
              "certificate: sampled.transitions[5] needs integer 'from', 'to'")
-    _refused(_edit(genuine, ("sampled", "transitions", 5, "to"), True),
+    _refused(edited_at(genuine, ("sampled", "transitions", 5, "to"), True),
              "certificate: sampled.transitions[5] needs integer 'from', 'to'")
-    _refused(_edit(genuine, ("sampled", "transitions", 5), "x"),
+    _refused(edited_at(genuine, ("sampled", "transitions", 5), "x"),
              "certificate: sampled.transitions[5] needs integer 'from', 'to'")
     first = (tr[0]["from"], tr[0]["to"])
-    _refused(_edit(genuine, ("sampled", "transitions", 5), {**tr[0]}),
+    _refused(edited_at(genuine, ("sampled", "transitions", 5), {**tr[0]}),
              f"certificate: sampled.transitions[5]: pair {first} out of range or repeated")
     for bad in (9, -1):
         t = {**tr[5], "to": bad}
-        _refused(_edit(genuine, ("sampled", "transitions", 5), t),
+        _refused(edited_at(genuine, ("sampled", "transitions", 5), t),
                  f"certificate: sampled.transitions[5]: pair ({tr[5]['from']}, {bad}) out of range or repeated")
-    _refused(_edit(genuine, ("sampled", "transitions", 5, "kind"), "lyapunov"),
+    _refused(edited_at(genuine, ("sampled", "transitions", 5, "kind"), "lyapunov"),
              "certificate: sampled.transitions[5].kind = 'lyapunov': must be 'lmi' or 'infeasible'")
     k00 = next(k for k, t in enumerate(tr) if (t["from"], t["to"]) == (0, 0))
-    _refused(_edit(genuine, ("sampled", "transitions", k00, "U"), [["0"]]),
+    _refused(edited_at(genuine, ("sampled", "transitions", k00, "U"), [["0"]]),
              f"certificate: sampled.transitions[{k00}] (lmi): key 'U' missing or not allowed (a lmi entry has no data)")
     kl = next(k for k, t in enumerate(tr) if t["kind"] == "lmi" and (t["from"], t["to"]) != (0, 0))
-    _refused(_edit(genuine, ("sampled", "transitions", kl, "mu"), DELETE),
+    _refused(edited_at(genuine, ("sampled", "transitions", kl, "mu"), DELETE),
              f"certificate: sampled.transitions[{kl}] (lmi): key 'mu' missing or not allowed (a lmi entry has "
              "['U', 'mu'])")
     ki = next(k for k, t in enumerate(tr) if t["kind"] == "infeasible")
-    _refused(_edit(genuine, ("sampled", "transitions", ki, "extra"), 1),
+    _refused(edited_at(genuine, ("sampled", "transitions", ki, "extra"), 1),
              f"certificate: sampled.transitions[{ki}] (infeasible): key 'extra' missing or not allowed (a infeasible "
              "entry has ['lambda', 'nu'])")
     W = genuine["sampled"]["W"]["4"]
-    _refused(_edit(genuine, ("sampled", "W", "4"), [r[:-1] for r in W]), f"sampled.W.4: must be {len(W)} x {len(W)}")
+    _refused(edited_at(genuine, ("sampled", "W", "4"), [r[:-1] for r in W]), f"sampled.W.4: must be {len(W)} x {len(W)}")
 
 
 def _fails(cert, failing):
@@ -438,39 +424,39 @@ def _resha(cert):
     return cert
 
 
-def test_each_recorded_rule_fails_on_its_own_edit(genuine):
-    _fails(_edit(genuine, ("gainset_sha256",), "0" * 64), "gainset hash")
+def test_each_recorded_rule_fails_on_its_ownedited_at(genuine):
+    _fails(edited_at(genuine, ("gainset_sha256",), "0" * 64), "gainset hash")
     # the enclosure: a stated radius below the rigorous distance, and a last row that is not [0 ... 0 1]
-    res = _fails(_edit(genuine, ("sampled", "cells", 4, "radius"), "1/" + "1" + "0" * 40), "enclosure[Omega1/sat+]")
+    res = _fails(edited_at(genuine, ("sampled", "cells", 4, "radius"), "1/" + "1" + "0" * 40), "enclosure[Omega1/sat+]")
     assert res.message.endswith("(rigorous; stated radius 1e-40)")
     for i, j, v in ((3, 3, "1" + "0" * 45 + "1/1" + "0" * 45), (3, 0, "1/" + "1" + "0" * 45)):
         rows = copy.deepcopy(genuine["sampled"]["cells"][0]["Phibar"])
         rows[i][j] = v  # the constant row of zbar = [z; 1] must stay [0 ... 0 1] exactly, however small the change
-        _fails(_edit(genuine, ("sampled", "cells", 0, "Phibar"), rows), "enclosure[Omega0/unsat]")
+        _fails(edited_at(genuine, ("sampled", "cells", 0, "Phibar"), rows), "enclosure[Omega0/unsat]")
     for q in ("0", "-1/1000"):
-        _fails(_edit(genuine, ("sampled", "roa_level"), q), "level q > 0")
+        _fails(edited_at(genuine, ("sampled", "roa_level"), q), "level q > 0")
     P = copy.deepcopy(genuine["variables"]["P3"])
     P[0][1] = str(F(P[0][1]) + F(1, 10 ** 30))
-    _fails(_edit(genuine, ("variables", "P3"), P), "symmetric[P3]")
-    res = _fails(_edit(genuine, ("variant",), "common"), "common")
+    _fails(edited_at(genuine, ("variables", "P3"), P), "symmetric[P3]")
+    res = _fails(edited_at(genuine, ("variant",), "common"), "common")
     assert {c.name: c.detail for c in res.checks}["common"] == "one quadratic V = z^T P z for every cell"
     P0 = copy.deepcopy(genuine["variables"]["P0"])
     P0[3][0] = P0[0][3] = "1/1000000"
-    _fails(_edit(genuine, ("variables", "P0"), P0), "origin V")
+    _fails(edited_at(genuine, ("variables", "P0"), P0), "origin V")
     P0 = copy.deepcopy(genuine["variables"]["P0"])
     P0[3][3] = "1/1000000"  # a constant part: V(0) != 0
-    _fails(_edit(genuine, ("variables", "P0"), P0), "origin V")
+    _fails(edited_at(genuine, ("variables", "P0"), P0), "origin V")
     W = copy.deepcopy(genuine["sampled"]["W"]["4"])
     W[0][0] = "-1/1000000000"
-    _fails(_edit(genuine, ("sampled", "W", "4"), W), "multipliers[W4]")
+    _fails(edited_at(genuine, ("sampled", "W", "4"), W), "multipliers[W4]")
     W = copy.deepcopy(genuine["sampled"]["W"]["4"])
     W[0][1] = str(F(W[0][1]) + 1)
-    _fails(_edit(genuine, ("sampled", "W", "4"), W), "multipliers[W4]")
+    _fails(edited_at(genuine, ("sampled", "W", "4"), W), "multipliers[W4]")
 
 
 def test_positivity_and_decrease_fail_with_replayable_witnesses(genuine):
     q = F(genuine["sampled"]["roa_level"])
-    res = _fails(_edit(genuine, ("sampled", "roa_level"), str(q * 10 ** 6)), "positivity[Omega0/unsat]")
+    res = _fails(edited_at(genuine, ("sampled", "roa_level"), str(q * 10 ** 6)), "positivity[Omega0/unsat]")
     assert res.message.startswith("invalid: positivity[Omega0/unsat]: pivot ") and \
         res.message.endswith(", M = P_0[:n, :n] - q I")
     wit = [F(x) for x in res.witness]
@@ -480,20 +466,20 @@ def test_positivity_and_decrease_fail_with_replayable_witnesses(genuine):
     # another cell: its M includes the S-procedure term and the constant row
     P5 = copy.deepcopy(genuine["variables"]["P5"])
     P5 = [[str(F(x) / 10 ** 8) for x in r] for r in P5]
-    res = _fails(_edit(genuine, ("variables", "P5"), P5), "positivity[Omega1/sat-]")
+    res = _fails(edited_at(genuine, ("variables", "P5"), P5), "positivity[Omega1/sat-]")
     assert res.message.endswith(", M = P_c - Ehat_c^T W_c Ehat_c - q diag(I, 0)") and len(res.witness) == 4
     # the decrease: V on the target cell scaled up makes V(z+) > V(z)
     tr = genuine["sampled"]["transitions"]
     t = next(t for t in tr if t["kind"] == "lmi" and (t["from"], t["to"]) == (3, 4))
     P4 = [[str(F(x) * 50) for x in r] for r in genuine["variables"]["P4"]]
-    res = _check(_edit(genuine, ("variables", "P4"), P4))
+    res = _check(edited_at(genuine, ("variables", "P4"), P4))
     assert not res.success
     dec = [c for c in res.checks if c.name.startswith("decrease[") and not c.passed]
     assert dec and all(c.name.endswith("->Omega1/sat+]") for c in dec) and t["kind"] == "lmi"
     assert dec[0].detail.startswith("pivot ") and ", M = -D(Phitilde) - rho I, rho = " in dec[0].detail
     # the origin transition (a linear map): -(A^T P A - P) - rho I; with -P0 it is -(its genuine value), indefinite
     P0 = [[str(-F(x)) for x in r] for r in genuine["variables"]["P0"]]
-    res = _check(_edit(genuine, ("variables", "P0"), P0))
+    res = _check(edited_at(genuine, ("variables", "P0"), P0))
     d00 = next(c for c in res.checks if c.name == "decrease[Omega0/unsat->Omega0/unsat]")
     assert not d00.passed and d00.detail.startswith("pivot ")
 
@@ -501,36 +487,36 @@ def test_positivity_and_decrease_fail_with_replayable_witnesses(genuine):
 def test_transitions_and_their_multipliers(genuine):
     tr = genuine["sampled"]["transitions"]
     k = next(k for k, t in enumerate(tr) if t["kind"] == "lmi" and (t["from"], t["to"]) == (3, 4))
-    dropped = _edit(genuine, ("sampled", "transitions"), tr[:k] + tr[k + 1:])
+    dropped = edited_at(genuine, ("sampled", "transitions"), tr[:k] + tr[k + 1:])
     res = _fails(dropped, "transitions listed")
     assert res.message == "invalid: transitions listed: pair Omega1/unsat -> Omega1/sat+ has neither"
     U = copy.deepcopy(tr[k]["U"])
     U[0][0] = "-1/1000000000000"
-    _fails(_edit(genuine, ("sampled", "transitions", k, "U"), U), "multipliers[Omega1/unsat->Omega1/sat+]")
+    _fails(edited_at(genuine, ("sampled", "transitions", k, "U"), U), "multipliers[Omega1/unsat->Omega1/sat+]")
     U = copy.deepcopy(tr[k]["U"])
     U[1][0] = str(F(U[1][0]) + 1)
-    _fails(_edit(genuine, ("sampled", "transitions", k, "U"), U), "multipliers[Omega1/unsat->Omega1/sat+]")
+    _fails(edited_at(genuine, ("sampled", "transitions", k, "U"), U), "multipliers[Omega1/unsat->Omega1/sat+]")
     mu = list(tr[k]["mu"])
     mu[2] = "-1/1000000000000"
-    _fails(_edit(genuine, ("sampled", "transitions", k, "mu"), mu), "multipliers[Omega1/unsat->Omega1/sat+]")
+    _fails(edited_at(genuine, ("sampled", "transitions", k, "mu"), mu), "multipliers[Omega1/unsat->Omega1/sat+]")
     ki = next(k for k, t in enumerate(tr) if t["kind"] == "infeasible")
     label = f"{CELLS[tr[ki]['from']]}->{CELLS[tr[ki]['to']]}"
     lam = list(tr[ki]["lambda"])
     lam[0] = str(-abs(F(lam[0])) - 1)
-    res = _fails(_edit(genuine, ("sampled", "transitions", ki, "lambda"), lam), f"infeasible[{label}]")
+    res = _fails(edited_at(genuine, ("sampled", "transitions", ki, "lambda"), lam), f"infeasible[{label}]")
     assert res.message.endswith("(must be < 0, multipliers >= 0)")
     nu = ["0"] * len(tr[ki]["nu"])
     lam = ["0"] * len(tr[ki]["lambda"])  # zero multipliers: the Farkas bound is 0, not < 0
-    res = _fails(_edit(_edit(genuine, ("sampled", "transitions", ki, "lambda"), lam), ("sampled", "transitions", ki, "nu"),
+    res = _fails(edited_at(edited_at(genuine, ("sampled", "transitions", ki, "lambda"), lam), ("sampled", "transitions", ki, "nu"),
                        nu), f"infeasible[{label}]")
     assert res.message == f"invalid: infeasible[{label}]: Farkas bound 0 (must be < 0, multipliers >= 0)"
-    _refused(_edit(genuine, ("sampled", "transitions", ki, "nu"), nu[:-1]),
+    _refused(edited_at(genuine, ("sampled", "transitions", ki, "nu"), nu[:-1]),
              f"transition {label} nu: must be a list of {len(nu)} numbers")
     # an infeasibility claimed for a transition that occurs: the genuine LMI pair (3, 4) claimed infeasible
     n_from = len(D.sampled_map(genuine["gainset"], genuine["sampled"]["options"])[1][3].rows)
     n_to = len(D.sampled_map(genuine["gainset"], genuine["sampled"]["options"])[1][4].rows)
     fake = {"from": 3, "to": 4, "kind": "infeasible", "lambda": ["1"] * (n_from + 6), "nu": ["1"] * n_to}
-    _fails(_edit(genuine, ("sampled", "transitions", k), fake), "infeasible[Omega1/unsat->Omega1/sat+]")
+    _fails(edited_at(genuine, ("sampled", "transitions", k), fake), "infeasible[Omega1/unsat->Omega1/sat+]")
 
 
 def test_the_sigma_sum_rule(genuine):
@@ -567,9 +553,9 @@ def test_parse_sq_keeps_the_matrix_limits():
 
 
 def test_more_messages_by_hand(genuine):
-    _refused(_edit(genuine, ("sampled", "cells", 4, "radius"), "x"),
+    _refused(edited_at(genuine, ("sampled", "cells", 4, "radius"), "x"),
              "sampled.cells[4].radius = 'x': not a rational 'p/q' string")
-    _refused(_edit(genuine, ("sampled", "transitions", 5, "kind"), "k" * 50),
+    _refused(edited_at(genuine, ("sampled", "transitions", 5, "kind"), "k" * 50),
              "certificate: sampled.transitions[5].kind = 'kkkkkkkkkkkkkkkkkkk...: must be 'lmi' or 'infeasible'")
     res = _check(genuine)
     d = {c.name: c.detail for c in res.checks}
@@ -595,7 +581,7 @@ def test_the_level_q_enters_every_cells_positivity(genuine):
     # (0.000563), while the origin cell, checked first, still passes
     P4 = [[F(x) - (F(13, 10000) if i == j and i < 3 else 0) for j, x in enumerate(r)]
           for i, r in enumerate(genuine["variables"]["P4"])]
-    res = _fails(_edit(genuine, ("variables", "P4"), [[str(x) for x in r] for r in P4]), "positivity[Omega1/sat+]")
+    res = _fails(edited_at(genuine, ("variables", "P4"), [[str(x) for x in r] for r in P4]), "positivity[Omega1/sat+]")
     assert res.message.endswith(", M = P_c - Ehat_c^T W_c Ehat_c - q diag(I, 0)")
 
 
@@ -604,7 +590,7 @@ def test_box_multipliers_enter_with_their_signs(genuine):
     # negative, so the decrease must fail (with the signs swapped it would pass)
     tr = genuine["sampled"]["transitions"]
     k = next(k for k, t in enumerate(tr) if t["kind"] == "lmi" and (t["from"], t["to"]) == (3, 4))
-    _fails(_edit(genuine, ("sampled", "transitions", k, "mu"), ["1000000"] * 3), "decrease[Omega1/unsat->Omega1/sat+]")
+    _fails(edited_at(genuine, ("sampled", "transitions", k, "mu"), ["1000000"] * 3), "decrease[Omega1/unsat->Omega1/sat+]")
 
 
 def _mat(a, b):
@@ -701,7 +687,7 @@ def test_the_farkas_bound_by_the_documented_formula(genuine):
     w = [sum(lam[a] * G1[a][c] for a in range(len(G1))) + sum(nu[a] * G2[a][c] for a in range(len(G2))) for c in range(N)]
     unc = sum(sum(nu[a] * G2r[a][c] for a in range(len(G2))) for c in range(N))
     bound = w[n] + sum(abs(x) for x in w[:n]) + unc
-    res = _check(_edit(genuine, ("sampled", "transitions", k, "lambda"), [str(x) for x in lam]))
+    res = _check(edited_at(genuine, ("sampled", "transitions", k, "lambda"), [str(x) for x in lam]))
     label = f"{CELLS[i]}->{CELLS[j]}"
     detail = next(c.detail for c in res.checks if c.name == f"infeasible[{label}]")
     assert f"Farkas bound {D._dec(bound)} " in detail
