@@ -296,10 +296,8 @@ def propagate(tm: PeriodMap, N: int, B: int, K: int, R: list[Fraction],
 
         s_forms = []
         for row, (slo, shi) in zip(s_lin, sig):
-            base = val(row)
-            a, z = g.q(slo), g.q(shi, up=True)
-            cm = (a + z) // 2
-            s_forms.append(g.plus_fresh(g.lin([((g.one, 0), base), ((cm, 0), one)]), max(z - cm, cm - a)))
+            cm, rad = g.coef(Iv(slo, shi))
+            s_forms.append(g.plus_fresh(g.lin([((g.one, 0), val(row)), ((cm, 0), one)]), rad))
         m1, m2 = (g.pwl(g.pad(sf), [0], _min0) for sf in s_forms)
         uq = g.lin([((g.one, 0), val(u0)), ((-inv_b[0], inv_b[1]), m1), (inv_b, m2)])
         uq = g.pad(uq)
