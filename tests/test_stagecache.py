@@ -138,15 +138,21 @@ def _restamp(cache: C.ResultsCache, gs, stage: str, options, payload) -> None:
     cache.store(gs.sha256(), stage, options, payload)
 
 
+def _counted(monkeypatch, module, name: str) -> list:
+    """Replace ``module.name`` by a wrapper that appends to the returned list on every call (and then calls it)."""
+    calls: list = []
+    real = getattr(module, name)
+    monkeypatch.setattr(module, name, lambda *a, **k: calls.append(1) or real(*a, **k))
+    return calls
+
+
 def test_a_tampered_cached_certificate_is_rechecked_rejected_and_recomputed(tmp_path, monkeypatch):
     from ppmc_verify.pipeline import certify as certify_mod
     from ppmc_verify.pipeline.run import STAGE_NAMES, run_pipeline
     from ppmc_verify.theory.gainset import default_gainset
 
     monkeypatch.setenv(C.CACHE_ENV, str(tmp_path))
-    calls = []
-    real = certify_mod.certify
-    monkeypatch.setattr(certify_mod, "certify", lambda *a, **k: calls.append(1) or real(*a, **k))
+    calls = _counted(monkeypatch, certify_mod, "certify")
     skip = tuple(n for n in STAGE_NAMES if n != "certificate")
     cold = run_pipeline(skip=skip, workers=0)
     assert len(calls) == 1 and cold.certify.success
@@ -356,9 +362,7 @@ def test_the_simulation_stage_is_taken_from_the_cache_and_a_wrong_entry_is_recom
     from ppmc_verify.theory.gainset import default_gainset
 
     monkeypatch.setenv(C.CACHE_ENV, str(tmp_path))
-    calls = []
-    real = sim_mod.simulate
-    monkeypatch.setattr(sim_mod, "simulate", lambda *a, **k: calls.append(1) or real(*a, **k))
+    calls = _counted(monkeypatch, sim_mod, "simulate")
     skip = tuple(n for n in STAGE_NAMES if n != "simulation")
     n_runs = sum(len(g) for g in _SIM_GROUPS)
     cold = run_pipeline(skip=skip, workers=0, duration_scale=0.05)
@@ -386,7 +390,9 @@ def test_the_simulation_stage_is_taken_from_the_cache_and_a_wrong_entry_is_recom
         row["$t"][1] = "baseline"
         return [row if j == i else r for j, r in enumerate(rs)]
 
-    for bad in (rows[:-2], rows + rows[:1], swapped_controller(rows)):
+    no_derivation = [r for r in rows if r["$t"][0] != "*"]
+    assert len(no_derivation) == len(rows) - 1
+    for bad in (rows[:-2], rows + rows[:1], swapped_controller(rows), no_derivation):
         _restamp(cache, gs, "simulation", key, bad)
         before = len(calls)
         again = run_pipeline(skip=skip, workers=0, duration_scale=0.05)

@@ -112,11 +112,14 @@ def simulation_recheck(groups: Any) -> Callable[[Any, Any], Any]:
     controller, and the PPC re-derivation row).  Simulation is evidence, not a proof: nothing to re-check exactly,
     but an entry of another shape is refused."""
     want = {pair for group in groups for pair in group}
+    derivations = sum(any(ctrl == "ppc" for _, ctrl in group) for group in groups)  # one per group with PPC runs
 
     def recheck(rows: Any, gs: Any) -> Any:
         from ppmc_verify.sim.simulate import SimulationResult
 
         seen: set[tuple[str, str]] = set()
+        if sum(isinstance(row, tuple) and row[:1] == ("*",) for row in rows) != derivations:
+            raise Untrusted("the cached simulation has not the PPC derivation rows the stage writes")
         for row in rows:
             if not (isinstance(row, tuple) and len(row) == 4 and isinstance(row[0], str) and isinstance(row[1], str)
                     and (row[3] is None or isinstance(row[3], str)) and (row[2] is None) != (row[3] is None)):
