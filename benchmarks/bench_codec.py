@@ -21,7 +21,6 @@ import sys
 import time
 
 
-
 def _best(fn, repeat: int) -> tuple[float, object]:
     best, out = float("inf"), None
     for _ in range(repeat):
