@@ -345,6 +345,7 @@ def test_the_genuine_certificate_and_its_records(genuine):
     assert res.subject == D.options_text(genuine["gainset"], D.parse_options(s["options"]))
     assert res.covers == D.COVERS
     d = {c.name: c.detail for c in res.checks}
+    # sigma_i = l1 l2 p_inf - delta1 / L = 200 * 20 * 0.1 - 12000 / 1200 = 390 on both sides (the stored gain set)
     assert d["sigma1 + sigma2 > 0"] == ("sigma1 = 390, sigma2 = 390 on the asymptotic envelope: the QP (21) is feasible "
                                         "and the law's regions are the decision tree")
     assert d["level q > 0"] == f"q = {D._dec(q)}"
