@@ -571,3 +571,24 @@ def test_the_sigma_sum_is_a_lower_bound_at_every_step():
         exact = 12 + 168 * mpmath.exp(-2 * t) + 24 - 100 * mpmath.exp(-5 * t) - 2 * eps
         got = mpmath.mpf(rec["sigma_sum_lo"].numerator) / rec["sigma_sum_lo"].denominator
         assert got <= exact and exact - got < 1e-15, rec["k"]
+
+
+@pytest.mark.parametrize("name", ["s", "j"])
+def test_an_input_off_the_grid_enters_with_its_whole_bound(name):
+    """The load's bound enters as a symbol of radius >= the bound (rounded up, never down).  The period map is made
+    exact on the grid for the state a (a+ = a + w, coefficient 1: no other rounding in that row) and the input's
+    bound set to 1/3, off every binary grid: after one period the set's a-interval must contain +-1/3, the exact
+    image of the extreme inputs, and be no wider than one grid unit beyond it."""
+    tm = pm()
+    B = 40
+    ia, iw = tm.states.index("a"), tm.V.index(name)
+    row = [Iv(0)] * len(tm.V)
+    row[tm.V.index("a")] = Iv(1)
+    row[iw] = Iv(1)
+    tm.succ = [row if i == ia else r for i, r in enumerate(tm.succ)]
+    tm.bounds = {**tm.bounds, name: F(1, 3)}
+    recs = list(T.propagate(tm, 1, B, 200, [F(1)] * 4, AX))
+    assert tm.x0[ia] == 0 and "stop" not in recs[0]
+    lo, hi = T.hull(recs[1], B)[ia]
+    assert lo <= F(-1, 3) and F(1, 3) <= hi
+    assert hi - F(1, 3) <= F(1, 2 ** B) and F(-1, 3) - lo <= F(1, 2 ** B)
