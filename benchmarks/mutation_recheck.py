@@ -11,11 +11,19 @@ re-tested survivor then re-runs the old tests' fixtures too.  Prints one line pe
 and the totals; writes ``$MUTATION_DIR/recheck.json``.  ``--partial``: the before run was stopped (a rerun of
 mutation.sh into the same directory resumes it); the survivors found so far are re-run, the unchecked are counted.
 ``--timeouts``: the mutants mutmut stopped at its timeout (neither killed nor survived; on a loaded machine many are
-only slow) are re-run too, each under an alarm of ALARM_SECONDS, and counted apart.
+only slow) are re-run too, each under an alarm of ALARM_SECONDS, and counted apart.  ``--deselect NODE`` (repeatable):
+passed to pytest (a module's configured deselections).  ``--shard K/N``: only the K-th of N interleaved slices of
+the mutants to re-run (run N processes side by side on N cores), written to ``recheck.K-of-N.json``; the totals of a
+sharded run are then those of its slice: add the slices' ``result`` maps up.
+
+Whole-file "after" in two passes (a kill file's mutant is killed by the whole suite too, so only its survivors need
+the slow old tests): ``MUTATION_TESTS=tests/<kill file> benchmarks/mutation.sh <module>`` into a fresh directory,
+then this script on that directory with the module's configured test selection (and deselections).
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import signal
@@ -27,12 +35,21 @@ ALARM_SECONDS = 300
 
 
 def main(argv: list[str]) -> int:
-    partial = argv[:1] == ["--partial"]
-    argv = argv[1:] if partial else argv
-    retry_timeouts = argv[:1] == ["--timeouts"]
-    argv = argv[1:] if retry_timeouts else argv
-    mdir = Path(argv[0]).resolve()
-    tests = [str(Path(t).resolve()) for t in argv[1:]]
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--partial", action="store_true")
+    ap.add_argument("--timeouts", action="store_true")
+    ap.add_argument("--deselect", action="append", default=[])
+    ap.add_argument("--shard", default="1/1")
+    ap.add_argument("mdir")
+    ap.add_argument("tests", nargs="+")
+    args = ap.parse_args(argv)
+    partial, retry_timeouts = args.partial, args.timeouts
+    shard, nshards = (int(x) for x in args.shard.split("/"))
+    if not 1 <= shard <= nshards:
+        raise SystemExit(f"--shard {args.shard}: K/N with 1 <= K <= N")
+    mdir = Path(args.mdir).resolve()
+    tests = [str(Path(t).resolve()) for t in args.tests]
+    extra = [f"--deselect={d}" for d in args.deselect]
     os.environ.pop("PYTHONPATH", None)
     sys.path.insert(0, str(mdir / "mutants"))
     os.chdir(mdir)
@@ -54,8 +71,10 @@ def main(argv: list[str]) -> int:
     # a mutmut timeout (any other exit code) is neither killed nor survived; re-run with the new tests and an alarm
     timeouts = sorted(k for k, v in before.items() if v not in (0, 1, 33, None)) if retry_timeouts else []
     killed_before = sum(v == 1 for v in before.values())
+    if nshards > 1:
+        survivors, untested, timeouts = (x[shard - 1::nshards] for x in (survivors, untested, timeouts))
     set_mutant_under_test("")
-    if pytest.main([*tests, "-q", "-p", "no:cacheprovider", "-n", "0"]) != 0:
+    if pytest.main([*tests, *extra, "-q", "-p", "no:cacheprovider", "-n", "0"]) != 0:
         raise SystemExit("the new tests fail on the unmutated code")
     result: dict[str, str] = {}
 
@@ -67,7 +86,7 @@ def main(argv: list[str]) -> int:
         set_mutant_under_test(name)
         signal.alarm(ALARM_SECONDS if name in timeouts else 0)
         try:
-            rc = pytest.main([*tests, "-x", "-q", "-p", "no:cacheprovider", "-n", "0", "--no-header", "--tb=no", "-p",
+            rc = pytest.main([*tests, *extra, "-x", "-q", "-p", "no:cacheprovider", "-n", "0", "--no-header", "--tb=no", "-p",
                               "no:warnings"])
             outcome = "killed" if rc != 0 else "survived"
         except TimeoutError:
@@ -89,7 +108,9 @@ def main(argv: list[str]) -> int:
         kt = sum(result[n] == "killed" for n in timeouts)
         print(f"timeouts before: {len(timeouts)}, killed now {kt}, survived {sum(result[n] == 'survived' for n in timeouts)}"
               f", still running at the alarm {sum(result[n] == 'timeout' for n in timeouts)}")
-    (mdir / "recheck.json").write_text(json.dumps({"tests": argv[1:], "result": result}, indent=1) + "\n")
+    out = "recheck.json" if nshards == 1 else f"recheck.{shard}-of-{nshards}.json"
+    (mdir / out).write_text(json.dumps({"tests": args.tests, "deselect": args.deselect, "shard": args.shard,
+                                        "result": result}, indent=1) + "\n")
     return 0
 
 
