@@ -14,7 +14,8 @@ mutation.sh into the same directory resumes it); the survivors found so far are 
 only slow) are re-run too, each under an alarm of ALARM_SECONDS, and counted apart.  ``--deselect NODE`` (repeatable):
 passed to pytest (a module's configured deselections).  ``--shard K/N``: only the K-th of N interleaved slices of
 the mutants to re-run (run N processes side by side on N cores), written to ``recheck.K-of-N.json``; the totals of a
-sharded run are then those of its slice: add the slices' ``result`` maps up.
+sharded run are then those of its slice: add the slices' ``result`` maps up.  ``--names FILE``: only the mutants named
+there (a name per line; ``name: survived`` lines of an earlier recheck's output work as they are).
 
 Whole-file "after" in two passes (a kill file's mutant is killed by the whole suite too, so only its survivors need
 the slow old tests): ``MUTATION_TESTS=tests/<kill file> benchmarks/mutation.sh <module>`` into a fresh directory,
@@ -40,6 +41,8 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--timeouts", action="store_true")
     ap.add_argument("--deselect", action="append", default=[])
     ap.add_argument("--shard", default="1/1")
+    ap.add_argument("--names", help="a file of mutant names (one per line, e.g. the survivors of an earlier recheck): "
+                    "only those are re-run")
     ap.add_argument("mdir")
     ap.add_argument("tests", nargs="+")
     args = ap.parse_args(argv)
@@ -71,6 +74,9 @@ def main(argv: list[str]) -> int:
     # a mutmut timeout (any other exit code) is neither killed nor survived; re-run with the new tests and an alarm
     timeouts = sorted(k for k, v in before.items() if v not in (0, 1, 33, None)) if retry_timeouts else []
     killed_before = sum(v == 1 for v in before.values())
+    if args.names:
+        keep = {ln.strip().split(": ")[0] for ln in Path(args.names).read_text().splitlines() if ln.strip()}
+        survivors, untested, timeouts = ([n for n in x if n in keep] for x in (survivors, untested, timeouts))
     if nshards > 1:
         survivors, untested, timeouts = (x[shard - 1::nshards] for x in (survivors, untested, timeouts))
     set_mutant_under_test("")
