@@ -58,7 +58,7 @@ def main() -> int:
     blk = doc["sampled"]
     tm = PeriodMap(doc["gainset"], blk["options"])
     R = [Fraction(x) for x in blk["half_widths"]]
-    params = transient.parse_params(blk["transient"], len(tm.states), tm.states.index("a"))
+    params = transient.parse_params(blk["transient"], len(tm.states))
     ref = _reference(a.against)
     times: dict[str, list[float]] = {"shipped": [], "reference": []}
     same = True

@@ -282,13 +282,13 @@ def _params(**kw):
 
 
 def test_parse_params_accepts_the_edges():
-    assert T.parse_params(_params(), 2, 1) == (10, 40, 12, [[1, 0], [0, 1]])
-    assert T.parse_params(_params(t_N="0.1", notes="x"), 2, 1)[0] == 10
+    assert T.parse_params(_params(), 2) == (10, 40, 12, [[1, 0], [0, 1]])
+    assert T.parse_params(_params(t_N="0.1", notes="x"), 2)[0] == 10
     for key, (lo, hi) in (("horizon_steps", (1, T.MAX_STEPS)), ("rounding_bits", T.BITS_RANGE),
                           ("order_limit", T.ORDER_RANGE)):
         for v in (lo, hi):
-            assert T.parse_params(_params(**{key: v}), 2, 1)[("horizon_steps", "rounding_bits", "order_limit").index(key)] == v
-    assert T.parse_params(_params(reduction_basis=[["1000000", "0"], ["0", "-1000000"]]), 2, 1)[3][1][1] == -10 ** 6
+            assert T.parse_params(_params(**{key: v}), 2)[("horizon_steps", "rounding_bits", "order_limit").index(key)] == v
+    assert T.parse_params(_params(reduction_basis=[["1000000", "0"], ["0", "-1000000"]]), 2)[3][1][1] == -10 ** 6
 
 
 @pytest.mark.parametrize("key,bad", [("horizon_steps", 0), ("horizon_steps", T.MAX_STEPS + 1), ("horizon_steps", True),
@@ -297,7 +297,7 @@ def test_parse_params_accepts_the_edges():
 def test_parse_params_refuses_out_of_range_integers(key, bad):
     lo, hi = {"horizon_steps": (1, T.MAX_STEPS), "rounding_bits": T.BITS_RANGE, "order_limit": T.ORDER_RANGE}[key]
     with pytest.raises(CertificateFormatError) as exc:
-        T.parse_params(_params(**{key: bad}), 2, 1)
+        T.parse_params(_params(**{key: bad}), 2)
     assert str(exc.value) == f"certificate: sampled.transient.{key} = {bad!r}: must be an integer in [{lo}, {hi}]"
 
 
@@ -306,17 +306,17 @@ def test_parse_params_refuses_the_shape():
             "reduction_basis (t_N, notes informative)")
     for raw in ([], _params(order_limit=None), {**_params(), "extra": 1}):
         with pytest.raises(CertificateFormatError) as exc:
-            T.parse_params(raw, 2, 1)
+            T.parse_params(raw, 2)
         assert str(exc.value) == head
     with pytest.raises(CertificateFormatError) as exc:
-        T.parse_params(_params(method="box"), 2, 1)
+        T.parse_params(_params(method="box"), 2)
     assert str(exc.value) == "certificate: sampled.transient.method must be 'zonotope'"
     for basis in ([["1", "0"]], [["1"], ["0", "1"]], "I", [["1", "0"], ("0", "1")]):
         with pytest.raises(CertificateFormatError) as exc:
-            T.parse_params(_params(reduction_basis=basis), 2, 1)
+            T.parse_params(_params(reduction_basis=basis), 2)
         assert str(exc.value) == "certificate: sampled.transient.reduction_basis must be 2 x 2"
     with pytest.raises(CertificateFormatError) as exc:
-        T.parse_params(_params(reduction_basis=[["1000001", "0"], ["0", "1"]]), 2, 1)
+        T.parse_params(_params(reduction_basis=[["1000001", "0"], ["0", "1"]]), 2)
     assert str(exc.value) == "certificate: sampled.transient.reduction_basis: entries at most 1e6 in size"
 
 

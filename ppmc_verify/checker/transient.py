@@ -99,8 +99,7 @@ class _Grid:
         out = [x >> self.B for x in acc]
         low = self.one - 1  # x is off the grid iff its low B bits are not all 0 (also for x < 0)
         bound = -((-err) >> self.B) + sum(1 for x in acc if x & low)
-        if bound:
-            out += [0] * (self.S - len(out) + 1)
+        if bound:  # acc (hence out) has S + 1 entries: the new symbol is the next one
             self.S += 1
             out.append(bound)
         return out
@@ -240,7 +239,9 @@ def _reduce(G: list[list[int]], K: int, m: int, basis: Basis, wgt: list[int]) ->
 def propagate(tm: PeriodMap, N: int, B: int, K: int, R: list[Fraction],
               T: list[list[Fraction]] | None = None) -> Iterator[dict[str, Any]]:
     """Yield, for k = 0..N, the step's record: {k, t, c, G (the set before the period k), env_margin (the worst
-    room p_i(t_{k+1}) - max side of e on [t_k, t_{k+1}], units rad, None at k = N), sigma_sum_lo, cells}.
+    room p_i(t_{k+1}) - max side of e on [t_k, t_{k+1}], units rad, None at k = N), sigma ([lo, hi] of sigma_1,
+    sigma_2 at t_k), sigma_sum_lo, cells, s_forms and u_cmd (the forms of s_1, s_2 and u_cmd the cells are decided
+    on, grid units)}.
     Stops (last record with ``stop``) at the first failed test."""
     g = _Grid(B, 0)
     m = len(tm.states)
@@ -258,8 +259,7 @@ def propagate(tm: PeriodMap, N: int, B: int, K: int, R: list[Fraction],
     Q = B + 24
     ex = [_ExpPow(sd["a"] * tm.h, Q) for sd in tm.sides]
     exL = _ExpPow(tm.eps[2] * tm.h, Q)
-    ia = tm.states.index("a")
-    basis = Basis(T if T is not None else direction_basis([Fraction(int(i == ia)) for i in range(m)], ia))  # axes
+    basis = Basis(T if T is not None else [[Fraction(int(i == j)) for j in range(m)] for i in range(m)])  # axes
     # weight of basis coordinate j: sum_i |T_ij| / R_i (the boxed column's size in E's scaling)
     wgt = [max(1, (sum((abs(Fraction(basis.Td[i][j], 1 << VBITS)) / R[i] for i in range(m)), ZERO)
                    * (1 << 20)).__floor__()) for j in range(m)]
@@ -285,6 +285,7 @@ def propagate(tm: PeriodMap, N: int, B: int, K: int, R: list[Fraction],
             lo_e, hi_e = e.iv()
             cl, ch = (sd["c"] * lo_e, sd["c"] * hi_e) if sd["c"] >= 0 else (sd["c"] * hi_e, sd["c"] * lo_e)
             sig.append((sd["base"] + cl - eps_hi, sd["base"] + ch - eps_lo))
+        rec["sigma"] = sig
         rec["sigma_sum_lo"] = sig[0][0] + sig[1][0]
         if not rec["sigma_sum_lo"] > 0:
             rec["stop"] = f"sigma1 + sigma2 >= {fmt(rec['sigma_sum_lo'])} is not > 0 (the QP (21) may be infeasible)"
@@ -308,6 +309,7 @@ def propagate(tm: PeriodMap, N: int, B: int, K: int, R: list[Fraction],
         mg = g.mag(uq) - abs(uq[0])
         cells.append("unsaturated" if -im <= uq[0] - mg and uq[0] + mg <= im else "saturation reached")
         rec["cells"] = cells
+        rec["s_forms"], rec["u_cmd"] = s_forms, uq  # what the cells were decided on (the tests re-decide them)
         forms["u_cmd"] = uq
         forms["u_sat"] = g.pwl(uq, [-im, im], _clip(im))
         # the envelope on [t_k, t_{k+1}] against p_i(t_{k+1})
@@ -365,7 +367,7 @@ def in_ellipsoid(c: list[int], G: list[list[int]], B: int, P: Matrix, R: list[Fr
 KEYS = {"method", "horizon_steps", "rounding_bits", "order_limit", "reduction_basis"}
 
 
-def parse_params(raw: Any, m: int, ia: int) -> tuple[int, int, int, list[list[Fraction]]]:
+def parse_params(raw: Any, m: int) -> tuple[int, int, int, list[list[Fraction]]]:
     """(N, B, K, T) from the certificate's ``sampled.transient`` block (``t_N``, ``notes``: informative)."""
     if not isinstance(raw, dict) or not KEYS <= set(raw) or set(raw) - KEYS - {"t_N", "notes"}:
         raise CertificateFormatError("certificate: sampled.transient must be an object with method, horizon_steps, "
@@ -393,7 +395,7 @@ def check_transient(rec: Any, gs: dict[str, Any], raw_opts: Any, P: Matrix, R: l
     """Record the transient's checks on ``rec`` (a Recorder); returns the numbers for the notes."""
     tm = PeriodMap(gs, raw_opts)
     m = len(tm.states)
-    N, B, K, T = parse_params(raw, m, tm.states.index("a"))
+    N, B, K, T = parse_params(raw, m)
     if K <= 2 * m:
         raise CertificateFormatError(f"certificate: sampled.transient.order_limit must be > {2 * m} (twice the state "
                                      "dimension: the boxes of a reduction)")
