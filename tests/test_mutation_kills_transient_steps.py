@@ -64,11 +64,13 @@ def sigma_exact(gs: dict, side: str, t: F, c: F | None = None) -> mpmath.mpf:
     return mp(l1 * l2 * pinf) + mp(c) * mpmath.exp(-mp(a * t)) - eps
 
 
-@pytest.mark.parametrize("delta0,cs", [(3, None), ("1/2", None), ("7/50", None), (0, None), (3, (F(1, 2), F(-1, 2)))])
+@pytest.mark.parametrize("delta0,cs", [(3, None), ("1/2", None), ("7/50", None), (0, None), (3, (F(1, 2), F(-1, 2))),
+                                      (0, (F(0), F(0))), ("1/2", (F(0), F(0)))])
 def test_sigma_enclosures_contain_the_exact_sigma_at_every_step(delta0, cs):
     """delta0 = 3: eps0 = 143/50 > 1; 1/2: eps0 = 9/25 in (0, 1); 7/50: eps0 = 0; 0: eps0 = -7/50 < 0 (both branches
     of the enclosure of eps(t)).  The sides' constants c are 168 and -100 (both branches of c e^{-a t}), or 1/2 and -1/2
-    (c in (0, 1)).  Both ends must enclose sigma_i(t_k) (the exponentials' enclosures are 2^-(B+24)-wide, so a
+    (c in (0, 1)), or 0 and 0: then c e^{-a t} is exact and the end of eps(t)'s enclosure alone decides each end
+    (a swapped end of e^{-L t} is then always outside).  Both ends must enclose sigma_i(t_k) (the exponentials' enclosures are 2^-(B+24)-wide, so a
     swapped end is seen) and be tight (1e-15); sigma_sum_lo is the sum of the lower ends."""
     gs = gainset(disturbance__delta0=delta0)
     tm = pm(gs)
@@ -95,6 +97,60 @@ def test_the_sigma_sum_boundaries_by_hand(delta0, stops):
     recs = list(T.propagate(pm(gainset(disturbance__delta0=delta0)), 2, 40, 12, ONE_R, AX))
     assert recs[0]["sigma_sum_lo"] == (0 if stops else 1)
     assert ("stop" in recs[0]) is stops and len(recs) == (1 if stops else 3)
+
+
+def test_a_wide_sigma_enclosure_enters_the_s_form_whole():
+    """Side 1's constant made 2^32: sigma_1's enclosure is then wider than a grid unit (k 2^-64 relative, times
+    2^32), and the s_1 form's range must contain the exact range of 20 x1 + 14 x2 over the set plus the whole
+    [sigma_lo, sigma_hi] -- not a point of it."""
+    B = 40
+    tm = pm()
+    tm.sides = [{**tm.sides[0], "c": F(2 ** 32)}, tm.sides[1]]
+    wide = 0
+    for rec in T.propagate(tm, 6, B, 12, ONE_R, AX):
+        if "s_forms" not in rec:
+            break
+        slo, shi = rec["sigma"][0]
+        lin = [20 * rec["c"][0] + 14 * rec["c"][1]] + [20 * v[0] + 14 * v[1] for v in rec["G"]]
+        lo, hi = rng_of(lin)
+        s_lo, s_hi = rng_of(rec["s_forms"][0])
+        assert s_lo <= lo + slo * (1 << B) and hi + shi * (1 << B) <= s_hi, rec["k"]
+        wide += (shi - slo) * (1 << B) > 4
+    assert wide >= 4
+
+
+def _exact_step0(sig1: F, sig2: F, u_coef: F, i_max: int | str = 5):
+    """A period map whose step 0 is exact on the grid: s1 = w + sigma1, s2 = -w + sigma2, u0 = u_coef w, with w the
+    load's slope s (|s| <= delta1 = 7, on the grid) and sigma_i(0) = base_i (c_i = 0, base shifted by eps(0))."""
+    gs = gainset(plant__i_max=i_max)
+    tm = pm(gs)
+    eps0 = tm.eps[0] + tm.eps[1]
+    tm.sides = [{**sd, "c": F(0), "base": s + eps0} for sd, s in zip(tm.sides, (sig1, sig2))]
+    tm.s_lin = [_exact_row(tm, {"s": F(1)}), _exact_row(tm, {"s": F(-1)})]
+    tm.u0 = _exact_row(tm, {"s": u_coef})
+    return next(T.propagate(tm, 2, 40, 12, ONE_R, AX))
+
+
+@pytest.mark.parametrize("sig1,label", [(F(7), "C1 inactive"), (F(-7), "C1 active"),
+                                        (F(-7) + F(1, 2 ** 40), "C1 straddled"), (F(7) - F(1, 2 ** 40), "C1 straddled"),
+                                        (F(8), "C1 inactive"), (F(-8), "C1 active")])
+def test_the_cell_labels_at_their_exact_boundaries(sig1, label):
+    """s1 in [sigma1 - 7, sigma1 + 7] exactly: a range ending at 0 is inactive (lower end 0) or active (upper end 0);
+    one unit past 0 is straddled."""
+    rec = _exact_step0(sig1, F(9), F(0))
+    assert rng_of(rec["s_forms"][0]) == ((sig1 - 7) * 2 ** 40, (sig1 + 7) * 2 ** 40)
+    assert rec["cells"][0] == label and rec["cells"][1] == "C2 inactive"
+
+
+@pytest.mark.parametrize("coef,label", [(F(1, 2), "unsaturated"), (F(-1, 2), "unsaturated"),
+                                        (F(1, 2) + F(1, 2 ** 40), "saturation reached")])
+def test_the_saturation_label_at_its_exact_boundary(coef, label):
+    """u_cmd = coef w with |w| <= 7, i_max = 7/2 and both constraints inactive: u_cmd's range is [-7/2, 7/2] =
+    [-i_max, i_max] exactly (unsaturated), or 7 units wider (saturation reached)."""
+    rec = _exact_step0(F(8), F(8), coef, i_max="7/2")
+    assert rec["cells"][:2] == ["C1 inactive", "C2 inactive"] and rec["cells"][2] == label
+    if label == "unsaturated":
+        assert rng_of(rec["u_cmd"]) == (-7 * 2 ** 39, 7 * 2 ** 39)
 
 
 # ---------------------------------------------------------------- the law at a point and the cells
@@ -247,6 +303,20 @@ def test_in_ellipsoid_boundary_with_a_scaled_coordinate():
     P2, R2 = [[F(4), F(1)], [F(1), F(1)]], [F(2), F(1)]
     assert T.in_ellipsoid([0, 0], [[4, 0]], 2, P2, R2) == (True, 0, 1)
     assert T.in_ellipsoid([0, 0], [[5, 0]], 2, P2, R2)[0] is False  # Q = 25/16
+
+
+def test_pwl_relaxation_radius_with_negative_offsets():
+    """clip_5 of y = -20 + 16 eta (units, B = 4): the chord offsets lie in [-5, -4] units, centre (-5 - 4) // 2 = -5,
+    radius -4 - (-5) = 1 (never a radius from a sum with the negative centre, which would be 0): the relaxation
+    contains clip(y) at every grid point of eta."""
+    g = T._Grid(4, 1)
+    out = g.pwl([-20, 16], [-5, 5], T._clip(5))
+    assert len(out) == 3 and g.S == 2 and out[2] >= 1
+    for n in range(-16, 17):
+        eta = F(n, 16)
+        y = -20 + 16 * eta
+        centre = out[0] + out[1] * eta
+        assert abs(max(-5, min(5, y)) - centre) <= abs(out[2]), n
 
 
 def test_pwl_of_a_set_beyond_a_kink_off_centre():
