@@ -142,6 +142,23 @@ def test_the_cell_labels_at_their_exact_boundaries(sig1, label):
     assert rec["cells"][0] == label and rec["cells"][1] == "C2 inactive"
 
 
+@pytest.mark.parametrize("sig1", [F(0), F(-7) + F(1, 2 ** 40), F(7) - F(1, 2 ** 40), F(1, 3), F(-8)])
+def test_min_s_zero_is_enclosed_pointwise(sig1):
+    """min(s1, 0) for s1 = w + sigma1 exactly (|w| <= 7): at every grid point of w's symbol, the recorded form of
+    min(s1, 0) minus its part in w's symbol is within the other symbols' radius of the true value -- also where s1's
+    range ends within one grid unit above 0 (sigma1 = -7 + 2^-40), so the kink of min(., 0) must be at 0."""
+    rec = _exact_step0(sig1, F(9), F(0))
+    m1 = rec["min_forms"][0]
+    m1 = m1 + [0] * (len(rec["s_forms"][0]) - len(m1))
+    iw = 1  # the load's slope s is the first input: the first symbol of the step (the initial state is on the grid)
+    free = sum(abs(x) for j, x in enumerate(m1[1:], 1) if j != iw)
+    one = 1 << 40
+    for n in range(-64, 65):
+        eta = F(n, 64)
+        s1 = (sig1 + 7 * eta) * one
+        assert abs(min(s1, 0) - (m1[0] + m1[iw] * eta)) <= free, n
+
+
 @pytest.mark.parametrize("coef,label", [(F(1, 2), "unsaturated"), (F(-1, 2), "unsaturated"),
                                         (F(1, 2) + F(1, 2 ** 40), "saturation reached")])
 def test_the_saturation_label_at_its_exact_boundary(coef, label):

@@ -240,8 +240,8 @@ def propagate(tm: PeriodMap, N: int, B: int, K: int, R: list[Fraction],
               T: list[list[Fraction]] | None = None) -> Iterator[dict[str, Any]]:
     """Yield, for k = 0..N, the step's record: {k, t, c, G (the set before the period k), env_margin (the worst
     room p_i(t_{k+1}) - max side of e on [t_k, t_{k+1}], units rad, None at k = N), sigma ([lo, hi] of sigma_1,
-    sigma_2 at t_k), sigma_sum_lo, cells, s_forms and u_cmd (the forms of s_1, s_2 and u_cmd the cells are decided
-    on, grid units)}.
+    sigma_2 at t_k), sigma_sum_lo, cells, s_forms, min_forms and u_cmd (the forms of s_i, min(s_i, 0) and u_cmd the
+    cells and the law are computed from, grid units)}.
     Stops (last record with ``stop``) at the first failed test."""
     g = _Grid(B, 0)
     m = len(tm.states)
@@ -299,7 +299,7 @@ def propagate(tm: PeriodMap, N: int, B: int, K: int, R: list[Fraction],
         for row, (slo, shi) in zip(s_lin, sig):
             cm, rad = g.coef(Iv(slo, shi))
             s_forms.append(g.plus_fresh(g.lin([((g.one, 0), val(row)), ((cm, 0), one)]), rad))
-        m1, m2 = (g.pwl(g.pad(sf), [0], _min0) for sf in s_forms)
+        m1, m2 = [g.pwl(g.pad(sf), [0], _min0) for sf in s_forms]
         uq = g.lin([((g.one, 0), val(u0)), ((-inv_b[0], inv_b[1]), m1), (inv_b, m2)])
         uq = g.pad(uq)
         cells = []
@@ -309,7 +309,7 @@ def propagate(tm: PeriodMap, N: int, B: int, K: int, R: list[Fraction],
         mg = g.mag(uq) - abs(uq[0])
         cells.append("unsaturated" if -im <= uq[0] - mg and uq[0] + mg <= im else "saturation reached")
         rec["cells"] = cells
-        rec["s_forms"], rec["u_cmd"] = s_forms, uq  # what the cells were decided on (the tests re-decide them)
+        rec["s_forms"], rec["min_forms"], rec["u_cmd"] = s_forms, [m1, m2], uq  # the cells' and the law's forms
         forms["u_cmd"] = uq
         forms["u_sat"] = g.pwl(uq, [-im, im], _clip(im))
         # the envelope on [t_k, t_{k+1}] against p_i(t_{k+1})
