@@ -281,6 +281,16 @@ def test_a_constant_term_of_the_period_map_is_kept():
     assert T.hull(recs[1], 40)[ia] == (F(1, 4), F(1, 4))
 
 
+def test_an_exact_row_stays_exact_beside_rows_that_round():
+    """x1+ = x1 exactly (x1(0) = 5/2 on the grid) while the later rows (x2, d_hat, a) round and add fresh symbols:
+    after one period x1 is still exactly the point 5/2 -- the symbols created after x1's row have no part in x1."""
+    tm = pm()
+    tm.succ = [_exact_row(tm, {"x1": F(1)})] + tm.succ[1:]
+    recs = list(T.propagate(tm, 1, 40, 200, ONE_R, AX))
+    assert tm.x0[0] == F(5, 2) and len(recs[1]["G"]) > 0
+    assert T.hull(recs[1], 40)[0] == (F(5, 2), F(5, 2))
+
+
 @pytest.mark.parametrize("sign", [1, -1])
 def test_the_envelope_room_of_an_exact_vertex_form_by_hand(sign):
     """One vertex form e = +-x1 with remainder |r| <= 1/3 (off the grid), x1(0) = 7/3 (c +- 1 unit):
@@ -334,6 +344,14 @@ def test_pwl_relaxation_radius_with_negative_offsets():
         y = -20 + 16 * eta
         centre = out[0] + out[1] * eta
         assert abs(max(-5, min(5, y)) - centre) <= abs(out[2]), n
+
+
+def test_pwl_relaxation_by_hand_with_an_odd_offset_range():
+    """min(y, 0) for y = -3 + 7 eta (B = 4: y = -48 + 112 eta units) on [-10, 4]: chord slope 10/14 -> 11/16 on the
+    grid; offsets phi(p) - (11/16) p at p = -10, 4, 0: -50, -44, 0 units, so [-50, 0], centre -25, radius 25:
+    (11/16) y - 25 = -58 + 77 eta, plus 25 of a fresh symbol."""
+    g = T._Grid(4, 1)
+    assert g.pwl([-48, 112], [0], T._min0) == [-58, 77, 25] and g.S == 2
 
 
 def test_pwl_of_a_set_beyond_a_kink_off_centre():
