@@ -281,3 +281,51 @@ def test_a_cells_positivity_subtracts_q_on_the_state_diagonal(genuine, factor):
         below = mp(q) < lam
     assert below is (factor == "999/1000")
     assert _record(edited_at(genuine, ("sampled", "roa_level"), str(q)), "positivity[Omega1/sat+]").passed is below
+
+
+CELLS = [f"{r}/{s}" for r in D.REGIONS for s in D.SATURATIONS]
+
+
+@pytest.mark.parametrize("m", [0, 1, 2])
+def test_the_farkas_box_rows_one_plus_zhat(genuine, m):
+    """The box rows 1 + zhat_m >= 0 are [e_m, 1] (written here): lambda given a weight 1/100 on the m-th of them, the
+    Farkas bound shown is bound = w_n + sum_k |w_k| + sum_l (nu^T |Ehat_c'| rhat)_l with w = lambda^T [Ehat_c; box] +
+    nu^T Ehat_c' Phihat_c, computed here."""
+    s = genuine["sampled"]
+    names, cells, _ = D.sampled_map(genuine["gainset"], s["options"])
+    n = len(names)
+    N = n + 1
+    S = [F(x) for x in s["half_widths"]] + [F(1)]
+    k = next(k for k, t in enumerate(s["transitions"]) if t["kind"] == "infeasible")
+    t = s["transitions"][k]
+    i, j = t["from"], t["to"]
+    Ph = [[F(s["cells"][i]["Phibar"][a][b]) * S[b] / S[a] for b in range(N)] for a in range(N)]
+    rh = [[F(s["cells"][i]["radius"]) * S[b] / S[a] for b in range(N)] for a in range(N)]
+    Ehi = [[row[b] * S[b] for b in range(N)] for row in cells[i].rows]
+    Ehj = [[row[b] * S[b] for b in range(N)] for row in cells[j].rows]
+    box = [[F(-1 if c == mm else 0) for c in range(n)] + [F(1)] for mm in range(n)] + \
+        [[F(1 if c == mm else 0) for c in range(n)] + [F(1)] for mm in range(n)]
+    G1 = Ehi + box
+    G2 = [[sum(Ehj[a][c] * Ph[c][b] for c in range(N)) for b in range(N)] for a in range(len(Ehj))]
+    G2r = [[sum(abs(Ehj[a][c]) * rh[c][b] for c in range(N)) for b in range(N)] for a in range(len(Ehj))]
+    lam = [F(x) for x in t["lambda"]]
+    lam[len(Ehi) + n + m] += F(1, 100)
+    nu = [F(x) for x in t["nu"]]
+    w = [sum(lam[a] * G1[a][c] for a in range(len(G1))) + sum(nu[a] * G2[a][c] for a in range(len(G2))) for c in range(N)]
+    unc = sum(nu[a] * G2r[a][c] for a in range(len(G2)) for c in range(N))
+    bound = w[n] + sum(abs(x) for x in w[:n]) + unc
+    res = _check(edited_at(genuine, ("sampled", "transitions", k, "lambda"), [str(x) for x in lam]))
+    detail = next(c.detail for c in res.checks if c.name == f"infeasible[{CELLS[i]}->{CELLS[j]}]")
+    assert f"Farkas bound {D._dec(bound)} " in detail
+
+
+def test_malformed_transition_entries_are_named(genuine):
+    tr = genuine["sampled"]["transitions"]
+    ki = next(k for k, t in enumerate(tr) if t["kind"] == "infeasible")
+    label = f"{CELLS[tr[ki]['from']]}->{CELLS[tr[ki]['to']]}"
+    _refused(edited_at(genuine, ("sampled", "transitions", ki, "e" * 25), 1),
+             f"certificate: sampled.transitions[{ki}] (infeasible): key '{'e' * 20}...' missing or not allowed (a "
+             "infeasible entry has ['lambda', 'nu'])")
+    lam = tr[ki]["lambda"]
+    _refused(edited_at(genuine, ("sampled", "transitions", ki, "lambda"), lam[:-1]),
+             f"transition {label} lambda: must be a list of {len(lam)} numbers")
