@@ -286,19 +286,22 @@ def test_a_cells_positivity_subtracts_q_on_the_state_diagonal(genuine, factor):
 CELLS = [f"{r}/{s}" for r in D.REGIONS for s in D.SATURATIONS]
 
 
-@pytest.mark.parametrize("m", [0, 1, 2])
-def test_the_farkas_box_rows_one_plus_zhat(genuine, m):
-    """The box rows 1 + zhat_m >= 0 are [e_m, 1] (written here): lambda given a weight 1/100 on the m-th of them, the
-    Farkas bound shown is bound = w_n + sum_k |w_k| + sum_l (nu^T |Ehat_c'| rhat)_l with w = lambda^T [Ehat_c; box] +
-    nu^T Ehat_c' Phihat_c, computed here."""
+def _farkas(genuine, m=None, radius=None):
+    """(bound by hand, the record) of the first infeasibility proof: bound = w_n + sum_k |w_k| + sum_l
+    (nu^T |Ehat_c'| rhat)_l with w = lambda^T [Ehat_c; box] + nu^T Ehat_c' Phihat_c and the box rows [-e_m, 1], [e_m, 1]
+    (written here); lambda given a weight 1/100 on the box row 1 + zhat_m >= 0 (m given), the stated radius of the
+    source cell replaced (radius given)."""
+    k = next(k for k, t in enumerate(genuine["sampled"]["transitions"]) if t["kind"] == "infeasible")
+    i = genuine["sampled"]["transitions"][k]["from"]
+    if radius is not None:
+        genuine = edited_at(genuine, ("sampled", "cells", i, "radius"), radius)
     s = genuine["sampled"]
+    t = s["transitions"][k]
+    j = t["to"]
     names, cells, _ = D.sampled_map(genuine["gainset"], s["options"])
     n = len(names)
     N = n + 1
     S = [F(x) for x in s["half_widths"]] + [F(1)]
-    k = next(k for k, t in enumerate(s["transitions"]) if t["kind"] == "infeasible")
-    t = s["transitions"][k]
-    i, j = t["from"], t["to"]
     Ph = [[F(s["cells"][i]["Phibar"][a][b]) * S[b] / S[a] for b in range(N)] for a in range(N)]
     rh = [[F(s["cells"][i]["radius"]) * S[b] / S[a] for b in range(N)] for a in range(N)]
     Ehi = [[row[b] * S[b] for b in range(N)] for row in cells[i].rows]
@@ -309,14 +312,28 @@ def test_the_farkas_box_rows_one_plus_zhat(genuine, m):
     G2 = [[sum(Ehj[a][c] * Ph[c][b] for c in range(N)) for b in range(N)] for a in range(len(Ehj))]
     G2r = [[sum(abs(Ehj[a][c]) * rh[c][b] for c in range(N)) for b in range(N)] for a in range(len(Ehj))]
     lam = [F(x) for x in t["lambda"]]
-    lam[len(Ehi) + n + m] += F(1, 100)
+    if m is not None:
+        lam[len(Ehi) + n + m] += F(1, 100)
     nu = [F(x) for x in t["nu"]]
     w = [sum(lam[a] * G1[a][c] for a in range(len(G1))) + sum(nu[a] * G2[a][c] for a in range(len(G2))) for c in range(N)]
     unc = sum(nu[a] * G2r[a][c] for a in range(len(G2)) for c in range(N))
     bound = w[n] + sum(abs(x) for x in w[:n]) + unc
     res = _check(edited_at(genuine, ("sampled", "transitions", k, "lambda"), [str(x) for x in lam]))
-    detail = next(c.detail for c in res.checks if c.name == f"infeasible[{CELLS[i]}->{CELLS[j]}]")
-    assert f"Farkas bound {D._dec(bound)} " in detail
+    return bound, unc, next(c for c in res.checks if c.name == f"infeasible[{CELLS[i]}->{CELLS[j]}]")
+
+
+@pytest.mark.parametrize("m", [0, 1, 2])
+def test_the_farkas_box_rows_one_plus_zhat(genuine, m):
+    bound, _, rec = _farkas(genuine, m=m)
+    assert f"Farkas bound {D._dec(bound)} " in rec.detail
+
+
+def test_the_farkas_bound_adds_the_enclosure_term(genuine):
+    """A stated radius of 10 for the source cell: the term sum_l (nu^T |Ehat_c'| rhat)_l > 0 makes the bound >= 0, so
+    the infeasibility proof no longer holds (the map may move the state into c' within its enclosure)."""
+    bound, unc, rec = _farkas(genuine, radius="10")
+    assert unc > 0 and bound >= 0 and not rec.passed
+    assert rec.detail == f"Farkas bound {D._dec(bound)} (must be < 0, multipliers >= 0)"
 
 
 def test_malformed_transition_entries_are_named(genuine):
@@ -329,3 +346,48 @@ def test_malformed_transition_entries_are_named(genuine):
     lam = tr[ki]["lambda"]
     _refused(edited_at(genuine, ("sampled", "transitions", ki, "lambda"), lam[:-1]),
              f"transition {label} lambda: must be a list of {len(lam)} numbers")
+
+
+def test_an_affine_stored_origin_map_is_refused(genuine):
+    rows = copy.deepcopy(genuine["sampled"]["cells"][0]["Phibar"])
+    rows[0][3] = "1/1000000"  # gamma != 0 on the origin cell: its decrease LMI (linear, n x n) cannot be stated
+    _refused(edited_at(genuine, ("sampled", "cells", 0, "Phibar"), rows),
+             "certificate: the origin cell's stored map must be linear")
+
+
+def test_the_origin_decrease_uses_the_stored_linear_map(genuine):
+    """decrease[Omega0/unsat->Omega0/unsat] is -(A^T P0 A - P0) - rho I > 0 for the stored A: with A doubled,
+    P0 - 4 A^T P0 A has a negative eigenvalue (mpmath, written here), so the decrease must fail."""
+    rows = copy.deepcopy(genuine["sampled"]["cells"][0]["Phibar"])
+    n = len(rows) - 1
+    for i in range(n):
+        for j in range(n):
+            rows[i][j] = str(2 * F(rows[i][j]))
+    S = [F(x) for x in genuine["sampled"]["half_widths"]]
+    A = [[2 * F(genuine["sampled"]["cells"][0]["Phibar"][i][j]) * S[j] / S[i] for j in range(n)] for i in range(n)]
+    P = [[F(x) for x in r[:n]] for r in genuine["variables"]["P0"][:n]]
+    APA = [[sum(A[a][i] * P[a][b] * A[b][j] for a in range(n) for b in range(n)) for j in range(n)] for i in range(n)]
+    with mpmath.workdps(50):
+        lam = min(mpmath.eigsy(mpmath.matrix([[mp(P[i][j] - APA[i][j]) for j in range(n)] for i in range(n)]))[0])
+    assert lam < 0
+    assert not _record(edited_at(genuine, ("sampled", "cells", 0, "Phibar"), rows),
+                       "decrease[Omega0/unsat->Omega0/unsat]").passed
+
+
+def test_a_malformed_decrease_multiplier_is_named(genuine):
+    tr = genuine["sampled"]["transitions"]
+    k = next(k for k, t in enumerate(tr) if t["kind"] == "lmi" and (t["from"], t["to"]) == (3, 4))
+    U = tr[k]["U"]
+    _refused(edited_at(genuine, ("sampled", "transitions", k, "U"), [r[:-1] for r in U]),
+             f"transition Omega1/unsat->Omega1/sat+ U: must be {len(U)} x {len(U)}")
+    _refused(edited_at(genuine, ("sampled", "transitions", k, "mu"), tr[k]["mu"][:-1]),
+             "transition Omega1/unsat->Omega1/sat+ mu: must be a list of 3 numbers")
+
+
+def test_the_decrease_subtracts_the_robustness_term(genuine):
+    """A stated radius of 1000 for the source cell Omega1/unsat: D(Phitilde) does not depend on the radius, rho grows
+    like radius^2 |P| (B's term rhat^T |P| rhat), so -D - rho I > 0 must fail; only a checker that ignores rho accepts."""
+    res = _check(edited_at(genuine, ("sampled", "cells", 3, "radius"), "1000"))
+    rec = next(c for c in res.checks if c.name == "decrease[Omega1/unsat->Omega1/sat+]")
+    rho = F(rec.detail.split("rho = ")[-1].replace("e+", "e"))
+    assert not rec.passed and rho > 10 ** 6 and ", M = -D(Phitilde) - rho I, rho = " in rec.detail
