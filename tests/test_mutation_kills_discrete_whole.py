@@ -391,3 +391,26 @@ def test_the_decrease_subtracts_the_robustness_term(genuine):
     rec = next(c for c in res.checks if c.name == "decrease[Omega1/unsat->Omega1/sat+]")
     rho = F(rec.detail.split("rho = ")[-1].replace("e+", "e"))
     assert not rec.passed and rho > 10 ** 6 and ", M = -D(Phitilde) - rho I, rho = " in rec.detail
+
+
+# ---------------------------------------------------------------- the decrease's matrix, the result's witness and hash
+def test_the_robustness_term_goes_on_the_diagonal_only():
+    """M = -(D + rho I) by hand: rho on the diagonal, the off-diagonal entries only negated."""
+    mat = [[F(1), F(2), F(-3)], [F(2), F(5), F(1, 2)], [F(-3), F(1, 2), F(0)]]
+    assert D._minus_shifted(mat, F(1, 4)) == [[F(-5, 4), F(-2), F(3)], [F(-2), F(-21, 4), F(-1, 2)],
+                                              [F(3), F(-1, 2), F(-1, 4)]]
+    assert D._minus_shifted([[F(0)]], F(0)) == [[F(0)]]
+
+
+def test_a_failing_decrease_carries_its_witness_and_the_result_its_hash(genuine):
+    """Cell Omega1/unsat stated with radius 30: the first failing check is a decrease, and the result carries that
+    check's exact witness -- the vector its message states (v^T M v = d_k <= 0) -- as decimal strings of rationals,
+    nonzero; the result names the SHA-256 of the gain set the certificate states (written by the synthesis)."""
+    res = _check(edited_at(genuine, ("sampled", "cells", 3, "radius"), "30"))
+    assert not res.success and res.failing == "decrease[Omega1/unsat->Omega0/unsat]"
+    rec = next(c for c in res.checks if c.name == res.failing)
+    stated = rec.detail.split("witness v = [")[1].split("]")[0].split(", ")
+    assert res.witness == stated and len(stated) == 4 and any(F(x) != 0 for x in stated)
+    assert res.sha256 == genuine["gainset_sha256"]
+    ok = _check(genuine)
+    assert ok.success and ok.witness is None and ok.sha256 == genuine["gainset_sha256"]

@@ -374,6 +374,11 @@ def _dec(x: Fraction) -> str:
     return fmt(x, 4)  # never float(): a bound of 100-digit entries overflows binary64
 
 
+def _minus_shifted(D: Matrix, rho: Fraction) -> Matrix:
+    """M = -(D + rho I): the decrease's matrix, the robustness term rho on the diagonal only (module docstring)."""
+    return [[-D[a][c] - (rho if a == c else 0) for c in range(len(D))] for a in range(len(D))]
+
+
 def _refuted(pd: Any, what: str) -> str:
     """The failure of an LDL^T test with its exact witness: v^T M v = d_k <= 0 (zhat = z / R, zbar = [zhat; 1])."""
     v = "[" + ", ".join(str(x) for x in pd.witness) + "]"
@@ -538,7 +543,6 @@ def check(cert: dict[str, Any], variables: dict[str, Matrix], margins: dict[str,
             D = _add(_mm(_mm(mat_t(A), Pjn), A), [[-x for x in r[:n]] for r in Pi[:n]])
             aP = _abs(Pjn)
             B = _add(_mm(_mm(mat_t(_abs(A)), aP), Ar), _mm(_mm(mat_t(Ar), aP), _abs(A)), _mm(_mm(mat_t(Ar), aP), Ar))
-            size = n
         else:
             G1 = Ehat[i]
             k1_, k2_ = len(G1), len(G2)
@@ -560,10 +564,9 @@ def check(cert: dict[str, Any], variables: dict[str, Matrix], margins: dict[str,
             t1 = _mm(_mm(mat_t(_abs(G1)), U12), G2r)
             t2 = _mm(_mm(mat_t(_abs(G2)), U22), G2r)
             B = _add(B, t1, mat_t(t1), t2, mat_t(t2), _mm(_mm(mat_t(G2r), U22), G2r))
-            size = N
         rho = _rowsum_max(B)
         rho_max = max(rho_max, rho)
-        M = [[-D[a][c] - (rho if a == c else 0) for c in range(size)] for a in range(size)]
+        M = _minus_shifted(D, rho)
         pd = is_positive_definite(M)
         rec(f"decrease[{label}]", pd.ok, f"-(D + rho I) > 0 with rho = {_dec(rho)} absorbing the enclosure"
             if pd.ok else _refuted(pd, f"M = -D(Phitilde) - rho I, rho = {_dec(rho)}"), None,
