@@ -10,6 +10,7 @@ plant (beta = 0: e^0 = 1, E_1(0) = 1, E_2(0) = 1/2, all exact); the options' and
 from __future__ import annotations
 
 import copy
+import signal
 from fractions import Fraction as F
 
 import mpmath
@@ -414,3 +415,35 @@ def test_a_failing_decrease_carries_its_witness_and_the_result_its_hash(genuine)
     assert res.sha256 == genuine["gainset_sha256"]
     ok = _check(genuine)
     assert ok.success and ok.witness is None and ok.sha256 == genuine["gainset_sha256"]
+
+
+# ---------------------------------------------------------------- bounded time
+
+class _Late(Exception):
+    pass
+
+
+def _alarm(signum, frame):
+    raise _Late("still running after 10 s")
+
+
+@pytest.mark.parametrize("x", [F(0), F(1, 3), F(1, 2), F(5), F(40), F(10 ** 6, 7)])
+def test_the_enclosures_answer_in_bounded_time(x):
+    """series_enclosure(x, j) and the argument reduction return within 10 s (each takes milliseconds: the work is
+    O(WORK_BITS + log2 x)) and enclose mpmath's E_j; a checker that never answers gives no verdict."""
+    old = signal.signal(signal.SIGALRM, _alarm)
+    signal.alarm(10)
+    try:
+        for j in range(3):
+            iv = D.series_enclosure(x, j)
+            with mpmath.workdps(80):
+                xm = mpmath.mpf(x.numerator) / x.denominator
+                ex = (mpmath.exp(-xm) if j == 0 else
+                      (1 - mpmath.exp(-xm)) / xm if j == 1 and x else
+                      (mpmath.exp(-xm) - 1 + xm) / xm ** 2 if j == 2 and x else mpmath.mpf(1) / mpmath.factorial(j))
+                assert mpmath.mpf(iv.lo.numerator) / iv.lo.denominator <= ex <= mpmath.mpf(iv.hi.numerator) / iv.hi.denominator
+        lo, hi = D._exp_neg(x, x)
+        assert 0 <= lo <= hi
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
