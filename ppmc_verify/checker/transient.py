@@ -47,7 +47,7 @@ from typing import Any, Iterator
 
 from ppmc_verify.checker.discrete import Iv, series_enclosure
 from ppmc_verify.checker.period import PeriodMap
-from ppmc_verify.checker.exact import ZERO, Matrix, fmt
+from ppmc_verify.checker.exact import ZERO, Matrix, eye, fmt
 from ppmc_verify.checker.parse import frac
 from ppmc_verify.errors import CertificateFormatError
 
@@ -259,7 +259,7 @@ def propagate(tm: PeriodMap, N: int, B: int, K: int, R: list[Fraction],
     Q = B + 24
     ex = [_ExpPow(sd["a"] * tm.h, Q) for sd in tm.sides]
     exL = _ExpPow(tm.eps[2] * tm.h, Q)
-    basis = Basis(T if T is not None else [[Fraction(int(i == j)) for j in range(m)] for i in range(m)])  # axes
+    basis = Basis(T if T is not None else eye(m))  # the axes
     # weight of basis coordinate j: sum_i |T_ij| / R_i (the boxed column's size in E's scaling)
     wgt = [max(1, (sum((abs(Fraction(basis.Td[i][j], 1 << VBITS)) / R[i] for i in range(m)), ZERO)
                    * (1 << 20)).__floor__()) for j in range(m)]
