@@ -20,6 +20,8 @@ from ppmc_verify.checker.discrete import Iv
 from ppmc_verify.errors import CertificateFormatError
 from ppmc_verify.status import Status
 
+from conftest import edited_at
+
 # K_t = 3/2 n_p psi_f = 3/2 * 1 * (2/3) = 1; J_true = J = 1; b_true = 1; c = b_true i_max = 1; delta0 = 10, delta1 = 100
 G0 = {"plant": {"model": "pmsm", "J": 1, "B": 0, "n_p": 1, "psi_f": "2/3", "inertia_error": 0, "i_max": 1},
       "disturbance": {"delta0": 10, "delta1": 100}, "reference": {"amplitude": 0, "omega": 0},
@@ -31,11 +33,7 @@ RAMP = [["0", "0"], ["1/10", "10"]]  # slope 100 = J delta1 and |T_L| = 10 = J d
 def gs(**upd) -> dict:
     g = copy.deepcopy(G0)
     for dotted, v in upd.items():
-        node = g
-        *path, last = dotted.split("__")
-        for k in path:
-            node = node[k]
-        node[last] = v
+        g = edited_at(g, tuple(dotted.split("__")), v)
     return g
 
 

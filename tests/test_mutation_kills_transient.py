@@ -321,29 +321,36 @@ def test_parse_params_refuses_the_shape():
 
 
 # ---------------------------------------------------------------- the propagation on the hand-built gain set
-def _law(tm, x: dict[str, F], t: F, im: F = F(5)) -> tuple[F, F]:
-    """(u_cmd, u_sat) of (24)-(25) at the point x, by hand: s_i = E1 . (x1, x2) + sigma_i(t), sigma_i of (11)."""
-    c = GS["controller"]
-    k1, k2, l1, l2, L = (F(c[k]) for k in ("k1", "k2", "l1", "l2", "L"))
-    b = F(10)
-    mpmath.mp.dps = 60
+def mp(x: F) -> mpmath.mpf:
+    return mpmath.mpf(x.numerator) / x.denominator
 
-    def ex(a):
-        v = mpmath.exp(-mpmath.mpf(a.numerator) / a.denominator * mpmath.mpf(t.numerator) / t.denominator)
-        return F(mpmath.nstr(v, 50, strip_zeros=False)) if t else F(1)
-    d0, d1 = F(3), F(7)
-    eps = (d0 - d1 / L) * ex(L) + d1 / L
-    sig = []
-    for side in ("p1", "p2"):
-        p = GS["performance"][side]
-        p0, pinf, a = F(p["p0"]), F(p["p_inf"]), F(p["a"])
-        sig.append(l1 * l2 * pinf + p0 * (l1 * l2 - (l1 + l2) * a + a * a) * ex(a) - eps)
+
+def sigma_exact(gs: dict, side: str, t: F, c: F | None = None) -> mpmath.mpf:
+    """sigma_i(t) = l1 l2 p_inf + c e^{-a t} - eps(t), c = p0 (l1 l2 - (l1 + l2) a + a^2),
+    eps(t) = (delta0 - delta1/L) e^{-L t} + delta1/L (11)."""
+    k = gs["controller"]
+    l1, l2, L = F(k["l1"]), F(k["l2"]), F(k["L"])
+    d0, d1 = F(gs["disturbance"]["delta0"]), F(gs["disturbance"]["delta1"])
+    p = gs["performance"][side]
+    p0, pinf, a = F(p["p0"]), F(p["p_inf"]), F(p["a"])
+    if c is None:
+        c = p0 * (l1 * l2 - (l1 + l2) * a + a * a)
+    eps = mp(d0 - d1 / L) * mpmath.exp(-mp(L * t)) + mp(d1 / L)
+    return mp(l1 * l2 * pinf) + mp(c) * mpmath.exp(-mp(a * t)) - eps
+
+
+def law(gs: dict, x: dict[str, F], t: F, im: F = F(5)) -> tuple[F, F, F, F]:
+    """(s1, s2, u_cmd, u_sat) of (24)-(25) at the point x by hand (beta = 0, b = 10: the gain set GS)."""
+    k = gs["controller"]
+    k1, k2, l1, l2 = (F(k[n]) for n in ("k1", "k2", "l1", "l2"))
+    mpmath.mp.dps = 60
+    sig = [F(mpmath.nstr(sigma_exact(gs, side, t), 50, strip_zeros=False)) for side in ("p1", "p2")]
     lin = (l1 * l2 - k1) * x["x1"] + (l1 + l2 - k2) * x["x2"]
     s1, s2 = lin + sig[0], -lin + sig[1]
-    f = -x["alpha"]  # beta = 0: f = -(theta_d'' + beta theta_d')
-    u0 = (-k1 * x["x1"] - k2 * x["x2"] - f - x["d_hat"]) / b
+    b = F(10)
+    u0 = (-k1 * x["x1"] - k2 * x["x2"] + x["alpha"] - x["d_hat"]) / b
     u = u0 - min(s1, F(0)) / b + min(s2, F(0)) / b
-    return u, max(-im, min(im, u))
+    return s1, s2, u, max(-im, min(im, u))
 
 
 def test_sigma_at_zero_by_hand():
@@ -372,14 +379,9 @@ def test_the_propagated_sets_contain_a_point_trajectory_of_the_hand_law(i_max):
             t = k * tm.h
             w = {n: tm.bounds[n] * F(rng.choice((-1, 1)) if trial < 2 else rng.randint(-100, 100), 1 if trial < 2 else 100)
                  for n in tm.inputs}
-            u, us = _law(tm, {**x, **w}, t, F(i_max))
+            _, _, u, us = law(gs, {**x, **w}, t, F(i_max))
             point = {**x, **w, "u_cmd": u, "u_sat": us, "one": F(1)}
-            nxt = []
-            for row in tm.succ:
-                acc = Iv(0)
-                for cf, v in zip(row, tm.V):
-                    acc = acc + cf * point[v]
-                nxt.append(acc)
+            nxt = [_at(row, tm.V, point) for row in tm.succ]
             hull = T.hull(recs[k + 1], B)
             for s, iv, (lo, hi) in zip(tm.states, nxt, hull):
                 assert lo - F(1, 2 ** 100) <= iv.lo and iv.hi <= hi + F(1, 2 ** 100), (trial, k, s)
@@ -496,7 +498,7 @@ def test_the_first_set_contains_the_extreme_points_of_the_first_period():
             for n in tm.inputs:
                 c = row[tm.V.index(n)]
                 w[n] = tm.bounds[n] * (sign if (c.lo + c.hi) >= 0 else -sign)
-            u, us = _law(tm, {**x, **w}, F(0))
+            _, _, u, us = law(GS, {**x, **w}, F(0))
             assert us == -5
             iv = _at(row, tm.V, {**x, **w, "u_cmd": u, "u_sat": us, "one": F(1)})
             lo, hi = hull[i]
@@ -514,7 +516,7 @@ def test_the_first_envelope_room_against_its_exact_value(omega0):
     tm = pm(gs)
     rec = next(T.propagate(tm, 1, 48, 12, [F(1)] * 4, AX))
     x = dict(zip(tm.states, tm.x0))
-    _, us = _law(tm, {**x, **{n: F(0) for n in tm.inputs}}, F(0))
+    *_, us = law(gs, {**x, **{n: F(0) for n in tm.inputs}}, F(0))
     rooms = []
     mpmath.mp.dps = 60
     for form, r in tm.vertices:

@@ -23,24 +23,19 @@ from ppmc_verify.checker.discrete import Iv
 from ppmc_verify.checker.result import Recorder
 from ppmc_verify.errors import CertificateFormatError
 
+from conftest import edited_at
 from test_mutation_kills_period import GS, OPTS, pm
+from test_mutation_kills_transient import _at, law, mp, sigma_exact
 
 AX = T.direction_basis([F(0), F(0), F(0), F(1)], 3)
 ONE_R = [F(1)] * 4
 
 
-def mp(x: F) -> mpmath.mpf:
-    return mpmath.mpf(x.numerator) / x.denominator
-
-
 def gainset(**changes) -> dict:
+    """GS with the entries at the paths ``a__b`` set (a copy)."""
     gs = copy.deepcopy(GS)
     for path, v in changes.items():
-        *head, last = path.split("__")
-        node = gs
-        for k in head:
-            node = node[k]
-        node[last] = v
+        gs = edited_at(gs, tuple(path.split("__")), v)
     return gs
 
 
@@ -50,20 +45,6 @@ def rng_of(f: list[int]) -> tuple[int, int]:
 
 
 # ---------------------------------------------------------------- sigma_i(t_k), both ends
-def sigma_exact(gs: dict, side: str, t: F, c: F | None = None) -> mpmath.mpf:
-    """sigma_i(t) = l1 l2 p_inf + c e^{-a t} - eps(t), c = p0 (l1 l2 - (l1 + l2) a + a^2),
-    eps(t) = (delta0 - delta1/L) e^{-L t} + delta1/L (11)."""
-    k = gs["controller"]
-    l1, l2, L = F(k["l1"]), F(k["l2"]), F(k["L"])
-    d0, d1 = F(gs["disturbance"]["delta0"]), F(gs["disturbance"]["delta1"])
-    p = gs["performance"][side]
-    p0, pinf, a = F(p["p0"]), F(p["p_inf"]), F(p["a"])
-    if c is None:
-        c = p0 * (l1 * l2 - (l1 + l2) * a + a * a)
-    eps = mp(d0 - d1 / L) * mpmath.exp(-mp(L * t)) + mp(d1 / L)
-    return mp(l1 * l2 * pinf) + mp(c) * mpmath.exp(-mp(a * t)) - eps
-
-
 @pytest.mark.parametrize("delta0,cs", [(3, None), ("1/2", None), ("7/50", None), (0, None), (3, (F(1, 2), F(-1, 2))),
                                       (0, (F(0), F(0))), ("1/2", (F(0), F(0)))])
 def test_sigma_enclosures_contain_the_exact_sigma_at_every_step(delta0, cs):
@@ -171,20 +152,6 @@ def test_the_saturation_label_at_its_exact_boundary(coef, label):
 
 
 # ---------------------------------------------------------------- the law at a point and the cells
-def law(gs: dict, x: dict[str, F], t: F, im: F, commanded: bool = False) -> tuple[F, F, F, F]:
-    """(s1, s2, u_cmd, u_sat) of (24)-(25) at the point x by hand (beta = 0, b = 10: the gain set GS)."""
-    k = gs["controller"]
-    k1, k2, l1, l2 = (F(k[n]) for n in ("k1", "k2", "l1", "l2"))
-    mpmath.mp.dps = 60
-    sig = [F(mpmath.nstr(sigma_exact(gs, side, t), 50, strip_zeros=False)) for side in ("p1", "p2")]
-    lin = (l1 * l2 - k1) * x["x1"] + (l1 + l2 - k2) * x["x2"]
-    s1, s2 = lin + sig[0], -lin + sig[1]
-    b = F(10)
-    u0 = (-k1 * x["x1"] - k2 * x["x2"] + x["alpha"] - x["d_hat"]) / b
-    u = u0 - min(s1, F(0)) / b + min(s2, F(0)) / b
-    return s1, s2, u, max(-im, min(im, u))
-
-
 CASES = [  # (theta0, omega0, i_max, observer current): which cells and labels each reaches is asserted below
     ("1/2", -1, 5, "saturated"), ("1/2", -1, 16, "saturated"), ("1/2", -1, 4096, "saturated"),
     ("-9/2", -10, 4096, "saturated"), ("-9/2", -10, 4096, "commanded"), ("1/2", -1, 16, "commanded"),
@@ -226,12 +193,7 @@ def test_the_law_forms_contain_the_law_at_points_of_the_set_and_the_cells_follow
             for val, (lo, hi) in zip((s1, s2, u), [rng_of(f) for f in rec["s_forms"]] + [rng_of(rec["u_cmd"])]):
                 assert F(lo, one) - tol <= val <= F(hi, one) + tol, (trial, k)
             point = {**x, **w, "u_cmd": u, "u_sat": us, "one": F(1)}
-            nxt = []
-            for row in tm.succ:
-                acc = Iv(0)
-                for cf, v in zip(row, tm.V):
-                    acc = acc + cf * point[v]
-                nxt.append(acc)
+            nxt = [_at(row, tm.V, point) for row in tm.succ]
             for s, iv, (lo, hi) in zip(tm.states, nxt, T.hull(recs[k + 1], B)):
                 assert lo - tol <= iv.lo and iv.hi <= hi + tol, (trial, k, s)
             x = {s: (iv.lo + iv.hi) / 2 for s, iv in zip(tm.states, nxt)}
